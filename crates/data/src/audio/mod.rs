@@ -1,0 +1,1 @@
+//! Speech features aligned to motion frames (SPEC 3.2).

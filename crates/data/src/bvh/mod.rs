@@ -1,0 +1,1 @@
+//! BVH reading and writing for any skeleton (SPEC 3.1).

@@ -1,0 +1,26 @@
+//! # dyad-data — everything before the model, without Burn
+//!
+//! Motion enters as BVH files of any skeleton ([`bvh`]), becomes a [`motion::Motion`]
+//! (local joint rotations as quaternions plus a root translation, on a [`skeleton::Skeleton`]),
+//! is resampled to 30 fps ([`resample`]) and retargeted onto the 65-joint Mixamo rig
+//! ([`retarget`]). [`fk`] turns local rotations into world positions and rotations for
+//! contacts, trajectories and metrics. Speech enters as WAV files and becomes frame-aligned
+//! feature rows, one per motion frame ([`audio`]).
+//!
+//! All rotation maths lives in [`rotation`]: quaternions (wxyz), 3x3 matrices, the 6D
+//! representation (first two rows, Gram-Schmidt decode), Euler angles in any of the six orders
+//! and axis-angle, with typed conversions between them.
+//!
+//! ```ignore
+//! use dyad_data::skeleton::Skeleton;
+//! use dyad_data::fk::forward_kinematics_rest;
+//!
+//! let rig = Skeleton::mixamo();
+//! assert_eq!(rig.len(), 65);
+//! let world = forward_kinematics_rest(&rig);
+//! let head = rig.by_name("Head").expect("the Mixamo rig has a Head");
+//! assert!(world.positions[head.index()].y > 1.4);
+//! ```ignore
+
+pub mod audio;
+pub mod bvh;

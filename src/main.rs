@@ -1,0 +1,17 @@
+//! `dyad` — the command line over the dyad crates. Each subcommand lives in its own file
+//! under `cli/`; this file only parses arguments and reports errors.
+
+mod cli;
+
+use clap::Parser;
+
+fn main() -> std::process::ExitCode {
+    let args = cli::Cli::parse();
+    match cli::run(args) {
+        Ok(()) => std::process::ExitCode::SUCCESS,
+        Err(err) => {
+            eprintln!("error: {err:#}");
+            std::process::ExitCode::FAILURE
+        }
+    }
+}
