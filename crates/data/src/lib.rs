@@ -11,16 +11,20 @@
 //! representation (first two rows, Gram-Schmidt decode), Euler angles in any of the six orders
 //! and axis-angle, with typed conversions between them.
 //!
-//! ```ignore
+//! ```
 //! use dyad_data::skeleton::Skeleton;
 //! use dyad_data::fk::forward_kinematics_rest;
 //!
 //! let rig = Skeleton::mixamo();
 //! assert_eq!(rig.len(), 65);
 //! let world = forward_kinematics_rest(&rig);
-//! let head = rig.by_name("Head").expect("the Mixamo rig has a Head");
-//! assert!(world.positions[head.index()].y > 1.4);
-//! ```ignore
+//! let head = rig.index_of("Head").expect("the Mixamo rig has a Head");
+//! assert!(world.positions[head].y > 1.4);
+//! ```
 
 pub mod audio;
 pub mod bvh;
+pub mod fk;
+pub mod layout;
+pub mod rotation;
+pub mod skeleton;
