@@ -1,6 +1,8 @@
 //! Subcommands. Raw arguments are parsed once by clap here and handed to each command's
 //! `run` as a typed struct.
 
+mod retarget;
+
 use clap::{Parser, Subcommand};
 
 /// Real-time co-speech two-person interaction generation.
@@ -12,8 +14,13 @@ pub struct Cli {
 }
 
 #[derive(Debug, Subcommand)]
-pub enum Command {}
+pub enum Command {
+    /// Retarget a BVH file of any skeleton onto the 65-joint rig.
+    Retarget(retarget::RetargetArgs),
+}
 
 pub fn run(cli: Cli) -> anyhow::Result<()> {
-    match cli.command {}
+    match cli.command {
+        Command::Retarget(args) => retarget::run(args),
+    }
 }

@@ -21,6 +21,14 @@ pub enum MotionBvhError {
     BadScale(f64),
 }
 
+fn rotation_channel(axis: usize) -> Channel {
+    match axis {
+        0 => Channel::Xrotation,
+        1 => Channel::Yrotation,
+        _ => Channel::Zrotation,
+    }
+}
+
 fn axis_vector(axis: usize) -> Vec3 {
     match axis {
         0 => Vec3::X,
@@ -81,7 +89,7 @@ impl Motion {
     /// Leaf joints get an End Site half their own bone's length along it.
     pub fn to_bvh(&self, order: EulerOrder, scale: f64) -> Bvh {
         let axes = order.axes();
-        let rot_channels: Vec<Channel> = axes.iter().map(|&a| Channel::rotation(a)).collect();
+        let rot_channels: Vec<Channel> = axes.iter().map(|&a| rotation_channel(a)).collect();
         let pos_channels = [Channel::Xposition, Channel::Yposition, Channel::Zposition];
         let s = &self.skeleton;
         let with_positions = |j: usize| j == 0 || self.translations.is_some();
@@ -117,5 +125,84 @@ impl Motion {
             }
         }
         Bvh { joints, frame_time: 1.0 / self.fps, num_frames: self.num_frames(), motion }
+    }
+}
+
+/// A guess of a BVH file's length unit from its rest height, for files whose unit is not
+/// given: a person is 1.2-2.3 m tall.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct UnitGuess {
+    /// Multiply file lengths by this to get metres.
+    pub scale: f64,
+    pub unit: &'static str,
+    /// Rest height in file units.
+    pub rest_height: f64,
+}
+
+/// Guesses the unit (m, cm, mm, inches, feet) from the rest pose height; `None` when the
+/// height fits no unit (the caller should ask for `--scale`).
+pub fn guess_unit(bvh: &Bvh) -> Option<UnitGuess> {
+    let mut pos: Vec<[f64; 3]> = Vec::with_capacity(bvh.joints.len());
+    for j in &bvh.joints {
+        let base = j.parent.and_then(|p| pos.get(p).copied()).unwrap_or([0.0; 3]);
+        pos.push([base[0] + j.offset[0], base[1] + j.offset[1], base[2] + j.offset[2]]);
+    }
+    let (lo, hi) = pos.iter().fold((f64::MAX, f64::MIN), |(lo, hi), p| (lo.min(p[1]), hi.max(p[1])));
+    let h = hi - lo;
+    let units: [(&str, f64); 5] = [("m", 1.0), ("cm", 0.01), ("mm", 0.001), ("in", 0.0254), ("ft", 0.3048)];
+    units
+        .into_iter()
+        .find(|(_, s)| (1.2..2.3).contains(&(h * s)))
+        .map(|(unit, scale)| UnitGuess { scale, unit, rest_height: h })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::rigs;
+    use crate::rotation::testing::random_quats;
+
+    #[test]
+    fn bvh_round_trip_keeps_the_motion_in_every_order() {
+        let beat = rigs::beat_like().scaled(0.01);
+        let n = beat.len();
+        let rots = random_quats(31, 3 * n);
+        let roots = vec![Vec3::new(0.1, 1.0, -0.2), Vec3::new(0.2, 1.1, -0.1), Vec3::new(0.3, 0.9, 0.0)];
+        let clip = Motion::new(beat, 120.0, rots, roots).unwrap();
+        for order in EulerOrder::ALL {
+            let bvh = clip.to_bvh(order, 100.0);
+            let text = crate::bvh::to_string(&bvh);
+            let back = Motion::from_bvh(&crate::bvh::parse(&text).unwrap(), 0.01).unwrap();
+            assert_eq!(back.num_frames(), 3);
+            assert!((back.fps() - 120.0).abs() < 1e-3);
+            for f in 0..3 {
+                for (a, b) in clip.rotations(f).iter().zip(back.rotations(f)) {
+                    assert!(a.angle_to(*b) < 1e-5, "{order}");
+                }
+                assert!((clip.root(f) - back.root(f)).norm() < 1e-6);
+            }
+        }
+    }
+
+    #[test]
+    fn units_are_guessed_from_the_rest_height() {
+        let clip = Motion::rest(rigs::beat_like().scaled(0.01), 30.0, 1).unwrap();
+        assert_eq!(guess_unit(&clip.to_bvh(EulerOrder::ZYX, 100.0)).unwrap().unit, "cm");
+        assert_eq!(guess_unit(&clip.to_bvh(EulerOrder::ZYX, 1.0)).unwrap().unit, "m");
+        assert!(guess_unit(&clip.to_bvh(EulerOrder::ZYX, 1e4)).is_none());
+    }
+
+    #[test]
+    fn position_channels_on_inner_joints_replace_offsets() {
+        let text = "HIERARCHY\nROOT a\n{\n OFFSET 0 0 0\n CHANNELS 6 Xposition Yposition Zposition Zrotation Xrotation Yrotation\n \
+                    JOINT b\n {\n  OFFSET 0 10 0\n  CHANNELS 6 Xposition Yposition Zposition Zrotation Xrotation Yrotation\n  \
+                    End Site\n  {\n   OFFSET 0 5 0\n  }\n }\n}\nMOTION\nFrames: 1\nFrame Time: 0.1\n\
+                    1 2 3 0 0 0 0 20 0 90 0 0\n";
+        let m = Motion::from_bvh(&crate::bvh::parse(text).unwrap(), 0.01).unwrap();
+        let pose = m.pose(0);
+        assert!((pose.positions[0] - Vec3::new(0.01, 0.02, 0.03)).norm() < 1e-12);
+        // b's channels say (0, 20, 0) cm instead of its OFFSET (0, 10, 0).
+        assert!((pose.positions[1] - Vec3::new(0.01, 0.22, 0.03)).norm() < 1e-12);
+        assert!(pose.rotations[1].angle_to(Quat::from_axis_angle(Vec3::Z, std::f64::consts::FRAC_PI_2)) < 1e-12);
     }
 }

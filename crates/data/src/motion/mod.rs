@@ -5,13 +5,13 @@
 //! to metres) -> [`crate::resample::resample`] (to 30 fps) -> [`crate::retarget`] (onto the
 //! 65-joint rig) -> features. [`Motion::to_bvh`] writes any motion back out.
 
-//TMP mod bvh_io;
+mod bvh_io;
 
 use crate::fk::{self, Pose};
 use crate::rotation::{Quat, Vec3};
 use crate::skeleton::Skeleton;
 
-//TMP pub use bvh_io::MotionBvhError;
+pub use bvh_io::{MotionBvhError, UnitGuess, guess_unit};
 
 /// Why motion data is not a valid clip.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
