@@ -24,6 +24,7 @@
 
 pub mod audio;
 pub mod bvh;
+pub mod dataset;
 pub mod fk;
 pub mod layout;
 pub mod motion;

@@ -1,0 +1,16 @@
+//! Datasets (SPEC 3.3): loaders of the real layouts, prepared clips, and training windows.
+//!
+//! Data flow: a layout on disk (BEAT, InterAct, the synthetic set) -> prepared
+//! [`clip::ClipData`] (per person: motion, speech and trajectory rows at 30 fps on the 65-joint
+//! rig, with [`contacts`] and [`trajectory`] computed from ground truth) -> [`window`] items
+//! normalised by [`normalise`] for the models.
+
+pub mod clip;
+pub mod contacts;
+pub mod normalise;
+pub mod trajectory;
+pub mod window;
+
+pub use clip::{ClipData, PersonTrack, Split};
+pub use normalise::{Normalisation, NormalisationMode};
+pub use window::{MixedDataset, WindowConfig, WindowDataset, WindowItem};

@@ -1,0 +1,461 @@
+//! Training windows over prepared clips (SPEC 3.3, 4.1): an index of `(clip, start)` with a
+//! stride; each item has `past` (P = 10) and `future` (F = 45) frames of the generated person
+//! ("self") and the partner, normalised per window.
+//!
+//! Per item, from a seeded stream keyed by `(seed, epoch, index)` — never from global or
+//! thread-local state, so items are the same whichever worker asks: which person of a pair is
+//! self, which person is the normalisation primary ([`NormalisationMode`]), the yaw
+//! augmentation (the same for both persons) and the optional mirror. Single-person clips use
+//! the speaker as their own partner (paper sec. 3.2.2); partner masking is the trainer's job.
+//!
+//! The API mirrors Burn's `Dataset` (`get(index) -> Option<Item>`, `len()`), so the trainer's
+//! adapter is one line; this crate stays free of Burn.
+
+use super::clip::ClipData;
+use super::normalise::{Normalisation, NormalisationMode, mirror_motion_row, mirror_trajectory_row};
+use crate::layout::{MOTION_DIM, ROOT, SPEECH_DIM, TRAJ_DIM};
+use rand::{RngExt, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use std::sync::Arc;
+use std::sync::atomic::{AtomicU64, Ordering};
+
+/// Walking speed (m/s) that maps to activity level 10.
+pub const ACTIVITY_FULL_SPEED: f64 = 1.5;
+
+/// Window shape and augmentation.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct WindowConfig {
+    /// Past frames given as condition (P).
+    pub past: usize,
+    /// Future frames to generate (F).
+    pub future: usize,
+    /// Frames between window starts.
+    pub stride: usize,
+    pub normalisation: NormalisationMode,
+    /// Random yaw about the origin, the same for both persons.
+    pub yaw_augmentation: bool,
+    /// Probability of mirroring an item (swap left/right).
+    pub mirror_probability: f64,
+}
+
+impl Default for WindowConfig {
+    fn default() -> Self {
+        Self {
+            past: 10,
+            future: 45,
+            stride: 5,
+            normalisation: NormalisationMode::Alternant,
+            yaw_augmentation: true,
+            mirror_probability: 0.0,
+        }
+    }
+}
+
+impl WindowConfig {
+    /// Frames one window spans.
+    pub fn span(&self) -> usize {
+        self.past + self.future
+    }
+
+    /// A config for validation: same shape, no augmentation, the generated person is the
+    /// primary (as at inference).
+    pub fn for_validation(&self) -> WindowConfig {
+        WindowConfig { normalisation: NormalisationMode::SelfPrimary, yaw_augmentation: false, mirror_probability: 0.0, ..self.clone() }
+    }
+}
+
+/// Everything the models need from one window (SPEC 4.1); rows are frame-major.
+#[derive(Debug, Clone, PartialEq)]
+pub struct WindowItem {
+    /// Self's future motion, the diffusion target x0: `[F, 395]`.
+    pub future: Vec<f32>,
+    /// Self's past motion: `[P, 395]`.
+    pub past: Vec<f32>,
+    /// Partner's past motion: `[P, 395]`.
+    pub partner_past: Vec<f32>,
+    /// Self's future speech: `[F, 29]`.
+    pub speech: Vec<f32>,
+    /// Partner's future speech: `[F, 29]`.
+    pub partner_speech: Vec<f32>,
+    /// Self's future trajectory: `[F, 8]`.
+    pub trajectory: Vec<f32>,
+    /// Both persons' past trajectories, self then partner per frame: `[P, 16]`.
+    pub pair_trajectory_past: Vec<f32>,
+    /// Both persons' future trajectories, self then partner per frame: `[F, 16]`.
+    pub pair_trajectory_future: Vec<f32>,
+    /// Future contact labels of self, `[F, 2]` (also inside `future`).
+    pub contacts: Vec<f32>,
+    /// The pair's activity level in [0, 10] over the future frames.
+    pub activity: f32,
+    /// Which source (dataset) the item came from.
+    pub source: usize,
+    /// Whether the partner is a real second person (false: the speaker copied).
+    pub has_partner: bool,
+    pub clip: usize,
+    pub start: usize,
+    /// The normalisation used, to map generated motion back to the world.
+    pub normalisation: Normalisation,
+}
+
+/// One window position.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct WindowIndex {
+    pub clip: usize,
+    pub start: usize,
+}
+
+/// Windows over a set of clips of one source.
+#[derive(Debug)]
+pub struct WindowDataset {
+    clips: Arc<Vec<ClipData>>,
+    index: Vec<WindowIndex>,
+    config: WindowConfig,
+    source: usize,
+    seed: u64,
+    epoch: AtomicU64,
+    mirror_map: Vec<usize>,
+}
+
+fn mix(mut h: u64, v: u64) -> u64 {
+    // SplitMix64 step over the combined value: a cheap, well-spread key for item streams.
+    h ^= v.wrapping_add(0x9E37_79B9_7F4A_7C15).wrapping_add(h << 6).wrapping_add(h >> 2);
+    let mut z = h.wrapping_add(0x9E37_79B9_7F4A_7C15);
+    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+    z ^ (z >> 31)
+}
+
+/// A seeded stream for `(seed, epoch, index)`.
+pub fn item_rng(seed: u64, epoch: u64, index: u64) -> ChaCha8Rng {
+    ChaCha8Rng::seed_from_u64(mix(mix(seed, epoch), index))
+}
+
+impl WindowDataset {
+    /// Indexes every window of `config.span()` frames with `config.stride` in the clips.
+    pub fn new(clips: Arc<Vec<ClipData>>, config: WindowConfig, source: usize, seed: u64) -> WindowDataset {
+        let span = config.span();
+        let stride = config.stride.max(1);
+        let index = clips
+            .iter()
+            .enumerate()
+            .flat_map(|(c, clip)| {
+                let frames = clip.frames();
+                let last = frames.checked_sub(span);
+                last.into_iter().flat_map(move |last| (0..=last).step_by(stride).map(move |start| WindowIndex { clip: c, start }))
+            })
+            .collect();
+        let mirror_map = crate::skeleton::Skeleton::mixamo().mirror_map();
+        WindowDataset { clips, index, config, source, seed, epoch: AtomicU64::new(0), mirror_map }
+    }
+
+    pub fn len(&self) -> usize {
+        self.index.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.index.is_empty()
+    }
+
+    pub fn config(&self) -> &WindowConfig {
+        &self.config
+    }
+
+    pub fn clips(&self) -> &[ClipData] {
+        &self.clips
+    }
+
+    pub fn windows(&self) -> &[WindowIndex] {
+        &self.index
+    }
+
+    /// Sets the epoch that keys the per-item random streams (the trainer bumps it).
+    pub fn set_epoch(&self, epoch: u64) {
+        self.epoch.store(epoch, Ordering::Relaxed);
+    }
+
+    pub fn get(&self, index: usize) -> Option<WindowItem> {
+        self.get_in_epoch(index, self.epoch.load(Ordering::Relaxed))
+    }
+
+    /// The item at `index` with the random choices of `epoch`.
+    pub fn get_in_epoch(&self, index: usize, epoch: u64) -> Option<WindowItem> {
+        let w = *self.index.get(index)?;
+        let mut rng = item_rng(self.seed, epoch, index as u64);
+        Some(self.build(w, &mut rng))
+    }
+
+    fn build(&self, w: WindowIndex, rng: &mut ChaCha8Rng) -> WindowItem {
+        let clip = &self.clips[w.clip];
+        let c = &self.config;
+        let (p, f) = (c.past, c.future);
+        let pair = clip.persons.len() >= 2;
+        let me = if pair { rng.random_range(0..2) } else { 0 };
+        let other = if pair { 1 - me } else { 0 };
+        let primary = match c.normalisation {
+            NormalisationMode::Alternant if pair => {
+                if rng.random_bool(0.5) { me } else { other }
+            }
+            _ => me,
+        };
+        let yaw = if c.yaw_augmentation { rng.random_range(-std::f64::consts::PI..std::f64::consts::PI) } else { 0.0 };
+        let mirror = c.mirror_probability > 0.0 && rng.random_bool(c.mirror_probability.clamp(0.0, 1.0));
+
+        let s = w.start;
+        let slice = |person: usize, width: usize, from: usize, len: usize, data: fn(&super::clip::PersonTrack) -> &Vec<f32>| {
+            data(&clip.persons[person])[(s + from) * width..(s + from + len) * width].to_vec()
+        };
+        fn motion(t: &super::clip::PersonTrack) -> &Vec<f32> {
+            &t.motion
+        }
+        fn speech(t: &super::clip::PersonTrack) -> &Vec<f32> {
+            &t.speech
+        }
+        fn traj(t: &super::clip::PersonTrack) -> &Vec<f32> {
+            &t.trajectory
+        }
+
+        let mut past = slice(me, MOTION_DIM, 0, p, motion);
+        let mut future = slice(me, MOTION_DIM, p, f, motion);
+        let mut partner_past = slice(other, MOTION_DIM, 0, p, motion);
+        let mut tr_me = slice(me, TRAJ_DIM, 0, p + f, traj);
+        let mut tr_other = slice(other, TRAJ_DIM, 0, p + f, traj);
+
+        let norm = match c.normalisation {
+            NormalisationMode::None => Normalisation { yaw, ..Normalisation::IDENTITY },
+            _ => {
+                let row = clip.persons[primary].motion_row(s + p - 1);
+                Normalisation { origin_x: f64::from(row[ROOT.start]), origin_z: f64::from(row[ROOT.start + 2]), yaw }
+            }
+        };
+        for rows in [&mut past, &mut future, &mut partner_past] {
+            norm.apply_motion(rows);
+        }
+        for rows in [&mut tr_me, &mut tr_other] {
+            norm.apply_trajectory(rows);
+        }
+        if mirror {
+            for rows in [&mut past, &mut future, &mut partner_past] {
+                let mirrored: Vec<f32> =
+                    rows.chunks_exact(MOTION_DIM).flat_map(|r| mirror_motion_row(r, &self.mirror_map)).collect();
+                *rows = mirrored;
+            }
+            for rows in [&mut tr_me, &mut tr_other] {
+                let mirrored: Vec<f32> = rows.chunks_exact(TRAJ_DIM).flat_map(mirror_trajectory_row).collect();
+                *rows = mirrored;
+            }
+        }
+
+        let pair_rows = |from: usize, len: usize| -> Vec<f32> {
+            (from..from + len)
+                .flat_map(|t| tr_me[t * TRAJ_DIM..(t + 1) * TRAJ_DIM].iter().chain(&tr_other[t * TRAJ_DIM..(t + 1) * TRAJ_DIM]).copied())
+                .collect()
+        };
+        let path = |rows: &[f32]| -> f64 {
+            rows.chunks_exact(TRAJ_DIM)
+                .collect::<Vec<_>>()
+                .windows(2)
+                .map(|w| f64::from(w[1][0] - w[0][0]).hypot(f64::from(w[1][1] - w[0][1])))
+                .sum()
+        };
+        let fut_me = &tr_me[(p.saturating_sub(1)) * TRAJ_DIM..];
+        let fut_other = &tr_other[(p.saturating_sub(1)) * TRAJ_DIM..];
+        let seconds = f as f64 / 30.0;
+        let mean_speed = if pair { (path(fut_me) + path(fut_other)) / 2.0 } else { path(fut_me) } / seconds.max(1e-9);
+        let activity = (10.0 * mean_speed / ACTIVITY_FULL_SPEED).clamp(0.0, 10.0) as f32;
+        let contacts = future.chunks_exact(MOTION_DIM).flat_map(|r| [r[MOTION_DIM - 2], r[MOTION_DIM - 1]]).collect();
+
+        WindowItem {
+            trajectory: tr_me[p * TRAJ_DIM..].to_vec(),
+            pair_trajectory_past: pair_rows(0, p),
+            pair_trajectory_future: pair_rows(p, f),
+            future,
+            past,
+            partner_past,
+            speech: slice(me, SPEECH_DIM, p, f, speech),
+            partner_speech: slice(other, SPEECH_DIM, p, f, speech),
+            contacts,
+            activity,
+            source: self.source,
+            has_partner: pair,
+            clip: w.clip,
+            start: w.start,
+            normalisation: norm,
+        }
+    }
+}
+
+/// Several window datasets mixed by weight (e.g. BEAT 0.3, InterAct++ 0.7; SPEC 3.3). Item
+/// `i` of an epoch picks a source by weight and a window in it uniformly, from the stream
+/// keyed by `(seed, epoch, i)`.
+#[derive(Debug)]
+pub struct MixedDataset {
+    sources: Vec<(WindowDataset, f64)>,
+    len: usize,
+    seed: u64,
+    epoch: AtomicU64,
+}
+
+impl MixedDataset {
+    /// `len` items per epoch; weights need not sum to one. Empty sources are skipped.
+    pub fn new(sources: Vec<(WindowDataset, f64)>, len: usize, seed: u64) -> MixedDataset {
+        let sources = sources.into_iter().filter(|(d, w)| !d.is_empty() && *w > 0.0).collect();
+        MixedDataset { sources, len, seed, epoch: AtomicU64::new(0) }
+    }
+
+    pub fn len(&self) -> usize {
+        if self.sources.is_empty() { 0 } else { self.len }
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+
+    pub fn set_epoch(&self, epoch: u64) {
+        self.epoch.store(epoch, Ordering::Relaxed);
+    }
+
+    pub fn get(&self, index: usize) -> Option<WindowItem> {
+        if index >= self.len() {
+            return None;
+        }
+        let epoch = self.epoch.load(Ordering::Relaxed);
+        let mut rng = item_rng(self.seed, epoch, index as u64);
+        let total: f64 = self.sources.iter().map(|(_, w)| w).sum();
+        let mut pick = rng.random_range(0.0..total);
+        let (ds, _) = self
+            .sources
+            .iter()
+            .find(|(_, w)| {
+                pick -= w;
+                pick < 0.0
+            })
+            .unwrap_or_else(|| self.sources.last().expect("non-empty: len() is 0 otherwise"));
+        let inner = rng.random_range(0..ds.len());
+        ds.get_in_epoch(inner, epoch.wrapping_mul(31).wrapping_add(index as u64))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::super::clip::{PersonTrack, Split};
+    use super::*;
+    use crate::layout::encode_motion_frame;
+    use crate::rotation::{Quat, Vec3};
+
+    /// A person walking along +X from `x0` at `speed` m/frame, facing +Z.
+    fn person(frames: usize, x0: f64, z: f64, speed: f64, tag: f32) -> PersonTrack {
+        let mut motion = vec![0.0; frames * MOTION_DIM];
+        let mut trajectory = Vec::new();
+        for t in 0..frames {
+            let x = x0 + speed * t as f64;
+            encode_motion_frame(&vec![Quat::IDENTITY; 65], Vec3::new(x, 1.0, z), [1.0, 0.0], &mut motion[t * MOTION_DIM..(t + 1) * MOTION_DIM]);
+            trajectory.extend(super::super::trajectory::trajectory_row(x, z, 0.0));
+        }
+        PersonTrack { motion, speech: vec![tag; frames * SPEECH_DIM], trajectory }
+    }
+
+    fn clips() -> Arc<Vec<ClipData>> {
+        Arc::new(vec![
+            ClipData { name: "pair".into(), split: Split::Train, persons: vec![person(100, 0.0, 0.0, 0.01, 1.0), person(100, 3.0, 1.0, 0.0, 2.0)] },
+            ClipData { name: "solo".into(), split: Split::Train, persons: vec![person(60, 5.0, 5.0, 0.0, 3.0)] },
+            ClipData { name: "short".into(), split: Split::Train, persons: vec![person(30, 0.0, 0.0, 0.0, 4.0)] },
+        ])
+    }
+
+    #[test]
+    fn index_covers_every_full_window_with_the_stride() {
+        let ds = WindowDataset::new(clips(), WindowConfig { stride: 10, ..Default::default() }, 0, 7);
+        // 100 frames: starts 0..=45 step 10 -> 5; 60 frames: 0..=5 -> 1; 30 frames: none.
+        assert_eq!(ds.len(), 6);
+        assert!(ds.windows().iter().all(|w| w.clip < 2));
+        assert!(ds.get(6).is_none());
+    }
+
+    #[test]
+    fn items_have_the_model_shapes_and_normalised_roots() {
+        let cfg = WindowConfig { yaw_augmentation: true, ..Default::default() };
+        let ds = WindowDataset::new(clips(), cfg, 3, 7);
+        for i in 0..ds.len() {
+            let it = ds.get(i).unwrap();
+            assert_eq!(it.future.len(), 45 * MOTION_DIM);
+            assert_eq!(it.past.len(), 10 * MOTION_DIM);
+            assert_eq!(it.partner_past.len(), 10 * MOTION_DIM);
+            assert_eq!(it.speech.len(), 45 * SPEECH_DIM);
+            assert_eq!(it.partner_speech.len(), 45 * SPEECH_DIM);
+            assert_eq!(it.trajectory.len(), 45 * TRAJ_DIM);
+            assert_eq!(it.pair_trajectory_past.len(), 10 * 2 * TRAJ_DIM);
+            assert_eq!(it.pair_trajectory_future.len(), 45 * 2 * TRAJ_DIM);
+            assert_eq!(it.contacts.len(), 45 * 2);
+            assert_eq!(it.source, 3);
+            assert!((0.0..=10.0).contains(&it.activity));
+            // One of the two persons' last past root is at the origin.
+            let last = |rows: &[f32]| (rows[9 * MOTION_DIM + ROOT.start], rows[9 * MOTION_DIM + ROOT.start + 2]);
+            let (a, b) = (last(&it.past), last(&it.partner_past));
+            assert!(a.0.hypot(a.1) < 1e-5 || b.0.hypot(b.1) < 1e-5, "{a:?} {b:?}");
+            if it.has_partner {
+                // The pair's distance is the clip's, whatever the normalisation and yaw.
+                let d = (a.0 - b.0).hypot(a.1 - b.1);
+                let clip = &ds.clips()[it.clip];
+                let (pa, pb) = (clip.persons[0].motion_row(it.start + 9), clip.persons[1].motion_row(it.start + 9));
+                let want = (pa[ROOT.start] - pb[ROOT.start]).hypot(pa[ROOT.start + 2] - pb[ROOT.start + 2]);
+                assert!((d - want).abs() < 1e-4);
+            } else {
+                assert_eq!(it.past, it.partner_past, "single-person clips use the speaker as partner");
+                assert_eq!(it.speech, it.partner_speech);
+            }
+        }
+    }
+
+    #[test]
+    fn items_are_deterministic_per_epoch_and_vary_across_epochs() {
+        let ds = WindowDataset::new(clips(), WindowConfig::default(), 0, 7);
+        let a = ds.get_in_epoch(1, 0).unwrap();
+        assert_eq!(a, ds.get_in_epoch(1, 0).unwrap());
+        let differs = (1..20).any(|e| ds.get_in_epoch(1, e).unwrap() != a);
+        assert!(differs);
+        let other_seed = WindowDataset::new(clips(), WindowConfig::default(), 0, 8);
+        assert!((0..5).any(|e| other_seed.get_in_epoch(1, e).unwrap() != ds.get_in_epoch(1, e).unwrap()));
+    }
+
+    #[test]
+    fn self_is_drawn_from_both_persons_and_the_primary_alternates() {
+        let ds = WindowDataset::new(clips(), WindowConfig { yaw_augmentation: false, ..Default::default() }, 0, 1);
+        let (mut selves, mut primaries_other) = (std::collections::HashSet::new(), 0);
+        for e in 0..64 {
+            let it = ds.get_in_epoch(0, e).unwrap();
+            selves.insert(it.speech[0] as i32);
+            let last = &it.past[9 * MOTION_DIM + ROOT.start..];
+            if last[0].hypot(last[2]) > 1e-3 {
+                primaries_other += 1;
+            }
+        }
+        assert_eq!(selves.len(), 2);
+        assert!((16..48).contains(&primaries_other), "{primaries_other}");
+        let fixed = WindowDataset::new(clips(), WindowConfig { normalisation: NormalisationMode::SelfPrimary, ..Default::default() }, 0, 1);
+        for e in 0..16 {
+            let it = fixed.get_in_epoch(0, e).unwrap();
+            let last = &it.past[9 * MOTION_DIM + ROOT.start..];
+            assert!(last[0].hypot(last[2]) < 1e-5);
+        }
+    }
+
+    #[test]
+    fn activity_follows_walking_speed() {
+        let cfg = WindowConfig { yaw_augmentation: false, normalisation: NormalisationMode::SelfPrimary, ..Default::default() };
+        let ds = WindowDataset::new(clips(), cfg, 0, 1);
+        let it = ds.get(0).unwrap();
+        // One person walks 0.3 m/s, the other stands: mean 0.15 m/s -> 1.0.
+        assert!((it.activity - 1.0).abs() < 0.05, "{}", it.activity);
+    }
+
+    #[test]
+    fn mixing_follows_the_weights_and_tags_sources() {
+        let a = WindowDataset::new(clips(), WindowConfig::default(), 0, 1);
+        let b = WindowDataset::new(clips(), WindowConfig::default(), 1, 2);
+        let mixed = MixedDataset::new(vec![(a, 0.3), (b, 0.7)], 2000, 5);
+        let ones = (0..2000).filter(|&i| mixed.get(i).unwrap().source == 1).count();
+        assert!((1250..1550).contains(&ones), "{ones}");
+        assert!(mixed.get(2000).is_none());
+    }
+}
