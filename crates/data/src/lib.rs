@@ -22,6 +22,7 @@
 //! assert!(world.positions[head].y > 1.4);
 //! ```
 
+pub mod atomic;
 pub mod audio;
 pub mod bvh;
 pub mod dataset;

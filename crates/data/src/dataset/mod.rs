@@ -5,12 +5,19 @@
 //! rig, with [`contacts`] and [`trajectory`] computed from ground truth) -> [`window`] items
 //! normalised by [`normalise`] for the models.
 
+pub mod beat;
+pub mod cache;
 pub mod clip;
 pub mod contacts;
+pub mod interact;
 pub mod normalise;
+pub mod source;
 pub mod trajectory;
 pub mod window;
 
 pub use clip::{ClipData, PersonTrack, Split};
+pub use beat::scan_beat;
+pub use interact::scan_interact;
 pub use normalise::{Normalisation, NormalisationMode};
+pub use source::{ClipSource, DatasetKind, PersonFiles, Scan, ScanError, Skipped};
 pub use window::{MixedDataset, WindowConfig, WindowDataset, WindowItem};

@@ -1,0 +1,153 @@
+//! What a dataset layout scan finds: clips made of one or two persons' files, and the files
+//! it could not use, each with a reason (nothing is dropped silently — SPEC 3.3).
+
+use super::clip::Split;
+use std::path::{Path, PathBuf};
+
+/// The dataset layouts `dyad prepare` reads.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum DatasetKind {
+    /// BEAT: single person, 120 fps BVH on the 75-joint rig, 16 kHz WAV.
+    Beat,
+    /// InterAct / InterAct++: two persons per conversation, 30 fps.
+    Interact,
+    /// The synthetic set of `dyad synth`: an `interact/` and a `beat/` subset.
+    Synth,
+}
+
+impl DatasetKind {
+    pub fn as_str(self) -> &'static str {
+        match self {
+            DatasetKind::Beat => "beat",
+            DatasetKind::Interact => "interact",
+            DatasetKind::Synth => "synth",
+        }
+    }
+}
+
+impl std::str::FromStr for DatasetKind {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        match s.to_ascii_lowercase().as_str() {
+            "beat" => Ok(DatasetKind::Beat),
+            "interact" | "interact++" => Ok(DatasetKind::Interact),
+            "synth" | "synthetic" => Ok(DatasetKind::Synth),
+            _ => Err(format!("unknown dataset kind `{s}` (expected beat, interact or synth)")),
+        }
+    }
+}
+
+/// One person's files in a clip.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PersonFiles {
+    /// Speaker or actor id from the file name.
+    pub actor: String,
+    pub bvh: PathBuf,
+    pub wav: PathBuf,
+    /// Precomputed 50 Hz semantic tokens (`<clip>.tokens.npy`), when present.
+    pub tokens: Option<PathBuf>,
+}
+
+impl PersonFiles {
+    /// The sibling `<stem>.tokens.npy` of a WAV file, if it exists.
+    pub fn tokens_next_to(wav: &Path) -> Option<PathBuf> {
+        let stem = wav.file_stem()?.to_str()?;
+        let p = wav.with_file_name(format!("{stem}.tokens.npy"));
+        p.is_file().then_some(p)
+    }
+}
+
+/// A clip to prepare: one person (BEAT) or a conversation of two (InterAct).
+#[derive(Debug, Clone, PartialEq)]
+pub struct ClipSource {
+    pub name: String,
+    /// Which layout it came from (for synth: which subset).
+    pub kind: DatasetKind,
+    pub persons: Vec<PersonFiles>,
+    pub split: Split,
+}
+
+/// A file the scan could not use, and why.
+#[derive(Debug, Clone, PartialEq, Eq, PartialOrd, Ord)]
+pub struct Skipped {
+    pub file: PathBuf,
+    pub reason: String,
+}
+
+/// The result of scanning a dataset root.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Scan {
+    pub clips: Vec<ClipSource>,
+    pub skipped: Vec<Skipped>,
+}
+
+/// Why a dataset root cannot be scanned at all.
+#[derive(Debug, thiserror::Error)]
+pub enum ScanError {
+    #[error("dataset root {path} does not exist or is not a folder; pass the folder that holds the {kind} data")]
+    NoRoot { path: PathBuf, kind: &'static str },
+    #[error("{path}: expected {expected}; is this a {kind} dataset root?")]
+    WrongLayout { path: PathBuf, kind: &'static str, expected: String },
+    #[error("cannot read {path}: {source}")]
+    Io { path: PathBuf, source: std::io::Error },
+    #[error("{path}:{line}: {message}")]
+    SplitFile { path: PathBuf, line: usize, message: String },
+}
+
+/// Sorted entries of a folder (deterministic order on every file system).
+pub(crate) fn list_dir(dir: &Path) -> Result<Vec<PathBuf>, ScanError> {
+    let rd = std::fs::read_dir(dir).map_err(|source| ScanError::Io { path: dir.to_path_buf(), source })?;
+    let mut out = Vec::new();
+    for e in rd {
+        out.push(e.map_err(|source| ScanError::Io { path: dir.to_path_buf(), source })?.path());
+    }
+    out.sort();
+    Ok(out)
+}
+
+pub(crate) fn has_ext(p: &Path, ext: &str) -> bool {
+    p.extension().and_then(|e| e.to_str()).is_some_and(|e| e.eq_ignore_ascii_case(ext))
+}
+
+/// A seeded 8:2 train/test split of sorted names: the `20%` whose seeded hash is smallest go
+/// to test. Independent of the order names are given in.
+pub fn seeded_split(names: &[String], seed: u64) -> Vec<Split> {
+    let key = |n: &str| {
+        // FNV-1a over the name, then the seed mixed in.
+        let mut h: u64 = 0xcbf2_9ce4_8422_2325 ^ seed.wrapping_mul(0x9E37_79B9_7F4A_7C15);
+        for b in n.bytes() {
+            h = (h ^ u64::from(b)).wrapping_mul(0x0100_0000_01b3);
+        }
+        h
+    };
+    let mut order: Vec<usize> = (0..names.len()).collect();
+    order.sort_by_key(|&i| (key(&names[i]), i));
+    let n_test = (names.len() as f64 * 0.2).round() as usize;
+    let mut out = vec![Split::Train; names.len()];
+    for &i in order.iter().take(n_test) {
+        out[i] = Split::Test;
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn seeded_split_is_8_to_2_deterministic_and_order_free() {
+        let names: Vec<String> = (0..50).map(|i| format!("clip{i}")).collect();
+        let a = seeded_split(&names, 1);
+        assert_eq!(a.iter().filter(|s| **s == Split::Test).count(), 10);
+        assert_eq!(a, seeded_split(&names, 1));
+        assert_ne!(a, seeded_split(&names, 2));
+        let mut rev = names.clone();
+        rev.reverse();
+        let b = seeded_split(&rev, 1);
+        for (i, n) in names.iter().enumerate() {
+            let j = rev.iter().position(|r| r == n).unwrap();
+            assert_eq!(a[i], b[j]);
+        }
+    }
+}
