@@ -1,6 +1,8 @@
 //! Subcommands. Raw arguments are parsed once by clap here and handed to each command's
 //! `run` as a typed struct.
 
+mod inspect;
+
 use clap::{Parser, Subcommand};
 
 /// Real-time co-speech two-person interaction generation.
@@ -12,8 +14,13 @@ pub struct Cli {
 }
 
 #[derive(Debug, Subcommand)]
-pub enum Command {}
+pub enum Command {
+    /// Print a BVH file's joints, frames, fps, duration, channel layout and problems.
+    Inspect(inspect::InspectArgs),
+}
 
 pub fn run(cli: Cli) -> anyhow::Result<()> {
-    match cli.command {}
+    match cli.command {
+        Command::Inspect(args) => inspect::run(args),
+    }
 }

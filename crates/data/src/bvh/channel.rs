@@ -30,7 +30,10 @@ impl Channel {
 
     /// `true` for `Xposition`, `Yposition`, `Zposition`.
     pub fn is_position(self) -> bool {
-        matches!(self, Channel::Xposition | Channel::Yposition | Channel::Zposition)
+        matches!(
+            self,
+            Channel::Xposition | Channel::Yposition | Channel::Zposition
+        )
     }
 
     /// `true` for `Xrotation`, `Yrotation`, `Zrotation`.

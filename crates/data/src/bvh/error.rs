@@ -21,20 +21,30 @@ pub enum BvhError {
     File { path: PathBuf, inner: Box<BvhError> },
     /// The operating system refused (`action` is e.g. "read", "write", "rename").
     #[error("cannot {action} {}: {cause}", path.display())]
-    Io { action: &'static str, path: PathBuf, cause: std::io::Error },
+    Io {
+        action: &'static str,
+        path: PathBuf,
+        cause: std::io::Error,
+    },
 }
 
 impl BvhError {
     /// A syntax error at 1-based `line`.
     pub(crate) fn syntax(line: usize, message: impl Into<String>) -> Self {
-        BvhError::Syntax { line, message: message.into() }
+        BvhError::Syntax {
+            line,
+            message: message.into(),
+        }
     }
 
     /// Attaches the file path to an error from parsing that file's text.
     pub(crate) fn in_file(self, path: &Path) -> Self {
         match self {
             already @ (BvhError::File { .. } | BvhError::Io { .. }) => already,
-            other => BvhError::File { path: path.to_path_buf(), inner: Box::new(other) },
+            other => BvhError::File {
+                path: path.to_path_buf(),
+                inner: Box::new(other),
+            },
         }
     }
 

@@ -15,7 +15,9 @@ use std::fmt;
 use super::{Bvh, Channel};
 
 /// Frame rates that motion-capture and animation tools commonly use.
-pub const COMMON_FPS: [f64; 10] = [24.0, 25.0, 30.0, 48.0, 50.0, 60.0, 90.0, 100.0, 120.0, 240.0];
+pub const COMMON_FPS: [f64; 10] = [
+    24.0, 25.0, 30.0, 48.0, 50.0, 60.0, 90.0, 100.0, 120.0, 240.0,
+];
 
 /// One line of the hierarchy listing.
 #[derive(Debug, Clone, PartialEq)]
@@ -85,11 +87,17 @@ pub fn report(bvh: &Bvh) -> InspectReport {
         let parent = joint.parent.filter(|&p| p < i);
         let (d, base) = parent.map_or((0, [0.0; 3]), |p| (depth[p] + 1, rest[p]));
         depth[i] = d;
-        rest[i] = [base[0] + joint.offset[0], base[1] + joint.offset[1], base[2] + joint.offset[2]];
+        rest[i] = [
+            base[0] + joint.offset[0],
+            base[1] + joint.offset[1],
+            base[2] + joint.offset[2],
+        ];
     }
     let extent = |axis: usize| {
         let values = rest.iter().map(|p| p[axis]).filter(|v| v.is_finite());
-        let (lo, hi) = values.fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), v| (lo.min(v), hi.max(v)));
+        let (lo, hi) = values.fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), v| {
+            (lo.min(v), hi.max(v))
+        });
         if hi >= lo { hi - lo } else { 0.0 }
     };
     let rest_height = extent(1);
@@ -110,15 +118,22 @@ pub fn report(bvh: &Bvh) -> InspectReport {
             has_end_site: j.end_site.is_some(),
         })
         .collect();
-    let root_channels = bvh.joints.first().map(|j| j.channels.clone()).unwrap_or_default();
+    let root_channels = bvh
+        .joints
+        .first()
+        .map(|j| j.channels.clone())
+        .unwrap_or_default();
     let mut groups: Vec<LayoutGroup> = Vec::new();
     for j in bvh.joints.iter().skip(1) {
         match groups.iter_mut().find(|g| g.channels == j.channels) {
             Some(g) => g.joints.push(j.name.clone()),
-            None => groups.push(LayoutGroup { channels: j.channels.clone(), joints: vec![j.name.clone()] }),
+            None => groups.push(LayoutGroup {
+                channels: j.channels.clone(),
+                joints: vec![j.name.clone()],
+            }),
         }
     }
-    groups.sort_by(|a, b| b.joints.len().cmp(&a.joints.len()));
+    groups.sort_by_key(|g| std::cmp::Reverse(g.joints.len()));
 
     let mut problems = Vec::new();
     if let Err(e) = bvh.validate() {
@@ -136,15 +151,21 @@ pub fn report(bvh: &Bvh) -> InspectReport {
     for j in &bvh.joints {
         *seen.entry(j.name.as_str()).or_default() += 1;
     }
-    let dups: Vec<String> =
-        seen.iter().filter(|&(_, &c)| c > 1).map(|(name, c)| format!("{name} (x{c})")).collect();
+    let dups: Vec<String> = seen
+        .iter()
+        .filter(|&(_, &c)| c > 1)
+        .map(|(name, c)| format!("{name} (x{c})"))
+        .collect();
     if !dups.is_empty() {
         problems.push(format!("duplicate joint names: {}", list(&dups)));
     }
-    if let Some(root) = bvh.joints.first() {
-        if !root.channels.iter().any(|c| c.is_position()) {
-            problems.push(format!("root '{}' has no position channels: it cannot move", root.name));
-        }
+    if let Some(root) = bvh.joints.first()
+        && !root.channels.iter().any(|c| c.is_position())
+    {
+        problems.push(format!(
+            "root '{}' has no position channels: it cannot move",
+            root.name
+        ));
     }
     let mut positional = Vec::new();
     let mut odd_rotations = Vec::new();
@@ -177,7 +198,10 @@ pub fn report(bvh: &Bvh) -> InspectReport {
         ));
     }
     if !zero_bones.is_empty() {
-        problems.push(format!("zero-length bones (OFFSET ~ 0): {}", list(&zero_bones)));
+        problems.push(format!(
+            "zero-length bones (OFFSET ~ 0): {}",
+            list(&zero_bones)
+        ));
     }
     if units == UnitGuess::Unknown && n > 1 {
         problems.push(format!(
@@ -209,16 +233,22 @@ pub fn report(bvh: &Bvh) -> InspectReport {
 
 fn fps_problem(frame_time: f64) -> Option<String> {
     if !(frame_time.is_finite() && frame_time > 0.0) {
-        return Some(format!("frame time {frame_time} is not a positive number of seconds"));
+        return Some(format!(
+            "frame time {frame_time} is not a positive number of seconds"
+        ));
     }
     let fps = 1.0 / frame_time;
     // Exporters round the frame time (0.016666667 for 60 fps), so allow 0.01 fps of slack.
     let whole = fps.round();
     if (fps - whole).abs() > 0.01 {
-        return Some(format!("fps {fps:.4} is not a whole number (frame time {frame_time} s)"));
+        return Some(format!(
+            "fps {fps:.4} is not a whole number (frame time {frame_time} s)"
+        ));
     }
     if !COMMON_FPS.contains(&whole) {
-        return Some(format!("unusual frame rate {whole} fps (common: 24, 25, 30, 60, 120)"));
+        return Some(format!(
+            "unusual frame rate {whole} fps (common: 24, 25, 30, 60, 120)"
+        ));
     }
     None
 }
@@ -226,7 +256,12 @@ fn fps_problem(frame_time: f64) -> Option<String> {
 /// Joins names, cutting long lists.
 fn list(items: &[String]) -> String {
     const SHOWN: usize = 8;
-    let head = items.iter().take(SHOWN).cloned().collect::<Vec<_>>().join(", ");
+    let head = items
+        .iter()
+        .take(SHOWN)
+        .cloned()
+        .collect::<Vec<_>>()
+        .join(", ");
     match items.len().saturating_sub(SHOWN) {
         0 => head,
         more => format!("{head} and {more} more"),
@@ -237,7 +272,11 @@ fn channel_list(channels: &[Channel]) -> String {
     if channels.is_empty() {
         return "(no channels)".into();
     }
-    channels.iter().map(|c| c.name()).collect::<Vec<_>>().join(" ")
+    channels
+        .iter()
+        .map(|c| c.name())
+        .collect::<Vec<_>>()
+        .join(" ")
 }
 
 impl fmt::Display for InspectReport {
@@ -247,18 +286,37 @@ impl fmt::Display for InspectReport {
         for j in &self.joints {
             let site = if j.has_end_site { " + End Site" } else { "" };
             let indent = "  ".repeat(j.depth + 1);
-            writeln!(f, "{indent}{} [{}]{site}", j.name, channel_list(&j.channels))?;
+            writeln!(
+                f,
+                "{indent}{} [{}]{site}",
+                j.name,
+                channel_list(&j.channels)
+            )?;
         }
         writeln!(f, "frames: {}", self.num_frames)?;
         writeln!(f, "fps: {:.3} (frame time {} s)", self.fps, self.frame_time)?;
         writeln!(f, "duration: {:.3} s", self.duration_s)?;
         writeln!(f, "channel layout:")?;
         if let Some(root) = self.joints.first() {
-            writeln!(f, "  root {}: {}", root.name, channel_list(&self.root_channels))?;
+            writeln!(
+                f,
+                "  root {}: {}",
+                root.name,
+                channel_list(&self.root_channels)
+            )?;
         }
         for g in &self.layout {
-            let noun = if g.joints.len() == 1 { "joint" } else { "joints" };
-            write!(f, "  {} {noun}: {}", g.joints.len(), channel_list(&g.channels))?;
+            let noun = if g.joints.len() == 1 {
+                "joint"
+            } else {
+                "joints"
+            };
+            write!(
+                f,
+                "  {} {noun}: {}",
+                g.joints.len(),
+                channel_list(&g.channels)
+            )?;
             if g.joints.len() <= 3 {
                 write!(f, " ({})", g.joints.join(", "))?;
             }
@@ -266,7 +324,11 @@ impl fmt::Display for InspectReport {
         }
         write!(f, "rest height: {:.4} (file units", self.rest_height)?;
         match self.units {
-            UnitGuess::Centimetres => writeln!(f, "; looks like centimetres: {:.3} m)", self.rest_height / 100.0)?,
+            UnitGuess::Centimetres => writeln!(
+                f,
+                "; looks like centimetres: {:.3} m)",
+                self.rest_height / 100.0
+            )?,
             UnitGuess::Metres => writeln!(f, "; looks like metres: {:.3} m)", self.rest_height)?,
             UnitGuess::Unknown => writeln!(f, "; neither metres nor centimetres)")?,
         }
@@ -274,7 +336,141 @@ impl fmt::Display for InspectReport {
             writeln!(f, "problems: none")
         } else {
             writeln!(f, "problems ({}):", self.problems.len())?;
-            self.problems.iter().try_for_each(|p| writeln!(f, "  - {p}"))
+            self.problems
+                .iter()
+                .try_for_each(|p| writeln!(f, "  - {p}"))
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::super::parse;
+    use super::*;
+
+    /// Root at 90 cm, a 60 cm spine up and an 85 cm leg down: rest Y spans 5..150.
+    const CLEAN: &str = "HIERARCHY\nROOT Hips\n{\nOFFSET 0 90 0\n\
+        CHANNELS 6 Xposition Yposition Zposition Zrotation Yrotation Xrotation\n\
+        JOINT Spine\n{\nOFFSET 0 60 0\nCHANNELS 3 Zrotation Xrotation Yrotation\n\
+        End Site\n{\nOFFSET 0 20 0\n}\n}\n\
+        JOINT Leg\n{\nOFFSET 10 -85 0\nCHANNELS 3 Zrotation Xrotation Yrotation\n}\n}\n\
+        MOTION\nFrames: 60\nFrame Time: 0.0333333\n";
+
+    fn clean_text() -> String {
+        let row = ["0"; 12].join(" ") + "\n";
+        format!("{CLEAN}{}", row.repeat(60))
+    }
+
+    #[test]
+    fn clean_file_has_no_problems_and_hand_computed_numbers() {
+        let r = report(&parse(&clean_text()).unwrap());
+        assert_eq!(r.joints.len(), 3);
+        assert_eq!(
+            r.joints.iter().map(|j| j.depth).collect::<Vec<_>>(),
+            [0, 1, 1]
+        );
+        assert_eq!(r.num_frames, 60);
+        assert!((r.fps - 30.0).abs() < 1e-3);
+        assert!((r.duration_s - 60.0 * 0.0333333).abs() < 1e-12);
+        // Y of Hips 90, Spine 150, Leg 5: the End Site (170) is not a joint.
+        assert!((r.rest_height - 145.0).abs() < 1e-12);
+        assert_eq!(r.units, UnitGuess::Centimetres);
+        assert_eq!(r.rest_height_m(), Some(1.45));
+        assert_eq!(r.layout.len(), 1);
+        assert_eq!(r.layout[0].joints, ["Spine", "Leg"]);
+        assert_eq!(r.problems, Vec::<String>::new());
+        let text = r.to_string();
+        for needle in [
+            "joints: 3\n",
+            "\n  Hips [Xposition Yposition Zposition Zrotation Yrotation Xrotation]\n",
+            "\n    Spine [Zrotation Xrotation Yrotation] + End Site\n",
+            "frames: 60\n",
+            "fps: 30.000",
+            "duration: 2.000 s",
+            "  root Hips: Xposition Yposition Zposition Zrotation Yrotation Xrotation\n",
+            "  2 joints: Zrotation Xrotation Yrotation (Spine, Leg)\n",
+            "rest height: 145.0000 (file units; looks like centimetres: 1.450 m)",
+            "problems: none",
+        ] {
+            assert!(text.contains(needle), "{needle:?} not in\n{text}");
+        }
+    }
+
+    #[test]
+    fn metres_are_recognised() {
+        let mut b = parse(&clean_text()).unwrap();
+        for j in &mut b.joints {
+            j.offset = j.offset.map(|v| v / 100.0);
+        }
+        let r = report(&b);
+        assert_eq!(r.units, UnitGuess::Metres);
+        assert!(r.problems.is_empty(), "{:?}", r.problems);
+    }
+
+    #[test]
+    fn each_problem_is_reported() {
+        let broken = clean_text()
+            .replace(
+                "JOINT Leg\n{\nOFFSET 10 -85 0\nCHANNELS 3",
+                "JOINT Spine\n{\nOFFSET 0 0 0\nCHANNELS 3",
+            )
+            .replace("Frame Time: 0.0333333", "Frame Time: 0.0333667");
+        let r = report(&parse(&broken).unwrap());
+        let all = r.problems.join("\n");
+        for needle in [
+            "fps 29.9700 is not a whole number",
+            "duplicate joint names: Spine (x2)",
+            "zero-length bones (OFFSET ~ 0): Spine",
+        ] {
+            assert!(all.contains(needle), "{needle:?} not in\n{all}");
+        }
+        assert!(r.to_string().contains("problems (3):\n  - fps"), "{r}");
+
+        let mut b = parse(&clean_text()).unwrap();
+        b.joints[1].channels.insert(0, Channel::Yposition);
+        b.joints[2].channels.pop();
+        b.joints[0].channels.retain(|c| c.is_rotation());
+        b.frame_time = 1.0 / 37.0;
+        b.num_frames = 0;
+        b.motion.clear();
+        for j in &mut b.joints {
+            j.offset = [j.offset[0], j.offset[2], j.offset[1]]; // Z-up
+        }
+        let all = report(&b).problems.join("\n");
+        for needle in [
+            "unusual frame rate 37 fps",
+            "no motion frames",
+            "root 'Hips' has no position channels",
+            "position channels",
+            "Spine (4 channels)",
+            "partial rotation (not 0 or 3 rotation channels): Leg (2)",
+            "may be Z-up",
+            "does not look like a person",
+        ] {
+            assert!(all.contains(needle), "{needle:?} not in\n{all}");
+        }
+    }
+
+    #[test]
+    fn unvalidated_data_is_reported_not_a_panic() {
+        let mut b = parse(&clean_text()).unwrap();
+        b.joints[2].parent = Some(99);
+        b.motion.truncate(5);
+        b.motion[1] = f64::NAN;
+        b.frame_time = f64::NAN;
+        let r = report(&b);
+        let all = r.problems.join("\n");
+        assert!(all.contains("invalid BVH"), "{all}");
+        assert!(all.contains("1 motion values are NaN or infinite"), "{all}");
+        assert!(all.contains("frame time NaN"), "{all}");
+        assert_eq!(r.joints[2].depth, 0);
+        let _ = r.to_string();
+        let empty = Bvh {
+            joints: vec![],
+            frame_time: 0.1,
+            num_frames: 0,
+            motion: vec![],
+        };
+        assert_eq!(report(&empty).rest_height, 0.0);
     }
 }

@@ -33,17 +33,21 @@ pub(crate) struct Lexer<'a> {
 
 impl<'a> Lexer<'a> {
     pub fn new(text: &'a str) -> Self {
-        Lexer { lines: text.split('\n').enumerate(), current: None, last_content_line: 1 }
+        Lexer {
+            lines: text.split('\n').enumerate(),
+            current: None,
+            last_content_line: 1,
+        }
     }
 
     /// The next token anywhere in the file, or `None` at the end.
     pub fn next_token(&mut self) -> Option<Token<'a>> {
         loop {
-            if let Some((line, words)) = &mut self.current {
-                if let Some(text) = words.next() {
-                    self.last_content_line = *line;
-                    return Some(Token { text, line: *line });
-                }
+            if let Some((line, words)) = &mut self.current
+                && let Some(text) = words.next()
+            {
+                self.last_content_line = *line;
+                return Some(Token { text, line: *line });
             }
             let (index, text) = self.lines.next()?;
             self.current = Some((index + 1, text.split_whitespace()));
@@ -76,8 +80,18 @@ mod tests {
     #[test]
     fn tokens_carry_lines_across_crlf_tabs_and_blank_lines() {
         let mut lx = Lexer::new("HIERARCHY\r\n\r\n\tROOT  mixamorig:Hips\r\n{");
-        let got: Vec<_> = std::iter::from_fn(|| lx.next_token()).map(|t| (t.text, t.line)).collect();
-        assert_eq!(got, vec![("HIERARCHY", 1), ("ROOT", 3), ("mixamorig:Hips", 3), ("{", 4)]);
+        let got: Vec<_> = std::iter::from_fn(|| lx.next_token())
+            .map(|t| (t.text, t.line))
+            .collect();
+        assert_eq!(
+            got,
+            vec![
+                ("HIERARCHY", 1),
+                ("ROOT", 3),
+                ("mixamorig:Hips", 3),
+                ("{", 4)
+            ]
+        );
         assert_eq!(lx.last_content_line(), 4);
     }
 
@@ -87,7 +101,13 @@ mod tests {
         assert_eq!(lx.next_token().map(|t| t.text), Some("MOTION"));
         assert_eq!(lx.next_on_line().map(|t| t.text), Some("extra"));
         assert_eq!(lx.next_on_line(), None);
-        assert_eq!(lx.next_token(), Some(Token { text: "MOTION", line: 2 }));
+        assert_eq!(
+            lx.next_token(),
+            Some(Token {
+                text: "MOTION",
+                line: 2
+            })
+        );
         assert_eq!(lx.next_on_line(), None);
         let rest: Vec<_> = lx.into_remaining_lines().collect();
         assert_eq!(rest, vec![(3, "Frames: 2"), (4, "")]);
@@ -95,7 +115,19 @@ mod tests {
 
     #[test]
     fn keywords_match_ignoring_case() {
-        assert!(Token { text: "site", line: 1 }.is("Site"));
-        assert!(!Token { text: "Sites", line: 1 }.is("Site"));
+        assert!(
+            Token {
+                text: "site",
+                line: 1
+            }
+            .is("Site")
+        );
+        assert!(
+            !Token {
+                text: "Sites",
+                line: 1
+            }
+            .is("Site")
+        );
     }
 }

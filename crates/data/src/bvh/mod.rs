@@ -144,7 +144,7 @@ impl Bvh {
 
     /// Checks the invariants the reader guarantees, for a [`Bvh`] built or edited in code:
     /// at least one joint, joint 0 is the only root, joints are in depth-first order (each
-/// joint's parent is the previous joint or one of its ancestors, so parents come first),
+    /// joint's parent is the previous joint or one of its ancestors, so parents come first),
     /// names are non-empty single tokens, channels are distinct per joint,
     /// `motion.len() == num_frames * num_channels`, all numbers finite, `frame_time > 0`.
     pub fn validate(&self) -> Result<(), BvhError> {
@@ -267,7 +267,10 @@ mod tests {
         let b = two_joint();
         assert_eq!(b.num_channels(), 9);
         assert_eq!(b.channel_offsets(), vec![0, 6]);
-        assert_eq!(b.frame(1), &[9.0, 10.0, 11.0, 12.0, 13.0, 14.0, 15.0, 16.0, 17.0]);
+        assert_eq!(
+            b.frame(1),
+            &[9.0, 10.0, 11.0, 12.0, 13.0, 14.0, 15.0, 16.0, 17.0]
+        );
         assert_eq!(b.try_frame(2), None);
         assert!((b.fps() - 30.0).abs() < 1e-12);
         assert!((b.duration() - 2.0 / 30.0).abs() < 1e-12);
@@ -278,26 +281,53 @@ mod tests {
 
     #[test]
     fn validate_rejects_each_broken_invariant() {
-        let cases: Vec<(&str, Box<dyn Fn(&mut Bvh)>)> = vec![
+        type Break = Box<dyn Fn(&mut Bvh)>;
+        let cases: Vec<(&str, Break)> = vec![
             ("no joints", Box::new(|b| b.joints.clear())),
             ("has no parent", Box::new(|b| b.joints[1].parent = None)),
-            ("must come before", Box::new(|b| b.joints[1].parent = Some(1))),
-            ("cannot have parent", Box::new(|b| b.joints[0].parent = Some(0))),
-            ("depth-first", Box::new(|b| {
-                let mut leaf = b.joints[1].clone();
-                leaf.parent = Some(1);
-                let mut sibling = b.joints[1].clone();
-                sibling.parent = Some(0);
-                sibling.channels.clear();
-                b.joints.push(sibling);
-                b.joints.push(leaf);
-            })),
-            ("listed twice", Box::new(|b| b.joints[1].channels[1] = Channel::Zrotation)),
-            ("non-finite", Box::new(|b| b.joints[1].end_site = Some([f64::NAN, 0.0, 0.0]))),
+            (
+                "must come before",
+                Box::new(|b| b.joints[1].parent = Some(1)),
+            ),
+            (
+                "cannot have parent",
+                Box::new(|b| b.joints[0].parent = Some(0)),
+            ),
+            (
+                "depth-first",
+                Box::new(|b| {
+                    let mut leaf = b.joints[1].clone();
+                    leaf.parent = Some(1);
+                    let mut sibling = b.joints[1].clone();
+                    sibling.parent = Some(0);
+                    sibling.channels.clear();
+                    b.joints.push(sibling);
+                    b.joints.push(leaf);
+                }),
+            ),
+            (
+                "listed twice",
+                Box::new(|b| b.joints[1].channels[1] = Channel::Zrotation),
+            ),
+            (
+                "non-finite",
+                Box::new(|b| b.joints[1].end_site = Some([f64::NAN, 0.0, 0.0])),
+            ),
             ("frame_time", Box::new(|b| b.frame_time = 0.0)),
-            ("motion has 17 values", Box::new(|b| drop(b.motion.pop()))),
-            ("frame 1, column 3", Box::new(|b| b.motion[12] = f64::INFINITY)),
-            ("one non-empty token", Box::new(|b| b.joints[1].name = "Left Arm".into())),
+            (
+                "motion has 17 values",
+                Box::new(|b| {
+                    b.motion.pop();
+                }),
+            ),
+            (
+                "frame 1, column 3",
+                Box::new(|b| b.motion[12] = f64::INFINITY),
+            ),
+            (
+                "one non-empty token",
+                Box::new(|b| b.joints[1].name = "Left Arm".into()),
+            ),
         ];
         for (needle, break_it) in cases {
             let mut b = two_joint();

@@ -68,7 +68,10 @@ pub(crate) fn parse_motion<'a>(
                 frame_time = Some(dt);
             }
             Some((kind, _)) => {
-                return Err(BvhError::syntax(line, format!("a second '{}' line", kind.label())));
+                return Err(BvhError::syntax(
+                    line,
+                    format!("a second '{}' line", kind.label()),
+                ));
             }
             None => {
                 return Err(BvhError::syntax(
@@ -91,7 +94,9 @@ pub(crate) fn parse_motion<'a>(
     let total = num_frames.checked_mul(width).ok_or_else(|| {
         BvhError::syntax(
             frames_line,
-            format!("'Frames: {num_frames}' times {width} channels is more values than fit in memory"),
+            format!(
+                "'Frames: {num_frames}' times {width} channels is more values than fit in memory"
+            ),
         )
     })?;
     let mut values = Vec::with_capacity(total.min(MAX_RESERVE));
@@ -148,7 +153,11 @@ pub(crate) fn parse_motion<'a>(
             ),
         ));
     }
-    Ok(MotionSection { num_frames, frame_time, values })
+    Ok(MotionSection {
+        num_frames,
+        frame_time,
+        values,
+    })
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -190,7 +199,10 @@ mod tests {
     fn header_lines_tolerate_spacing_and_case() {
         assert_eq!(header("Frames: 10"), Some((Header::Frames, "10")));
         assert_eq!(header("\tframes :3\r"), Some((Header::Frames, "3")));
-        assert_eq!(header("Frame  Time:\t0.0083333"), Some((Header::FrameTime, "0.0083333")));
+        assert_eq!(
+            header("Frame  Time:\t0.0083333"),
+            Some((Header::FrameTime, "0.0083333"))
+        );
         assert_eq!(header("Frame Time"), None);
         assert_eq!(header("Frames Time: 1"), None);
         assert_eq!(header("0.1 0.2"), None);

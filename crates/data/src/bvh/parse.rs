@@ -67,7 +67,10 @@ fn parse_hierarchy(lx: &mut Lexer<'_>) -> Result<Vec<BvhJoint>, BvhError> {
         Some(t) => {
             return Err(BvhError::syntax(
                 t.line,
-                format!("expected 'HIERARCHY' at the start of a BVH file, found {}", show(t.text)),
+                format!(
+                    "expected 'HIERARCHY' at the start of a BVH file, found {}",
+                    show(t.text)
+                ),
             ));
         }
         None => return Err(BvhError::syntax(1, "empty file: expected 'HIERARCHY'")),
@@ -76,7 +79,10 @@ fn parse_hierarchy(lx: &mut Lexer<'_>) -> Result<Vec<BvhJoint>, BvhError> {
     if !root.is("ROOT") {
         return Err(BvhError::syntax(
             root.line,
-            format!("expected 'ROOT <name>' after 'HIERARCHY', found {}", show(root.text)),
+            format!(
+                "expected 'ROOT <name>' after 'HIERARCHY', found {}",
+                show(root.text)
+            ),
         ));
     }
     let mut joints = Vec::new();
@@ -97,7 +103,9 @@ fn parse_hierarchy(lx: &mut Lexer<'_>) -> Result<Vec<BvhJoint>, BvhError> {
             if top.has_offset || top.has_children {
                 return Err(BvhError::syntax(
                     t.line,
-                    format!("unexpected OFFSET: joint '{name}' has one OFFSET, before its children"),
+                    format!(
+                        "unexpected OFFSET: joint '{name}' has one OFFSET, before its children"
+                    ),
                 ));
             }
             top.has_offset = true;
@@ -159,7 +167,10 @@ fn parse_hierarchy(lx: &mut Lexer<'_>) -> Result<Vec<BvhJoint>, BvhError> {
             if let Some(extra) = lx.next_on_line() {
                 return Err(BvhError::syntax(
                     extra.line,
-                    format!("unexpected {} after MOTION: it stands on its own line", show(extra.text)),
+                    format!(
+                        "unexpected {} after MOTION: it stands on its own line",
+                        show(extra.text)
+                    ),
                 ));
             }
             Ok(joints)
@@ -194,7 +205,10 @@ fn open_joint(
     if name.text == "{" || name.text == "}" {
         return Err(BvhError::syntax(
             name.line,
-            format!("expected a joint name after ROOT/JOINT, found {}", show(name.text)),
+            format!(
+                "expected a joint name after ROOT/JOINT, found {}",
+                show(name.text)
+            ),
         ));
     }
     expect_brace(lx, &format!("joint '{}'", name.text))?;
@@ -220,7 +234,10 @@ fn require_offset(top: &Open, name: &str, t: &Token<'_>) -> Result<(), BvhError>
     }
     Err(BvhError::syntax(
         t.line,
-        format!("joint '{name}' has no OFFSET: expected 'OFFSET x y z' before {}", show(t.text)),
+        format!(
+            "joint '{name}' has no OFFSET: expected 'OFFSET x y z' before {}",
+            show(t.text)
+        ),
     ))
 }
 
@@ -230,7 +247,10 @@ fn read_end_site(lx: &mut Lexer<'_>) -> Result<[f64; 3], BvhError> {
     if !site.is("Site") {
         return Err(BvhError::syntax(
             site.line,
-            format!("expected 'End Site', found 'End' followed by {}", show(site.text)),
+            format!(
+                "expected 'End Site', found 'End' followed by {}",
+                show(site.text)
+            ),
         ));
     }
     expect_brace(lx, "End Site")?;
@@ -238,7 +258,10 @@ fn read_end_site(lx: &mut Lexer<'_>) -> Result<[f64; 3], BvhError> {
     if !offset.is("OFFSET") {
         return Err(BvhError::syntax(
             offset.line,
-            format!("expected 'OFFSET x y z' in End Site, found {}", show(offset.text)),
+            format!(
+                "expected 'OFFSET x y z' in End Site, found {}",
+                show(offset.text)
+            ),
         ));
     }
     let v = read_vec3(lx, "End Site OFFSET")?;
@@ -246,7 +269,10 @@ fn read_end_site(lx: &mut Lexer<'_>) -> Result<[f64; 3], BvhError> {
     if close.text != "}" {
         return Err(BvhError::syntax(
             close.line,
-            format!("expected '}}' closing End Site after its OFFSET, found {}", show(close.text)),
+            format!(
+                "expected '}}' closing End Site after its OFFSET, found {}",
+                show(close.text)
+            ),
         ));
     }
     Ok(v)
@@ -258,7 +284,10 @@ fn read_channels(lx: &mut Lexer<'_>) -> Result<Vec<Channel>, BvhError> {
     let n: usize = count.text.parse().map_err(|_| {
         BvhError::syntax(
             count.line,
-            format!("expected a whole channel count after CHANNELS, found {}", show(count.text)),
+            format!(
+                "expected a whole channel count after CHANNELS, found {}",
+                show(count.text)
+            ),
         )
     })?;
     if n > Channel::ALL.len() {
@@ -271,11 +300,15 @@ fn read_channels(lx: &mut Lexer<'_>) -> Result<Vec<Channel>, BvhError> {
     for k in 0..n {
         let what = format!("channel {} of {n}", k + 1);
         let t = expect_token(lx, &what)?;
-        let c: Channel = t.text.parse().map_err(|e| {
-            BvhError::syntax(t.line, format!("CHANNELS {n}: {what} is wrong: {e}"))
-        })?;
+        let c: Channel = t
+            .text
+            .parse()
+            .map_err(|e| BvhError::syntax(t.line, format!("CHANNELS {n}: {what} is wrong: {e}")))?;
         if channels.contains(&c) {
-            return Err(BvhError::syntax(t.line, format!("channel {c} is listed twice")));
+            return Err(BvhError::syntax(
+                t.line,
+                format!("channel {c} is listed twice"),
+            ));
         }
         channels.push(c);
     }
@@ -286,7 +319,8 @@ fn read_vec3(lx: &mut Lexer<'_>, what: &str) -> Result<[f64; 3], BvhError> {
     let mut v = [0.0; 3];
     for (slot, axis) in v.iter_mut().zip(["x", "y", "z"]) {
         let t = expect_token(lx, &format!("{what} {axis}"))?;
-        *slot = parse_finite(&t).map_err(|m| BvhError::syntax(t.line, format!("{what} {axis}: {m}")))?;
+        *slot = parse_finite(&t)
+            .map_err(|m| BvhError::syntax(t.line, format!("{what} {axis}: {m}")))?;
     }
     Ok(v)
 }
@@ -302,7 +336,10 @@ pub(crate) fn parse_finite(t: &Token<'_>) -> Result<f64, String> {
 
 fn expect_token<'a>(lx: &mut Lexer<'a>, what: &str) -> Result<Token<'a>, BvhError> {
     lx.next_token().ok_or_else(|| {
-        BvhError::syntax(lx.last_content_line(), format!("the file ends early: expected {what}"))
+        BvhError::syntax(
+            lx.last_content_line(),
+            format!("the file ends early: expected {what}"),
+        )
     })
 }
 
@@ -311,6 +348,9 @@ fn expect_brace(lx: &mut Lexer<'_>, what: &str) -> Result<(), BvhError> {
     if t.text == "{" {
         Ok(())
     } else {
-        Err(BvhError::syntax(t.line, format!("expected '{{' opening {what}, found {}", show(t.text))))
+        Err(BvhError::syntax(
+            t.line,
+            format!("expected '{{' opening {what}, found {}", show(t.text)),
+        ))
     }
 }

@@ -57,7 +57,11 @@ pub fn to_string(bvh: &Bvh) -> String {
     while let Some(top) = open.pop() {
         close_joint(&mut out, bvh, top, open.len());
     }
-    let _ = writeln!(out, "MOTION\nFrames: {}\nFrame Time: {}", bvh.num_frames, bvh.frame_time);
+    let _ = writeln!(
+        out,
+        "MOTION\nFrames: {}\nFrame Time: {}",
+        bvh.num_frames, bvh.frame_time
+    );
     if width > 0 {
         for row in bvh.motion.chunks(width).take(bvh.num_frames) {
             let mut values = String::new();
@@ -77,7 +81,11 @@ pub fn write(path: &Path, bvh: &Bvh) -> Result<(), BvhError> {
     let tmp = temp_path(path)?;
     let io = |action: &'static str, p: &Path| {
         let p = p.to_path_buf();
-        move |cause| BvhError::Io { action, path: p, cause }
+        move |cause| BvhError::Io {
+            action,
+            path: p,
+            cause,
+        }
     };
     let result = (|| {
         let mut file = std::fs::OpenOptions::new()
@@ -172,7 +180,9 @@ mod tests {
              CHANNELS 3 Zrotation Xrotation Yrotation\n\tJOINT LeftUpLeg\n\t{\n";
         assert!(text.starts_with(expected_start), "{text}");
         assert!(text.contains("\t\tEnd Site\n\t\t{\n\t\t\tOFFSET 0.000000 -1.000000 0.000000\n\t\t}\n\t}\n\tJOINT RightUpLeg"));
-        assert!(text.contains("}\n}\nMOTION\nFrames: 1\nFrame Time: 0.008333333333333333\n0.000000 0.123457"));
+        assert!(text.contains(
+            "}\n}\nMOTION\nFrames: 1\nFrame Time: 0.008333333333333333\n0.000000 0.123457"
+        ));
         assert!(text.ends_with("1.358024\n"));
     }
 
@@ -199,12 +209,23 @@ mod tests {
         let mut bad = chain();
         bad.motion.pop();
         let err = write(&path, &bad).unwrap_err().to_string();
-        assert!(err.contains("out.bvh") && err.contains("motion has 11 values"), "{err}");
+        assert!(
+            err.contains("out.bvh") && err.contains("motion has 11 values"),
+            "{err}"
+        );
         // The earlier file is untouched and no temporary file is left behind.
         assert_eq!(super::super::read(&path).unwrap().motion.len(), 12);
-        let names: Vec<_> = std::fs::read_dir(dir.path()).unwrap().map(|e| e.unwrap().file_name()).collect();
+        let names: Vec<_> = std::fs::read_dir(dir.path())
+            .unwrap()
+            .map(|e| e.unwrap().file_name())
+            .collect();
         assert_eq!(names, vec![std::ffi::OsString::from("out.bvh")]);
         let missing = dir.path().join("no/such/dir/out.bvh");
-        assert!(write(&missing, &chain()).unwrap_err().to_string().contains("cannot create"));
+        assert!(
+            write(&missing, &chain())
+                .unwrap_err()
+                .to_string()
+                .contains("cannot create")
+        );
     }
 }

@@ -1,4 +1,5 @@
 //! BVH fixtures shared by the `bvh_*` integration tests, generated in code.
+#![allow(dead_code)] // each test file uses a different part
 
 /// A small rig exercising what the reader must handle: a 6-channel root in BEAT order,
 /// ZXY and XYZ joints, a 0-channel joint, End Sites, `:` in names, tabs, exponents.
@@ -50,7 +51,6 @@ pub const SAMPLE_FRAMES_LINE: usize = 36;
 pub const SAMPLE_LAST_FRAME_LINE: usize = 40;
 
 /// The reference Mixamo Y-Bot T-pose, if the shared data is present.
-#[allow(dead_code)] // not every test file uses it
 pub fn mixamo_reference() -> Option<std::path::PathBuf> {
     let path = std::path::Path::new(concat!(
         env!("CARGO_MANIFEST_DIR"),
@@ -59,7 +59,10 @@ pub fn mixamo_reference() -> Option<std::path::PathBuf> {
     if path.exists() {
         Some(path.to_path_buf())
     } else {
-        eprintln!("note: {} is absent; skipping the reference-file check", path.display());
+        eprintln!(
+            "note: {} is absent; skipping the reference-file check",
+            path.display()
+        );
         None
     }
 }
