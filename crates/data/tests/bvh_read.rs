@@ -229,6 +229,12 @@ fn malformed_files_name_the_line_and_what_was_expected() {
             "expected '{' opening joint 'mixamorig:Spine'",
         ),
         (
+            "name with a space",
+            Box::new(replace("JOINT mixamorig:Spine", "JOINT mixamorig: Spine")),
+            6,
+            "joint names are one token without spaces",
+        ),
+        (
             "end without site",
             Box::new(replace("\t\t\tEnd Site", "\t\t\tEnd")),
             15,

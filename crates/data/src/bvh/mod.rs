@@ -145,8 +145,8 @@ impl Bvh {
     /// Checks the invariants the reader guarantees, for a [`Bvh`] built or edited in code:
     /// at least one joint, joint 0 is the only root, joints are in depth-first order (each
     /// joint's parent is the previous joint or one of its ancestors, so parents come first),
-    /// names are non-empty single tokens, channels are distinct per joint,
-    /// `motion.len() == num_frames * num_channels`, all numbers finite, `frame_time > 0`.
+    /// names are single tokens (non-empty, no whitespace, not a brace), channels are
+    /// distinct per joint, `motion.len() == num_frames * num_channels`, all numbers finite, `frame_time > 0`.
     pub fn validate(&self) -> Result<(), BvhError> {
         let invalid = |msg: String| Err(BvhError::Invalid(msg));
         if self.joints.is_empty() {
@@ -156,9 +156,10 @@ impl Bvh {
         let mut chain: Vec<usize> = Vec::new();
         for (i, joint) in self.joints.iter().enumerate() {
             let who = format!("joint {i} '{}'", joint.name);
-            if joint.name.is_empty() || joint.name.chars().any(char::is_whitespace) {
+            let braces = joint.name == "{" || joint.name == "}";
+            if joint.name.is_empty() || braces || joint.name.chars().any(char::is_whitespace) {
                 return invalid(format!(
-                    "{who}: a joint name must be one non-empty token without whitespace"
+                    "{who}: a joint name must be one non-empty token without whitespace, not a brace"
                 ));
             }
             match (i, joint.parent) {

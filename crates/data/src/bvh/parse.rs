@@ -211,7 +211,21 @@ fn open_joint(
             ),
         ));
     }
-    expect_brace(lx, &format!("joint '{}'", name.text))?;
+    match lx.next_on_line() {
+        Some(t) if t.text == "{" => {}
+        Some(t) => {
+            return Err(BvhError::syntax(
+                t.line,
+                format!(
+                    "expected '{{' after joint name {}, found {} on the same line: joint names \
+                     are one token without spaces",
+                    show(name.text),
+                    show(t.text)
+                ),
+            ));
+        }
+        None => expect_brace(lx, &format!("joint '{}'", name.text))?,
+    }
     joints.push(BvhJoint {
         name: name.text.to_string(),
         parent,
