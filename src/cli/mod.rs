@@ -1,6 +1,7 @@
 //! Subcommands. Raw arguments are parsed once by clap here and handed to each command's
 //! `run` as a typed struct.
 
+mod inspect;
 mod retarget;
 
 use clap::{Parser, Subcommand};
@@ -15,12 +16,15 @@ pub struct Cli {
 
 #[derive(Debug, Subcommand)]
 pub enum Command {
+    /// Print a BVH file's joints, frames, fps, duration, channel layout and problems.
+    Inspect(inspect::InspectArgs),
     /// Retarget a BVH file of any skeleton onto the 65-joint rig.
     Retarget(retarget::RetargetArgs),
 }
 
 pub fn run(cli: Cli) -> anyhow::Result<()> {
     match cli.command {
+        Command::Inspect(args) => inspect::run(args),
         Command::Retarget(args) => retarget::run(args),
     }
 }

@@ -10,7 +10,9 @@ pub mod cache;
 pub mod clip;
 pub mod contacts;
 pub mod interact;
+pub mod manifest;
 pub mod normalise;
+// pub mod prepare; (waits for the audio merge)
 pub mod source;
 pub mod trajectory;
 pub mod window;
