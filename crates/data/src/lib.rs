@@ -32,3 +32,4 @@ pub mod retarget;
 pub mod rigs;
 pub mod rotation;
 pub mod skeleton;
+pub mod synth;
