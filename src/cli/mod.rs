@@ -2,6 +2,7 @@
 //! `run` as a typed struct.
 
 mod retarget;
+mod synth;
 
 use clap::{Parser, Subcommand};
 
@@ -17,10 +18,13 @@ pub struct Cli {
 pub enum Command {
     /// Retarget a BVH file of any skeleton onto the 65-joint rig.
     Retarget(retarget::RetargetArgs),
+    /// Write the synthetic two-person dataset (InterAct and BEAT layouts, ground truth).
+    Synth(synth::SynthArgs),
 }
 
 pub fn run(cli: Cli) -> anyhow::Result<()> {
     match cli.command {
         Command::Retarget(args) => retarget::run(args),
+        Command::Synth(args) => synth::run(args),
     }
 }

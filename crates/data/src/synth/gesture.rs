@@ -5,16 +5,18 @@
 //! a wrist offset in the chest (Spine2) frame for the left and the right hand.
 //!
 //! Per phrase the hands move from rest to a gesture centre in front of the body (a
-//! preparation ending exactly at the first onset), then make one loop per syllable interval
-//! and retract after the last onset. Within the interval `[t_k, t_{k+1}]`, with
-//! `u = (t - t_k) / (t_{k+1} - t_k)` and the eased phase `phi = 2 pi (u - sin(2 pi u) / (2 pi))`,
-//! the wrist is at `centre + a (up (1 - cos phi) + forward sin(phi) / 2)`: at the bottom of
-//! the loop exactly at each onset, with `dphi/du = 2 pi (1 - cos 2 pi u)` zero only there.
-//! Since the loop's tangent never vanishes, the wrist speed has its minima at the onsets and
-//! nowhere else inside a phrase; preparation and retraction are smoothsteps, whose speed is
-//! zero only at their ends. Phrases closer than the retract+prepare time are joined by one
-//! smoothstep from centre to centre. Stressed syllables get 30 % larger loops; one phrase in
-//! three is one-handed (right hand), otherwise the left hand follows at 60 % amplitude.
+//! preparation ending exactly at the first onset), then make one circular loop per syllable
+//! interval and retract after the last onset. Within the interval `[t_k, t_{k+1}]` of length
+//! `T`, with `u = (t - t_k) / T` and the eased phase `phi = 2 pi (3u^2 - 2u^3)`, the wrist is
+//! at `centre + r (up (1 - cos phi) + forward sin phi)`: at the bottom of the loop exactly at
+//! each onset. On a circle `|dP/dphi| = r` is constant, so the speed
+//! `r dphi/dt = r 12 pi u (1 - u) / T` is a single bump per interval, zero only at the
+//! onsets (V-shaped minima, sharp at 30 fps); preparation and retraction are smoothsteps,
+//! whose speed is zero only at their ends. The radius grows with the interval
+//! (`r = 0.16 T`: mean wrist speed about 1 m/s at any syllable rate), 30 % more for a
+//! stressed syllable. Phrases closer than the retract+prepare time are joined by one
+//! smoothstep from centre to centre. One phrase in three is one-handed (right hand);
+//! otherwise the left hand follows at 60 % of the radius.
 
 use super::script::Phrase;
 use crate::rotation::Vec3;
@@ -24,11 +26,13 @@ use std::f64::consts::TAU;
 
 const PREPARE_S: f64 = 0.35;
 const RETRACT_S: f64 = 0.45;
+/// Loop radius per second of syllable interval (m/s).
+const RADIUS_PER_SECOND: f64 = 0.16;
 
 #[derive(Debug, Clone, PartialEq)]
 enum Motion {
     Move { from: Vec3, to: Vec3 },
-    Loop { centre: Vec3, amplitude: f64 },
+    Loop { centre: Vec3, radius: f64 },
 }
 
 #[derive(Debug, Clone, PartialEq)]
@@ -58,7 +62,7 @@ impl GesturePlan {
         for phrase in phrases.iter().filter(|p| !p.backchannel) {
             let one_handed = rng.random_bool(1.0 / 3.0);
             let jitter = Vec3::new(rng.random_range(-0.04..0.04), rng.random_range(-0.05..0.05), rng.random_range(-0.04..0.04));
-            let amplitude = rng.random_range(0.045..0.075);
+            let scale = rng.random_range(0.85..1.15);
             let onsets: Vec<f64> = phrase.syllables.iter().map(|s| s.onset).collect();
             let first = onsets[0];
             let last = *onsets.last().expect("phrases are not empty");
@@ -80,7 +84,8 @@ impl GesturePlan {
                 }
                 for (k, w) in onsets.windows(2).enumerate() {
                     let stress = if phrase.syllables[k + 1].stress { 1.3 } else { 1.0 };
-                    segs.push(Segment { start: w[0], end: w[1], motion: Motion::Loop { centre: c, amplitude: amplitude * gain * stress } });
+                    let radius = RADIUS_PER_SECOND * (w[1] - w[0]) * scale * gain * stress;
+                    segs.push(Segment { start: w[0], end: w[1], motion: Motion::Loop { centre: c, radius } });
                 }
                 segs.push(Segment { start: last, end: last + RETRACT_S, motion: Motion::Move { from: c, to: rest[hand] } });
             }
@@ -96,9 +101,9 @@ impl GesturePlan {
         let u = (t - s.start) / (s.end - s.start);
         match s.motion {
             Motion::Move { from, to } => from.lerp(to, smoothstep(u)),
-            Motion::Loop { centre, amplitude } => {
-                let phi = TAU * u - (TAU * u).sin();
-                centre + Vec3::new(0.0, amplitude * (1.0 - phi.cos()), 0.5 * amplitude * phi.sin())
+            Motion::Loop { centre, radius } => {
+                let phi = TAU * smoothstep(u);
+                centre + Vec3::new(0.0, radius * (1.0 - phi.cos()), radius * phi.sin())
             }
         }
     }
@@ -144,6 +149,12 @@ mod tests {
                 assert!(speed(t) > 0.02, "{t}: {}", speed(t));
             }
             t += 0.005;
+        }
+        // One speed bump per interval: rising then falling, no dip in between.
+        for w in onsets.windows(2) {
+            let v: Vec<f64> = (1..40).map(|k| speed(w[0] + (w[1] - w[0]) * k as f64 / 40.0)).collect();
+            let peak = v.iter().cloned().enumerate().max_by(|a, b| a.1.total_cmp(&b.1)).unwrap().0;
+            assert!(v[..=peak].windows(2).all(|p| p[0] <= p[1] + 1e-9) && v[peak..].windows(2).all(|p| p[0] + 1e-9 >= p[1]));
         }
         // Rest before the first preparation, and the short pause joins the phrases directly.
         assert_eq!(plan.offset(1, 0.2), rest[1]);
