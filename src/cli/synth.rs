@@ -24,10 +24,10 @@ pub struct SynthArgs {
     /// Root seed [default: 0].
     #[arg(long)]
     pub seed: Option<u64>,
-    /// Single-person clips (BEAT layout, 120 fps) [default: 4].
+    /// Single-person clips (BEAT layout, 120 fps) [default: 2].
     #[arg(long)]
     pub beat_clips: Option<usize>,
-    /// Seconds per BEAT clip [default: 10].
+    /// Seconds per BEAT clip [default: 8].
     #[arg(long)]
     pub beat_seconds: Option<f64>,
     /// A TOML file with any `SynthConfig` keys (seed, pairs, seconds, beat_clips, beat_seconds,
@@ -66,7 +66,12 @@ pub fn run(args: SynthArgs) -> Result<()> {
     let bar = ProgressBar::new((cfg.pairs + cfg.beat_clips) as u64);
     bar.set_style(ProgressStyle::with_template("{bar:30} {pos}/{len} {msg}").expect("a valid progress template"));
     let truth = generate(&cfg, &args.output, &mut |line| {
-        bar.println(line);
+        // The bar is hidden when stderr is not a terminal; the lines still go to the log.
+        if bar.is_hidden() {
+            eprintln!("{line}");
+        } else {
+            bar.println(line);
+        }
         bar.inc(1);
     })?;
     bar.finish_and_clear();

@@ -59,7 +59,7 @@ fn speaker_wrist_speed_minima_fall_on_own_syllable_onsets() {
     for c in &set().truth.conversations {
         let rig = load(set().dir.path(), &c.persons[0].bvh).skeleton().clone();
         let pos = positions(c);
-        for p in 0..2 {
+        for (p, pos) in pos.iter().enumerate() {
             let own = &c.persons[p].syllable_onsets;
             let partner = &c.persons[1 - p].syllable_onsets;
             for &wrist in &rig.hands() {
@@ -68,9 +68,9 @@ fn speaker_wrist_speed_minima_fall_on_own_syllable_onsets() {
                     let name = rig.name(wrist);
                     if e.kind == InteractionKind::Wave { name == "RightHand" } else { e.hands[p].iter().any(|h| h == name) }
                 };
-                let n = pos[p].len();
+                let n = pos.len();
                 let speed: Vec<f64> =
-                    (0..n).map(|f| if f == 0 || f + 1 == n { 0.0 } else { (pos[p][f + 1][wrist] - pos[p][f - 1][wrist]).norm() * fps / 2.0 }).collect();
+                    (0..n).map(|f| if f == 0 || f + 1 == n { 0.0 } else { (pos[f + 1][wrist] - pos[f - 1][wrist]).norm() * fps / 2.0 }).collect();
                 for f in 4..n - 4 {
                     let t = f as f64 / fps;
                     let in_event = c.events.iter().filter(driven).any(|e| e.start - 0.2 <= t && t <= e.end + 0.2);
@@ -181,4 +181,38 @@ fn audio_onsets_follow_the_script_and_the_listener_is_quiet() {
             }
         }
     }
+}
+
+#[test]
+fn the_listener_turns_its_head_towards_the_speaker_while_walking_side_by_side() {
+    let (mut towards, mut total) = (0, 0);
+    for c in &set().truth.conversations {
+        let d = set().dir.path();
+        let m = [load(d, &c.persons[0].bvh), load(d, &c.persons[1].bvh)];
+        let (hips, head) = (m[0].skeleton().index_of("Hips").unwrap(), m[0].skeleton().index_of("Head").unwrap());
+        let walk = c.phases.iter().find(|p| p.kind == PhaseKind::WalkSideBySide).unwrap();
+        for (p, motion) in m.iter().enumerate() {
+            let partner_speaks = |t: f64| c.persons[1 - p].turns.iter().any(|s| s.start <= t && t < s.end);
+            let own_speaks = |t: f64| c.persons[p].turns.iter().any(|s| s.start <= t && t < s.end);
+            for f in ((walk.start + 0.6) * 30.0) as usize..(walk.end * 30.0) as usize {
+                let t = f as f64 / 30.0;
+                // Listening for at least 0.6 s (the head follows with a 0.35 s lag).
+                if own_speaks(t) || !(partner_speaks(t) && partner_speaks(t - 0.6)) {
+                    continue;
+                }
+                let pose = motion.pose(f);
+                let other = m[1 - p].pose(f).positions[hips];
+                let (fwd, gaze) = (pose.rotations[hips].rotate(Vec3::Z), pose.rotations[head].rotate(Vec3::Z));
+                let to_partner = other - pose.positions[hips];
+                // Signed yaw (positive to the left) of the gaze and of the partner, relative to the hips.
+                let yaw = |v: Vec3| (fwd.z * v.x - fwd.x * v.z).atan2(fwd.x * v.x + fwd.z * v.z);
+                let (g, b) = (yaw(gaze), yaw(to_partner));
+                total += 1;
+                towards += (g.signum() == b.signum() && g.abs() > 0.5) as usize;
+            }
+        }
+    }
+    eprintln!("{towards} of {total} listening frames look towards the speaker");
+    assert!(total > 20, "{total}");
+    assert!(towards as f64 > 0.9 * total as f64, "{towards} of {total}");
 }

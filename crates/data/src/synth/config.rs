@@ -71,7 +71,8 @@ pub struct SynthConfig {
     /// Length of each BEAT clip in seconds. Shorter than `seconds` by default because a
     /// 120 fps, 75-joint BVH is ~4x the bytes per second of a 30 fps InterAct one.
     pub beat_seconds: f64,
-    /// Distinct BEAT speakers the clips are spread over (`<speaker_id>/` folders).
+    /// Distinct BEAT speakers the clips are spread over round-robin (`<speaker_id>/`
+    /// folders); with fewer clips than speakers, one speaker per clip.
     pub beat_speakers: usize,
     /// Write `beat/train_test_split.csv` (BEAT's `id,type` format: the last clip of every
     /// speaker is `test`, the rest `train`). With `false` the loader's seeded 8:2 split applies.
@@ -103,8 +104,8 @@ impl Default for SynthConfig {
             seed: 0,
             pairs: 4,
             seconds: 20.0,
-            beat_clips: 4,
-            beat_seconds: 10.0,
+            beat_clips: 2,
+            beat_seconds: 8.0,
             beat_speakers: 2,
             beat_split_csv: true,
             actors: 4,
@@ -146,8 +147,8 @@ impl SynthConfig {
         if self.pairs > 999 {
             return Err(bad("pairs", format!("at most 999 (scenario ids are 3 digits), got {}", self.pairs)));
         }
-        if self.beat_clips > 0 && !(1..=self.beat_clips.min(30)).contains(&self.beat_speakers) {
-            return Err(bad("beat_speakers", format!("must be in [1, min(beat_clips, 30)], got {}", self.beat_speakers)));
+        if !(1..=30).contains(&self.beat_speakers) {
+            return Err(bad("beat_speakers", format!("must be in [1, 30] (BEAT has 30 English speakers), got {}", self.beat_speakers)));
         }
         if !(2..=99).contains(&self.actors) {
             return Err(bad("actors", format!("must be in [2, 99], got {}", self.actors)));
@@ -209,7 +210,7 @@ mod tests {
             (SynthConfig { syllable_rate: [6.0, 3.0], ..Default::default() }, "syllable_rate"),
             (SynthConfig { interactions: vec![InteractionKind::Wave], ..Default::default() }, "interactions"),
             (SynthConfig { pairs: 0, beat_clips: 0, ..Default::default() }, "pairs"),
-            (SynthConfig { beat_speakers: 9, ..Default::default() }, "beat_speakers"),
+            (SynthConfig { beat_speakers: 31, ..Default::default() }, "beat_speakers"),
         ];
         for (cfg, key) in cases {
             let err = cfg.validate().unwrap_err().to_string();

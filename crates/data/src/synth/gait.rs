@@ -100,8 +100,8 @@ pub fn plan(legs: &LegRig, roots: &[(f64, f64, f64)], fps: f64) -> Feet {
                 swing = Some(Swing { side, start: f, from: planted[side], to: (legs.home(side, ahead), ahead.2) });
             }
         }
-        for s in 0..2 {
-            let (mut p, mut y) = planted[s];
+        for (s, &(planted_at, planted_yaw)) in planted.iter().enumerate() {
+            let (mut p, mut y) = (planted_at, planted_yaw);
             if let Some(sw) = swing.as_ref().filter(|sw| sw.side == s) {
                 let u = (f - sw.start) as f64 / swing_len as f64;
                 let e = smoothstep(u);

@@ -98,8 +98,9 @@ fn write_person(dir: &Path, bvh_rel: &str, wav_rel: &str, person: &PersonClip, o
 
 /// BEAT clip `k`: (speaker id, name, recording index).
 fn beat_id(cfg: &SynthConfig, k: usize) -> (usize, &'static str, usize) {
-    let speaker = k % cfg.beat_speakers;
-    (speaker + 1, BEAT_NAMES[speaker], k / cfg.beat_speakers + 1)
+    let speakers = cfg.beat_speakers.min(cfg.beat_clips).max(1);
+    let speaker = k % speakers;
+    (speaker + 1, BEAT_NAMES[speaker], k / speakers + 1)
 }
 
 /// The last 20 % of the BEAT clips (at least one when there are two or more) are `test`.
