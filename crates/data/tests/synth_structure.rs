@@ -216,3 +216,32 @@ fn the_listener_turns_its_head_towards_the_speaker_while_walking_side_by_side() 
     assert!(total > 20, "{total}");
     assert!(towards as f64 > 0.9 * total as f64, "{towards} of {total}");
 }
+
+#[test]
+fn listeners_nod_in_the_speakers_pauses() {
+    let mut nods = 0;
+    for c in &set().truth.conversations {
+        let d = set().dir.path();
+        for p in 0..2 {
+            let motion = load(d, &c.persons[p].bvh);
+            let (neck, head) = (motion.skeleton().index_of("Neck").unwrap(), motion.skeleton().index_of("Head").unwrap());
+            // How far the face points down relative to the neck's facing.
+            let bow = |f: usize| {
+                let pose = motion.pose(f);
+                let (n, h) = (pose.rotations[neck].rotate(Vec3::Z), pose.rotations[head].rotate(Vec3::Z));
+                (n.y - h.y).asin()
+            };
+            for nod in &c.persons[p].listener_nods {
+                // Scripted in a pause: the partner is between two phrases then.
+                let partner = &c.persons[1 - p];
+                assert!(partner.phrases.iter().all(|s| nod.start < s.start || nod.start > s.end), "{}: nod during speech", c.name);
+                let (before, peak) = (((nod.start - 0.1) * 30.0).round() as usize, ((nod.start + 0.15) * 30.0).round() as usize);
+                if peak < motion.num_frames() {
+                    assert!(bow(peak) - bow(before) > 3f64.to_radians(), "{}: no nod at {:.2} s", c.name, nod.start);
+                    nods += 1;
+                }
+            }
+        }
+    }
+    assert!(nods > 5, "{nods} nods checked");
+}

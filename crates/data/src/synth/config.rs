@@ -54,6 +54,8 @@ impl InteractionKind {
 pub const MIN_CONVERSATION_SECONDS: f64 = 16.0;
 /// Shortest BEAT-layout clip.
 pub const MIN_BEAT_SECONDS: f64 = 2.0;
+/// Longest clip of either layout (a clip is generated in memory: 10 min of audio is ~80 MB).
+pub const MAX_SECONDS: f64 = 600.0;
 
 /// The synthetic dataset's knobs. Defaults make a set that generates in about a second and
 /// still has every behaviour in it (see `dyad synth --help`).
@@ -138,11 +140,11 @@ impl SynthConfig {
         if self.pairs == 0 && self.beat_clips == 0 {
             return Err(bad("pairs", "pairs and beat_clips are both 0: nothing to generate".into()));
         }
-        if self.pairs > 0 && !(self.seconds.is_finite() && (MIN_CONVERSATION_SECONDS..=3600.0).contains(&self.seconds)) {
-            return Err(bad("seconds", format!("must be in [{MIN_CONVERSATION_SECONDS}, 3600], got {}", self.seconds)));
+        if self.pairs > 0 && !(self.seconds.is_finite() && (MIN_CONVERSATION_SECONDS..=MAX_SECONDS).contains(&self.seconds)) {
+            return Err(bad("seconds", format!("must be in [{MIN_CONVERSATION_SECONDS}, {MAX_SECONDS}], got {}", self.seconds)));
         }
-        if self.beat_clips > 0 && !(self.beat_seconds.is_finite() && (MIN_BEAT_SECONDS..=3600.0).contains(&self.beat_seconds)) {
-            return Err(bad("beat_seconds", format!("must be in [{MIN_BEAT_SECONDS}, 3600], got {}", self.beat_seconds)));
+        if self.beat_clips > 0 && !(self.beat_seconds.is_finite() && (MIN_BEAT_SECONDS..=MAX_SECONDS).contains(&self.beat_seconds)) {
+            return Err(bad("beat_seconds", format!("must be in [{MIN_BEAT_SECONDS}, {MAX_SECONDS}], got {}", self.beat_seconds)));
         }
         if self.pairs > 999 {
             return Err(bad("pairs", format!("at most 999 (scenario ids are 3 digits), got {}", self.pairs)));
