@@ -55,4 +55,10 @@ fn rerunning_into_a_previous_set_replaces_it_without_stale_files() {
     generate(&small(3), dir.path(), &mut |l| lines.push(l.to_string())).unwrap();
     assert_eq!(files(&dir.path().join("interact")).len(), 4, "the second conversation's files are gone");
     assert_eq!(lines.len(), 2, "one progress line per clip: {lines:?}");
+    // The sidecar reads back to what generate returned, and a broken one is a clear error.
+    let truth = dyad_data::synth::SynthTruth::load(dir.path()).unwrap();
+    assert_eq!(truth.conversations.len(), 1);
+    std::fs::write(dir.path().join("synth_truth.json"), "{\"format\": 1}").unwrap();
+    let err = dyad_data::synth::SynthTruth::load(dir.path()).unwrap_err().to_string();
+    assert!(err.contains("synth_truth.json") && err.contains("missing field"), "{err}");
 }

@@ -58,6 +58,8 @@ pub enum SynthError {
     Io { action: &'static str, path: PathBuf, source: std::io::Error },
     #[error(transparent)]
     Bvh(#[from] crate::bvh::BvhError),
+    #[error("{path} is not a synthetic-set sidecar: {message}")]
+    Sidecar { path: PathBuf, message: String },
     #[error("cannot write {path}: {message}")]
     Wav { path: PathBuf, message: String },
     #[error("generated motion is invalid (a generator bug): {0}")]

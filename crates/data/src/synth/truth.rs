@@ -163,4 +163,16 @@ impl SynthTruth {
     pub fn from_json(text: &str) -> Result<SynthTruth, serde_json::Error> {
         serde_json::from_str(text)
     }
+
+    /// Reads `<dir>/synth_truth.json` of a generated set.
+    pub fn load(dir: &std::path::Path) -> Result<SynthTruth, super::SynthError> {
+        let path = dir.join(super::SIDECAR);
+        let text = std::fs::read_to_string(&path).map_err(|source| super::SynthError::Io { action: "read", path: path.clone(), source })?;
+        let truth = SynthTruth::from_json(&text).map_err(|e| super::SynthError::Sidecar { path: path.clone(), message: e.to_string() })?;
+        if truth.format != TRUTH_FORMAT {
+            let message = format!("sidecar format {} but this build reads format {TRUTH_FORMAT}; re-run `dyad synth`", truth.format);
+            return Err(super::SynthError::Sidecar { path, message });
+        }
+        Ok(truth)
+    }
 }
