@@ -40,7 +40,7 @@ fn beat_clips_parse_and_retarget_back_onto_the_ground_truth() {
                 worst = worst.max((a[j] - b[j]).norm());
             }
         }
-        eprintln!("{}: worst joint error after BEAT -> Mixamo: {:.2} mm", clip.clip, worst * 1000.0);
+        eprintln!("{}: worst joint error after BEAT -> Mixamo: {:.4} mm", clip.clip, worst * 1000.0);
         assert!(worst < 0.02, "{}: {worst} m", clip.clip);
 
         let wav = hound::WavReader::open(dir.path().join(&clip.person.wav)).unwrap();

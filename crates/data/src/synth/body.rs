@@ -11,8 +11,9 @@
 //! follows the opposite foot (walking), in the chest frame, blended towards an interaction's
 //! world target by its weight; each ankle target comes from the foot plan with the foot kept
 //! flat at its planned yaw. Two-bone IK ([`super::ik`]) solves arms and legs in world space,
-//! and `local = parent_world^-1 * world` brings them back to local rotations. Fingers and
-//! toes stay at rest.
+//! and `local = parent_world^-1 * world` brings them back to local rotations. The four
+//! fingers are relaxed (each of their first three joints curled 12-22 degrees towards the
+//! palm, about the rest Z axis: the T-pose palms face down); thumbs and toes stay at rest.
 
 use super::gait::{Feet, LegRig};
 use super::gesture::GesturePlan;
@@ -35,6 +36,8 @@ pub struct BodyRig {
     head: usize,
     clavicles: [usize; 2],
     chest: usize,
+    /// Finger joints (not thumbs, not the `*4` tips) with the side they are on: relaxed curl.
+    fingers: Vec<(usize, f64)>,
 }
 
 impl BodyRig {
@@ -51,6 +54,11 @@ impl BodyRig {
             head: j("Head"),
             clavicles: [j("LeftShoulder"), j("RightShoulder")],
             chest: j("Spine2"),
+            fingers: ["Left", "Right"]
+                .iter()
+                .flat_map(|side| ["Index", "Middle", "Ring", "Pinky"].into_iter().flat_map(move |f| (1..=3).map(move |k| format!("{side}Hand{f}{k}"))))
+                .map(|n| (j(&n), if n.starts_with("Left") { -1.0 } else { 1.0 }))
+                .collect(),
             rig,
         }
     }
@@ -75,6 +83,8 @@ pub struct Performance<'a> {
     pub interactions: &'a Interactions,
     /// Phase of the breathing sway.
     pub breath_phase: f64,
+    /// Relaxed finger curl per finger joint, radians.
+    pub finger_curl: f64,
 }
 
 fn yaw(a: f64) -> Quat {
@@ -107,6 +117,10 @@ pub fn animate(body: &BodyRig, p: &Performance, fps: f64, frames: usize) -> Resu
         }
         local[body.neck] = yaw(look * 0.25) * pitch(p.nods[f] * 0.4);
         local[body.head] = yaw(look * 0.40) * pitch(p.nods[f] * 0.6);
+        for &(j, side) in &body.fingers {
+            // Left fingers point +X: curling towards the palm (-Y) is a negative turn about Z.
+            local[j] = Quat::from_axis_angle(Vec3::Z, side * p.finger_curl);
+        }
         let pose = forward_kinematics(rig, &local, root);
         let chest = (pose.positions[body.chest], pose.rotations[body.chest]);
         let standing = p.scene.standing_weight(t);

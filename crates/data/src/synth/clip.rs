@@ -106,6 +106,7 @@ impl Clip<'_> {
             look: &look,
             interactions: self.interactions,
             breath_phase: body_rng.random_range(0.0..std::f64::consts::TAU),
+            finger_curl: body_rng.random_range(12.0f64..22.0).to_radians(),
         };
         let motion = animate(b, &perf, self.fps, self.frames)?;
         Ok(PersonClip { motion, audio, script: own.clone() })
