@@ -3,6 +3,7 @@
 
 mod inspect;
 mod retarget;
+mod synth;
 
 use clap::{Parser, Subcommand};
 
@@ -20,11 +21,14 @@ pub enum Command {
     Inspect(inspect::InspectArgs),
     /// Retarget a BVH file of any skeleton onto the 65-joint rig.
     Retarget(retarget::RetargetArgs),
+    /// Write the synthetic two-person dataset (InterAct and BEAT layouts, ground truth).
+    Synth(synth::SynthArgs),
 }
 
 pub fn run(cli: Cli) -> anyhow::Result<()> {
     match cli.command {
         Command::Inspect(args) => inspect::run(args),
         Command::Retarget(args) => retarget::run(args),
+        Command::Synth(args) => synth::run(args),
     }
 }

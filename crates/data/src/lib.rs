@@ -34,3 +34,4 @@ pub mod retarget;
 pub mod rigs;
 pub mod rotation;
 pub mod skeleton;
+pub mod synth;
