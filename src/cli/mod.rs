@@ -2,6 +2,8 @@
 //! `run` as a typed struct.
 
 mod inspect;
+mod prepare;
+mod quickstart;
 mod retarget;
 mod synth;
 
@@ -23,6 +25,10 @@ pub enum Command {
     Retarget(retarget::RetargetArgs),
     /// Write the synthetic two-person dataset (InterAct and BEAT layouts, ground truth).
     Synth(synth::SynthArgs),
+    /// Turn a dataset (beat, interact, synth) into a versioned cache with a manifest.
+    Prepare(prepare::PrepareArgs),
+    /// Run the whole chain on the built-in synthetic data.
+    Quickstart(quickstart::QuickstartArgs),
 }
 
 pub fn run(cli: Cli) -> anyhow::Result<()> {
@@ -30,5 +36,7 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Inspect(args) => inspect::run(args),
         Command::Retarget(args) => retarget::run(args),
         Command::Synth(args) => synth::run(args),
+        Command::Prepare(args) => prepare::run(args),
+        Command::Quickstart(args) => quickstart::run(args),
     }
 }

@@ -140,10 +140,16 @@ fn indent(out: &mut String, depth: usize) {
     out.extend(std::iter::repeat_n('\t', depth));
 }
 
-/// Appends ` v` for each value, with [`DECIMALS`] places.
+/// Appends ` v` for each value, rounded to [`DECIMALS`] places with trailing zeros dropped
+/// (`0.500000` -> `0.5`, `-0.000000` -> `0`): the same values, files about half the size.
 fn push_values(out: &mut String, values: &[f64]) {
+    let mut buf = String::with_capacity(24);
     for v in values {
-        let _ = write!(out, " {v:.DECIMALS$}");
+        buf.clear();
+        let _ = write!(buf, "{v:.DECIMALS$}");
+        let trimmed = if buf.contains('.') { buf.trim_end_matches('0').trim_end_matches('.') } else { buf.as_str() };
+        out.push(' ');
+        out.push_str(if trimmed == "-0" { "0" } else { trimmed });
     }
 }
 
