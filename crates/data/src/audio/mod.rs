@@ -43,6 +43,7 @@
 
 pub mod error;
 pub mod mel;
+pub mod mfcc;
 pub mod onset;
 pub mod peaks;
 pub mod rhythm;

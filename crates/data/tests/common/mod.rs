@@ -1,0 +1,2 @@
+//! Shared helpers of the data crate's integration tests.
+pub mod signals;
