@@ -41,11 +41,14 @@
 //! built-in tokens, up to 8 more 50 Hz MFCC frames for the deltas. Both produce bit-identical
 //! rows (tested with random chunk sizes).
 
+pub mod codebook;
 pub mod error;
+pub mod kmeans;
 pub mod mel;
 pub mod mfcc;
 pub mod onset;
 pub mod peaks;
+pub mod resample;
 pub mod rhythm;
 pub mod stft;
 pub mod wav;
