@@ -48,6 +48,10 @@ pub enum AudioError {
     #[error("cannot fit a codebook of {k} centroids from {points} MFCC frames; use more audio or a smaller K")]
     TooFewFrames { k: usize, points: usize },
 
+    /// `push` after `finish` on a streaming extractor.
+    #[error("the audio stream was already finished; create a new extractor for new audio")]
+    StreamFinished,
+
     /// Writing an output file failed.
     #[error("{path}: cannot write ({source})")]
     Write {

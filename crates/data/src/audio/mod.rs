@@ -43,6 +43,7 @@
 
 pub mod codebook;
 pub mod error;
+pub mod extractor;
 pub mod kmeans;
 pub mod mel;
 pub mod mfcc;
@@ -51,6 +52,8 @@ pub mod peaks;
 pub mod resample;
 pub mod rhythm;
 pub mod stft;
+pub mod streaming;
+pub mod tokens;
 pub mod wav;
 
 pub use error::AudioError;

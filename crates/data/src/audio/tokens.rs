@@ -1,0 +1,130 @@
+//! Semantic tokens (SPEC 3.2): where they come from and which one each motion frame sees.
+//!
+//! In: a `<clip>.tokens.npy` (1-D integer array at 50 Hz, e.g. SpeechTokenizer's first RVQ
+//! layer written by `tools/speechtokenizer_export.py`) or a [`Codebook`] for the built-in
+//! MFCC tokenizer, or nothing. Out: one token per motion frame. Motion frame `k` (centre time
+//! `k / fps`) sees the 50 Hz token nearest in time, `j = round(k * 50 / fps)`, clamped to the
+//! last token.
+
+use std::path::{Path, PathBuf};
+
+use npyz::{DType, NpyFile, TypeChar};
+
+use super::codebook::Codebook;
+use super::error::AudioError;
+use super::mfcc::TOKEN_RATE;
+
+/// Where a clip's tokens come from.
+#[derive(Debug, Clone, PartialEq)]
+pub enum TokenSource {
+    /// No tokens: rows carry `token = None` (written as -1 in CSV).
+    None,
+    /// Precomputed 50 Hz tokens (from a `.tokens.npy`).
+    Precomputed(Vec<u32>),
+    /// The built-in tokenizer with this codebook.
+    Codebook(Codebook),
+}
+
+/// `<clip>.tokens.npy` next to `<clip>.wav` (the extension of `wav_path` replaced).
+pub fn tokens_path(wav_path: &Path) -> PathBuf {
+    wav_path.with_extension("tokens.npy")
+}
+
+/// The 50 Hz token index motion frame `k` sees: `round(k * 50 / fps)`, half up.
+pub fn token_index(k: usize, fps: u32) -> usize {
+    let num = 2 * k as u128 * u128::from(TOKEN_RATE) + u128::from(fps);
+    (num / (2 * u128::from(fps))) as usize
+}
+
+/// Reads a 1-D (or `[1, T]` / `[T, 1]`) non-negative integer `.npy` of tokens.
+pub fn read_tokens(path: &Path) -> Result<Vec<u32>, AudioError> {
+    let bad = |reason: String| AudioError::BadTokens { path: path.to_path_buf(), reason };
+    let file = std::fs::File::open(path).map_err(|e| bad(e.to_string()))?;
+    let npy = NpyFile::new(std::io::BufReader::new(file)).map_err(|e| bad(e.to_string()))?;
+    let shape = npy.shape().to_vec();
+    let ok_shape = match shape.as_slice() {
+        [_] => true,
+        [a, b] => *a == 1 || *b == 1,
+        _ => false,
+    };
+    if !ok_shape {
+        return Err(bad(format!("shape {shape:?}")));
+    }
+    let (kind, size) = match npy.dtype() {
+        DType::Plain(t) => (t.type_char(), t.size_field()),
+        other => return Err(bad(format!("dtype {}", other.descr()))),
+    };
+    let read_err = |e: std::io::Error| bad(e.to_string());
+    let values: Vec<i64> = match (kind, size) {
+        (TypeChar::Int, 1) => npy.into_vec::<i8>().map_err(read_err)?.into_iter().map(i64::from).collect(),
+        (TypeChar::Int, 2) => npy.into_vec::<i16>().map_err(read_err)?.into_iter().map(i64::from).collect(),
+        (TypeChar::Int, 4) => npy.into_vec::<i32>().map_err(read_err)?.into_iter().map(i64::from).collect(),
+        (TypeChar::Int, 8) => npy.into_vec::<i64>().map_err(read_err)?,
+        (TypeChar::Uint, 1) => npy.into_vec::<u8>().map_err(read_err)?.into_iter().map(i64::from).collect(),
+        (TypeChar::Uint, 2) => npy.into_vec::<u16>().map_err(read_err)?.into_iter().map(i64::from).collect(),
+        (TypeChar::Uint, 4) => npy.into_vec::<u32>().map_err(read_err)?.into_iter().map(i64::from).collect(),
+        (kind, size) => return Err(bad(format!("element type {kind:?} of {size} bytes is not an integer"))),
+    };
+    if values.is_empty() {
+        return Err(bad("no tokens".into()));
+    }
+    values
+        .iter()
+        .enumerate()
+        .map(|(i, &v)| u32::try_from(v).map_err(|_| bad(format!("token {i} is {v}, tokens must be in 0..2^32"))))
+        .collect()
+}
+
+/// Checks that a 50 Hz token sequence covers a clip of `seconds` (within 5 frames, 100 ms;
+/// SpeechTokenizer and our framing round the last frame differently).
+pub fn check_coverage(path: &Path, tokens: usize, seconds: f64) -> Result<(), AudioError> {
+    let expected = (seconds * f64::from(TOKEN_RATE)).floor() as i64 + 1;
+    if (tokens as i64 - expected).abs() > 5 {
+        return Err(AudioError::BadTokens {
+            path: path.to_path_buf(),
+            reason: format!("{tokens} tokens for {seconds:.2} s of audio, expected about {expected} at 50 Hz"),
+        });
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use npyz::WriterBuilder;
+
+    fn write_npy<T: npyz::Serialize + npyz::AutoSerialize + Copy>(path: &Path, shape: &[u64], data: &[T]) {
+        let mut out = Vec::new();
+        let mut w = npyz::WriteOptions::<T>::new().default_dtype().shape(shape).writer(&mut out).begin_nd().unwrap();
+        w.extend(data.iter().copied()).unwrap();
+        w.finish().unwrap();
+        std::fs::write(path, out).unwrap();
+    }
+
+    #[test]
+    fn motion_frames_see_the_nearest_50hz_token() {
+        // 30 fps: frame 1 at 33.3 ms -> 50 Hz frame 1.67 -> 2; frame 3 at 100 ms -> 5.
+        let idx: Vec<usize> = (0..4).map(|k| token_index(k, 30)).collect();
+        assert_eq!(idx, [0, 2, 3, 5]);
+        assert_eq!(token_index(1, 25), 2);
+        assert_eq!(tokens_path(Path::new("/d/clip.wav")), Path::new("/d/clip.tokens.npy"));
+    }
+
+    #[test]
+    fn integer_arrays_of_any_width_read_and_bad_ones_are_rejected() {
+        let dir = tempfile::tempdir().unwrap();
+        let p = dir.path().join("a.tokens.npy");
+        write_npy(&p, &[4], &[3i64, 0, 1023, 7]);
+        assert_eq!(read_tokens(&p).unwrap(), [3, 0, 1023, 7]);
+        write_npy(&p, &[1, 3], &[5u16, 6, 7]);
+        assert_eq!(read_tokens(&p).unwrap(), [5, 6, 7]);
+        write_npy(&p, &[2], &[1.5f32, 2.0]);
+        assert!(matches!(read_tokens(&p), Err(AudioError::BadTokens { .. })));
+        write_npy(&p, &[2, 2], &[1i32, 2, 3, 4]);
+        assert!(read_tokens(&p).unwrap_err().to_string().contains("shape"));
+        write_npy(&p, &[2], &[1i32, -2]);
+        assert!(read_tokens(&p).is_err());
+        assert!(check_coverage(&p, 51, 1.0).is_ok());
+        assert!(check_coverage(&p, 20, 1.0).is_err());
+    }
+}
