@@ -1,6 +1,8 @@
 //! Subcommands. Raw arguments are parsed once by clap here and handed to each command's
 //! `run` as a typed struct.
 
+pub mod features;
+
 use clap::{Parser, Subcommand};
 
 /// Real-time co-speech two-person interaction generation.
@@ -12,8 +14,13 @@ pub struct Cli {
 }
 
 #[derive(Debug, Subcommand)]
-pub enum Command {}
+pub enum Command {
+    /// Speech features of one WAV file as CSV, one row per motion frame.
+    Features(features::FeaturesArgs),
+}
 
 pub fn run(cli: Cli) -> anyhow::Result<()> {
-    match cli.command {}
+    match cli.command {
+        Command::Features(args) => features::run(args),
+    }
 }

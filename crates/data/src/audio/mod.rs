@@ -41,6 +41,7 @@
 //! built-in tokens, up to 8 more 50 Hz MFCC frames for the deltas. Both produce bit-identical
 //! rows (tested with random chunk sizes).
 
+pub mod clip;
 pub mod codebook;
 pub mod error;
 pub mod extractor;
