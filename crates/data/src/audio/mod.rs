@@ -4,11 +4,20 @@
 //! frame out: 27 log-mel bands, onset strength, an onset flag, the rhythm curve and a semantic
 //! token. Frame `k` is centred on sample `round(k * sr / fps)` ([`stft::Framing`]).
 //!
-//! Files, one concept each: [`wav`] (decoding), [`resample`] (rubato FFT resampler),
-//! [`stft`] (framing, Hann power spectrum), [`mel`] (Slaney filterbank, log-mel),
+//! Files, one concept each: [`wav`] (decoding, validation), [`resample`] (rubato FFT
+//! resampler), [`stft`] (framing, Hann power spectrum), [`mel`] (Slaney filterbank, log-mel),
 //! [`onset`] (librosa onset strength), [`peaks`] (librosa peak picking), [`rhythm`] (RMS,
-//! Gaussian smoothing, rhythm curve), [`extractor`] (the offline frame-aligned pipeline),
-//! [`error`].
+//! Gaussian smoothing, rhythm curve), [`mfcc`] (MFCC + deltas at 50 Hz), [`kmeans`] and
+//! [`codebook`] (the built-in tokenizer), [`tokens`] (`.tokens.npy`, frame-to-token
+//! alignment), [`extractor`] (the offline frame-aligned pipeline), [`streaming`] (the same
+//! rows incrementally), [`clip`] (one WAV file to rows, as `dyad features` does), [`error`].
+//!
+//! ```no_run
+//! use dyad_data::audio::{clip::clip_features, extractor::FeatureConfig};
+//! let f = clip_features("talk.wav".as_ref(), &FeatureConfig::default(), None)?;
+//! println!("{} rows of {} mel bands", f.rows.len(), f.rows[0].mel.len());
+//! # Ok::<(), dyad_data::audio::AudioError>(())
+//! ```
 //!
 //! # librosa functions versus the pipeline (the streaming decision)
 //!
@@ -31,15 +40,20 @@
 //!    - rhythm at frame `n`: the smoothed curve divided by its maximum over frames `0..=n`.
 //!
 //!    Everything else (mel, RMS, flux, windows, Gaussian with reflection at both clip ends) is
-//!    exactly librosa's. Where a clip starts with its loudest material the two layers agree;
-//!    otherwise they differ only while the running maxima are still rising.
+//!    exactly librosa's. From the frame on which all three running maxima have reached their
+//!    clip values, the pipeline's dB floor, onset scale and rhythm scale equal librosa's; rows
+//!    before it can differ (and, through the Gaussian, up to 8 frames after an onset that
+//!    differed). A clip that opens with its loudest material gives librosa's rows throughout.
 //!
 //! The offline pipeline ([`extractor::extract`]) computes whole arrays; the streaming one
 //! ([`streaming::StreamingExtractor`]) keeps only the recent tail and emits row `n` once the
 //! samples up to the centre of frame `n + D` plus `n_fft / 2` have arrived, `D` =
-//! peak look-ahead + Gaussian radius (8) = 10 frames at 30 fps, about 0.4 s of latency; with
-//! built-in tokens, up to 8 more 50 Hz MFCC frames for the deltas. Both produce bit-identical
-//! rows (tested with random chunk sizes).
+//! peak look-ahead + Gaussian radius (8) = 10 frames at 16 kHz / 30 fps: 333 ms + 64 ms, about
+//! 0.4 s of latency. The built-in token of row `n` needs 50 Hz MFCC frame
+//! `round(n * 50 / fps) + 8` plus 16 ms (two 4-frame delta windows), about 0.18 s, inside the
+//! same latency. Both forms produce bit-identical rows (tested with random chunk sizes). The
+//! real-time runtime keeps one [`streaming::StreamingExtractor`] per microphone at 16 kHz and
+//! pulls the rows of each motion frame as they appear.
 
 pub mod clip;
 pub mod codebook;
