@@ -6,7 +6,10 @@ use std::process::Command;
 
 /// A 16-bit mono PCM WAV (RIFF header written by hand, so the test needs no WAV crate).
 fn write_wav(path: &Path, rate: u32, samples: &[f64]) {
-    let data: Vec<u8> = samples.iter().flat_map(|v| ((v * 32767.0).round() as i16).to_le_bytes()).collect();
+    let data: Vec<u8> = samples
+        .iter()
+        .flat_map(|v| ((v * 32767.0).round() as i16).to_le_bytes())
+        .collect();
     let mut b = Vec::new();
     b.extend_from_slice(b"RIFF");
     b.extend_from_slice(&(36 + data.len() as u32).to_le_bytes());
@@ -44,8 +47,18 @@ fn features_writes_one_row_per_motion_frame_with_the_spec_header() {
     let wav = dir.path().join("talk.wav");
     let csv = dir.path().join("talk.csv");
     write_wav(&wav, 44100, &syllables(44100, 2.0));
-    let out = dyad().arg("features").arg(&wav).arg("-o").arg(&csv).output().unwrap();
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let out = dyad()
+        .arg("features")
+        .arg(&wav)
+        .arg("-o")
+        .arg(&csv)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     let stderr = String::from_utf8_lossy(&out.stderr);
     assert!(stderr.contains("token column is -1"), "{stderr}");
 
@@ -53,9 +66,17 @@ fn features_writes_one_row_per_motion_frame_with_the_spec_header() {
     let mut lines = text.lines();
     let header: Vec<&str> = lines.next().unwrap().split(',').collect();
     assert_eq!(header.len(), 2 + 27 + 4);
-    assert_eq!((header[0], header[1], header[2], header[28]), ("frame", "time", "mel_0", "mel_26"));
-    assert_eq!(&header[29..], ["onset_strength", "onset", "rhythm", "token"]);
-    let rows: Vec<Vec<f64>> = lines.map(|l| l.split(',').map(|v| v.parse().unwrap()).collect()).collect();
+    assert_eq!(
+        (header[0], header[1], header[2], header[28]),
+        ("frame", "time", "mel_0", "mel_26")
+    );
+    assert_eq!(
+        &header[29..],
+        ["onset_strength", "onset", "rhythm", "token"]
+    );
+    let rows: Vec<Vec<f64>> = lines
+        .map(|l| l.split(',').map(|v| v.parse().unwrap()).collect())
+        .collect();
     assert_eq!(rows.len(), 61, "2 s at 30 fps is frames 0..=60");
     for (k, r) in rows.iter().enumerate() {
         assert_eq!(r.len(), header.len());
@@ -65,11 +86,23 @@ fn features_writes_one_row_per_motion_frame_with_the_spec_header() {
         assert!((0.0..=1.0).contains(&r[31]));
         assert_eq!(r[32], -1.0);
     }
-    assert!(rows.iter().any(|r| r[30] == 1.0), "2.5 Hz syllables give onsets");
+    assert!(
+        rows.iter().any(|r| r[30] == 1.0),
+        "2.5 Hz syllables give onsets"
+    );
 
-    let out = dyad().args(["features", "--fps", "25"]).arg(&wav).arg("-o").arg(&csv).output().unwrap();
+    let out = dyad()
+        .args(["features", "--fps", "25"])
+        .arg(&wav)
+        .arg("-o")
+        .arg(&csv)
+        .output()
+        .unwrap();
     assert!(out.status.success());
-    assert_eq!(std::fs::read_to_string(&csv).unwrap().lines().count(), 1 + 51);
+    assert_eq!(
+        std::fs::read_to_string(&csv).unwrap().lines().count(),
+        1 + 51
+    );
 }
 
 #[test]
@@ -77,15 +110,32 @@ fn bad_input_is_one_clear_error_line() {
     let dir = tempfile::tempdir().unwrap();
     let silent = dir.path().join("silent.wav");
     write_wav(&silent, 16000, &vec![0.0; 16000]);
-    let out = dyad().arg("features").arg(&silent).arg("-o").arg(dir.path().join("x.csv")).output().unwrap();
+    let out = dyad()
+        .arg("features")
+        .arg(&silent)
+        .arg("-o")
+        .arg(dir.path().join("x.csv"))
+        .output()
+        .unwrap();
     assert!(!out.status.success());
     let stderr = String::from_utf8_lossy(&out.stderr);
-    assert!(stderr.starts_with("error: ") && stderr.contains("silent.wav") && stderr.contains("silent"), "{stderr}");
+    assert!(
+        stderr.starts_with("error: ") && stderr.contains("silent.wav") && stderr.contains("silent"),
+        "{stderr}"
+    );
     assert_eq!(stderr.trim_end().lines().count(), 1);
 
     let wav = dir.path().join("ok.wav");
     write_wav(&wav, 16000, &syllables(16000, 0.5));
-    let out = dyad().arg("features").arg(&wav).arg("-o").arg(dir.path().join("x.csv")).arg("--codebook").arg(dir.path().join("nope.toml")).output().unwrap();
+    let out = dyad()
+        .arg("features")
+        .arg(&wav)
+        .arg("-o")
+        .arg(dir.path().join("x.csv"))
+        .arg("--codebook")
+        .arg(dir.path().join("nope.toml"))
+        .output()
+        .unwrap();
     assert!(!out.status.success());
     assert!(String::from_utf8_lossy(&out.stderr).contains("nope.toml"));
 }

@@ -35,7 +35,10 @@ pub struct FeaturesArgs {
 /// The CSV header line (without newline).
 pub fn header() -> String {
     let mels: Vec<String> = (0..N_MELS).map(|i| format!("mel_{i}")).collect();
-    format!("frame,time,{},onset_strength,onset,rhythm,token", mels.join(","))
+    format!(
+        "frame,time,{},onset_strength,onset,rhythm,token",
+        mels.join(",")
+    )
 }
 
 fn write_row(out: &mut impl Write, k: usize, fps: u32, row: &FeatureRow) -> std::io::Result<()> {
@@ -44,7 +47,13 @@ fn write_row(out: &mut impl Write, k: usize, fps: u32, row: &FeatureRow) -> std:
         write!(out, ",{m}")?;
     }
     let token = row.token.map_or(-1, i64::from);
-    writeln!(out, ",{},{},{},{token}", row.onset_strength, u8::from(row.onset), row.rhythm)
+    writeln!(
+        out,
+        ",{},{},{},{token}",
+        row.onset_strength,
+        u8::from(row.onset),
+        row.rhythm
+    )
 }
 
 pub fn run(args: FeaturesArgs) -> anyhow::Result<()> {
@@ -52,7 +61,10 @@ pub fn run(args: FeaturesArgs) -> anyhow::Result<()> {
         anyhow::bail!("--fps must be positive (motion is 30 fps by default)");
     }
     let codebook = args.codebook.as_deref().map(Codebook::load).transpose()?;
-    let config = FeatureConfig { fps: args.fps, ..FeatureConfig::default() };
+    let config = FeatureConfig {
+        fps: args.fps,
+        ..FeatureConfig::default()
+    };
     let features = clip_features(&args.input, &config, codebook.as_ref())?;
 
     let file = std::fs::File::create(&args.output)
@@ -65,7 +77,8 @@ pub fn run(args: FeaturesArgs) -> anyhow::Result<()> {
         }
         out.flush()
     };
-    write_all(&mut out).with_context(|| format!("{}: cannot write the output CSV", args.output.display()))?;
+    write_all(&mut out)
+        .with_context(|| format!("{}: cannot write the output CSV", args.output.display()))?;
 
     let tokens = match &features.token_origin {
         TokenOrigin::File(p) => format!("tokens from {}", p.display()),

@@ -20,20 +20,35 @@ use dyad_data::audio::tokens::TokenSource;
 const SECONDS: u64 = 10;
 
 fn clip(rate: u32) -> Vec<f32> {
-    signals::to_f32(&signals::quantise(&signals::speech_like(rate, SECONDS as f64, 4242)))
+    signals::to_f32(&signals::quantise(&signals::speech_like(
+        rate,
+        SECONDS as f64,
+        4242,
+    )))
 }
 
 fn bench(c: &mut Criterion) {
     let x = clip(16000);
     let config = FeatureConfig::default();
-    let book = fit_codebook(&[x.clone()], 16000, &KMeansConfig { max_iter: 10, ..KMeansConfig::default() })
-        .expect("10 s of audio gives 501 frames, enough for K = 256");
-    let with_tokens = TokenSource::Codebook(book);
+    let book = fit_codebook(
+        std::slice::from_ref(&x),
+        16000,
+        &KMeansConfig {
+            max_iter: 10,
+            ..KMeansConfig::default()
+        },
+    )
+    .expect("10 s of audio gives 501 frames, enough for K = 256");
+    let with_tokens = TokenSource::Codebook(Box::new(book));
 
     let mut g = c.benchmark_group("extract");
     g.throughput(Throughput::Elements(SECONDS)).sample_size(20);
-    g.bench_function("no_tokens", |b| b.iter(|| extract(&x, 16000, &config, &TokenSource::None).unwrap()));
-    g.bench_function("codebook_k256", |b| b.iter(|| extract(&x, 16000, &config, &with_tokens).unwrap()));
+    g.bench_function("no_tokens", |b| {
+        b.iter(|| extract(&x, 16000, &config, &TokenSource::None).unwrap())
+    });
+    g.bench_function("codebook_k256", |b| {
+        b.iter(|| extract(&x, 16000, &config, &with_tokens).unwrap())
+    });
     g.finish();
 
     let mut g = c.benchmark_group("streaming");
@@ -57,7 +72,9 @@ fn bench(c: &mut Criterion) {
     let x48 = clip(48000);
     let mut g = c.benchmark_group("resample");
     g.throughput(Throughput::Elements(SECONDS)).sample_size(20);
-    g.bench_function("48k_to_16k", |b| b.iter(|| resample(&x48, 48000, 16000).unwrap()));
+    g.bench_function("48k_to_16k", |b| {
+        b.iter(|| resample(&x48, 48000, 16000).unwrap())
+    });
     g.finish();
 }
 

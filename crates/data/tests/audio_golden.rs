@@ -19,16 +19,28 @@ fn golden() -> Value {
 }
 
 fn floats(v: &Value) -> Vec<f64> {
-    v.as_array().expect("array").iter().map(|x| x.as_f64().expect("number")).collect()
+    v.as_array()
+        .expect("array")
+        .iter()
+        .map(|x| x.as_f64().expect("number"))
+        .collect()
 }
 
 fn max_abs_diff(a: &[f64], b: &[f64]) -> f64 {
     assert_eq!(a.len(), b.len(), "lengths differ");
-    a.iter().zip(b).map(|(x, y)| (x - y).abs()).fold(0.0, f64::max)
+    a.iter()
+        .zip(b)
+        .map(|(x, y)| (x - y).abs())
+        .fold(0.0, f64::max)
 }
 
 fn onset_frames(flags: &[bool]) -> Vec<u64> {
-    flags.iter().enumerate().filter(|(_, f)| **f).map(|(i, _)| i as u64).collect()
+    flags
+        .iter()
+        .enumerate()
+        .filter(|(_, f)| **f)
+        .map(|(i, _)| i as u64)
+        .collect()
 }
 
 /// Runs `check` on every (case, signal) of the fixture with the rebuilt signal.
@@ -43,8 +55,18 @@ fn each_signal(mut check: impl FnMut(Framing, usize, &str, &[f32], &Value)) {
         for (name, expected) in case["signals"].as_object().unwrap() {
             let (y, sum) = golden_signal(name, sr);
             assert_eq!(y.len() as u64, expected["len"].as_u64().unwrap());
-            assert_eq!(sum, expected["checksum"].as_u64().unwrap(), "{name} at {sr} Hz was not rebuilt exactly");
-            check(framing, n_fft, &format!("{name} @ {sr} Hz / {fps} fps"), &y, expected);
+            assert_eq!(
+                sum,
+                expected["checksum"].as_u64().unwrap(),
+                "{name} at {sr} Hz was not rebuilt exactly"
+            );
+            check(
+                framing,
+                n_fft,
+                &format!("{name} @ {sr} Hz / {fps} fps"),
+                &y,
+                expected,
+            );
         }
     }
 }
@@ -53,7 +75,11 @@ fn each_signal(mut check: impl FnMut(Framing, usize, &str, &[f32], &Value)) {
 fn log_mel_matches_librosa_within_1e3() {
     each_signal(|framing, n_fft, label, y, expected| {
         let mel = log_mel(y, framing, n_fft, 27, 8000.0).unwrap();
-        assert_eq!(mel.len() as u64, expected["frames"].as_u64().unwrap(), "{label}: frame count");
+        assert_eq!(
+            mel.len() as u64,
+            expected["frames"].as_u64().unwrap(),
+            "{label}: frame count"
+        );
         let ours: Vec<f64> = mel.into_iter().flatten().collect();
         let err = max_abs_diff(&ours, &floats(&expected["log_mel"]));
         eprintln!("{label}: log-mel max abs error {err:.2e}");
@@ -75,7 +101,12 @@ fn onset_strength_matches_librosa_within_1e3() {
 fn onset_frames_equal_librosa_on_clicks_and_speech() {
     each_signal(|framing, n_fft, label, y, expected| {
         let ours = onset_frames(&onset_detect(y, framing, n_fft).unwrap());
-        let theirs: Vec<u64> = expected["onsets"].as_array().unwrap().iter().map(|v| v.as_u64().unwrap()).collect();
+        let theirs: Vec<u64> = expected["onsets"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|v| v.as_u64().unwrap())
+            .collect();
         assert!(!theirs.is_empty(), "{label}: the fixture has onsets");
         assert_eq!(ours, theirs, "{label}: onset frames");
     });
@@ -91,7 +122,10 @@ fn rms_and_rhythm_curve_match_librosa_and_scipy() {
                 rms(&frame)
             })
             .collect();
-        assert!(max_abs_diff(&r, &floats(&expected["rms"])) < 1e-5, "{label}: rms");
+        assert!(
+            max_abs_diff(&r, &floats(&expected["rms"])) < 1e-5,
+            "{label}: rms"
+        );
         let onsets = onset_detect(y, framing, n_fft).unwrap();
         let rhythm = rhythm_curve_clip(&onsets, &r);
         let err = max_abs_diff(&rhythm, &floats(&expected["rhythm"]));
@@ -113,7 +147,12 @@ fn peak_picking_equals_librosa_on_random_envelopes() {
             delta: p[5],
         };
         let ours = onset_frames(&peak_pick(&floats(&case["x"]), params));
-        let theirs: Vec<u64> = case["peaks"].as_array().unwrap().iter().map(|v| v.as_u64().unwrap()).collect();
+        let theirs: Vec<u64> = case["peaks"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|v| v.as_u64().unwrap())
+            .collect();
         assert_eq!(ours, theirs, "peak_pick with {params:?}");
     }
 }
@@ -123,7 +162,11 @@ fn mfcc_matches_librosa_and_delta_matches_in_the_interior() {
     let g = golden();
     let m = &g["mfcc"];
     let sr = m["sample_rate"].as_u64().unwrap() as u32;
-    let q = quantise(&speech_like(sr, m["seconds"].as_f64().unwrap(), m["seed"].as_u64().unwrap()));
+    let q = quantise(&speech_like(
+        sr,
+        m["seconds"].as_f64().unwrap(),
+        m["seed"].as_u64().unwrap(),
+    ));
     assert_eq!(checksum(&q), m["checksum"].as_u64().unwrap());
     let c = mfcc(&to_f32(&q), sr).unwrap();
     assert_eq!(c.len() as u64, m["frames"].as_u64().unwrap());
@@ -146,5 +189,8 @@ fn mfcc_matches_librosa_and_delta_matches_in_the_interior() {
 fn lcg_mirrors_the_python_generator() {
     // First outputs of Lcg(1), computed by hand: 1 * a + c mod 2^64.
     let mut rng = Lcg::new(1);
-    assert_eq!(rng.next_u64(), 6364136223846793005u64.wrapping_add(1442695040888963407));
+    assert_eq!(
+        rng.next_u64(),
+        6364136223846793005u64.wrapping_add(1442695040888963407)
+    );
 }

@@ -17,12 +17,22 @@ fn clip(seconds: f64, seed: u64) -> Vec<f32> {
     to_f32(&quantise(&speech_like(16000, seconds, seed)))
 }
 
-fn stream(x: &[f32], config: &FeatureConfig, tokens: TokenSource, rng: &mut ChaCha8Rng, max_chunk: usize) -> Vec<FeatureRow> {
+fn stream(
+    x: &[f32],
+    config: &FeatureConfig,
+    tokens: TokenSource,
+    rng: &mut ChaCha8Rng,
+    max_chunk: usize,
+) -> Vec<FeatureRow> {
     let mut s = StreamingExtractor::new(16000, config, tokens).unwrap();
     let mut rows = Vec::new();
     let mut at = 0;
     while at < x.len() {
-        let n = if rng.random::<f64>() < 0.1 { 0 } else { rng.random_range(1..=max_chunk) };
+        let n = if rng.random::<f64>() < 0.1 {
+            0
+        } else {
+            rng.random_range(1..=max_chunk)
+        };
         let end = (at + n).min(x.len());
         s.push(&x[at..end]).unwrap();
         rows.extend(std::iter::from_fn(|| s.pop()));
@@ -38,9 +48,15 @@ fn random_chunks_equal_offline_without_tokens() {
     let x = clip(3.0, 5);
     let mut rng = ChaCha8Rng::seed_from_u64(11);
     for fps in [30, 25, 24] {
-        let config = FeatureConfig { fps, ..FeatureConfig::default() };
+        let config = FeatureConfig {
+            fps,
+            ..FeatureConfig::default()
+        };
         let offline = extract(&x, 16000, &config, &TokenSource::None).unwrap();
-        assert!(offline.iter().filter(|r| r.onset).count() >= 3, "the clip has onsets at {fps} fps");
+        assert!(
+            offline.iter().filter(|r| r.onset).count() >= 3,
+            "the clip has onsets at {fps} fps"
+        );
         for max_chunk in [7, 600, 5000] {
             let online = stream(&x, &config, TokenSource::None, &mut rng, max_chunk);
             assert_eq!(online.len(), offline.len());
@@ -54,18 +70,33 @@ fn random_chunks_equal_offline_without_tokens() {
 #[test]
 fn random_chunks_equal_offline_with_built_in_and_precomputed_tokens() {
     let x = clip(2.5, 8);
-    let book = fit_codebook(&[clip(2.0, 21)], 16000, &KMeansConfig { k: 12, ..KMeansConfig::default() }).unwrap();
+    let book = fit_codebook(
+        &[clip(2.0, 21)],
+        16000,
+        &KMeansConfig {
+            k: 12,
+            ..KMeansConfig::default()
+        },
+    )
+    .unwrap();
     let mut rng = ChaCha8Rng::seed_from_u64(3);
     let config = FeatureConfig::default();
-    let source = TokenSource::Codebook(book);
+    let source = TokenSource::Codebook(Box::new(book));
     let offline = extract(&x, 16000, &config, &source).unwrap();
-    let distinct: std::collections::BTreeSet<u32> = offline.iter().map(|r| r.token.unwrap()).collect();
+    let distinct: std::collections::BTreeSet<u32> =
+        offline.iter().map(|r| r.token.unwrap()).collect();
     assert!(distinct.len() >= 4, "tokens vary over speech: {distinct:?}");
     for max_chunk in [13, 1000] {
-        assert_eq!(stream(&x, &config, source.clone(), &mut rng, max_chunk), offline);
+        assert_eq!(
+            stream(&x, &config, source.clone(), &mut rng, max_chunk),
+            offline
+        );
     }
     let pre = TokenSource::Precomputed((0..126).map(|i| i * 3).collect());
-    assert_eq!(stream(&x, &config, pre.clone(), &mut rng, 300), extract(&x, 16000, &config, &pre).unwrap());
+    assert_eq!(
+        stream(&x, &config, pre.clone(), &mut rng, 300),
+        extract(&x, 16000, &config, &pre).unwrap()
+    );
 }
 
 #[test]

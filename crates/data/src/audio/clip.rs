@@ -38,7 +38,11 @@ pub struct ClipFeatures {
 }
 
 /// Loads `path`, resamples to 16 kHz and extracts one row per motion frame.
-pub fn clip_features(path: &Path, config: &FeatureConfig, codebook: Option<&Codebook>) -> Result<ClipFeatures, AudioError> {
+pub fn clip_features(
+    path: &Path,
+    config: &FeatureConfig,
+    codebook: Option<&Codebook>,
+) -> Result<ClipFeatures, AudioError> {
     let pcm = load_wav(path)?;
     let samples = to_pipeline_rate(&pcm.samples, pcm.sample_rate)?;
     let duration_s = pcm.duration_s();
@@ -48,12 +52,20 @@ pub fn clip_features(path: &Path, config: &FeatureConfig, codebook: Option<&Code
         check_coverage(&npy, tokens.len(), duration_s)?;
         (TokenSource::Precomputed(tokens), TokenOrigin::File(npy))
     } else if let Some(book) = codebook {
-        (TokenSource::Codebook(book.clone()), TokenOrigin::Codebook)
+        (
+            TokenSource::Codebook(Box::new(book.clone())),
+            TokenOrigin::Codebook,
+        )
     } else {
         (TokenSource::None, TokenOrigin::Absent)
     };
     let rows = extract(&samples, PIPELINE_RATE, config, &source)?;
-    Ok(ClipFeatures { rows, token_origin, source_rate: pcm.sample_rate, duration_s })
+    Ok(ClipFeatures {
+        rows,
+        token_origin,
+        source_rate: pcm.sample_rate,
+        duration_s,
+    })
 }
 
 #[cfg(test)]
@@ -61,11 +73,18 @@ mod tests {
     use super::*;
 
     fn write_wav(path: &Path, rate: u32, seconds: f64) {
-        let spec = hound::WavSpec { channels: 1, sample_rate: rate, bits_per_sample: 16, sample_format: hound::SampleFormat::Int };
+        let spec = hound::WavSpec {
+            channels: 1,
+            sample_rate: rate,
+            bits_per_sample: 16,
+            sample_format: hound::SampleFormat::Int,
+        };
         let mut w = hound::WavWriter::create(path, spec).unwrap();
         for i in 0..(f64::from(rate) * seconds) as usize {
             let t = i as f64 / f64::from(rate);
-            let v = 0.4 * (2.0 * std::f64::consts::PI * 200.0 * t).sin() * (2.0 * std::f64::consts::PI * 2.0 * t).sin().abs();
+            let v = 0.4
+                * (2.0 * std::f64::consts::PI * 200.0 * t).sin()
+                * (2.0 * std::f64::consts::PI * 2.0 * t).sin().abs();
             w.write_sample((v * 32767.0) as i16).unwrap();
         }
         w.finalize().unwrap();
@@ -85,7 +104,10 @@ mod tests {
         let tokens: Vec<i64> = (0..51).collect();
         npyz::to_file_1d(tokens_path(&wav), tokens).unwrap();
         let f = clip_features(&wav, &config, None).unwrap();
-        assert_eq!(f.token_origin, TokenOrigin::File(dir.path().join("clip.tokens.npy")));
+        assert_eq!(
+            f.token_origin,
+            TokenOrigin::File(dir.path().join("clip.tokens.npy"))
+        );
         assert_eq!(f.rows[1].token, Some(2));
 
         npyz::to_file_1d(tokens_path(&wav), vec![1i64; 10]).unwrap();

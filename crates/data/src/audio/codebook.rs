@@ -90,8 +90,14 @@ impl Codebook {
             path: path.to_path_buf(),
             source: std::io::Error::other(e),
         })?;
-        let write_err = |source| AudioError::Write { path: path.to_path_buf(), source };
-        let name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
+        let write_err = |source| AudioError::Write {
+            path: path.to_path_buf(),
+            source,
+        };
+        let name = path
+            .file_name()
+            .map(|n| n.to_string_lossy().into_owned())
+            .unwrap_or_default();
         let tmp = path.with_file_name(format!(".{name}.tmp{}", std::process::id()));
         std::fs::write(&tmp, text).map_err(write_err)?;
         std::fs::rename(&tmp, path).map_err(|e| {
@@ -102,17 +108,31 @@ impl Codebook {
 
     /// Reads and validates a codebook written by [`Codebook::save`].
     pub fn load(path: &Path) -> Result<Self, AudioError> {
-        let bad = |reason: String| AudioError::BadCodebook { path: path.to_path_buf(), reason };
+        let bad = |reason: String| AudioError::BadCodebook {
+            path: path.to_path_buf(),
+            reason,
+        };
         let text = std::fs::read_to_string(path).map_err(|e| bad(e.to_string()))?;
         let file: CodebookFile = toml::from_str(&text).map_err(|e| bad(e.to_string()))?;
         if file.format != FORMAT || file.version != VERSION {
-            return Err(bad(format!("format {:?} version {}, expected {FORMAT:?} version {VERSION}", file.format, file.version)));
+            return Err(bad(format!(
+                "format {:?} version {}, expected {FORMAT:?} version {VERSION}",
+                file.format, file.version
+            )));
         }
         if file.features != MFCC_FEATURES {
-            return Err(bad(format!("fitted on features {:?}, this build computes {MFCC_FEATURES:?}", file.features)));
+            return Err(bad(format!(
+                "fitted on features {:?}, this build computes {MFCC_FEATURES:?}",
+                file.features
+            )));
         }
         let row = |v: &[f64], what: &str| -> Result<[f64; MFCC_DIM], AudioError> {
-            let arr: [f64; MFCC_DIM] = v.try_into().map_err(|_| bad(format!("{what} has {} values, expected {MFCC_DIM}", v.len())))?;
+            let arr: [f64; MFCC_DIM] = v.try_into().map_err(|_| {
+                bad(format!(
+                    "{what} has {} values, expected {MFCC_DIM}",
+                    v.len()
+                ))
+            })?;
             if arr.iter().any(|x| !x.is_finite()) {
                 return Err(bad(format!("{what} holds a non-finite value")));
             }
@@ -132,7 +152,12 @@ impl Codebook {
             .enumerate()
             .map(|(i, c)| row(c, &format!("centroid {i}")))
             .collect::<Result<_, _>>()?;
-        Ok(Self { mean, std, centroids, seed: file.seed })
+        Ok(Self {
+            mean,
+            std,
+            centroids,
+            seed: file.seed,
+        })
     }
 }
 
@@ -144,7 +169,11 @@ mod tests {
         Codebook {
             mean: [1.0; MFCC_DIM],
             std: [2.0; MFCC_DIM],
-            centroids: vec![[0.0; MFCC_DIM], [1.0; MFCC_DIM], [-0.1234567890123; MFCC_DIM]],
+            centroids: vec![
+                [0.0; MFCC_DIM],
+                [1.0; MFCC_DIM],
+                [-0.1234567890123; MFCC_DIM],
+            ],
             seed: 7,
         }
     }
@@ -170,9 +199,15 @@ mod tests {
         let dir = tempfile::tempdir().unwrap();
         let path = dir.path().join("bad.toml");
         std::fs::write(&path, "format = \"something else\"\n").unwrap();
-        assert!(matches!(Codebook::load(&path), Err(AudioError::BadCodebook { .. })));
+        assert!(matches!(
+            Codebook::load(&path),
+            Err(AudioError::BadCodebook { .. })
+        ));
         book().save(&path).unwrap();
-        let text = std::fs::read_to_string(&path).unwrap().replacen("version = 1", "version = 2", 1);
+        let text =
+            std::fs::read_to_string(&path)
+                .unwrap()
+                .replacen("version = 1", "version = 2", 1);
         std::fs::write(&path, text).unwrap();
         let e = Codebook::load(&path).unwrap_err();
         assert!(e.to_string().contains("bad.toml"), "{e}");

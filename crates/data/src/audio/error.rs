@@ -22,11 +22,19 @@ pub enum AudioError {
 
     /// Every sample is (numerically) zero, so there is no speech to featurise.
     #[error("{path}: the audio is silent (peak {peak:e} <= {threshold:e}); check the recording")]
-    Silent { path: PathBuf, peak: f32, threshold: f32 },
+    Silent {
+        path: PathBuf,
+        peak: f32,
+        threshold: f32,
+    },
 
     /// A NaN or infinite sample (only possible in float WAV files).
     #[error("{path}: sample {index} is not finite ({value}); repair or re-export the file")]
-    NonFinite { path: PathBuf, index: usize, value: f32 },
+    NonFinite {
+        path: PathBuf,
+        index: usize,
+        value: f32,
+    },
 
     /// A sample rate of zero, or a rate the resampler cannot construct.
     #[error("cannot resample from {from} Hz to {to} Hz: {reason}")]
@@ -34,7 +42,11 @@ pub enum AudioError {
 
     /// A feature parameter outside its valid range (names the parameter).
     #[error("invalid audio feature setting `{name}` = {value}: {reason}")]
-    InvalidConfig { name: &'static str, value: String, reason: String },
+    InvalidConfig {
+        name: &'static str,
+        value: String,
+        reason: String,
+    },
 
     /// A `.tokens.npy` file that is not a 1-D integer array.
     #[error("{path}: not a token file ({reason}); expected a 1-D integer .npy at 50 Hz")]
@@ -45,7 +57,9 @@ pub enum AudioError {
     BadCodebook { path: PathBuf, reason: String },
 
     /// Too little data to fit a k-means codebook of the requested size.
-    #[error("cannot fit a codebook of {k} centroids from {points} MFCC frames; use more audio or a smaller K")]
+    #[error(
+        "cannot fit a codebook of {k} centroids from {points} MFCC frames; use more audio or a smaller K"
+    )]
     TooFewFrames { k: usize, points: usize },
 
     /// `push` after `finish` on a streaming extractor.

@@ -41,7 +41,11 @@ pub struct FeatureConfig {
 
 impl Default for FeatureConfig {
     fn default() -> Self {
-        Self { fps: 30, n_fft: 2048, fmax: 8000.0 }
+        Self {
+            fps: 30,
+            n_fft: 2048,
+            fmax: 8000.0,
+        }
     }
 }
 
@@ -121,7 +125,12 @@ impl Analyzer {
 
     /// Onset strength of frame `k` given the dB frames `k - shift - 1`, `k - shift` and the
     /// running maximum mel power over frames `0..=k`.
-    pub fn onset_strength<'a>(&self, k: usize, db: impl Fn(usize) -> &'a [f64], running_max_power: f64) -> f64 {
+    pub fn onset_strength<'a>(
+        &self,
+        k: usize,
+        db: impl Fn(usize) -> &'a [f64],
+        running_max_power: f64,
+    ) -> f64 {
         if k <= self.shift {
             return 0.0;
         }
@@ -132,11 +141,19 @@ impl Analyzer {
 
 /// Rhythm value from a smoothed value and the running maximum of smoothed values.
 pub(crate) fn scaled_rhythm(smoothed: f64, running_max: f64) -> f32 {
-    if running_max > 0.0 { (smoothed / running_max) as f32 } else { 0.0 }
+    if running_max > 0.0 {
+        (smoothed / running_max) as f32
+    } else {
+        0.0
+    }
 }
 
 /// The 50 Hz tokens of a clip from its source (`None` when there is no source).
-pub(crate) fn tokens_50hz(samples: &[f32], sample_rate: u32, source: &TokenSource) -> Result<Option<Vec<u32>>, AudioError> {
+pub(crate) fn tokens_50hz(
+    samples: &[f32],
+    sample_rate: u32,
+    source: &TokenSource,
+) -> Result<Option<Vec<u32>>, AudioError> {
     Ok(match source {
         TokenSource::None => None,
         TokenSource::Precomputed(t) => Some(t.clone()),
@@ -145,7 +162,11 @@ pub(crate) fn tokens_50hz(samples: &[f32], sample_rate: u32, source: &TokenSourc
             let n = c.len();
             let d: Vec<[f64; N_MFCC]> = (0..n).map(|t| delta_at(t, n, |j| c[j])).collect();
             let dd: Vec<[f64; N_MFCC]> = (0..n).map(|t| delta_at(t, n, |j| d[j])).collect();
-            Some((0..n).map(|t| book.assign(&stack(&c[t], &d[t], &dd[t]))).collect::<Vec<_>>())
+            Some(
+                (0..n)
+                    .map(|t| book.assign(&stack(&c[t], &d[t], &dd[t])))
+                    .collect::<Vec<_>>(),
+            )
         }
     })
 }
@@ -157,7 +178,12 @@ pub(crate) fn token_for(tokens: &[u32], k: usize, fps: u32) -> Option<u32> {
 }
 
 /// Feature rows of a whole clip at `sample_rate` (the pipelines pass 16 kHz audio).
-pub fn extract(samples: &[f32], sample_rate: u32, config: &FeatureConfig, tokens: &TokenSource) -> Result<Vec<FeatureRow>, AudioError> {
+pub fn extract(
+    samples: &[f32],
+    sample_rate: u32,
+    config: &FeatureConfig,
+    tokens: &TokenSource,
+) -> Result<Vec<FeatureRow>, AudioError> {
     let mut a = Analyzer::new(sample_rate, config)?;
     let n = a.framing.frame_count(samples.len());
     let stats: Vec<FrameStats> = (0..n).map(|k| a.frame(samples, 0, k)).collect();
@@ -185,7 +211,9 @@ pub fn extract(samples: &[f32], sample_rate: u32, config: &FeatureConfig, tokens
         })
         .collect();
 
-    let impulses: Vec<f64> = (0..n).map(|k| if onsets[k] { stats[k].rms } else { 0.0 }).collect();
+    let impulses: Vec<f64> = (0..n)
+        .map(|k| if onsets[k] { stats[k].rms } else { 0.0 })
+        .collect();
     let mut running_smooth = 0.0f64;
     let rhythm: Vec<f32> = (0..n)
         .map(|k| {
@@ -217,8 +245,14 @@ mod tests {
         (0..n)
             .map(|i| {
                 let t = i as f64 / 16000.0;
-                let env = (2.0 * std::f64::consts::PI * 3.0 * t).sin().max(0.0).powi(2);
-                (0.3 * env * ((2.0 * std::f64::consts::PI * 220.0 * t).sin() + 0.3 * (2.0 * std::f64::consts::PI * 1300.0 * t).sin())) as f32
+                let env = (2.0 * std::f64::consts::PI * 3.0 * t)
+                    .sin()
+                    .max(0.0)
+                    .powi(2);
+                (0.3 * env
+                    * ((2.0 * std::f64::consts::PI * 220.0 * t).sin()
+                        + 0.3 * (2.0 * std::f64::consts::PI * 1300.0 * t).sin()))
+                    as f32
             })
             .collect()
     }
@@ -236,21 +270,33 @@ mod tests {
         let env = onset_strength(&x, framing, 2048).unwrap();
         assert_eq!(rows.len(), framing.frame_count(x.len()));
         for (k, row) in rows.iter().enumerate() {
-            for b in 0..N_MELS {
-                assert!((f64::from(row.mel[b]) - mel[k][b]).abs() < 1e-5);
+            for (ours, theirs) in row.mel.iter().zip(&mel[k]) {
+                assert!((f64::from(*ours) - theirs).abs() < 1e-5);
             }
-            assert!((f64::from(row.onset_strength) - env[k]).abs() < 1e-4, "frame {k}");
+            assert!(
+                (f64::from(row.onset_strength) - env[k]).abs() < 1e-4,
+                "frame {k}"
+            );
             assert!((0.0..=1.0).contains(&row.rhythm));
             assert_eq!(row.token, None);
         }
-        assert!(rows.iter().any(|r| r.onset), "a 3 Hz syllable rhythm has onsets");
+        assert!(
+            rows.iter().any(|r| r.onset),
+            "a 3 Hz syllable rhythm has onsets"
+        );
     }
 
     #[test]
     fn precomputed_tokens_are_sampled_at_frame_centres() {
         let x = speechy(16000);
         let tokens: Vec<u32> = (0..51).collect();
-        let rows = extract(&x, 16000, &FeatureConfig::default(), &TokenSource::Precomputed(tokens)).unwrap();
+        let rows = extract(
+            &x,
+            16000,
+            &FeatureConfig::default(),
+            &TokenSource::Precomputed(tokens),
+        )
+        .unwrap();
         let got: Vec<u32> = rows.iter().map(|r| r.token.unwrap()).collect();
         assert_eq!(&got[..4], &[0, 2, 3, 5]);
         assert_eq!(*got.last().unwrap(), 50);

@@ -34,12 +34,21 @@ pub struct KMeansConfig {
 
 impl Default for KMeansConfig {
     fn default() -> Self {
-        Self { k: 256, seed: 0, max_iter: 50, max_frames: 100_000 }
+        Self {
+            k: 256,
+            seed: 0,
+            max_iter: 50,
+            max_frames: 100_000,
+        }
     }
 }
 
 /// Fits a codebook on the MFCC features of 16 kHz (or any single-rate) clips.
-pub fn fit_codebook(clips: &[Vec<f32>], sample_rate: u32, config: &KMeansConfig) -> Result<Codebook, AudioError> {
+pub fn fit_codebook(
+    clips: &[Vec<f32>],
+    sample_rate: u32,
+    config: &KMeansConfig,
+) -> Result<Codebook, AudioError> {
     let mut frames = Vec::new();
     for clip in clips {
         frames.extend(mfcc_features(clip, sample_rate)?);
@@ -50,18 +59,31 @@ pub fn fit_codebook(clips: &[Vec<f32>], sample_rate: u32, config: &KMeansConfig)
 /// Fits a codebook on raw 39-d frames.
 pub fn fit(frames: &[[f64; MFCC_DIM]], config: &KMeansConfig) -> Result<Codebook, AudioError> {
     if config.k == 0 {
-        return Err(AudioError::InvalidConfig { name: "k", value: "0".into(), reason: "need at least one token".into() });
+        return Err(AudioError::InvalidConfig {
+            name: "k",
+            value: "0".into(),
+            reason: "need at least one token".into(),
+        });
     }
     if frames.len() < config.k {
-        return Err(AudioError::TooFewFrames { k: config.k, points: frames.len() });
+        return Err(AudioError::TooFewFrames {
+            k: config.k,
+            points: frames.len(),
+        });
     }
     let n = frames.len() as f64;
-    let mean: [f64; MFCC_DIM] = std::array::from_fn(|i| frames.iter().map(|f| f[i]).sum::<f64>() / n);
+    let mean: [f64; MFCC_DIM] =
+        std::array::from_fn(|i| frames.iter().map(|f| f[i]).sum::<f64>() / n);
     let std: [f64; MFCC_DIM] = std::array::from_fn(|i| {
         let var = frames.iter().map(|f| (f[i] - mean[i]).powi(2)).sum::<f64>() / n;
         if var.sqrt() > 1e-8 { var.sqrt() } else { 1.0 }
     });
-    let mut book = Codebook { mean, std, centroids: Vec::new(), seed: config.seed };
+    let mut book = Codebook {
+        mean,
+        std,
+        centroids: Vec::new(),
+        seed: config.seed,
+    };
     let mut rng = ChaCha8Rng::seed_from_u64(config.seed);
 
     let mut order: Vec<usize> = (0..frames.len()).collect();
@@ -74,7 +96,10 @@ pub fn fit(frames: &[[f64; MFCC_DIM]], config: &KMeansConfig) -> Result<Codebook
         order.truncate(keep);
         order.sort_unstable();
     }
-    let points: Vec<[f64; MFCC_DIM]> = order.iter().map(|&i| book.standardise(&frames[i])).collect();
+    let points: Vec<[f64; MFCC_DIM]> = order
+        .iter()
+        .map(|&i| book.standardise(&frames[i]))
+        .collect();
 
     book.centroids = plus_plus_init(&points, config.k, &mut rng);
     let mut assignment = vec![usize::MAX; points.len()];
@@ -97,14 +122,21 @@ fn dist2(a: &[f64; MFCC_DIM], b: &[f64; MFCC_DIM]) -> f64 {
     a.iter().zip(b).map(|(x, y)| (x - y) * (x - y)).sum()
 }
 
-fn plus_plus_init(points: &[[f64; MFCC_DIM]], k: usize, rng: &mut ChaCha8Rng) -> Vec<[f64; MFCC_DIM]> {
+fn plus_plus_init(
+    points: &[[f64; MFCC_DIM]],
+    k: usize,
+    rng: &mut ChaCha8Rng,
+) -> Vec<[f64; MFCC_DIM]> {
     let mut centres = vec![points[rng.random_range(0..points.len())]];
     let mut d2: Vec<f64> = points.iter().map(|p| dist2(p, &centres[0])).collect();
     while centres.len() < k {
         let total: f64 = d2.iter().sum();
         let next = if total > 0.0 {
             let mut target = rng.random::<f64>() * total;
-            let mut pick = d2.iter().rposition(|&d| d > 0.0).expect("total > 0 means some distance is positive");
+            let mut pick = d2
+                .iter()
+                .rposition(|&d| d > 0.0)
+                .expect("total > 0 means some distance is positive");
             for (i, &d) in d2.iter().enumerate() {
                 if target < d {
                     pick = i;
@@ -172,7 +204,9 @@ mod tests {
         (0..120)
             .map(|i| {
                 let centre = (i % 3) as f64 * 10.0;
-                std::array::from_fn(|d| centre + if d == 0 { 5.0 } else { 0.0 } + rng.random::<f64>() - 0.5)
+                std::array::from_fn(|d| {
+                    centre + if d == 0 { 5.0 } else { 0.0 } + rng.random::<f64>() - 0.5
+                })
             })
             .collect()
     }
@@ -180,12 +214,18 @@ mod tests {
     #[test]
     fn separated_blobs_get_one_token_each() {
         let frames = blobs(1);
-        let config = KMeansConfig { k: 3, ..KMeansConfig::default() };
+        let config = KMeansConfig {
+            k: 3,
+            ..KMeansConfig::default()
+        };
         let book = fit(&frames, &config).unwrap();
         let tokens: Vec<u32> = frames.iter().map(|f| book.assign(f)).collect();
         for blob in 0..3 {
             let first = tokens[blob];
-            assert!(tokens.iter().skip(blob).step_by(3).all(|&t| t == first), "blob {blob} split");
+            assert!(
+                tokens.iter().skip(blob).step_by(3).all(|&t| t == first),
+                "blob {blob} split"
+            );
         }
         assert_ne!(tokens[0], tokens[1]);
         assert_ne!(tokens[1], tokens[2]);
@@ -195,10 +235,21 @@ mod tests {
     #[test]
     fn the_same_seed_gives_the_same_codebook_and_a_different_seed_may_not() {
         let frames = blobs(2);
-        let config = KMeansConfig { k: 8, max_frames: 60, ..KMeansConfig::default() };
+        let config = KMeansConfig {
+            k: 8,
+            max_frames: 60,
+            ..KMeansConfig::default()
+        };
         let a = fit(&frames, &config).unwrap();
         assert_eq!(a, fit(&frames, &config).unwrap());
-        let b = fit(&frames, &KMeansConfig { seed: 99, ..config.clone() }).unwrap();
+        let b = fit(
+            &frames,
+            &KMeansConfig {
+                seed: 99,
+                ..config.clone()
+            },
+        )
+        .unwrap();
         assert_ne!(a.centroids, b.centroids);
         assert_eq!(a.k(), 8);
     }

@@ -49,7 +49,13 @@ pub struct MelFilterbank {
 
 impl MelFilterbank {
     /// librosa `filters.mel(sr=sample_rate, n_fft, n_mels, fmin, fmax, htk=False, norm="slaney")`.
-    pub fn slaney(sample_rate: u32, n_fft: usize, n_mels: usize, fmin: f64, fmax: f64) -> Result<Self, AudioError> {
+    pub fn slaney(
+        sample_rate: u32,
+        n_fft: usize,
+        n_mels: usize,
+        fmin: f64,
+        fmax: f64,
+    ) -> Result<Self, AudioError> {
         let nyquist = f64::from(sample_rate) / 2.0;
         if n_mels == 0 || !(0.0..fmax).contains(&fmin) || fmax > nyquist + 1e-9 {
             return Err(AudioError::InvalidConfig {
@@ -59,7 +65,9 @@ impl MelFilterbank {
             });
         }
         let bins = n_fft / 2 + 1;
-        let fft_freqs: Vec<f64> = (0..bins).map(|i| i as f64 * f64::from(sample_rate) / n_fft as f64).collect();
+        let fft_freqs: Vec<f64> = (0..bins)
+            .map(|i| i as f64 * f64::from(sample_rate) / n_fft as f64)
+            .collect();
         let (lo, hi) = (hz_to_mel(fmin), hz_to_mel(fmax));
         let points: Vec<f64> = (0..n_mels + 2)
             .map(|i| mel_to_hz(lo + (hi - lo) * i as f64 / (n_mels + 1) as f64))
@@ -77,7 +85,10 @@ impl MelFilterbank {
                     })
                     .collect();
                 let first = weights.iter().position(|&w| w > 0.0).unwrap_or(0);
-                let last = weights.iter().rposition(|&w| w > 0.0).map_or(first, |l| l + 1);
+                let last = weights
+                    .iter()
+                    .rposition(|&w| w > 0.0)
+                    .map_or(first, |l| l + 1);
                 (first, weights[first..last].to_vec())
             })
             .collect();
@@ -113,7 +124,13 @@ pub fn log_floor(values: &mut [f64]) {
 /// 27-band (or any) log-mel of a whole clip, `[frames][n_mels]`: librosa
 /// `np.log(np.maximum(melspectrogram(y, sr, n_fft, hop_length=sr/fps, n_mels, fmin=0, fmax,
 /// htk=False), 1e-6))` where `sr / fps` is an integer.
-pub fn log_mel(samples: &[f32], framing: Framing, n_fft: usize, n_mels: usize, fmax: f64) -> Result<Vec<Vec<f64>>, AudioError> {
+pub fn log_mel(
+    samples: &[f32],
+    framing: Framing,
+    n_fft: usize,
+    n_mels: usize,
+    fmax: f64,
+) -> Result<Vec<Vec<f64>>, AudioError> {
     let bank = MelFilterbank::slaney(framing.sample_rate, n_fft, n_mels, 0.0, fmax)?;
     Ok(power_spectrogram(samples, framing, n_fft)?
         .iter()

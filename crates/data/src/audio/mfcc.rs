@@ -56,10 +56,15 @@ impl MfccAnalyzer {
         let n = MFCC_MELS as f64;
         let dct = (0..N_MFCC)
             .map(|i| {
-                let scale = if i == 0 { (1.0 / n).sqrt() } else { (2.0 / n).sqrt() };
+                let scale = if i == 0 {
+                    (1.0 / n).sqrt()
+                } else {
+                    (2.0 / n).sqrt()
+                };
                 let mut row = [0.0; MFCC_MELS];
                 for (m, r) in row.iter_mut().enumerate() {
-                    *r = scale * (std::f64::consts::PI * i as f64 * (2 * m + 1) as f64 / (2.0 * n)).cos();
+                    *r = scale
+                        * (std::f64::consts::PI * i as f64 * (2 * m + 1) as f64 / (2.0 * n)).cos();
                 }
                 row
             })
@@ -127,11 +132,16 @@ pub fn stack(c: &[f64; N_MFCC], d: &[f64; N_MFCC], dd: &[f64; N_MFCC]) -> [f64; 
 /// MFCCs of every 50 Hz frame of a clip.
 pub fn mfcc(samples: &[f32], sample_rate: u32) -> Result<Vec<[f64; N_MFCC]>, AudioError> {
     let mut a = MfccAnalyzer::new(sample_rate)?;
-    Ok((0..a.framing().frame_count(samples.len())).map(|j| a.frame(samples, 0, j)).collect())
+    Ok((0..a.framing().frame_count(samples.len()))
+        .map(|j| a.frame(samples, 0, j))
+        .collect())
 }
 
 /// The 39-dimensional tokenizer features of every 50 Hz frame of a clip.
-pub fn mfcc_features(samples: &[f32], sample_rate: u32) -> Result<Vec<[f64; MFCC_DIM]>, AudioError> {
+pub fn mfcc_features(
+    samples: &[f32],
+    sample_rate: u32,
+) -> Result<Vec<[f64; MFCC_DIM]>, AudioError> {
     let c = mfcc(samples, sample_rate)?;
     let n = c.len();
     let d: Vec<[f64; N_MFCC]> = (0..n).map(|t| delta_at(t, n, |j| c[j])).collect();

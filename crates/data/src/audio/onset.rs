@@ -31,7 +31,13 @@ pub fn power_to_db(p: f64) -> f64 {
 
 /// The 128-band onset filterbank for a sample rate and FFT size (`fmax = sr / 2`).
 pub fn onset_filterbank(sample_rate: u32, n_fft: usize) -> Result<MelFilterbank, AudioError> {
-    MelFilterbank::slaney(sample_rate, n_fft, ONSET_MELS, 0.0, f64::from(sample_rate) / 2.0)
+    MelFilterbank::slaney(
+        sample_rate,
+        n_fft,
+        ONSET_MELS,
+        0.0,
+        f64::from(sample_rate) / 2.0,
+    )
 }
 
 /// Mean over bands of `max(0, max(cur, floor) - max(prev, floor))`, bands in dB.
@@ -48,14 +54,27 @@ pub fn flux(prev_db: &[f64], cur_db: &[f64], floor_db: f64) -> f64 {
 pub fn onset_strength_from_mel(mel_power: &[Vec<f64>], shift: usize) -> Vec<f64> {
     let max = mel_power.iter().flatten().copied().fold(0.0, f64::max);
     let floor = power_to_db(max) - TOP_DB;
-    let db: Vec<Vec<f64>> = mel_power.iter().map(|f| f.iter().map(|&p| power_to_db(p)).collect()).collect();
+    let db: Vec<Vec<f64>> = mel_power
+        .iter()
+        .map(|f| f.iter().map(|&p| power_to_db(p)).collect())
+        .collect();
     (0..mel_power.len())
-        .map(|k| if k <= shift { 0.0 } else { flux(&db[k - shift - 1], &db[k - shift], floor) })
+        .map(|k| {
+            if k <= shift {
+                0.0
+            } else {
+                flux(&db[k - shift - 1], &db[k - shift], floor)
+            }
+        })
         .collect()
 }
 
 /// librosa `onset.onset_strength(y=samples, sr, hop_length=sr/fps, n_fft)`.
-pub fn onset_strength(samples: &[f32], framing: Framing, n_fft: usize) -> Result<Vec<f64>, AudioError> {
+pub fn onset_strength(
+    samples: &[f32],
+    framing: Framing,
+    n_fft: usize,
+) -> Result<Vec<f64>, AudioError> {
     let bank = onset_filterbank(framing.sample_rate, n_fft)?;
     let mel: Vec<Vec<f64>> = power_spectrogram(samples, framing, n_fft)?
         .iter()
@@ -70,9 +89,16 @@ pub fn onset_strength(samples: &[f32], framing: Framing, n_fft: usize) -> Result
 
 /// librosa `onset.onset_detect(y=samples, sr, hop_length=sr/fps, sparse=False)` with the
 /// envelope of [`onset_strength`] (default peak-picking windows).
-pub fn onset_detect(samples: &[f32], framing: Framing, n_fft: usize) -> Result<Vec<bool>, AudioError> {
+pub fn onset_detect(
+    samples: &[f32],
+    framing: Framing,
+    n_fft: usize,
+) -> Result<Vec<bool>, AudioError> {
     let env = onset_strength(samples, framing, n_fft)?;
-    Ok(onset_detect_clip(&env, PeakParams::librosa_defaults(framing)))
+    Ok(onset_detect_clip(
+        &env,
+        PeakParams::librosa_defaults(framing),
+    ))
 }
 
 #[cfg(test)]
@@ -91,7 +117,9 @@ mod tests {
     #[test]
     fn envelope_is_shifted_by_lag_plus_centre_shift() {
         // A single step in power at frame 3: with shift 1 it shows up at frame 4.
-        let mel: Vec<Vec<f64>> = (0..6).map(|k| vec![if k >= 3 { 1.0 } else { 1e-3 }; 4]).collect();
+        let mel: Vec<Vec<f64>> = (0..6)
+            .map(|k| vec![if k >= 3 { 1.0 } else { 1e-3 }; 4])
+            .collect();
         let env = onset_strength_from_mel(&mel, 1);
         assert_eq!(env.iter().filter(|&&v| v > 0.0).count(), 1);
         assert!((env[4] - 30.0).abs() < 1e-9, "{env:?}");

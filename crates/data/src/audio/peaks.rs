@@ -60,7 +60,11 @@ pub fn py_floordiv(a: f64, b: f64) -> f64 {
         return 0.0;
     }
     let floor = div.floor();
-    if div - floor > 0.5 { floor + 1.0 } else { floor }
+    if div - floor > 0.5 {
+        floor + 1.0
+    } else {
+        floor
+    }
 }
 
 /// Sequential peak decisions with librosa's greedy `wait` skip. Decisions must be asked for
@@ -73,7 +77,10 @@ pub struct PeakPicker {
 
 impl PeakPicker {
     pub fn new(params: PeakParams) -> Self {
-        Self { params, next_examined: 0 }
+        Self {
+            params,
+            next_examined: 0,
+        }
     }
 
     /// Whether frame `n` of a `len`-frame envelope is a peak; `x(j)` reads the envelope.
@@ -101,7 +108,9 @@ impl PeakPicker {
 /// librosa `util.peak_pick(x, ...)` over a whole envelope.
 pub fn peak_pick(x: &[f64], params: PeakParams) -> Vec<bool> {
     let mut picker = PeakPicker::new(params);
-    (0..x.len()).map(|n| picker.decide(n, x.len(), |j| x[j])).collect()
+    (0..x.len())
+        .map(|n| picker.decide(n, x.len(), |j| x[j]))
+        .collect()
 }
 
 /// librosa's `onset_detect` scaling denominator: the maximum plus float32's `tiny`.
@@ -141,14 +150,27 @@ mod tests {
     #[test]
     fn defaults_at_motion_rates() {
         let p = PeakParams::librosa_defaults(Framing::new(16000, 25).unwrap());
-        assert_eq!((p.pre_max, p.post_max, p.pre_avg, p.post_avg, p.wait), (0, 1, 2, 3, 0));
+        assert_eq!(
+            (p.pre_max, p.post_max, p.pre_avg, p.post_avg, p.wait),
+            (0, 1, 2, 3, 0)
+        );
         let p = PeakParams::librosa_defaults(Framing::new(48000, 30).unwrap());
-        assert_eq!((p.pre_max, p.post_max, p.pre_avg, p.post_avg, p.wait), (0, 1, 3, 4, 0));
+        assert_eq!(
+            (p.pre_max, p.post_max, p.pre_avg, p.post_avg, p.wait),
+            (0, 1, 3, 4, 0)
+        );
     }
 
     #[test]
     fn hand_worked_envelope() {
-        let params = PeakParams { pre_max: 1, post_max: 2, pre_avg: 1, post_avg: 2, wait: 1, delta: 0.1 };
+        let params = PeakParams {
+            pre_max: 1,
+            post_max: 2,
+            pre_avg: 1,
+            post_avg: 2,
+            wait: 1,
+            delta: 0.1,
+        };
         // n=1: max(x[0..3]) = 1.0 = x1, mean(x[0..3]) = 0.5 -> peak; n=2 skipped (wait);
         // n=3: max(x[2..5]) = 0.9 = x3, mean(x[2..5]) = 0.6 -> peak; n=4: 0.5 < 0.9 no.
         let x = [0.0, 1.0, 0.5, 0.9, 0.4];

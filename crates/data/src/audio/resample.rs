@@ -32,7 +32,9 @@ pub fn resample(samples: &[f32], from: u32, to: u32) -> Result<Vec<f32>, AudioEr
     let mut resampler = Fft::<f64>::new(from as usize, to as usize, CHUNK, 1, FixedSync::Input)
         .map_err(|e| fail(e.to_string()))?;
     let adapter = InterleavedSlice::new(&input, 1, input.len()).map_err(|e| fail(e.to_string()))?;
-    let out = resampler.process_all(&adapter, input.len(), None).map_err(|e| fail(e.to_string()))?;
+    let out = resampler
+        .process_all(&adapter, input.len(), None)
+        .map_err(|e| fail(e.to_string()))?;
     Ok(out.take_data().into_iter().map(|s| s as f32).collect())
 }
 
@@ -47,7 +49,12 @@ mod tests {
 
     fn tone(freq: f64, rate: u32, seconds: f64) -> Vec<f32> {
         let n = (f64::from(rate) * seconds) as usize;
-        (0..n).map(|i| (0.5 * (2.0 * std::f64::consts::PI * freq * i as f64 / f64::from(rate)).sin()) as f32).collect()
+        (0..n)
+            .map(|i| {
+                (0.5 * (2.0 * std::f64::consts::PI * freq * i as f64 / f64::from(rate)).sin())
+                    as f32
+            })
+            .collect()
     }
 
     /// RMS over the middle half (away from the clip edges).
@@ -74,13 +81,21 @@ mod tests {
         let y = resample(&x, 48000, 16000).unwrap();
         assert_eq!(y.len(), 16000);
         let change_db = 20.0 * (middle_rms(&y) / middle_rms(&x)).log10();
-        assert!(change_db.abs() < 0.1, "1 kHz level changed by {change_db} dB");
+        assert!(
+            change_db.abs() < 0.1,
+            "1 kHz level changed by {change_db} dB"
+        );
         // still at 1 kHz: the correlation at 1 kHz carries the whole amplitude, 990 Hz none of it
         assert!((amplitude_at(&y, 16000, 1000.0) - 0.5).abs() < 0.01);
         assert!(amplitude_at(&y, 16000, 990.0) < 0.01);
         // and aligned in time: the first samples of the output follow the input at t = i / 16k
         for i in 4000..4010 {
-            assert!((y[i] - x[3 * i]).abs() < 1e-3, "sample {i}: {} vs {}", y[i], x[3 * i]);
+            assert!(
+                (y[i] - x[3 * i]).abs() < 1e-3,
+                "sample {i}: {} vs {}",
+                y[i],
+                x[3 * i]
+            );
         }
     }
 
@@ -89,7 +104,10 @@ mod tests {
         let x = tone(10_000.0, 48000, 1.0);
         let y = resample(&x, 48000, 16000).unwrap();
         let suppression_db = 20.0 * (middle_rms(&x) / middle_rms(&y).max(1e-30)).log10();
-        assert!(suppression_db > 60.0, "10 kHz suppressed by only {suppression_db} dB");
+        assert!(
+            suppression_db > 60.0,
+            "10 kHz suppressed by only {suppression_db} dB"
+        );
     }
 
     #[test]

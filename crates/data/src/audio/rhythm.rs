@@ -30,9 +30,13 @@ pub struct GaussianKernel {
 impl GaussianKernel {
     pub fn new(sigma: f64) -> Self {
         let radius = (TRUNCATE * sigma + 0.5) as i64;
-        let raw: Vec<f64> = (-radius..=radius).map(|j| (-0.5 * (j * j) as f64 / (sigma * sigma)).exp()).collect();
+        let raw: Vec<f64> = (-radius..=radius)
+            .map(|j| (-0.5 * (j * j) as f64 / (sigma * sigma)).exp())
+            .collect();
         let sum: f64 = raw.iter().sum();
-        Self { weights: raw.iter().map(|w| w / sum).collect() }
+        Self {
+            weights: raw.iter().map(|w| w / sum).collect(),
+        }
     }
 
     /// Frames read on each side.
@@ -61,16 +65,25 @@ pub fn reflect(i: i64, len: usize) -> usize {
 
 /// Onset impulses weighted by amplitude: `rms[k]` where `onsets[k]`, else 0.
 pub fn impulses(onsets: &[bool], rms: &[f64]) -> Vec<f64> {
-    onsets.iter().zip(rms).map(|(&o, &r)| if o { r } else { 0.0 }).collect()
+    onsets
+        .iter()
+        .zip(rms)
+        .map(|(&o, &r)| if o { r } else { 0.0 })
+        .collect()
 }
 
 /// The SPEC's rhythm curve with whole-clip scaling to [0, 1].
 pub fn rhythm_curve_clip(onsets: &[bool], rms: &[f64]) -> Vec<f64> {
     let a = impulses(onsets, rms);
     let kernel = GaussianKernel::new(SIGMA);
-    let smooth: Vec<f64> = (0..a.len()).map(|n| kernel.at(n, a.len(), |j| a[j])).collect();
+    let smooth: Vec<f64> = (0..a.len())
+        .map(|n| kernel.at(n, a.len(), |j| a[j]))
+        .collect();
     let max = smooth.iter().copied().fold(0.0, f64::max);
-    smooth.iter().map(|&s| if max > 0.0 { s / max } else { 0.0 }).collect()
+    smooth
+        .iter()
+        .map(|&s| if max > 0.0 { s / max } else { 0.0 })
+        .collect()
 }
 
 #[cfg(test)]
@@ -96,7 +109,11 @@ mod tests {
         assert!((curve[21] - (-0.125f64).exp()).abs() < 1e-12);
         assert!((curve[18] - (-0.5f64).exp()).abs() < 1e-12);
         assert_eq!(curve[11], 0.0);
-        assert!(rhythm_curve_clip(&[false; 5], &[1.0; 5]).iter().all(|&v| v == 0.0));
+        assert!(
+            rhythm_curve_clip(&[false; 5], &[1.0; 5])
+                .iter()
+                .all(|&v| v == 0.0)
+        );
     }
 
     #[test]

@@ -87,14 +87,16 @@ pub struct PowerSpectrum {
 
 impl std::fmt::Debug for PowerSpectrum {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.debug_struct("PowerSpectrum").field("n_fft", &self.n_fft).finish()
+        f.debug_struct("PowerSpectrum")
+            .field("n_fft", &self.n_fft)
+            .finish()
     }
 }
 
 impl PowerSpectrum {
     /// Plans an FFT of `n_fft` points (even, >= 2).
     pub fn new(n_fft: usize) -> Result<Self, AudioError> {
-        if n_fft < 2 || n_fft % 2 != 0 {
+        if n_fft < 2 || !n_fft.is_multiple_of(2) {
             return Err(AudioError::InvalidConfig {
                 name: "n_fft",
                 value: n_fft.to_string(),
@@ -138,7 +140,11 @@ impl PowerSpectrum {
 }
 
 /// Power spectra of every frame of a whole clip, `[frames][n_fft / 2 + 1]`.
-pub fn power_spectrogram(samples: &[f32], framing: Framing, n_fft: usize) -> Result<Vec<Vec<f64>>, AudioError> {
+pub fn power_spectrogram(
+    samples: &[f32],
+    framing: Framing,
+    n_fft: usize,
+) -> Result<Vec<Vec<f64>>, AudioError> {
     let mut ps = PowerSpectrum::new(n_fft)?;
     let mut frame = vec![0.0; n_fft];
     Ok((0..framing.frame_count(samples.len()))
@@ -166,12 +172,18 @@ mod tests {
     fn centres_are_exact_when_the_hop_is_fractional() {
         let f = Framing::new(16000, 30).unwrap();
         // 16000/30 = 533.33..: k=1 -> 533, k=2 -> 1066.67 -> 1067, k=3 -> 1600 exactly.
-        assert_eq!([f.centre(0), f.centre(1), f.centre(2), f.centre(3)], [0, 533, 1067, 1600]);
+        assert_eq!(
+            [f.centre(0), f.centre(1), f.centre(2), f.centre(3)],
+            [0, 533, 1067, 1600]
+        );
         assert_eq!(f.centre(30_000), 16_000_000);
         assert_eq!(f.frame_count(16000), 31);
         assert_eq!(f.centre_shift(2048), 1);
         let g = Framing::new(48000, 30).unwrap();
-        assert_eq!((g.centre(7), g.frame_count(1599), g.frame_count(1600)), (11200, 1, 2));
+        assert_eq!(
+            (g.centre(7), g.frame_count(1599), g.frame_count(1600)),
+            (11200, 1, 2)
+        );
         assert_eq!(g.centre_shift(2048), 0);
     }
 
@@ -192,7 +204,9 @@ mod tests {
         // Periodic Hann on a bin-centred sine of amplitude A: |X[m]| = A * N / 4 (hand-computed:
         // the window's DC gain is N/2 and a real sine splits its amplitude over +-m).
         let n = 64;
-        let frame: Vec<f64> = (0..n).map(|i| (2.0 * std::f64::consts::PI * 8.0 * i as f64 / n as f64).sin()).collect();
+        let frame: Vec<f64> = (0..n)
+            .map(|i| (2.0 * std::f64::consts::PI * 8.0 * i as f64 / n as f64).sin())
+            .collect();
         let mut ps = PowerSpectrum::new(n).unwrap();
         let mut out = vec![0.0; ps.bins()];
         ps.compute(&frame, &mut out);

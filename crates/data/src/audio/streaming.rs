@@ -32,7 +32,10 @@ struct Track<T> {
 
 impl<T> Track<T> {
     fn new() -> Self {
-        Self { base: 0, items: VecDeque::new() }
+        Self {
+            base: 0,
+            items: VecDeque::new(),
+        }
     }
     fn end(&self) -> usize {
         self.base + self.items.len()
@@ -96,13 +99,17 @@ pub struct StreamingExtractor {
 
 impl StreamingExtractor {
     /// An extractor for audio at `sample_rate` Hz.
-    pub fn new(sample_rate: u32, config: &FeatureConfig, tokens: TokenSource) -> Result<Self, AudioError> {
+    pub fn new(
+        sample_rate: u32,
+        config: &FeatureConfig,
+        tokens: TokenSource,
+    ) -> Result<Self, AudioError> {
         let a = Analyzer::new(sample_rate, config)?;
         let tokens = match tokens {
             TokenSource::None => Tokens::None,
             TokenSource::Precomputed(t) => Tokens::Precomputed(t),
             TokenSource::Codebook(book) => Tokens::Built(Box::new(TokenStream {
-                book,
+                book: *book,
                 mfcc: MfccAnalyzer::new(sample_rate)?,
                 c: Track::new(),
                 d: Track::new(),
@@ -137,7 +144,11 @@ impl StreamingExtractor {
             return Err(AudioError::StreamFinished);
         }
         if let Some((i, &value)) = chunk.iter().enumerate().find(|(_, s)| !s.is_finite()) {
-            return Err(AudioError::NonFinite { path: PathBuf::from("<audio stream>"), index: self.total + i, value });
+            return Err(AudioError::NonFinite {
+                path: PathBuf::from("<audio stream>"),
+                index: self.total + i,
+                value,
+            });
         }
         self.buf.extend_from_slice(chunk);
         self.total += chunk.len();
@@ -168,7 +179,9 @@ impl StreamingExtractor {
 
     fn advance(&mut self) {
         let half = self.a.n_fft / 2;
-        let n_final = self.finished.then(|| self.a.framing.frame_count(self.total));
+        let n_final = self
+            .finished
+            .then(|| self.a.framing.frame_count(self.total));
         // STFT-rate measurements and the onset envelope.
         loop {
             let k = self.stats.end();
@@ -183,7 +196,9 @@ impl StreamingExtractor {
             self.running_power = self.running_power.max(s.max_power);
             self.stats.push(s);
             let stats = &self.stats;
-            let e = self.a.onset_strength(k, |j| &stats.get(j).onset_db, self.running_power);
+            let e = self
+                .a
+                .onset_strength(k, |j| &stats.get(j).onset_db, self.running_power);
             let m = self.prefix_max.last().copied().unwrap_or(0.0).max(e);
             self.env.push(e);
             self.prefix_max.push(m);
@@ -208,7 +223,8 @@ impl StreamingExtractor {
             let env = &self.env;
             let onset = self.picker.decide(n, frames, |j| env.get(j) / scale);
             self.onsets.push(onset);
-            self.impulses.push(if onset { self.stats.get(n).rms } else { 0.0 });
+            self.impulses
+                .push(if onset { self.stats.get(n).rms } else { 0.0 });
         }
         // Rhythm.
         let decided = self.onsets.end();
@@ -230,9 +246,13 @@ impl StreamingExtractor {
     }
 
     fn advance_tokens(&mut self) {
-        let Tokens::Built(t) = &mut self.tokens else { return };
+        let Tokens::Built(t) = &mut self.tokens else {
+            return;
+        };
         let half = t.mfcc.half_window();
-        let j_final = self.finished.then(|| t.mfcc.framing().frame_count(self.total));
+        let j_final = self
+            .finished
+            .then(|| t.mfcc.framing().frame_count(self.total));
         loop {
             let j = t.c.end();
             let ready = match j_final {
@@ -278,7 +298,9 @@ impl StreamingExtractor {
                 Tokens::Precomputed(t) => token_for(t, n, self.fps),
                 Tokens::Built(t) => {
                     let done = t.tokens.end();
-                    let all = self.finished && done > 0 && done == t.mfcc.framing().frame_count(self.total);
+                    let all = self.finished
+                        && done > 0
+                        && done == t.mfcc.framing().frame_count(self.total);
                     let j = token_index(n, self.fps);
                     if j < done {
                         Some(*t.tokens.get(j))
@@ -306,20 +328,35 @@ impl StreamingExtractor {
         let rows = self.rows_done;
         let frames = self.stats.end();
         let decided = self.onsets.end();
-        self.stats.drop_before(rows.min(decided).min(frames.saturating_sub(self.a.shift + 1)));
-        self.env.drop_before(rows.min(decided.saturating_sub(p.pre_max.max(p.pre_avg))));
+        self.stats.drop_before(
+            rows.min(decided)
+                .min(frames.saturating_sub(self.a.shift + 1)),
+        );
+        self.env
+            .drop_before(rows.min(decided.saturating_sub(p.pre_max.max(p.pre_avg))));
         self.prefix_max.drop_before(decided);
-        self.impulses.drop_before(self.rhythm.end().saturating_sub(self.a.kernel.radius()));
+        self.impulses
+            .drop_before(self.rhythm.end().saturating_sub(self.a.kernel.radius()));
         self.onsets.drop_before(rows);
         self.rhythm.drop_before(rows);
-        let mut keep_from = self.a.framing.centre(frames).saturating_sub(self.a.n_fft / 2);
+        let mut keep_from = self
+            .a
+            .framing
+            .centre(frames)
+            .saturating_sub(self.a.n_fft / 2);
         if let Tokens::Built(t) = &mut self.tokens {
             t.c.drop_before(t.d.end().saturating_sub(DELTA_RADIUS));
             let tokens_done = t.tokens.end();
             t.d.drop_before(tokens_done.saturating_sub(DELTA_RADIUS));
-            t.tokens.drop_before(token_index(rows, self.fps).min(tokens_done.saturating_sub(1)));
+            t.tokens
+                .drop_before(token_index(rows, self.fps).min(tokens_done.saturating_sub(1)));
             let next = t.c.end();
-            keep_from = keep_from.min(t.mfcc.framing().centre(next).saturating_sub(t.mfcc.half_window()));
+            keep_from = keep_from.min(
+                t.mfcc
+                    .framing()
+                    .centre(next)
+                    .saturating_sub(t.mfcc.half_window()),
+            );
         }
         let drop = keep_from.saturating_sub(self.offset).min(self.buf.len());
         if drop > 0 && drop * 2 >= self.buf.len() {
@@ -336,15 +373,23 @@ mod tests {
 
     #[test]
     fn one_push_plus_finish_equals_offline_and_pushing_after_finish_fails() {
-        let x: Vec<f32> = (0..20000).map(|i| ((i as f32 * 0.01).sin() * (i as f32 * 0.0007).sin()) * 0.5).collect();
+        let x: Vec<f32> = (0..20000)
+            .map(|i| ((i as f32 * 0.01).sin() * (i as f32 * 0.0007).sin()) * 0.5)
+            .collect();
         let config = FeatureConfig::default();
         let mut s = StreamingExtractor::new(16000, &config, TokenSource::None).unwrap();
         s.push(&x).unwrap();
         s.finish();
         let rows: Vec<FeatureRow> = std::iter::from_fn(|| s.pop()).collect();
-        assert_eq!(rows, extract(&x, 16000, &config, &TokenSource::None).unwrap());
+        assert_eq!(
+            rows,
+            extract(&x, 16000, &config, &TokenSource::None).unwrap()
+        );
         assert!(matches!(s.push(&[0.0]), Err(AudioError::StreamFinished)));
         let mut t = StreamingExtractor::new(16000, &config, TokenSource::None).unwrap();
-        assert!(matches!(t.push(&[0.0, f32::NAN]), Err(AudioError::NonFinite { index: 1, .. })));
+        assert!(matches!(
+            t.push(&[0.0, f32::NAN]),
+            Err(AudioError::NonFinite { index: 1, .. })
+        ));
     }
 }

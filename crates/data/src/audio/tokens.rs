@@ -22,7 +22,7 @@ pub enum TokenSource {
     /// Precomputed 50 Hz tokens (from a `.tokens.npy`).
     Precomputed(Vec<u32>),
     /// The built-in tokenizer with this codebook.
-    Codebook(Codebook),
+    Codebook(Box<Codebook>),
 }
 
 /// `<clip>.tokens.npy` next to `<clip>.wav` (the extension of `wav_path` replaced).
@@ -38,7 +38,10 @@ pub fn token_index(k: usize, fps: u32) -> usize {
 
 /// Reads a 1-D (or `[1, T]` / `[T, 1]`) non-negative integer `.npy` of tokens.
 pub fn read_tokens(path: &Path) -> Result<Vec<u32>, AudioError> {
-    let bad = |reason: String| AudioError::BadTokens { path: path.to_path_buf(), reason };
+    let bad = |reason: String| AudioError::BadTokens {
+        path: path.to_path_buf(),
+        reason,
+    };
     let file = std::fs::File::open(path).map_err(|e| bad(e.to_string()))?;
     let npy = NpyFile::new(std::io::BufReader::new(file)).map_err(|e| bad(e.to_string()))?;
     let shape = npy.shape().to_vec();
@@ -56,14 +59,48 @@ pub fn read_tokens(path: &Path) -> Result<Vec<u32>, AudioError> {
     };
     let read_err = |e: std::io::Error| bad(e.to_string());
     let values: Vec<i64> = match (kind, size) {
-        (TypeChar::Int, 1) => npy.into_vec::<i8>().map_err(read_err)?.into_iter().map(i64::from).collect(),
-        (TypeChar::Int, 2) => npy.into_vec::<i16>().map_err(read_err)?.into_iter().map(i64::from).collect(),
-        (TypeChar::Int, 4) => npy.into_vec::<i32>().map_err(read_err)?.into_iter().map(i64::from).collect(),
+        (TypeChar::Int, 1) => npy
+            .into_vec::<i8>()
+            .map_err(read_err)?
+            .into_iter()
+            .map(i64::from)
+            .collect(),
+        (TypeChar::Int, 2) => npy
+            .into_vec::<i16>()
+            .map_err(read_err)?
+            .into_iter()
+            .map(i64::from)
+            .collect(),
+        (TypeChar::Int, 4) => npy
+            .into_vec::<i32>()
+            .map_err(read_err)?
+            .into_iter()
+            .map(i64::from)
+            .collect(),
         (TypeChar::Int, 8) => npy.into_vec::<i64>().map_err(read_err)?,
-        (TypeChar::Uint, 1) => npy.into_vec::<u8>().map_err(read_err)?.into_iter().map(i64::from).collect(),
-        (TypeChar::Uint, 2) => npy.into_vec::<u16>().map_err(read_err)?.into_iter().map(i64::from).collect(),
-        (TypeChar::Uint, 4) => npy.into_vec::<u32>().map_err(read_err)?.into_iter().map(i64::from).collect(),
-        (kind, size) => return Err(bad(format!("element type {kind:?} of {size} bytes is not an integer"))),
+        (TypeChar::Uint, 1) => npy
+            .into_vec::<u8>()
+            .map_err(read_err)?
+            .into_iter()
+            .map(i64::from)
+            .collect(),
+        (TypeChar::Uint, 2) => npy
+            .into_vec::<u16>()
+            .map_err(read_err)?
+            .into_iter()
+            .map(i64::from)
+            .collect(),
+        (TypeChar::Uint, 4) => npy
+            .into_vec::<u32>()
+            .map_err(read_err)?
+            .into_iter()
+            .map(i64::from)
+            .collect(),
+        (kind, size) => {
+            return Err(bad(format!(
+                "element type {kind:?} of {size} bytes is not an integer"
+            )));
+        }
     };
     if values.is_empty() {
         return Err(bad("no tokens".into()));
@@ -71,7 +108,10 @@ pub fn read_tokens(path: &Path) -> Result<Vec<u32>, AudioError> {
     values
         .iter()
         .enumerate()
-        .map(|(i, &v)| u32::try_from(v).map_err(|_| bad(format!("token {i} is {v}, tokens must be in 0..2^32"))))
+        .map(|(i, &v)| {
+            u32::try_from(v)
+                .map_err(|_| bad(format!("token {i} is {v}, tokens must be in 0..2^32")))
+        })
         .collect()
 }
 
@@ -82,7 +122,9 @@ pub fn check_coverage(path: &Path, tokens: usize, seconds: f64) -> Result<(), Au
     if (tokens as i64 - expected).abs() > 5 {
         return Err(AudioError::BadTokens {
             path: path.to_path_buf(),
-            reason: format!("{tokens} tokens for {seconds:.2} s of audio, expected about {expected} at 50 Hz"),
+            reason: format!(
+                "{tokens} tokens for {seconds:.2} s of audio, expected about {expected} at 50 Hz"
+            ),
         });
     }
     Ok(())
@@ -93,9 +135,18 @@ mod tests {
     use super::*;
     use npyz::WriterBuilder;
 
-    fn write_npy<T: npyz::Serialize + npyz::AutoSerialize + Copy>(path: &Path, shape: &[u64], data: &[T]) {
+    fn write_npy<T: npyz::Serialize + npyz::AutoSerialize + Copy>(
+        path: &Path,
+        shape: &[u64],
+        data: &[T],
+    ) {
         let mut out = Vec::new();
-        let mut w = npyz::WriteOptions::<T>::new().default_dtype().shape(shape).writer(&mut out).begin_nd().unwrap();
+        let mut w = npyz::WriteOptions::<T>::new()
+            .default_dtype()
+            .shape(shape)
+            .writer(&mut out)
+            .begin_nd()
+            .unwrap();
         w.extend(data.iter().copied()).unwrap();
         w.finish().unwrap();
         std::fs::write(path, out).unwrap();
@@ -107,7 +158,10 @@ mod tests {
         let idx: Vec<usize> = (0..4).map(|k| token_index(k, 30)).collect();
         assert_eq!(idx, [0, 2, 3, 5]);
         assert_eq!(token_index(1, 25), 2);
-        assert_eq!(tokens_path(Path::new("/d/clip.wav")), Path::new("/d/clip.tokens.npy"));
+        assert_eq!(
+            tokens_path(Path::new("/d/clip.wav")),
+            Path::new("/d/clip.tokens.npy")
+        );
     }
 
     #[test]

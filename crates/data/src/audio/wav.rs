@@ -63,7 +63,10 @@ pub fn load_wav(path: &Path) -> Result<Pcm, AudioError> {
     };
     let samples = downmix(&interleaved, usize::from(spec.channels));
     validate_samples(path, &samples)?;
-    Ok(Pcm { samples, sample_rate: spec.sample_rate })
+    Ok(Pcm {
+        samples,
+        sample_rate: spec.sample_rate,
+    })
 }
 
 /// Mean over channels of interleaved samples (a trailing partial frame is dropped).
@@ -80,14 +83,24 @@ pub fn downmix(interleaved: &[f32], channels: usize) -> Vec<f32> {
 /// Rejects empty, non-finite and silent sample vectors; `path` names the source in errors.
 pub fn validate_samples(path: &Path, samples: &[f32]) -> Result<(), AudioError> {
     if samples.is_empty() {
-        return Err(AudioError::Empty { path: path.to_path_buf() });
+        return Err(AudioError::Empty {
+            path: path.to_path_buf(),
+        });
     }
     if let Some((index, &value)) = samples.iter().enumerate().find(|(_, s)| !s.is_finite()) {
-        return Err(AudioError::NonFinite { path: path.to_path_buf(), index, value });
+        return Err(AudioError::NonFinite {
+            path: path.to_path_buf(),
+            index,
+            value,
+        });
     }
     let peak = samples.iter().fold(0.0f32, |m, s| m.max(s.abs()));
     if peak <= SILENCE_PEAK {
-        return Err(AudioError::Silent { path: path.to_path_buf(), peak, threshold: SILENCE_PEAK });
+        return Err(AudioError::Silent {
+            path: path.to_path_buf(),
+            peak,
+            threshold: SILENCE_PEAK,
+        });
     }
     Ok(())
 }
@@ -118,7 +131,12 @@ mod tests {
     }
 
     fn spec(channels: u16, bits: u16, format: hound::SampleFormat) -> hound::WavSpec {
-        hound::WavSpec { channels, sample_rate: 22050, bits_per_sample: bits, sample_format: format }
+        hound::WavSpec {
+            channels,
+            sample_rate: 22050,
+            bits_per_sample: bits,
+            sample_format: format,
+        }
     }
 
     #[test]
@@ -126,7 +144,11 @@ mod tests {
         let dir = tempfile::tempdir().unwrap();
         let left: Vec<f64> = (0..500).map(|i| 0.5 * (i as f64 * 0.05).sin()).collect();
         let right: Vec<f64> = (0..500).map(|i| 0.25 * (i as f64 * 0.11).cos()).collect();
-        let expected: Vec<f64> = left.iter().zip(&right).map(|(l, r)| (l + r) / 2.0).collect();
+        let expected: Vec<f64> = left
+            .iter()
+            .zip(&right)
+            .map(|(l, r)| (l + r) / 2.0)
+            .collect();
         let cases = [
             (8, hound::SampleFormat::Int, 2.0 / 128.0),
             (16, hound::SampleFormat::Int, 1e-4),
@@ -136,13 +158,17 @@ mod tests {
         ];
         for (bits, format, tol) in cases {
             let path = dir.path().join(format!("s{bits}{format:?}.wav"));
-            let frames: Vec<Vec<f64>> = left.iter().zip(&right).map(|(&l, &r)| vec![l, r]).collect();
+            let frames: Vec<Vec<f64>> =
+                left.iter().zip(&right).map(|(&l, &r)| vec![l, r]).collect();
             write(&path, spec(2, bits, format), &frames);
             let pcm = load_wav(&path).unwrap();
             assert_eq!(pcm.sample_rate, 22050);
             assert_eq!(pcm.samples.len(), 500);
             for (got, want) in pcm.samples.iter().zip(&expected) {
-                assert!((f64::from(*got) - want).abs() < tol, "{bits} {format:?}: {got} vs {want}");
+                assert!(
+                    (f64::from(*got) - want).abs() < tol,
+                    "{bits} {format:?}: {got} vs {want}"
+                );
             }
         }
     }
@@ -153,11 +179,21 @@ mod tests {
         let empty = dir.path().join("empty.wav");
         write(&empty, spec(1, 16, hound::SampleFormat::Int), &[]);
         let e = load_wav(&empty).unwrap_err();
-        assert!(matches!(e, AudioError::Empty { .. }) && e.to_string().contains("empty.wav"), "{e}");
+        assert!(
+            matches!(e, AudioError::Empty { .. }) && e.to_string().contains("empty.wav"),
+            "{e}"
+        );
 
         let silent = dir.path().join("silent.wav");
-        write(&silent, spec(1, 16, hound::SampleFormat::Int), &vec![vec![0.0]; 100]);
-        assert!(matches!(load_wav(&silent).unwrap_err(), AudioError::Silent { .. }));
+        write(
+            &silent,
+            spec(1, 16, hound::SampleFormat::Int),
+            &vec![vec![0.0]; 100],
+        );
+        assert!(matches!(
+            load_wav(&silent).unwrap_err(),
+            AudioError::Silent { .. }
+        ));
 
         let nan = dir.path().join("nan.wav");
         let mut frames = vec![vec![0.1]; 10];
@@ -174,6 +210,9 @@ mod tests {
         assert!(matches!(e, AudioError::Unreadable { .. }) && e.to_string().contains("junk.wav"));
 
         let missing = dir.path().join("missing.wav");
-        assert!(matches!(load_wav(&missing).unwrap_err(), AudioError::Unreadable { .. }));
+        assert!(matches!(
+            load_wav(&missing).unwrap_err(),
+            AudioError::Unreadable { .. }
+        ));
     }
 }

@@ -12,7 +12,10 @@ impl Lcg {
         Self(seed)
     }
     pub fn next_u64(&mut self) -> u64 {
-        self.0 = self.0.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+        self.0 = self
+            .0
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
         self.0
     }
     pub fn uniform(&mut self) -> f64 {
@@ -22,7 +25,9 @@ impl Lcg {
 
 pub fn quantise(x: &[f64]) -> Vec<i64> {
     // numpy's round is half-to-even
-    x.iter().map(|v| (v * 32767.0).round_ties_even().clamp(-32768.0, 32767.0) as i64).collect()
+    x.iter()
+        .map(|v| (v * 32767.0).round_ties_even().clamp(-32768.0, 32767.0) as i64)
+        .collect()
 }
 
 pub fn checksum(q: &[i64]) -> u64 {
@@ -39,7 +44,9 @@ pub fn to_f32(q: &[i64]) -> Vec<f32> {
 }
 
 fn times(sr: u32, seconds: f64) -> Vec<f64> {
-    (0..(f64::from(sr) * seconds) as usize).map(|i| i as f64 / f64::from(sr)).collect()
+    (0..(f64::from(sr) * seconds) as usize)
+        .map(|i| i as f64 / f64::from(sr))
+        .collect()
 }
 
 pub fn click_track(sr: u32, seconds: f64, clicks: &[f64]) -> Vec<f64> {
@@ -85,7 +92,9 @@ pub fn speech_like(sr: u32, seconds: f64, seed: u64) -> Vec<f64> {
                 let mut voice = 0.0;
                 for h in 1..=20 {
                     let fh = f64::from(h) * f0;
-                    let amp = (-((fh - f1) / 200.0).powi(2)).exp() + 0.5 * (-((fh - f2) / 300.0).powi(2)).exp() + 0.02;
+                    let amp = (-((fh - f1) / 200.0).powi(2)).exp()
+                        + 0.5 * (-((fh - f2) / 300.0).powi(2)).exp()
+                        + 0.02;
                     voice += amp * (f64::from(h) * base_phase[i]).sin();
                 }
                 x[i] += 0.12 * loud * env * voice;
