@@ -6,9 +6,14 @@
 //! work. `process_all` trims the resampler's delay, so output sample `i` is at time
 //! `i / to` like input sample `i * from / to`; the output has `ceil(len * to / from)`
 //! samples. Computation is in f64.
+//!
+//! [`StreamingResampler`] does the same for a live stream (e.g. a 48 kHz microphone feeding
+//! the 16 kHz [`super::streaming::StreamingExtractor`]): chunks of any size in, resampled
+//! samples out as soon as rubato has a full input chunk. It makes exactly the calls that
+//! `process_all` makes, so its concatenated output equals [`resample`]'s bit for bit.
 
 use rubato::audioadapter_buffers::direct::InterleavedSlice;
-use rubato::{Fft, FixedSync, Resampler};
+use rubato::{Fft, FixedSync, Indexing, Resampler};
 
 use super::error::AudioError;
 
@@ -36,6 +41,133 @@ pub fn resample(samples: &[f32], from: u32, to: u32) -> Result<Vec<f32>, AudioEr
         .process_all(&adapter, input.len(), None)
         .map_err(|e| fail(e.to_string()))?;
     Ok(out.take_data().into_iter().map(|s| s as f32).collect())
+}
+
+/// Incremental [`resample`]: push chunks, get output; `finish` flushes the tail.
+pub struct StreamingResampler {
+    inner: Option<Fft<f64>>,
+    from: u32,
+    to: u32,
+    pending: Vec<f64>,
+    out: Vec<f64>,
+    to_trim: usize,
+    pushed: usize,
+    emitted: usize,
+    finished: bool,
+}
+
+impl std::fmt::Debug for StreamingResampler {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("StreamingResampler")
+            .field("from", &self.from)
+            .field("to", &self.to)
+            .finish()
+    }
+}
+
+impl StreamingResampler {
+    /// A resampler from `from` Hz to `to` Hz (a pass-through when they are equal).
+    pub fn new(from: u32, to: u32) -> Result<Self, AudioError> {
+        let fail = |reason: String| AudioError::Resample { from, to, reason };
+        if from == 0 || to == 0 {
+            return Err(fail("sample rates must be positive".into()));
+        }
+        let inner = if from == to {
+            None
+        } else {
+            Some(
+                Fft::<f64>::new(from as usize, to as usize, CHUNK, 1, FixedSync::Input)
+                    .map_err(|e| fail(e.to_string()))?,
+            )
+        };
+        let (out_len, to_trim) = inner
+            .as_ref()
+            .map_or((0, 0), |r| (r.output_frames_max(), r.output_delay()));
+        Ok(Self {
+            inner,
+            from,
+            to,
+            pending: Vec::new(),
+            out: vec![0.0; out_len],
+            to_trim,
+            pushed: 0,
+            emitted: 0,
+            finished: false,
+        })
+    }
+
+    /// Appends input samples and returns the output samples that became ready.
+    pub fn push(&mut self, chunk: &[f32]) -> Result<Vec<f32>, AudioError> {
+        if self.finished {
+            return Err(AudioError::StreamFinished);
+        }
+        self.pushed += chunk.len();
+        let Some(r) = self.inner.as_ref() else {
+            self.emitted += chunk.len();
+            return Ok(chunk.to_vec());
+        };
+        let need = r.input_frames_next();
+        self.pending.extend(chunk.iter().map(|&s| f64::from(s)));
+        let mut ready = Vec::new();
+        while self.pending.len() >= need {
+            self.step(None, &mut ready)?;
+        }
+        Ok(ready)
+    }
+
+    /// Ends the stream: resamples what is left and returns the last samples. After this the
+    /// total output length is `ceil(pushed * to / from)`, as [`resample`] gives.
+    pub fn finish(&mut self) -> Result<Vec<f32>, AudioError> {
+        if self.finished {
+            return Err(AudioError::StreamFinished);
+        }
+        self.finished = true;
+        let mut ready = Vec::new();
+        let Some(r) = self.inner.as_ref() else {
+            return Ok(ready);
+        };
+        let expected = (r.resample_ratio() * self.pushed as f64).ceil() as usize;
+        if !self.pending.is_empty() {
+            let partial = self.pending.len();
+            self.step(Some(partial), &mut ready)?;
+        }
+        while self.emitted < expected {
+            self.step(Some(0), &mut ready)?;
+        }
+        let surplus = self.emitted - expected;
+        ready.truncate(ready.len() - surplus);
+        self.emitted = expected;
+        Ok(ready)
+    }
+
+    /// One rubato call on the front of `pending` (`partial`: how many pending frames are real).
+    fn step(&mut self, partial: Option<usize>, ready: &mut Vec<f32>) -> Result<(), AudioError> {
+        let (from, to) = (self.from, self.to);
+        let fail = |reason: String| AudioError::Resample { from, to, reason };
+        let r = self
+            .inner
+            .as_mut()
+            .expect("step is only called when resampling");
+        let need = r.input_frames_next();
+        let mut input = std::mem::take(&mut self.pending);
+        let real = partial.unwrap_or(need).min(input.len());
+        let rest = input.split_off(real);
+        input.resize(need, 0.0);
+        let adapter_in = InterleavedSlice::new(&input, 1, need).map_err(|e| fail(e.to_string()))?;
+        let frames_out = self.out.len();
+        let mut adapter_out = InterleavedSlice::new_mut(&mut self.out, 1, frames_out)
+            .map_err(|e| fail(e.to_string()))?;
+        let indexing = partial.map(|p| Indexing::new().partial_len(p));
+        let (_, produced) = r
+            .process_into_buffer(&adapter_in, &mut adapter_out, indexing.as_ref())
+            .map_err(|e| fail(e.to_string()))?;
+        self.pending = rest;
+        let skip = self.to_trim.min(produced);
+        self.to_trim -= skip;
+        ready.extend(self.out[skip..produced].iter().map(|&s| s as f32));
+        self.emitted += produced - skip;
+        Ok(())
+    }
 }
 
 /// Resamples to [`PIPELINE_RATE`].
@@ -108,6 +240,30 @@ mod tests {
             suppression_db > 60.0,
             "10 kHz suppressed by only {suppression_db} dB"
         );
+    }
+
+    #[test]
+    fn streaming_resampling_equals_whole_clip_resampling() {
+        let x: Vec<f32> = (0..30_011)
+            .map(|i| ((i as f32 * 0.013).sin() + 0.3 * (i as f32 * 0.41).cos()) * 0.4)
+            .collect();
+        for (from, chunks) in [
+            (48000, [1usize, 700, 5000]),
+            (44100, [333, 1024, 9000]),
+            (16000, [5, 50, 500]),
+        ] {
+            let whole = resample(&x, from, 16000).unwrap();
+            for chunk in chunks {
+                let mut s = StreamingResampler::new(from, 16000).unwrap();
+                let mut out = Vec::new();
+                for c in x.chunks(chunk) {
+                    out.extend(s.push(c).unwrap());
+                }
+                out.extend(s.finish().unwrap());
+                assert_eq!(out, whole, "{from} Hz in chunks of {chunk}");
+                assert!(s.push(&[0.0]).is_err());
+            }
+        }
     }
 
     #[test]
