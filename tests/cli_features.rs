@@ -139,3 +139,57 @@ fn bad_input_is_one_clear_error_line() {
     assert!(!out.status.success());
     assert!(String::from_utf8_lossy(&out.stderr).contains("nope.toml"));
 }
+
+#[test]
+fn features_with_a_codebook_fills_the_token_column() {
+    use dyad_data::audio::kmeans::{KMeansConfig, fit_codebook};
+    let dir = tempfile::tempdir().unwrap();
+    let wav = dir.path().join("talk.wav");
+    let csv = dir.path().join("talk.csv");
+    let book_path = dir.path().join("codebook.toml");
+    let x = syllables(16000, 3.0);
+    write_wav(&wav, 16000, &x);
+    let clip: Vec<f32> = x
+        .iter()
+        .map(|&v| ((v * 32767.0).round() / 32768.0) as f32)
+        .collect();
+    let book = fit_codebook(
+        &[clip],
+        16000,
+        &KMeansConfig {
+            k: 8,
+            ..KMeansConfig::default()
+        },
+    )
+    .unwrap();
+    book.save(&book_path).unwrap();
+    let out = dyad()
+        .arg("features")
+        .arg(&wav)
+        .arg("-o")
+        .arg(&csv)
+        .arg("--codebook")
+        .arg(&book_path)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let tokens: Vec<i64> = std::fs::read_to_string(&csv)
+        .unwrap()
+        .lines()
+        .skip(1)
+        .map(|l| l.rsplit(',').next().unwrap().parse().unwrap())
+        .collect();
+    assert_eq!(tokens.len(), 91);
+    assert!(tokens.iter().all(|t| (0..8).contains(t)));
+    assert!(
+        tokens
+            .iter()
+            .collect::<std::collections::BTreeSet<_>>()
+            .len()
+            >= 2
+    );
+}

@@ -194,3 +194,65 @@ fn lcg_mirrors_the_python_generator() {
         6364136223846793005u64.wrapping_add(1442695040888963407)
     );
 }
+
+#[test]
+fn pipeline_rows_equal_librosa_once_the_running_maxima_have_settled() {
+    // The pipeline replaces clip maxima by running maxima (module docs of `audio`). From the
+    // frame on which the loudest onset-mel frame and the largest envelope value have both been
+    // seen, its onset strength and onset flags must be librosa's exactly as in the fixture.
+    use dyad_data::audio::extractor::{FeatureConfig, extract};
+    use dyad_data::audio::onset::{ONSET_MELS, onset_filterbank};
+    use dyad_data::audio::stft::power_spectrogram;
+    use dyad_data::audio::tokens::TokenSource;
+    each_signal(|framing, n_fft, label, y, expected| {
+        let config = FeatureConfig {
+            fps: framing.fps,
+            n_fft,
+            fmax: 8000.0,
+        };
+        let rows = extract(y, framing.sample_rate, &config, &TokenSource::None).unwrap();
+        let bank = onset_filterbank(framing.sample_rate, n_fft).unwrap();
+        let loudest = power_spectrogram(y, framing, n_fft)
+            .unwrap()
+            .iter()
+            .map(|p| {
+                let mut m = vec![0.0; ONSET_MELS];
+                bank.apply(p, &mut m);
+                m.into_iter().fold(0.0, f64::max)
+            })
+            .enumerate()
+            .fold(
+                (0, 0.0),
+                |best, (k, v)| if v > best.1 { (k, v) } else { best },
+            )
+            .0;
+        let env = floats(&expected["onset_strength"]);
+        let largest = env
+            .iter()
+            .enumerate()
+            .fold((0, 0.0), |b, (k, &v)| if v > b.1 { (k, v) } else { b })
+            .0;
+        let settled = loudest.max(largest);
+        let onsets: Vec<u64> = expected["onsets"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|v| v.as_u64().unwrap())
+            .collect();
+        assert!(
+            settled + 10 < rows.len(),
+            "{label}: maxima settle early enough to test"
+        );
+        for k in settled..rows.len() {
+            assert!(
+                (f64::from(rows[k].onset_strength) - env[k]).abs() < 1e-3,
+                "{label}: frame {k}"
+            );
+            assert_eq!(
+                rows[k].onset,
+                onsets.contains(&(k as u64)),
+                "{label}: onset flag of frame {k}"
+            );
+        }
+    });
+}

@@ -43,7 +43,8 @@
 //!    exactly librosa's. From the frame on which all three running maxima have reached their
 //!    clip values, the pipeline's dB floor, onset scale and rhythm scale equal librosa's; rows
 //!    before it can differ (and, through the Gaussian, up to 8 frames after an onset that
-//!    differed). A clip that opens with its loudest material gives librosa's rows throughout.
+//!    differed). The golden test `pipeline_rows_equal_librosa_once_the_running_maxima_have_settled`
+//!    checks this against the librosa fixture.
 //!
 //! The offline pipeline ([`extractor::extract`]) computes whole arrays; the streaming one
 //! ([`streaming::StreamingExtractor`]) keeps only the recent tail and emits row `n` once the
