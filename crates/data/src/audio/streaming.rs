@@ -392,4 +392,42 @@ mod tests {
             Err(AudioError::NonFinite { index: 1, .. })
         ));
     }
+
+    #[test]
+    fn memory_stays_bounded_on_a_long_stream() {
+        use crate::audio::mfcc::MFCC_DIM;
+        let book = Codebook {
+            mean: [0.0; MFCC_DIM],
+            std: [1.0; MFCC_DIM],
+            centroids: vec![[0.0; MFCC_DIM]; 2],
+            seed: 0,
+        };
+        let config = FeatureConfig::default();
+        let mut s =
+            StreamingExtractor::new(16000, &config, TokenSource::Codebook(Box::new(book))).unwrap();
+        let chunk: Vec<f32> = (0..533).map(|i| (i as f32 * 0.05).sin() * 0.3).collect();
+        let mut rows = 0;
+        for _ in 0..1800 {
+            s.push(&chunk).unwrap();
+            while s.pop().is_some() {
+                rows += 1;
+            }
+            // samples: one window plus the look-ahead, at most doubled by the drain policy
+            assert!(
+                s.buf.len() <= 2 * (2048 + 12 * 534) + 533,
+                "{} samples kept",
+                s.buf.len()
+            );
+            assert!(
+                s.stats.items.len() <= 16
+                    && s.env.items.len() <= 16
+                    && s.impulses.items.len() <= 32
+            );
+            let Tokens::Built(t) = &s.tokens else {
+                unreachable!("built-in tokens were requested")
+            };
+            assert!(t.c.items.len() <= 16 && t.d.items.len() <= 16 && t.tokens.items.len() <= 32);
+        }
+        assert!(rows > 1780, "rows keep flowing: {rows}");
+    }
 }
