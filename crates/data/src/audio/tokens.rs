@@ -4,7 +4,9 @@
 //! layer written by `tools/speechtokenizer_export.py`) or a [`Codebook`] for the built-in
 //! MFCC tokenizer, or nothing. Out: one token per motion frame. Motion frame `k` (centre time
 //! `k / fps`) sees the 50 Hz token nearest in time, `j = round(k * 50 / fps)`, clamped to the
-//! last token.
+//! last token. Token `j` is taken to sit at `j / 50` s: our MFCC frames are centred there by
+//! construction; SpeechTokenizer's encoder frame `j` covers 320 samples from `j * 20` ms, so
+//! its tokens may sit up to 10 ms later, well under one motion frame (33 ms).
 
 use std::path::{Path, PathBuf};
 
