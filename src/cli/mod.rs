@@ -1,6 +1,7 @@
 //! Subcommands. Raw arguments are parsed once by clap here and handed to each command's
 //! `run` as a typed struct.
 
+mod features;
 mod inspect;
 mod prepare;
 mod quickstart;
@@ -23,6 +24,8 @@ pub enum Command {
     Inspect(inspect::InspectArgs),
     /// Retarget a BVH file of any skeleton onto the 65-joint rig.
     Retarget(retarget::RetargetArgs),
+    /// Speech features of one WAV file as CSV, one row per motion frame.
+    Features(features::FeaturesArgs),
     /// Write the synthetic two-person dataset (InterAct and BEAT layouts, ground truth).
     Synth(synth::SynthArgs),
     /// Turn a dataset (beat, interact, synth) into a versioned cache with a manifest.
@@ -35,6 +38,7 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
     match cli.command {
         Command::Inspect(args) => inspect::run(args),
         Command::Retarget(args) => retarget::run(args),
+        Command::Features(args) => features::run(args),
         Command::Synth(args) => synth::run(args),
         Command::Prepare(args) => prepare::run(args),
         Command::Quickstart(args) => quickstart::run(args),

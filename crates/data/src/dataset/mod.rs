@@ -12,7 +12,7 @@ pub mod contacts;
 pub mod interact;
 pub mod manifest;
 pub mod normalise;
-// pub mod prepare; (waits for the audio merge)
+pub mod prepare;
 pub mod source;
 pub mod trajectory;
 pub mod window;

@@ -66,3 +66,6 @@ pub fn mixamo_reference() -> Option<std::path::PathBuf> {
         None
     }
 }
+
+/// Test audio signals (see the module docs).
+pub mod signals;
