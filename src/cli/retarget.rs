@@ -4,9 +4,7 @@
 use anyhow::{Context, Result, bail};
 use clap::Args;
 use dyad_data::bvh;
-use dyad_data::motion::{Motion, guess_unit};
-use dyad_data::resample::resample;
-use dyad_data::retarget::{JointMap, retarget};
+use dyad_data::retarget::{ImportOptions, JointMap, import_bvh};
 use dyad_data::rotation::EulerOrder;
 use dyad_data::skeleton::Skeleton;
 use std::path::PathBuf;
@@ -33,44 +31,31 @@ pub struct RetargetArgs {
     pub order: EulerOrder,
 }
 
-/// The joint map named on the command line, or the detected one.
-pub fn load_map(map: Option<&str>, source: &Skeleton, origin: &std::path::Path) -> Result<JointMap> {
-    match map {
-        Some(name) => match JointMap::builtin(name) {
-            Some(m) => Ok(m),
-            None => Ok(JointMap::load(std::path::Path::new(name))?),
-        },
-        None => JointMap::detect(source).with_context(|| format!("{}: no --map given", origin.display())),
-    }
-}
-
 pub fn run(args: RetargetArgs) -> Result<()> {
     if !(args.fps.is_finite() && args.fps > 0.0) {
         bail!("--fps must be a positive number, got {}", args.fps);
     }
-    let src = bvh::read(&args.input)?;
-    let scale = match args.scale {
-        Some(s) => s,
-        None => {
-            let guess = guess_unit(&src).with_context(|| {
-                format!("{}: cannot tell the length unit from the rest pose; pass --scale (metres per unit, 0.01 for cm)", args.input.display())
-            })?;
-            eprintln!("units: {} (rest height {:.2} {}); override with --scale", guess.unit, guess.rest_height, guess.unit);
-            guess.scale
-        }
+    let map = match args.map.as_deref() {
+        Some(name) => Some(match JointMap::builtin(name) {
+            Some(m) => m,
+            None => JointMap::load(std::path::Path::new(name))?,
+        }),
+        None => None,
     };
-    let motion = Motion::from_bvh(&src, scale).with_context(|| format!("{}", args.input.display()))?;
-    let map = load_map(args.map.as_deref(), motion.skeleton(), &args.input)?;
-    let motion = resample(&motion, args.fps)?;
-    let rig = Skeleton::mixamo();
-    let out = retarget(&motion, &map, &rig).with_context(|| format!("retargeting {}", args.input.display()))?;
+    let options = ImportOptions { fps: args.fps, scale: args.scale, map };
+    let imported = import_bvh(&args.input, &options, &Skeleton::mixamo()).context("cannot retarget, nothing was written")?;
+    if let Some(u) = imported.unit {
+        eprintln!("units: {} (rest height {:.2} {}); override with --scale", u.unit, u.rest_height, u.unit);
+    }
+    let out = imported.retargeted;
     bvh::write(&args.output, &out.motion.to_bvh(args.order, 100.0))?;
     eprint!("{}", out.report);
     eprintln!(
-        "wrote {} ({} frames at {} fps, {:.2} s)",
+        "wrote {} ({} frames at {} fps from {} fps, {:.2} s)",
         args.output.display(),
         out.motion.num_frames(),
         args.fps,
+        imported.source_fps,
         out.motion.duration()
     );
     Ok(())

@@ -39,7 +39,7 @@ pub enum CacheError {
     Io { action: &'static str, path: PathBuf, source: std::io::Error },
 }
 
-fn io(action: &'static str, path: &Path) -> impl FnOnce(std::io::Error) -> CacheError + '_ {
+fn io<'a>(action: &'static str, path: &'a Path) -> impl FnOnce(std::io::Error) -> CacheError + 'a {
     move |source| CacheError::Io { action, path: path.to_path_buf(), source }
 }
 

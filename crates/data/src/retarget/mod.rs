@@ -14,10 +14,12 @@
 //! assert!(out.report.max_chain_error() < 2.0);
 //! ```
 
+mod import;
 mod map;
 mod report;
 mod solver;
 
+pub use import::{ImportError, ImportOptions, Imported, import_bvh};
 pub use map::{JointMap, MapError};
 pub use report::{BoneError, RetargetReport};
 

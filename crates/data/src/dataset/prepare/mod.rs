@@ -26,8 +26,6 @@ use crate::audio::kmeans::KMeansConfig;
 use crate::skeleton::Skeleton;
 use std::path::{Path, PathBuf};
 
-pub(crate) use person::load_motion;
-
 /// Preprocessing settings; every field has the SPEC default.
 #[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -204,6 +202,13 @@ pub fn prepare(
         }
     }
     let Scan { clips: sources, mut skipped } = scanned;
+    // From here on the folder is not a valid cache until the new header is written: drop the
+    // old header first, so an interrupted run never leaves an old header over new clips.
+    std::fs::create_dir_all(out).map_err(|source| PrepareError::Io { path: out.to_path_buf(), source })?;
+    let header_path = out.join("cache.json");
+    if header_path.exists() {
+        std::fs::remove_file(&header_path).map_err(|source| PrepareError::Io { path: header_path.clone(), source })?;
+    }
 
     let needs_codebook = sources.iter().any(|c| c.persons.iter().any(|p| p.tokens.is_none()));
     let codebook: Option<Codebook> = if needs_codebook {
@@ -293,7 +298,9 @@ fn prepare_clip(source: &ClipSource, config: &PrepareConfig, codebook: Option<&C
     }
     for (p, files) in persons.iter_mut().zip(&source.persons) {
         let (m, s) = (p.motion_frames, p.speech_frames);
-        if m != s {
+        // Frame-centred audio rows run to the last sample, so one row more than motion
+        // frames is the normal rounding; only larger differences are worth a note.
+        if m.abs_diff(s) > 1 {
             let (longer, by) = if m > s { ("motion", m - s) } else { ("audio", s - m) };
             notes.push(format!("{}: {longer} longer by {by} frames", files.actor));
         }

@@ -4,14 +4,12 @@
 use super::PrepareConfig;
 use crate::audio::clip::clip_features;
 use crate::audio::codebook::Codebook;
-use crate::bvh;
 use crate::dataset::contacts::foot_contacts;
 use crate::dataset::source::PersonFiles;
 use crate::dataset::trajectory::trajectory;
 use crate::layout::{MOTION_DIM, SPEECH_DIM, TRAJ_DIM, encode_motion_frame};
-use crate::motion::{Motion, guess_unit};
-use crate::resample::resample;
-use crate::retarget::{JointMap, retarget};
+use crate::motion::Motion;
+use crate::retarget::{ImportOptions, import_bvh};
 use crate::skeleton::Skeleton;
 
 /// One person's rows before the clip's lengths are aligned.
@@ -26,30 +24,19 @@ pub(crate) struct PersonRows {
     pub notes: Vec<String>,
 }
 
-/// The motion of one person on the 65-joint rig at the configured rate.
-pub(crate) fn load_motion(files: &PersonFiles, config: &PrepareConfig, rig: &Skeleton) -> Result<(Motion, Vec<String>), String> {
-    let file = bvh::read(&files.bvh).map_err(|e| e.to_string())?;
+/// The motion of one person on the 65-joint rig at the configured rate, with notes on what
+/// a user should know (a unit other than cm guessed, a map other than Mixamo's).
+fn load_motion(files: &PersonFiles, config: &PrepareConfig, rig: &Skeleton) -> Result<(Motion, Vec<String>), String> {
+    let options = ImportOptions { fps: config.fps, scale: config.scale, map: None };
+    let imported = import_bvh(&files.bvh, &options, rig).map_err(|e| e.to_string())?;
     let mut notes = Vec::new();
-    let scale = match config.scale {
-        Some(s) => s,
-        None => {
-            let g = guess_unit(&file).ok_or_else(|| {
-                format!("{}: cannot tell the length unit from the rest pose; set `scale` in the prepare config", files.bvh.display())
-            })?;
-            if g.unit != "cm" {
-                notes.push(format!("units guessed as {}", g.unit));
-            }
-            g.scale
-        }
-    };
-    let motion = Motion::from_bvh(&file, scale).map_err(|e| format!("{}: {e}", files.bvh.display()))?;
-    let motion = resample(&motion, config.fps).map_err(|e| format!("{}: {e}", files.bvh.display()))?;
-    let map = JointMap::detect(motion.skeleton()).map_err(|e| format!("{}: {e}", files.bvh.display()))?;
-    if map.name != "mixamo" {
-        notes.push(format!("retargeted with the {} map", map.name));
+    if let Some(u) = imported.unit.filter(|u| u.unit != "cm") {
+        notes.push(format!("units guessed as {}", u.unit));
     }
-    let out = retarget(&motion, &map, rig).map_err(|e| format!("{}: {e}", files.bvh.display()))?;
-    Ok((out.motion, notes))
+    if imported.retargeted.report.map != "mixamo" {
+        notes.push(format!("retargeted with the {} map", imported.retargeted.report.map));
+    }
+    Ok((imported.retargeted.motion, notes))
 }
 
 /// Motion, trajectory and speech rows of one person.
