@@ -1,0 +1,201 @@
+//! The denoising transformer shared by the motion denoiser and the trajectory model.
+//!
+//! In: the noisy sample `x_t` `[batch, frames, d_x]`, step indices `[batch]`, and the already
+//! tokenized condition groups `[batch, n_i, d_model]`. The sequence is
+//! `[step token | condition tokens ... | x_t tokens]`; after the encoder only the `x_t`
+//! positions are read out (CAMDM's layout) and projected back to `d_x`: the x0 prediction.
+//! Out: `[batch, frames, d_x]`.
+//!
+//! Layer choices follow the paper's printout (supplementary "Model Architecture"), which is
+//! PyTorch's `nn.TransformerEncoderLayer` defaults plus MDM's GELU: post-norm, GELU,
+//! LayerNorm eps 1e-5, dropout on the positional encoding and inside every layer.
+
+use burn::module::Module;
+use burn::nn::transformer::{TransformerEncoder, TransformerEncoderConfig, TransformerEncoderInput};
+use burn::nn::{Dropout, DropoutConfig, Linear, LinearConfig};
+use burn::tensor::{Device, Int, Tensor};
+use serde::{Deserialize, Serialize};
+
+use crate::error::{ModelError, ensure};
+use crate::sinusoid::sinusoid_table;
+use crate::tokens::{TimestepEmbedder, TokenGroup};
+
+/// Size of the transformer encoder.
+///
+/// Defaults are the paper's printout (d_model 512, 4 heads, feed-forward 1024, 4 layers,
+/// dropout 0.2); the main text also quotes 256 / 2048, which is just another config.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct TransformerConfig {
+    /// Token width.
+    pub d_model: usize,
+    /// Attention heads; must divide `d_model`.
+    pub n_heads: usize,
+    /// Encoder layers.
+    pub n_layers: usize,
+    /// Width of the position-wise feed-forward layer.
+    pub d_ff: usize,
+    /// Dropout probability (positional encoding and every encoder layer).
+    pub dropout: f64,
+}
+
+impl Default for TransformerConfig {
+    fn default() -> Self {
+        Self {
+            d_model: 512,
+            n_heads: 4,
+            n_layers: 4,
+            d_ff: 1024,
+            dropout: 0.2,
+        }
+    }
+}
+
+impl TransformerConfig {
+    /// Checks every field; `prefix`-free keys are reported as `transformer.<field>`.
+    pub fn validate(&self) -> Result<(), ModelError> {
+        let d = self.d_model;
+        ensure(d > 0 && d % 2 == 0, "transformer.d_model", d, "must be even and > 0")?;
+        ensure(self.n_heads > 0, "transformer.n_heads", self.n_heads, "must be > 0")?;
+        ensure(
+            d % self.n_heads == 0,
+            "transformer.n_heads",
+            self.n_heads,
+            &format!("must divide d_model = {d}"),
+        )?;
+        ensure(self.n_layers > 0, "transformer.n_layers", self.n_layers, "must be > 0")?;
+        ensure(self.d_ff > 0, "transformer.d_ff", self.d_ff, "must be > 0")?;
+        ensure(
+            (0.0..1.0).contains(&self.dropout),
+            "transformer.dropout",
+            self.dropout,
+            "must be in [0, 1)",
+        )
+    }
+
+    /// Multiply-add FLOPs (2 per MAC) of the step token, the encoder over `tokens` tokens and
+    /// the readout of `out_frames x d_out`, for one sample. Softmax, norms and activations are
+    /// not counted (they are O(tokens * d_model)).
+    pub fn flops_per_sample(&self, tokens: usize, out_frames: usize, d_out: usize) -> f64 {
+        let (n, d, ff) = (tokens as f64, self.d_model as f64, self.d_ff as f64);
+        let step_mlp = 2.0 * 2.0 * d * d;
+        // Q, K, V, output projections; scores QK^T and the weighted sum AV; feed-forward.
+        let layer = 2.0 * 4.0 * n * d * d + 2.0 * 2.0 * n * n * d + 2.0 * 2.0 * n * d * ff;
+        let readout = 2.0 * out_frames as f64 * d * d_out as f64;
+        step_mlp + self.n_layers as f64 * layer + readout
+    }
+}
+
+/// Step token, `x_t` tokenizer, transformer encoder and x0 readout.
+#[derive(Module, Debug)]
+pub struct Backbone {
+    /// The diffusion-step token.
+    pub timestep: TimestepEmbedder,
+    /// Tokenizer of the noisy sample (own projection and group embedding).
+    pub noisy: TokenGroup,
+    /// The transformer encoder.
+    pub encoder: TransformerEncoder,
+    /// Dropout on the assembled token sequence (MDM's positional-encoding dropout).
+    pub dropout: Dropout,
+    /// Readout `d_model -> d_x` of the `x_t` positions.
+    pub output: Linear,
+    /// Sinusoidal frame-time positions `[frames, d_model]` (a constant, not trained).
+    pub frame_positions: Tensor<2>,
+}
+
+impl Backbone {
+    /// A backbone for samples of `d_x` features with `frames` frame-time positions available.
+    pub fn new(config: &TransformerConfig, d_x: usize, frames: usize, device: &Device) -> Self {
+        let d = config.d_model;
+        let encoder = TransformerEncoderConfig::new(d, config.d_ff, config.n_heads, config.n_layers)
+            .with_dropout(config.dropout)
+            .with_norm_first(false)
+            .init(device);
+        Self {
+            timestep: TimestepEmbedder::new(d, device),
+            noisy: TokenGroup::new(d_x, d, device),
+            encoder,
+            dropout: DropoutConfig::new(config.dropout).init(),
+            output: LinearConfig::new(d, d_x).init(device),
+            frame_positions: sinusoid_table(frames, d, device),
+        }
+    }
+
+    /// Frame-time positions `start..start + len` as `[1, len, d_model]`, for broadcasting.
+    pub fn positions(&self, start: usize, len: usize) -> Tensor<3> {
+        self.frame_positions
+            .clone()
+            .narrow(0, start, len)
+            .unsqueeze_dim(0)
+    }
+
+    /// Predicts x0 from `x_t`, the step and the condition tokens.
+    ///
+    /// `x_start` is the frame-time index of the first `x_t` frame (the number of past frames).
+    ///
+    /// # Shapes
+    /// - x_t: `[batch, frames, d_x]`
+    /// - t: `[batch]`
+    /// - conditions: each `[batch, n_i, d_model]` (positions already added)
+    /// - output: `[batch, frames, d_x]`
+    pub fn forward(
+        &self,
+        x_t: Tensor<3>,
+        t: Tensor<1, Int>,
+        conditions: Vec<Tensor<3>>,
+        x_start: usize,
+    ) -> Tensor<3> {
+        let [_, frames, _] = x_t.dims();
+        let noisy = self.noisy.forward(x_t) + self.positions(x_start, frames);
+        let mut sequence = Vec::with_capacity(conditions.len() + 2);
+        sequence.push(self.timestep.forward(t));
+        sequence.extend(conditions);
+        sequence.push(noisy);
+        let tokens = self.dropout.forward(Tensor::cat(sequence, 1));
+        let encoded = self.encoder.forward(TransformerEncoderInput::new(tokens));
+        let n = encoded.dims()[1];
+        self.output.forward(encoded.narrow(1, n - frames, frames))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn defaults_are_the_paper_printout_and_validate() {
+        let c = TransformerConfig::default();
+        assert_eq!((c.d_model, c.n_heads, c.n_layers, c.d_ff), (512, 4, 4, 1024));
+        assert_eq!(c.dropout, 0.2);
+        c.validate().unwrap();
+        let bad = TransformerConfig { n_heads: 3, ..c };
+        let err = bad.validate().unwrap_err().to_string();
+        assert!(err.contains("transformer.n_heads") && err.contains("512"), "{err}");
+    }
+
+    #[test]
+    fn flops_match_the_issue_figure_for_the_paper_network() {
+        // 201 tokens, batch 4, 8 steps: about 120 GFLOP per window (issue 5). The input
+        // projections are not part of this count and add about 1%.
+        let c = TransformerConfig::default();
+        let window = 4.0 * 8.0 * c.flops_per_sample(201, 45, 395);
+        assert!((115e9..125e9).contains(&window), "{window}");
+    }
+
+    #[test]
+    fn forward_reads_out_only_the_noisy_frames() {
+        let device = Device::flex();
+        let config = TransformerConfig {
+            d_model: 16,
+            n_heads: 2,
+            n_layers: 1,
+            d_ff: 32,
+            dropout: 0.0,
+        };
+        let backbone = Backbone::new(&config, 5, 12, &device);
+        let x_t = Tensor::<3>::zeros([3, 4, 5], &device);
+        let t = Tensor::<1, Int>::zeros([3], &device);
+        let conditions = vec![Tensor::<3>::zeros([3, 6, 16], &device)];
+        assert_eq!(backbone.forward(x_t, t, conditions, 6).dims(), [3, 4, 5]);
+    }
+}

@@ -1,0 +1,273 @@
+//! The reactive dual-stream motion denoiser G_m (SPEC 4.1, paper sec. 3.2).
+//!
+//! In: the noisy future of one person `x_t` `[batch, F, 395]`, step indices `[batch]`, and a
+//! [`MotionConditions`]: own past motion `[batch, P, 395]`, own future trajectory
+//! `[batch, F, 8]`, own future speech `[batch, F, 29]`, partner past motion `[batch, P, 395]`,
+//! partner future speech `[batch, F, 29]`, and an optional per-sample partner mask `[batch]`.
+//! Out: the x0 prediction `[batch, F, 395]`.
+//!
+//! Every condition group is tokenized separately (own Linear, own learned group embedding,
+//! sinusoidal position by frame time: past frame `i` at `i`, future frame `k` at `P + k`, so
+//! the `x_t` token of frame `k` shares its position with that frame's conditions). The
+//! sequence is `[step | m | m_ref | p | s | s_ref | x_t]`; only `x_t` positions are read out.
+//! Ablations remove a group entirely (no parameters, no tokens), or merge all conditions of a
+//! frame into one token by summing their embeddings ("w/o SCT"). Both persons of a pair run
+//! as one batch; the partner mask (probability 0.15 in training, SPEC 4.3) is drawn by the
+//! caller. Classifier-free guidance is in [`crate::guidance`].
+
+use burn::module::Module;
+use burn::tensor::{Bool, Device, Int, Tensor};
+use serde::{Deserialize, Serialize};
+
+use crate::backbone::{Backbone, TransformerConfig};
+use dyad_data::layout::{MOTION_DIM, SPEECH_DIM, TRAJ_DIM};
+use crate::error::{ModelError, check_shape, ensure};
+use crate::tokens::{NullableTokenGroup, TokenGroup};
+
+/// How the condition groups become tokens.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ConditionTokens {
+    /// One token per group and frame (the paper's separated conditional tokens).
+    Separate,
+    /// One token per frame: the groups' embeddings summed (the ablation "w/o SCT").
+    Merged,
+}
+
+/// Configuration of [`MotionDenoiser`]; built by the trainer from the experiment config.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct MotionDenoiserConfig {
+    /// Encoder size.
+    pub transformer: TransformerConfig,
+    /// Past frames P (SPEC 3.3: 10).
+    pub past_frames: usize,
+    /// Future frames F (SPEC 3.3: 45).
+    pub future_frames: usize,
+    /// Condition on the partner's past motion (false: ablation "w/o ref.Mot", group removed).
+    pub partner_motion: bool,
+    /// Condition on the own future trajectory (false: ablation "w/o traj", group removed).
+    pub trajectory: bool,
+    /// Condition on the partner's future speech (false: group removed).
+    pub partner_speech: bool,
+    /// Separate tokens per group (paper) or merged per frame ("w/o SCT").
+    pub condition_tokens: ConditionTokens,
+}
+
+impl Default for MotionDenoiserConfig {
+    fn default() -> Self {
+        Self {
+            transformer: TransformerConfig::default(),
+            past_frames: 10,
+            future_frames: 45,
+            partner_motion: true,
+            trajectory: true,
+            partner_speech: true,
+            condition_tokens: ConditionTokens::Separate,
+        }
+    }
+}
+
+impl MotionDenoiserConfig {
+    /// Checks every field.
+    pub fn validate(&self) -> Result<(), ModelError> {
+        self.transformer.validate()?;
+        ensure(self.past_frames > 0, "past_frames", self.past_frames, "must be > 0")?;
+        ensure(self.future_frames > 0, "future_frames", self.future_frames, "must be > 0")
+    }
+
+    /// Builds the denoiser (parameters drawn from the device's seeded RNG).
+    pub fn init(&self, device: &Device) -> Result<MotionDenoiser, ModelError> {
+        self.validate()?;
+        let d = self.transformer.d_model;
+        let frames = self.past_frames + self.future_frames;
+        Ok(MotionDenoiser {
+            backbone: Backbone::new(&self.transformer, MOTION_DIM, frames, device),
+            past_motion: TokenGroup::new(MOTION_DIM, d, device),
+            speech: TokenGroup::new(SPEECH_DIM, d, device),
+            trajectory: self.trajectory.then(|| TokenGroup::new(TRAJ_DIM, d, device)),
+            partner_motion: self
+                .partner_motion
+                .then(|| NullableTokenGroup::new(MOTION_DIM, d, device)),
+            partner_speech: self
+                .partner_speech
+                .then(|| NullableTokenGroup::new(SPEECH_DIM, d, device)),
+            config: self.clone(),
+        })
+    }
+
+    /// Tokens in one sample's sequence (step token, conditions, `x_t`).
+    pub fn tokens_per_sample(&self) -> usize {
+        let (p, f) = (self.past_frames, self.future_frames);
+        match self.condition_tokens {
+            ConditionTokens::Merged => 1 + p + f + f,
+            ConditionTokens::Separate => {
+                let partner_motion = if self.partner_motion { p } else { 0 };
+                let future_groups =
+                    1 + usize::from(self.trajectory) + usize::from(self.partner_speech);
+                1 + p + partner_motion + future_groups * f + f
+            }
+        }
+    }
+
+    /// FLOPs of one forward of one sample: encoder and readout ([`TransformerConfig::
+    /// flops_per_sample`]) plus the condition and `x_t` projections.
+    pub fn flops_per_sample(&self) -> f64 {
+        let (p, f, d) = (
+            self.past_frames as f64,
+            self.future_frames as f64,
+            self.transformer.d_model as f64,
+        );
+        let mut inputs = p * MOTION_DIM as f64 + f * SPEECH_DIM as f64 + f * MOTION_DIM as f64;
+        if self.partner_motion {
+            inputs += p * MOTION_DIM as f64;
+        }
+        if self.trajectory {
+            inputs += f * TRAJ_DIM as f64;
+        }
+        if self.partner_speech {
+            inputs += f * SPEECH_DIM as f64;
+        }
+        let encoder =
+            self.transformer
+                .flops_per_sample(self.tokens_per_sample(), self.future_frames, MOTION_DIM);
+        encoder + 2.0 * inputs * d
+    }
+}
+
+/// The conditions of one batch of [`MotionDenoiser`] calls (SPEC 4.1).
+#[derive(Debug, Clone)]
+pub struct MotionConditions {
+    /// Own past motion `m`: `[batch, P, 395]`.
+    pub past_motion: Tensor<3>,
+    /// Own future trajectory `p`: `[batch, F, 8]`.
+    pub trajectory: Tensor<3>,
+    /// Own future speech `s`: `[batch, F, 29]`.
+    pub speech: Tensor<3>,
+    /// Partner past motion `m_ref`: `[batch, P, 395]`.
+    pub partner_motion: Tensor<3>,
+    /// Partner future speech `s_ref`: `[batch, F, 29]`.
+    pub partner_speech: Tensor<3>,
+    /// Per-sample partner mask `[batch]`: true replaces both partner groups by their null
+    /// tokens. `None` keeps every partner. Drawn by the caller (SPEC 4.3).
+    pub partner_masked: Option<Tensor<1, Bool>>,
+}
+
+impl MotionConditions {
+    /// Number of samples.
+    pub fn batch(&self) -> usize {
+        self.past_motion.dims()[0]
+    }
+
+    /// Checks every tensor against the config's frame counts and the feature layout.
+    pub fn validate(&self, config: &MotionDenoiserConfig) -> Result<(), ModelError> {
+        let b = Some(self.batch());
+        let (p, f) = (Some(config.past_frames), Some(config.future_frames));
+        check_shape("past_motion", &self.past_motion.dims(), &[b, p, Some(MOTION_DIM)])?;
+        check_shape("trajectory", &self.trajectory.dims(), &[b, f, Some(TRAJ_DIM)])?;
+        check_shape("speech", &self.speech.dims(), &[b, f, Some(SPEECH_DIM)])?;
+        let partner = self.partner_motion.dims();
+        check_shape("partner_motion", &partner, &[b, p, Some(MOTION_DIM)])?;
+        check_shape("partner_speech", &self.partner_speech.dims(), &[b, f, Some(SPEECH_DIM)])?;
+        if let Some(mask) = &self.partner_masked {
+            check_shape("partner_masked", &mask.dims(), &[b])?;
+        }
+        Ok(())
+    }
+
+    /// The partner mask as `[batch, 1, 1]` floats (1 = masked), if any.
+    pub(crate) fn null_mask(&self) -> Option<Tensor<3>> {
+        self.partner_masked
+            .as_ref()
+            .map(|m| m.clone().float().unsqueeze_dims(&[1, 2]))
+    }
+}
+
+/// G_m: predicts the clean future motion of one person (x0) from `x_t` and the conditions.
+#[derive(Module, Debug)]
+pub struct MotionDenoiser {
+    /// Step token, `x_t` tokens, encoder and readout.
+    pub backbone: Backbone,
+    /// Own past motion `m`.
+    pub past_motion: TokenGroup,
+    /// Own future speech `s`.
+    pub speech: TokenGroup,
+    /// Own future trajectory `p` (absent in "w/o traj").
+    pub trajectory: Option<TokenGroup>,
+    /// Partner past motion `m_ref` with its null token (absent in "w/o ref.Mot").
+    pub partner_motion: Option<NullableTokenGroup>,
+    /// Partner future speech `s_ref` with its null token (absent without partner speech).
+    pub partner_speech: Option<NullableTokenGroup>,
+    /// The config it was built from.
+    #[module(skip)]
+    pub config: MotionDenoiserConfig,
+}
+
+impl MotionDenoiser {
+    /// Predicts x0.
+    ///
+    /// # Shapes
+    /// - x_t: `[batch, F, 395]`
+    /// - t: `[batch]`, step indices in `0..steps`
+    /// - conditions: see [`MotionConditions`]
+    /// - output: `[batch, F, 395]`
+    pub fn forward(
+        &self,
+        x_t: Tensor<3>,
+        t: Tensor<1, Int>,
+        conditions: &MotionConditions,
+    ) -> Result<Tensor<3>, ModelError> {
+        let config = &self.config;
+        conditions.validate(config)?;
+        let b = Some(conditions.batch());
+        let (p, f) = (config.past_frames, config.future_frames);
+        check_shape("x_t", &x_t.dims(), &[b, Some(f), Some(MOTION_DIM)])?;
+        check_shape("t", &t.dims(), &[b])?;
+
+        let mask = conditions.null_mask();
+        let c = conditions.clone();
+        let own_past = self.past_motion.forward(c.past_motion);
+        let partner_past = self
+            .partner_motion
+            .as_ref()
+            .map(|g| g.forward(c.partner_motion, mask.as_ref()));
+        let mut future = vec![];
+        if let Some(g) = &self.trajectory {
+            future.push(g.forward(c.trajectory));
+        }
+        future.push(self.speech.forward(c.speech));
+        if let Some(g) = &self.partner_speech {
+            future.push(g.forward(c.partner_speech, mask.as_ref()));
+        }
+
+        let (past_pos, future_pos) = (self.backbone.positions(0, p), self.backbone.positions(p, f));
+        let tokens = match config.condition_tokens {
+            ConditionTokens::Separate => {
+                let mut tokens = vec![own_past + past_pos.clone()];
+                tokens.extend(partner_past.map(|t| t + past_pos));
+                tokens.extend(future.into_iter().map(|t| t + future_pos.clone()));
+                tokens
+            }
+            ConditionTokens::Merged => {
+                let past = partner_past.map_or(own_past.clone(), |t| t + own_past) + past_pos;
+                let future = future
+                    .into_iter()
+                    .reduce(|a, b| a + b)
+                    .expect("the own speech group always exists")
+                    + future_pos;
+                vec![past, future]
+            }
+        };
+        Ok(self.backbone.forward(x_t, t, tokens, p))
+    }
+
+    /// Parameter count and token count, one line (printed by the trainer and the benchmark).
+    pub fn summary(&self) -> String {
+        format!(
+            "MotionDenoiser: {} parameters, {} tokens per sample, {:.2} GFLOP per sample forward",
+            self.num_params(),
+            self.config.tokens_per_sample(),
+            self.config.flops_per_sample() / 1e9
+        )
+    }
+}

@@ -1,0 +1,176 @@
+//! Condition tokenizers: one per condition group, and the diffusion-step token.
+//!
+//! In: a group's per-frame features `[batch, frames, d_input]` (or step indices `[batch]`).
+//! Out: tokens `[batch, frames, d_model]` = own Linear projection + the group's learned
+//! embedding (CAMDM's separate condition tokens, Chen et al. 2024, "Taming Diffusion
+//! Probabilistic Models for Character Control", sec. 4). Frame-time positions are added by the
+//! caller, which knows where each group sits in time. A [`NullableTokenGroup`] can replace its
+//! projection per sample by a learned null token (classifier-free guidance, Ho & Salimans 2022).
+
+use burn::module::{Initializer, Module, Param};
+use burn::nn::{Linear, LinearConfig};
+use burn::tensor::activation::silu;
+use burn::tensor::{Device, Int, Tensor};
+
+use crate::sinusoid::sinusoid;
+
+/// Initialisation of learned embeddings and null tokens: N(0, 0.02), as BERT/GPT-2 embeddings.
+const EMBEDDING_INIT: Initializer = Initializer::Normal {
+    mean: 0.0,
+    std: 0.02,
+};
+
+/// One condition group: its own projection plus its learned group embedding.
+#[derive(Module, Debug)]
+pub struct TokenGroup {
+    /// Per-frame projection `d_input -> d_model`.
+    pub projection: Linear,
+    /// The group embedding `[d_model]`, added to every token of the group.
+    pub embedding: Param<Tensor<1>>,
+}
+
+impl TokenGroup {
+    /// A group for `d_input` features per frame.
+    pub fn new(d_input: usize, d_model: usize, device: &Device) -> Self {
+        Self {
+            projection: LinearConfig::new(d_input, d_model).init(device),
+            embedding: EMBEDDING_INIT.init([d_model], device),
+        }
+    }
+
+    /// Projects the group's features without the group embedding.
+    fn project(&self, x: Tensor<3>) -> Tensor<3> {
+        self.projection.forward(x)
+    }
+
+    /// `[1, 1, d_model]` view of the group embedding, for broadcasting.
+    fn embedding(&self) -> Tensor<3> {
+        self.embedding.val().unsqueeze_dims(&[0, 1])
+    }
+
+    /// Tokenizes the group.
+    ///
+    /// # Shapes
+    /// - x: `[batch, frames, d_input]`
+    /// - output: `[batch, frames, d_model]`
+    pub fn forward(&self, x: Tensor<3>) -> Tensor<3> {
+        self.project(x) + self.embedding()
+    }
+}
+
+/// A condition group that can be replaced by a learned null token per sample.
+#[derive(Module, Debug)]
+pub struct NullableTokenGroup {
+    /// Projection and group embedding.
+    pub group: TokenGroup,
+    /// The null token `[d_model]` that replaces the projection of masked samples.
+    pub null: Param<Tensor<1>>,
+}
+
+impl NullableTokenGroup {
+    /// A maskable group for `d_input` features per frame.
+    pub fn new(d_input: usize, d_model: usize, device: &Device) -> Self {
+        Self {
+            group: TokenGroup::new(d_input, d_model, device),
+            null: EMBEDDING_INIT.init([d_model], device),
+        }
+    }
+
+    /// Tokenizes the group; samples whose `null_mask` is 1 get the null token on every frame
+    /// (their features do not reach the output at all: `x * 0` is exactly 0).
+    ///
+    /// # Shapes
+    /// - x: `[batch, frames, d_input]`
+    /// - null_mask: `[batch, 1, 1]`, 1.0 = replaced by the null token, 0.0 = kept
+    /// - output: `[batch, frames, d_model]`
+    pub fn forward(&self, x: Tensor<3>, null_mask: Option<&Tensor<3>>) -> Tensor<3> {
+        let projected = self.group.project(x);
+        let content = match null_mask {
+            None => projected,
+            Some(mask) => {
+                let keep = mask.clone().neg().add_scalar(1.0);
+                let null = self.null.val().unsqueeze_dims::<3>(&[0, 1]);
+                projected * keep + null * mask.clone()
+            }
+        };
+        content + self.group.embedding()
+    }
+}
+
+/// The diffusion-step token: sinusoid -> Linear -> SiLU -> Linear (MDM's `TimestepEmbedder`,
+/// Tevet et al. 2023, as printed in the paper's supplementary "Model Architecture").
+#[derive(Module, Debug)]
+pub struct TimestepEmbedder {
+    /// First layer `d_model -> d_model`.
+    pub linear1: Linear,
+    /// Second layer `d_model -> d_model`.
+    pub linear2: Linear,
+    /// Token width.
+    pub d_model: usize,
+}
+
+impl TimestepEmbedder {
+    /// A step embedder producing `d_model`-wide tokens.
+    pub fn new(d_model: usize, device: &Device) -> Self {
+        Self {
+            linear1: LinearConfig::new(d_model, d_model).init(device),
+            linear2: LinearConfig::new(d_model, d_model).init(device),
+            d_model,
+        }
+    }
+
+    /// Embeds the step indices as one token per sample.
+    ///
+    /// # Shapes
+    /// - t: `[batch]` (step index in `0..steps`)
+    /// - output: `[batch, 1, d_model]`
+    pub fn forward(&self, t: Tensor<1, Int>) -> Tensor<3> {
+        let h = self.linear1.forward(sinusoid(t, self.d_model));
+        self.linear2.forward(silu(h)).unsqueeze_dim(1)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use burn::tensor::TensorData;
+
+    #[test]
+    fn shapes() {
+        let device = Device::flex();
+        let group = TokenGroup::new(7, 16, &device);
+        assert_eq!(group.forward(Tensor::zeros([2, 5, 7], &device)).dims(), [2, 5, 16]);
+        let nullable = NullableTokenGroup::new(7, 16, &device);
+        let mask = Tensor::<3>::from_data(TensorData::new(vec![1.0f32, 0.0], [2, 1, 1]), &device);
+        let x = Tensor::ones([2, 5, 7], &device);
+        assert_eq!(nullable.forward(x, Some(&mask)).dims(), [2, 5, 16]);
+        let step = TimestepEmbedder::new(16, &device);
+        let t = Tensor::<1, Int>::from_data(TensorData::new(vec![0i64, 7], [2]), &device);
+        assert_eq!(step.forward(t).dims(), [2, 1, 16]);
+    }
+
+    #[test]
+    fn masked_samples_get_null_plus_embedding_and_others_are_untouched() {
+        let device = Device::flex();
+        let nullable = NullableTokenGroup::new(3, 8, &device);
+        let x = Tensor::<3>::random([2, 4, 3], burn::tensor::Distribution::Default, &device);
+        let mask = Tensor::<3>::from_data(TensorData::new(vec![1.0f32, 0.0], [2, 1, 1]), &device);
+        let masked: Vec<f32> = nullable
+            .forward(x.clone(), Some(&mask))
+            .into_data()
+            .try_to_vec()
+            .unwrap();
+        let plain: Vec<f32> = nullable.forward(x, None).into_data().try_to_vec().unwrap();
+        let null: Vec<f32> = (nullable.null.val() + nullable.group.embedding.val())
+            .into_data()
+            .try_to_vec()
+            .unwrap();
+        for frame in 0..4 {
+            for k in 0..8 {
+                assert_eq!(masked[frame * 8 + k], null[k]);
+                let other = 32 + frame * 8 + k;
+                assert_eq!(masked[other], plain[other]);
+            }
+        }
+    }
+}

@@ -1,0 +1,214 @@
+//! The trajectory model G_traj (SPEC 4.4, supplementary "Trajectory Prediction").
+//!
+//! In: the noisy joint future trajectories of both persons `x_t` `[batch, F, 16]` (person A in
+//! columns 0..8, B in 8..16, each (x, z, yaw 6D)), step indices `[batch]`, and a
+//! [`TrajectoryConditions`]: both past trajectories `[batch, P, 8]`, both persons' speech
+//! `[batch, F, 29]` (the rhythm column is dropped here: mel + semantic token only, as the
+//! paper does), the activity level `[batch]` in [0, 10], and target positions `[batch, 2, 2]`
+//! (person, x/z) that can be masked per person and sample. Out: x0 `[batch, F, 16]`.
+//!
+//! The same diffusion family as the motion denoiser ([`crate::backbone`]): every condition
+//! group its own projection and group embedding, framed groups with frame-time positions,
+//! global groups (activity, targets) without. Sequence:
+//! `[step | past A | past B | speech A | speech B | activity | target A | target B | x_t]`.
+
+use burn::module::Module;
+use burn::tensor::{Bool, Device, Int, Tensor, TensorData};
+use serde::{Deserialize, Serialize};
+
+use crate::backbone::{Backbone, TransformerConfig};
+use dyad_data::layout::{MEL, SPEECH_DIM, TOKEN, TRAJ_DIM};
+use crate::error::{ModelError, check_shape, ensure};
+use crate::tokens::{NullableTokenGroup, TokenGroup};
+
+/// Upper end of the activity scale (SPEC 4.4: f in [0, 10]); the token sees f / 10.
+pub const ACTIVITY_MAX: f32 = 10.0;
+
+/// Configuration of [`TrajectoryModel`].
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct TrajectoryModelConfig {
+    /// Encoder size. The paper gives no size for G_traj; the default is the motion
+    /// denoiser's printout halved in width (d_model 256, 4 heads, ff 1024, 4 layers,
+    /// dropout 0.1): its inputs and outputs are 16-d, not 395-d.
+    pub transformer: TransformerConfig,
+    /// Past frames P.
+    pub past_frames: usize,
+    /// Future frames F.
+    pub future_frames: usize,
+}
+
+impl Default for TrajectoryModelConfig {
+    fn default() -> Self {
+        Self {
+            transformer: TransformerConfig { d_model: 256, n_heads: 4, n_layers: 4, d_ff: 1024, dropout: 0.1 },
+            past_frames: 10,
+            future_frames: 45,
+        }
+    }
+}
+
+/// Speech features the trajectory model uses: mel + token (no rhythm).
+const TRAJ_SPEECH_DIM: usize = MEL.end - MEL.start + 1;
+
+impl TrajectoryModelConfig {
+    /// Checks every field.
+    pub fn validate(&self) -> Result<(), ModelError> {
+        self.transformer.validate()?;
+        ensure(self.past_frames > 0, "trajectory.past_frames", self.past_frames, "must be > 0")?;
+        ensure(self.future_frames > 0, "trajectory.future_frames", self.future_frames, "must be > 0")
+    }
+
+    /// Builds the model.
+    pub fn init(&self, device: &Device) -> Result<TrajectoryModel, ModelError> {
+        self.validate()?;
+        let d = self.transformer.d_model;
+        let frames = self.past_frames + self.future_frames;
+        Ok(TrajectoryModel {
+            backbone: Backbone::new(&self.transformer, 2 * TRAJ_DIM, frames, device),
+            past: [TokenGroup::new(TRAJ_DIM, d, device), TokenGroup::new(TRAJ_DIM, d, device)],
+            speech: [TokenGroup::new(TRAJ_SPEECH_DIM, d, device), TokenGroup::new(TRAJ_SPEECH_DIM, d, device)],
+            activity: TokenGroup::new(1, d, device),
+            target: [NullableTokenGroup::new(2, d, device), NullableTokenGroup::new(2, d, device)],
+            config: self.clone(),
+        })
+    }
+
+    /// Tokens in one sample's sequence.
+    pub fn tokens_per_sample(&self) -> usize {
+        1 + 2 * self.past_frames + 2 * self.future_frames + 3 + self.future_frames
+    }
+}
+
+/// The conditions of one batch of [`TrajectoryModel`] calls.
+#[derive(Debug, Clone)]
+pub struct TrajectoryConditions {
+    /// Past trajectories of A and B, each `[batch, P, 8]`.
+    pub past: [Tensor<3>; 2],
+    /// Future speech features of A and B, each `[batch, F, 29]`.
+    pub speech: [Tensor<3>; 2],
+    /// Activity level f in [0, 10]: `[batch]`.
+    pub activity: Tensor<1>,
+    /// Target planar positions `[batch, 2, 2]` (person A/B, x/z).
+    pub target: Tensor<3>,
+    /// `[batch, 2]`, true = that person's target is omitted (null token). `None`: all given.
+    pub target_masked: Option<Tensor<2, Bool>>,
+}
+
+impl TrajectoryConditions {
+    /// Number of samples.
+    pub fn batch(&self) -> usize {
+        self.activity.dims()[0]
+    }
+
+    /// Checks every tensor against the config.
+    pub fn validate(&self, config: &TrajectoryModelConfig) -> Result<(), ModelError> {
+        let b = Some(self.batch());
+        let (p, f) = (Some(config.past_frames), Some(config.future_frames));
+        for (i, past) in self.past.iter().enumerate() {
+            check_shape(["past[A]", "past[B]"][i], &past.dims(), &[b, p, Some(TRAJ_DIM)])?;
+        }
+        for (i, speech) in self.speech.iter().enumerate() {
+            check_shape(["speech[A]", "speech[B]"][i], &speech.dims(), &[b, f, Some(SPEECH_DIM)])?;
+        }
+        check_shape("target", &self.target.dims(), &[b, Some(2), Some(2)])?;
+        if let Some(mask) = &self.target_masked {
+            check_shape("target_masked", &mask.dims(), &[b, Some(2)])?;
+        }
+        Ok(())
+    }
+}
+
+/// G_traj: predicts both persons' clean future trajectories (x0).
+#[derive(Module, Debug)]
+pub struct TrajectoryModel {
+    /// Step token, `x_t` tokens, encoder and readout.
+    pub backbone: Backbone,
+    /// Past trajectory groups of A and B.
+    pub past: [TokenGroup; 2],
+    /// Speech groups (mel + token) of A and B.
+    pub speech: [TokenGroup; 2],
+    /// The activity level token.
+    pub activity: TokenGroup,
+    /// Target position groups of A and B, with null tokens for omitted targets.
+    pub target: [NullableTokenGroup; 2],
+    /// The config it was built from.
+    #[module(skip)]
+    pub config: TrajectoryModelConfig,
+}
+
+impl TrajectoryModel {
+    /// Predicts x0.
+    ///
+    /// # Shapes
+    /// - x_t: `[batch, F, 16]`
+    /// - t: `[batch]`
+    /// - output: `[batch, F, 16]`
+    pub fn forward(&self, x_t: Tensor<3>, t: Tensor<1, Int>, c: &TrajectoryConditions) -> Result<Tensor<3>, ModelError> {
+        let config = &self.config;
+        c.validate(config)?;
+        let b = c.batch();
+        let (p, f) = (config.past_frames, config.future_frames);
+        check_shape("x_t", &x_t.dims(), &[Some(b), Some(f), Some(2 * TRAJ_DIM)])?;
+        check_shape("t", &t.dims(), &[Some(b)])?;
+        let device = x_t.device();
+        let keep: Vec<i64> = MEL.map(|c| c as i64).chain([TOKEN as i64]).collect();
+        let keep = Tensor::<1, Int>::from_data(TensorData::new(keep, [TRAJ_SPEECH_DIM]), &device);
+
+        let (past_pos, future_pos) = (self.backbone.positions(0, p), self.backbone.positions(p, f));
+        let mut tokens = Vec::with_capacity(7);
+        for (group, past) in self.past.iter().zip(&c.past) {
+            tokens.push(group.forward(past.clone()) + past_pos.clone());
+        }
+        for (group, speech) in self.speech.iter().zip(&c.speech) {
+            let speech = speech.clone().select(2, keep.clone());
+            tokens.push(group.forward(speech) + future_pos.clone());
+        }
+        let activity = c.activity.clone().div_scalar(ACTIVITY_MAX).reshape([b, 1, 1]);
+        tokens.push(self.activity.forward(activity));
+        for (person, group) in self.target.iter().enumerate() {
+            let target = c.target.clone().narrow(1, person, 1);
+            let mask = c
+                .target_masked
+                .as_ref()
+                .map(|m| m.clone().narrow(1, person, 1).float().reshape([b, 1, 1]));
+            tokens.push(group.forward(target, mask.as_ref()));
+        }
+        Ok(self.backbone.forward(x_t, t, tokens, p))
+    }
+
+    /// Parameter and token count, one line.
+    pub fn summary(&self) -> String {
+        format!(
+            "TrajectoryModel: {} parameters, {} tokens per sample",
+            self.num_params(),
+            self.config.tokens_per_sample()
+        )
+    }
+}
+
+/// The trajectory loss `L_traj = MSE(A) + MSE(B)` (supplementary "Trajectory Prediction").
+#[derive(Debug, Clone)]
+pub struct TrajectoryLoss {
+    /// MSE of person A's trajectory `[1]`.
+    pub person_a: Tensor<1>,
+    /// MSE of person B's trajectory `[1]`.
+    pub person_b: Tensor<1>,
+    /// Their sum `[1]`.
+    pub total: Tensor<1>,
+}
+
+/// Computes [`TrajectoryLoss`].
+///
+/// # Shapes
+/// - prediction, target: `[batch, F, 16]`
+pub fn trajectory_loss(prediction: Tensor<3>, target: Tensor<3>) -> Result<TrajectoryLoss, ModelError> {
+    let dims = target.dims();
+    check_shape("target", &dims, &[None, None, Some(2 * TRAJ_DIM)])?;
+    check_shape("prediction", &prediction.dims(), &[Some(dims[0]), Some(dims[1]), Some(2 * TRAJ_DIM)])?;
+    let error = (prediction - target).square();
+    let person_a = error.clone().narrow(2, 0, TRAJ_DIM).mean();
+    let person_b = error.narrow(2, TRAJ_DIM, TRAJ_DIM).mean();
+    let total = person_a.clone() + person_b.clone();
+    Ok(TrajectoryLoss { person_a, person_b, total })
+}

@@ -1,0 +1,105 @@
+//! The trajectory model: shapes, target masking, gradients, and the loss.
+
+use burn::tensor::{Bool, Device, Tensor, TensorData};
+use dyad_model::{TrajectoryConditions, TrajectoryModelConfig, TransformerConfig, noise, trajectory_loss};
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+
+use crate::losses::DeadParameters;
+use crate::{max_abs_diff, values};
+
+fn tiny() -> TrajectoryModelConfig {
+    TrajectoryModelConfig {
+        transformer: TransformerConfig { d_model: 16, n_heads: 2, n_layers: 1, d_ff: 32, dropout: 0.0 },
+        past_frames: 3,
+        future_frames: 5,
+    }
+}
+
+fn conditions(rng: &mut impl Rng, batch: usize, device: &Device) -> TrajectoryConditions {
+    TrajectoryConditions {
+        past: [noise::gaussian(rng, [batch, 3, 8], device), noise::gaussian(rng, [batch, 3, 8], device)],
+        speech: [noise::gaussian(rng, [batch, 5, 29], device), noise::gaussian(rng, [batch, 5, 29], device)],
+        activity: Tensor::from_data(TensorData::new(vec![2.5f32; batch], [batch]), device),
+        target: noise::gaussian(rng, [batch, 2, 2], device),
+        target_masked: None,
+    }
+}
+
+#[test]
+fn forward_shape_tokens_and_shape_errors() {
+    let device = Device::flex();
+    let config = tiny();
+    assert_eq!(config.tokens_per_sample(), 1 + 6 + 10 + 3 + 5);
+    let model = config.init(&device).unwrap();
+    println!("{}", model.summary());
+    let mut rng = ChaCha8Rng::seed_from_u64(10);
+    let mut c = conditions(&mut rng, 3, &device);
+    let x_t = noise::gaussian(&mut rng, [3, 5, 16], &device);
+    let t = noise::timesteps(&mut rng, 3, 8, &device);
+    assert_eq!(model.forward(x_t.clone(), t.clone(), &c).unwrap().dims(), [3, 5, 16]);
+    c.target = Tensor::<2>::zeros([3, 2], &device).unsqueeze_dim(2);
+    let err = model.forward(x_t, t, &c).unwrap_err().to_string();
+    assert!(err.contains("`target`"), "{err}");
+}
+
+#[test]
+fn a_masked_target_is_ignored_and_the_rhythm_column_is_not_used() {
+    let device = Device::flex();
+    let model = tiny().init(&device).unwrap();
+    let mut rng = ChaCha8Rng::seed_from_u64(11);
+    let mut c = conditions(&mut rng, 2, &device);
+    let x_t = noise::gaussian(&mut rng, [2, 5, 16], &device);
+    let t = noise::timesteps(&mut rng, 2, 8, &device);
+    // Sample 0: A's target omitted; sample 1: both given.
+    let mask = vec![true, false, false, false];
+    c.target_masked = Some(Tensor::<2, Bool>::from_data(TensorData::new(mask, [2, 2]), &device));
+    let before = values(model.forward(x_t.clone(), t.clone(), &c).unwrap());
+    let mut moved = c.clone();
+    let mut target = values(c.target.clone());
+    target[0] += 5.0; // A's target of sample 0 (masked)
+    target[6] += 5.0; // B's target of sample 1 (given)
+    moved.target = Tensor::from_data(TensorData::new(target, [2, 2, 2]), &device);
+    let after = values(model.forward(x_t.clone(), t.clone(), &moved).unwrap());
+    let half = before.len() / 2;
+    assert_eq!(&before[..half], &after[..half]);
+    assert!(max_abs_diff(&before[half..], &after[half..]) > 1e-4);
+
+    // Changing the rhythm column (27) of the speech changes nothing.
+    let mut speech = values(c.speech[0].clone());
+    for frame in 0..10 {
+        speech[frame * 29 + 27] += 3.0;
+    }
+    let mut rhythm = c.clone();
+    rhythm.speech[0] = Tensor::from_data(TensorData::new(speech, [2, 5, 29]), &device);
+    assert_eq!(values(model.forward(x_t, t, &rhythm).unwrap()), before);
+}
+
+#[test]
+fn gradient_reaches_every_parameter_and_the_loss_is_the_sum_of_both_persons() {
+    let device = Device::flex().autodiff();
+    device.seed(2);
+    let model = tiny().init(&device).unwrap();
+    let mut rng = ChaCha8Rng::seed_from_u64(12);
+    let mut c = conditions(&mut rng, 2, &device);
+    let mask = vec![true, false, false, true];
+    c.target_masked = Some(Tensor::<2, Bool>::from_data(TensorData::new(mask, [2, 2]), &device));
+    let x_t = noise::gaussian(&mut rng, [2, 5, 16], &device);
+    let target = noise::gaussian(&mut rng, [2, 5, 16], &device);
+    let t = noise::timesteps(&mut rng, 2, 8, &device);
+    let prediction = model.forward(x_t, t, &c).unwrap();
+    let loss = trajectory_loss(prediction.clone(), target.clone()).unwrap();
+    let (p, y) = (values(prediction.clone()), values(target.clone()));
+    let (mut a, mut b) = (0.0f64, 0.0f64);
+    for (i, (p, y)) in p.iter().zip(&y).enumerate() {
+        let e = ((p - y) as f64).powi(2);
+        if i % 16 < 8 { a += e } else { b += e }
+    }
+    let n = (2 * 5 * 8) as f64;
+    assert!((loss.person_a.clone().into_scalar::<f32>() as f64 - a / n).abs() < 1e-5);
+    assert!((loss.total.clone().into_scalar::<f32>() as f64 - (a + b) / n).abs() < 1e-5);
+    let grads = loss.total.backward();
+    let (seen, dead) = DeadParameters::check(&model, &grads);
+    assert!(seen > 15, "{seen}");
+    assert!(dead.is_empty(), "parameters without gradient: {dead:?}");
+}
