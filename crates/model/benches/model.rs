@@ -31,18 +31,26 @@ const GAMMA: f32 = 2.0;
 const MATMUL: usize = 2048;
 
 fn backends() -> Vec<(String, Device)> {
-    let flex = if cfg!(feature = "x86-v4") { "flex-x86v4" } else { "flex" };
+    let flex = if cfg!(feature = "x86-v4") {
+        "flex-x86v4"
+    } else {
+        "flex"
+    };
     #[allow(unused_mut)]
     let mut list = vec![(flex.to_string(), Device::flex())];
     #[cfg(feature = "ndarray")]
-    #[allow(deprecated)] // NdArray is deprecated upstream; SPEC 1 asks for this comparison once.
+    #[allow(deprecated)]
+    // NdArray is deprecated upstream; SPEC 1 asks for this comparison once.
     list.push(("ndarray".to_string(), Device::ndarray()));
     list
 }
 
 fn config(d_model: usize) -> MotionDenoiserConfig {
     MotionDenoiserConfig {
-        transformer: TransformerConfig { d_model, ..Default::default() },
+        transformer: TransformerConfig {
+            d_model,
+            ..Default::default()
+        },
         ..Default::default()
     }
 }
@@ -62,14 +70,19 @@ fn conditions(config: &MotionDenoiserConfig, batch: usize, device: &Device) -> M
 
 fn sync(x: Tensor<3>) -> f32 {
     // Reading one value forces the computation on lazy backends.
-    x.narrow(0, 0, 1).narrow(1, 0, 1).narrow(2, 0, 1).into_scalar()
+    x.narrow(0, 0, 1)
+        .narrow(1, 0, 1)
+        .narrow(2, 0, 1)
+        .into_scalar()
 }
 
 fn bench_model(c: &mut Criterion, name: &str, device: &Device, d_model: usize) {
     let config = config(d_model);
     device.seed(0);
     let model: MotionDenoiser = config.init(device).expect("default config is valid");
-    let diffusion = DiffusionConfig::default().init().expect("default config is valid");
+    let diffusion = DiffusionConfig::default()
+        .init()
+        .expect("default config is valid");
     let flops = config.flops_per_sample();
     eprintln!(
         "[{name} d_model {d_model}] {}; forward (batch 4) {:.2} GFLOP; window {:.1} GFLOP",
@@ -78,7 +91,10 @@ fn bench_model(c: &mut Criterion, name: &str, device: &Device, d_model: usize) {
         4.0 * 8.0 * flops / 1e9
     );
     let mut group = c.benchmark_group(format!("{name}/d{d_model}"));
-    group.sample_size(10).warm_up_time(Duration::from_secs(2)).measurement_time(Duration::from_secs(8));
+    group
+        .sample_size(10)
+        .warm_up_time(Duration::from_secs(2))
+        .measurement_time(Duration::from_secs(8));
 
     let doubled = conditions(&config, 2, device).with_unconditional();
     let mut rng = ChaCha8Rng::seed_from_u64(1);
@@ -86,7 +102,13 @@ fn bench_model(c: &mut Criterion, name: &str, device: &Device, d_model: usize) {
     let t = noise::constant_timestep(3, 4, device);
     group.throughput(Throughput::Elements((4.0 * flops) as u64));
     group.bench_function("forward_batch4", |b| {
-        b.iter(|| sync(model.forward(x_t.clone(), t.clone(), black_box(&doubled)).unwrap()))
+        b.iter(|| {
+            sync(
+                model
+                    .forward(x_t.clone(), t.clone(), black_box(&doubled))
+                    .unwrap(),
+            )
+        })
     });
 
     let pair = conditions(&config, 2, device);
@@ -110,7 +132,10 @@ fn bench_matmul(c: &mut Criterion, name: &str, device: &Device) {
     let a: Tensor<2> = noise::gaussian(&mut rng, [MATMUL, MATMUL], device);
     let b: Tensor<2> = noise::gaussian(&mut rng, [MATMUL, MATMUL], device);
     let mut group = c.benchmark_group(format!("{name}/matmul"));
-    group.sample_size(10).warm_up_time(Duration::from_secs(2)).measurement_time(Duration::from_secs(5));
+    group
+        .sample_size(10)
+        .warm_up_time(Duration::from_secs(2))
+        .measurement_time(Duration::from_secs(5));
     group.throughput(Throughput::Elements(2 * (MATMUL as u64).pow(3)));
     group.bench_function(format!("{MATMUL}x{MATMUL}"), |bench| {
         bench.iter(|| {

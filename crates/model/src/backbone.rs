@@ -11,7 +11,9 @@
 //! LayerNorm eps 1e-5, dropout on the positional encoding and inside every layer.
 
 use burn::module::Module;
-use burn::nn::transformer::{TransformerEncoder, TransformerEncoderConfig, TransformerEncoderInput};
+use burn::nn::transformer::{
+    TransformerEncoder, TransformerEncoderConfig, TransformerEncoderInput,
+};
 use burn::nn::{Dropout, DropoutConfig, Linear, LinearConfig};
 use burn::tensor::{Device, Int, Tensor};
 use serde::{Deserialize, Serialize};
@@ -55,15 +57,30 @@ impl TransformerConfig {
     /// Checks every field; `prefix`-free keys are reported as `transformer.<field>`.
     pub fn validate(&self) -> Result<(), ModelError> {
         let d = self.d_model;
-        ensure(d > 0 && d % 2 == 0, "transformer.d_model", d, "must be even and > 0")?;
-        ensure(self.n_heads > 0, "transformer.n_heads", self.n_heads, "must be > 0")?;
+        ensure(
+            d > 0 && d % 2 == 0,
+            "transformer.d_model",
+            d,
+            "must be even and > 0",
+        )?;
+        ensure(
+            self.n_heads > 0,
+            "transformer.n_heads",
+            self.n_heads,
+            "must be > 0",
+        )?;
         ensure(
             d % self.n_heads == 0,
             "transformer.n_heads",
             self.n_heads,
             &format!("must divide d_model = {d}"),
         )?;
-        ensure(self.n_layers > 0, "transformer.n_layers", self.n_layers, "must be > 0")?;
+        ensure(
+            self.n_layers > 0,
+            "transformer.n_layers",
+            self.n_layers,
+            "must be > 0",
+        )?;
         ensure(self.d_ff > 0, "transformer.d_ff", self.d_ff, "must be > 0")?;
         ensure(
             (0.0..1.0).contains(&self.dropout),
@@ -107,10 +124,11 @@ impl Backbone {
     /// A backbone for samples of `d_x` features with `frames` frame-time positions available.
     pub fn new(config: &TransformerConfig, d_x: usize, frames: usize, device: &Device) -> Self {
         let d = config.d_model;
-        let encoder = TransformerEncoderConfig::new(d, config.d_ff, config.n_heads, config.n_layers)
-            .with_dropout(config.dropout)
-            .with_norm_first(false)
-            .init(device);
+        let encoder =
+            TransformerEncoderConfig::new(d, config.d_ff, config.n_heads, config.n_layers)
+                .with_dropout(config.dropout)
+                .with_norm_first(false)
+                .init(device);
         Self {
             timestep: TimestepEmbedder::new(d, device),
             noisy: TokenGroup::new(d_x, d, device),
@@ -165,12 +183,18 @@ mod tests {
     #[test]
     fn defaults_are_the_paper_printout_and_validate() {
         let c = TransformerConfig::default();
-        assert_eq!((c.d_model, c.n_heads, c.n_layers, c.d_ff), (512, 4, 4, 1024));
+        assert_eq!(
+            (c.d_model, c.n_heads, c.n_layers, c.d_ff),
+            (512, 4, 4, 1024)
+        );
         assert_eq!(c.dropout, 0.2);
         c.validate().unwrap();
         let bad = TransformerConfig { n_heads: 3, ..c };
         let err = bad.validate().unwrap_err().to_string();
-        assert!(err.contains("transformer.n_heads") && err.contains("512"), "{err}");
+        assert!(
+            err.contains("transformer.n_heads") && err.contains("512"),
+            "{err}"
+        );
     }
 
     #[test]

@@ -20,9 +20,9 @@ use burn::tensor::{Bool, Device, Int, Tensor};
 use serde::{Deserialize, Serialize};
 
 use crate::backbone::{Backbone, TransformerConfig};
-use dyad_data::layout::{MOTION_DIM, SPEECH_DIM, TRAJ_DIM};
 use crate::error::{ModelError, check_shape, ensure};
 use crate::tokens::{NullableTokenGroup, TokenGroup};
+use dyad_data::layout::{MOTION_DIM, SPEECH_DIM, TRAJ_DIM};
 
 /// How the condition groups become tokens.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -72,8 +72,18 @@ impl MotionDenoiserConfig {
     /// Checks every field.
     pub fn validate(&self) -> Result<(), ModelError> {
         self.transformer.validate()?;
-        ensure(self.past_frames > 0, "past_frames", self.past_frames, "must be > 0")?;
-        ensure(self.future_frames > 0, "future_frames", self.future_frames, "must be > 0")
+        ensure(
+            self.past_frames > 0,
+            "past_frames",
+            self.past_frames,
+            "must be > 0",
+        )?;
+        ensure(
+            self.future_frames > 0,
+            "future_frames",
+            self.future_frames,
+            "must be > 0",
+        )
     }
 
     /// Builds the denoiser (parameters drawn from the device's seeded RNG).
@@ -85,7 +95,9 @@ impl MotionDenoiserConfig {
             backbone: Backbone::new(&self.transformer, MOTION_DIM, frames, device),
             past_motion: TokenGroup::new(MOTION_DIM, d, device),
             speech: TokenGroup::new(SPEECH_DIM, d, device),
-            trajectory: self.trajectory.then(|| TokenGroup::new(TRAJ_DIM, d, device)),
+            trajectory: self
+                .trajectory
+                .then(|| TokenGroup::new(TRAJ_DIM, d, device)),
             partner_motion: self
                 .partner_motion
                 .then(|| NullableTokenGroup::new(MOTION_DIM, d, device)),
@@ -128,9 +140,11 @@ impl MotionDenoiserConfig {
         if self.partner_speech {
             inputs += f * SPEECH_DIM as f64;
         }
-        let encoder =
-            self.transformer
-                .flops_per_sample(self.tokens_per_sample(), self.future_frames, MOTION_DIM);
+        let encoder = self.transformer.flops_per_sample(
+            self.tokens_per_sample(),
+            self.future_frames,
+            MOTION_DIM,
+        );
         encoder + 2.0 * inputs * d
     }
 }
@@ -163,12 +177,24 @@ impl MotionConditions {
     pub fn validate(&self, config: &MotionDenoiserConfig) -> Result<(), ModelError> {
         let b = Some(self.batch());
         let (p, f) = (Some(config.past_frames), Some(config.future_frames));
-        check_shape("past_motion", &self.past_motion.dims(), &[b, p, Some(MOTION_DIM)])?;
-        check_shape("trajectory", &self.trajectory.dims(), &[b, f, Some(TRAJ_DIM)])?;
+        check_shape(
+            "past_motion",
+            &self.past_motion.dims(),
+            &[b, p, Some(MOTION_DIM)],
+        )?;
+        check_shape(
+            "trajectory",
+            &self.trajectory.dims(),
+            &[b, f, Some(TRAJ_DIM)],
+        )?;
         check_shape("speech", &self.speech.dims(), &[b, f, Some(SPEECH_DIM)])?;
         let partner = self.partner_motion.dims();
         check_shape("partner_motion", &partner, &[b, p, Some(MOTION_DIM)])?;
-        check_shape("partner_speech", &self.partner_speech.dims(), &[b, f, Some(SPEECH_DIM)])?;
+        check_shape(
+            "partner_speech",
+            &self.partner_speech.dims(),
+            &[b, f, Some(SPEECH_DIM)],
+        )?;
         if let Some(mask) = &self.partner_masked {
             check_shape("partner_masked", &mask.dims(), &[b])?;
         }

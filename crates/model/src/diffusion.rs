@@ -45,9 +45,19 @@ impl DiffusionConfig {
     pub fn init(&self) -> Result<Diffusion, ModelError> {
         ensure(self.steps > 0, "diffusion.steps", self.steps, "must be > 0")?;
         let s = self.cosine_offset;
-        ensure(s > 0.0 && s.is_finite(), "diffusion.cosine_offset", s, "must be > 0")?;
+        ensure(
+            s > 0.0 && s.is_finite(),
+            "diffusion.cosine_offset",
+            s,
+            "must be > 0",
+        )?;
         let m = self.max_beta;
-        ensure(m > 0.0 && m < 1.0, "diffusion.max_beta", m, "must be in (0, 1)")?;
+        ensure(
+            m > 0.0 && m < 1.0,
+            "diffusion.max_beta",
+            m,
+            "must be in (0, 1)",
+        )?;
         Ok(Diffusion::new(self.clone()))
     }
 }
@@ -69,7 +79,11 @@ impl Diffusion {
     fn new(config: DiffusionConfig) -> Self {
         let n = config.steps;
         let s = config.cosine_offset;
-        let f = |t: f64| (((t / n as f64) + s) / (1.0 + s) * std::f64::consts::FRAC_PI_2).cos().powi(2);
+        let f = |t: f64| {
+            (((t / n as f64) + s) / (1.0 + s) * std::f64::consts::FRAC_PI_2)
+                .cos()
+                .powi(2)
+        };
         let betas: Vec<f64> = (0..n)
             .map(|i| (1.0 - f(i as f64 + 1.0) / f(i as f64)).min(config.max_beta))
             .collect();
@@ -80,13 +94,15 @@ impl Diffusion {
             alpha_bar.push(product);
         }
         let prev = |i: usize| if i == 0 { 1.0 } else { alpha_bar[i - 1] };
-        let coef1: Vec<f64> =
-            (0..n).map(|i| betas[i] * prev(i).sqrt() / (1.0 - alpha_bar[i])).collect();
+        let coef1: Vec<f64> = (0..n)
+            .map(|i| betas[i] * prev(i).sqrt() / (1.0 - alpha_bar[i]))
+            .collect();
         let coef2: Vec<f64> = (0..n)
             .map(|i| (1.0 - prev(i)) * (1.0 - betas[i]).sqrt() / (1.0 - alpha_bar[i]))
             .collect();
-        let variance: Vec<f64> =
-            (0..n).map(|i| betas[i] * (1.0 - prev(i)) / (1.0 - alpha_bar[i])).collect();
+        let variance: Vec<f64> = (0..n)
+            .map(|i| betas[i] * (1.0 - prev(i)) / (1.0 - alpha_bar[i]))
+            .collect();
         let to_f32 = |v: &[f64]| v.iter().map(|&x| x as f32).collect::<Vec<_>>();
         let sqrt = |v: &[f64]| v.iter().map(|&x| x.sqrt() as f32).collect::<Vec<_>>();
         let one_minus: Vec<f64> = alpha_bar.iter().map(|a| 1.0 - a).collect();
@@ -223,12 +239,22 @@ mod tests {
         let d = DiffusionConfig::default().init().unwrap();
         assert_eq!(d.steps(), 8);
         // SPEC 4.2, printed to 6 decimals.
-        let alpha_bar = [0.957805, 0.847012, 0.684227, 0.493844, 0.304395, 0.144272, 0.037472];
+        let alpha_bar = [
+            0.957805, 0.847012, 0.684227, 0.493844, 0.304395, 0.144272, 0.037472,
+        ];
         assert_close(&d.alpha_bar()[..7], &alpha_bar, 1e-6, "alpha_bar");
-        assert!((d.alpha_bar()[7] as f64 - 3.7e-5).abs() < 5e-7, "{}", d.alpha_bar()[7]);
+        assert!(
+            (d.alpha_bar()[7] as f64 - 3.7e-5).abs() < 5e-7,
+            "{}",
+            d.alpha_bar()[7]
+        );
         assert_eq!(d.betas()[7], 0.999, "the last beta is capped");
-        let coef1 = [1.0, 0.739971, 0.560139, 0.454719, 0.387556, 0.339155, 0.292124, 0.193390];
-        let coef2 = [0.0, 0.259367, 0.435448, 0.530012, 0.571276, 0.559628, 0.453090, 0.030439];
+        let coef1 = [
+            1.0, 0.739971, 0.560139, 0.454719, 0.387556, 0.339155, 0.292124, 0.193390,
+        ];
+        let coef2 = [
+            0.0, 0.259367, 0.435448, 0.530012, 0.571276, 0.559628, 0.453090, 0.030439,
+        ];
         assert_close(d.posterior_mean_coef1(), &coef1, 1e-6, "coef1");
         assert_close(d.posterior_mean_coef2(), &coef2, 1e-6, "coef2");
         assert_eq!(d.posterior_std()[0], 0.0);
@@ -236,10 +262,26 @@ mod tests {
 
     #[test]
     fn invalid_configs_name_the_key() {
-        let bad = DiffusionConfig { steps: 0, ..Default::default() };
-        assert!(bad.init().unwrap_err().to_string().contains("diffusion.steps"));
-        let bad = DiffusionConfig { max_beta: 1.0, ..Default::default() };
-        assert!(bad.init().unwrap_err().to_string().contains("diffusion.max_beta"));
+        let bad = DiffusionConfig {
+            steps: 0,
+            ..Default::default()
+        };
+        assert!(
+            bad.init()
+                .unwrap_err()
+                .to_string()
+                .contains("diffusion.steps")
+        );
+        let bad = DiffusionConfig {
+            max_beta: 1.0,
+            ..Default::default()
+        };
+        assert!(
+            bad.init()
+                .unwrap_err()
+                .to_string()
+                .contains("diffusion.max_beta")
+        );
     }
 
     #[test]
@@ -253,7 +295,10 @@ mod tests {
         for (got, step) in x.iter().zip([0usize, 7]) {
             let a = d.alpha_bar()[step] as f64;
             let want = a.sqrt() + 2.0 * (1.0 - a).sqrt();
-            assert!((*got as f64 - want).abs() < 1e-6, "t={step}: {got} vs {want}");
+            assert!(
+                (*got as f64 - want).abs() < 1e-6,
+                "t={step}: {got} vs {want}"
+            );
         }
     }
 
@@ -265,7 +310,8 @@ mod tests {
         let oracle = |_x: Tensor<3>, _t: Tensor<1, Int>| Ok(target.clone());
         let mut rng = ChaCha8Rng::seed_from_u64(9);
         let x = d.sample([2, 3, 4], &mut rng, &device, oracle).unwrap();
-        x.into_data().assert_approx_eq::<f32>(&target.clone().into_data(), Default::default());
+        x.into_data()
+            .assert_approx_eq::<f32>(&target.clone().into_data(), Default::default());
 
         // A predictor that depends on x_t: the result depends on the seed, reproducibly.
         let damp = |x: Tensor<3>, _t: Tensor<1, Int>| Ok(x.mul_scalar(0.5));

@@ -22,7 +22,7 @@ use crate::error::{ModelError, check_shape, ensure};
 /// Added under the square root of vector norms so that the gradient stays finite at 0.
 const NORM_EPS: f32 = 1e-12;
 
-/// Joints of one tree depth and where their parents sit in the processing order.
+/// Joints of one tree depth, where their parents sit in the previous depth, and their offsets.
 #[derive(Debug, Clone)]
 struct Level {
     joints: Vec<i64>,
@@ -45,9 +45,19 @@ impl ForwardKinematics {
     pub fn new(parents: &[Option<usize>], offsets: &[[f64; 3]]) -> Result<Self, ModelError> {
         let n = parents.len();
         ensure(n > 0, "skeleton.joints", n, "needs at least one joint")?;
-        ensure(offsets.len() == n, "skeleton.offsets", offsets.len(), &format!("needs one offset per joint ({n})"))?;
+        ensure(
+            offsets.len() == n,
+            "skeleton.offsets",
+            offsets.len(),
+            &format!("needs one offset per joint ({n})"),
+        )?;
         let roots: Vec<usize> = (0..n).filter(|&j| parents[j].is_none()).collect();
-        ensure(roots.len() == 1, "skeleton.parents", format!("{roots:?}"), "needs exactly one root")?;
+        ensure(
+            roots.len() == 1,
+            "skeleton.parents",
+            format!("{roots:?}"),
+            "needs exactly one root",
+        )?;
         let mut depth = vec![usize::MAX; n];
         depth[roots[0]] = 0;
         // Resolve depths; a parent cycle or a parent out of range leaves a joint unresolved.
@@ -61,20 +71,29 @@ impl ForwardKinematics {
             }
         }
         let unresolved: Vec<usize> = (0..n).filter(|&j| depth[j] == usize::MAX).collect();
-        ensure(unresolved.is_empty(), "skeleton.parents", format!("{unresolved:?}"), "these joints do not reach the root")?;
+        ensure(
+            unresolved.is_empty(),
+            "skeleton.parents",
+            format!("{unresolved:?}"),
+            "these joints do not reach the root",
+        )?;
         let max_depth = depth.iter().copied().max().unwrap_or(0);
+        // A joint's slot: its position within its own depth (parents are one depth up), and
+        // its position in the concatenation of all depths (to restore the joint order).
+        let mut slot_in_level = vec![0i64; n];
         let mut slot_of_joint = vec![0i64; n];
         let mut levels = Vec::with_capacity(max_depth + 1);
         let mut next_slot = 0i64;
         for level in 0..=max_depth {
             let joints: Vec<usize> = (0..n).filter(|&j| depth[j] == level).collect();
-            for &j in &joints {
+            for (i, &j) in joints.iter().enumerate() {
+                slot_in_level[j] = i as i64;
                 slot_of_joint[j] = next_slot;
                 next_slot += 1;
             }
             let parent_slots = joints
                 .iter()
-                .map(|&j| parents[j].map_or(0, |p| slot_of_joint[p]))
+                .map(|&j| parents[j].map_or(0, |p| slot_in_level[p]))
                 .collect();
             let offsets = joints
                 .iter()
@@ -86,7 +105,12 @@ impl ForwardKinematics {
                 offsets,
             });
         }
-        Ok(Self { joints: n, root: roots[0], levels, slot_of_joint })
+        Ok(Self {
+            joints: n,
+            root: roots[0],
+            levels,
+            slot_of_joint,
+        })
     }
 
     /// The layer of a [`Skeleton`] (e.g. `Skeleton::mixamo()`), with its rest offsets.
@@ -133,7 +157,11 @@ impl ForwardKinematics {
     /// - rot6d: `[batch, frames, 6 * joints]`
     /// - root: `[batch, frames, 3]`
     /// - output: `[batch, frames, joints, 3]`
-    pub fn forward_parts(&self, rot6d: Tensor<3>, root: Tensor<3>) -> Result<Tensor<4>, ModelError> {
+    pub fn forward_parts(
+        &self,
+        rot6d: Tensor<3>,
+        root: Tensor<3>,
+    ) -> Result<Tensor<4>, ModelError> {
         let [b, t, _] = rot6d.dims();
         let j = self.joints;
         check_shape("rot6d", &rot6d.dims(), &[Some(b), Some(t), Some(6 * j)])?;
@@ -141,22 +169,30 @@ impl ForwardKinematics {
         let n = b * t;
         let device = rot6d.device();
         let local = rot6d_to_matrix(rot6d.reshape([n, j, 6]));
-        let ints = |v: &[i64]| Tensor::<1, Int>::from_data(TensorData::new(v.to_vec(), [v.len()]), &device);
+        let ints = |v: &[i64]| {
+            Tensor::<1, Int>::from_data(TensorData::new(v.to_vec(), [v.len()]), &device)
+        };
 
+        // World rotations and positions of the previous depth; positions of all depths.
         let mut world_rot = local.clone().narrow(1, self.root, 1);
         let mut world_pos = root.reshape([n, 1, 3]);
+        let mut positions = vec![world_pos.clone()];
         for level in &self.levels[1..] {
             let k = level.joints.len();
             let parents = ints(&level.parent_slots);
-            let parent_rot = world_rot.clone().select(1, parents.clone());
-            let parent_pos = world_pos.clone().select(1, parents);
+            let parent_rot = world_rot.select(1, parents.clone());
+            let parent_pos = world_pos.select(1, parents);
             let local_rot = local.clone().select(1, ints(&level.joints));
             let offsets = offsets_tensor(&level.offsets, k, &device);
             let rotated = (parent_rot.clone() * offsets).sum_dim(3).reshape([n, k, 3]);
-            world_rot = Tensor::cat(vec![world_rot, matmul3(parent_rot, local_rot)], 1);
-            world_pos = Tensor::cat(vec![world_pos, parent_pos + rotated], 1);
+            world_rot = matmul3(parent_rot, local_rot);
+            world_pos = parent_pos + rotated;
+            positions.push(world_pos.clone());
         }
-        Ok(world_pos.select(1, ints(&self.slot_of_joint)).reshape([b, t, j, 3]))
+        let positions = Tensor::cat(positions, 1);
+        Ok(positions
+            .select(1, ints(&self.slot_of_joint))
+            .reshape([b, t, j, 3]))
     }
 }
 
@@ -218,7 +254,12 @@ mod tests {
     /// A 4-joint test tree: 0 root, 1 and 3 children of 0, 2 child of 1.
     fn tree() -> ForwardKinematics {
         let parents = [None, Some(0), Some(1), Some(0)];
-        let offsets = [[9.0, 9.0, 9.0], [0.0, 1.0, 0.0], [0.0, 0.0, 2.0], [1.0, 0.0, 0.0]];
+        let offsets = [
+            [9.0, 9.0, 9.0],
+            [0.0, 1.0, 0.0],
+            [0.0, 0.0, 2.0],
+            [1.0, 0.0, 0.0],
+        ];
         ForwardKinematics::new(&parents, &offsets).unwrap()
     }
 
@@ -230,9 +271,17 @@ mod tests {
     fn rest_pose_is_the_offsets_summed_with_the_root_replaced_by_the_translation() {
         let fk = tree();
         let rot = Tensor::<3>::from_data(TensorData::new(identity6d(4), [1, 1, 24]), &flex());
-        let root = Tensor::<3>::from_data(TensorData::new(vec![0.5f32, 1.0, -1.0], [1, 1, 3]), &flex());
-        let p: Vec<f32> = fk.forward_parts(rot, root).unwrap().into_data().try_to_vec().unwrap();
-        let want = [0.5, 1.0, -1.0, 0.5, 2.0, -1.0, 0.5, 2.0, 1.0, 1.5, 1.0, -1.0];
+        let root =
+            Tensor::<3>::from_data(TensorData::new(vec![0.5f32, 1.0, -1.0], [1, 1, 3]), &flex());
+        let p: Vec<f32> = fk
+            .forward_parts(rot, root)
+            .unwrap()
+            .into_data()
+            .try_to_vec()
+            .unwrap();
+        let want = [
+            0.5, 1.0, -1.0, 0.5, 2.0, -1.0, 0.5, 2.0, 1.0, 1.5, 1.0, -1.0,
+        ];
         assert_eq!(p, want);
     }
 
@@ -248,7 +297,12 @@ mod tests {
         rot[6..12].copy_from_slice(&[1.0, 0.0, 0.0, 0.0, 0.0, -1.0]);
         let rot = Tensor::<3>::from_data(TensorData::new(rot, [1, 1, 24]), &flex());
         let root = Tensor::<3>::zeros([1, 1, 3], &flex());
-        let p: Vec<f32> = fk.forward_parts(rot, root).unwrap().into_data().try_to_vec().unwrap();
+        let p: Vec<f32> = fk
+            .forward_parts(rot, root)
+            .unwrap()
+            .into_data()
+            .try_to_vec()
+            .unwrap();
         let want = [0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, -1.0, 0.0, 0.0, 0.0, -1.0];
         for (g, w) in p.iter().zip(want) {
             assert!((g - w).abs() < 1e-6, "{p:?}");
@@ -258,7 +312,10 @@ mod tests {
     #[test]
     fn gram_schmidt_orthonormalises_unnormalised_input() {
         // a = (2, 0, 0), b = (1, 3, 0): r0 = x, r1 = y, r2 = z.
-        let x = Tensor::<3>::from_data(TensorData::new(vec![2.0f32, 0.0, 0.0, 1.0, 3.0, 0.0], [1, 1, 6]), &flex());
+        let x = Tensor::<3>::from_data(
+            TensorData::new(vec![2.0f32, 0.0, 0.0, 1.0, 3.0, 0.0], [1, 1, 6]),
+            &flex(),
+        );
         let r: Vec<f32> = rot6d_to_matrix(x).into_data().try_to_vec().unwrap();
         let want = [1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0];
         for (g, w) in r.iter().zip(want) {
@@ -284,9 +341,19 @@ mod tests {
     #[test]
     fn invalid_skeletons_and_inputs_are_errors() {
         let cycle = ForwardKinematics::new(&[None, Some(2), Some(1)], &[[0.0; 3]; 3]);
-        assert!(cycle.unwrap_err().to_string().contains("do not reach the root"));
+        assert!(
+            cycle
+                .unwrap_err()
+                .to_string()
+                .contains("do not reach the root")
+        );
         let two_roots = ForwardKinematics::new(&[None, None], &[[0.0; 3]; 2]);
-        assert!(two_roots.unwrap_err().to_string().contains("exactly one root"));
+        assert!(
+            two_roots
+                .unwrap_err()
+                .to_string()
+                .contains("exactly one root")
+        );
         let short = Tensor::<3>::zeros([1, 2, 20], &flex());
         assert!(tree().forward(short).is_err());
     }

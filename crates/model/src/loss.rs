@@ -40,7 +40,13 @@ pub struct LossWeights {
 
 impl Default for LossWeights {
     fn default() -> Self {
-        Self { samp: 1.0, pos: 0.2, vel: 0.5, smo: 1.0, foot: 1.0 }
+        Self {
+            samp: 1.0,
+            pos: 0.2,
+            vel: 0.5,
+            smo: 1.0,
+            foot: 1.0,
+        }
     }
 }
 
@@ -59,10 +65,20 @@ impl LossWeights {
     /// Every weight finite and >= 0, at least one > 0.
     pub fn validate(&self) -> Result<(), ModelError> {
         for (name, w) in self.named() {
-            ensure(w.is_finite() && w >= 0.0, "loss weight", format!("{name} = {w}"), "must be finite and >= 0")?;
+            ensure(
+                w.is_finite() && w >= 0.0,
+                "loss weight",
+                format!("{name} = {w}"),
+                "must be finite and >= 0",
+            )?;
         }
         let any = self.named().iter().any(|(_, w)| *w > 0.0);
-        ensure(any, "loss weights", "all 0", "at least one weight must be > 0")
+        ensure(
+            any,
+            "loss weights",
+            "all 0",
+            "at least one weight must be > 0",
+        )
     }
 }
 
@@ -114,11 +130,20 @@ fn frame_diff(x: Tensor<4>) -> Tensor<4> {
 impl MotionLoss {
     /// A loss over `fk`'s skeleton; `feet` are the left and right foot joints (from
     /// `Skeleton::feet()`), gated by the left and right contact labels.
-    pub fn new(weights: LossWeights, fk: ForwardKinematics, feet: [Vec<usize>; 2]) -> Result<Self, ModelError> {
+    pub fn new(
+        weights: LossWeights,
+        fk: ForwardKinematics,
+        feet: [Vec<usize>; 2],
+    ) -> Result<Self, ModelError> {
         weights.validate()?;
         for side in &feet {
             for &j in side {
-                ensure(j < fk.joints(), "feet", j, &format!("must be a joint index < {}", fk.joints()))?;
+                ensure(
+                    j < fk.joints(),
+                    "feet",
+                    j,
+                    &format!("must be a joint index < {}", fk.joints()),
+                )?;
             }
         }
         let feet = feet.map(|side| side.into_iter().map(|j| j as i64).collect());
@@ -131,8 +156,11 @@ impl MotionLoss {
     pub fn from_skeleton(weights: LossWeights, skeleton: &Skeleton) -> Result<Self, ModelError> {
         let fk = ForwardKinematics::from_skeleton(skeleton)?;
         let side = |side: Side| {
-            let mut joints: Vec<usize> =
-                skeleton.feet().into_iter().filter(|&j| skeleton.side(j) == Some(side)).collect();
+            let mut joints: Vec<usize> = skeleton
+                .feet()
+                .into_iter()
+                .filter(|&j| skeleton.side(j) == Some(side))
+                .collect();
             joints.extend(skeleton.toes(side));
             joints
         };
@@ -149,14 +177,32 @@ impl MotionLoss {
     /// # Shapes
     /// - prediction, target: `[batch, F, 395]`
     /// - past: `[batch, P, 395]`
-    pub fn forward(&self, prediction: Tensor<3>, target: Tensor<3>, past: Tensor<3>) -> Result<LossTerms, ModelError> {
+    pub fn forward(
+        &self,
+        prediction: Tensor<3>,
+        target: Tensor<3>,
+        past: Tensor<3>,
+    ) -> Result<LossTerms, ModelError> {
         let [b, f, _] = target.dims();
-        check_shape("target", &target.dims(), &[Some(b), Some(f), Some(MOTION_DIM)])?;
-        check_shape("prediction", &prediction.dims(), &[Some(b), Some(f), Some(MOTION_DIM)])?;
+        check_shape(
+            "target",
+            &target.dims(),
+            &[Some(b), Some(f), Some(MOTION_DIM)],
+        )?;
+        check_shape(
+            "prediction",
+            &prediction.dims(),
+            &[Some(b), Some(f), Some(MOTION_DIM)],
+        )?;
         check_shape("past", &past.dims(), &[Some(b), None, Some(MOTION_DIM)])?;
         let w = &self.weights;
         let needs_vel = w.vel > 0.0 || w.foot > 0.0;
-        ensure(!(needs_vel && f < 2), "future_frames", f, "velocity terms need at least 2 frames")?;
+        ensure(
+            !(needs_vel && f < 2),
+            "future_frames",
+            f,
+            "velocity terms need at least 2 frames",
+        )?;
         let on = |weight: f64| weight > 0.0;
 
         let pred_pos = if on(w.pos) || on(w.vel) || on(w.smo) || on(w.foot) {
@@ -164,8 +210,17 @@ impl MotionLoss {
         } else {
             None
         };
-        let target_pos = if on(w.pos) || on(w.vel) { Some(self.fk.forward(target.clone())?) } else { None };
-        let both = || (pred_pos.clone().expect("pos/vel need pred_pos"), target_pos.clone().expect("pos/vel need target_pos"));
+        let target_pos = if on(w.pos) || on(w.vel) {
+            Some(self.fk.forward(target.clone())?)
+        } else {
+            None
+        };
+        let both = || {
+            (
+                pred_pos.clone().expect("pos/vel need pred_pos"),
+                target_pos.clone().expect("pos/vel need target_pos"),
+            )
+        };
 
         let samp = on(w.samp).then(|| mse(prediction, target.clone()));
         let pos = on(w.pos).then(|| {
@@ -179,12 +234,16 @@ impl MotionLoss {
         let smo = if on(w.smo) {
             let p_frames = past.dims()[1];
             let last_past = self.fk.forward(past.narrow(1, p_frames - 1, 1))?;
-            let first = pred_pos.clone().expect("smo needs pred_pos").narrow(1, 0, 1);
+            let first = pred_pos
+                .clone()
+                .expect("smo needs pred_pos")
+                .narrow(1, 0, 1);
             Some(mse(first, last_past))
         } else {
             None
         };
-        let foot = on(w.foot).then(|| self.foot(pred_pos.clone().expect("foot needs pred_pos"), target));
+        let foot =
+            on(w.foot).then(|| self.foot(pred_pos.clone().expect("foot needs pred_pos"), target));
 
         let values = [samp, pos, vel, smo, foot];
         let mut total: Option<Tensor<1>> = None;
@@ -197,7 +256,11 @@ impl MotionLoss {
                     Some(t) => t + weighted,
                 });
             }
-            terms.push(LossTerm { name, weight, value });
+            terms.push(LossTerm {
+                name,
+                weight,
+                value,
+            });
         }
         let total = total.expect("LossWeights::validate guarantees one weight > 0");
         Ok(LossTerms { terms, total })
@@ -214,7 +277,10 @@ impl MotionLoss {
             if joints.is_empty() {
                 continue;
             }
-            let idx = Tensor::<1, Int>::from_data(TensorData::new(joints.clone(), [joints.len()]), &device);
+            let idx = Tensor::<1, Int>::from_data(
+                TensorData::new(joints.clone(), [joints.len()]),
+                &device,
+            );
             let contact = target
                 .clone()
                 .narrow(2, CONTACT.start + side, 1)

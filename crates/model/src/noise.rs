@@ -28,7 +28,11 @@ pub fn standard_normal(rng: &mut impl Rng, n: usize) -> Vec<f32> {
 ///
 /// # Shapes
 /// - output: `shape`, e.g. `[batch, frames, features]`
-pub fn gaussian<const D: usize>(rng: &mut impl Rng, shape: [usize; D], device: &Device) -> Tensor<D> {
+pub fn gaussian<const D: usize>(
+    rng: &mut impl Rng,
+    shape: [usize; D],
+    device: &Device,
+) -> Tensor<D> {
     let n = shape.iter().product();
     Tensor::from_data(TensorData::new(standard_normal(rng, n), shape), device)
 }
@@ -37,8 +41,15 @@ pub fn gaussian<const D: usize>(rng: &mut impl Rng, shape: [usize; D], device: &
 ///
 /// # Shapes
 /// - output: `[batch]`
-pub fn timesteps(rng: &mut impl Rng, batch: usize, steps: usize, device: &Device) -> Tensor<1, Int> {
-    let t: Vec<i64> = (0..batch).map(|_| rng.random_range(0..steps as i64)).collect();
+pub fn timesteps(
+    rng: &mut impl Rng,
+    batch: usize,
+    steps: usize,
+    device: &Device,
+) -> Tensor<1, Int> {
+    let t: Vec<i64> = (0..batch)
+        .map(|_| rng.random_range(0..steps as i64))
+        .collect();
     Tensor::from_data(TensorData::new(t, [batch]), device)
 }
 
@@ -76,7 +87,10 @@ mod tests {
     fn timesteps_cover_the_range_and_nothing_else() {
         let device = Device::flex();
         let mut rng = ChaCha8Rng::seed_from_u64(1);
-        let t: Vec<i64> = timesteps(&mut rng, 400, 8, &device).into_data().iter::<i64>().collect();
+        let t: Vec<i64> = timesteps(&mut rng, 400, 8, &device)
+            .into_data()
+            .iter::<i64>()
+            .collect();
         assert!(t.iter().all(|&t| (0..8).contains(&t)));
         for step in 0..8 {
             assert!(t.contains(&step), "step {step} never drawn");

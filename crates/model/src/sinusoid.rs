@@ -57,12 +57,24 @@ mod tests {
     #[test]
     fn table_matches_hand_computed_values() {
         let device = Device::flex();
-        let table: Vec<f32> = sinusoid_table(3, 4, &device).into_data().try_to_vec().unwrap();
+        let table: Vec<f32> = sinusoid_table(3, 4, &device)
+            .into_data()
+            .try_to_vec()
+            .unwrap();
         // d = 4: frequencies 1 and 10000^(-1/2) = 0.01.
         let expected = [
-            0.0, 1.0, 0.0, 1.0, // pos 0
-            1f64.sin(), 1f64.cos(), 0.01f64.sin(), 0.01f64.cos(), // pos 1
-            2f64.sin(), 2f64.cos(), 0.02f64.sin(), 0.02f64.cos(), // pos 2
+            0.0,
+            1.0,
+            0.0,
+            1.0, // pos 0
+            1f64.sin(),
+            1f64.cos(),
+            0.01f64.sin(),
+            0.01f64.cos(), // pos 1
+            2f64.sin(),
+            2f64.cos(),
+            0.02f64.sin(),
+            0.02f64.cos(), // pos 2
         ];
         for (got, want) in table.iter().zip(expected) {
             assert!((*got as f64 - want).abs() < 1e-7, "{got} vs {want}");
@@ -73,7 +85,10 @@ mod tests {
     fn device_embedding_equals_the_table_rows() {
         let device = Device::flex();
         let d = 16;
-        let table: Vec<f32> = sinusoid_table(8, d, &device).into_data().try_to_vec().unwrap();
+        let table: Vec<f32> = sinusoid_table(8, d, &device)
+            .into_data()
+            .try_to_vec()
+            .unwrap();
         let steps = Tensor::<1, Int>::from_data(TensorData::new(vec![7i64, 0, 3], [3]), &device);
         let emb = sinusoid(steps, d);
         assert_eq!(emb.dims(), [3, d]);
@@ -81,7 +96,10 @@ mod tests {
         for (row, pos) in [7usize, 0, 3].into_iter().enumerate() {
             for k in 0..d {
                 let (got, want) = (emb[row * d + k], table[pos * d + k]);
-                assert!((got - want).abs() < 1e-5, "pos {pos} k {k}: {got} vs {want}");
+                assert!(
+                    (got - want).abs() < 1e-5,
+                    "pos {pos} k {k}: {got} vs {want}"
+                );
             }
         }
     }

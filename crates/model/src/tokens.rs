@@ -139,7 +139,10 @@ mod tests {
     fn shapes() {
         let device = Device::flex();
         let group = TokenGroup::new(7, 16, &device);
-        assert_eq!(group.forward(Tensor::zeros([2, 5, 7], &device)).dims(), [2, 5, 16]);
+        assert_eq!(
+            group.forward(Tensor::zeros([2, 5, 7], &device)).dims(),
+            [2, 5, 16]
+        );
         let nullable = NullableTokenGroup::new(7, 16, &device);
         let mask = Tensor::<3>::from_data(TensorData::new(vec![1.0f32, 0.0], [2, 1, 1]), &device);
         let x = Tensor::ones([2, 5, 7], &device);

@@ -17,9 +17,9 @@ use burn::tensor::{Bool, Device, Int, Tensor, TensorData};
 use serde::{Deserialize, Serialize};
 
 use crate::backbone::{Backbone, TransformerConfig};
-use dyad_data::layout::{MEL, SPEECH_DIM, TOKEN, TRAJ_DIM};
 use crate::error::{ModelError, check_shape, ensure};
 use crate::tokens::{NullableTokenGroup, TokenGroup};
+use dyad_data::layout::{MEL, SPEECH_DIM, TOKEN, TRAJ_DIM};
 
 /// Upper end of the activity scale (SPEC 4.4: f in [0, 10]); the token sees f / 10.
 pub const ACTIVITY_MAX: f32 = 10.0;
@@ -41,7 +41,13 @@ pub struct TrajectoryModelConfig {
 impl Default for TrajectoryModelConfig {
     fn default() -> Self {
         Self {
-            transformer: TransformerConfig { d_model: 256, n_heads: 4, n_layers: 4, d_ff: 1024, dropout: 0.1 },
+            transformer: TransformerConfig {
+                d_model: 256,
+                n_heads: 4,
+                n_layers: 4,
+                d_ff: 1024,
+                dropout: 0.1,
+            },
             past_frames: 10,
             future_frames: 45,
         }
@@ -55,8 +61,18 @@ impl TrajectoryModelConfig {
     /// Checks every field.
     pub fn validate(&self) -> Result<(), ModelError> {
         self.transformer.validate()?;
-        ensure(self.past_frames > 0, "trajectory.past_frames", self.past_frames, "must be > 0")?;
-        ensure(self.future_frames > 0, "trajectory.future_frames", self.future_frames, "must be > 0")
+        ensure(
+            self.past_frames > 0,
+            "trajectory.past_frames",
+            self.past_frames,
+            "must be > 0",
+        )?;
+        ensure(
+            self.future_frames > 0,
+            "trajectory.future_frames",
+            self.future_frames,
+            "must be > 0",
+        )
     }
 
     /// Builds the model.
@@ -66,10 +82,19 @@ impl TrajectoryModelConfig {
         let frames = self.past_frames + self.future_frames;
         Ok(TrajectoryModel {
             backbone: Backbone::new(&self.transformer, 2 * TRAJ_DIM, frames, device),
-            past: [TokenGroup::new(TRAJ_DIM, d, device), TokenGroup::new(TRAJ_DIM, d, device)],
-            speech: [TokenGroup::new(TRAJ_SPEECH_DIM, d, device), TokenGroup::new(TRAJ_SPEECH_DIM, d, device)],
+            past: [
+                TokenGroup::new(TRAJ_DIM, d, device),
+                TokenGroup::new(TRAJ_DIM, d, device),
+            ],
+            speech: [
+                TokenGroup::new(TRAJ_SPEECH_DIM, d, device),
+                TokenGroup::new(TRAJ_SPEECH_DIM, d, device),
+            ],
             activity: TokenGroup::new(1, d, device),
-            target: [NullableTokenGroup::new(2, d, device), NullableTokenGroup::new(2, d, device)],
+            target: [
+                NullableTokenGroup::new(2, d, device),
+                NullableTokenGroup::new(2, d, device),
+            ],
             config: self.clone(),
         })
     }
@@ -106,10 +131,18 @@ impl TrajectoryConditions {
         let b = Some(self.batch());
         let (p, f) = (Some(config.past_frames), Some(config.future_frames));
         for (i, past) in self.past.iter().enumerate() {
-            check_shape(["past[A]", "past[B]"][i], &past.dims(), &[b, p, Some(TRAJ_DIM)])?;
+            check_shape(
+                ["past[A]", "past[B]"][i],
+                &past.dims(),
+                &[b, p, Some(TRAJ_DIM)],
+            )?;
         }
         for (i, speech) in self.speech.iter().enumerate() {
-            check_shape(["speech[A]", "speech[B]"][i], &speech.dims(), &[b, f, Some(SPEECH_DIM)])?;
+            check_shape(
+                ["speech[A]", "speech[B]"][i],
+                &speech.dims(),
+                &[b, f, Some(SPEECH_DIM)],
+            )?;
         }
         check_shape("target", &self.target.dims(), &[b, Some(2), Some(2)])?;
         if let Some(mask) = &self.target_masked {
@@ -144,7 +177,12 @@ impl TrajectoryModel {
     /// - x_t: `[batch, F, 16]`
     /// - t: `[batch]`
     /// - output: `[batch, F, 16]`
-    pub fn forward(&self, x_t: Tensor<3>, t: Tensor<1, Int>, c: &TrajectoryConditions) -> Result<Tensor<3>, ModelError> {
+    pub fn forward(
+        &self,
+        x_t: Tensor<3>,
+        t: Tensor<1, Int>,
+        c: &TrajectoryConditions,
+    ) -> Result<Tensor<3>, ModelError> {
         let config = &self.config;
         c.validate(config)?;
         let b = c.batch();
@@ -164,7 +202,11 @@ impl TrajectoryModel {
             let speech = speech.clone().select(2, keep.clone());
             tokens.push(group.forward(speech) + future_pos.clone());
         }
-        let activity = c.activity.clone().div_scalar(ACTIVITY_MAX).reshape([b, 1, 1]);
+        let activity = c
+            .activity
+            .clone()
+            .div_scalar(ACTIVITY_MAX)
+            .reshape([b, 1, 1]);
         tokens.push(self.activity.forward(activity));
         for (person, group) in self.target.iter().enumerate() {
             let target = c.target.clone().narrow(1, person, 1);
@@ -202,13 +244,24 @@ pub struct TrajectoryLoss {
 ///
 /// # Shapes
 /// - prediction, target: `[batch, F, 16]`
-pub fn trajectory_loss(prediction: Tensor<3>, target: Tensor<3>) -> Result<TrajectoryLoss, ModelError> {
+pub fn trajectory_loss(
+    prediction: Tensor<3>,
+    target: Tensor<3>,
+) -> Result<TrajectoryLoss, ModelError> {
     let dims = target.dims();
     check_shape("target", &dims, &[None, None, Some(2 * TRAJ_DIM)])?;
-    check_shape("prediction", &prediction.dims(), &[Some(dims[0]), Some(dims[1]), Some(2 * TRAJ_DIM)])?;
+    check_shape(
+        "prediction",
+        &prediction.dims(),
+        &[Some(dims[0]), Some(dims[1]), Some(2 * TRAJ_DIM)],
+    )?;
     let error = (prediction - target).square();
     let person_a = error.clone().narrow(2, 0, TRAJ_DIM).mean();
     let person_b = error.narrow(2, TRAJ_DIM, TRAJ_DIM).mean();
     let total = person_a.clone() + person_b.clone();
-    Ok(TrajectoryLoss { person_a, person_b, total })
+    Ok(TrajectoryLoss {
+        person_a,
+        person_b,
+        total,
+    })
 }

@@ -15,10 +15,34 @@ fn forward_shapes_and_token_counts_for_every_ablation() {
     let base = tiny_config();
     let variants = [
         (base.clone(), 1 + 3 + 3 + 3 * 4 + 4),
-        (MotionDenoiserConfig { partner_motion: false, ..base.clone() }, 1 + 3 + 3 * 4 + 4),
-        (MotionDenoiserConfig { trajectory: false, ..base.clone() }, 1 + 6 + 2 * 4 + 4),
-        (MotionDenoiserConfig { partner_speech: false, ..base.clone() }, 1 + 6 + 2 * 4 + 4),
-        (MotionDenoiserConfig { condition_tokens: ConditionTokens::Merged, ..base.clone() }, 1 + 3 + 4 + 4),
+        (
+            MotionDenoiserConfig {
+                partner_motion: false,
+                ..base.clone()
+            },
+            1 + 3 + 3 * 4 + 4,
+        ),
+        (
+            MotionDenoiserConfig {
+                trajectory: false,
+                ..base.clone()
+            },
+            1 + 6 + 2 * 4 + 4,
+        ),
+        (
+            MotionDenoiserConfig {
+                partner_speech: false,
+                ..base.clone()
+            },
+            1 + 6 + 2 * 4 + 4,
+        ),
+        (
+            MotionDenoiserConfig {
+                condition_tokens: ConditionTokens::Merged,
+                ..base.clone()
+            },
+            1 + 3 + 4 + 4,
+        ),
     ];
     let mut params = vec![];
     for (config, tokens) in variants {
@@ -27,8 +51,14 @@ fn forward_shapes_and_token_counts_for_every_ablation() {
         let c = random_conditions(&mut rng, &config, 3, &device);
         let x_t = noise::gaussian(&mut rng, [3, 4, 395], &device);
         let t = noise::timesteps(&mut rng, 3, 8, &device);
-        assert_eq!(model.forward(x_t.clone(), t.clone(), &c).unwrap().dims(), [3, 4, 395]);
-        assert_eq!(model.forward_guided(x_t, t, &c, 2.5).unwrap().dims(), [3, 4, 395]);
+        assert_eq!(
+            model.forward(x_t.clone(), t.clone(), &c).unwrap().dims(),
+            [3, 4, 395]
+        );
+        assert_eq!(
+            model.forward_guided(x_t, t, &c, 2.5).unwrap().dims(),
+            [3, 4, 395]
+        );
         params.push(model.num_params());
         println!("{}", model.summary());
     }
@@ -48,20 +78,40 @@ fn wrong_input_shapes_are_errors_naming_the_input() {
     let x_t = noise::gaussian(&mut rng, [2, 4, 395], &device);
     let t = noise::timesteps(&mut rng, 2, 8, &device);
     c.speech = Tensor::zeros([2, 4, 28], &device);
-    let err = model.forward(x_t.clone(), t.clone(), &c).unwrap_err().to_string();
-    assert!(err.contains("`speech`") && err.contains("[2, 4, 28]"), "{err}");
+    let err = model
+        .forward(x_t.clone(), t.clone(), &c)
+        .unwrap_err()
+        .to_string();
+    assert!(
+        err.contains("`speech`") && err.contains("[2, 4, 28]"),
+        "{err}"
+    );
     let c = random_conditions(&mut rng, &config, 2, &device);
-    let err = model.forward(x_t.narrow(1, 0, 3), t, &c).unwrap_err().to_string();
+    let err = model
+        .forward(x_t.narrow(1, 0, 3), t, &c)
+        .unwrap_err()
+        .to_string();
     assert!(err.contains("`x_t`"), "{err}");
-    let bad = MotionDenoiserConfig { future_frames: 0, ..tiny_config() };
-    assert!(bad.init(&device).unwrap_err().to_string().contains("future_frames"));
+    let bad = MotionDenoiserConfig {
+        future_frames: 0,
+        ..tiny_config()
+    };
+    assert!(
+        bad.init(&device)
+            .unwrap_err()
+            .to_string()
+            .contains("future_frames")
+    );
 }
 
 #[test]
 fn masked_partner_inputs_do_not_reach_the_output_and_unmasked_ones_do() {
     let device = Device::flex();
     for tokens in [ConditionTokens::Separate, ConditionTokens::Merged] {
-        let config = MotionDenoiserConfig { condition_tokens: tokens, ..tiny_config() };
+        let config = MotionDenoiserConfig {
+            condition_tokens: tokens,
+            ..tiny_config()
+        };
         let model = config.init(&device).unwrap();
         let mut rng = ChaCha8Rng::seed_from_u64(2);
         let mut c = random_conditions(&mut rng, &config, 2, &device);
@@ -75,9 +125,16 @@ fn masked_partner_inputs_do_not_reach_the_output_and_unmasked_ones_do() {
         changed.partner_speech = noise::gaussian(&mut rng, [2, 4, 29], &device);
         let after = values(model.forward(x_t, t, &changed).unwrap());
         let half = before.len() / 2;
-        assert_eq!(&before[..half], &after[..half], "{tokens:?}: masked sample changed");
+        assert_eq!(
+            &before[..half],
+            &after[..half],
+            "{tokens:?}: masked sample changed"
+        );
         let diff = max_abs_diff(&before[half..], &after[half..]);
-        assert!(diff > 1e-3, "{tokens:?}: unmasked sample did not react ({diff})");
+        assert!(
+            diff > 1e-3,
+            "{tokens:?}: unmasked sample did not react ({diff})"
+        );
     }
 }
 
@@ -96,9 +153,17 @@ fn guidance_with_gamma_one_equals_the_conditional_pass_and_other_gammas_follow_t
     let unconditional = values(model.forward(x_t.clone(), t.clone(), &masked).unwrap());
 
     // Through the doubled batch, gamma = 1 is the conditional pass (up to float summation order).
-    let doubled = values(model.forward_doubled(x_t.clone(), t.clone(), &c, 1.0).unwrap());
+    let doubled = values(
+        model
+            .forward_doubled(x_t.clone(), t.clone(), &c, 1.0)
+            .unwrap(),
+    );
     assert!(max_abs_diff(&doubled, &conditional) < 1e-5);
-    let shortcut = values(model.forward_guided(x_t.clone(), t.clone(), &c, 1.0).unwrap());
+    let shortcut = values(
+        model
+            .forward_guided(x_t.clone(), t.clone(), &c, 1.0)
+            .unwrap(),
+    );
     assert_eq!(shortcut, conditional);
 
     let gamma = 2.5;
@@ -109,5 +174,8 @@ fn guidance_with_gamma_one_equals_the_conditional_pass_and_other_gammas_follow_t
         .map(|(u, c)| u + gamma * (c - u))
         .collect();
     assert!(max_abs_diff(&guided, &formula) < 1e-4);
-    assert!(max_abs_diff(&guided, &conditional) > 1e-3, "guidance had no effect");
+    assert!(
+        max_abs_diff(&guided, &conditional) > 1e-3,
+        "guidance had no effect"
+    );
 }

@@ -19,7 +19,12 @@ pub struct DeadParameters<'a> {
 
 impl<'a> DeadParameters<'a> {
     pub fn check<M: Module>(module: &M, grads: &'a Gradients) -> (usize, Vec<String>) {
-        let mut visitor = Self { grads, path: vec![], dead: vec![], seen: 0 };
+        let mut visitor = Self {
+            grads,
+            path: vec![],
+            dead: vec![],
+            seen: 0,
+        };
         module.visit(&mut visitor);
         (visitor.seen, visitor.dead)
     }
@@ -101,9 +106,21 @@ fn terms_match_hand_computed_values() {
     let past = tensor(rest_motion(2, &device), 2, &device);
     let loss = chain_loss(LossWeights::default());
     let terms = loss
-        .forward(tensor(prediction.clone(), 3, &device), tensor(target.clone(), 3, &device), past.clone())
+        .forward(
+            tensor(prediction.clone(), 3, &device),
+            tensor(target.clone(), 3, &device),
+            past.clone(),
+        )
         .unwrap();
-    let value = |name: &str| terms.get(name).unwrap().value.clone().unwrap().into_scalar::<f32>() as f64;
+    let value = |name: &str| {
+        terms
+            .get(name)
+            .unwrap()
+            .value
+            .clone()
+            .unwrap()
+            .into_scalar::<f32>() as f64
+    };
     let want = [
         ("samp", (0.01 + 0.09 + 0.25) / (3.0 * 395.0)),
         ("pos", (0.01 + 0.09 + 0.25) / 3.0 / 3.0),
@@ -112,9 +129,17 @@ fn terms_match_hand_computed_values() {
         ("foot", 0.04 / 3.0),
     ];
     for (name, w) in want {
-        assert!((value(name) - w).abs() < 1e-6, "{name}: {} vs {w}", value(name));
+        assert!(
+            (value(name) - w).abs() < 1e-6,
+            "{name}: {} vs {w}",
+            value(name)
+        );
     }
-    let total: f64 = want.iter().zip(LossWeights::default().named()).map(|((_, v), (_, w))| v * w).sum();
+    let total: f64 = want
+        .iter()
+        .zip(LossWeights::default().named())
+        .map(|((_, v), (_, w))| v * w)
+        .sum();
     assert!((terms.total.clone().into_scalar::<f32>() as f64 - total).abs() < 1e-6);
 
     // Contact gating: no right contact leaves the (equal) left-foot velocity; no contact at
@@ -123,14 +148,41 @@ fn terms_match_hand_computed_values() {
     for f in 0..3 {
         gated[f * 395 + 394] = 0.0;
     }
-    let terms = loss.forward(tensor(prediction.clone(), 3, &device), tensor(gated.clone(), 3, &device), past.clone()).unwrap();
-    let foot = terms.get("foot").unwrap().value.clone().unwrap().into_scalar::<f32>();
+    let terms = loss
+        .forward(
+            tensor(prediction.clone(), 3, &device),
+            tensor(gated.clone(), 3, &device),
+            past.clone(),
+        )
+        .unwrap();
+    let foot = terms
+        .get("foot")
+        .unwrap()
+        .value
+        .clone()
+        .unwrap()
+        .into_scalar::<f32>();
     assert!((foot as f64 - 0.04 / 3.0).abs() < 1e-6, "{foot}");
     for f in 0..3 {
         gated[f * 395 + 393] = 0.0;
     }
-    let terms = loss.forward(tensor(prediction, 3, &device), tensor(gated, 3, &device), past).unwrap();
-    assert_eq!(terms.get("foot").unwrap().value.clone().unwrap().into_scalar::<f32>(), 0.0);
+    let terms = loss
+        .forward(
+            tensor(prediction, 3, &device),
+            tensor(gated, 3, &device),
+            past,
+        )
+        .unwrap();
+    assert_eq!(
+        terms
+            .get("foot")
+            .unwrap()
+            .value
+            .clone()
+            .unwrap()
+            .into_scalar::<f32>(),
+        0.0
+    );
 }
 
 #[test]
@@ -140,19 +192,73 @@ fn zero_weight_terms_are_not_computed_and_the_total_is_the_rest() {
     let prediction = noise::gaussian(&mut rng, [2, 4, 395], &device);
     let target = noise::gaussian(&mut rng, [2, 4, 395], &device);
     let past = noise::gaussian(&mut rng, [2, 3, 395], &device);
-    let only_samp = LossWeights { samp: 1.0, pos: 0.0, vel: 0.0, smo: 0.0, foot: 0.0 };
-    let terms = chain_loss(only_samp).forward(prediction.clone(), target.clone(), past.clone()).unwrap();
-    let names: Vec<_> = terms.terms.iter().map(|t| (t.name, t.value.is_some())).collect();
-    assert_eq!(names, [("samp", true), ("pos", false), ("vel", false), ("smo", false), ("foot", false)]);
-    let mse = (prediction.clone() - target.clone()).square().mean().into_scalar::<f32>();
+    let only_samp = LossWeights {
+        samp: 1.0,
+        pos: 0.0,
+        vel: 0.0,
+        smo: 0.0,
+        foot: 0.0,
+    };
+    let terms = chain_loss(only_samp)
+        .forward(prediction.clone(), target.clone(), past.clone())
+        .unwrap();
+    let names: Vec<_> = terms
+        .terms
+        .iter()
+        .map(|t| (t.name, t.value.is_some()))
+        .collect();
+    assert_eq!(
+        names,
+        [
+            ("samp", true),
+            ("pos", false),
+            ("vel", false),
+            ("smo", false),
+            ("foot", false)
+        ]
+    );
+    let mse = (prediction.clone() - target.clone())
+        .square()
+        .mean()
+        .into_scalar::<f32>();
     assert_eq!(terms.total.into_scalar::<f32>(), mse);
 
-    let only_vel = LossWeights { samp: 0.0, pos: 0.0, vel: 0.5, smo: 0.0, foot: 0.0 };
-    let terms = chain_loss(only_vel).forward(prediction, target, past).unwrap();
-    assert!(terms.get("samp").unwrap().value.is_none() && terms.get("vel").unwrap().value.is_some());
+    let only_vel = LossWeights {
+        samp: 0.0,
+        pos: 0.0,
+        vel: 0.5,
+        smo: 0.0,
+        foot: 0.0,
+    };
+    let terms = chain_loss(only_vel)
+        .forward(prediction, target, past)
+        .unwrap();
+    assert!(
+        terms.get("samp").unwrap().value.is_none() && terms.get("vel").unwrap().value.is_some()
+    );
 
-    let none = LossWeights { samp: 0.0, pos: 0.0, vel: 0.0, smo: 0.0, foot: 0.0 };
-    assert!(none.validate().unwrap_err().to_string().contains("at least one"));
-    let negative = LossWeights { pos: -1.0, ..Default::default() };
-    assert!(negative.validate().unwrap_err().to_string().contains("pos = -1"));
+    let none = LossWeights {
+        samp: 0.0,
+        pos: 0.0,
+        vel: 0.0,
+        smo: 0.0,
+        foot: 0.0,
+    };
+    assert!(
+        none.validate()
+            .unwrap_err()
+            .to_string()
+            .contains("at least one")
+    );
+    let negative = LossWeights {
+        pos: -1.0,
+        ..Default::default()
+    };
+    assert!(
+        negative
+            .validate()
+            .unwrap_err()
+            .to_string()
+            .contains("pos = -1")
+    );
 }

@@ -15,7 +15,13 @@ use rand::Rng;
 /// A denoiser small enough for tests that take well under a second.
 pub fn tiny_config() -> MotionDenoiserConfig {
     MotionDenoiserConfig {
-        transformer: TransformerConfig { d_model: 32, n_heads: 2, n_layers: 1, d_ff: 64, dropout: 0.0 },
+        transformer: TransformerConfig {
+            d_model: 32,
+            n_heads: 2,
+            n_layers: 1,
+            d_ff: 64,
+            dropout: 0.0,
+        },
         past_frames: 3,
         future_frames: 4,
         ..Default::default()
@@ -53,5 +59,8 @@ pub fn values<const D: usize>(x: Tensor<D>) -> Vec<f32> {
 /// Largest absolute difference.
 pub fn max_abs_diff(a: &[f32], b: &[f32]) -> f32 {
     assert_eq!(a.len(), b.len());
-    a.iter().zip(b).map(|(x, y)| (x - y).abs()).fold(0.0, f32::max)
+    a.iter()
+        .zip(b)
+        .map(|(x, y)| (x - y).abs())
+        .fold(0.0, f32::max)
 }

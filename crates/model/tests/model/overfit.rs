@@ -28,7 +28,12 @@ const PEAK_LR: f64 = 3e-3;
 const WARMUP: usize = 30;
 
 /// Mean x0 loss over every diffusion step, with fixed noise (a deterministic measurement).
-fn x0_loss(model: &MotionDenoiser, diffusion: &Diffusion, x0: &Tensor<3>, c: &MotionConditions) -> f32 {
+fn x0_loss(
+    model: &MotionDenoiser,
+    diffusion: &Diffusion,
+    x0: &Tensor<3>,
+    c: &MotionConditions,
+) -> f32 {
     let device = x0.device();
     let mut rng = ChaCha8Rng::seed_from_u64(100);
     let mut total = 0.0;
@@ -66,7 +71,13 @@ fn tiny_denoiser_overfits_a_fixed_batch_and_sampling_reproduces_it() {
     plain.seed(1);
     let device = plain.clone().autodiff();
     let config = MotionDenoiserConfig {
-        transformer: TransformerConfig { d_model: 64, n_heads: 4, n_layers: 2, d_ff: 128, dropout: 0.0 },
+        transformer: TransformerConfig {
+            d_model: 64,
+            n_heads: 4,
+            n_layers: 2,
+            d_ff: 128,
+            dropout: 0.0,
+        },
         past_frames: 2,
         future_frames: 1,
         ..Default::default()
@@ -82,13 +93,18 @@ fn tiny_denoiser_overfits_a_fixed_batch_and_sampling_reproduces_it() {
     let train_x0 = Tensor::cat(vec![x0.clone(); COPIES], 0).autodiff();
     let rows = BATCH * COPIES;
     let initial = x0_loss(&model.valid(), &diffusion, &x0, &c);
-    let mut optim = AdamWConfig::new().with_epsilon(1e-8).with_weight_decay(0.0).init();
+    let mut optim = AdamWConfig::new()
+        .with_epsilon(1e-8)
+        .with_weight_decay(0.0)
+        .init();
     let (mut loss_now, mut steps_taken) = (initial, 0);
     for step in 1..=STEPS {
         let t = noise::timesteps(&mut rng, rows, diffusion.steps(), &device);
         let eps = noise::gaussian(&mut rng, [rows, config.future_frames, 395], &device);
         let x_t = diffusion.q_sample(train_x0.clone(), t.clone(), eps);
-        let loss = (model.forward(x_t, t, &train_c).unwrap() - train_x0.clone()).square().mean();
+        let loss = (model.forward(x_t, t, &train_c).unwrap() - train_x0.clone())
+            .square()
+            .mean();
         let grads = GradientsParams::from_grads(loss.backward(), &model);
         model = optim.step(lr_at(step), model, grads);
         steps_taken = step;
@@ -100,15 +116,23 @@ fn tiny_denoiser_overfits_a_fixed_batch_and_sampling_reproduces_it() {
         }
     }
     println!("x0 loss {initial} -> {loss_now} after {steps_taken} steps");
-    assert!(loss_now * 100.0 <= initial, "x0 loss only fell from {initial} to {loss_now}");
+    assert!(
+        loss_now * 100.0 <= initial,
+        "x0 loss only fell from {initial} to {loss_now}"
+    );
 
     let valid = model.valid();
     let mut sample_rng = ChaCha8Rng::seed_from_u64(7);
     let sample = diffusion
-        .sample(shape, &mut sample_rng, &plain, |x_t, t| valid.forward(x_t, t, &c))
+        .sample(shape, &mut sample_rng, &plain, |x_t, t| {
+            valid.forward(x_t, t, &c)
+        })
         .unwrap();
     let error = (sample - x0.clone()).square().mean().into_scalar::<f32>();
     let variance = values(x0.square()).iter().sum::<f32>() / (BATCH * 395) as f32;
     println!("sample MSE {error} (data mean square {variance})");
-    assert!(error < 0.01 * variance, "sampling does not reproduce the batch: MSE {error}");
+    assert!(
+        error < 0.01 * variance,
+        "sampling does not reproduce the batch: MSE {error}"
+    );
 }

@@ -1,7 +1,9 @@
 //! The trajectory model: shapes, target masking, gradients, and the loss.
 
 use burn::tensor::{Bool, Device, Tensor, TensorData};
-use dyad_model::{TrajectoryConditions, TrajectoryModelConfig, TransformerConfig, noise, trajectory_loss};
+use dyad_model::{
+    TrajectoryConditions, TrajectoryModelConfig, TransformerConfig, noise, trajectory_loss,
+};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
@@ -10,7 +12,13 @@ use crate::{max_abs_diff, values};
 
 fn tiny() -> TrajectoryModelConfig {
     TrajectoryModelConfig {
-        transformer: TransformerConfig { d_model: 16, n_heads: 2, n_layers: 1, d_ff: 32, dropout: 0.0 },
+        transformer: TransformerConfig {
+            d_model: 16,
+            n_heads: 2,
+            n_layers: 1,
+            d_ff: 32,
+            dropout: 0.0,
+        },
         past_frames: 3,
         future_frames: 5,
     }
@@ -18,8 +26,14 @@ fn tiny() -> TrajectoryModelConfig {
 
 fn conditions(rng: &mut impl Rng, batch: usize, device: &Device) -> TrajectoryConditions {
     TrajectoryConditions {
-        past: [noise::gaussian(rng, [batch, 3, 8], device), noise::gaussian(rng, [batch, 3, 8], device)],
-        speech: [noise::gaussian(rng, [batch, 5, 29], device), noise::gaussian(rng, [batch, 5, 29], device)],
+        past: [
+            noise::gaussian(rng, [batch, 3, 8], device),
+            noise::gaussian(rng, [batch, 3, 8], device),
+        ],
+        speech: [
+            noise::gaussian(rng, [batch, 5, 29], device),
+            noise::gaussian(rng, [batch, 5, 29], device),
+        ],
         activity: Tensor::from_data(TensorData::new(vec![2.5f32; batch], [batch]), device),
         target: noise::gaussian(rng, [batch, 2, 2], device),
         target_masked: None,
@@ -37,7 +51,10 @@ fn forward_shape_tokens_and_shape_errors() {
     let mut c = conditions(&mut rng, 3, &device);
     let x_t = noise::gaussian(&mut rng, [3, 5, 16], &device);
     let t = noise::timesteps(&mut rng, 3, 8, &device);
-    assert_eq!(model.forward(x_t.clone(), t.clone(), &c).unwrap().dims(), [3, 5, 16]);
+    assert_eq!(
+        model.forward(x_t.clone(), t.clone(), &c).unwrap().dims(),
+        [3, 5, 16]
+    );
     c.target = Tensor::<2>::zeros([3, 2], &device).unsqueeze_dim(2);
     let err = model.forward(x_t, t, &c).unwrap_err().to_string();
     assert!(err.contains("`target`"), "{err}");
@@ -53,7 +70,10 @@ fn a_masked_target_is_ignored_and_the_rhythm_column_is_not_used() {
     let t = noise::timesteps(&mut rng, 2, 8, &device);
     // Sample 0: A's target omitted; sample 1: both given.
     let mask = vec![true, false, false, false];
-    c.target_masked = Some(Tensor::<2, Bool>::from_data(TensorData::new(mask, [2, 2]), &device));
+    c.target_masked = Some(Tensor::<2, Bool>::from_data(
+        TensorData::new(mask, [2, 2]),
+        &device,
+    ));
     let before = values(model.forward(x_t.clone(), t.clone(), &c).unwrap());
     let mut moved = c.clone();
     let mut target = values(c.target.clone());
@@ -83,7 +103,10 @@ fn gradient_reaches_every_parameter_and_the_loss_is_the_sum_of_both_persons() {
     let mut rng = ChaCha8Rng::seed_from_u64(12);
     let mut c = conditions(&mut rng, 2, &device);
     let mask = vec![true, false, false, true];
-    c.target_masked = Some(Tensor::<2, Bool>::from_data(TensorData::new(mask, [2, 2]), &device));
+    c.target_masked = Some(Tensor::<2, Bool>::from_data(
+        TensorData::new(mask, [2, 2]),
+        &device,
+    ));
     let x_t = noise::gaussian(&mut rng, [2, 5, 16], &device);
     let target = noise::gaussian(&mut rng, [2, 5, 16], &device);
     let t = noise::timesteps(&mut rng, 2, 8, &device);
