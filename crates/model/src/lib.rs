@@ -13,6 +13,13 @@
 //! [`Diffusion::sample`] around [`MotionDenoiser::forward_guided`] (classifier-free guidance,
 //! both persons and both guidance halves in one batch).
 //!
+//! Cargo features (all off by default; Flex with SIMD and rayon is always compiled and is
+//! what the tests use): `x86-v4` (AVX-512 kernels in Flex's gemm), `ndarray` (NdArray,
+//! deprecated upstream, kept for the one benchmark comparison SPEC 1 asks for), `wgpu`,
+//! `cuda` (GPU backends with fusion and autotune). The benchmark (`benches/model.rs`,
+//! `cargo bench -p dyad-model [--features x86-v4,ndarray]`) times one denoiser forward and
+//! one 8-step two-person window with guidance, and a square matmul as the backend's ceiling.
+//!
 //! ```
 //! use burn::tensor::{Device, Tensor};
 //! use dyad_model::{MotionConditions, MotionDenoiserConfig, TransformerConfig, noise};

@@ -262,3 +262,34 @@ fn zero_weight_terms_are_not_computed_and_the_total_is_the_rest() {
             .contains("pos = -1")
     );
 }
+
+#[test]
+fn mixamo_loss_gates_the_foot_term_by_contact() {
+    let device = Device::flex();
+    let rig = dyad_data::skeleton::Skeleton::mixamo();
+    let loss = MotionLoss::from_skeleton(LossWeights::default(), &rig).unwrap();
+    let mut rng = ChaCha8Rng::seed_from_u64(8);
+    let prediction = noise::gaussian(&mut rng, [2, 4, 395], &device);
+    let past = noise::gaussian(&mut rng, [2, 3, 395], &device);
+    let foot = |contact: f32| {
+        let mut target = crate::values(noise::gaussian(&mut rng.clone(), [2, 4, 395], &device));
+        for row in target.chunks_mut(395) {
+            row[393] = contact;
+            row[394] = contact;
+        }
+        let target = Tensor::<3>::from_data(TensorData::new(target, [2, 4, 395]), &device);
+        let terms = loss
+            .forward(prediction.clone(), target, past.clone())
+            .unwrap();
+        assert!(terms.total.clone().into_scalar::<f32>().is_finite());
+        terms
+            .get("foot")
+            .unwrap()
+            .value
+            .clone()
+            .unwrap()
+            .into_scalar::<f32>()
+    };
+    assert!(foot(1.0) > 0.0);
+    assert_eq!(foot(0.0), 0.0);
+}

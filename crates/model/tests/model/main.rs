@@ -2,6 +2,7 @@
 //! issue 5: shapes and ablations, partner masking and guidance, gradients and losses, the
 //! overfitting run, the trajectory model, and tensor FK against the CPU FK of dyad-data).
 
+mod config;
 mod denoiser;
 mod fk_cpu;
 mod losses;
