@@ -7,6 +7,10 @@
 //! noise) must tell the frames apart through their sinusoidal positions alone, which this tiny
 //! model learns about ten times more slowly (measured: F = 2 stalled at a 35x fall after 300
 //! steps, all of the remaining error at t = 6, 7) than a CPU test can afford.
+//!
+//! Parameter init draws from the backend's global RNG, which parallel tests share, so the
+//! init differs from run to run; the fixed 150-step schedule leaves a wide margin (measured:
+//! x0 loss falls 4000-6000x, sample MSE about 7e-5 against the 1e-2 bound).
 
 use burn::module::Module;
 use burn::optim::{AdamWConfig, GradientsParams};
@@ -23,7 +27,7 @@ use crate::{random_conditions, values};
 const BATCH: usize = 4;
 /// Copies of the batch per optimiser step, each with its own steps and noise.
 const COPIES: usize = 8;
-const STEPS: usize = 300;
+const STEPS: usize = 150;
 const PEAK_LR: f64 = 3e-3;
 const WARMUP: usize = 30;
 
@@ -97,7 +101,6 @@ fn tiny_denoiser_overfits_a_fixed_batch_and_sampling_reproduces_it() {
         .with_epsilon(1e-8)
         .with_weight_decay(0.0)
         .init();
-    let (mut loss_now, mut steps_taken) = (initial, 0);
     for step in 1..=STEPS {
         let t = noise::timesteps(&mut rng, rows, diffusion.steps(), &device);
         let eps = noise::gaussian(&mut rng, [rows, config.future_frames, 395], &device);
@@ -107,15 +110,9 @@ fn tiny_denoiser_overfits_a_fixed_batch_and_sampling_reproduces_it() {
             .mean();
         let grads = GradientsParams::from_grads(loss.backward(), &model);
         model = optim.step(lr_at(step), model, grads);
-        steps_taken = step;
-        if step % 50 == 0 {
-            loss_now = x0_loss(&model.valid(), &diffusion, &x0, &c);
-            if loss_now * 100.0 <= initial {
-                break;
-            }
-        }
     }
-    println!("x0 loss {initial} -> {loss_now} after {steps_taken} steps");
+    let loss_now = x0_loss(&model.valid(), &diffusion, &x0, &c);
+    println!("x0 loss {initial} -> {loss_now} after {STEPS} steps");
     assert!(
         loss_now * 100.0 <= initial,
         "x0 loss only fell from {initial} to {loss_now}"
