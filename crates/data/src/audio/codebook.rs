@@ -94,16 +94,7 @@ impl Codebook {
             path: path.to_path_buf(),
             source,
         };
-        let name = path
-            .file_name()
-            .map(|n| n.to_string_lossy().into_owned())
-            .unwrap_or_default();
-        let tmp = path.with_file_name(format!(".{name}.tmp{}", std::process::id()));
-        std::fs::write(&tmp, text).map_err(write_err)?;
-        std::fs::rename(&tmp, path).map_err(|e| {
-            let _ = std::fs::remove_file(&tmp);
-            write_err(e)
-        })
+        crate::atomic::write_atomic(path, text.as_bytes()).map_err(write_err)
     }
 
     /// Reads and validates a codebook written by [`Codebook::save`].

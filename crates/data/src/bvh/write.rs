@@ -10,9 +10,7 @@
 //! it over the target, so a crash never leaves a half-written BVH behind.
 
 use std::fmt::Write as _;
-use std::io::Write as _;
-use std::path::{Path, PathBuf};
-use std::sync::atomic::{AtomicUsize, Ordering};
+use std::path::Path;
 
 use super::{Bvh, BvhError};
 
@@ -74,49 +72,15 @@ pub fn to_string(bvh: &Bvh) -> String {
     out
 }
 
-/// Validates `bvh` and writes it to `path` atomically (temporary file + rename).
+/// Validates `bvh` and writes it to `path` atomically ([`crate::atomic::write_atomic`]:
+/// temporary file in the same folder, sync, rename).
 pub fn write(path: &Path, bvh: &Bvh) -> Result<(), BvhError> {
     bvh.validate().map_err(|e| e.in_file(path))?;
-    let text = to_string(bvh);
-    let tmp = temp_path(path)?;
-    let io = |action: &'static str, p: &Path| {
-        let p = p.to_path_buf();
-        move |cause| BvhError::Io {
-            action,
-            path: p,
-            cause,
-        }
-    };
-    let result = (|| {
-        let mut file = std::fs::OpenOptions::new()
-            .write(true)
-            .create_new(true)
-            .open(&tmp)
-            .map_err(io("create", &tmp))?;
-        file.write_all(text.as_bytes()).map_err(io("write", &tmp))?;
-        file.sync_all().map_err(io("sync", &tmp))?;
-        drop(file);
-        std::fs::rename(&tmp, path).map_err(io("rename the temporary file onto", path))
-    })();
-    if result.is_err() {
-        // Best effort: the original error is what matters to the caller.
-        let _ = std::fs::remove_file(&tmp);
+    if path.file_name().is_none() {
+        return Err(BvhError::Invalid(format!("cannot write to {}: the path does not name a file", path.display())));
     }
-    result
-}
-
-/// `<dir>/.<name>.<pid>.<n>.tmp`: same directory (so rename is atomic), unique per call.
-fn temp_path(path: &Path) -> Result<PathBuf, BvhError> {
-    static COUNTER: AtomicUsize = AtomicUsize::new(0);
-    let name = path.file_name().ok_or_else(|| {
-        BvhError::Invalid(format!(
-            "cannot write to {}: the path does not name a file",
-            path.display()
-        ))
-    })?;
-    let n = COUNTER.fetch_add(1, Ordering::Relaxed);
-    let tmp_name = format!(".{}.{}.{n}.tmp", name.to_string_lossy(), std::process::id());
-    Ok(path.with_file_name(tmp_name))
+    let text = to_string(bvh);
+    crate::atomic::write_atomic(path, text.as_bytes()).map_err(|cause| BvhError::Io { action: "write", path: path.to_path_buf(), cause })
 }
 
 fn close_joint(out: &mut String, bvh: &Bvh, joint: usize, depth: usize) {
@@ -182,12 +146,12 @@ mod tests {
     #[test]
     fn layout_is_nested_with_end_sites_last() {
         let text = to_string(&chain());
-        let expected_start = "HIERARCHY\nROOT Hips\n{\n\tOFFSET 1.000000 0.000000 -3.000000\n\t\
+        let expected_start = "HIERARCHY\nROOT Hips\n{\n\tOFFSET 1 0 -3\n\t\
              CHANNELS 3 Zrotation Xrotation Yrotation\n\tJOINT LeftUpLeg\n\t{\n";
         assert!(text.starts_with(expected_start), "{text}");
-        assert!(text.contains("\t\tEnd Site\n\t\t{\n\t\t\tOFFSET 0.000000 -1.000000 0.000000\n\t\t}\n\t}\n\tJOINT RightUpLeg"));
+        assert!(text.contains("\t\tEnd Site\n\t\t{\n\t\t\tOFFSET 0 -1 0\n\t\t}\n\t}\n\tJOINT RightUpLeg"));
         assert!(text.contains(
-            "}\n}\nMOTION\nFrames: 1\nFrame Time: 0.008333333333333333\n0.000000 0.123457"
+            "}\n}\nMOTION\nFrames: 1\nFrame Time: 0.008333333333333333\n0 0.123457"
         ));
         assert!(text.ends_with("1.358024\n"));
     }
@@ -226,12 +190,12 @@ mod tests {
             .map(|e| e.unwrap().file_name())
             .collect();
         assert_eq!(names, vec![std::ffi::OsString::from("out.bvh")]);
-        let missing = dir.path().join("no/such/dir/out.bvh");
-        assert!(
-            write(&missing, &chain())
-                .unwrap_err()
-                .to_string()
-                .contains("cannot create")
-        );
+        // Missing folders are created; a file in the way of one is an error naming the path.
+        let nested = dir.path().join("new/dir/out.bvh");
+        write(&nested, &chain()).unwrap();
+        assert!(nested.is_file());
+        let blocked = dir.path().join("out.bvh/x.bvh");
+        let err = write(&blocked, &chain()).unwrap_err().to_string();
+        assert!(err.contains("x.bvh"), "{err}");
     }
 }

@@ -99,11 +99,7 @@ pub(crate) fn scan_beat_as(root: &Path, seed: u64, kind: DatasetKind) -> Result<
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    fn touch(p: &Path) {
-        std::fs::create_dir_all(p.parent().unwrap()).unwrap();
-        std::fs::write(p, b"x").unwrap();
-    }
+    use crate::dataset::source::tests::touch;
 
     #[test]
     fn scans_speakers_pairs_files_and_reports_the_rest() {

@@ -75,11 +75,7 @@ pub(crate) fn scan_interact_as(root: &Path, seed: u64, kind: DatasetKind) -> Res
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    fn touch(p: &Path) {
-        std::fs::create_dir_all(p.parent().unwrap()).unwrap();
-        std::fs::write(p, b"x").unwrap();
-    }
+    use crate::dataset::source::tests::touch;
 
     #[test]
     fn pairs_by_date_and_scenario_and_reports_the_unpairable() {

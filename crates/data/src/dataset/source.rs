@@ -114,12 +114,16 @@ pub(crate) fn has_ext(p: &Path, ext: &str) -> bool {
 /// to test. Independent of the order names are given in.
 pub fn seeded_split(names: &[String], seed: u64) -> Vec<Split> {
     let key = |n: &str| {
-        // FNV-1a over the name, then the seed mixed in.
-        let mut h: u64 = 0xcbf2_9ce4_8422_2325 ^ seed.wrapping_mul(0x9E37_79B9_7F4A_7C15);
+        // FNV-1a over the name, then a SplitMix64 finaliser over it and the seed: well spread
+        // whatever the names look like.
+        let mut h: u64 = 0xcbf2_9ce4_8422_2325;
         for b in n.bytes() {
             h = (h ^ u64::from(b)).wrapping_mul(0x0100_0000_01b3);
         }
-        h
+        let mut z = h ^ seed.wrapping_mul(0x9E37_79B9_7F4A_7C15);
+        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+        z ^ (z >> 31)
     };
     let mut order: Vec<usize> = (0..names.len()).collect();
     order.sort_by_key(|&i| (key(&names[i]), i));
@@ -132,8 +136,14 @@ pub fn seeded_split(names: &[String], seed: u64) -> Vec<Split> {
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
+
+    /// Creates a one-byte file and its folders (layout scans only look at names).
+    pub(crate) fn touch(p: &Path) {
+        std::fs::create_dir_all(p.parent().unwrap()).unwrap();
+        std::fs::write(p, b"x").unwrap();
+    }
 
     #[test]
     fn seeded_split_is_8_to_2_deterministic_and_order_free() {
@@ -142,6 +152,7 @@ mod tests {
         assert_eq!(a.iter().filter(|s| **s == Split::Test).count(), 10);
         assert_eq!(a, seeded_split(&names, 1));
         assert_ne!(a, seeded_split(&names, 2));
+        assert!(a[10..].contains(&Split::Test), "the test clips are spread over the names");
         let mut rev = names.clone();
         rev.reverse();
         let b = seeded_split(&rev, 1);
