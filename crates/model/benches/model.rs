@@ -11,7 +11,10 @@
 //! Criterion's throughput is set to the FLOPs of each iteration, so its "elem/s" column reads
 //! as FLOP/s. Backends: Flex always (its gemm has AVX-512 kernels only when built with
 //! `--features x86-v4`; the benchmark names say which), NdArray with `--features ndarray`.
-//! Run: `cargo bench -p dyad-model [--features x86-v4,ndarray]`.
+//! Run: `cargo bench -p dyad-model [--features x86-v4,ndarray]` (bench profile: everything
+//! optimised, no overflow checks). `--profile dev` reuses the test build but is slower: the
+//! dev profile keeps overflow checks and debug assertions on in dependencies, which costs the
+//! gemm kernels about 40% (measured on gemm 0.19 alone: 50 vs 83 GFLOP/s at 2048^2).
 
 use std::hint::black_box;
 use std::time::Duration;
