@@ -10,6 +10,9 @@
 //! **Trajectory** (SPEC 2), 8 per person and frame: `[x, z | rot6d of the facing yaw (6)]`.
 //!
 //! **Speech** (SPEC 4.1), 29 per person and frame: `[mel (27) | rhythm (1) | token (1)]`.
+//! The token column holds the semantic token *index* as an exact small integer in `f32`
+//! (`-1` when a clip has no token source); the model looks it up in a learned table rather
+//! than treating it as a magnitude.
 
 use crate::rotation::{Quat, Rot6d, Vec3};
 use std::ops::Range;

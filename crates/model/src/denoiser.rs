@@ -52,6 +52,10 @@ pub struct MotionDenoiserConfig {
     pub partner_speech: bool,
     /// Separate tokens per group (paper) or merged per frame ("w/o SCT").
     pub condition_tokens: ConditionTokens,
+    /// Semantic token vocabulary: the speech rows' token column is looked up in a learned
+    /// table of this many entries (1024 covers SpeechTokenizer's first RVQ layer; the built-in
+    /// tokenizer's K = 256 fits).
+    pub token_vocab: usize,
 }
 
 impl Default for MotionDenoiserConfig {
@@ -64,6 +68,7 @@ impl Default for MotionDenoiserConfig {
             trajectory: true,
             partner_speech: true,
             condition_tokens: ConditionTokens::Separate,
+            token_vocab: 1024,
         }
     }
 }
@@ -72,6 +77,7 @@ impl MotionDenoiserConfig {
     /// Checks every field.
     pub fn validate(&self) -> Result<(), ModelError> {
         self.transformer.validate()?;
+        ensure(self.token_vocab > 0, "token_vocab", self.token_vocab, "must be > 0")?;
         ensure(
             self.past_frames > 0,
             "past_frames",
@@ -94,7 +100,7 @@ impl MotionDenoiserConfig {
         Ok(MotionDenoiser {
             backbone: Backbone::new(&self.transformer, MOTION_DIM, frames, device),
             past_motion: TokenGroup::new(MOTION_DIM, d, device),
-            speech: TokenGroup::new(SPEECH_DIM, d, device),
+            speech: TokenGroup::with_tokens(SPEECH_DIM, self.token_vocab, d, device),
             trajectory: self
                 .trajectory
                 .then(|| TokenGroup::new(TRAJ_DIM, d, device)),
@@ -103,7 +109,7 @@ impl MotionDenoiserConfig {
                 .then(|| NullableTokenGroup::new(MOTION_DIM, d, device)),
             partner_speech: self
                 .partner_speech
-                .then(|| NullableTokenGroup::new(SPEECH_DIM, d, device)),
+                .then(|| NullableTokenGroup::with_tokens(SPEECH_DIM, self.token_vocab, d, device)),
             config: self.clone(),
         })
     }

@@ -8,7 +8,7 @@
 //! projection per sample by a learned null token (classifier-free guidance, Ho & Salimans 2022).
 
 use burn::module::{Initializer, Module, Param};
-use burn::nn::{Linear, LinearConfig};
+use burn::nn::{Embedding, EmbeddingConfig, Linear, LinearConfig};
 use burn::tensor::activation::silu;
 use burn::tensor::{Device, Int, Tensor};
 
@@ -23,10 +23,14 @@ const EMBEDDING_INIT: Initializer = Initializer::Normal {
 /// One condition group: its own projection plus its learned group embedding.
 #[derive(Module, Debug)]
 pub struct TokenGroup {
-    /// Per-frame projection `d_input -> d_model`.
+    /// Per-frame projection `d_input -> d_model` (without the token column, if any).
     pub projection: Linear,
     /// The group embedding `[d_model]`, added to every token of the group.
     pub embedding: Param<Tensor<1>>,
+    /// For speech groups: the last input column is a semantic token index (SPEC 3.2), looked
+    /// up in this table of `vocab + 1` rows (row 0: no token, for negative indices) instead of
+    /// being fed to the projection as a number — an index has no meaningful magnitude.
+    pub tokens: Option<Embedding>,
 }
 
 impl TokenGroup {
@@ -35,12 +39,37 @@ impl TokenGroup {
         Self {
             projection: LinearConfig::new(d_input, d_model).init(device),
             embedding: EMBEDDING_INIT.init([d_model], device),
+            tokens: None,
+        }
+    }
+
+    /// A group whose last of `d_input` columns is a token index in `0..vocab`.
+    pub fn with_tokens(d_input: usize, vocab: usize, d_model: usize, device: &Device) -> Self {
+        Self {
+            projection: LinearConfig::new(d_input - 1, d_model).init(device),
+            embedding: EMBEDDING_INIT.init([d_model], device),
+            tokens: Some(EmbeddingConfig::new(vocab + 1, d_model).with_initializer(EMBEDDING_INIT).init(device)),
         }
     }
 
     /// Projects the group's features without the group embedding.
     fn project(&self, x: Tensor<3>) -> Tensor<3> {
-        self.projection.forward(x)
+        match &self.tokens {
+            None => self.projection.forward(x),
+            Some(table) => {
+                let columns = x.dims()[2];
+                let rows = table.weight.shape().dims::<2>()[0];
+                let continuous = x.clone().narrow(2, 0, columns - 1);
+                // Token t -> row t + 1; negative (missing) -> row 0; too large -> last row.
+                let index = x
+                    .narrow(2, columns - 1, 1)
+                    .squeeze_dim::<2>(2)
+                    .add_scalar(1.0)
+                    .clamp(0.0, (rows - 1) as f32)
+                    .int();
+                self.projection.forward(continuous) + table.forward(index)
+            }
+        }
     }
 
     /// `[1, 1, d_model]` view of the group embedding, for broadcasting.
@@ -70,10 +99,16 @@ pub struct NullableTokenGroup {
 impl NullableTokenGroup {
     /// A maskable group for `d_input` features per frame.
     pub fn new(d_input: usize, d_model: usize, device: &Device) -> Self {
-        Self {
-            group: TokenGroup::new(d_input, d_model, device),
-            null: EMBEDDING_INIT.init([d_model], device),
-        }
+        Self::wrap(TokenGroup::new(d_input, d_model, device), d_model, device)
+    }
+
+    /// A maskable group whose last column is a token index (see [`TokenGroup::with_tokens`]).
+    pub fn with_tokens(d_input: usize, vocab: usize, d_model: usize, device: &Device) -> Self {
+        Self::wrap(TokenGroup::with_tokens(d_input, vocab, d_model, device), d_model, device)
+    }
+
+    fn wrap(group: TokenGroup, d_model: usize, device: &Device) -> Self {
+        Self { group, null: EMBEDDING_INIT.init([d_model], device) }
     }
 
     /// Tokenizes the group; samples whose `null_mask` is 1 get the null token on every frame
@@ -150,6 +185,23 @@ mod tests {
         let step = TimestepEmbedder::new(16, &device);
         let t = Tensor::<1, Int>::from_data(TensorData::new(vec![0i64, 7], [2]), &device);
         assert_eq!(step.forward(t).dims(), [2, 1, 16]);
+    }
+
+    #[test]
+    fn the_token_column_is_an_index_into_a_learned_table() {
+        let device = Device::flex();
+        let group = TokenGroup::with_tokens(3, 8, 4, &device);
+        let out = |token: f32| -> Vec<f32> {
+            let x = Tensor::<3>::from_data(TensorData::new(vec![0.5f32, -1.0, token], [1, 1, 3]), &device);
+            group.forward(x).into_data().try_to_vec().unwrap()
+        };
+        assert_ne!(out(3.0), out(4.0), "different tokens, different rows");
+        assert_eq!(out(3.0), out(3.0 + 1e-3), "an index, not a magnitude");
+        assert_eq!(out(-1.0), out(-7.0), "missing tokens share the no-token row");
+        assert_ne!(out(-1.0), out(0.0));
+        assert_eq!(out(7.0), out(500.0), "out-of-vocabulary indices clamp to the last row");
+        let nullable = NullableTokenGroup::with_tokens(3, 8, 4, &device);
+        assert_eq!(nullable.forward(Tensor::zeros([2, 5, 3], &device), None).dims(), [2, 5, 4]);
     }
 
     #[test]

@@ -36,6 +36,9 @@ pub struct TrajectoryModelConfig {
     pub past_frames: usize,
     /// Future frames F.
     pub future_frames: usize,
+    /// Semantic token vocabulary of the speech rows' token column (as
+    /// `MotionDenoiserConfig::token_vocab`).
+    pub token_vocab: usize,
 }
 
 impl Default for TrajectoryModelConfig {
@@ -50,6 +53,7 @@ impl Default for TrajectoryModelConfig {
             },
             past_frames: 10,
             future_frames: 45,
+            token_vocab: 1024,
         }
     }
 }
@@ -61,6 +65,7 @@ impl TrajectoryModelConfig {
     /// Checks every field.
     pub fn validate(&self) -> Result<(), ModelError> {
         self.transformer.validate()?;
+        ensure(self.token_vocab > 0, "trajectory.token_vocab", self.token_vocab, "must be > 0")?;
         ensure(
             self.past_frames > 0,
             "trajectory.past_frames",
@@ -87,8 +92,8 @@ impl TrajectoryModelConfig {
                 TokenGroup::new(TRAJ_DIM, d, device),
             ],
             speech: [
-                TokenGroup::new(TRAJ_SPEECH_DIM, d, device),
-                TokenGroup::new(TRAJ_SPEECH_DIM, d, device),
+                TokenGroup::with_tokens(TRAJ_SPEECH_DIM, self.token_vocab, d, device),
+                TokenGroup::with_tokens(TRAJ_SPEECH_DIM, self.token_vocab, d, device),
             ],
             activity: TokenGroup::new(1, d, device),
             target: [
