@@ -37,10 +37,7 @@ fn read_split_file(path: &Path) -> Result<HashMap<String, Split>, ScanError> {
 
 /// Scans a BEAT root.
 pub fn scan_beat(root: &Path, seed: u64) -> Result<Scan, ScanError> {
-    scan_beat_as(root, seed, DatasetKind::Beat)
-}
-
-pub(crate) fn scan_beat_as(root: &Path, seed: u64, kind: DatasetKind) -> Result<Scan, ScanError> {
+    let kind = DatasetKind::Beat;
     if !root.is_dir() {
         return Err(ScanError::NoRoot { path: root.to_path_buf(), kind: "BEAT" });
     }

@@ -10,10 +10,7 @@ use std::path::Path;
 
 /// Scans an InterAct root (`bvhs_retarget/` is preferred over `bvhs/` when both exist).
 pub fn scan_interact(root: &Path, seed: u64) -> Result<Scan, ScanError> {
-    scan_interact_as(root, seed, DatasetKind::Interact)
-}
-
-pub(crate) fn scan_interact_as(root: &Path, seed: u64, kind: DatasetKind) -> Result<Scan, ScanError> {
+    let kind = DatasetKind::Interact;
     if !root.is_dir() {
         return Err(ScanError::NoRoot { path: root.to_path_buf(), kind: "InterAct" });
     }

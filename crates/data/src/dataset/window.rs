@@ -120,10 +120,7 @@ pub struct WindowDataset {
 fn mix(mut h: u64, v: u64) -> u64 {
     // SplitMix64 step over the combined value: a cheap, well-spread key for item streams.
     h ^= v.wrapping_add(0x9E37_79B9_7F4A_7C15).wrapping_add(h << 6).wrapping_add(h >> 2);
-    let mut z = h.wrapping_add(0x9E37_79B9_7F4A_7C15);
-    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-    z ^ (z >> 31)
+    super::source::splitmix_finalise(h.wrapping_add(0x9E37_79B9_7F4A_7C15))
 }
 
 /// A seeded stream for `(seed, epoch, index)`.
