@@ -6,7 +6,9 @@ mod inspect;
 mod prepare;
 mod quickstart;
 mod retarget;
+mod sweep;
 mod synth;
+mod train;
 
 use clap::{Parser, Subcommand};
 
@@ -30,6 +32,10 @@ pub enum Command {
     Synth(synth::SynthArgs),
     /// Turn a dataset (beat, interact, synth) into a versioned cache with a manifest.
     Prepare(prepare::PrepareArgs),
+    /// Train the motion denoiser and/or the trajectory model from an experiment config.
+    Train(train::TrainArgs),
+    /// Expand a sweep file into runs and run them (here or as a Slurm array).
+    Sweep(sweep::SweepArgs),
     /// Run the whole chain on the built-in synthetic data.
     Quickstart(quickstart::QuickstartArgs),
 }
@@ -41,6 +47,8 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Features(args) => features::run(args),
         Command::Synth(args) => synth::run(args),
         Command::Prepare(args) => prepare::run(args),
+        Command::Train(args) => train::run(args),
+        Command::Sweep(args) => sweep::run(args),
         Command::Quickstart(args) => quickstart::run(args),
     }
 }

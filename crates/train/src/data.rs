@@ -1,0 +1,150 @@
+//! The run's data: the mixed training stream and the held-out validation sets.
+//!
+//! In: `[data]` of the config (prepared caches with weights, window config). Out:
+//! [`TrainingData`]: a [`MixedDataset`] over the sources' training clips (SPEC 3.3 mixing;
+//! each item carries its source index) and, per source, a fixed list of validation windows
+//! from the held-out clips (the cache's `val` split, or `test` when it has no `val`), cut with
+//! the inference normalisation and no augmentation.
+//!
+//! Data position: step `s` takes items `s*B .. s*B + B` of the endless sequence
+//! `(epoch, index)`, `index < epoch_len`, so the position is a function of the step and a
+//! resumed run reads exactly the items an uninterrupted one reads.
+
+use std::sync::Arc;
+
+use dyad_data::dataset::prepare::open_verified;
+use dyad_data::dataset::{ClipData, MixedDataset, Split, WindowDataset, WindowItem};
+
+use crate::config::{ClipFilter, ExperimentConfig, SourceConfig};
+use crate::error::TrainError;
+
+/// Held-out windows of one source.
+#[derive(Debug)]
+pub struct ValidationSet {
+    /// The source's name.
+    pub name: String,
+    /// The windows (fixed for the whole run).
+    pub items: Vec<WindowItem>,
+}
+
+/// Everything the loop reads.
+#[derive(Debug)]
+pub struct TrainingData {
+    /// The weighted mix of every source's training windows.
+    pub train: MixedDataset,
+    /// Source names by source index (`WindowItem::source`).
+    pub sources: Vec<String>,
+    /// Training windows per source (before mixing).
+    pub source_windows: Vec<usize>,
+    /// Validation sets (sources without held-out clips have none).
+    pub validation: Vec<ValidationSet>,
+    /// Items per epoch.
+    pub epoch_len: usize,
+}
+
+/// Where item `k` of a run's endless item sequence lives.
+pub fn position(global: u64, epoch_len: usize) -> (u64, usize) {
+    let len = epoch_len as u64;
+    (global / len, (global % len) as usize)
+}
+
+fn select(clips: Vec<ClipData>, filter: ClipFilter) -> Vec<ClipData> {
+    clips
+        .into_iter()
+        .filter(|c| match filter {
+            ClipFilter::All => true,
+            ClipFilter::Pairs => c.persons.len() == 2,
+            ClipFilter::Singles => c.persons.len() == 1,
+        })
+        .collect()
+}
+
+fn source_error(source: &SourceConfig, message: impl Into<String>) -> TrainError {
+    TrainError::Data { source_name: source.name.clone(), path: source.path.clone(), message: message.into() }
+}
+
+/// Opens every source (verified against its data: a stale cache is refused) and cuts windows.
+pub fn load(config: &ExperimentConfig) -> Result<TrainingData, TrainError> {
+    let window = &config.data.window;
+    let seed = config.experiment.seed;
+    let mut mixed = Vec::new();
+    let mut validation = Vec::new();
+    let mut source_windows = Vec::new();
+    for (index, source) in config.data.sources.iter().enumerate() {
+        if !source.path.join("cache.json").is_file() {
+            return Err(source_error(
+                source,
+                "no prepared cache here; run `dyad prepare <beat|interact|synth> <dataset> -o <this folder>` (or `dyad quickstart`) first",
+            ));
+        }
+        let cache = open_verified(&source.path).map_err(|e| source_error(source, e.to_string()))?;
+        let load = |split| cache.load_clips(Some(split)).map(|c| select(c, source.clips)).map_err(|e| source_error(source, e.to_string()));
+        let train = load(Split::Train)?;
+        let train = WindowDataset::new(Arc::new(train), window.clone(), index, seed);
+        if train.is_empty() {
+            return Err(source_error(
+                source,
+                format!("no training windows of {} frames (clips filter `{:?}`); use shorter windows or more data", window.span(), source.clips),
+            ));
+        }
+        source_windows.push(train.len());
+        mixed.push((train, source.weight));
+
+        let mut held_out = load(Split::Val)?;
+        if held_out.is_empty() {
+            held_out = load(Split::Test)?;
+        }
+        let held_out = WindowDataset::new(Arc::new(held_out), window.for_validation(), index, seed);
+        if !held_out.is_empty() {
+            let n = held_out.len().min(config.data.validation_windows);
+            // Evenly spaced over the held-out windows, so short caps still cover every clip.
+            let items = (0..n).filter_map(|k| held_out.get_in_epoch(k * held_out.len() / n, 0)).collect();
+            validation.push(ValidationSet { name: source.name.clone(), items });
+        }
+    }
+    if validation.is_empty() {
+        return Err(TrainError::Data {
+            source_name: config.data.sources.iter().map(|s| s.name.as_str()).collect::<Vec<_>>().join(", "),
+            path: config.data.sources[0].path.clone(),
+            message: "no held-out (val or test split) windows in any source for the validation loss".into(),
+        });
+    }
+    let epoch_len = match config.data.epoch_windows {
+        0 => source_windows.iter().sum(),
+        n => n,
+    };
+    Ok(TrainingData {
+        train: MixedDataset::new(mixed, epoch_len, seed),
+        sources: config.data.sources.iter().map(|s| s.name.clone()).collect(),
+        source_windows,
+        validation,
+        epoch_len,
+    })
+}
+
+impl TrainingData {
+    /// The items of step `step` with batch size `batch`.
+    pub fn batch(&self, step: u64, batch: usize) -> Vec<WindowItem> {
+        let first = step * batch as u64;
+        (0..batch as u64)
+            .map(|k| {
+                let (epoch, index) = position(first + k, self.epoch_len);
+                self.train.set_epoch(epoch);
+                self.train.get(index).expect("index < epoch_len and the mix has sources")
+            })
+            .collect()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn positions_walk_epochs() {
+        assert_eq!(position(0, 10), (0, 0));
+        assert_eq!(position(9, 10), (0, 9));
+        assert_eq!(position(10, 10), (1, 0));
+        assert_eq!(position(25, 10), (2, 5));
+    }
+}

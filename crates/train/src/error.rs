@@ -1,0 +1,55 @@
+//! Typed errors of the trainer. Every message is one line that names the file, key, step or
+//! term involved and, where the user can fix it, what to do.
+
+use std::path::PathBuf;
+
+/// A config that cannot be read or is not valid.
+#[derive(Debug, thiserror::Error, PartialEq)]
+pub enum ConfigError {
+    #[error("cannot read config {path}: {message}")]
+    Read { path: PathBuf, message: String },
+    #[error("config {file}: {message}")]
+    Parse { file: String, message: String },
+    #[error("config {file}: key `{key}`: {message}")]
+    Key { file: String, key: String, message: String },
+    #[error("invalid config value `{key}` = {value}: {reason}")]
+    Invalid { key: String, value: String, reason: String },
+    #[error("override `--set {raw}`: {reason}")]
+    Override { raw: String, reason: String },
+    #[error("config {path} extends itself (a cycle of `extends`)")]
+    Cycle { path: PathBuf },
+}
+
+/// Everything that can stop a training run.
+#[derive(Debug, thiserror::Error)]
+pub enum TrainError {
+    #[error(transparent)]
+    Config(#[from] ConfigError),
+    #[error("data source `{source_name}` ({path}): {message}")]
+    Data { source_name: String, path: PathBuf, message: String },
+    #[error(transparent)]
+    Model(#[from] dyad_model::ModelError),
+    #[error("{path}: {message}")]
+    Io { path: PathBuf, message: String },
+    #[error("run folder {path} already exists; pass --resume to continue it or --overwrite to replace it")]
+    RunExists { path: PathBuf },
+    #[error("nothing to resume in {path}: {reason}")]
+    NoCheckpoint { path: PathBuf, reason: String },
+    #[error("cannot resume {path}: {reason}; start a new run (another --run-dir) for a different architecture")]
+    Architecture { path: PathBuf, reason: String },
+    #[error("checkpoint {path}: {message}")]
+    Checkpoint { path: PathBuf, message: String },
+    #[error(
+        "step {step}: {what} is not finite ({value}); stopped without saving this step. The last good checkpoint is {last_good}"
+    )]
+    NonFinite { step: u64, what: String, value: f64, last_good: String },
+    #[error("backend `{name}`: {reason}")]
+    Backend { name: String, reason: String },
+    #[error("logging: {0}")]
+    Log(#[from] crate::logging::LogError),
+}
+
+/// Wraps an io error with the path it concerns.
+pub(crate) fn io(path: &std::path::Path) -> impl FnOnce(std::io::Error) -> TrainError + '_ {
+    move |e| TrainError::Io { path: path.to_path_buf(), message: e.to_string() }
+}

@@ -1,0 +1,195 @@
+//! The two training objectives: the motion denoiser's diffusion loss (SPEC 4.2, 4.3, 4.5) and
+//! the trajectory model's (SPEC 4.4).
+//!
+//! In: window items, the random draws of one step for the whole batch ([`MotionDraws`],
+//! [`TrajectoryDraws`], drawn from the run's keyed streams), and a range of the batch (one
+//! device's shard). Out: an [`Objective`]: the weighted total, every named term, and the
+//! per-sample L_samp (for per-source and per-diffusion-step logging). Draws are made for the
+//! whole batch and sliced, so splitting a batch over devices changes nothing but float
+//! summation order.
+
+use std::ops::Range;
+
+use burn::tensor::{Bool, Device, Int, Tensor, TensorData};
+use dyad_data::dataset::WindowItem;
+use dyad_data::layout::{MOTION_DIM, TRAJ_DIM};
+use dyad_model::{Diffusion, ModelError, MotionConditions, MotionDenoiser, MotionLoss, TrajectoryConditions, TrajectoryModel, noise, trajectory_loss};
+use rand::{Rng, RngExt};
+
+use crate::batch::{MotionBatch, TrajectoryBatch};
+
+/// One shard's loss.
+#[derive(Debug, Clone)]
+pub struct Objective {
+    /// The weighted total `[1]`.
+    pub total: Tensor<1>,
+    /// Named unweighted terms `[1]` each (zero-weight terms absent).
+    pub terms: Vec<(&'static str, Tensor<1>)>,
+    /// Per-sample MSE of the prediction `[shard]` (detached).
+    pub per_sample: Tensor<1>,
+}
+
+/// The motion step's draws for a whole batch.
+#[derive(Debug, Clone)]
+pub struct MotionDraws {
+    /// Diffusion step per sample.
+    pub steps: Vec<i64>,
+    /// Standard normal noise `[batch, F, 395]`, flattened.
+    pub noise: Vec<f32>,
+    /// Partner replaced by null tokens, per sample.
+    pub partner_masked: Vec<bool>,
+}
+
+impl MotionDraws {
+    /// Draws steps and noise from `noise_rng`, masks from `mask_rng` (probability `p_mask`).
+    pub fn draw(batch: usize, future: usize, steps: usize, p_mask: f64, noise_rng: &mut impl Rng, mask_rng: &mut impl Rng) -> MotionDraws {
+        let t = (0..batch).map(|_| noise_rng.random_range(0..steps as i64)).collect();
+        let n = noise::standard_normal(noise_rng, batch * future * MOTION_DIM);
+        let masked = (0..batch).map(|_| mask_rng.random_bool(p_mask)).collect();
+        MotionDraws { steps: t, noise: n, partner_masked: masked }
+    }
+
+    /// Fixed draws for validation: step `i % steps` for sample i, seeded noise, no masking.
+    pub fn validation(batch: usize, future: usize, steps: usize, offset: usize, rng: &mut impl Rng) -> MotionDraws {
+        MotionDraws {
+            steps: (0..batch).map(|i| ((offset + i) % steps) as i64).collect(),
+            noise: noise::standard_normal(rng, batch * future * MOTION_DIM),
+            partner_masked: vec![false; batch],
+        }
+    }
+}
+
+/// The trajectory step's draws for a whole batch.
+#[derive(Debug, Clone)]
+pub struct TrajectoryDraws {
+    pub steps: Vec<i64>,
+    /// `[batch, F, 16]`, flattened.
+    pub noise: Vec<f32>,
+    /// `[batch, 2]`: per person, target omitted.
+    pub target_masked: Vec<bool>,
+}
+
+impl TrajectoryDraws {
+    /// Draws steps, noise and target masks (probability `p_mask` per person).
+    pub fn draw(batch: usize, future: usize, steps: usize, p_mask: f64, noise_rng: &mut impl Rng, mask_rng: &mut impl Rng) -> TrajectoryDraws {
+        let t = (0..batch).map(|_| noise_rng.random_range(0..steps as i64)).collect();
+        let n = noise::standard_normal(noise_rng, batch * future * 2 * TRAJ_DIM);
+        let masked = (0..2 * batch).map(|_| mask_rng.random_bool(p_mask)).collect();
+        TrajectoryDraws { steps: t, noise: n, target_masked: masked }
+    }
+
+    /// Fixed draws for validation (targets given).
+    pub fn validation(batch: usize, future: usize, steps: usize, offset: usize, rng: &mut impl Rng) -> TrajectoryDraws {
+        TrajectoryDraws {
+            steps: (0..batch).map(|i| ((offset + i) % steps) as i64).collect(),
+            noise: noise::standard_normal(rng, batch * future * 2 * TRAJ_DIM),
+            target_masked: vec![false; 2 * batch],
+        }
+    }
+}
+
+fn int1(v: &[i64], device: &Device) -> Tensor<1, Int> {
+    Tensor::from_data(TensorData::new(v.to_vec(), [v.len()]), device)
+}
+
+fn bool_tensor<const D: usize>(v: &[bool], shape: [usize; D], device: &Device) -> Tensor<D, Bool> {
+    Tensor::from_data(TensorData::new(v.to_vec(), shape), device)
+}
+
+/// Per-sample mean squared error `[batch]`, detached.
+fn per_sample_mse(pred: Tensor<3>, target: Tensor<3>) -> Tensor<1> {
+    let b = target.dims()[0];
+    (pred.detach() - target).square().reshape([b as i32, -1]).mean_dim(1).reshape([b])
+}
+
+/// The motion denoiser's loss on `items[range]`: noise x0 to x_t at the drawn steps, predict
+/// x0 with the partner masked where drawn, and weigh the named terms.
+///
+/// # Shapes
+/// - the items' future `[F, 395]`, past `[P, 395]`; the draws for the whole batch
+pub fn motion_objective(
+    model: &MotionDenoiser,
+    diffusion: &Diffusion,
+    loss: &MotionLoss,
+    items: &[WindowItem],
+    draws: &MotionDraws,
+    range: Range<usize>,
+    device: &Device,
+) -> Result<Objective, ModelError> {
+    let shard = &items[range.clone()];
+    let batch = MotionBatch::new(shard, device);
+    let [b, f, _] = batch.future.dims();
+    let per = f * MOTION_DIM;
+    let noise = Tensor::from_data(TensorData::new(draws.noise[range.start * per..range.end * per].to_vec(), [b, f, MOTION_DIM]), device);
+    let t = int1(&draws.steps[range.clone()], device);
+    let x_t = diffusion.q_sample(batch.future.clone(), t.clone(), noise);
+    let conditions = MotionConditions {
+        past_motion: batch.past.clone(),
+        trajectory: batch.trajectory,
+        speech: batch.speech,
+        partner_motion: batch.partner_past,
+        partner_speech: batch.partner_speech,
+        partner_masked: Some(bool_tensor(&draws.partner_masked[range], [b], device)),
+    };
+    let x0 = model.forward(x_t, t, &conditions)?;
+    let per_sample = per_sample_mse(x0.clone(), batch.future.clone());
+    let terms = loss.forward(x0, batch.future, batch.past)?;
+    Ok(Objective {
+        total: terms.total,
+        terms: terms.terms.into_iter().filter_map(|term| term.value.map(|v| (term.name, v))).collect(),
+        per_sample,
+    })
+}
+
+/// The trajectory model's loss on `items[range]` (both persons, MSE each).
+///
+/// # Shapes
+/// - the items' pair trajectories `[P, 16]` and `[F, 16]`; the draws for the whole batch
+pub fn trajectory_objective(
+    model: &TrajectoryModel,
+    diffusion: &Diffusion,
+    items: &[WindowItem],
+    draws: &TrajectoryDraws,
+    range: Range<usize>,
+    device: &Device,
+) -> Result<Objective, ModelError> {
+    let shard = &items[range.clone()];
+    let batch = TrajectoryBatch::new(shard, device);
+    let [b, f, w] = batch.future.dims();
+    let per = f * w;
+    let noise = Tensor::from_data(TensorData::new(draws.noise[range.start * per..range.end * per].to_vec(), [b, f, w]), device);
+    let t = int1(&draws.steps[range.clone()], device);
+    let x_t = diffusion.q_sample(batch.future.clone(), t.clone(), noise);
+    let conditions = TrajectoryConditions {
+        past: batch.past,
+        speech: batch.speech,
+        activity: batch.activity,
+        target: batch.target,
+        target_masked: Some(bool_tensor(&draws.target_masked[2 * range.start..2 * range.end], [b, 2], device)),
+    };
+    let x0 = model.forward(x_t, t, &conditions)?;
+    let per_sample = per_sample_mse(x0.clone(), batch.future.clone());
+    let l = trajectory_loss(x0, batch.future)?;
+    Ok(Objective { total: l.total, terms: vec![("traj_a", l.person_a), ("traj_b", l.person_b)], per_sample })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::SeedableRng;
+    use rand_chacha::ChaCha8Rng;
+
+    #[test]
+    fn draws_have_the_batch_shape_and_mask_rate() {
+        let (mut a, mut b) = (ChaCha8Rng::seed_from_u64(1), ChaCha8Rng::seed_from_u64(2));
+        let d = MotionDraws::draw(2000, 3, 8, 0.15, &mut a, &mut b);
+        assert_eq!(d.noise.len(), 2000 * 3 * MOTION_DIM);
+        assert!(d.steps.iter().all(|&t| (0..8).contains(&t)));
+        let rate = d.partner_masked.iter().filter(|&&m| m).count() as f64 / 2000.0;
+        // Binomial(2000, 0.15): sd 0.008.
+        assert!((rate - 0.15).abs() < 0.03, "{rate}");
+        let v = MotionDraws::validation(10, 3, 8, 4, &mut a);
+        assert_eq!(v.steps[..5], [4, 5, 6, 7, 0]);
+        assert!(v.partner_masked.iter().all(|&m| !m));
+    }
+}

@@ -1,0 +1,98 @@
+//! `dyad train` and `dyad sweep` end to end: a config typo is one line naming the key; a
+//! process killed at random moments while it writes checkpoints never leaves a checkpoint
+//! that `--resume` would pick but cannot load, and `--resume` then finishes the run; a sweep
+//! dry run lists its runs.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Stdio};
+use std::time::Duration;
+
+fn dyad() -> Command {
+    let mut c = Command::new(env!("CARGO_BIN_EXE_dyad"));
+    c.env("BURN_DEVICE", "flex");
+    c
+}
+
+fn repo() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+}
+
+/// Synthesizes and prepares the default synthetic set under `dir`; returns the cache.
+fn cache(dir: &Path) -> PathBuf {
+    let data = dir.join("synth");
+    let cache = dir.join("cache");
+    assert!(dyad().args(["synth", "-o"]).arg(&data).output().unwrap().status.success());
+    let out = dyad().args(["prepare", "synth"]).arg(&data).arg("-o").arg(&cache).output().unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    cache
+}
+
+fn tiny_args(cache: &Path, run: &Path) -> Vec<String> {
+    let p = format!("{:?}", cache.display().to_string());
+    vec![
+        "train".into(),
+        repo().join("experiments/tiny.toml").display().to_string(),
+        "--set".into(),
+        format!("data.sources.0.path={p}"),
+        "--set".into(),
+        format!("data.sources.1.path={p}"),
+        "--run-dir".into(),
+        run.display().to_string(),
+    ]
+}
+
+#[test]
+fn config_typos_and_bad_values_are_one_line_naming_the_key() {
+    for (set, key) in [("train.lrr=1", "train.lrr"), ("train.lr=fast", "train.lr"), ("train.partner_mask_probability=2", "train.partner_mask_probability")] {
+        let dir = tempfile::tempdir().unwrap();
+        let out = dyad().arg("train").arg(repo().join("experiments/tiny.toml")).args(["--set", set, "--run-dir"]).arg(dir.path().join("r")).output().unwrap();
+        assert!(!out.status.success());
+        let err = String::from_utf8_lossy(&out.stderr);
+        let last = err.lines().last().unwrap_or_default();
+        assert!(last.starts_with("error: ") && last.contains(key), "{set}: {err}");
+        assert_eq!(err.lines().filter(|l| l.starts_with("error")).count(), 1, "{err}");
+    }
+}
+
+#[test]
+fn killing_during_checkpoint_writes_never_leaves_a_bad_checkpoint() {
+    let dir = tempfile::tempdir().unwrap();
+    let cache = cache(dir.path());
+    let run = dir.path().join("run");
+    // A checkpoint every step: the process spends much of its time writing them.
+    let mut args = tiny_args(&cache, &run);
+    args.extend(["--set", "train.checkpoint_every=1", "--set", "train.max_steps=40", "--set", "train.validate_every=1000", "--set", "train.keep_checkpoints=2"].map(String::from));
+    let first = dyad().args(&args).stderr(Stdio::null()).spawn().unwrap();
+    let mut child = first;
+    for (i, delay_ms) in [1500u64, 330, 470, 610, 290, 730].into_iter().enumerate() {
+        std::thread::sleep(Duration::from_millis(delay_ms));
+        child.kill().unwrap();
+        child.wait().unwrap();
+        // Whatever --resume would pick must load: `dyad train --resume` below proves it, and
+        // no folder without a marker may be named like a checkpoint.
+        for e in std::fs::read_dir(run.join("checkpoints")).into_iter().flatten().flatten() {
+            let name = e.file_name().to_string_lossy().into_owned();
+            if name.starts_with("step-") {
+                assert!(e.path().join("COMPLETE").is_file(), "kill {i}: {name} has no marker");
+            }
+        }
+        let mut resume = args.clone();
+        resume.push("--auto-resume".into());
+        child = dyad().args(&resume).stderr(Stdio::null()).spawn().unwrap();
+    }
+    let status = child.wait().unwrap();
+    assert!(status.success(), "the last resume finishes the run");
+    let state: serde_json::Value = serde_json::from_slice(&std::fs::read(run.join("checkpoints/step-00000040/state.json")).unwrap()).unwrap();
+    assert_eq!(state["step"], 40);
+}
+
+#[test]
+fn sweep_dry_run_lists_the_ablation_runs() {
+    let out = dyad().current_dir(repo()).args(["sweep", "experiments/sweeps/ablation.toml", "--dry-run", "--out"]).arg(tempfile::tempdir().unwrap().path()).output().unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let text = String::from_utf8_lossy(&out.stdout);
+    for name in ["full", "wo_ref_mot", "wo_traj", "wo_sct", "wo_partner_speech", "wo_alt_norm", "no_beat"] {
+        assert!(text.contains(name), "{name} missing from:\n{text}");
+    }
+    assert!(text.contains("model.partner_motion=false"));
+}
