@@ -1,8 +1,8 @@
 //! The two training objectives: the motion denoiser's diffusion loss (SPEC 4.2, 4.3, 4.5) and
 //! the trajectory model's (SPEC 4.4).
 //!
-//! In: window items, the random draws of one step for the whole batch ([`MotionDraws`],
-//! [`TrajectoryDraws`], drawn from the run's keyed streams), and a range of the batch (one
+//! In: window items, the random draws of one step for the whole batch ([`Draws`], from the
+//! run's keyed streams), and a range of the batch (one
 //! device's shard). Out: an [`Objective`]: the weighted total, every named term, and the
 //! per-sample L_samp (for per-source and per-diffusion-step logging). Draws are made for the
 //! whole batch and sliced, so splitting a batch over devices changes nothing but float
@@ -29,62 +29,45 @@ pub struct Objective {
     pub per_sample: Tensor<1>,
 }
 
-/// The motion step's draws for a whole batch.
+/// The random draws of one step for a whole batch: diffusion steps, noise, and masks (the
+/// partner per sample for the motion model, the two targets per sample for G_traj).
 #[derive(Debug, Clone)]
-pub struct MotionDraws {
+pub struct Draws {
     /// Diffusion step per sample.
     pub steps: Vec<i64>,
-    /// Standard normal noise `[batch, F, 395]`, flattened.
+    /// Standard normal noise, `values` per sample, flattened.
     pub noise: Vec<f32>,
-    /// Partner replaced by null tokens, per sample.
-    pub partner_masked: Vec<bool>,
+    /// `masks` per sample: true = replaced by the null token.
+    pub masked: Vec<bool>,
 }
 
-impl MotionDraws {
-    /// Draws steps and noise from `noise_rng`, masks from `mask_rng` (probability `p_mask`).
-    pub fn draw(batch: usize, future: usize, steps: usize, p_mask: f64, noise_rng: &mut impl Rng, mask_rng: &mut impl Rng) -> MotionDraws {
+impl Draws {
+    /// Steps and noise from `noise_rng`, masks (probability `p_mask` each) from `mask_rng`.
+    pub fn draw(batch: usize, values: usize, masks: usize, steps: usize, p_mask: f64, noise_rng: &mut impl Rng, mask_rng: &mut impl Rng) -> Draws {
         let t = (0..batch).map(|_| noise_rng.random_range(0..steps as i64)).collect();
-        let n = noise::standard_normal(noise_rng, batch * future * MOTION_DIM);
-        let masked = (0..batch).map(|_| mask_rng.random_bool(p_mask)).collect();
-        MotionDraws { steps: t, noise: n, partner_masked: masked }
+        let noise = noise::standard_normal(noise_rng, batch * values);
+        let masked = (0..batch * masks).map(|_| mask_rng.random_bool(p_mask)).collect();
+        Draws { steps: t, noise, masked }
     }
 
-    /// Fixed draws for validation: step `i % steps` for sample i, seeded noise, no masking.
-    pub fn validation(batch: usize, future: usize, steps: usize, offset: usize, rng: &mut impl Rng) -> MotionDraws {
-        MotionDraws {
+    /// Fixed draws for validation: step `(offset + i) % steps` for sample i, seeded noise,
+    /// nothing masked.
+    pub fn validation(batch: usize, values: usize, masks: usize, steps: usize, offset: usize, rng: &mut impl Rng) -> Draws {
+        Draws {
             steps: (0..batch).map(|i| ((offset + i) % steps) as i64).collect(),
-            noise: noise::standard_normal(rng, batch * future * MOTION_DIM),
-            partner_masked: vec![false; batch],
+            noise: noise::standard_normal(rng, batch * values),
+            masked: vec![false; batch * masks],
         }
     }
-}
 
-/// The trajectory step's draws for a whole batch.
-#[derive(Debug, Clone)]
-pub struct TrajectoryDraws {
-    pub steps: Vec<i64>,
-    /// `[batch, F, 16]`, flattened.
-    pub noise: Vec<f32>,
-    /// `[batch, 2]`: per person, target omitted.
-    pub target_masked: Vec<bool>,
-}
-
-impl TrajectoryDraws {
-    /// Draws steps, noise and target masks (probability `p_mask` per person).
-    pub fn draw(batch: usize, future: usize, steps: usize, p_mask: f64, noise_rng: &mut impl Rng, mask_rng: &mut impl Rng) -> TrajectoryDraws {
-        let t = (0..batch).map(|_| noise_rng.random_range(0..steps as i64)).collect();
-        let n = noise::standard_normal(noise_rng, batch * future * 2 * TRAJ_DIM);
-        let masked = (0..2 * batch).map(|_| mask_rng.random_bool(p_mask)).collect();
-        TrajectoryDraws { steps: t, noise: n, target_masked: masked }
+    /// Noise values per sample of the motion model (`[F, 395]`).
+    pub fn motion_values(future: usize) -> usize {
+        future * MOTION_DIM
     }
 
-    /// Fixed draws for validation (targets given).
-    pub fn validation(batch: usize, future: usize, steps: usize, offset: usize, rng: &mut impl Rng) -> TrajectoryDraws {
-        TrajectoryDraws {
-            steps: (0..batch).map(|i| ((offset + i) % steps) as i64).collect(),
-            noise: noise::standard_normal(rng, batch * future * 2 * TRAJ_DIM),
-            target_masked: vec![false; 2 * batch],
-        }
+    /// Noise values per sample of the trajectory model (`[F, 16]`).
+    pub fn trajectory_values(future: usize) -> usize {
+        future * 2 * TRAJ_DIM
     }
 }
 
@@ -112,7 +95,7 @@ pub fn motion_objective(
     diffusion: &Diffusion,
     loss: &MotionLoss,
     items: &[WindowItem],
-    draws: &MotionDraws,
+    draws: &Draws,
     range: Range<usize>,
     device: &Device,
 ) -> Result<Objective, ModelError> {
@@ -129,7 +112,7 @@ pub fn motion_objective(
         speech: batch.speech,
         partner_motion: batch.partner_past,
         partner_speech: batch.partner_speech,
-        partner_masked: Some(bool_tensor(&draws.partner_masked[range], [b], device)),
+        partner_masked: Some(bool_tensor(&draws.masked[range], [b], device)),
     };
     let x0 = model.forward(x_t, t, &conditions)?;
     let per_sample = per_sample_mse(x0.clone(), batch.future.clone());
@@ -149,7 +132,7 @@ pub fn trajectory_objective(
     model: &TrajectoryModel,
     diffusion: &Diffusion,
     items: &[WindowItem],
-    draws: &TrajectoryDraws,
+    draws: &Draws,
     range: Range<usize>,
     device: &Device,
 ) -> Result<Objective, ModelError> {
@@ -165,7 +148,7 @@ pub fn trajectory_objective(
         speech: batch.speech,
         activity: batch.activity,
         target: batch.target,
-        target_masked: Some(bool_tensor(&draws.target_masked[2 * range.start..2 * range.end], [b, 2], device)),
+        target_masked: Some(bool_tensor(&draws.masked[2 * range.start..2 * range.end], [b, 2], device)),
     };
     let x0 = model.forward(x_t, t, &conditions)?;
     let per_sample = per_sample_mse(x0.clone(), batch.future.clone());
@@ -182,14 +165,15 @@ mod tests {
     #[test]
     fn draws_have_the_batch_shape_and_mask_rate() {
         let (mut a, mut b) = (ChaCha8Rng::seed_from_u64(1), ChaCha8Rng::seed_from_u64(2));
-        let d = MotionDraws::draw(2000, 3, 8, 0.15, &mut a, &mut b);
+        let d = Draws::draw(2000, Draws::motion_values(3), 1, 8, 0.15, &mut a, &mut b);
         assert_eq!(d.noise.len(), 2000 * 3 * MOTION_DIM);
         assert!(d.steps.iter().all(|&t| (0..8).contains(&t)));
-        let rate = d.partner_masked.iter().filter(|&&m| m).count() as f64 / 2000.0;
+        let rate = d.masked.iter().filter(|&&m| m).count() as f64 / 2000.0;
         // Binomial(2000, 0.15): sd 0.008.
         assert!((rate - 0.15).abs() < 0.03, "{rate}");
-        let v = MotionDraws::validation(10, 3, 8, 4, &mut a);
+        let v = Draws::validation(10, Draws::trajectory_values(3), 2, 8, 4, &mut a);
         assert_eq!(v.steps[..5], [4, 5, 6, 7, 0]);
-        assert!(v.partner_masked.iter().all(|&m| !m));
+        assert_eq!((v.noise.len(), v.masked.len()), (10 * 3 * 16, 20));
+        assert!(v.masked.iter().all(|&m| !m));
     }
 }

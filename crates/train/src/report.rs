@@ -6,7 +6,8 @@
 //! each sample). Out: named values for [`crate::logging::ScalarLog::record`]:
 //! `motion/loss`, `motion/<term>`, `motion/grad_norm`, `motion/source/<name>` and
 //! `motion/t<k>` (per-sample prediction MSE by source and by diffusion step), the same for
-//! `trajectory/...`, and `lr`, `steps_per_s`, `windows_per_s`, `rss_mb`.
+//! `trajectory/...`, and `lr`, `steps_per_s`, `windows_per_s`, `data_fraction` (share of the
+//! step spent reading windows), `rss_mb`.
 
 use std::collections::BTreeMap;
 
@@ -24,6 +25,8 @@ pub struct StepReport {
     pub models: Vec<(&'static str, StepStats)>,
     /// Seconds the step took.
     pub seconds: f64,
+    /// Of which reading the batch's windows.
+    pub data_seconds: f64,
     pub batch: usize,
 }
 
@@ -57,6 +60,7 @@ impl Observer for Silent {}
 pub struct Accumulator {
     sums: BTreeMap<String, (f64, usize)>,
     seconds: f64,
+    data_seconds: f64,
     steps: usize,
     windows: usize,
 }
@@ -72,6 +76,7 @@ impl Accumulator {
     /// per model (the same items feed both models; the diffusion steps differ).
     pub fn push(&mut self, report: &StepReport, source_of: &[usize], source_names: &[String], t_of: &[(&'static str, Vec<i64>)]) {
         self.seconds += report.seconds;
+        self.data_seconds += report.data_seconds;
         self.steps += 1;
         self.windows += report.batch;
         self.add("lr".into(), report.lr);
@@ -100,6 +105,7 @@ impl Accumulator {
         if self.seconds > 0.0 {
             out.push(("steps_per_s".into(), self.steps as f64 / self.seconds));
             out.push(("windows_per_s".into(), self.windows as f64 / self.seconds));
+            out.push(("data_fraction".into(), self.data_seconds / self.seconds));
         }
         if let Some(rss) = memory_mb().0 {
             out.push(("rss_mb".into(), rss));
@@ -147,7 +153,7 @@ mod tests {
     fn accumulator_means_group_by_source_and_step() {
         let mut acc = Accumulator::default();
         let stats = StepStats { total: 2.0, terms: vec![("samp", 1.0)], grad_norm: 3.0, per_sample: vec![1.0, 3.0, 5.0] };
-        let report = StepReport { step: 1, max_steps: 10, lr: 0.1, models: vec![("motion", stats)], seconds: 0.5, batch: 3 };
+        let report = StepReport { step: 1, max_steps: 10, lr: 0.1, models: vec![("motion", stats)], seconds: 0.5, data_seconds: 0.1, batch: 3 };
         let names = vec!["a".to_string(), "b".to_string()];
         acc.push(&report, &[0, 1, 1], &names, &[("motion", vec![0, 0, 7])]);
         acc.push(&report, &[0, 1, 1], &names, &[("motion", vec![0, 0, 7])]);

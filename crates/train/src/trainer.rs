@@ -28,7 +28,7 @@ use crate::config::{ConfigSource, ExperimentConfig, ModelKind};
 use crate::data::{self, TrainingData};
 use crate::error::TrainError;
 use crate::logging::{PALETTE, ScalarLog, Series, plot_losses, read_jsonl};
-use crate::objective::{MotionDraws, TrajectoryDraws, motion_objective, trajectory_objective};
+use crate::objective::{Draws, motion_objective, trajectory_objective};
 use crate::report::{Accumulator, Observer, StepReport, memory_mb, validation_values};
 use crate::run_dir::{self, RunMode, config_hash};
 use crate::schedule::lr_at;
@@ -145,7 +145,7 @@ impl Validator<'_> {
         let mut score = 0.0;
         if let Some(m) = &models.motion {
             let r: ValidationReport = validate(&m.ema, &self.data.validation, batch, seed, steps, 0, |model, items, offset, rng| {
-                let draws = MotionDraws::validation(items.len(), future, steps, offset, rng);
+                let draws = Draws::validation(items.len(), Draws::motion_values(future), 1, steps, offset, rng);
                 Ok(motion_objective(model, self.diffusion, self.loss, items, &draws, 0..items.len(), d)?)
             })?;
             score += r.total;
@@ -153,7 +153,7 @@ impl Validator<'_> {
         }
         if let Some(t) = &models.trajectory {
             let r = validate(&t.ema, &self.data.validation, batch, seed, steps, 1, |model, items, offset, rng| {
-                let draws = TrajectoryDraws::validation(items.len(), future, steps, offset, rng);
+                let draws = Draws::validation(items.len(), Draws::trajectory_values(future), 2, steps, offset, rng);
                 Ok(trajectory_objective(model, self.diffusion, items, &draws, 0..items.len(), d)?)
             })?;
             score += r.total;
@@ -262,8 +262,9 @@ pub fn train(config: &ExperimentConfig, source: &ConfigSource, options: &TrainOp
         let step = done;
         let began = Instant::now();
         let items = data.batch(step, batch);
+        let data_seconds = began.elapsed().as_secs_f64();
         let lr = lr_at(step, t);
-        let mut report = StepReport { step: step + 1, max_steps, lr, models: Vec::new(), seconds: 0.0, batch };
+        let mut report = StepReport { step: step + 1, max_steps, lr, models: Vec::new(), seconds: 0.0, data_seconds, batch };
         let mut t_of = Vec::new();
         let fail = |e: TrainError| match e {
             TrainError::NonFinite { step, what, value, .. } => TrainError::NonFinite { step: step + 1, what, value, last_good: last_good(&last_checkpoint) },
@@ -271,7 +272,7 @@ pub fn train(config: &ExperimentConfig, source: &ConfigSource, options: &TrainOp
         };
         if let Some(m) = models.motion.as_mut() {
             let k = 2 * step;
-            let draws = MotionDraws::draw(batch, f, steps_n, t.partner_mask_probability, &mut stream_rng(seed, Stream::Noise, k), &mut stream_rng(seed, Stream::Mask, k));
+            let draws = Draws::draw(batch, Draws::motion_values(f), 1, steps_n, t.partner_mask_probability, &mut stream_rng(seed, Stream::Noise, k), &mut stream_rng(seed, Stream::Mask, k));
             let stats = m
                 .step(step, batch, &devices, lr, t, "motion", |shard| backend_seed(seed, Stream::Dropout, k * 64 + shard as u64), |model, range, dev| {
                     Ok(motion_objective(model, &diffusion, &loss, &items, &draws, range, dev)?)
@@ -283,7 +284,7 @@ pub fn train(config: &ExperimentConfig, source: &ConfigSource, options: &TrainOp
         if let Some(tr) = models.trajectory.as_mut() {
             let k = 2 * step + 1;
             let p = config.trajectory.target_mask_probability;
-            let draws = TrajectoryDraws::draw(batch, f, steps_n, p, &mut stream_rng(seed, Stream::Noise, k), &mut stream_rng(seed, Stream::Mask, k));
+            let draws = Draws::draw(batch, Draws::trajectory_values(f), 2, steps_n, p, &mut stream_rng(seed, Stream::Noise, k), &mut stream_rng(seed, Stream::Mask, k));
             let stats = tr
                 .step(step, batch, &devices, lr, t, "trajectory", |shard| backend_seed(seed, Stream::Dropout, k * 64 + shard as u64), |model, range, dev| {
                     Ok(trajectory_objective(model, &diffusion, &items, &draws, range, dev)?)
