@@ -96,3 +96,35 @@ fn sweep_dry_run_lists_the_ablation_runs() {
     }
     assert!(text.contains("model.partner_motion=false"));
 }
+
+#[test]
+fn a_sweep_runs_its_grid_in_parallel_and_a_relaunch_skips_what_is_done() {
+    let dir = tempfile::tempdir().unwrap();
+    let cache = cache(dir.path());
+    let p = format!("{:?}", cache.display().to_string());
+    let sweep = dir.path().join("sweep.toml");
+    let base = repo().join("experiments/tiny.toml");
+    std::fs::write(
+        &sweep,
+        format!(
+            "name = \"grid\"\nbase = {:?}\nout = {:?}\nset = [{:?}, {:?}, \"train.max_steps=3\", \"train.validate_every=3\"]\n\n[grid]\n\"train.lr\" = [1e-3, 2e-3]\n",
+            base.display().to_string(),
+            dir.path().join("out").display().to_string(),
+            format!("data.sources.0.path={p}"),
+            format!("data.sources.1.path={p}"),
+        ),
+    )
+    .unwrap();
+    let out = dyad().arg("sweep").arg(&sweep).args(["--jobs", "2"]).output().unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let manifest: serde_json::Value = serde_json::from_slice(&std::fs::read(dir.path().join("out/grid/manifest.json")).unwrap()).unwrap();
+    let text = manifest.to_string();
+    assert_eq!(text.matches("\"done\"").count(), 2, "{text}");
+    for run in ["lr1e-3", "lr2e-3"] {
+        let state = dir.path().join("out/grid").join(run).join("checkpoints/step-00000003/COMPLETE");
+        assert!(state.is_file(), "{run}: {}", state.display());
+    }
+    let again = dyad().arg("sweep").arg(&sweep).output().unwrap();
+    assert!(again.status.success());
+    assert!(String::from_utf8_lossy(&again.stderr).contains("0 done, 2 skipped"), "{}", String::from_utf8_lossy(&again.stderr));
+}

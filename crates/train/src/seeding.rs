@@ -8,7 +8,8 @@
 //!
 //! Burn's backend RNG (used by dropout and parameter initialisation) is process-global on
 //! Flex. [`with_backend_seed`] seeds it under a process-wide lock for the duration of a closure,
-//! so concurrent runs in one process (tests) cannot interleave their draws.
+//! so concurrent runs in one process (tests) cannot interleave their draws; [`init_seeded`]
+//! also forces Burn's lazy parameter initialisation to happen inside that lock.
 
 use std::sync::Mutex;
 
@@ -59,6 +60,26 @@ pub fn with_backend_seed<T>(device: &Device, seed: u64, f: impl FnOnce() -> T) -
     let _guard = BACKEND_RNG.lock().unwrap_or_else(|poisoned| poisoned.into_inner());
     device.seed(seed);
     f()
+}
+
+/// Touches every float parameter so that lazy initialisation happens now.
+struct Materialize;
+
+impl burn::module::ModuleVisitor for Materialize {
+    fn visit_float<const D: usize>(&mut self, param: &burn::module::Param<burn::tensor::Tensor<D>>) {
+        let _ = param.val();
+    }
+}
+
+/// Builds a module with the backend RNG seeded, and initialises every parameter before the
+/// lock is released: Burn's parameters are lazy (drawn at first use), so without this the
+/// draws would happen later, from whatever state another thread left the global RNG in.
+pub fn init_seeded<M: burn::module::Module, E>(device: &Device, seed: u64, build: impl FnOnce() -> Result<M, E>) -> Result<M, E> {
+    with_backend_seed(device, seed, || {
+        let module = build()?;
+        module.visit(&mut Materialize);
+        Ok(module)
+    })
 }
 
 #[cfg(test)]

@@ -32,7 +32,7 @@ use crate::objective::{Draws, motion_objective, trajectory_objective};
 use crate::report::{Accumulator, Observer, StepReport, memory_mb, validation_values};
 use crate::run_dir::{self, RunMode, config_hash};
 use crate::schedule::lr_at;
-use crate::seeding::{Stream, backend_seed, stream_rng, with_backend_seed};
+use crate::seeding::{Stream, backend_seed, init_seeded, stream_rng};
 use crate::trained::Trained;
 use crate::validation::{ValidationReport, validate};
 
@@ -89,13 +89,13 @@ pub fn architecture(config: &ExperimentConfig) -> Architecture {
 fn init_models(config: &ExperimentConfig, device: &Device) -> Result<Models, TrainError> {
     let seed = config.experiment.seed;
     let motion = if config.trains(ModelKind::Motion) {
-        let m = with_backend_seed(device, backend_seed(seed, Stream::Init, 0), || config.motion().init(device))?;
+        let m = init_seeded(device, backend_seed(seed, Stream::Init, 0), || config.motion().init(device))?;
         Some(Trained::new(m, &config.train))
     } else {
         None
     };
     let trajectory = if config.trains(ModelKind::Trajectory) {
-        let m = with_backend_seed(device, backend_seed(seed, Stream::Init, 1), || config.trajectory_model().init(device))?;
+        let m = init_seeded(device, backend_seed(seed, Stream::Init, 1), || config.trajectory_model().init(device))?;
         Some(Trained::new(m, &config.train))
     } else {
         None
@@ -213,6 +213,13 @@ pub fn train(config: &ExperimentConfig, source: &ConfigSource, options: &TrainOp
                     models.trajectory = models.trajectory.map(|t| load_trained(&ck, "trajectory", t)).transpose()?;
                     start = ck.state.step;
                     best = ck.state.best;
+                    let now = data::position(start * batch as u64, data.epoch_len);
+                    if now != (ck.state.data_epoch, ck.state.data_index) {
+                        observer.message(&format!(
+                            "note: the data position differs from the checkpoint's (epoch {}, item {} then; epoch {}, item {} now): the data or the batch size changed, so this run will not match an uninterrupted one",
+                            ck.state.data_epoch, ck.state.data_index, now.0, now.1
+                        ));
+                    }
                     last_checkpoint = ck.dir.clone();
                     if let Some(p) = run_dir::note_resumed_config(run, start, config)? {
                         observer.message(&format!("the config differs from the run's config.toml; the new one is kept as {}", p.display()));

@@ -11,7 +11,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 
 use dyad_model::{MotionDenoiser, TrajectoryModel};
 use dyad_train::checkpoint::{self, Checkpoint};
-use dyad_train::seeding::with_backend_seed;
+use dyad_train::seeding::init_seeded;
 use dyad_train::{ExperimentConfig, Observer, RunMode, Silent, StepReport, TrainOptions, train};
 
 #[path = "train/common.rs"]
@@ -45,7 +45,9 @@ fn final_weights(cfg: &ExperimentConfig, ck: &Checkpoint) -> (Vec<Vec<f32>>, Vec
     let device = burn::tensor::Device::flex();
     // Initialise under the backend-RNG lock: a bare init here would draw from Flex's global RNG
     // while another test's training step (holding the lock) draws its dropout masks.
-    let (m, e, t) = with_backend_seed(&device, 0, || (cfg.motion().init(&device).unwrap(), cfg.motion().init(&device).unwrap(), cfg.trajectory_model().init(&device).unwrap()));
+    let m = init_seeded(&device, 0, || cfg.motion().init(&device)).unwrap();
+    let e = init_seeded(&device, 0, || cfg.motion().init(&device)).unwrap();
+    let t = init_seeded(&device, 0, || cfg.trajectory_model().init(&device)).unwrap();
     let m: MotionDenoiser = ck.module("motion", m).unwrap();
     let e: MotionDenoiser = ck.module("motion_ema", e).unwrap();
     let t: TrajectoryModel = ck.module("trajectory", t).unwrap();

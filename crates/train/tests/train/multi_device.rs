@@ -9,7 +9,7 @@ use dyad_model::MotionDenoiser;
 use dyad_train::checkpoint;
 use dyad_train::{Silent, TrainOptions, train};
 
-use dyad_train::seeding::{Stream, with_backend_seed};
+use dyad_train::seeding::{Stream, init_seeded};
 
 use crate::common::{max_diff, tiny, weights};
 
@@ -27,14 +27,14 @@ fn two_flex_devices_match_one_with_the_same_global_batch() {
         train(&cfg, &source, &TrainOptions::new(&run), &mut Silent).unwrap();
         let ck = checkpoint::latest(&run).0.unwrap();
         let device = burn::tensor::Device::flex();
-        let m = with_backend_seed(&device, 0, || cfg.motion().init(&device).unwrap());
+        let m = init_seeded(&device, 0, || cfg.motion().init(&device)).unwrap();
         let m: MotionDenoiser = ck.module("motion", m).unwrap();
         finals.push(weights(&m));
     }
     let diff = max_diff(&finals[0], &finals[1]);
     let (cfg, _) = tiny(&[]);
     let device = burn::tensor::Device::flex();
-    let init = weights(&with_backend_seed(&device, dyad_train::seeding::backend_seed(cfg.experiment.seed, Stream::Init, 0), || cfg.motion().init(&device).unwrap()));
+    let init = weights(&init_seeded(&device, dyad_train::seeding::backend_seed(cfg.experiment.seed, Stream::Init, 0), || cfg.motion().init(&device)).unwrap());
     let moved = max_diff(&finals[0], &init);
     // Only the summation order differs between the two runs.
     assert!(moved > 1e-3, "training moved the weights ({moved})");
