@@ -79,6 +79,18 @@ fn bool_tensor<const D: usize>(v: &[bool], shape: [usize; D], device: &Device) -
     Tensor::from_data(TensorData::new(v.to_vec(), shape), device)
 }
 
+/// `x0[range]` noised to `x_t` at the drawn steps with the drawn noise of `range`.
+///
+/// # Shapes
+/// - x0: `[shard, frames, features]`; output `x_t` the same, steps `[shard]`
+fn noised(diffusion: &Diffusion, x0: Tensor<3>, draws: &Draws, range: Range<usize>, device: &Device) -> (Tensor<3>, Tensor<1, Int>) {
+    let [b, f, w] = x0.dims();
+    let per = f * w;
+    let noise = Tensor::from_data(TensorData::new(draws.noise[range.start * per..range.end * per].to_vec(), [b, f, w]), device);
+    let t = int1(&draws.steps[range], device);
+    (diffusion.q_sample(x0, t.clone(), noise), t)
+}
+
 /// Per-sample mean squared error `[batch]`, detached.
 fn per_sample_mse(pred: Tensor<3>, target: Tensor<3>) -> Tensor<1> {
     let b = target.dims()[0];
@@ -99,13 +111,9 @@ pub fn motion_objective(
     range: Range<usize>,
     device: &Device,
 ) -> Result<Objective, ModelError> {
-    let shard = &items[range.clone()];
-    let batch = MotionBatch::new(shard, device);
-    let [b, f, _] = batch.future.dims();
-    let per = f * MOTION_DIM;
-    let noise = Tensor::from_data(TensorData::new(draws.noise[range.start * per..range.end * per].to_vec(), [b, f, MOTION_DIM]), device);
-    let t = int1(&draws.steps[range.clone()], device);
-    let x_t = diffusion.q_sample(batch.future.clone(), t.clone(), noise);
+    let batch = MotionBatch::new(&items[range.clone()], device);
+    let b = batch.len();
+    let (x_t, t) = noised(diffusion, batch.future.clone(), draws, range.clone(), device);
     let conditions = MotionConditions {
         past_motion: batch.past.clone(),
         trajectory: batch.trajectory,
@@ -136,13 +144,9 @@ pub fn trajectory_objective(
     range: Range<usize>,
     device: &Device,
 ) -> Result<Objective, ModelError> {
-    let shard = &items[range.clone()];
-    let batch = TrajectoryBatch::new(shard, device);
-    let [b, f, w] = batch.future.dims();
-    let per = f * w;
-    let noise = Tensor::from_data(TensorData::new(draws.noise[range.start * per..range.end * per].to_vec(), [b, f, w]), device);
-    let t = int1(&draws.steps[range.clone()], device);
-    let x_t = diffusion.q_sample(batch.future.clone(), t.clone(), noise);
+    let batch = TrajectoryBatch::new(&items[range.clone()], device);
+    let b = batch.future.dims()[0];
+    let (x_t, t) = noised(diffusion, batch.future.clone(), draws, range.clone(), device);
     let conditions = TrajectoryConditions {
         past: batch.past,
         speech: batch.speech,
