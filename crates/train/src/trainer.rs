@@ -34,7 +34,7 @@ use crate::run_dir::{self, RunMode, config_hash};
 use crate::schedule::lr_at;
 use crate::seeding::{Stream, backend_seed, init_seeded, stream_rng};
 use crate::trained::Trained;
-use crate::validation::{ValidationReport, validate};
+use crate::validation::{ValidationReport, validate, validation_device};
 
 /// How to run.
 #[derive(Debug, Clone)]
@@ -236,7 +236,7 @@ pub fn train(config: &ExperimentConfig, source: &ConfigSource, options: &TrainOp
     let skeleton = Skeleton::mixamo();
     let loss = MotionLoss::from_skeleton(config.loss.clone(), &skeleton)?;
     let diffusion = config.diffusion.init()?;
-    let validator = Validator { config, data: &data, diffusion: &diffusion, loss: &loss, device: device.clone().inner() };
+    let validator = Validator { config, data: &data, diffusion: &diffusion, loss: &loss, device: validation_device(&device) };
     let hash = config_hash(config);
     let arch = architecture(config);
     let state_at = |done: u64, best: Option<Best>| {
