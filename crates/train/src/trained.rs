@@ -106,7 +106,6 @@ impl<M: Module + Clone> Trained<M> {
         let ranges = shards(batch, devices.len());
         let mut shard_grads = Vec::with_capacity(ranges.len());
         let mut stats = StepStats::default();
-        let mut copies = Vec::with_capacity(ranges.len());
         for (i, range) in ranges.iter().enumerate() {
             let device = &devices[i];
             // With several devices every shard gets a fork: `step_multi` leaves each parameter on
@@ -129,7 +128,6 @@ impl<M: Module + Clone> Trained<M> {
             }
             stats.per_sample.extend(objective.per_sample.into_data().iter::<f32>());
             shard_grads.push(GradientsParams::from_grads(grads, &model));
-            copies.push(model);
         }
         if !stats.total.is_finite() {
             let bad = stats.terms.iter().find(|(_, v)| !v.is_finite()).map_or(("total", stats.total), |&(n, v)| (n, v));
@@ -144,7 +142,6 @@ impl<M: Module + Clone> Trained<M> {
             grads::scale(&self.model, &mut shard_grads, factor);
         }
         let model = self.model.clone();
-        drop(copies);
         self.model = if shard_grads.len() == 1 {
             self.optim.step(lr, model, shard_grads.pop().expect("one shard"))
         } else {

@@ -7,7 +7,6 @@
 //! crash leaves the previous version or the new one, never half a file.
 
 use std::fmt;
-use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::str::FromStr;
 
@@ -250,23 +249,7 @@ fn csv_field(field: &str) -> String {
 
 /// Replaces `path` with `bytes`: temp file in the same folder, `sync_all`, rename.
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), SweepError> {
-    let name = path
-        .file_name()
-        .map(|n| n.to_string_lossy().into_owned())
-        .unwrap_or_default();
-    let tmp = path.with_file_name(format!(".{name}.tmp-{}", std::process::id()));
-    let result = std::fs::File::create(&tmp).and_then(|mut file| {
-        file.write_all(bytes)?;
-        file.sync_all()
-    });
-    let result = result.and_then(|()| std::fs::rename(&tmp, path));
-    result.map_err(|source| {
-        let _ = std::fs::remove_file(&tmp);
-        SweepError::Write {
-            path: path.to_owned(),
-            source,
-        }
-    })
+    dyad_data::atomic::write_atomic(path, bytes).map_err(|source| SweepError::Write { path: path.to_owned(), source })
 }
 
 #[cfg(test)]
