@@ -10,7 +10,10 @@ use std::path::Path;
 use std::process::Command;
 
 fn dyad(args: &[&str]) -> std::process::Output {
-    Command::new(env!("CARGO_BIN_EXE_dyad")).args(args).output().expect("the dyad binary runs")
+    Command::new(env!("CARGO_BIN_EXE_dyad"))
+        .args(args)
+        .output()
+        .expect("the dyad binary runs")
 }
 
 /// A 1 s, 120 fps BEAT-style clip: every joint sways on its own sinusoid.
@@ -37,10 +40,18 @@ fn retargets_a_beat_style_clip_to_30_fps_on_the_rig() {
     let dir = tempfile::tempdir().unwrap();
     let (src, out) = (dir.path().join("beat.bvh"), dir.path().join("out.bvh"));
     beat_clip(&src);
-    let res = dyad(&["retarget", src.to_str().unwrap(), "-o", out.to_str().unwrap()]);
+    let res = dyad(&[
+        "retarget",
+        src.to_str().unwrap(),
+        "-o",
+        out.to_str().unwrap(),
+    ]);
     let stderr = String::from_utf8_lossy(&res.stderr);
     assert!(res.status.success(), "{stderr}");
-    assert!(stderr.contains("map: beat") && stderr.contains("units: cm"), "{stderr}");
+    assert!(
+        stderr.contains("map: beat") && stderr.contains("units: cm"),
+        "{stderr}"
+    );
     let back = bvh::read(&out).unwrap();
     assert_eq!(back.joints.len(), 65);
     assert_eq!(back.num_frames, 31);
@@ -62,23 +73,53 @@ fn unknown_skeleton_without_a_map_is_a_clear_error() {
     )
     .unwrap();
     // A partial rig: its height fits no unit, so the unit is asked for.
-    let res = dyad(&["retarget", src.to_str().unwrap(), "-o", dir.path().join("o.bvh").to_str().unwrap()]);
+    let res = dyad(&[
+        "retarget",
+        src.to_str().unwrap(),
+        "-o",
+        dir.path().join("o.bvh").to_str().unwrap(),
+    ]);
     let stderr = String::from_utf8_lossy(&res.stderr);
-    assert!(!res.status.success() && stderr.contains("--scale"), "{stderr}");
-    let res = dyad(&["retarget", src.to_str().unwrap(), "-o", dir.path().join("o.bvh").to_str().unwrap(), "--scale", "0.01"]);
+    assert!(
+        !res.status.success() && stderr.contains("--scale"),
+        "{stderr}"
+    );
+    let res = dyad(&[
+        "retarget",
+        src.to_str().unwrap(),
+        "-o",
+        dir.path().join("o.bvh").to_str().unwrap(),
+        "--scale",
+        "0.01",
+    ]);
     let stderr = String::from_utf8_lossy(&res.stderr);
     assert!(!res.status.success());
-    assert!(stderr.contains("pelvis") && stderr.contains("thigh_l") && stderr.contains("--map"), "{stderr}");
+    assert!(
+        stderr.contains("pelvis") && stderr.contains("thigh_l") && stderr.contains("--map"),
+        "{stderr}"
+    );
     assert!(!dir.path().join("o.bvh").exists());
 
     // With a map it goes through; the other rig joints stay at rest.
     let map = dir.path().join("map.toml");
     std::fs::write(&map, "name = \"odd\"\n[joints]\nHips = \"pelvis\"\nLeftUpLeg = \"thigh_l\"\nLeftLeg = \"calf_l\"\n").unwrap();
     let out = dir.path().join("o.bvh");
-    let res = dyad(&["retarget", src.to_str().unwrap(), "-o", out.to_str().unwrap(), "--map", map.to_str().unwrap(), "--scale", "0.01"]);
+    let res = dyad(&[
+        "retarget",
+        src.to_str().unwrap(),
+        "-o",
+        out.to_str().unwrap(),
+        "--map",
+        map.to_str().unwrap(),
+        "--scale",
+        "0.01",
+    ]);
     let stderr = String::from_utf8_lossy(&res.stderr);
     assert!(res.status.success(), "{stderr}");
-    assert!(stderr.contains("kept at rest") && stderr.contains("map: odd"), "{stderr}");
+    assert!(
+        stderr.contains("kept at rest") && stderr.contains("map: odd"),
+        "{stderr}"
+    );
     assert_eq!(bvh::read(&out).unwrap().joints.len(), 65);
 }
 
@@ -89,7 +130,14 @@ fn bad_map_file_names_the_key() {
     beat_clip(&src);
     let map = dir.path().join("map.toml");
     std::fs::write(&map, "[joints]\nHipz = \"Hips\"\n").unwrap();
-    let res = dyad(&["retarget", src.to_str().unwrap(), "-o", dir.path().join("o.bvh").to_str().unwrap(), "--map", map.to_str().unwrap()]);
+    let res = dyad(&[
+        "retarget",
+        src.to_str().unwrap(),
+        "-o",
+        dir.path().join("o.bvh").to_str().unwrap(),
+        "--map",
+        map.to_str().unwrap(),
+    ]);
     let stderr = String::from_utf8_lossy(&res.stderr);
     assert!(!res.status.success());
     assert!(stderr.contains("Hipz"), "{stderr}");

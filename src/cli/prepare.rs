@@ -42,12 +42,25 @@ struct JobFile {
 }
 
 /// Runs a prepare with a progress bar and prints the summary.
-pub fn run_prepare(kind: DatasetKind, root: &Path, output: &Path, config: &PrepareConfig, force: bool) -> Result<PrepareSummary> {
+pub fn run_prepare(
+    kind: DatasetKind,
+    root: &Path,
+    output: &Path,
+    config: &PrepareConfig,
+    force: bool,
+) -> Result<PrepareSummary> {
     let start = Instant::now();
     let bar = ProgressBar::new(0);
-    bar.set_style(ProgressStyle::with_template("prepare {bar:30} {pos}/{len} clips {msg} [{elapsed_precise}]").expect("valid template"));
+    bar.set_style(
+        ProgressStyle::with_template(
+            "prepare {bar:30} {pos}/{len} clips {msg} [{elapsed_precise}]",
+        )
+        .expect("valid template"),
+    );
     let mut on_progress = |p: Progress| match p {
-        Progress::Tokenizer { files } => bar.set_message(format!("fitting the tokenizer on {files} files")),
+        Progress::Tokenizer { files } => {
+            bar.set_message(format!("fitting the tokenizer on {files} files"))
+        }
         Progress::Clip { index, total, name } => {
             bar.set_length(total as u64);
             bar.set_position(index as u64);
@@ -58,7 +71,11 @@ pub fn run_prepare(kind: DatasetKind, root: &Path, output: &Path, config: &Prepa
         .with_context(|| format!("preparing {} data from {}", kind.as_str(), root.display()))?;
     bar.finish_and_clear();
     if summary.up_to_date {
-        eprintln!("{} is up to date with {} (use --force to rebuild)", output.display(), root.display());
+        eprintln!(
+            "{} is up to date with {} (use --force to rebuild)",
+            output.display(),
+            root.display()
+        );
     } else {
         let seconds: f64 = summary.clips.iter().map(|c| c.seconds).sum();
         eprintln!(
@@ -68,7 +85,11 @@ pub fn run_prepare(kind: DatasetKind, root: &Path, output: &Path, config: &Prepa
             output.display(),
             start.elapsed().as_secs_f64(),
             summary.skipped.len(),
-            if summary.skipped.is_empty() { String::new() } else { format!(" (reasons in {})", output.join("report.txt").display()) }
+            if summary.skipped.is_empty() {
+                String::new()
+            } else {
+                format!(" (reasons in {})", output.join("report.txt").display())
+            }
         );
     }
     Ok(summary)
@@ -77,14 +98,25 @@ pub fn run_prepare(kind: DatasetKind, root: &Path, output: &Path, config: &Prepa
 pub fn run(args: PrepareArgs) -> Result<()> {
     let job = match &args.config {
         Some(path) => {
-            let text = std::fs::read_to_string(path).with_context(|| format!("cannot read {}", path.display()))?;
-            toml::from_str::<JobFile>(&text).with_context(|| format!("{} is not a valid prepare job", path.display()))?
+            let text = std::fs::read_to_string(path)
+                .with_context(|| format!("cannot read {}", path.display()))?;
+            toml::from_str::<JobFile>(&text)
+                .with_context(|| format!("{} is not a valid prepare job", path.display()))?
         }
         None => JobFile::default(),
     };
-    let Some(kind) = args.kind.or(job.kind) else { bail!("say which layout to read: `dyad prepare <beat|interact|synth> <root> -o <cache>`") };
-    let Some(root) = args.root.or(job.root) else { bail!("say where the dataset is: `dyad prepare {} <root> -o <cache>`", kind.as_str()) };
-    let Some(output) = args.output.or(job.output) else { bail!("say where to write the cache: `-o <cache folder>`") };
+    let Some(kind) = args.kind.or(job.kind) else {
+        bail!("say which layout to read: `dyad prepare <beat|interact|synth> <root> -o <cache>`")
+    };
+    let Some(root) = args.root.or(job.root) else {
+        bail!(
+            "say where the dataset is: `dyad prepare {} <root> -o <cache>`",
+            kind.as_str()
+        )
+    };
+    let Some(output) = args.output.or(job.output) else {
+        bail!("say where to write the cache: `-o <cache folder>`")
+    };
     run_prepare(kind, &root, &output, &job.settings, args.force)?;
     Ok(())
 }

@@ -34,14 +34,24 @@ const TINY_TOML: &str = include_str!("../../experiments/tiny.toml");
 pub fn run(args: QuickstartArgs) -> Result<()> {
     let t0 = Instant::now();
     let (data, cache) = (args.output.join("synth"), args.output.join("cache"));
-    std::fs::create_dir_all(&args.output).with_context(|| format!("cannot create {}", args.output.display()))?;
+    std::fs::create_dir_all(&args.output)
+        .with_context(|| format!("cannot create {}", args.output.display()))?;
 
-    eprintln!("[1/4] synthesizing the two-person dataset into {}", data.display());
-    let synth = SynthConfig { seed: args.seed, ..SynthConfig::default() };
+    eprintln!(
+        "[1/4] synthesizing the two-person dataset into {}",
+        data.display()
+    );
+    let synth = SynthConfig {
+        seed: args.seed,
+        ..SynthConfig::default()
+    };
     generate(&synth, &data, &mut |_| {}).context("synthesizing the dataset")?;
 
     eprintln!("[2/4] preparing it into {}", cache.display());
-    let config = PrepareConfig { split_seed: args.seed, ..PrepareConfig::default() };
+    let config = PrepareConfig {
+        split_seed: args.seed,
+        ..PrepareConfig::default()
+    };
     run_prepare(DatasetKind::Synth, &data, &cache, &config, false)?;
 
     eprintln!("[3/4] cutting training windows");
@@ -53,7 +63,11 @@ pub fn run(args: QuickstartArgs) -> Result<()> {
         let mean_activity = if windows.is_empty() {
             0.0
         } else {
-            (0..windows.len()).filter_map(|i| windows.get(i)).map(|w| f64::from(w.activity)).sum::<f64>() / windows.len() as f64
+            (0..windows.len())
+                .filter_map(|i| windows.get(i))
+                .map(|w| f64::from(w.activity))
+                .sum::<f64>()
+                / windows.len() as f64
         };
         eprintln!(
             "  {}: {} clips ({pairs} two-person), {} windows of {} frames, mean activity {:.2}",
@@ -67,9 +81,12 @@ pub fn run(args: QuickstartArgs) -> Result<()> {
 
     eprintln!("[4/4] training the tiny config (both models) on it");
     let configs = args.output.join("config");
-    std::fs::create_dir_all(&configs).with_context(|| format!("cannot create {}", configs.display()))?;
-    std::fs::write(configs.join("base.toml"), BASE_TOML).context("writing the quickstart's base.toml")?;
-    std::fs::write(configs.join("tiny.toml"), TINY_TOML).context("writing the quickstart's tiny.toml")?;
+    std::fs::create_dir_all(&configs)
+        .with_context(|| format!("cannot create {}", configs.display()))?;
+    std::fs::write(configs.join("base.toml"), BASE_TOML)
+        .context("writing the quickstart's base.toml")?;
+    std::fs::write(configs.join("tiny.toml"), TINY_TOML)
+        .context("writing the quickstart's tiny.toml")?;
     let cache_path = cache.dir.display().to_string().replace('\\', "/");
     let mut overrides = vec![
         format!("experiment.seed={}", args.seed),
@@ -93,7 +110,10 @@ pub fn run(args: QuickstartArgs) -> Result<()> {
     observer.finish();
     super::train::print_summary(&summary, &run);
     if let (Some(first), Some(last)) = (summary.validations.first(), summary.validations.last()) {
-        eprintln!("  validation loss {:.4} at step {} -> {:.4} at step {}", first.1, first.0, last.1, last.0);
+        eprintln!(
+            "  validation loss {:.4} at step {} -> {:.4} at step {}",
+            first.1, first.0, last.1, last.0
+        );
     }
     eprintln!(
         "done in {:.1} s. Loss curve: {}. Generation, evaluation and tables join here as they are built. Manifest: {}",

@@ -42,10 +42,18 @@ pub fn run(args: RetargetArgs) -> Result<()> {
         }),
         None => None,
     };
-    let options = ImportOptions { fps: args.fps, scale: args.scale, map };
-    let imported = import_bvh(&args.input, &options, &Skeleton::mixamo()).context("cannot retarget, nothing was written")?;
+    let options = ImportOptions {
+        fps: args.fps,
+        scale: args.scale,
+        map,
+    };
+    let imported = import_bvh(&args.input, &options, &Skeleton::mixamo())
+        .context("cannot retarget, nothing was written")?;
     if let Some(u) = imported.unit {
-        eprintln!("units: {} (rest height {:.2} {}); override with --scale", u.unit, u.rest_height, u.unit);
+        eprintln!(
+            "units: {} (rest height {:.2} {}); override with --scale",
+            u.unit, u.rest_height, u.unit
+        );
     }
     let out = imported.retargeted;
     bvh::write(&args.output, &out.motion.to_bvh(args.order, 100.0))?;

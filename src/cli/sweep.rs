@@ -42,7 +42,8 @@ pub fn run(args: SweepArgs) -> Result<()> {
     }
     let sweep = spec.expand()?;
     for r in &sweep.runs {
-        config::load(&r.config, &r.overrides).with_context(|| format!("sweep run `{}` ({})", r.name, r.config.display()))?;
+        config::load(&r.config, &r.overrides)
+            .with_context(|| format!("sweep run `{}` ({})", r.name, r.config.display()))?;
     }
     let exe = std::env::current_exe().context("locating the dyad binary")?;
     let build = |run: &SweepRun, launch: Launch| {
@@ -60,8 +61,17 @@ pub fn run(args: SweepArgs) -> Result<()> {
         });
         c
     };
-    let options = RunOptions { jobs: args.jobs.unwrap_or(1).max(1), force: args.force, only: args.only.clone() };
-    eprintln!("sweep `{}`: {} runs into {}", sweep.name, sweep.runs.len(), sweep.dir.display());
+    let options = RunOptions {
+        jobs: args.jobs.unwrap_or(1).max(1),
+        force: args.force,
+        only: args.only.clone(),
+    };
+    eprintln!(
+        "sweep `{}`: {} runs into {}",
+        sweep.name,
+        sweep.runs.len(),
+        sweep.dir.display()
+    );
     if args.dry_run {
         for line in sweep::dry_run(&sweep, &options, build)? {
             println!("{line}");
@@ -69,16 +79,40 @@ pub fn run(args: SweepArgs) -> Result<()> {
         return Ok(());
     }
     if let Some(script) = &args.slurm {
-        let opts = SlurmOptions::from_spec(&spec, args.jobs, std::env::current_dir().context("reading the working directory")?);
+        let opts = SlurmOptions::from_spec(
+            &spec,
+            args.jobs,
+            std::env::current_dir().context("reading the working directory")?,
+        );
         sweep::slurm::write_slurm(&sweep, &opts, build, script)?;
-        eprintln!("wrote {} (submit with `sbatch {}`); manifest in {}", script.display(), script.display(), sweep.dir.display());
+        eprintln!(
+            "wrote {} (submit with `sbatch {}`); manifest in {}",
+            script.display(),
+            script.display(),
+            sweep.dir.display()
+        );
         return Ok(());
     }
     let outcome = sweep::run(&sweep, &options, build, |p| eprintln!("{p}"))?;
-    eprintln!("{} done, {} skipped, {} failed; manifest {}", outcome.done, outcome.skipped, outcome.failures.len(), sweep.dir.join("manifest.csv").display());
+    eprintln!(
+        "{} done, {} skipped, {} failed; manifest {}",
+        outcome.done,
+        outcome.skipped,
+        outcome.failures.len(),
+        sweep.dir.join("manifest.csv").display()
+    );
     if !outcome.failures.is_empty() {
-        let names: Vec<String> = outcome.failures.iter().map(|f| format!("{} (log {})", f.name, f.log.display())).collect();
-        bail!("{} of {} runs failed: {}", outcome.failures.len(), sweep.runs.len(), names.join(", "));
+        let names: Vec<String> = outcome
+            .failures
+            .iter()
+            .map(|f| format!("{} (log {})", f.name, f.log.display()))
+            .collect();
+        bail!(
+            "{} of {} runs failed: {}",
+            outcome.failures.len(),
+            sweep.runs.len(),
+            names.join(", ")
+        );
     }
     Ok(())
 }

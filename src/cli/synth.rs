@@ -41,7 +41,8 @@ pub struct SynthArgs {
 pub fn run(args: SynthArgs) -> Result<()> {
     let mut cfg = match &args.config {
         Some(path) => {
-            let text = std::fs::read_to_string(path).with_context(|| format!("cannot read synth config {}", path.display()))?;
+            let text = std::fs::read_to_string(path)
+                .with_context(|| format!("cannot read synth config {}", path.display()))?;
             SynthConfig::from_toml(&text, &path.display().to_string())?
         }
         None => SynthConfig::default(),
@@ -64,7 +65,10 @@ pub fn run(args: SynthArgs) -> Result<()> {
     cfg.validate()?;
     let started = Instant::now();
     let bar = ProgressBar::new((cfg.pairs + cfg.beat_clips) as u64);
-    bar.set_style(ProgressStyle::with_template("{bar:30} {pos}/{len} {msg}").expect("a valid progress template"));
+    bar.set_style(
+        ProgressStyle::with_template("{bar:30} {pos}/{len} {msg}")
+            .expect("a valid progress template"),
+    );
     let truth = generate(&cfg, &args.output, &mut |line| {
         // The bar is hidden when stderr is not a terminal; the lines still go to the log.
         if bar.is_hidden() {

@@ -10,7 +10,9 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use anyhow::{Context, Result, bail};
 use clap::Args;
 use dyad_train::config::{self, ConfigSource};
-use dyad_train::{Backend, Observer, RunMode, StepReport, TrainOptions, TrainSummary, run_dir, train};
+use dyad_train::{
+    Backend, Observer, RunMode, StepReport, TrainOptions, TrainSummary, run_dir, train,
+};
 use indicatif::{ProgressBar, ProgressStyle};
 
 #[derive(Debug, Args)]
@@ -54,7 +56,9 @@ pub struct BarObserver {
 
 impl BarObserver {
     pub fn new() -> Self {
-        BarObserver { bar: ProgressBar::hidden() }
+        BarObserver {
+            bar: ProgressBar::hidden(),
+        }
     }
 
     /// Removes the bar (before the summary is printed).
@@ -83,7 +87,10 @@ impl Observer for BarObserver {
     }
 
     fn validated(&mut self, step: u64, total: f64, best: bool) {
-        self.bar.println(format!("step {step}: validation loss {total:.5}{}", if best { " (best)" } else { "" }));
+        self.bar.println(format!(
+            "step {step}: validation loss {total:.5}{}",
+            if best { " (best)" } else { "" }
+        ));
     }
 
     fn message(&mut self, text: &str) {
@@ -100,10 +107,20 @@ fn resolve(args: &TrainArgs) -> Result<(dyad_train::ExperimentConfig, ConfigSour
     let (mut cfg, source) = match &args.config {
         Some(path) => config::load(path, &args.overrides)?,
         None if args.resume || args.auto_resume => {
-            let dir = args.run_dir.clone().context("--resume without a config needs --run-dir")?;
-            let text = std::fs::read_to_string(dir.join("config.toml")).with_context(|| format!("reading {}/config.toml", dir.display()))?;
+            let dir = args
+                .run_dir
+                .clone()
+                .context("--resume without a config needs --run-dir")?;
+            let text = std::fs::read_to_string(dir.join("config.toml"))
+                .with_context(|| format!("reading {}/config.toml", dir.display()))?;
             let cfg = config::load_str(&text, &args.overrides)?;
-            (cfg, ConfigSource { files: vec![dir.join("config.toml")], overrides: args.overrides.clone() })
+            (
+                cfg,
+                ConfigSource {
+                    files: vec![dir.join("config.toml")],
+                    overrides: args.overrides.clone(),
+                },
+            )
         }
         None => bail!("name an experiment config, e.g. `dyad train experiments/tiny.toml`"),
     };
@@ -111,19 +128,30 @@ fn resolve(args: &TrainArgs) -> Result<(dyad_train::ExperimentConfig, ConfigSour
         cfg.train.devices = n;
         cfg.validate()?;
     }
-    let dir = args.run_dir.clone().unwrap_or_else(|| PathBuf::from("runs").join(&cfg.experiment.name));
+    let dir = args
+        .run_dir
+        .clone()
+        .unwrap_or_else(|| PathBuf::from("runs").join(&cfg.experiment.name));
     Ok((cfg, source, dir))
 }
 
 /// Prints what a finished run did.
 pub fn print_summary(summary: &TrainSummary, dir: &std::path::Path) {
-    let best = summary.best.map_or("none".to_string(), |b| format!("{:.5} at step {}", b.loss, b.step));
+    let best = summary.best.map_or("none".to_string(), |b| {
+        format!("{:.5} at step {}", b.loss, b.step)
+    });
     eprintln!(
         "{} at step {} ({:.1} windows/s, peak memory {}); best validation loss {best}. Run folder: {} (loss.png, log.jsonl, tensorboard/, checkpoints/, best/)",
-        if summary.interrupted { "stopped" } else { "finished" },
+        if summary.interrupted {
+            "stopped"
+        } else {
+            "finished"
+        },
         summary.end_step,
         summary.windows_per_second,
-        summary.peak_rss_mb.map_or("n/a".to_string(), |m| format!("{m:.0} MiB")),
+        summary
+            .peak_rss_mb
+            .map_or("n/a".to_string(), |m| format!("{m:.0} MiB")),
         dir.display()
     );
 }
@@ -142,7 +170,10 @@ pub fn run(args: TrainArgs) -> Result<()> {
         _ => RunMode::New,
     };
     if mode == RunMode::New && run_dir::holds_run(&dir) {
-        bail!("run folder {} already exists; pass --resume to continue it or --overwrite to replace it", dir.display());
+        bail!(
+            "run folder {} already exists; pass --resume to continue it or --overwrite to replace it",
+            dir.display()
+        );
     }
     let stop = Arc::new(AtomicBool::new(false));
     let flag = stop.clone();
@@ -155,7 +186,12 @@ pub fn run(args: TrainArgs) -> Result<()> {
         eprintln!("\nstopping after this step and writing a checkpoint (Ctrl-C again to abort)");
     });
     eprintln!("training `{}` into {}", cfg.experiment.name, dir.display());
-    let options = TrainOptions { run_dir: dir.clone(), mode, backend, stop };
+    let options = TrainOptions {
+        run_dir: dir.clone(),
+        mode,
+        backend,
+        stop,
+    };
     let mut observer = BarObserver::new();
     let summary = train(&cfg, &source, &options, &mut observer)?;
     observer.finish();

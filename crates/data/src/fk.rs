@@ -42,16 +42,25 @@ pub fn forward_kinematics_with(
     positions[0] = root_translation;
     rotations[0] = local[0];
     for j in 1..n {
-        let p = skeleton.parent(j).expect("validated skeleton: only joint 0 is a root");
+        let p = skeleton
+            .parent(j)
+            .expect("validated skeleton: only joint 0 is a root");
         positions[j] = positions[p] + rotations[p].rotate(offset(j));
         rotations[j] = rotations[p] * local[j];
     }
-    Pose { positions, rotations }
+    Pose {
+        positions,
+        rotations,
+    }
 }
 
 /// The rest pose: identity rotations, the root at its own offset.
 pub fn forward_kinematics_rest(skeleton: &Skeleton) -> Pose {
-    forward_kinematics(skeleton, &vec![Quat::IDENTITY; skeleton.len()], skeleton.offset(0))
+    forward_kinematics(
+        skeleton,
+        &vec![Quat::IDENTITY; skeleton.len()],
+        skeleton.offset(0),
+    )
 }
 
 /// Local rotations from world rotations: `local[j] = world[parent]^-1 * world[j]`.
@@ -82,17 +91,39 @@ mod tests {
         }
         // Hand-computed: LeftHand = Hips + Spine + Spine1 + Spine2 + LeftShoulder + LeftArm
         // + LeftForeArm + LeftHand offsets.
-        let chain = ["Spine", "Spine1", "Spine2", "LeftShoulder", "LeftArm", "LeftForeArm", "LeftHand"];
-        let sum = chain.iter().fold(s.offset(0), |acc, n| acc + s.by_name(n).unwrap().offset);
+        let chain = [
+            "Spine",
+            "Spine1",
+            "Spine2",
+            "LeftShoulder",
+            "LeftArm",
+            "LeftForeArm",
+            "LeftHand",
+        ];
+        let sum = chain
+            .iter()
+            .fold(s.offset(0), |acc, n| acc + s.by_name(n).unwrap().offset);
         assert!((pose.positions[s.index_of("LeftHand").unwrap()] - sum).norm() < 1e-12);
     }
 
     #[test]
     fn hand_computed_two_bone_arm() {
         let joints = vec![
-            Joint { name: "root".into(), parent: None, offset: Vec3::ZERO },
-            Joint { name: "elbow".into(), parent: Some(0), offset: Vec3::new(1.0, 0.0, 0.0) },
-            Joint { name: "wrist".into(), parent: Some(1), offset: Vec3::new(1.0, 0.0, 0.0) },
+            Joint {
+                name: "root".into(),
+                parent: None,
+                offset: Vec3::ZERO,
+            },
+            Joint {
+                name: "elbow".into(),
+                parent: Some(0),
+                offset: Vec3::new(1.0, 0.0, 0.0),
+            },
+            Joint {
+                name: "wrist".into(),
+                parent: Some(1),
+                offset: Vec3::new(1.0, 0.0, 0.0),
+            },
         ];
         let s = Skeleton::new(joints).unwrap();
         // Root turns 90 degrees about Z, elbow another 90: the wrist ends at (-1, 1, 0) + root.

@@ -108,7 +108,9 @@ mod tests {
         encode_motion_frame(&rots, Vec3::new(0.5, 0.9, -1.5), [1.0, 0.0], &mut row);
         // Joint 3's 6D sits at columns 18..24 and is its matrix's first two rows.
         let m = rots[3].to_mat3();
-        assert!((row[18] as f64 - m.m[0][0]).abs() < 1e-6 && (row[23] as f64 - m.m[1][2]).abs() < 1e-6);
+        assert!(
+            (row[18] as f64 - m.m[0][0]).abs() < 1e-6 && (row[23] as f64 - m.m[1][2]).abs() < 1e-6
+        );
         let back = decode_motion_frame(&row);
         for (a, b) in rots.iter().zip(&back.rotations) {
             assert!(a.angle_to(*b) < 1e-5);

@@ -31,7 +31,11 @@ pub fn resample(motion: &Motion, target_fps: f64) -> Result<Motion, MotionError>
     let mut translations = has_t.then(|| Vec::with_capacity(out_frames * n));
     for k in 0..out_frames {
         let s = (k as f64 * ratio).min(last);
-        let (i, w) = if (s - s.round()).abs() < ON_FRAME { (s.round() as usize, 0.0) } else { (s.floor() as usize, s - s.floor()) };
+        let (i, w) = if (s - s.round()).abs() < ON_FRAME {
+            (s.round() as usize, 0.0)
+        } else {
+            (s.floor() as usize, s - s.floor())
+        };
         let j = (i + 1).min(src - 1);
         if w == 0.0 {
             rotations.extend_from_slice(motion.rotations(i));
@@ -41,11 +45,21 @@ pub fn resample(motion: &Motion, target_fps: f64) -> Result<Motion, MotionError>
             rotations.extend(a.iter().zip(b).map(|(p, q)| p.slerp(*q, w)));
             roots.push(motion.root(i).lerp(motion.root(j), w));
         }
-        if let (Some(t), Some(ta), Some(tb)) = (translations.as_mut(), motion.translations(i), motion.translations(j)) {
+        if let (Some(t), Some(ta), Some(tb)) = (
+            translations.as_mut(),
+            motion.translations(i),
+            motion.translations(j),
+        ) {
             t.extend(ta.iter().zip(tb).map(|(p, q)| p.lerp(*q, w)));
         }
     }
-    Motion::with_translations(motion.skeleton().clone(), target_fps, rotations, roots, translations)
+    Motion::with_translations(
+        motion.skeleton().clone(),
+        target_fps,
+        rotations,
+        roots,
+        translations,
+    )
 }
 
 #[cfg(test)]
@@ -63,7 +77,10 @@ mod tests {
         let mut roots = Vec::new();
         for f in 0..frames {
             let t = f as f64 / fps;
-            rots.extend(std::iter::repeat_n(Quat::from_axis_angle(Vec3::Y, speed * t), n));
+            rots.extend(std::iter::repeat_n(
+                Quat::from_axis_angle(Vec3::Y, speed * t),
+                n,
+            ));
             roots.push(Vec3::new(t, 1.0, 0.0));
         }
         Motion::new(s, fps, rots, roots).unwrap()

@@ -16,14 +16,26 @@ struct RigBuilder {
 
 impl RigBuilder {
     fn new(root: &str, at: Vec3) -> Self {
-        let joints = vec![Joint { name: root.into(), parent: None, offset: at }];
-        Self { joints, world: vec![at], index: HashMap::from([(root.to_string(), 0)]) }
+        let joints = vec![Joint {
+            name: root.into(),
+            parent: None,
+            offset: at,
+        }];
+        Self {
+            joints,
+            world: vec![at],
+            index: HashMap::from([(root.to_string(), 0)]),
+        }
     }
 
     fn add(&mut self, name: &str, parent: &str, at: Vec3) {
         let p = self.index[parent];
         self.index.insert(name.to_string(), self.joints.len());
-        self.joints.push(Joint { name: name.into(), parent: Some(p), offset: at - self.world[p] });
+        self.joints.push(Joint {
+            name: name.into(),
+            parent: Some(p),
+            offset: at - self.world[p],
+        });
         self.world.push(at);
     }
 
@@ -42,13 +54,20 @@ pub fn beat_like() -> Skeleton {
     let scale = 106.0; // metres -> cm, and 6% taller
     let mut pos: HashMap<&str, Vec3> = rig.names().zip(rest.iter().map(|p| *p * scale)).collect();
     // A-pose: swing each arm (and hand and fingers) down 45 degrees about the shoulder joint.
-    for (side, angle) in [("Left", -std::f64::consts::FRAC_PI_4), ("Right", std::f64::consts::FRAC_PI_4)] {
-        let arm = rig.index_of(&format!("{side}Arm")).expect("the Mixamo rig has both arms");
+    for (side, angle) in [
+        ("Left", -std::f64::consts::FRAC_PI_4),
+        ("Right", std::f64::consts::FRAC_PI_4),
+    ] {
+        let arm = rig
+            .index_of(&format!("{side}Arm"))
+            .expect("the Mixamo rig has both arms");
         let pivot = pos[rig.name(arm)];
         let q = Quat::from_axis_angle(Vec3::Z, angle);
         for j in 0..rig.len() {
             if j != arm && rig.is_ancestor(arm, j) {
-                let p = pos.get_mut(rig.name(j)).expect("every rig joint has a position");
+                let p = pos
+                    .get_mut(rig.name(j))
+                    .expect("every rig joint has a position");
                 *p = pivot + q.rotate(*p - pivot);
             }
         }
@@ -79,8 +98,16 @@ pub fn beat_like() -> Skeleton {
                 parent = name;
             }
         }
-        b.add(&n("ForeArmEnd"), &n("ForeArm"), between(&n("ForeArm"), &n("Hand"), 0.85));
-        b.add(&n("ArmEnd"), &n("Arm"), between(&n("Arm"), &n("ForeArm"), 0.85));
+        b.add(
+            &n("ForeArmEnd"),
+            &n("ForeArm"),
+            between(&n("ForeArm"), &n("Hand"), 0.85),
+        );
+        b.add(
+            &n("ArmEnd"),
+            &n("Arm"),
+            between(&n("Arm"), &n("ForeArm"), 0.85),
+        );
     }
     for side in ["Right", "Left"] {
         let n = |j: &str| format!("{side}{j}");
@@ -89,8 +116,16 @@ pub fn beat_like() -> Skeleton {
         b.add(&n("Foot"), &n("Leg"), at(&n("Foot")));
         b.add(&n("ToeBase"), &n("Foot"), at(&n("ToeBase")));
         b.add(&n("ToeBaseEnd"), &n("ToeBase"), at(&n("Toe_End")));
-        b.add(&n("LegEnd"), &n("Leg"), between(&n("Leg"), &n("Foot"), 0.85));
-        b.add(&n("UpLegEnd"), &n("UpLeg"), between(&n("UpLeg"), &n("Leg"), 0.85));
+        b.add(
+            &n("LegEnd"),
+            &n("Leg"),
+            between(&n("Leg"), &n("Foot"), 0.85),
+        );
+        b.add(
+            &n("UpLegEnd"),
+            &n("UpLeg"),
+            between(&n("UpLeg"), &n("Leg"), 0.85),
+        );
     }
     b.build()
 }
@@ -103,14 +138,34 @@ mod tests {
     fn beat_like_has_the_75_spec_joints_in_an_a_pose() {
         let s = beat_like();
         assert_eq!(s.len(), 75);
-        for n in ["Spine3", "Neck1", "HeadEnd", "LeftForeArmEnd", "RightArmEnd", "LeftToeBaseEnd", "RightLegEnd", "LeftUpLegEnd", "RightHandPinky4"] {
+        for n in [
+            "Spine3",
+            "Neck1",
+            "HeadEnd",
+            "LeftForeArmEnd",
+            "RightArmEnd",
+            "LeftToeBaseEnd",
+            "RightLegEnd",
+            "LeftUpLegEnd",
+            "RightHandPinky4",
+        ] {
             assert!(s.index_of(n).is_some(), "{n}");
         }
         let p = forward_kinematics_rest(&s).positions;
-        let (arm, hand) = (s.index_of("LeftArm").unwrap(), s.index_of("LeftHand").unwrap());
+        let (arm, hand) = (
+            s.index_of("LeftArm").unwrap(),
+            s.index_of("LeftHand").unwrap(),
+        );
         let d = (p[hand] - p[arm]).normalize_or_zero();
-        assert!((d.y + std::f64::consts::FRAC_1_SQRT_2).abs() < 0.02, "arm points 45 degrees down: {d:?}");
+        assert!(
+            (d.y + std::f64::consts::FRAC_1_SQRT_2).abs() < 0.02,
+            "arm points 45 degrees down: {d:?}"
+        );
         // Centimetres: about 1.9 m tall.
-        assert!((180.0..200.0).contains(&s.rest_height()), "{}", s.rest_height());
+        assert!(
+            (180.0..200.0).contains(&s.rest_height()),
+            "{}",
+            s.rest_height()
+        );
     }
 }

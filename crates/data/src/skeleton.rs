@@ -29,7 +29,11 @@ pub enum SkeletonError {
     #[error("joint {index} (`{name}`) is a second root; only joint 0 may have no parent")]
     SecondRoot { index: usize, name: String },
     #[error("joint {index} (`{name}`) has parent {parent}, which does not come before it")]
-    ParentNotBefore { index: usize, name: String, parent: usize },
+    ParentNotBefore {
+        index: usize,
+        name: String,
+        parent: usize,
+    },
     #[error("joint name `{0}` appears twice")]
     DuplicateName(String),
     #[error("joint `{name}` has a non-finite offset {offset:?}")]
@@ -61,7 +65,11 @@ const MIXAMO: [(&str, Option<usize>, [f64; 3]); 65] = [
     ("Neck", Some(3), [2.5e-07, 0.15032501, 0.00792898]),
     ("Head", Some(4), [2e-08, 0.10321823, 0.03142425]),
     ("HeadTop_End", Some(5), [1.54e-06, 0.1847467, 0.06636391]),
-    ("LeftShoulder", Some(3), [0.06105824, 0.09110428, 0.00705548]),
+    (
+        "LeftShoulder",
+        Some(3),
+        [0.06105824, 0.09110428, 0.00705548],
+    ),
     ("LeftArm", Some(7), [0.12655038, -0.0026593, -0.02600922]),
     ("LeftForeArm", Some(8), [0.27404682, 3.1e-07, 7e-08]),
     ("LeftHand", Some(9), [0.27614464, 3.1e-07, 2e-07]),
@@ -69,55 +77,143 @@ const MIXAMO: [(&str, Option<usize>, [f64; 3]); 65] = [
     ("LeftHandMiddle2", Some(11), [0.03613968, 0.0, 2e-08]),
     ("LeftHandMiddle3", Some(12), [0.03459763, 0.0, -2.7e-07]),
     ("LeftHandMiddle4", Some(13), [0.03680191, 0.0, 3.3e-07]),
-    ("LeftHandThumb1", Some(10), [0.03788811, -0.02166992, 0.03003088]),
-    ("LeftHandThumb2", Some(15), [0.03675446, -0.02122009, 0.02122012]),
-    ("LeftHandThumb3", Some(16), [0.03394356, -0.01959747, 0.01959793]),
-    ("LeftHandThumb4", Some(17), [0.02679405, -0.01546951, 0.0154692]),
-    ("LeftHandIndex1", Some(10), [0.12266617, -0.00231659, 0.02822058]),
+    (
+        "LeftHandThumb1",
+        Some(10),
+        [0.03788811, -0.02166992, 0.03003088],
+    ),
+    (
+        "LeftHandThumb2",
+        Some(15),
+        [0.03675446, -0.02122009, 0.02122012],
+    ),
+    (
+        "LeftHandThumb3",
+        Some(16),
+        [0.03394356, -0.01959747, 0.01959793],
+    ),
+    (
+        "LeftHandThumb4",
+        Some(17),
+        [0.02679405, -0.01546951, 0.0154692],
+    ),
+    (
+        "LeftHandIndex1",
+        Some(10),
+        [0.12266617, -0.00231659, 0.02822058],
+    ),
     ("LeftHandIndex2", Some(19), [0.03891968, 0.0, 3.9e-07]),
     ("LeftHandIndex3", Some(20), [0.03415161, 0.0, -9e-08]),
     ("LeftHandIndex4", Some(21), [0.03077988, 0.0, -9e-08]),
-    ("LeftHandRing1", Some(10), [0.12147011, 9.903e-05, -0.0221663]),
+    (
+        "LeftHandRing1",
+        Some(10),
+        [0.12147011, 9.903e-05, -0.0221663],
+    ),
     ("LeftHandRing2", Some(23), [0.03601189, 0.0, 3.5e-07]),
     ("LeftHandRing3", Some(24), [0.03307312, 0.0, -2.1e-07]),
     ("LeftHandRing4", Some(25), [0.03660118, 0.0, 0.0]),
-    ("LeftHandPinky1", Some(10), [0.10908195, -0.00226364, -0.04725817]),
+    (
+        "LeftHandPinky1",
+        Some(10),
+        [0.10908195, -0.00226364, -0.04725817],
+    ),
     ("LeftHandPinky2", Some(27), [0.04136658, 0.0, 2.7e-07]),
     ("LeftHandPinky3", Some(28), [0.02594833, 0.0, -3.5e-07]),
     ("LeftHandPinky4", Some(29), [0.02923866, 0.0, 1.9e-07]),
-    ("RightShoulder", Some(3), [-0.06105696, 0.09110519, 0.00705561]),
-    ("RightArm", Some(31), [-0.12655039, -0.00266022, -0.02600896]),
+    (
+        "RightShoulder",
+        Some(3),
+        [-0.06105696, 0.09110519, 0.00705561],
+    ),
+    (
+        "RightArm",
+        Some(31),
+        [-0.12655039, -0.00266022, -0.02600896],
+    ),
     ("RightForeArm", Some(32), [-0.27404684, 3.1e-07, 5e-08]),
     ("RightHand", Some(33), [-0.27614464, 1.5e-07, 1.8e-07]),
-    ("RightHandMiddle1", Some(34), [-0.12775528, 1.5e-07, 1.8e-07]),
+    (
+        "RightHandMiddle1",
+        Some(34),
+        [-0.12775528, 1.5e-07, 1.8e-07],
+    ),
     ("RightHandMiddle2", Some(35), [-0.03613968, 0.0, 3e-08]),
     ("RightHandMiddle3", Some(36), [-0.03459763, 0.0, -2.6e-07]),
     ("RightHandMiddle4", Some(37), [-0.03680191, 0.0, 3.2e-07]),
-    ("RightHandThumb1", Some(34), [-0.03788811, -0.02166992, 0.03003087]),
-    ("RightHandThumb2", Some(39), [-0.03675446, -0.02122009, 0.02122012]),
-    ("RightHandThumb3", Some(40), [-0.03394356, -0.01959747, 0.01959793]),
-    ("RightHandThumb4", Some(41), [-0.02679405, -0.01546951, 0.0154692]),
-    ("RightHandIndex1", Some(34), [-0.12266617, -0.00231674, 0.02822056]),
+    (
+        "RightHandThumb1",
+        Some(34),
+        [-0.03788811, -0.02166992, 0.03003087],
+    ),
+    (
+        "RightHandThumb2",
+        Some(39),
+        [-0.03675446, -0.02122009, 0.02122012],
+    ),
+    (
+        "RightHandThumb3",
+        Some(40),
+        [-0.03394356, -0.01959747, 0.01959793],
+    ),
+    (
+        "RightHandThumb4",
+        Some(41),
+        [-0.02679405, -0.01546951, 0.0154692],
+    ),
+    (
+        "RightHandIndex1",
+        Some(34),
+        [-0.12266617, -0.00231674, 0.02822056],
+    ),
     ("RightHandIndex2", Some(43), [-0.03891968, 0.0, 3.7e-07]),
     ("RightHandIndex3", Some(44), [-0.03415161, 0.0, -9e-08]),
     ("RightHandIndex4", Some(45), [-0.03077988, 0.0, -9e-08]),
-    ("RightHandRing1", Some(34), [-0.12147003, 9.903e-05, -0.0221663]),
+    (
+        "RightHandRing1",
+        Some(34),
+        [-0.12147003, 9.903e-05, -0.0221663],
+    ),
     ("RightHandRing2", Some(47), [-0.03601196, 0.0, 3.4e-07]),
     ("RightHandRing3", Some(48), [-0.03307312, 0.0, -2.1e-07]),
     ("RightHandRing4", Some(49), [-0.03660118, 0.0, 1e-08]),
-    ("RightHandPinky1", Some(34), [-0.10908195, -0.00226364, -0.0472582]),
+    (
+        "RightHandPinky1",
+        Some(34),
+        [-0.10908195, -0.00226364, -0.0472582],
+    ),
     ("RightHandPinky2", Some(51), [-0.0413665, 0.0, 2.6e-07]),
     ("RightHandPinky3", Some(52), [-0.02594841, 0.0, -3.7e-07]),
     ("RightHandPinky4", Some(53), [-0.02923866, 0.0, 1.9e-07]),
-    ("RightUpLeg", Some(0), [-0.09124454, -0.06656395, -0.00055375]),
+    (
+        "RightUpLeg",
+        Some(0),
+        [-0.09124454, -0.06656395, -0.00055375],
+    ),
     ("RightLeg", Some(55), [-0.0024468, -0.40595436, -0.00514512]),
-    ("RightFoot", Some(56), [0.00244669, -0.42047871, -0.02060215]),
-    ("RightToeBase", Some(57), [-0.0037336, -0.10492192, 0.12640666]),
+    (
+        "RightFoot",
+        Some(56),
+        [0.00244669, -0.42047871, -0.02060215],
+    ),
+    (
+        "RightToeBase",
+        Some(57),
+        [-0.0037336, -0.10492192, 0.12640666],
+    ),
     ("RightToe_End", Some(58), [0.0, 3e-08, 0.09992522]),
     ("LeftUpLeg", Some(0), [0.09124453, -0.06656395, -0.00055375]),
     ("LeftLeg", Some(60), [0.0024468, -0.40595406, -0.00517025]),
-    ("LeftFoot", Some(61), [-0.00244669, -0.42047997, -0.02057625]),
-    ("LeftToeBase", Some(62), [0.0037336, -0.10492192, 0.12640669]),
+    (
+        "LeftFoot",
+        Some(61),
+        [-0.00244669, -0.42047997, -0.02057625],
+    ),
+    (
+        "LeftToeBase",
+        Some(62),
+        [0.0037336, -0.10492192, 0.12640669],
+    ),
     ("LeftToe_End", Some(63), [0.0, 4e-08, 0.09992519]),
 ];
 
@@ -146,17 +242,33 @@ impl Skeleton {
         let mut index = HashMap::with_capacity(joints.len());
         for (i, j) in joints.iter().enumerate() {
             match j.parent {
-                None if i > 0 => return Err(SkeletonError::SecondRoot { index: i, name: j.name.clone() }),
+                None if i > 0 => {
+                    return Err(SkeletonError::SecondRoot {
+                        index: i,
+                        name: j.name.clone(),
+                    });
+                }
                 Some(p) if p >= i => {
-                    return Err(SkeletonError::ParentNotBefore { index: i, name: j.name.clone(), parent: p });
+                    return Err(SkeletonError::ParentNotBefore {
+                        index: i,
+                        name: j.name.clone(),
+                        parent: p,
+                    });
                 }
                 _ => {}
             }
             if i == 0 && j.parent.is_some() {
-                return Err(SkeletonError::ParentNotBefore { index: 0, name: j.name.clone(), parent: 0 });
+                return Err(SkeletonError::ParentNotBefore {
+                    index: 0,
+                    name: j.name.clone(),
+                    parent: 0,
+                });
             }
             if !j.offset.is_finite() {
-                return Err(SkeletonError::NonFiniteOffset { name: j.name.clone(), offset: j.offset.to_array() });
+                return Err(SkeletonError::NonFiniteOffset {
+                    name: j.name.clone(),
+                    offset: j.offset.to_array(),
+                });
             }
             if index.insert(j.name.clone(), i).is_some() {
                 return Err(SkeletonError::DuplicateName(j.name.clone()));
@@ -170,9 +282,14 @@ impl Skeleton {
     pub fn mixamo() -> Self {
         let mut joints: Vec<Joint> = MIXAMO
             .iter()
-            .map(|&(name, parent, o)| Joint { name: name.to_string(), parent, offset: Vec3::from_array(o) })
+            .map(|&(name, parent, o)| Joint {
+                name: name.to_string(),
+                parent,
+                offset: Vec3::from_array(o),
+            })
             .collect();
-        let skel = Skeleton::new(joints.clone()).expect("the built-in Mixamo table is a valid hierarchy");
+        let skel =
+            Skeleton::new(joints.clone()).expect("the built-in Mixamo table is a valid hierarchy");
         joints[0].offset = Vec3::new(0.0, skel.hip_height(), 0.0);
         Skeleton::new(joints).expect("moving the root keeps the hierarchy valid")
     }
@@ -211,7 +328,9 @@ impl Skeleton {
 
     /// Direct children of joint `i`, in order.
     pub fn children(&self, i: usize) -> Vec<usize> {
-        (i + 1..self.len()).filter(|&c| self.joints[c].parent == Some(i)).collect()
+        (i + 1..self.len())
+            .filter(|&c| self.joints[c].parent == Some(i))
+            .collect()
     }
 
     /// Whether `ancestor` lies on the path from `joint` to the root (a joint is its own
@@ -299,7 +418,9 @@ impl Skeleton {
     pub fn rest_positions_from_root(&self) -> Vec<Vec3> {
         let mut p = vec![Vec3::ZERO; self.len()];
         for (i, j) in self.joints.iter().enumerate().skip(1) {
-            let parent = j.parent.expect("validated: every joint but the root has a parent");
+            let parent = j
+                .parent
+                .expect("validated: every joint but the root has a parent");
             p[i] = p[parent] + j.offset;
         }
         p
@@ -315,13 +436,22 @@ impl Skeleton {
     /// Height of the rest pose: highest minus lowest joint.
     pub fn rest_height(&self) -> f64 {
         let p = self.rest_positions_from_root();
-        let (lo, hi) = p.iter().fold((f64::MAX, f64::MIN), |(lo, hi), v| (lo.min(v.y), hi.max(v.y)));
+        let (lo, hi) = p.iter().fold((f64::MAX, f64::MIN), |(lo, hi), v| {
+            (lo.min(v.y), hi.max(v.y))
+        });
         hi - lo
     }
 
     /// The same hierarchy with every offset multiplied by `factor` (unit changes, e.g. cm to m).
     pub fn scaled(&self, factor: f64) -> Skeleton {
-        let joints = self.joints.iter().map(|j| Joint { offset: j.offset * factor, ..j.clone() }).collect();
+        let joints = self
+            .joints
+            .iter()
+            .map(|j| Joint {
+                offset: j.offset * factor,
+                ..j.clone()
+            })
+            .collect();
         Skeleton::new(joints).expect("scaling offsets keeps a valid hierarchy valid")
     }
 }
@@ -368,12 +498,22 @@ mod tests {
         let lowest = p.iter().map(|v| v.y + root.y).fold(f64::MAX, f64::min);
         assert!(lowest.abs() < 1e-12, "lowest joint on the floor: {lowest}");
         assert!((0.95..1.05).contains(&root.y), "hip height {}", root.y);
-        assert!((1.7..1.9).contains(&s.rest_height()), "height {}", s.rest_height());
+        assert!(
+            (1.7..1.9).contains(&s.rest_height()),
+            "height {}",
+            s.rest_height()
+        );
         // T-pose: the left hand is far out on +X, level with the shoulder.
-        let (lh, ls) = (s.index_of("LeftHand").unwrap(), s.index_of("LeftShoulder").unwrap());
+        let (lh, ls) = (
+            s.index_of("LeftHand").unwrap(),
+            s.index_of("LeftShoulder").unwrap(),
+        );
         assert!(p[lh].x > 0.6 && (p[lh].y - p[ls].y).abs() < 0.05);
         // Feet point forward (+Z) from the ankle.
-        let (lf, lt) = (s.index_of("LeftFoot").unwrap(), s.index_of("LeftToe_End").unwrap());
+        let (lf, lt) = (
+            s.index_of("LeftFoot").unwrap(),
+            s.index_of("LeftToe_End").unwrap(),
+        );
         assert!(p[lt].z - p[lf].z > 0.15);
     }
 
@@ -381,7 +521,13 @@ mod tests {
     fn groups_and_mirroring_come_from_names() {
         let s = Skeleton::mixamo();
         assert_eq!(s.feet().len(), 2);
-        assert_eq!(s.hands(), vec![s.index_of("LeftHand").unwrap(), s.index_of("RightHand").unwrap()]);
+        assert_eq!(
+            s.hands(),
+            vec![
+                s.index_of("LeftHand").unwrap(),
+                s.index_of("RightHand").unwrap()
+            ]
+        );
         assert_eq!(s.upper_body().len(), 11);
         assert_eq!(s.toes(Side::Left).len(), 2);
         let m = s.mirror_map();
@@ -400,18 +546,41 @@ mod tests {
 
     #[test]
     fn invalid_hierarchies_are_rejected() {
-        let j = |name: &str, parent| Joint { name: name.into(), parent, offset: Vec3::ZERO };
+        let j = |name: &str, parent| Joint {
+            name: name.into(),
+            parent,
+            offset: Vec3::ZERO,
+        };
         assert_eq!(Skeleton::new(vec![]), Err(SkeletonError::Empty));
-        assert!(matches!(Skeleton::new(vec![j("a", None), j("b", None)]), Err(SkeletonError::SecondRoot { .. })));
-        assert!(matches!(Skeleton::new(vec![j("a", None), j("b", Some(1))]), Err(SkeletonError::ParentNotBefore { .. })));
-        assert!(matches!(Skeleton::new(vec![j("a", None), j("a", Some(0))]), Err(SkeletonError::DuplicateName(_))));
-        let nan = Joint { name: "n".into(), parent: Some(0), offset: Vec3::new(f64::NAN, 0.0, 0.0) };
-        assert!(matches!(Skeleton::new(vec![j("a", None), nan]), Err(SkeletonError::NonFiniteOffset { .. })));
+        assert!(matches!(
+            Skeleton::new(vec![j("a", None), j("b", None)]),
+            Err(SkeletonError::SecondRoot { .. })
+        ));
+        assert!(matches!(
+            Skeleton::new(vec![j("a", None), j("b", Some(1))]),
+            Err(SkeletonError::ParentNotBefore { .. })
+        ));
+        assert!(matches!(
+            Skeleton::new(vec![j("a", None), j("a", Some(0))]),
+            Err(SkeletonError::DuplicateName(_))
+        ));
+        let nan = Joint {
+            name: "n".into(),
+            parent: Some(0),
+            offset: Vec3::new(f64::NAN, 0.0, 0.0),
+        };
+        assert!(matches!(
+            Skeleton::new(vec![j("a", None), nan]),
+            Err(SkeletonError::NonFiniteOffset { .. })
+        ));
     }
 
     #[test]
     fn rest_offsets_match_the_reference_bvh_when_present() {
-        let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../../shared/data/mixamo_ybot_tpose.bvh");
+        let path = concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/../../../shared/data/mixamo_ybot_tpose.bvh"
+        );
         let Ok(text) = std::fs::read_to_string(path) else {
             eprintln!("skipped: {path} not found");
             return;
@@ -421,12 +590,23 @@ mod tests {
         let mut lines = text.lines().map(str::trim);
         let mut checked = 0;
         while let Some(l) = lines.next() {
-            let Some(name) = l.strip_prefix("JOINT mixamorig:") else { continue };
+            let Some(name) = l.strip_prefix("JOINT mixamorig:") else {
+                continue;
+            };
             let Some(i) = s.index_of(name) else { continue };
             lines.next(); // "{"
-            let off: Vec<f64> = lines.next().unwrap().split_whitespace().skip(1).map(|v| v.parse().unwrap()).collect();
+            let off: Vec<f64> = lines
+                .next()
+                .unwrap()
+                .split_whitespace()
+                .skip(1)
+                .map(|v| v.parse().unwrap())
+                .collect();
             let o = s.offset(i);
-            assert!((o - Vec3::new(off[0], off[1], off[2]) / 100.0).norm() < 1e-9, "{name}");
+            assert!(
+                (o - Vec3::new(off[0], off[1], off[2]) / 100.0).norm() < 1e-9,
+                "{name}"
+            );
             checked += 1;
         }
         assert_eq!(checked, 64);

@@ -15,7 +15,13 @@ use dyad_data::synth::{SynthConfig, SynthTruth, generate};
 use std::path::Path;
 
 fn small_set(dir: &Path) -> SynthTruth {
-    let cfg = SynthConfig { pairs: 2, seconds: 16.0, beat_clips: 2, beat_seconds: 3.0, ..SynthConfig::default() };
+    let cfg = SynthConfig {
+        pairs: 2,
+        seconds: 16.0,
+        beat_clips: 2,
+        beat_seconds: 3.0,
+        ..SynthConfig::default()
+    };
     generate(&cfg, dir, &mut |_| {}).unwrap()
 }
 
@@ -30,11 +36,25 @@ fn synthetic_set_prepares_and_beat_clips_match_the_ground_truth() {
     let tmp = tempfile::tempdir().unwrap();
     let (data, out) = (tmp.path().join("synth"), tmp.path().join("cache"));
     let truth = small_set(&data);
-    let summary = prepare(DatasetKind::Synth, &data, &out, &config(), false, &mut |_| {}).unwrap();
+    let summary = prepare(
+        DatasetKind::Synth,
+        &data,
+        &out,
+        &config(),
+        false,
+        &mut |_| {},
+    )
+    .unwrap();
     assert!(!summary.up_to_date && summary.codebook_fitted);
     assert_eq!(summary.clips.len(), 4, "{:?}", summary.skipped);
     assert!(summary.skipped.is_empty(), "{:?}", summary.skipped);
-    for f in ["cache.json", "manifest.csv", "manifest.parquet", "report.txt", "codebook.bin"] {
+    for f in [
+        "cache.json",
+        "manifest.csv",
+        "manifest.parquet",
+        "report.txt",
+        "codebook.bin",
+    ] {
         assert!(out.join(f).is_file(), "{f}");
     }
 
@@ -57,7 +77,10 @@ fn synthetic_set_prepares_and_beat_clips_match_the_ground_truth() {
 
     // BEAT clips: positions from the cache vs the 120 fps Mixamo-space truth at 30 fps.
     for beat in &truth.beat {
-        let clip = clips.iter().find(|c| c.name == beat.clip).expect("every BEAT clip is prepared");
+        let clip = clips
+            .iter()
+            .find(|c| c.name == beat.clip)
+            .expect("every BEAT clip is prepared");
         let file = bvh::read(&data.join(&beat.truth_bvh)).unwrap();
         let gt = resample(&Motion::from_bvh(&file, 0.01).unwrap(), 30.0).unwrap();
         let person = &clip.persons[0];
@@ -73,37 +96,96 @@ fn synthetic_set_prepares_and_beat_clips_match_the_ground_truth() {
             }
         }
         assert!(worst < 0.02, "{}: worst joint error {worst} m", beat.clip);
-        let split = if beat.split == "test" { Split::Test } else { Split::Train };
+        let split = if beat.split == "test" {
+            Split::Test
+        } else {
+            Split::Train
+        };
         assert_eq!(clip.split, split, "BEAT's train_test_split.csv decides");
     }
 
     // A second run is a no-op; touching a source makes the cache stale.
-    let again = prepare(DatasetKind::Synth, &data, &out, &config(), false, &mut |_| {}).unwrap();
+    let again = prepare(
+        DatasetKind::Synth,
+        &data,
+        &out,
+        &config(),
+        false,
+        &mut |_| {},
+    )
+    .unwrap();
     assert!(again.up_to_date);
     let wav = data.join(&truth.conversations[0].persons[0].wav);
     let bytes = std::fs::read(&wav).unwrap();
     std::thread::sleep(std::time::Duration::from_millis(20));
     std::fs::write(&wav, &bytes).unwrap();
     let err = open_verified(&out).unwrap_err().to_string();
-    assert!(err.contains("stale") && err.contains("re-run `dyad prepare`"), "{err}");
-    let rebuilt = prepare(DatasetKind::Synth, &data, &out, &config(), false, &mut |_| {}).unwrap();
+    assert!(
+        err.contains("stale") && err.contains("re-run `dyad prepare`"),
+        "{err}"
+    );
+    let rebuilt = prepare(
+        DatasetKind::Synth,
+        &data,
+        &out,
+        &config(),
+        false,
+        &mut |_| {},
+    )
+    .unwrap();
     assert!(!rebuilt.up_to_date);
     open_verified(&out).unwrap();
 }
-
 
 #[test]
 fn wrong_roots_and_bad_configs_are_clear_errors() {
     let tmp = tempfile::tempdir().unwrap();
     let out = tmp.path().join("cache");
-    let err = prepare(DatasetKind::Beat, &tmp.path().join("missing"), &out, &config(), false, &mut |_| {}).unwrap_err();
+    let err = prepare(
+        DatasetKind::Beat,
+        &tmp.path().join("missing"),
+        &out,
+        &config(),
+        false,
+        &mut |_| {},
+    )
+    .unwrap_err();
     assert!(err.to_string().contains("does not exist"), "{err}");
-    let err = prepare(DatasetKind::Interact, tmp.path(), &out, &config(), false, &mut |_| {}).unwrap_err();
+    let err = prepare(
+        DatasetKind::Interact,
+        tmp.path(),
+        &out,
+        &config(),
+        false,
+        &mut |_| {},
+    )
+    .unwrap_err();
     assert!(err.to_string().contains("bvhs/"), "{err}");
-    let err = prepare(DatasetKind::Synth, tmp.path(), &out, &config(), false, &mut |_| {}).unwrap_err();
+    let err = prepare(
+        DatasetKind::Synth,
+        tmp.path(),
+        &out,
+        &config(),
+        false,
+        &mut |_| {},
+    )
+    .unwrap_err();
     assert!(err.to_string().contains("dyad synth"), "{err}");
-    let bad = PrepareConfig { fps: 0.0, ..config() };
-    assert!(matches!(prepare(DatasetKind::Synth, tmp.path(), &out, &bad, false, &mut |_| {}), Err(PrepareError::Config(_))));
+    let bad = PrepareConfig {
+        fps: 0.0,
+        ..config()
+    };
+    assert!(matches!(
+        prepare(
+            DatasetKind::Synth,
+            tmp.path(),
+            &out,
+            &bad,
+            false,
+            &mut |_| {}
+        ),
+        Err(PrepareError::Config(_))
+    ));
     assert!(!out.join("cache.json").exists());
 }
 
@@ -114,9 +196,24 @@ fn unreadable_clips_are_skipped_with_the_reason() {
     let truth = small_set(&data);
     let broken = data.join(&truth.conversations[1].persons[1].bvh);
     std::fs::write(&broken, "HIERARCHY\nROOT Hips\n{\n").unwrap();
-    let summary = prepare(DatasetKind::Synth, &data, &out, &config(), false, &mut |_| {}).unwrap();
+    let summary = prepare(
+        DatasetKind::Synth,
+        &data,
+        &out,
+        &config(),
+        false,
+        &mut |_| {},
+    )
+    .unwrap();
     assert_eq!(summary.clips.len(), 3);
-    assert!(summary.skipped.iter().any(|s| s.reason.contains("skipped") && s.reason.contains("line")), "{:?}", summary.skipped);
+    assert!(
+        summary
+            .skipped
+            .iter()
+            .any(|s| s.reason.contains("skipped") && s.reason.contains("line")),
+        "{:?}",
+        summary.skipped
+    );
     let report = std::fs::read_to_string(out.join("report.txt")).unwrap();
     assert!(report.contains("skipped (2)"), "{report}");
 }

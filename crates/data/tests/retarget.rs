@@ -13,10 +13,17 @@ use rand_chacha::ChaCha8Rng;
 /// Smooth pseudo-random animation: every joint's three Euler angles are sinusoids with
 /// seeded frequencies and phases; `amplitude(joint_name)` in degrees. The root walks along a
 /// curve at `root_height`.
-fn animate(skeleton: &Skeleton, frames: usize, seed: u64, root_height: f64, amplitude: impl Fn(&str) -> f64) -> Motion {
+fn animate(
+    skeleton: &Skeleton,
+    frames: usize,
+    seed: u64,
+    root_height: f64,
+    amplitude: impl Fn(&str) -> f64,
+) -> Motion {
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
-    let params: Vec<[(f64, f64); 3]> =
-        (0..skeleton.len()).map(|_| [(); 3].map(|_| (rng.random_range(0.2..1.5), rng.random_range(0.0..6.3)))).collect();
+    let params: Vec<[(f64, f64); 3]> = (0..skeleton.len())
+        .map(|_| [(); 3].map(|_| (rng.random_range(0.2..1.5), rng.random_range(0.0..6.3))))
+        .collect();
     let fps = 30.0;
     let mut rots = Vec::new();
     let mut roots = Vec::new();
@@ -69,12 +76,19 @@ fn beat_style_clip_keeps_bone_directions_and_feet_on_the_floor() {
     let out = retarget(&clip, &map, &rig).unwrap();
     let report = &out.report;
     assert!(report.unmapped_target.is_empty(), "{report}");
-    assert!(report.unused_source.iter().any(|n| n == "Spine2") && report.unused_source.iter().any(|n| n == "Neck1"));
+    assert!(
+        report.unused_source.iter().any(|n| n == "Spine2")
+            && report.unused_source.iter().any(|n| n == "Neck1")
+    );
 
     // Independently of the solver's own bookkeeping: compare world bone directions from FK of
     // both clips for every target bone whose two end joints are mapped, chain segments
     // (Spine1 -> Spine2 over BEAT's Spine2) included.
-    let pairs: Vec<(usize, usize)> = map.pairs.iter().map(|(t, s)| (rig.index_of(t).unwrap(), beat.index_of(s).unwrap())).collect();
+    let pairs: Vec<(usize, usize)> = map
+        .pairs
+        .iter()
+        .map(|(t, s)| (rig.index_of(t).unwrap(), beat.index_of(s).unwrap()))
+        .collect();
     let src_of = |t: usize| pairs.iter().find(|p| p.0 == t).map(|p| p.1);
     let branching = |t: usize| t == 0 || rig.children(t).len() > 1;
     let mut checked = 0;
@@ -83,22 +97,34 @@ fn beat_style_clip_keeps_bone_directions_and_feet_on_the_floor() {
         let sp = clip.pose(f).positions;
         let tp = out.motion.pose(f).positions;
         for t in 1..rig.len() {
-            let Some(parent) = rig.parent(t) else { continue };
+            let Some(parent) = rig.parent(t) else {
+                continue;
+            };
             if branching(parent) {
                 continue; // branch bones are only reported (SPEC 3.1)
             }
-            let (Some(a), Some(b)) = (src_of(parent), src_of(t)) else { continue };
+            let (Some(a), Some(b)) = (src_of(parent), src_of(t)) else {
+                continue;
+            };
             let want = sp[b] - sp[a];
             let got = tp[t] - tp[parent];
             let angle = got.angle_to(want).to_degrees();
             worst = worst.max(angle);
-            assert!(angle < 2.0, "frame {f}: {} -> {} off by {angle:.3} deg", rig.name(parent), rig.name(t));
+            assert!(
+                angle < 2.0,
+                "frame {f}: {} -> {} off by {angle:.3} deg",
+                rig.name(parent),
+                rig.name(t)
+            );
             checked += 1;
         }
     }
     assert!(checked > 40 * 60, "{checked}");
     assert!(report.max_chain_error() < 2.0, "{report}");
-    eprintln!("worst chain bone error {worst:.2e} deg; branch max {:.2} deg", report.max_branch_error());
+    eprintln!(
+        "worst chain bone error {worst:.2e} deg; branch max {:.2} deg",
+        report.max_branch_error()
+    );
 
     // Feet on the floor: with straight-ish legs the lowest toe joint is within 2 cm of y = 0,
     // as the source's is.
@@ -106,15 +132,27 @@ fn beat_style_clip_keeps_bone_directions_and_feet_on_the_floor() {
         let tp = out.motion.pose(f).positions;
         let sp = clip.pose(f).positions;
         let low = |p: &[Vec3], sk: &Skeleton| {
-            [Side::Left, Side::Right].iter().flat_map(|&s| sk.toes(s)).map(|j| p[j].y).fold(f64::MAX, f64::min)
+            [Side::Left, Side::Right]
+                .iter()
+                .flat_map(|&s| sk.toes(s))
+                .map(|j| p[j].y)
+                .fold(f64::MAX, f64::min)
         };
-        let src_low = ["LeftToeBase", "LeftToeBaseEnd", "RightToeBase", "RightToeBaseEnd"]
-            .iter()
-            .map(|n| sp[beat.index_of(n).unwrap()].y)
-            .fold(f64::MAX, f64::min);
+        let src_low = [
+            "LeftToeBase",
+            "LeftToeBaseEnd",
+            "RightToeBase",
+            "RightToeBaseEnd",
+        ]
+        .iter()
+        .map(|n| sp[beat.index_of(n).unwrap()].y)
+        .fold(f64::MAX, f64::min);
         let got = low(&tp, &rig);
         assert!(src_low.abs() < 0.03, "source toe height {src_low}");
-        assert!((got - src_low * report.root_scale).abs() < 0.02, "frame {f}: toe at {got}, source {src_low}");
+        assert!(
+            (got - src_low * report.root_scale).abs() < 0.02,
+            "frame {f}: toe at {got}, source {src_low}"
+        );
     }
 }
 
@@ -124,12 +162,20 @@ fn a_pose_rest_lands_as_the_t_pose_rest() {
     // held down: rest-pose correction.
     let beat = rigs::beat_like().scaled(0.01);
     let clip = Motion::rest(beat.clone(), 30.0, 2).unwrap();
-    let out = retarget(&clip, &JointMap::detect(&beat).unwrap(), &Skeleton::mixamo()).unwrap();
+    let out = retarget(
+        &clip,
+        &JointMap::detect(&beat).unwrap(),
+        &Skeleton::mixamo(),
+    )
+    .unwrap();
     let arm = out.motion.skeleton().index_of("LeftArm").unwrap();
     let q = out.motion.rotations(0)[arm];
     // The arm must rotate down 45 degrees (about -Z in its parent frame) to reach the A-pose.
     let down = q.rotate(Vec3::X);
-    assert!((down.y + std::f64::consts::FRAC_1_SQRT_2).abs() < 0.02, "{down:?}");
+    assert!(
+        (down.y + std::f64::consts::FRAC_1_SQRT_2).abs() < 0.02,
+        "{down:?}"
+    );
     let spine = out.motion.skeleton().index_of("Spine1").unwrap();
     assert!(out.motion.rotations(0)[spine].angle_to(Quat::IDENTITY) < 1e-6);
 }
@@ -138,7 +184,13 @@ fn a_pose_rest_lands_as_the_t_pose_rest() {
 fn retargeting_back_onto_the_beat_rig_round_trips_positions() {
     // Mixamo -> BEAT-like (the inverted map) -> Mixamo keeps chain bone directions.
     let rig = Skeleton::mixamo();
-    let clip = animate(&rig, 20, 3, rig.offset(0).y, |n| if n.contains("Hand") && n.len() > 9 { 10.0 } else { 30.0 });
+    let clip = animate(&rig, 20, 3, rig.offset(0).y, |n| {
+        if n.contains("Hand") && n.len() > 9 {
+            10.0
+        } else {
+            30.0
+        }
+    });
     let beat = rigs::beat_like().scaled(0.01);
     let there = retarget(&clip, &JointMap::beat().inverted(), &beat).unwrap();
     let back = retarget(&there.motion, &JointMap::beat(), &rig).unwrap();

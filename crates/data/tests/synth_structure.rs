@@ -7,9 +7,9 @@ use dyad_data::bvh;
 use dyad_data::motion::Motion;
 use dyad_data::rotation::Vec3;
 use dyad_data::skeleton::Side;
+use dyad_data::synth::scene::PhaseKind;
 use dyad_data::synth::truth::PhaseTruth;
 use dyad_data::synth::{ConversationTruth, InteractionKind, SynthConfig, SynthTruth, generate};
-use dyad_data::synth::scene::PhaseKind;
 use std::path::Path;
 use std::sync::OnceLock;
 
@@ -23,7 +23,13 @@ fn set() -> &'static Set {
     static SET: OnceLock<Set> = OnceLock::new();
     SET.get_or_init(|| {
         let dir = tempfile::tempdir().unwrap();
-        let cfg = SynthConfig { seed: 21, pairs: 4, seconds: 24.0, beat_clips: 0, ..SynthConfig::default() };
+        let cfg = SynthConfig {
+            seed: 21,
+            pairs: 4,
+            seconds: 24.0,
+            beat_clips: 0,
+            ..SynthConfig::default()
+        };
         let truth = generate(&cfg, dir.path(), &mut |_| {}).unwrap();
         Set { dir, truth }
     })
@@ -36,20 +42,34 @@ fn load(dir: &Path, rel: &str) -> Motion {
 /// World positions `[frame][joint]` of both persons of a conversation.
 fn positions(c: &ConversationTruth) -> [Vec<Vec<Vec3>>; 2] {
     let d = set().dir.path();
-    [load(d, &c.persons[0].bvh).world_positions(), load(d, &c.persons[1].bvh).world_positions()]
+    [
+        load(d, &c.persons[0].bvh).world_positions(),
+        load(d, &c.persons[1].bvh).world_positions(),
+    ]
 }
 
 fn phase_at(phases: &[PhaseTruth], t: f64) -> PhaseKind {
-    phases.iter().find(|p| p.start <= t && t < p.end).map_or(phases.last().unwrap().kind, |p| p.kind)
+    phases
+        .iter()
+        .find(|p| p.start <= t && t < p.end)
+        .map_or(phases.last().unwrap().kind, |p| p.kind)
 }
 
 /// Whether `t` lies inside a standing phase, at least `margin` seconds from a moving one.
 fn settled(phases: &[PhaseTruth], t: f64, margin: f64) -> bool {
-    [t - margin, t, t + margin].iter().all(|&x| matches!(phase_at(phases, x.clamp(0.0, 1e9)), PhaseKind::Stand | PhaseKind::Face))
+    [t - margin, t, t + margin].iter().all(|&x| {
+        matches!(
+            phase_at(phases, x.clamp(0.0, 1e9)),
+            PhaseKind::Stand | PhaseKind::Face
+        )
+    })
 }
 
 fn nearest(times: &[f64], t: f64) -> f64 {
-    times.iter().map(|x| (x - t).abs()).fold(f64::INFINITY, f64::min)
+    times
+        .iter()
+        .map(|x| (x - t).abs())
+        .fold(f64::INFINITY, f64::min)
 }
 
 #[test]
@@ -66,14 +86,29 @@ fn speaker_wrist_speed_minima_fall_on_own_syllable_onsets() {
                 // Hands an interaction drives (a wave: the right hand) are not gesturing then.
                 let driven = |e: &&dyad_data::synth::EventTruth| {
                     let name = rig.name(wrist);
-                    if e.kind == InteractionKind::Wave { name == "RightHand" } else { e.hands[p].iter().any(|h| h == name) }
+                    if e.kind == InteractionKind::Wave {
+                        name == "RightHand"
+                    } else {
+                        e.hands[p].iter().any(|h| h == name)
+                    }
                 };
                 let n = pos.len();
-                let speed: Vec<f64> =
-                    (0..n).map(|f| if f == 0 || f + 1 == n { 0.0 } else { (pos[f + 1][wrist] - pos[f - 1][wrist]).norm() * fps / 2.0 }).collect();
+                let speed: Vec<f64> = (0..n)
+                    .map(|f| {
+                        if f == 0 || f + 1 == n {
+                            0.0
+                        } else {
+                            (pos[f + 1][wrist] - pos[f - 1][wrist]).norm() * fps / 2.0
+                        }
+                    })
+                    .collect();
                 for f in 4..n - 4 {
                     let t = f as f64 / fps;
-                    let in_event = c.events.iter().filter(driven).any(|e| e.start - 0.2 <= t && t <= e.end + 0.2);
+                    let in_event = c
+                        .events
+                        .iter()
+                        .filter(driven)
+                        .any(|e| e.start - 0.2 <= t && t <= e.end + 0.2);
                     let moving = speed[f - 4..=f + 4].iter().cloned().fold(0.0, f64::max) > 0.15;
                     if in_event || !moving || !settled(&c.phases, t, 0.5) {
                         continue;
@@ -87,8 +122,15 @@ fn speaker_wrist_speed_minima_fall_on_own_syllable_onsets() {
             }
         }
     }
-    let (own, partner) = (near_own as f64 / minima as f64, near_partner as f64 / minima as f64);
-    eprintln!("{minima} wrist-speed minima: {:.0}% within 2 frames of an own onset, {:.0}% of a partner onset", own * 100.0, partner * 100.0);
+    let (own, partner) = (
+        near_own as f64 / minima as f64,
+        near_partner as f64 / minima as f64,
+    );
+    eprintln!(
+        "{minima} wrist-speed minima: {:.0}% within 2 frames of an own onset, {:.0}% of a partner onset",
+        own * 100.0,
+        partner * 100.0
+    );
     assert!(minima > 100, "{minima}");
     assert!(own > 0.6, "own {own}");
     assert!(own > 4.0 * partner, "own {own} vs partner {partner}");
@@ -101,14 +143,31 @@ fn hands_meet_within_10_cm_during_every_handshake_and_high_five() {
         let rig = load(set().dir.path(), &c.persons[0].bvh).skeleton().clone();
         let right = rig.index_of("RightHand").unwrap();
         let pos = positions(c);
-        for e in c.events.iter().filter(|e| matches!(e.kind, InteractionKind::Handshake | InteractionKind::HighFive)) {
+        for e in c.events.iter().filter(|e| {
+            matches!(
+                e.kind,
+                InteractionKind::Handshake | InteractionKind::HighFive
+            )
+        }) {
             let m = Vec3::from_array(e.meeting_point.unwrap());
-            let frames = (e.contact_start * 30.0).ceil() as usize..=(e.contact_end * 30.0).floor() as usize;
+            let frames =
+                (e.contact_start * 30.0).ceil() as usize..=(e.contact_end * 30.0).floor() as usize;
             for f in frames {
                 let (a, b) = (pos[0][f][right], pos[1][f][right]);
-                assert!((a - b).norm() < 0.10, "{} {:?} at {f}: hands {:.3} m apart", c.name, e.kind, (a - b).norm());
+                assert!(
+                    (a - b).norm() < 0.10,
+                    "{} {:?} at {f}: hands {:.3} m apart",
+                    c.name,
+                    e.kind,
+                    (a - b).norm()
+                );
                 // And they meet at the scripted point between the two persons.
-                assert!(((a + b) * 0.5 - m).norm() < 0.06, "{} {:?}: meeting point off", c.name, e.kind);
+                assert!(
+                    ((a + b) * 0.5 - m).norm() < 0.06,
+                    "{} {:?}: meeting point off",
+                    c.name,
+                    e.kind
+                );
                 checked += 1;
             }
         }
@@ -118,8 +177,16 @@ fn hands_meet_within_10_cm_during_every_handshake_and_high_five() {
         assert!(far, "{}: the persons start apart", c.name);
     }
     assert!(checked > 30, "{checked} contact frames checked");
-    let kinds: Vec<_> = set().truth.conversations.iter().flat_map(|c| c.events.iter().map(|e| e.kind)).collect();
-    assert!(kinds.contains(&InteractionKind::Handshake) || kinds.contains(&InteractionKind::HighFive), "{kinds:?}");
+    let kinds: Vec<_> = set()
+        .truth
+        .conversations
+        .iter()
+        .flat_map(|c| c.events.iter().map(|e| e.kind))
+        .collect();
+    assert!(
+        kinds.contains(&InteractionKind::Handshake) || kinds.contains(&InteractionKind::HighFive),
+        "{kinds:?}"
+    );
 }
 
 #[test]
@@ -134,17 +201,31 @@ fn feet_stay_planted_on_the_floor_while_standing_and_step_while_walking() {
                 for f in 1..person.len() {
                     let t = f as f64 / 30.0;
                     // SPEC 2 contact: toe speed <= 1 cm/frame and height < 5 cm.
-                    let contact = toes.iter().all(|&j| person[f][j].y < 0.05 && (person[f][j] - person[f - 1][j]).norm() <= 0.01);
+                    let contact = toes.iter().all(|&j| {
+                        person[f][j].y < 0.05 && (person[f][j] - person[f - 1][j]).norm() <= 0.01
+                    });
                     if settled(&c.phases, t, 0.7) {
-                        assert!(contact, "{}: {side:?} toes off the floor at {t:.2} s while standing", c.name);
+                        assert!(
+                            contact,
+                            "{}: {side:?} toes off the floor at {t:.2} s while standing",
+                            c.name
+                        );
                     }
                     if phase_at(&c.phases, t) == PhaseKind::WalkSideBySide && !contact {
                         lifted_while_walking += 1;
                     }
-                    assert!(toes.iter().all(|&j| person[f][j].y > -0.01), "{}: toes below the floor", c.name);
+                    assert!(
+                        toes.iter().all(|&j| person[f][j].y > -0.01),
+                        "{}: toes below the floor",
+                        c.name
+                    );
                 }
             }
-            assert!(lifted_while_walking > 10, "{}: the feet step while walking", c.name);
+            assert!(
+                lifted_while_walking > 10,
+                "{}: the feet step while walking",
+                c.name
+            );
         }
     }
 }
@@ -158,25 +239,43 @@ fn audio_onsets_follow_the_script_and_the_listener_is_quiet() {
             .map(|p| {
                 let mut r = hound::WavReader::open(set().dir.path().join(&p.wav)).unwrap();
                 assert_eq!(r.spec().sample_rate, 16000);
-                r.samples::<i16>().map(|s| s.unwrap() as f64 / 32768.0).collect()
+                r.samples::<i16>()
+                    .map(|s| s.unwrap() as f64 / 32768.0)
+                    .collect()
             })
             .collect();
         assert_eq!(audio[0].len(), c.frames * 16000 / 30);
         let rms = |x: &[f64], a: f64, b: f64| {
-            let (a, b) = (((a * 16000.0) as usize).min(x.len()), ((b * 16000.0) as usize).min(x.len()));
+            let (a, b) = (
+                ((a * 16000.0) as usize).min(x.len()),
+                ((b * 16000.0) as usize).min(x.len()),
+            );
             (x[a..b].iter().map(|v| v * v).sum::<f64>() / (b - a).max(1) as f64).sqrt()
         };
         for (p, person) in c.persons.iter().enumerate() {
             let mut rises = 0;
             for &t in &person.syllable_onsets {
-                rises += (rms(&audio[p], t + 0.025, 0.055 + t) > 8.0 * rms(&audio[p], t - 0.045, t - 0.02)) as usize;
+                rises += (rms(&audio[p], t + 0.025, 0.055 + t)
+                    > 8.0 * rms(&audio[p], t - 0.045, t - 0.02)) as usize;
             }
-            assert!(rises as f64 > 0.95 * person.syllable_onsets.len() as f64, "{} person {p}: {rises}", c.name);
+            assert!(
+                rises as f64 > 0.95 * person.syllable_onsets.len() as f64,
+                "{} person {p}: {rises}",
+                c.name
+            );
             // While one person speaks a phrase, the other (without a backchannel then) is at the noise floor.
             let other = &c.persons[1 - p];
             for ph in &person.phrases {
-                if other.backchannels.iter().all(|b| b.end < ph.start || b.start > ph.end) {
-                    assert!(rms(&audio[1 - p], ph.start, ph.end) < 0.01, "{}: listener not quiet", c.name);
+                if other
+                    .backchannels
+                    .iter()
+                    .all(|b| b.end < ph.start || b.start > ph.end)
+                {
+                    assert!(
+                        rms(&audio[1 - p], ph.start, ph.end) < 0.01,
+                        "{}: listener not quiet",
+                        c.name
+                    );
                 }
             }
         }
@@ -189,10 +288,22 @@ fn the_listener_turns_its_head_towards_the_speaker_while_walking_side_by_side() 
     for c in &set().truth.conversations {
         let d = set().dir.path();
         let m = [load(d, &c.persons[0].bvh), load(d, &c.persons[1].bvh)];
-        let (hips, head) = (m[0].skeleton().index_of("Hips").unwrap(), m[0].skeleton().index_of("Head").unwrap());
-        let walk = c.phases.iter().find(|p| p.kind == PhaseKind::WalkSideBySide).unwrap();
+        let (hips, head) = (
+            m[0].skeleton().index_of("Hips").unwrap(),
+            m[0].skeleton().index_of("Head").unwrap(),
+        );
+        let walk = c
+            .phases
+            .iter()
+            .find(|p| p.kind == PhaseKind::WalkSideBySide)
+            .unwrap();
         for (p, motion) in m.iter().enumerate() {
-            let partner_speaks = |t: f64| c.persons[1 - p].turns.iter().any(|s| s.start <= t && t < s.end);
+            let partner_speaks = |t: f64| {
+                c.persons[1 - p]
+                    .turns
+                    .iter()
+                    .any(|s| s.start <= t && t < s.end)
+            };
             let own_speaks = |t: f64| c.persons[p].turns.iter().any(|s| s.start <= t && t < s.end);
             for f in ((walk.start + 0.6) * 30.0) as usize..(walk.end * 30.0) as usize {
                 let t = f as f64 / 30.0;
@@ -202,7 +313,10 @@ fn the_listener_turns_its_head_towards_the_speaker_while_walking_side_by_side() 
                 }
                 let pose = motion.pose(f);
                 let other = m[1 - p].pose(f).positions[hips];
-                let (fwd, gaze) = (pose.rotations[hips].rotate(Vec3::Z), pose.rotations[head].rotate(Vec3::Z));
+                let (fwd, gaze) = (
+                    pose.rotations[hips].rotate(Vec3::Z),
+                    pose.rotations[head].rotate(Vec3::Z),
+                );
                 let to_partner = other - pose.positions[hips];
                 // Signed yaw (positive to the left) of the gaze and of the partner, relative to the hips.
                 let yaw = |v: Vec3| (fwd.z * v.x - fwd.x * v.z).atan2(fwd.x * v.x + fwd.z * v.z);
@@ -224,20 +338,41 @@ fn listeners_nod_in_the_speakers_pauses() {
         let d = set().dir.path();
         for p in 0..2 {
             let motion = load(d, &c.persons[p].bvh);
-            let (neck, head) = (motion.skeleton().index_of("Neck").unwrap(), motion.skeleton().index_of("Head").unwrap());
+            let (neck, head) = (
+                motion.skeleton().index_of("Neck").unwrap(),
+                motion.skeleton().index_of("Head").unwrap(),
+            );
             // How far the face points down relative to the neck's facing.
             let bow = |f: usize| {
                 let pose = motion.pose(f);
-                let (n, h) = (pose.rotations[neck].rotate(Vec3::Z), pose.rotations[head].rotate(Vec3::Z));
+                let (n, h) = (
+                    pose.rotations[neck].rotate(Vec3::Z),
+                    pose.rotations[head].rotate(Vec3::Z),
+                );
                 (n.y - h.y).asin()
             };
             for nod in &c.persons[p].listener_nods {
                 // Scripted in a pause: the partner is between two phrases then.
                 let partner = &c.persons[1 - p];
-                assert!(partner.phrases.iter().all(|s| nod.start < s.start || nod.start > s.end), "{}: nod during speech", c.name);
-                let (before, peak) = (((nod.start - 0.1) * 30.0).round() as usize, ((nod.start + 0.15) * 30.0).round() as usize);
+                assert!(
+                    partner
+                        .phrases
+                        .iter()
+                        .all(|s| nod.start < s.start || nod.start > s.end),
+                    "{}: nod during speech",
+                    c.name
+                );
+                let (before, peak) = (
+                    ((nod.start - 0.1) * 30.0).round() as usize,
+                    ((nod.start + 0.15) * 30.0).round() as usize,
+                );
                 if peak < motion.num_frames() {
-                    assert!(bow(peak) - bow(before) > 3f64.to_radians(), "{}: no nod at {:.2} s", c.name, nod.start);
+                    assert!(
+                        bow(peak) - bow(before) > 3f64.to_radians(),
+                        "{}: no nod at {:.2} s",
+                        c.name,
+                        nod.start
+                    );
                     nods += 1;
                 }
             }

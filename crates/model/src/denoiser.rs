@@ -77,7 +77,12 @@ impl MotionDenoiserConfig {
     /// Checks every field.
     pub fn validate(&self) -> Result<(), ModelError> {
         self.transformer.validate()?;
-        ensure(self.token_vocab > 0, "token_vocab", self.token_vocab, "must be > 0")?;
+        ensure(
+            self.token_vocab > 0,
+            "token_vocab",
+            self.token_vocab,
+            "must be > 0",
+        )?;
         ensure(
             self.past_frames > 0,
             "past_frames",

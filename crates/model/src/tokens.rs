@@ -48,7 +48,11 @@ impl TokenGroup {
         Self {
             projection: LinearConfig::new(d_input - 1, d_model).init(device),
             embedding: EMBEDDING_INIT.init([d_model], device),
-            tokens: Some(EmbeddingConfig::new(vocab + 1, d_model).with_initializer(EMBEDDING_INIT).init(device)),
+            tokens: Some(
+                EmbeddingConfig::new(vocab + 1, d_model)
+                    .with_initializer(EMBEDDING_INIT)
+                    .init(device),
+            ),
         }
     }
 
@@ -104,11 +108,18 @@ impl NullableTokenGroup {
 
     /// A maskable group whose last column is a token index (see [`TokenGroup::with_tokens`]).
     pub fn with_tokens(d_input: usize, vocab: usize, d_model: usize, device: &Device) -> Self {
-        Self::wrap(TokenGroup::with_tokens(d_input, vocab, d_model, device), d_model, device)
+        Self::wrap(
+            TokenGroup::with_tokens(d_input, vocab, d_model, device),
+            d_model,
+            device,
+        )
     }
 
     fn wrap(group: TokenGroup, d_model: usize, device: &Device) -> Self {
-        Self { group, null: EMBEDDING_INIT.init([d_model], device) }
+        Self {
+            group,
+            null: EMBEDDING_INIT.init([d_model], device),
+        }
     }
 
     /// Tokenizes the group; samples whose `null_mask` is 1 get the null token on every frame
@@ -192,16 +203,32 @@ mod tests {
         let device = Device::flex();
         let group = TokenGroup::with_tokens(3, 8, 4, &device);
         let out = |token: f32| -> Vec<f32> {
-            let x = Tensor::<3>::from_data(TensorData::new(vec![0.5f32, -1.0, token], [1, 1, 3]), &device);
+            let x = Tensor::<3>::from_data(
+                TensorData::new(vec![0.5f32, -1.0, token], [1, 1, 3]),
+                &device,
+            );
             group.forward(x).into_data().try_to_vec().unwrap()
         };
         assert_ne!(out(3.0), out(4.0), "different tokens, different rows");
         assert_eq!(out(3.0), out(3.0 + 1e-3), "an index, not a magnitude");
-        assert_eq!(out(-1.0), out(-7.0), "missing tokens share the no-token row");
+        assert_eq!(
+            out(-1.0),
+            out(-7.0),
+            "missing tokens share the no-token row"
+        );
         assert_ne!(out(-1.0), out(0.0));
-        assert_eq!(out(7.0), out(500.0), "out-of-vocabulary indices clamp to the last row");
+        assert_eq!(
+            out(7.0),
+            out(500.0),
+            "out-of-vocabulary indices clamp to the last row"
+        );
         let nullable = NullableTokenGroup::with_tokens(3, 8, 4, &device);
-        assert_eq!(nullable.forward(Tensor::zeros([2, 5, 3], &device), None).dims(), [2, 5, 4]);
+        assert_eq!(
+            nullable
+                .forward(Tensor::zeros([2, 5, 3], &device), None)
+                .dims(),
+            [2, 5, 4]
+        );
     }
 
     #[test]

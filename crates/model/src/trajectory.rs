@@ -65,7 +65,12 @@ impl TrajectoryModelConfig {
     /// Checks every field.
     pub fn validate(&self) -> Result<(), ModelError> {
         self.transformer.validate()?;
-        ensure(self.token_vocab > 0, "trajectory.token_vocab", self.token_vocab, "must be > 0")?;
+        ensure(
+            self.token_vocab > 0,
+            "trajectory.token_vocab",
+            self.token_vocab,
+            "must be > 0",
+        )?;
         ensure(
             self.past_frames > 0,
             "trajectory.past_frames",

@@ -16,14 +16,38 @@ use rand::{RngExt, SeedableRng};
 
 fn items(n: usize, p: usize, f: usize) -> Vec<WindowItem> {
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(0);
-    let mut v = |len: usize| (0..len).map(|_| rng.random_range(-1.0f32..1.0)).collect::<Vec<f32>>();
+    let mut v = |len: usize| {
+        (0..len)
+            .map(|_| rng.random_range(-1.0f32..1.0))
+            .collect::<Vec<f32>>()
+    };
     (0..n)
         .map(|_| WindowItem {
             future: v(f * MOTION_DIM),
             past: v(p * MOTION_DIM),
             partner_past: v(p * MOTION_DIM),
-            speech: v(f * SPEECH_DIM).into_iter().enumerate().map(|(i, x)| if i % SPEECH_DIM == SPEECH_DIM - 1 { 3.0 } else { x }).collect(),
-            partner_speech: v(f * SPEECH_DIM).into_iter().enumerate().map(|(i, x)| if i % SPEECH_DIM == SPEECH_DIM - 1 { 5.0 } else { x }).collect(),
+            speech: v(f * SPEECH_DIM)
+                .into_iter()
+                .enumerate()
+                .map(|(i, x)| {
+                    if i % SPEECH_DIM == SPEECH_DIM - 1 {
+                        3.0
+                    } else {
+                        x
+                    }
+                })
+                .collect(),
+            partner_speech: v(f * SPEECH_DIM)
+                .into_iter()
+                .enumerate()
+                .map(|(i, x)| {
+                    if i % SPEECH_DIM == SPEECH_DIM - 1 {
+                        5.0
+                    } else {
+                        x
+                    }
+                })
+                .collect(),
             trajectory: v(f * TRAJ_DIM),
             pair_trajectory_past: v(p * 2 * TRAJ_DIM),
             pair_trajectory_future: v(f * 2 * TRAJ_DIM),
@@ -55,9 +79,36 @@ fn bench_size(c: &mut Criterion, name: &str, transformer: TransformerConfig, bat
     let mut step = 0u64;
     group.bench_function(format!("{name}/batch{batch}"), |b| {
         b.iter(|| {
-            let draws = Draws::draw(batch, Draws::motion_values(f), 1, 8, 0.15, &mut stream_rng(0, Stream::Noise, step), &mut stream_rng(0, Stream::Mask, step));
+            let draws = Draws::draw(
+                batch,
+                Draws::motion_values(f),
+                1,
+                8,
+                0.15,
+                &mut stream_rng(0, Stream::Noise, step),
+                &mut stream_rng(0, Stream::Mask, step),
+            );
             trained
-                .step(step, batch, &devices, 1e-4, &cfg.train, "motion", |_| step, |m, r, d| Ok(motion_objective(m, &diffusion, &loss, &batch_items, &draws, r, d)?))
+                .step(
+                    step,
+                    batch,
+                    &devices,
+                    1e-4,
+                    &cfg.train,
+                    "motion",
+                    |_| step,
+                    |m, r, d| {
+                        Ok(motion_objective(
+                            m,
+                            &diffusion,
+                            &loss,
+                            &batch_items,
+                            &draws,
+                            r,
+                            d,
+                        )?)
+                    },
+                )
                 .unwrap();
             step += 1;
         })
@@ -66,7 +117,18 @@ fn bench_size(c: &mut Criterion, name: &str, transformer: TransformerConfig, bat
 }
 
 fn benches(c: &mut Criterion) {
-    bench_size(c, "tiny", TransformerConfig { d_model: 64, n_heads: 2, n_layers: 2, d_ff: 128, dropout: 0.1 }, 8);
+    bench_size(
+        c,
+        "tiny",
+        TransformerConfig {
+            d_model: 64,
+            n_heads: 2,
+            n_layers: 2,
+            d_ff: 128,
+            dropout: 0.1,
+        },
+        8,
+    );
     bench_size(c, "paper", TransformerConfig::default(), 8);
 }
 

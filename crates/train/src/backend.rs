@@ -29,7 +29,10 @@ impl std::str::FromStr for Backend {
             "flex" | "cpu" => Ok(Backend::Flex),
             "wgpu" => Ok(Backend::Wgpu),
             "cuda" => Ok(Backend::Cuda),
-            other => Err(TrainError::Backend { name: other.into(), reason: "unknown; use flex, wgpu or cuda".into() }),
+            other => Err(TrainError::Backend {
+                name: other.into(),
+                reason: "unknown; use flex, wgpu or cuda".into(),
+            }),
         }
     }
 }
@@ -58,14 +61,22 @@ impl Backend {
 fn not_compiled(name: &str) -> TrainError {
     TrainError::Backend {
         name: name.into(),
-        reason: format!("not compiled into this binary; rebuild with `cargo build --release --features {name}`"),
+        reason: format!(
+            "not compiled into this binary; rebuild with `cargo build --release --features {name}`"
+        ),
     }
 }
 
 #[cfg(feature = "wgpu")]
 fn wgpu_devices(n: usize) -> Result<Vec<Device>, TrainError> {
     use burn::tensor::DeviceKind;
-    Ok(if n == 1 { vec![Device::wgpu(DeviceKind::DefaultDevice)] } else { (0..n).map(|i| Device::wgpu(DeviceKind::DiscreteGpu(i))).collect() })
+    Ok(if n == 1 {
+        vec![Device::wgpu(DeviceKind::DefaultDevice)]
+    } else {
+        (0..n)
+            .map(|i| Device::wgpu(DeviceKind::DiscreteGpu(i)))
+            .collect()
+    })
 }
 
 #[cfg(not(feature = "wgpu"))]
@@ -90,7 +101,13 @@ mod tests {
     #[test]
     fn names_parse_and_flex_gives_autodiff_devices() {
         assert_eq!("flex".parse::<Backend>().unwrap(), Backend::Flex);
-        assert!("tpu".parse::<Backend>().unwrap_err().to_string().contains("flex, wgpu or cuda"));
+        assert!(
+            "tpu"
+                .parse::<Backend>()
+                .unwrap_err()
+                .to_string()
+                .contains("flex, wgpu or cuda")
+        );
         let d = Backend::Flex.devices(2).unwrap();
         assert_eq!(d.len(), 2);
         assert!(d[0].is_autodiff());

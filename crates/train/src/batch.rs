@@ -10,11 +10,21 @@ use dyad_data::dataset::WindowItem;
 use dyad_data::layout::{MOTION_DIM, SPEECH_DIM, TRAJ_DIM, TRAJ_POS};
 
 /// Stacks one field of every item into `[batch, rows, width]`.
-fn stack(items: &[WindowItem], rows: usize, width: usize, field: impl Fn(&WindowItem) -> &[f32], device: &Device) -> Tensor<3> {
+fn stack(
+    items: &[WindowItem],
+    rows: usize,
+    width: usize,
+    field: impl Fn(&WindowItem) -> &[f32],
+    device: &Device,
+) -> Tensor<3> {
     let mut data = Vec::with_capacity(items.len() * rows * width);
     for item in items {
         let values = field(item);
-        assert_eq!(values.len(), rows * width, "window items of one batch share P and F (the window config)");
+        assert_eq!(
+            values.len(),
+            rows * width,
+            "window items of one batch share P and F (the window config)"
+        );
         data.extend_from_slice(values);
     }
     Tensor::from_data(TensorData::new(data, [items.len(), rows, width]), device)
@@ -89,13 +99,24 @@ impl TrajectoryBatch {
         for item in items {
             let last = &item.pair_trajectory_future[(f - 1) * 2 * TRAJ_DIM..];
             for person in 0..2 {
-                target.extend_from_slice(&last[person * TRAJ_DIM + TRAJ_POS.start..person * TRAJ_DIM + TRAJ_POS.end]);
+                target.extend_from_slice(
+                    &last[person * TRAJ_DIM + TRAJ_POS.start..person * TRAJ_DIM + TRAJ_POS.end],
+                );
             }
         }
         let activity: Vec<f32> = items.iter().map(|i| i.activity).collect();
         TrajectoryBatch {
-            future: stack(items, f, 2 * TRAJ_DIM, |i| &i.pair_trajectory_future, device),
-            past: [past.clone().narrow(2, 0, TRAJ_DIM), past.narrow(2, TRAJ_DIM, TRAJ_DIM)],
+            future: stack(
+                items,
+                f,
+                2 * TRAJ_DIM,
+                |i| &i.pair_trajectory_future,
+                device,
+            ),
+            past: [
+                past.clone().narrow(2, 0, TRAJ_DIM),
+                past.narrow(2, TRAJ_DIM, TRAJ_DIM),
+            ],
             speech: [
                 stack(items, f, SPEECH_DIM, |i| &i.speech, device),
                 stack(items, f, SPEECH_DIM, |i| &i.partner_speech, device),

@@ -50,14 +50,27 @@ impl Architecture {
     /// The first difference, as a sentence, or `None`.
     pub fn difference(&self, other: &Architecture) -> Option<String> {
         if self.diffusion_steps != other.diffusion_steps {
-            return Some(format!("diffusion.steps is {} in the checkpoint and {} in the config", self.diffusion_steps, other.diffusion_steps));
+            return Some(format!(
+                "diffusion.steps is {} in the checkpoint and {} in the config",
+                self.diffusion_steps, other.diffusion_steps
+            ));
         }
         for (name, a, b) in [
-            ("model (motion denoiser)", show(&self.motion), show(&other.motion)),
-            ("trajectory", show(&self.trajectory), show(&other.trajectory)),
+            (
+                "model (motion denoiser)",
+                show(&self.motion),
+                show(&other.motion),
+            ),
+            (
+                "trajectory",
+                show(&self.trajectory),
+                show(&other.trajectory),
+            ),
         ] {
             if a != b {
-                return Some(format!("the {name} architecture differs: checkpoint {a}, config {b}"));
+                return Some(format!(
+                    "the {name} architecture differs: checkpoint {a}, config {b}"
+                ));
             }
         }
         None
@@ -94,7 +107,14 @@ pub struct CheckpointState {
 
 impl CheckpointState {
     /// A state of the current format.
-    pub fn new(step: u64, seed: u64, data: (u64, usize), best: Option<Best>, config_hash: String, architecture: Architecture) -> Self {
+    pub fn new(
+        step: u64,
+        seed: u64,
+        data: (u64, usize),
+        best: Option<Best>,
+        config_hash: String,
+        architecture: Architecture,
+    ) -> Self {
         CheckpointState {
             format: FORMAT,
             step,
@@ -110,7 +130,10 @@ impl CheckpointState {
 }
 
 fn ck_err(path: &Path, message: impl std::fmt::Display) -> TrainError {
-    TrainError::Checkpoint { path: path.to_path_buf(), message: message.to_string() }
+    TrainError::Checkpoint {
+        path: path.to_path_buf(),
+        message: message.to_string(),
+    }
 }
 
 fn sync_file(path: &Path) -> Result<u64, TrainError> {
@@ -151,14 +174,21 @@ impl CheckpointWriter {
             std::fs::remove_dir_all(&tmp).map_err(io(&tmp))?;
         }
         std::fs::create_dir_all(&tmp).map_err(io(&tmp))?;
-        Ok(CheckpointWriter { tmp, target, files: BTreeMap::new() })
+        Ok(CheckpointWriter {
+            tmp,
+            target,
+            files: BTreeMap::new(),
+        })
     }
 
     /// Saves a module as `<name>.bpk`.
     pub fn module<M: Module + Clone>(&mut self, name: &str, module: &M) -> Result<(), TrainError> {
         let file = format!("{name}.bpk");
         let path = self.tmp.join(&file);
-        module.clone().save_file(&path).map_err(|e| ck_err(&path, e))?;
+        module
+            .clone()
+            .save_file(&path)
+            .map_err(|e| ck_err(&path, e))?;
         self.files.insert(file, sync_file(&path)?);
         Ok(())
     }
@@ -179,10 +209,16 @@ impl CheckpointWriter {
         std::fs::write(&path, json).map_err(io(&path))?;
         self.files.insert(STATE.into(), sync_file(&path)?);
         let marker = self.tmp.join(MARKER);
-        std::fs::write(&marker, serde_json::to_vec_pretty(&self.files).expect("a map of sizes serialises")).map_err(io(&marker))?;
+        std::fs::write(
+            &marker,
+            serde_json::to_vec_pretty(&self.files).expect("a map of sizes serialises"),
+        )
+        .map_err(io(&marker))?;
         sync_file(&marker)?;
         sync_dir(&self.tmp);
-        let old = self.target.with_file_name(format!(".old-{}", file_name(&self.target)));
+        let old = self
+            .target
+            .with_file_name(format!(".old-{}", file_name(&self.target)));
         if self.target.exists() {
             if old.exists() {
                 std::fs::remove_dir_all(&old).map_err(io(&old))?;
@@ -201,7 +237,9 @@ impl CheckpointWriter {
 }
 
 fn file_name(p: &Path) -> String {
-    p.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default()
+    p.file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_default()
 }
 
 /// `step-00001000`.
@@ -220,21 +258,36 @@ impl Checkpoint {
     /// Opens `dir` if its marker exists and every file it lists has the listed size.
     pub fn open(dir: &Path) -> Result<Checkpoint, TrainError> {
         let marker = dir.join(MARKER);
-        let text = std::fs::read(&marker).map_err(|_| ck_err(dir, "no completion marker (an interrupted write)"))?;
-        let files: BTreeMap<String, u64> = serde_json::from_slice(&text).map_err(|e| ck_err(&marker, e))?;
+        let text = std::fs::read(&marker)
+            .map_err(|_| ck_err(dir, "no completion marker (an interrupted write)"))?;
+        let files: BTreeMap<String, u64> =
+            serde_json::from_slice(&text).map_err(|e| ck_err(&marker, e))?;
         for (file, size) in &files {
             let path = dir.join(file);
-            let found = std::fs::metadata(&path).map(|m| m.len()).map_err(|_| ck_err(&path, "listed in the marker but missing"))?;
+            let found = std::fs::metadata(&path)
+                .map(|m| m.len())
+                .map_err(|_| ck_err(&path, "listed in the marker but missing"))?;
             if found != *size {
-                return Err(ck_err(&path, format!("{found} bytes, the marker says {size}")));
+                return Err(ck_err(
+                    &path,
+                    format!("{found} bytes, the marker says {size}"),
+                ));
             }
         }
         let path = dir.join(STATE);
-        let state: CheckpointState = serde_json::from_slice(&std::fs::read(&path).map_err(io(&path))?).map_err(|e| ck_err(&path, e))?;
+        let state: CheckpointState =
+            serde_json::from_slice(&std::fs::read(&path).map_err(io(&path))?)
+                .map_err(|e| ck_err(&path, e))?;
         if state.format != FORMAT {
-            return Err(ck_err(&path, format!("format {} (this dyad reads {FORMAT})", state.format)));
+            return Err(ck_err(
+                &path,
+                format!("format {} (this dyad reads {FORMAT})", state.format),
+            ));
         }
-        Ok(Checkpoint { dir: dir.to_path_buf(), state })
+        Ok(Checkpoint {
+            dir: dir.to_path_buf(),
+            state,
+        })
     }
 
     /// Loads `<name>.bpk` into `module` (same architecture; parameter ids restored).
@@ -244,7 +297,11 @@ impl Checkpoint {
     }
 
     /// Loads the optimiser state `<name>.bpk`.
-    pub fn optimizer(&self, name: &str, optim: ModuleOptimizer) -> Result<ModuleOptimizer, TrainError> {
+    pub fn optimizer(
+        &self,
+        name: &str,
+        optim: ModuleOptimizer,
+    ) -> Result<ModuleOptimizer, TrainError> {
         let path = self.dir.join(format!("{name}.bpk"));
         optim.load(&path).map_err(|e| ck_err(&path, e))
     }
@@ -259,7 +316,9 @@ fn numbered(run_dir: &Path) -> Vec<(u64, PathBuf)> {
         .flatten()
         .filter_map(|e| {
             let name = e.file_name().to_string_lossy().into_owned();
-            name.strip_prefix("step-").and_then(|n| n.parse().ok()).map(|step| (step, e.path()))
+            name.strip_prefix("step-")
+                .and_then(|n| n.parse().ok())
+                .map(|step| (step, e.path()))
         })
         .collect();
     found.sort_by(|a, b| b.0.cmp(&a.0));
@@ -286,7 +345,11 @@ pub fn prune(run_dir: &Path, keep: usize) -> Result<(), TrainError> {
             let _ = std::fs::remove_dir_all(entry.path());
         }
     }
-    let complete: Vec<PathBuf> = numbered(run_dir).into_iter().map(|(_, d)| d).filter(|d| d.join(MARKER).is_file()).collect();
+    let complete: Vec<PathBuf> = numbered(run_dir)
+        .into_iter()
+        .map(|(_, d)| d)
+        .filter(|d| d.join(MARKER).is_file())
+        .collect();
     for old in complete.into_iter().skip(keep) {
         std::fs::remove_dir_all(&old).map_err(io(&old))?;
     }

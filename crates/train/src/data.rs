@@ -60,7 +60,11 @@ fn select(clips: Vec<ClipData>, filter: ClipFilter) -> Vec<ClipData> {
 }
 
 fn source_error(source: &SourceConfig, message: impl Into<String>) -> TrainError {
-    TrainError::Data { source_name: source.name.clone(), path: source.path.clone(), message: message.into() }
+    TrainError::Data {
+        source_name: source.name.clone(),
+        path: source.path.clone(),
+        message: message.into(),
+    }
 }
 
 /// Opens every source (verified against its data: a stale cache is refused) and cuts windows.
@@ -78,13 +82,22 @@ pub fn load(config: &ExperimentConfig) -> Result<TrainingData, TrainError> {
             ));
         }
         let cache = open_verified(&source.path).map_err(|e| source_error(source, e.to_string()))?;
-        let load = |split| cache.load_clips(Some(split)).map(|c| select(c, source.clips)).map_err(|e| source_error(source, e.to_string()));
+        let load = |split| {
+            cache
+                .load_clips(Some(split))
+                .map(|c| select(c, source.clips))
+                .map_err(|e| source_error(source, e.to_string()))
+        };
         let train = load(Split::Train)?;
         let train = WindowDataset::new(Arc::new(train), window.clone(), index, seed);
         if train.is_empty() {
             return Err(source_error(
                 source,
-                format!("no training windows of {} frames (clips filter `{:?}`); use shorter windows or more data", window.span(), source.clips),
+                format!(
+                    "no training windows of {} frames (clips filter `{:?}`); use shorter windows or more data",
+                    window.span(),
+                    source.clips
+                ),
             ));
         }
         source_windows.push(train.len());
@@ -98,15 +111,28 @@ pub fn load(config: &ExperimentConfig) -> Result<TrainingData, TrainError> {
         if !held_out.is_empty() {
             let n = held_out.len().min(config.data.validation_windows);
             // Evenly spaced over the held-out windows, so short caps still cover every clip.
-            let items = (0..n).filter_map(|k| held_out.get_in_epoch(k * held_out.len() / n, 0)).collect();
-            validation.push(ValidationSet { name: source.name.clone(), items });
+            let items = (0..n)
+                .filter_map(|k| held_out.get_in_epoch(k * held_out.len() / n, 0))
+                .collect();
+            validation.push(ValidationSet {
+                name: source.name.clone(),
+                items,
+            });
         }
     }
     if validation.is_empty() {
         return Err(TrainError::Data {
-            source_name: config.data.sources.iter().map(|s| s.name.as_str()).collect::<Vec<_>>().join(", "),
+            source_name: config
+                .data
+                .sources
+                .iter()
+                .map(|s| s.name.as_str())
+                .collect::<Vec<_>>()
+                .join(", "),
             path: config.data.sources[0].path.clone(),
-            message: "no held-out (val or test split) windows in any source for the validation loss".into(),
+            message:
+                "no held-out (val or test split) windows in any source for the validation loss"
+                    .into(),
         });
     }
     let epoch_len = match config.data.epoch_windows {
@@ -130,7 +156,9 @@ impl TrainingData {
             .map(|k| {
                 let (epoch, index) = position(first + k, self.epoch_len);
                 self.train.set_epoch(epoch);
-                self.train.get(index).expect("index < epoch_len and the mix has sources")
+                self.train
+                    .get(index)
+                    .expect("index < epoch_len and the mix has sources")
             })
             .collect()
     }

@@ -41,7 +41,11 @@ impl ModuleMapper for Blend {
         param.map(|ema| {
             let dims = ema.dims();
             let current = current.to_device(&ema.device()).reshape(dims);
-            if decay == 0.0 { current } else { ema.mul_scalar(decay) + current.mul_scalar(1.0 - decay) }
+            if decay == 0.0 {
+                current
+            } else {
+                ema.mul_scalar(decay) + current.mul_scalar(1.0 - decay)
+            }
         })
     }
 }
@@ -52,9 +56,15 @@ impl ModuleMapper for Blend {
 /// If the two modules do not share parameter ids (the EMA must be made from the model with
 /// [`Module::valid`] or loaded from the same run's checkpoint).
 pub fn update<M: Module>(ema: M, model: &M, decay: f64) -> M {
-    let mut collect = Collect { params: HashMap::new() };
+    let mut collect = Collect {
+        params: HashMap::new(),
+    };
     model.visit(&mut collect);
-    let mut blend = Blend { params: collect.params, decay, missing: 0 };
+    let mut blend = Blend {
+        params: collect.params,
+        decay,
+        missing: 0,
+    };
     let ema = ema.map(&mut blend);
     assert!(
         blend.missing == 0 && blend.params.is_empty(),

@@ -11,9 +11,17 @@ pub enum ConfigError {
     #[error("config {file}: {message}")]
     Parse { file: String, message: String },
     #[error("config {file}: key `{key}`: {message}")]
-    Key { file: String, key: String, message: String },
+    Key {
+        file: String,
+        key: String,
+        message: String,
+    },
     #[error("invalid config value `{key}` = {value}: {reason}")]
-    Invalid { key: String, value: String, reason: String },
+    Invalid {
+        key: String,
+        value: String,
+        reason: String,
+    },
     #[error("override `--set {raw}`: {reason}")]
     Override { raw: String, reason: String },
     #[error("config {path} extends itself (a cycle of `extends`)")]
@@ -26,23 +34,36 @@ pub enum TrainError {
     #[error(transparent)]
     Config(#[from] ConfigError),
     #[error("data source `{source_name}` ({path}): {message}")]
-    Data { source_name: String, path: PathBuf, message: String },
+    Data {
+        source_name: String,
+        path: PathBuf,
+        message: String,
+    },
     #[error(transparent)]
     Model(#[from] dyad_model::ModelError),
     #[error("{path}: {message}")]
     Io { path: PathBuf, message: String },
-    #[error("run folder {path} already exists; pass --resume to continue it or --overwrite to replace it")]
+    #[error(
+        "run folder {path} already exists; pass --resume to continue it or --overwrite to replace it"
+    )]
     RunExists { path: PathBuf },
     #[error("nothing to resume in {path}: {reason}")]
     NoCheckpoint { path: PathBuf, reason: String },
-    #[error("cannot resume {path}: {reason}; start a new run (another --run-dir) for a different architecture")]
+    #[error(
+        "cannot resume {path}: {reason}; start a new run (another --run-dir) for a different architecture"
+    )]
     Architecture { path: PathBuf, reason: String },
     #[error("checkpoint {path}: {message}")]
     Checkpoint { path: PathBuf, message: String },
     #[error(
         "step {step}: {what} is not finite ({value}); stopped without saving this step. The last good checkpoint is {last_good}"
     )]
-    NonFinite { step: u64, what: String, value: f64, last_good: String },
+    NonFinite {
+        step: u64,
+        what: String,
+        value: f64,
+        last_good: String,
+    },
     #[error("backend `{name}`: {reason}")]
     Backend { name: String, reason: String },
     #[error("logging: {0}")]
@@ -51,5 +72,8 @@ pub enum TrainError {
 
 /// Wraps an io error with the path it concerns.
 pub(crate) fn io(path: &std::path::Path) -> impl FnOnce(std::io::Error) -> TrainError + '_ {
-    move |e| TrainError::Io { path: path.to_path_buf(), message: e.to_string() }
+    move |e| TrainError::Io {
+        path: path.to_path_buf(),
+        message: e.to_string(),
+    }
 }

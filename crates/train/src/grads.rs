@@ -92,7 +92,11 @@ pub fn scale<M: Module>(module: &M, grads: &mut [GradientsParams], factor: f64) 
 
 /// The clipping factor for a global norm (1 when no clipping is needed or `max_norm` is 0).
 pub fn clip_factor(norm: f64, max_norm: f64) -> f64 {
-    if max_norm > 0.0 && norm > max_norm { max_norm / (norm + 1e-6) } else { 1.0 }
+    if max_norm > 0.0 && norm > max_norm {
+        max_norm / (norm + 1e-6)
+    } else {
+        1.0
+    }
 }
 
 #[cfg(test)]
@@ -116,7 +120,10 @@ mod tests {
         let model = LinearConfig::new(2, 3).init(&device);
         let g = grads_of(&model, 2.0);
         let norm = global_norm(&model, &[g]);
-        assert!((norm - (3.0f64 * 2.0 * 4.0 + 3.0).sqrt()).abs() < 1e-5, "{norm}");
+        assert!(
+            (norm - (3.0f64 * 2.0 * 4.0 + 3.0).sqrt()).abs() < 1e-5,
+            "{norm}"
+        );
     }
 
     #[test]

@@ -13,7 +13,10 @@ use std::ops::Range;
 use burn::tensor::{Bool, Device, Int, Tensor, TensorData};
 use dyad_data::dataset::WindowItem;
 use dyad_data::layout::{MOTION_DIM, TRAJ_DIM};
-use dyad_model::{Diffusion, ModelError, MotionConditions, MotionDenoiser, MotionLoss, TrajectoryConditions, TrajectoryModel, noise, trajectory_loss};
+use dyad_model::{
+    Diffusion, ModelError, MotionConditions, MotionDenoiser, MotionLoss, TrajectoryConditions,
+    TrajectoryModel, noise, trajectory_loss,
+};
 use rand::{Rng, RngExt};
 
 use crate::batch::{MotionBatch, TrajectoryBatch};
@@ -43,16 +46,39 @@ pub struct Draws {
 
 impl Draws {
     /// Steps and noise from `noise_rng`, masks (probability `p_mask` each) from `mask_rng`.
-    pub fn draw(batch: usize, values: usize, masks: usize, steps: usize, p_mask: f64, noise_rng: &mut impl Rng, mask_rng: &mut impl Rng) -> Draws {
-        let t = (0..batch).map(|_| noise_rng.random_range(0..steps as i64)).collect();
+    pub fn draw(
+        batch: usize,
+        values: usize,
+        masks: usize,
+        steps: usize,
+        p_mask: f64,
+        noise_rng: &mut impl Rng,
+        mask_rng: &mut impl Rng,
+    ) -> Draws {
+        let t = (0..batch)
+            .map(|_| noise_rng.random_range(0..steps as i64))
+            .collect();
         let noise = noise::standard_normal(noise_rng, batch * values);
-        let masked = (0..batch * masks).map(|_| mask_rng.random_bool(p_mask)).collect();
-        Draws { steps: t, noise, masked }
+        let masked = (0..batch * masks)
+            .map(|_| mask_rng.random_bool(p_mask))
+            .collect();
+        Draws {
+            steps: t,
+            noise,
+            masked,
+        }
     }
 
     /// Fixed draws for validation: step `(offset + i) % steps` for sample i, seeded noise,
     /// nothing masked.
-    pub fn validation(batch: usize, values: usize, masks: usize, steps: usize, offset: usize, rng: &mut impl Rng) -> Draws {
+    pub fn validation(
+        batch: usize,
+        values: usize,
+        masks: usize,
+        steps: usize,
+        offset: usize,
+        rng: &mut impl Rng,
+    ) -> Draws {
         Draws {
             steps: (0..batch).map(|i| ((offset + i) % steps) as i64).collect(),
             noise: noise::standard_normal(rng, batch * values),
@@ -83,10 +109,22 @@ fn bool_tensor<const D: usize>(v: &[bool], shape: [usize; D], device: &Device) -
 ///
 /// # Shapes
 /// - x0: `[shard, frames, features]`; output `x_t` the same, steps `[shard]`
-fn noised(diffusion: &Diffusion, x0: Tensor<3>, draws: &Draws, range: Range<usize>, device: &Device) -> (Tensor<3>, Tensor<1, Int>) {
+fn noised(
+    diffusion: &Diffusion,
+    x0: Tensor<3>,
+    draws: &Draws,
+    range: Range<usize>,
+    device: &Device,
+) -> (Tensor<3>, Tensor<1, Int>) {
     let [b, f, w] = x0.dims();
     let per = f * w;
-    let noise = Tensor::from_data(TensorData::new(draws.noise[range.start * per..range.end * per].to_vec(), [b, f, w]), device);
+    let noise = Tensor::from_data(
+        TensorData::new(
+            draws.noise[range.start * per..range.end * per].to_vec(),
+            [b, f, w],
+        ),
+        device,
+    );
     let t = int1(&draws.steps[range], device);
     (diffusion.q_sample(x0, t.clone(), noise), t)
 }
@@ -94,7 +132,11 @@ fn noised(diffusion: &Diffusion, x0: Tensor<3>, draws: &Draws, range: Range<usiz
 /// Per-sample mean squared error `[batch]`, detached.
 fn per_sample_mse(pred: Tensor<3>, target: Tensor<3>) -> Tensor<1> {
     let b = target.dims()[0];
-    (pred.detach() - target).square().reshape([b as i32, -1]).mean_dim(1).reshape([b])
+    (pred.detach() - target)
+        .square()
+        .reshape([b as i32, -1])
+        .mean_dim(1)
+        .reshape([b])
 }
 
 /// The motion denoiser's loss on `items[range]`: noise x0 to x_t at the drawn steps, predict
@@ -113,7 +155,13 @@ pub fn motion_objective(
 ) -> Result<Objective, ModelError> {
     let batch = MotionBatch::new(&items[range.clone()], device);
     let b = batch.len();
-    let (x_t, t) = noised(diffusion, batch.future.clone(), draws, range.clone(), device);
+    let (x_t, t) = noised(
+        diffusion,
+        batch.future.clone(),
+        draws,
+        range.clone(),
+        device,
+    );
     let conditions = MotionConditions {
         past_motion: batch.past.clone(),
         trajectory: batch.trajectory,
@@ -127,7 +175,11 @@ pub fn motion_objective(
     let terms = loss.forward(x0, batch.future, batch.past)?;
     Ok(Objective {
         total: terms.total,
-        terms: terms.terms.into_iter().filter_map(|term| term.value.map(|v| (term.name, v))).collect(),
+        terms: terms
+            .terms
+            .into_iter()
+            .filter_map(|term| term.value.map(|v| (term.name, v)))
+            .collect(),
         per_sample,
     })
 }
@@ -146,18 +198,32 @@ pub fn trajectory_objective(
 ) -> Result<Objective, ModelError> {
     let batch = TrajectoryBatch::new(&items[range.clone()], device);
     let b = batch.future.dims()[0];
-    let (x_t, t) = noised(diffusion, batch.future.clone(), draws, range.clone(), device);
+    let (x_t, t) = noised(
+        diffusion,
+        batch.future.clone(),
+        draws,
+        range.clone(),
+        device,
+    );
     let conditions = TrajectoryConditions {
         past: batch.past,
         speech: batch.speech,
         activity: batch.activity,
         target: batch.target,
-        target_masked: Some(bool_tensor(&draws.masked[2 * range.start..2 * range.end], [b, 2], device)),
+        target_masked: Some(bool_tensor(
+            &draws.masked[2 * range.start..2 * range.end],
+            [b, 2],
+            device,
+        )),
     };
     let x0 = model.forward(x_t, t, &conditions)?;
     let per_sample = per_sample_mse(x0.clone(), batch.future.clone());
     let l = trajectory_loss(x0, batch.future)?;
-    Ok(Objective { total: l.total, terms: vec![("traj_a", l.person_a), ("traj_b", l.person_b)], per_sample })
+    Ok(Objective {
+        total: l.total,
+        terms: vec![("traj_a", l.person_a), ("traj_b", l.person_b)],
+        per_sample,
+    })
 }
 
 #[cfg(test)]

@@ -74,7 +74,13 @@ impl Accumulator {
 
     /// Adds a step; `sources[i]` and `steps[i]` are sample i's source index and diffusion step
     /// per model (the same items feed both models; the diffusion steps differ).
-    pub fn push(&mut self, report: &StepReport, source_of: &[usize], source_names: &[String], t_of: &[(&'static str, Vec<i64>)]) {
+    pub fn push(
+        &mut self,
+        report: &StepReport,
+        source_of: &[usize],
+        source_names: &[String],
+        t_of: &[(&'static str, Vec<i64>)],
+    ) {
         self.seconds += report.seconds;
         self.data_seconds += report.data_seconds;
         self.steps += 1;
@@ -101,7 +107,11 @@ impl Accumulator {
 
     /// The means since the last call, with throughput and memory; resets.
     pub fn take(&mut self) -> Vec<(String, f64)> {
-        let mut out: Vec<(String, f64)> = self.sums.iter().map(|(k, (s, n))| (k.clone(), s / *n as f64)).collect();
+        let mut out: Vec<(String, f64)> = self
+            .sums
+            .iter()
+            .map(|(k, (s, n))| (k.clone(), s / *n as f64))
+            .collect();
         if self.seconds > 0.0 {
             out.push(("steps_per_s".into(), self.steps as f64 / self.seconds));
             out.push(("windows_per_s".into(), self.windows as f64 / self.seconds));
@@ -140,7 +150,12 @@ pub fn memory_mb() -> (Option<f64>, Option<f64>) {
         return (None, None);
     };
     let field = |name: &str| {
-        status.lines().find(|l| l.starts_with(name)).and_then(|l| l.split_whitespace().nth(1)).and_then(|kb| kb.parse::<f64>().ok()).map(|kb| kb / 1024.0)
+        status
+            .lines()
+            .find(|l| l.starts_with(name))
+            .and_then(|l| l.split_whitespace().nth(1))
+            .and_then(|kb| kb.parse::<f64>().ok())
+            .map(|kb| kb / 1024.0)
     };
     (field("VmRSS:"), field("VmHWM:"))
 }
@@ -152,8 +167,21 @@ mod tests {
     #[test]
     fn accumulator_means_group_by_source_and_step() {
         let mut acc = Accumulator::default();
-        let stats = StepStats { total: 2.0, terms: vec![("samp", 1.0)], grad_norm: 3.0, per_sample: vec![1.0, 3.0, 5.0] };
-        let report = StepReport { step: 1, max_steps: 10, lr: 0.1, models: vec![("motion", stats)], seconds: 0.5, data_seconds: 0.1, batch: 3 };
+        let stats = StepStats {
+            total: 2.0,
+            terms: vec![("samp", 1.0)],
+            grad_norm: 3.0,
+            per_sample: vec![1.0, 3.0, 5.0],
+        };
+        let report = StepReport {
+            step: 1,
+            max_steps: 10,
+            lr: 0.1,
+            models: vec![("motion", stats)],
+            seconds: 0.5,
+            data_seconds: 0.1,
+            batch: 3,
+        };
         let names = vec!["a".to_string(), "b".to_string()];
         acc.push(&report, &[0, 1, 1], &names, &[("motion", vec![0, 0, 7])]);
         acc.push(&report, &[0, 1, 1], &names, &[("motion", vec![0, 0, 7])]);

@@ -48,7 +48,15 @@ pub struct RunInfo {
     pub started_unix: u64,
 }
 
-const OWNED: [&str; 7] = ["config.toml", "run.json", "log.jsonl", "tensorboard", "loss.png", "checkpoints", "best"];
+const OWNED: [&str; 7] = [
+    "config.toml",
+    "run.json",
+    "log.jsonl",
+    "tensorboard",
+    "loss.png",
+    "checkpoints",
+    "best",
+];
 
 /// The hash of a resolved config (FNV-1a over its TOML).
 pub fn config_hash(config: &ExperimentConfig) -> String {
@@ -72,7 +80,10 @@ fn remove_run(path: &Path) -> Result<(), TrainError> {
         }
     }
     for e in std::fs::read_dir(path).into_iter().flatten().flatten() {
-        if e.file_name().to_string_lossy().starts_with("config.resumed-") {
+        if e.file_name()
+            .to_string_lossy()
+            .starts_with("config.resumed-")
+        {
             std::fs::remove_file(e.path()).map_err(io(&e.path()))?;
         }
     }
@@ -80,9 +91,19 @@ fn remove_run(path: &Path) -> Result<(), TrainError> {
 }
 
 /// Writes the resolved config and `run.json` of a new run (after checking the mode).
-pub fn create(path: &Path, mode: RunMode, config: &ExperimentConfig, source: &ConfigSource, backend: &str) -> Result<(), TrainError> {
+pub fn create(
+    path: &Path,
+    mode: RunMode,
+    config: &ExperimentConfig,
+    source: &ConfigSource,
+    backend: &str,
+) -> Result<(), TrainError> {
     match mode {
-        RunMode::New if holds_run(path) => return Err(TrainError::RunExists { path: path.to_path_buf() }),
+        RunMode::New if holds_run(path) => {
+            return Err(TrainError::RunExists {
+                path: path.to_path_buf(),
+            });
+        }
         RunMode::Overwrite => remove_run(path)?,
         _ => {}
     }
@@ -94,7 +115,11 @@ pub fn create(path: &Path, mode: RunMode, config: &ExperimentConfig, source: &Co
         env!("CARGO_PKG_VERSION"),
         SOURCE_REVISION
     );
-    write_atomic(&toml_path, format!("{header}{}", config.to_toml()).as_bytes()).map_err(io(&toml_path))?;
+    write_atomic(
+        &toml_path,
+        format!("{header}{}", config.to_toml()).as_bytes(),
+    )
+    .map_err(io(&toml_path))?;
     let info = RunInfo {
         name: config.experiment.name.clone(),
         config_hash: config_hash(config),
@@ -104,17 +129,26 @@ pub fn create(path: &Path, mode: RunMode, config: &ExperimentConfig, source: &Co
         overrides: source.overrides.clone(),
         backend: backend.to_string(),
         devices: config.train.devices,
-        started_unix: std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).map_or(0, |d| d.as_secs()),
+        started_unix: std::time::SystemTime::now()
+            .duration_since(std::time::UNIX_EPOCH)
+            .map_or(0, |d| d.as_secs()),
     };
     let json_path = path.join("run.json");
-    write_atomic(&json_path, &serde_json::to_vec_pretty(&info).expect("run info serialises")).map_err(io(&json_path))
+    write_atomic(
+        &json_path,
+        &serde_json::to_vec_pretty(&info).expect("run info serialises"),
+    )
+    .map_err(io(&json_path))
 }
 
 /// The config a run folder was started with.
 pub fn read_config(path: &Path) -> Result<ExperimentConfig, TrainError> {
     let p = path.join("config.toml");
     if !p.is_file() {
-        return Err(TrainError::NoCheckpoint { path: path.to_path_buf(), reason: "no config.toml: not a dyad run folder".into() });
+        return Err(TrainError::NoCheckpoint {
+            path: path.to_path_buf(),
+            reason: "no config.toml: not a dyad run folder".into(),
+        });
     }
     let text = std::fs::read_to_string(&p).map_err(io(&p))?;
     Ok(crate::config::load_str(&text, &[])?)
@@ -122,7 +156,11 @@ pub fn read_config(path: &Path) -> Result<ExperimentConfig, TrainError> {
 
 /// On resume with a config that differs (other than architecture, which is refused earlier),
 /// keeps the new resolved config next to the original.
-pub fn note_resumed_config(path: &Path, step: u64, config: &ExperimentConfig) -> Result<Option<PathBuf>, TrainError> {
+pub fn note_resumed_config(
+    path: &Path,
+    step: u64,
+    config: &ExperimentConfig,
+) -> Result<Option<PathBuf>, TrainError> {
     let original = read_config(path)?;
     if original == *config {
         return Ok(None);

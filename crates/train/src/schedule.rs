@@ -27,7 +27,13 @@ mod tests {
     use super::*;
 
     fn config() -> TrainConfig {
-        TrainConfig { lr: 1e-3, warmup_steps: 10, max_steps: 110, final_lr_fraction: 0.1, ..TrainConfig::default() }
+        TrainConfig {
+            lr: 1e-3,
+            warmup_steps: 10,
+            max_steps: 110,
+            final_lr_fraction: 0.1,
+            ..TrainConfig::default()
+        }
     }
 
     #[test]
@@ -52,7 +58,10 @@ mod tests {
 
     #[test]
     fn no_warmup_starts_at_the_peak() {
-        let c = TrainConfig { warmup_steps: 0, ..config() };
+        let c = TrainConfig {
+            warmup_steps: 0,
+            ..config()
+        };
         assert!((lr_at(0, &c) - 1e-3).abs() < 1e-15);
     }
 }

@@ -57,7 +57,9 @@ static BACKEND_RNG: Mutex<()> = Mutex::new(());
 /// Seeds the device's backend RNG and runs `f` while no other thread of this process can
 /// reseed or draw through this function.
 pub fn with_backend_seed<T>(device: &Device, seed: u64, f: impl FnOnce() -> T) -> T {
-    let _guard = BACKEND_RNG.lock().unwrap_or_else(|poisoned| poisoned.into_inner());
+    let _guard = BACKEND_RNG
+        .lock()
+        .unwrap_or_else(|poisoned| poisoned.into_inner());
     device.seed(seed);
     f()
 }
@@ -66,7 +68,10 @@ pub fn with_backend_seed<T>(device: &Device, seed: u64, f: impl FnOnce() -> T) -
 struct Materialize;
 
 impl burn::module::ModuleVisitor for Materialize {
-    fn visit_float<const D: usize>(&mut self, param: &burn::module::Param<burn::tensor::Tensor<D>>) {
+    fn visit_float<const D: usize>(
+        &mut self,
+        param: &burn::module::Param<burn::tensor::Tensor<D>>,
+    ) {
         let _ = param.val();
     }
 }
@@ -74,7 +79,11 @@ impl burn::module::ModuleVisitor for Materialize {
 /// Builds a module with the backend RNG seeded, and initialises every parameter before the
 /// lock is released: Burn's parameters are lazy (drawn at first use), so without this the
 /// draws would happen later, from whatever state another thread left the global RNG in.
-pub fn init_seeded<M: burn::module::Module, E>(device: &Device, seed: u64, build: impl FnOnce() -> Result<M, E>) -> Result<M, E> {
+pub fn init_seeded<M: burn::module::Module, E>(
+    device: &Device,
+    seed: u64,
+    build: impl FnOnce() -> Result<M, E>,
+) -> Result<M, E> {
     with_backend_seed(device, seed, || {
         let module = build()?;
         module.visit(&mut Materialize);

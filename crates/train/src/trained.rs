@@ -82,7 +82,11 @@ impl<M: Module + Clone> Trained<M> {
     /// A fresh state: the EMA starts at the weights.
     pub fn new(model: M, config: &TrainConfig) -> Self {
         let ema = model.valid();
-        Trained { model, ema, optim: adamw(config) }
+        Trained {
+            model,
+            ema,
+            optim: adamw(config),
+        }
     }
 
     /// One optimiser step over `batch` samples split across `devices`.
@@ -110,13 +114,18 @@ impl<M: Module + Clone> Trained<M> {
             let device = &devices[i];
             // With several devices every shard gets a fork: `step_multi` leaves each parameter on
             // the device that accumulated its gradient.
-            let model = if devices.len() == 1 { self.model.clone() } else { self.model.clone().fork(device) };
+            let model = if devices.len() == 1 {
+                self.model.clone()
+            } else {
+                self.model.clone().fork(device)
+            };
             let weight = range.len() as f64 / batch as f64;
-            let (objective, grads) = with_backend_seed(device, dropout_seed(i), || -> Result<_, TrainError> {
-                let o = objective(&model, range.clone(), device)?;
-                let g = o.total.clone().mul_scalar(weight).backward();
-                Ok((o, g))
-            })?;
+            let (objective, grads) =
+                with_backend_seed(device, dropout_seed(i), || -> Result<_, TrainError> {
+                    let o = objective(&model, range.clone(), device)?;
+                    let g = o.total.clone().mul_scalar(weight).backward();
+                    Ok((o, g))
+                })?;
             let total = scalar(objective.total.clone()) * weight;
             stats.total += total;
             for (k, (name, value)) in objective.terms.iter().enumerate() {
@@ -126,16 +135,30 @@ impl<M: Module + Clone> Trained<M> {
                     None => stats.terms.push((name, v)),
                 }
             }
-            stats.per_sample.extend(objective.per_sample.into_data().iter::<f32>());
+            stats
+                .per_sample
+                .extend(objective.per_sample.into_data().iter::<f32>());
             shard_grads.push(GradientsParams::from_grads(grads, &model));
         }
         if !stats.total.is_finite() {
-            let bad = stats.terms.iter().find(|(_, v)| !v.is_finite()).map_or(("total", stats.total), |&(n, v)| (n, v));
-            return Err(non_finite(step, &format!("{what} loss term `{}`", bad.0), bad.1));
+            let bad = stats
+                .terms
+                .iter()
+                .find(|(_, v)| !v.is_finite())
+                .map_or(("total", stats.total), |&(n, v)| (n, v));
+            return Err(non_finite(
+                step,
+                &format!("{what} loss term `{}`", bad.0),
+                bad.1,
+            ));
         }
         stats.grad_norm = grads::global_norm(&self.model, &shard_grads);
         if !stats.grad_norm.is_finite() {
-            return Err(non_finite(step, &format!("{what} gradient norm"), stats.grad_norm));
+            return Err(non_finite(
+                step,
+                &format!("{what} gradient norm"),
+                stats.grad_norm,
+            ));
         }
         let factor = grads::clip_factor(stats.grad_norm, config.grad_clip);
         if factor < 1.0 {
@@ -143,10 +166,15 @@ impl<M: Module + Clone> Trained<M> {
         }
         let model = self.model.clone();
         self.model = if shard_grads.len() == 1 {
-            self.optim.step(lr, model, shard_grads.pop().expect("one shard"))
+            self.optim
+                .step(lr, model, shard_grads.pop().expect("one shard"))
         } else {
-            let grads = shard_grads.into_iter().zip(devices.iter().cloned()).collect();
-            self.optim.step_multi(lr, model, MultiGradientsParams { grads })
+            let grads = shard_grads
+                .into_iter()
+                .zip(devices.iter().cloned())
+                .collect();
+            self.optim
+                .step_multi(lr, model, MultiGradientsParams { grads })
         };
         let decay = ema_decay_at(step, config.ema_decay);
         self.ema = ema::update(self.ema.clone(), &self.model, decay);
@@ -163,7 +191,12 @@ pub fn ema_decay_at(step: u64, decay: f64) -> f64 {
 }
 
 fn non_finite(step: u64, what: &str, value: f64) -> TrainError {
-    TrainError::NonFinite { step, what: what.to_string(), value, last_good: String::new() }
+    TrainError::NonFinite {
+        step,
+        what: what.to_string(),
+        value,
+        last_good: String::new(),
+    }
 }
 
 #[cfg(test)]

@@ -49,7 +49,12 @@ pub struct TrainOptions {
 impl TrainOptions {
     /// A new run in `run_dir` on Flex.
     pub fn new(run_dir: impl Into<PathBuf>) -> Self {
-        TrainOptions { run_dir: run_dir.into(), mode: RunMode::New, backend: Backend::Flex, stop: Arc::new(AtomicBool::new(false)) }
+        TrainOptions {
+            run_dir: run_dir.into(),
+            mode: RunMode::New,
+            backend: Backend::Flex,
+            stop: Arc::new(AtomicBool::new(false)),
+        }
     }
 }
 
@@ -81,7 +86,9 @@ struct Models {
 pub fn architecture(config: &ExperimentConfig) -> Architecture {
     Architecture {
         motion: config.trains(ModelKind::Motion).then(|| config.motion()),
-        trajectory: config.trains(ModelKind::Trajectory).then(|| config.trajectory_model()),
+        trajectory: config
+            .trains(ModelKind::Trajectory)
+            .then(|| config.trajectory_model()),
         diffusion_steps: config.diffusion.steps,
     }
 }
@@ -89,13 +96,17 @@ pub fn architecture(config: &ExperimentConfig) -> Architecture {
 fn init_models(config: &ExperimentConfig, device: &Device) -> Result<Models, TrainError> {
     let seed = config.experiment.seed;
     let motion = if config.trains(ModelKind::Motion) {
-        let m = init_seeded(device, backend_seed(seed, Stream::Init, 0), || config.motion().init(device))?;
+        let m = init_seeded(device, backend_seed(seed, Stream::Init, 0), || {
+            config.motion().init(device)
+        })?;
         Some(Trained::new(m, &config.train))
     } else {
         None
     };
     let trajectory = if config.trains(ModelKind::Trajectory) {
-        let m = init_seeded(device, backend_seed(seed, Stream::Init, 1), || config.trajectory_model().init(device))?;
+        let m = init_seeded(device, backend_seed(seed, Stream::Init, 1), || {
+            config.trajectory_model().init(device)
+        })?;
         Some(Trained::new(m, &config.train))
     } else {
         None
@@ -103,20 +114,32 @@ fn init_models(config: &ExperimentConfig, device: &Device) -> Result<Models, Tra
     Ok(Models { motion, trajectory })
 }
 
-fn load_trained<M: Module + Clone>(ck: &Checkpoint, name: &str, t: Trained<M>) -> Result<Trained<M>, TrainError> {
+fn load_trained<M: Module + Clone>(
+    ck: &Checkpoint,
+    name: &str,
+    t: Trained<M>,
+) -> Result<Trained<M>, TrainError> {
     let model = ck.module(name, t.model)?;
     let ema = ck.module(&format!("{name}_ema"), t.ema)?;
     let optim = ck.optimizer(&format!("{name}_optim"), t.optim)?;
     Ok(Trained { model, ema, optim })
 }
 
-fn write_trained<M: Module + Clone>(w: &mut CheckpointWriter, name: &str, t: &Trained<M>) -> Result<(), TrainError> {
+fn write_trained<M: Module + Clone>(
+    w: &mut CheckpointWriter,
+    name: &str,
+    t: &Trained<M>,
+) -> Result<(), TrainError> {
     w.module(name, &t.model)?;
     w.module(&format!("{name}_ema"), &t.ema)?;
     w.optimizer(&format!("{name}_optim"), &t.optim)
 }
 
-fn write_models(mut w: CheckpointWriter, models: &Models, state: &CheckpointState) -> Result<PathBuf, TrainError> {
+fn write_models(
+    mut w: CheckpointWriter,
+    models: &Models,
+    state: &CheckpointState,
+) -> Result<PathBuf, TrainError> {
     if let Some(m) = &models.motion {
         write_trained(&mut w, "motion", m)?;
     }
@@ -144,18 +167,63 @@ impl Validator<'_> {
         let mut values = Vec::new();
         let mut score = 0.0;
         if let Some(m) = &models.motion {
-            let r: ValidationReport = validate(&m.ema, &self.data.validation, batch, seed, steps, 0, |model, items, offset, rng| {
-                let draws = Draws::validation(items.len(), Draws::motion_values(future), 1, steps, offset, rng);
-                Ok(motion_objective(model, self.diffusion, self.loss, items, &draws, 0..items.len(), d)?)
-            })?;
+            let r: ValidationReport = validate(
+                &m.ema,
+                &self.data.validation,
+                batch,
+                seed,
+                steps,
+                0,
+                |model, items, offset, rng| {
+                    let draws = Draws::validation(
+                        items.len(),
+                        Draws::motion_values(future),
+                        1,
+                        steps,
+                        offset,
+                        rng,
+                    );
+                    Ok(motion_objective(
+                        model,
+                        self.diffusion,
+                        self.loss,
+                        items,
+                        &draws,
+                        0..items.len(),
+                        d,
+                    )?)
+                },
+            )?;
             score += r.total;
             values.extend(validation_values("motion", &r));
         }
         if let Some(t) = &models.trajectory {
-            let r = validate(&t.ema, &self.data.validation, batch, seed, steps, 1, |model, items, offset, rng| {
-                let draws = Draws::validation(items.len(), Draws::trajectory_values(future), 2, steps, offset, rng);
-                Ok(trajectory_objective(model, self.diffusion, items, &draws, 0..items.len(), d)?)
-            })?;
+            let r = validate(
+                &t.ema,
+                &self.data.validation,
+                batch,
+                seed,
+                steps,
+                1,
+                |model, items, offset, rng| {
+                    let draws = Draws::validation(
+                        items.len(),
+                        Draws::trajectory_values(future),
+                        2,
+                        steps,
+                        offset,
+                        rng,
+                    );
+                    Ok(trajectory_objective(
+                        model,
+                        self.diffusion,
+                        items,
+                        &draws,
+                        0..items.len(),
+                        d,
+                    )?)
+                },
+            )?;
             score += r.total;
             values.extend(validation_values("trajectory", &r));
         }
@@ -167,13 +235,44 @@ impl Validator<'_> {
 fn plot(run_dir: &std::path::Path, name: &str) -> Result<(), TrainError> {
     let records = read_jsonl(&run_dir.join("log.jsonl"))?;
     let series = [
-        Series::from_records("train: motion", PALETTE[0], &records, "train", "motion/loss"),
-        Series::from_records("valid: motion (EMA)", PALETTE[1], &records, "valid", "motion/total"),
-        Series::from_records("train: trajectory", PALETTE[2], &records, "train", "trajectory/loss"),
-        Series::from_records("valid: trajectory (EMA)", PALETTE[3], &records, "valid", "trajectory/total"),
+        Series::from_records(
+            "train: motion",
+            PALETTE[0],
+            &records,
+            "train",
+            "motion/loss",
+        ),
+        Series::from_records(
+            "valid: motion (EMA)",
+            PALETTE[1],
+            &records,
+            "valid",
+            "motion/total",
+        ),
+        Series::from_records(
+            "train: trajectory",
+            PALETTE[2],
+            &records,
+            "train",
+            "trajectory/loss",
+        ),
+        Series::from_records(
+            "valid: trajectory (EMA)",
+            PALETTE[3],
+            &records,
+            "valid",
+            "trajectory/total",
+        ),
     ];
-    let series: Vec<Series> = series.into_iter().filter(|s| !s.points.is_empty()).collect();
-    plot_losses(&run_dir.join("loss.png"), &series, &format!("{name}: training and validation loss"))?;
+    let series: Vec<Series> = series
+        .into_iter()
+        .filter(|s| !s.points.is_empty())
+        .collect();
+    plot_losses(
+        &run_dir.join("loss.png"),
+        &series,
+        &format!("{name}: training and validation loss"),
+    )?;
     Ok(())
 }
 
@@ -182,7 +281,12 @@ fn as_refs(values: &[(String, f64)]) -> Vec<(&str, f64)> {
 }
 
 /// Trains per `config` into `options.run_dir`.
-pub fn train(config: &ExperimentConfig, source: &ConfigSource, options: &TrainOptions, observer: &mut dyn Observer) -> Result<TrainSummary, TrainError> {
+pub fn train(
+    config: &ExperimentConfig,
+    source: &ConfigSource,
+    options: &TrainOptions,
+    observer: &mut dyn Observer,
+) -> Result<TrainSummary, TrainError> {
     config.validate()?;
     let run = &options.run_dir;
     let devices = options.backend.devices(config.train.devices)?;
@@ -198,7 +302,10 @@ pub fn train(config: &ExperimentConfig, source: &ConfigSource, options: &TrainOp
     match options.mode {
         RunMode::Resume => {
             if !run.join("config.toml").is_file() {
-                return Err(TrainError::NoCheckpoint { path: run.clone(), reason: "no run here (no config.toml); start it without --resume".into() });
+                return Err(TrainError::NoCheckpoint {
+                    path: run.clone(),
+                    reason: "no run here (no config.toml); start it without --resume".into(),
+                });
             }
             let (found, skipped) = checkpoint::latest(run);
             for s in skipped {
@@ -207,10 +314,19 @@ pub fn train(config: &ExperimentConfig, source: &ConfigSource, options: &TrainOp
             match found {
                 Some(ck) => {
                     if let Some(diff) = ck.state.architecture.difference(&architecture(config)) {
-                        return Err(TrainError::Architecture { path: ck.dir.clone(), reason: diff });
+                        return Err(TrainError::Architecture {
+                            path: ck.dir.clone(),
+                            reason: diff,
+                        });
                     }
-                    models.motion = models.motion.map(|m| load_trained(&ck, "motion", m)).transpose()?;
-                    models.trajectory = models.trajectory.map(|t| load_trained(&ck, "trajectory", t)).transpose()?;
+                    models.motion = models
+                        .motion
+                        .map(|m| load_trained(&ck, "motion", m))
+                        .transpose()?;
+                    models.trajectory = models
+                        .trajectory
+                        .map(|t| load_trained(&ck, "trajectory", t))
+                        .transpose()?;
                     start = ck.state.step;
                     best = ck.state.best;
                     let now = data::position(start * batch as u64, data.epoch_len);
@@ -224,9 +340,13 @@ pub fn train(config: &ExperimentConfig, source: &ConfigSource, options: &TrainOp
                     if let Some(p) = run_dir::note_resumed_config(run, start, config)? {
                         observer.message(&format!("the config differs from the run's config.toml; the new one is kept as {}", p.display()));
                     }
-                    observer.message(&format!("resuming from {} (step {start})", ck.dir.display()));
+                    observer.message(&format!(
+                        "resuming from {} (step {start})",
+                        ck.dir.display()
+                    ));
                 }
-                None => observer.message("no complete checkpoint yet: starting this run again from step 0"),
+                None => observer
+                    .message("no complete checkpoint yet: starting this run again from step 0"),
             }
         }
         mode => run_dir::create(run, mode, config, source, options.backend.as_str())?,
@@ -236,21 +356,43 @@ pub fn train(config: &ExperimentConfig, source: &ConfigSource, options: &TrainOp
     let skeleton = Skeleton::mixamo();
     let loss = MotionLoss::from_skeleton(config.loss.clone(), &skeleton)?;
     let diffusion = config.diffusion.init()?;
-    let validator = Validator { config, data: &data, diffusion: &diffusion, loss: &loss, device: validation_device(&device) };
+    let validator = Validator {
+        config,
+        data: &data,
+        diffusion: &diffusion,
+        loss: &loss,
+        device: validation_device(&device),
+    };
     let hash = config_hash(config);
     let arch = architecture(config);
     let state_at = |done: u64, best: Option<Best>| {
-        CheckpointState::new(done, seed, data::position(done * batch as u64, data.epoch_len), best, hash.clone(), arch.clone())
+        CheckpointState::new(
+            done,
+            seed,
+            data::position(done * batch as u64, data.epoch_len),
+            best,
+            hash.clone(),
+            arch.clone(),
+        )
     };
 
-    let mut lines = vec![format!("data: {} training windows per epoch from {} source(s); validation: {} windows", data.epoch_len, data.sources.len(), data.validation.iter().map(|v| v.items.len()).sum::<usize>())];
+    let mut lines = vec![format!(
+        "data: {} training windows per epoch from {} source(s); validation: {} windows",
+        data.epoch_len,
+        data.sources.len(),
+        data.validation.iter().map(|v| v.items.len()).sum::<usize>()
+    )];
     if let Some(m) = &models.motion {
         lines.push(m.model.summary());
     }
     if let Some(t) = &models.trajectory {
         lines.push(t.model.summary());
     }
-    lines.push(format!("backend {} x{} device(s), batch {batch}, {max_steps} steps", options.backend.as_str(), devices.len()));
+    lines.push(format!(
+        "backend {} x{} device(s), batch {batch}, {max_steps} steps",
+        options.backend.as_str(),
+        devices.len()
+    ));
     observer.started(start, max_steps, &lines);
 
     let (f, steps_n) = (config.data.window.future, config.diffusion.steps);
@@ -260,7 +402,13 @@ pub fn train(config: &ExperimentConfig, source: &ConfigSource, options: &TrainOp
     let (mut windows, mut seconds) = (0usize, 0.0f64);
     let mut interrupted = false;
     let mut done = start;
-    let last_good = |p: &PathBuf| if p.as_os_str().is_empty() { "none (no checkpoint written yet)".to_string() } else { p.display().to_string() };
+    let last_good = |p: &PathBuf| {
+        if p.as_os_str().is_empty() {
+            "none (no checkpoint written yet)".to_string()
+        } else {
+            p.display().to_string()
+        }
+    };
     while done < max_steps {
         if options.stop.load(Ordering::SeqCst) {
             interrupted = true;
@@ -271,19 +419,53 @@ pub fn train(config: &ExperimentConfig, source: &ConfigSource, options: &TrainOp
         let items = data.batch(step, batch);
         let data_seconds = began.elapsed().as_secs_f64();
         let lr = lr_at(step, t);
-        let mut report = StepReport { step: step + 1, max_steps, lr, models: Vec::new(), seconds: 0.0, data_seconds, batch };
+        let mut report = StepReport {
+            step: step + 1,
+            max_steps,
+            lr,
+            models: Vec::new(),
+            seconds: 0.0,
+            data_seconds,
+            batch,
+        };
         let mut t_of = Vec::new();
         let fail = |e: TrainError| match e {
-            TrainError::NonFinite { step, what, value, .. } => TrainError::NonFinite { step: step + 1, what, value, last_good: last_good(&last_checkpoint) },
+            TrainError::NonFinite {
+                step, what, value, ..
+            } => TrainError::NonFinite {
+                step: step + 1,
+                what,
+                value,
+                last_good: last_good(&last_checkpoint),
+            },
             other => other,
         };
         if let Some(m) = models.motion.as_mut() {
             let k = 2 * step;
-            let draws = Draws::draw(batch, Draws::motion_values(f), 1, steps_n, t.partner_mask_probability, &mut stream_rng(seed, Stream::Noise, k), &mut stream_rng(seed, Stream::Mask, k));
+            let draws = Draws::draw(
+                batch,
+                Draws::motion_values(f),
+                1,
+                steps_n,
+                t.partner_mask_probability,
+                &mut stream_rng(seed, Stream::Noise, k),
+                &mut stream_rng(seed, Stream::Mask, k),
+            );
             let stats = m
-                .step(step, batch, &devices, lr, t, "motion", |shard| backend_seed(seed, Stream::Dropout, k * 64 + shard as u64), |model, range, dev| {
-                    Ok(motion_objective(model, &diffusion, &loss, &items, &draws, range, dev)?)
-                })
+                .step(
+                    step,
+                    batch,
+                    &devices,
+                    lr,
+                    t,
+                    "motion",
+                    |shard| backend_seed(seed, Stream::Dropout, k * 64 + shard as u64),
+                    |model, range, dev| {
+                        Ok(motion_objective(
+                            model, &diffusion, &loss, &items, &draws, range, dev,
+                        )?)
+                    },
+                )
                 .map_err(fail)?;
             t_of.push(("motion", draws.steps.clone()));
             report.models.push(("motion", stats));
@@ -291,11 +473,30 @@ pub fn train(config: &ExperimentConfig, source: &ConfigSource, options: &TrainOp
         if let Some(tr) = models.trajectory.as_mut() {
             let k = 2 * step + 1;
             let p = config.trajectory.target_mask_probability;
-            let draws = Draws::draw(batch, Draws::trajectory_values(f), 2, steps_n, p, &mut stream_rng(seed, Stream::Noise, k), &mut stream_rng(seed, Stream::Mask, k));
+            let draws = Draws::draw(
+                batch,
+                Draws::trajectory_values(f),
+                2,
+                steps_n,
+                p,
+                &mut stream_rng(seed, Stream::Noise, k),
+                &mut stream_rng(seed, Stream::Mask, k),
+            );
             let stats = tr
-                .step(step, batch, &devices, lr, t, "trajectory", |shard| backend_seed(seed, Stream::Dropout, k * 64 + shard as u64), |model, range, dev| {
-                    Ok(trajectory_objective(model, &diffusion, &items, &draws, range, dev)?)
-                })
+                .step(
+                    step,
+                    batch,
+                    &devices,
+                    lr,
+                    t,
+                    "trajectory",
+                    |shard| backend_seed(seed, Stream::Dropout, k * 64 + shard as u64),
+                    |model, range, dev| {
+                        Ok(trajectory_objective(
+                            model, &diffusion, &items, &draws, range, dev,
+                        )?)
+                    },
+                )
                 .map_err(fail)?;
             t_of.push(("trajectory", draws.steps.clone()));
             report.models.push(("trajectory", stats));
@@ -317,7 +518,10 @@ pub fn train(config: &ExperimentConfig, source: &ConfigSource, options: &TrainOp
             validations.push((done, score));
             let is_best = score.is_finite() && best.is_none_or(|b| score < b.loss);
             if is_best {
-                best = Some(Best { step: done, loss: score });
+                best = Some(Best {
+                    step: done,
+                    loss: score,
+                });
                 write_models(CheckpointWriter::best(run)?, &models, &state_at(done, best))?;
             }
             observer.validated(done, score, is_best);
@@ -325,15 +529,26 @@ pub fn train(config: &ExperimentConfig, source: &ConfigSource, options: &TrainOp
             plot(run, &config.experiment.name)?;
         }
         if done % t.checkpoint_every == 0 || done == max_steps {
-            last_checkpoint = write_models(CheckpointWriter::numbered(run, done)?, &models, &state_at(done, best))?;
+            last_checkpoint = write_models(
+                CheckpointWriter::numbered(run, done)?,
+                &models,
+                &state_at(done, best),
+            )?;
             checkpoint::prune(run, t.keep_checkpoints)?;
             observer.message(&format!("checkpoint {}", last_checkpoint.display()));
         }
     }
     if interrupted && done > start && !last_checkpoint.ends_with(checkpoint::step_name(done)) {
-        last_checkpoint = write_models(CheckpointWriter::numbered(run, done)?, &models, &state_at(done, best))?;
+        last_checkpoint = write_models(
+            CheckpointWriter::numbered(run, done)?,
+            &models,
+            &state_at(done, best),
+        )?;
         checkpoint::prune(run, t.keep_checkpoints)?;
-        observer.message(&format!("stopped at step {done}; checkpoint {}", last_checkpoint.display()));
+        observer.message(&format!(
+            "stopped at step {done}; checkpoint {}",
+            last_checkpoint.display()
+        ));
     }
     log.finish()?;
     if done > start {
@@ -346,7 +561,11 @@ pub fn train(config: &ExperimentConfig, source: &ConfigSource, options: &TrainOp
         best,
         validations,
         last_checkpoint,
-        windows_per_second: if seconds > 0.0 { windows as f64 / seconds } else { 0.0 },
+        windows_per_second: if seconds > 0.0 {
+            windows as f64 / seconds
+        } else {
+            0.0
+        },
         peak_rss_mb: memory_mb().1,
     })
 }

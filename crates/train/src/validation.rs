@@ -47,7 +47,12 @@ pub fn validate<M>(
     seed: u64,
     steps: usize,
     salt: u64,
-    mut objective: impl FnMut(&M, &[WindowItem], usize, &mut ChaCha8Rng) -> Result<Objective, TrainError>,
+    mut objective: impl FnMut(
+        &M,
+        &[WindowItem],
+        usize,
+        &mut ChaCha8Rng,
+    ) -> Result<Objective, TrainError>,
 ) -> Result<ValidationReport, TrainError> {
     let mut sources = Vec::with_capacity(sets.len());
     let (mut step_sum, mut step_count) = (vec![0.0; steps], vec![0usize; steps]);
@@ -57,7 +62,11 @@ pub fn validate<M>(
         let mut terms: Vec<(&'static str, f64)> = Vec::new();
         for (c, chunk) in set.items.chunks(batch.max(1)).enumerate() {
             let offset = c * batch;
-            let mut rng = stream_rng(seed, Stream::Validation, (salt << 48) | ((s as u64) << 32) | c as u64);
+            let mut rng = stream_rng(
+                seed,
+                Stream::Validation,
+                (salt << 48) | ((s as u64) << 32) | c as u64,
+            );
             let o = objective(model, chunk, offset, &mut rng)?;
             let n = chunk.len() as f64;
             total += f64::from(o.total.into_scalar::<f32>()) * n;
@@ -84,8 +93,16 @@ pub fn validate<M>(
             terms: terms.into_iter().map(|(k, v)| (k, v / n)).collect(),
         });
     }
-    let per_step = step_sum.iter().zip(&step_count).map(|(s, &c)| if c == 0 { f64::NAN } else { s / c as f64 }).collect();
-    Ok(ValidationReport { sources, total: all_sum / all_count.max(1) as f64, per_step })
+    let per_step = step_sum
+        .iter()
+        .zip(&step_count)
+        .map(|(s, &c)| if c == 0 { f64::NAN } else { s / c as f64 })
+        .collect();
+    Ok(ValidationReport {
+        sources,
+        total: all_sum / all_count.max(1) as f64,
+        per_step,
+    })
 }
 
 /// The device models are validated on: the training device without autodiff.

@@ -41,7 +41,10 @@ impl Observer for StopAt {
     }
 }
 
-fn final_weights(cfg: &ExperimentConfig, ck: &Checkpoint) -> (Vec<Vec<f32>>, Vec<Vec<f32>>, Vec<Vec<f32>>) {
+fn final_weights(
+    cfg: &ExperimentConfig,
+    ck: &Checkpoint,
+) -> (Vec<Vec<f32>>, Vec<Vec<f32>>, Vec<Vec<f32>>) {
     let device = burn::tensor::Device::flex();
     // Initialise under the backend-RNG lock: a bare init here would draw from Flex's global RNG
     // while another test's training step (holding the lock) draws its dropout masks.
@@ -58,7 +61,12 @@ fn final_weights(cfg: &ExperimentConfig, ck: &Checkpoint) -> (Vec<Vec<f32>>, Vec
 fn resume_equals_continue_bit_for_bit() {
     single_threaded();
     let k = 6;
-    let (cfg, source) = tiny(&["train.max_steps=12", "train.validate_every=4", "train.checkpoint_every=100", "train.warmup_steps=3"]);
+    let (cfg, source) = tiny(&[
+        "train.max_steps=12",
+        "train.validate_every=4",
+        "train.checkpoint_every=100",
+        "train.warmup_steps=3",
+    ]);
     let dir = tempfile::tempdir().unwrap();
 
     let straight = dir.path().join("straight");
@@ -66,7 +74,10 @@ fn resume_equals_continue_bit_for_bit() {
 
     let split = dir.path().join("split");
     let mut options = TrainOptions::new(&split);
-    let mut stop = StopAt { at: k, flag: options.stop.clone() };
+    let mut stop = StopAt {
+        at: k,
+        flag: options.stop.clone(),
+    };
     let first = train(&cfg, &source, &options, &mut stop).unwrap();
     assert!(first.interrupted);
     assert_eq!(first.end_step, k);
@@ -75,7 +86,8 @@ fn resume_equals_continue_bit_for_bit() {
     let second = train(&cfg, &source, &options, &mut Silent).unwrap();
     assert_eq!((second.start_step, second.end_step), (k, 12));
 
-    let a = Checkpoint::open(&straight.join("checkpoints").join(checkpoint::step_name(12))).unwrap();
+    let a =
+        Checkpoint::open(&straight.join("checkpoints").join(checkpoint::step_name(12))).unwrap();
     let b = checkpoint::latest(&split).0.expect("a complete checkpoint");
     assert_eq!(b.state.step, 12);
     let (wa, ea, ta) = final_weights(&cfg, &a);
@@ -85,7 +97,11 @@ fn resume_equals_continue_bit_for_bit() {
     assert!(ta == tb, "trajectory weights differ after resume");
     // The logs continue: one training line per log_every, none repeated.
     let records = dyad_train::logging::read_jsonl(&split.join("log.jsonl")).unwrap();
-    let steps: Vec<u64> = records.iter().filter(|r| r["kind"] == "train").map(|r| r["step"].as_u64().unwrap()).collect();
+    let steps: Vec<u64> = records
+        .iter()
+        .filter(|r| r["kind"] == "train")
+        .map(|r| r["step"].as_u64().unwrap())
+        .collect();
     let mut sorted = steps.clone();
     sorted.dedup();
     assert_eq!(steps, sorted, "no step logged twice");
@@ -101,6 +117,11 @@ fn architecture_changes_are_refused_on_resume() {
     let (wider, source) = tiny(&["train.max_steps=4", "model.transformer.d_model=32"]);
     let mut options = TrainOptions::new(&run);
     options.mode = RunMode::Resume;
-    let err = train(&wider, &source, &options, &mut Silent).unwrap_err().to_string();
-    assert!(err.contains("cannot resume") && err.contains("d_model"), "{err}");
+    let err = train(&wider, &source, &options, &mut Silent)
+        .unwrap_err()
+        .to_string();
+    assert!(
+        err.contains("cannot resume") && err.contains("d_model"),
+        "{err}"
+    );
 }

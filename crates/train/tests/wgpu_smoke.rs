@@ -18,15 +18,29 @@ use dyad_train::{Backend, RunMode, Silent, TrainOptions, train};
 
 #[test]
 fn wgpu_trains_saves_and_resumes() {
-    let (cfg, source) = common::tiny(&["train.max_steps=3", "train.validate_every=3", "train.checkpoint_every=3", "train.batch_size=4"]);
+    let (cfg, source) = common::tiny(&[
+        "train.max_steps=3",
+        "train.validate_every=3",
+        "train.checkpoint_every=3",
+        "train.batch_size=4",
+    ]);
     let dir = tempfile::tempdir().unwrap();
     let run = dir.path().join("run");
     let mut options = TrainOptions::new(&run);
     options.backend = Backend::Wgpu;
     let first = train(&cfg, &source, &options, &mut Silent).unwrap();
     assert_eq!(first.end_step, 3);
-    assert!(first.validations.iter().all(|(_, l)| l.is_finite()), "{:?}", first.validations);
-    let (more, source) = common::tiny(&["train.max_steps=5", "train.validate_every=5", "train.checkpoint_every=5", "train.batch_size=4"]);
+    assert!(
+        first.validations.iter().all(|(_, l)| l.is_finite()),
+        "{:?}",
+        first.validations
+    );
+    let (more, source) = common::tiny(&[
+        "train.max_steps=5",
+        "train.validate_every=5",
+        "train.checkpoint_every=5",
+        "train.batch_size=4",
+    ]);
     options.mode = RunMode::Resume;
     let second = train(&more, &source, &options, &mut Silent).unwrap();
     assert_eq!((second.start_step, second.end_step), (3, 5));

@@ -77,10 +77,17 @@ pub fn to_string(bvh: &Bvh) -> String {
 pub fn write(path: &Path, bvh: &Bvh) -> Result<(), BvhError> {
     bvh.validate().map_err(|e| e.in_file(path))?;
     if path.file_name().is_none() {
-        return Err(BvhError::Invalid(format!("cannot write to {}: the path does not name a file", path.display())));
+        return Err(BvhError::Invalid(format!(
+            "cannot write to {}: the path does not name a file",
+            path.display()
+        )));
     }
     let text = to_string(bvh);
-    crate::atomic::write_atomic(path, text.as_bytes()).map_err(|cause| BvhError::Io { action: "write", path: path.to_path_buf(), cause })
+    crate::atomic::write_atomic(path, text.as_bytes()).map_err(|cause| BvhError::Io {
+        action: "write",
+        path: path.to_path_buf(),
+        cause,
+    })
 }
 
 fn close_joint(out: &mut String, bvh: &Bvh, joint: usize, depth: usize) {
@@ -111,7 +118,11 @@ fn push_values(out: &mut String, values: &[f64]) {
     for v in values {
         buf.clear();
         let _ = write!(buf, "{v:.DECIMALS$}");
-        let trimmed = if buf.contains('.') { buf.trim_end_matches('0').trim_end_matches('.') } else { buf.as_str() };
+        let trimmed = if buf.contains('.') {
+            buf.trim_end_matches('0').trim_end_matches('.')
+        } else {
+            buf.as_str()
+        };
         out.push(' ');
         out.push_str(if trimmed == "-0" { "0" } else { trimmed });
     }
@@ -149,10 +160,14 @@ mod tests {
         let expected_start = "HIERARCHY\nROOT Hips\n{\n\tOFFSET 1 0 -3\n\t\
              CHANNELS 3 Zrotation Xrotation Yrotation\n\tJOINT LeftUpLeg\n\t{\n";
         assert!(text.starts_with(expected_start), "{text}");
-        assert!(text.contains("\t\tEnd Site\n\t\t{\n\t\t\tOFFSET 0 -1 0\n\t\t}\n\t}\n\tJOINT RightUpLeg"));
-        assert!(text.contains(
-            "}\n}\nMOTION\nFrames: 1\nFrame Time: 0.008333333333333333\n0 0.123457"
-        ));
+        assert!(
+            text.contains(
+                "\t\tEnd Site\n\t\t{\n\t\t\tOFFSET 0 -1 0\n\t\t}\n\t}\n\tJOINT RightUpLeg"
+            )
+        );
+        assert!(
+            text.contains("}\n}\nMOTION\nFrames: 1\nFrame Time: 0.008333333333333333\n0 0.123457")
+        );
         assert!(text.ends_with("1.358024\n"));
     }
 

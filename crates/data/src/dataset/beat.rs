@@ -4,32 +4,67 @@
 //! a seeded 8:2 split by file.
 
 use super::clip::Split;
-use super::source::{ClipSource, DatasetKind, PersonFiles, Scan, ScanError, Skipped, has_ext, list_dir, seeded_split};
+use super::source::{
+    ClipSource, DatasetKind, PersonFiles, Scan, ScanError, Skipped, has_ext, list_dir, seeded_split,
+};
 use std::collections::HashMap;
 use std::path::Path;
 
 /// Whether a file stem follows `<id>_<name>_<type>_<start>_<end>`.
 fn beat_name_ok(stem: &str) -> bool {
     let parts: Vec<&str> = stem.split('_').collect();
-    parts.len() == 5 && parts[0].chars().all(|c| c.is_ascii_digit()) && parts[2..].iter().all(|p| p.chars().all(|c| c.is_ascii_digit()))
+    parts.len() == 5
+        && parts[0].chars().all(|c| c.is_ascii_digit())
+        && parts[2..]
+            .iter()
+            .all(|p| p.chars().all(|c| c.is_ascii_digit()))
 }
 
 /// Reads `train_test_split.csv`: a header with `id` and `type` columns, one row per clip.
 fn read_split_file(path: &Path) -> Result<HashMap<String, Split>, ScanError> {
-    let text = std::fs::read_to_string(path).map_err(|source| ScanError::Io { path: path.to_path_buf(), source })?;
-    let mut lines = text.lines().enumerate().filter(|(_, l)| !l.trim().is_empty());
-    let bad = |line: usize, message: String| ScanError::SplitFile { path: path.to_path_buf(), line, message };
-    let (_, header) = lines.next().ok_or_else(|| bad(1, "empty file; expected a header `id,type`".into()))?;
-    let cols: Vec<String> = header.split(',').map(|c| c.trim().to_ascii_lowercase()).collect();
-    let id = cols.iter().position(|c| c == "id").ok_or_else(|| bad(1, format!("no `id` column in header `{header}`")))?;
-    let ty = cols.iter().position(|c| c == "type").ok_or_else(|| bad(1, format!("no `type` column in header `{header}`")))?;
+    let text = std::fs::read_to_string(path).map_err(|source| ScanError::Io {
+        path: path.to_path_buf(),
+        source,
+    })?;
+    let mut lines = text
+        .lines()
+        .enumerate()
+        .filter(|(_, l)| !l.trim().is_empty());
+    let bad = |line: usize, message: String| ScanError::SplitFile {
+        path: path.to_path_buf(),
+        line,
+        message,
+    };
+    let (_, header) = lines
+        .next()
+        .ok_or_else(|| bad(1, "empty file; expected a header `id,type`".into()))?;
+    let cols: Vec<String> = header
+        .split(',')
+        .map(|c| c.trim().to_ascii_lowercase())
+        .collect();
+    let id = cols
+        .iter()
+        .position(|c| c == "id")
+        .ok_or_else(|| bad(1, format!("no `id` column in header `{header}`")))?;
+    let ty = cols
+        .iter()
+        .position(|c| c == "type")
+        .ok_or_else(|| bad(1, format!("no `type` column in header `{header}`")))?;
     let mut out = HashMap::new();
     for (i, line) in lines {
         let f: Vec<&str> = line.split(',').map(str::trim).collect();
         let (Some(name), Some(kind)) = (f.get(id), f.get(ty)) else {
-            return Err(bad(i + 1, format!("expected at least {} columns, got `{line}`", id.max(ty) + 1)));
+            return Err(bad(
+                i + 1,
+                format!("expected at least {} columns, got `{line}`", id.max(ty) + 1),
+            ));
         };
-        let split = Split::parse(kind).ok_or_else(|| bad(i + 1, format!("unknown split `{kind}` (expected train, val or test)")))?;
+        let split = Split::parse(kind).ok_or_else(|| {
+            bad(
+                i + 1,
+                format!("unknown split `{kind}` (expected train, val or test)"),
+            )
+        })?;
         out.insert(name.to_string(), split);
     }
     Ok(out)
@@ -39,32 +74,64 @@ fn read_split_file(path: &Path) -> Result<HashMap<String, Split>, ScanError> {
 pub fn scan_beat(root: &Path, seed: u64) -> Result<Scan, ScanError> {
     let kind = DatasetKind::Beat;
     if !root.is_dir() {
-        return Err(ScanError::NoRoot { path: root.to_path_buf(), kind: "BEAT" });
+        return Err(ScanError::NoRoot {
+            path: root.to_path_buf(),
+            kind: "BEAT",
+        });
     }
     let split_path = root.join("train_test_split.csv");
-    let split_file = if split_path.is_file() { Some(read_split_file(&split_path)?) } else { None };
+    let split_file = if split_path.is_file() {
+        Some(read_split_file(&split_path)?)
+    } else {
+        None
+    };
     let mut scan = Scan::default();
     let mut found = Vec::new();
     let speakers: Vec<_> = list_dir(root)?.into_iter().filter(|p| p.is_dir()).collect();
     for dir in &speakers {
-        let actor = dir.file_name().and_then(|n| n.to_str()).unwrap_or_default().to_string();
+        let actor = dir
+            .file_name()
+            .and_then(|n| n.to_str())
+            .unwrap_or_default()
+            .to_string();
         for bvh in list_dir(dir)?.into_iter().filter(|p| has_ext(p, "bvh")) {
-            let stem = bvh.file_stem().and_then(|s| s.to_str()).unwrap_or_default().to_string();
+            let stem = bvh
+                .file_stem()
+                .and_then(|s| s.to_str())
+                .unwrap_or_default()
+                .to_string();
             if !beat_name_ok(&stem) {
-                scan.skipped.push(Skipped { file: bvh, reason: "name does not follow <id>_<name>_<type>_<start>_<end>".into() });
+                scan.skipped.push(Skipped {
+                    file: bvh,
+                    reason: "name does not follow <id>_<name>_<type>_<start>_<end>".into(),
+                });
                 continue;
             }
             let wav = bvh.with_extension("wav");
             if !wav.is_file() {
-                scan.skipped.push(Skipped { file: bvh, reason: format!("no audio: {} is missing", wav.display()) });
+                scan.skipped.push(Skipped {
+                    file: bvh,
+                    reason: format!("no audio: {} is missing", wav.display()),
+                });
                 continue;
             }
             let tokens = PersonFiles::tokens_next_to(&wav);
-            found.push((stem, PersonFiles { actor: actor.clone(), bvh, wav, tokens }));
+            found.push((
+                stem,
+                PersonFiles {
+                    actor: actor.clone(),
+                    bvh,
+                    wav,
+                    tokens,
+                },
+            ));
         }
         for wav in list_dir(dir)?.into_iter().filter(|p| has_ext(p, "wav")) {
             if !wav.with_extension("bvh").is_file() {
-                scan.skipped.push(Skipped { file: wav.clone(), reason: "no motion: the matching .bvh is missing".into() });
+                scan.skipped.push(Skipped {
+                    file: wav.clone(),
+                    reason: "no motion: the matching .bvh is missing".into(),
+                });
             }
         }
     }
@@ -72,7 +139,8 @@ pub fn scan_beat(root: &Path, seed: u64) -> Result<Scan, ScanError> {
         return Err(ScanError::WrongLayout {
             path: root.to_path_buf(),
             kind: "BEAT",
-            expected: "speaker folders holding <id>_<name>_<type>_<start>_<end>.bvh and .wav files".into(),
+            expected: "speaker folders holding <id>_<name>_<type>_<start>_<end>.bvh and .wav files"
+                .into(),
         });
     }
     let names: Vec<String> = found.iter().map(|(n, _)| n.clone()).collect();
@@ -82,13 +150,21 @@ pub fn scan_beat(root: &Path, seed: u64) -> Result<Scan, ScanError> {
             Some(map) => match map.get(&name) {
                 Some(s) => *s,
                 None => {
-                    scan.skipped.push(Skipped { file: files.bvh, reason: format!("not listed in {}", split_path.display()) });
+                    scan.skipped.push(Skipped {
+                        file: files.bvh,
+                        reason: format!("not listed in {}", split_path.display()),
+                    });
                     continue;
                 }
             },
             None => fallback,
         };
-        scan.clips.push(ClipSource { name, kind, persons: vec![files], split });
+        scan.clips.push(ClipSource {
+            name,
+            kind,
+            persons: vec![files],
+            split,
+        });
     }
     Ok(scan)
 }
@@ -113,7 +189,11 @@ mod tests {
         let scan = scan_beat(r, 0).unwrap();
         assert_eq!(scan.clips.len(), 3);
         assert_eq!(scan.skipped.len(), 3, "{:?}", scan.skipped);
-        let c = scan.clips.iter().find(|c| c.name == "1_wayne_0_2_2").unwrap();
+        let c = scan
+            .clips
+            .iter()
+            .find(|c| c.name == "1_wayne_0_2_2")
+            .unwrap();
         assert!(c.persons[0].tokens.is_some());
         assert_eq!(c.persons[0].actor, "1");
     }
@@ -126,11 +206,19 @@ mod tests {
             touch(&r.join(format!("{n}.bvh")));
             touch(&r.join(format!("{n}.wav")));
         }
-        std::fs::write(r.join("train_test_split.csv"), "id,type\n1_a_0_1_1,test\n1_a_0_2_2,train\n").unwrap();
+        std::fs::write(
+            r.join("train_test_split.csv"),
+            "id,type\n1_a_0_1_1,test\n1_a_0_2_2,train\n",
+        )
+        .unwrap();
         let scan = scan_beat(r, 0).unwrap();
         let s: Vec<Split> = scan.clips.iter().map(|c| c.split).collect();
         assert_eq!(s, vec![Split::Test, Split::Train]);
-        std::fs::write(r.join("train_test_split.csv"), "id,type\n1_a_0_1_1,holdout\n").unwrap();
+        std::fs::write(
+            r.join("train_test_split.csv"),
+            "id,type\n1_a_0_1_1,holdout\n",
+        )
+        .unwrap();
         let err = scan_beat(r, 0).unwrap_err().to_string();
         assert!(err.contains(":2:") && err.contains("holdout"), "{err}");
     }
@@ -138,7 +226,12 @@ mod tests {
     #[test]
     fn wrong_roots_are_clear_errors() {
         let d = tempfile::tempdir().unwrap();
-        assert!(scan_beat(&d.path().join("nope"), 0).unwrap_err().to_string().contains("does not exist"));
+        assert!(
+            scan_beat(&d.path().join("nope"), 0)
+                .unwrap_err()
+                .to_string()
+                .contains("does not exist")
+        );
         let err = scan_beat(d.path(), 0).unwrap_err().to_string();
         assert!(err.contains("BEAT dataset root"), "{err}");
     }

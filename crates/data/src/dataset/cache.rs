@@ -26,21 +26,39 @@ const MAGIC: &[u8; 8] = b"DYADCLIP";
 pub enum CacheError {
     #[error("{0} is not a prepared cache (no cache.json); run `dyad prepare <kind> <root> -o {0}`")]
     Missing(PathBuf),
-    #[error("{path} was written by cache format {found}, this dyad reads format {expected}; re-run `dyad prepare` for it")]
-    Version { path: PathBuf, found: u32, expected: u32 },
+    #[error(
+        "{path} was written by cache format {found}, this dyad reads format {expected}; re-run `dyad prepare` for it"
+    )]
+    Version {
+        path: PathBuf,
+        found: u32,
+        expected: u32,
+    },
     #[error(
         "{path} is stale: its sources or preprocessing config changed since it was prepared \
          (fingerprint {found:016x}, now {expected:016x}); re-run `dyad prepare` for it"
     )]
-    Stale { path: PathBuf, found: u64, expected: u64 },
+    Stale {
+        path: PathBuf,
+        found: u64,
+        expected: u64,
+    },
     #[error("{path}: corrupt cache file: {reason}; re-run `dyad prepare`")]
     Corrupt { path: PathBuf, reason: String },
     #[error("cannot {action} {path}: {source}")]
-    Io { action: &'static str, path: PathBuf, source: std::io::Error },
+    Io {
+        action: &'static str,
+        path: PathBuf,
+        source: std::io::Error,
+    },
 }
 
 fn io<'a>(action: &'static str, path: &'a Path) -> impl FnOnce(std::io::Error) -> CacheError + 'a {
-    move |source| CacheError::Io { action, path: path.to_path_buf(), source }
+    move |source| CacheError::Io {
+        action,
+        path: path.to_path_buf(),
+        source,
+    }
 }
 
 /// One clip's entry in the header.
@@ -100,7 +118,11 @@ impl Fingerprint {
     pub fn add_file(&mut self, root: &Path, file: &Path) -> std::io::Result<&mut Self> {
         let meta = std::fs::metadata(file)?;
         let rel = file.strip_prefix(root).unwrap_or(file);
-        let mtime = meta.modified()?.duration_since(std::time::UNIX_EPOCH).map(|d| d.as_nanos()).unwrap_or(0);
+        let mtime = meta
+            .modified()?
+            .duration_since(std::time::UNIX_EPOCH)
+            .map(|d| d.as_nanos())
+            .unwrap_or(0);
         self.add_str(&rel.to_string_lossy());
         self.add_bytes(&meta.len().to_le_bytes());
         self.add_bytes(&mtime.to_le_bytes());
@@ -115,9 +137,18 @@ impl Fingerprint {
 /// Serialises a clip: magic, version, counts, then each person's three streams.
 pub fn encode_clip(clip: &ClipData) -> Vec<u8> {
     let frames = clip.frames();
-    let mut out = Vec::with_capacity(32 + clip.persons.len() * frames * (MOTION_DIM + SPEECH_DIM + TRAJ_DIM) * 4);
+    let mut out = Vec::with_capacity(
+        32 + clip.persons.len() * frames * (MOTION_DIM + SPEECH_DIM + TRAJ_DIM) * 4,
+    );
     out.extend_from_slice(MAGIC);
-    for v in [CACHE_VERSION, clip.persons.len() as u32, frames as u32, MOTION_DIM as u32, SPEECH_DIM as u32, TRAJ_DIM as u32] {
+    for v in [
+        CACHE_VERSION,
+        clip.persons.len() as u32,
+        frames as u32,
+        MOTION_DIM as u32,
+        SPEECH_DIM as u32,
+        TRAJ_DIM as u32,
+    ] {
         out.extend_from_slice(&v.to_le_bytes());
     }
     for p in &clip.persons {
@@ -132,26 +163,45 @@ pub fn encode_clip(clip: &ClipData) -> Vec<u8> {
 
 /// Reads a clip written by [`encode_clip`].
 pub fn decode_clip(bytes: &[u8], entry: &ClipEntry, path: &Path) -> Result<ClipData, CacheError> {
-    let corrupt = |reason: String| CacheError::Corrupt { path: path.to_path_buf(), reason };
+    let corrupt = |reason: String| CacheError::Corrupt {
+        path: path.to_path_buf(),
+        reason,
+    };
     if bytes.len() < 32 || &bytes[..8] != MAGIC {
         return Err(corrupt("not a dyad clip file".into()));
     }
-    let word = |i: usize| u32::from_le_bytes(bytes[8 + 4 * i..12 + 4 * i].try_into().expect("4 bytes"));
+    let word =
+        |i: usize| u32::from_le_bytes(bytes[8 + 4 * i..12 + 4 * i].try_into().expect("4 bytes"));
     let (version, persons, frames) = (word(0), word(1) as usize, word(2) as usize);
     if version != CACHE_VERSION {
-        return Err(CacheError::Version { path: path.to_path_buf(), found: version, expected: CACHE_VERSION });
+        return Err(CacheError::Version {
+            path: path.to_path_buf(),
+            found: version,
+            expected: CACHE_VERSION,
+        });
     }
-    if (word(3) as usize, word(4) as usize, word(5) as usize) != (MOTION_DIM, SPEECH_DIM, TRAJ_DIM) {
+    if (word(3) as usize, word(4) as usize, word(5) as usize) != (MOTION_DIM, SPEECH_DIM, TRAJ_DIM)
+    {
         return Err(corrupt("feature widths differ from this build".into()));
     }
     if persons != entry.persons || frames != entry.frames {
-        return Err(corrupt(format!("{persons} persons x {frames} frames, header says {} x {}", entry.persons, entry.frames)));
+        return Err(corrupt(format!(
+            "{persons} persons x {frames} frames, header says {} x {}",
+            entry.persons, entry.frames
+        )));
     }
     let per_person = frames * (MOTION_DIM + SPEECH_DIM + TRAJ_DIM);
     if bytes.len() != 32 + 4 * persons * per_person {
-        return Err(corrupt(format!("{} bytes, expected {}", bytes.len(), 32 + 4 * persons * per_person)));
+        return Err(corrupt(format!(
+            "{} bytes, expected {}",
+            bytes.len(),
+            32 + 4 * persons * per_person
+        )));
     }
-    let floats: Vec<f32> = bytes[32..].chunks_exact(4).map(|c| f32::from_le_bytes(c.try_into().expect("4 bytes"))).collect();
+    let floats: Vec<f32> = bytes[32..]
+        .chunks_exact(4)
+        .map(|c| f32::from_le_bytes(c.try_into().expect("4 bytes")))
+        .collect();
     let mut tracks = Vec::with_capacity(persons);
     for p in 0..persons {
         let base = p * per_person;
@@ -162,7 +212,11 @@ pub fn decode_clip(bytes: &[u8], entry: &ClipEntry, path: &Path) -> Result<ClipD
             trajectory: floats[base + m + s..base + per_person].to_vec(),
         });
     }
-    Ok(ClipData { name: entry.name.clone(), split: entry.split, persons: tracks })
+    Ok(ClipData {
+        name: entry.name.clone(),
+        split: entry.split,
+        persons: tracks,
+    })
 }
 
 /// Writes one clip file atomically; returns its path relative to the cache.
@@ -196,19 +250,39 @@ impl Cache {
         }
         let text = std::fs::read_to_string(&path).map_err(io("read", &path))?;
         let value: serde_json::Value =
-            serde_json::from_str(&text).map_err(|e| CacheError::Corrupt { path: path.clone(), reason: e.to_string() })?;
-        let found = value.get("format_version").and_then(serde_json::Value::as_u64).unwrap_or(0) as u32;
+            serde_json::from_str(&text).map_err(|e| CacheError::Corrupt {
+                path: path.clone(),
+                reason: e.to_string(),
+            })?;
+        let found = value
+            .get("format_version")
+            .and_then(serde_json::Value::as_u64)
+            .unwrap_or(0) as u32;
         if found != CACHE_VERSION {
-            return Err(CacheError::Version { path, found, expected: CACHE_VERSION });
+            return Err(CacheError::Version {
+                path,
+                found,
+                expected: CACHE_VERSION,
+            });
         }
         let header: CacheHeader =
-            serde_json::from_value(value).map_err(|e| CacheError::Corrupt { path: path.clone(), reason: e.to_string() })?;
+            serde_json::from_value(value).map_err(|e| CacheError::Corrupt {
+                path: path.clone(),
+                reason: e.to_string(),
+            })?;
         if let Some(expected) = expected_fingerprint {
             if expected != header.fingerprint {
-                return Err(CacheError::Stale { path: dir.to_path_buf(), found: header.fingerprint, expected });
+                return Err(CacheError::Stale {
+                    path: dir.to_path_buf(),
+                    found: header.fingerprint,
+                    expected,
+                });
             }
         }
-        Ok(Cache { dir: dir.to_path_buf(), header })
+        Ok(Cache {
+            dir: dir.to_path_buf(),
+            header,
+        })
     }
 
     /// Loads every clip (optionally only one split).
@@ -236,7 +310,11 @@ mod tests {
             speech: vec![v + 1.0; f * SPEECH_DIM],
             trajectory: vec![v + 2.0; f * TRAJ_DIM],
         };
-        ClipData { name: "c1".into(), split: Split::Train, persons: vec![t(0.5, 7), t(-3.0, 7)] }
+        ClipData {
+            name: "c1".into(),
+            split: Split::Train,
+            persons: vec![t(0.5, 7), t(-3.0, 7)],
+        }
     }
 
     fn header(fp: u64, entry: ClipEntry) -> CacheHeader {
@@ -256,24 +334,49 @@ mod tests {
         let d = tempfile::tempdir().unwrap();
         let c = clip();
         let file = write_clip(d.path(), &c).unwrap();
-        let entry = ClipEntry { name: "c1".into(), kind: DatasetKind::Interact, split: Split::Train, persons: 2, frames: 7, file };
-        assert!(matches!(Cache::open(d.path(), None), Err(CacheError::Missing(_))));
+        let entry = ClipEntry {
+            name: "c1".into(),
+            kind: DatasetKind::Interact,
+            split: Split::Train,
+            persons: 2,
+            frames: 7,
+            file,
+        };
+        assert!(matches!(
+            Cache::open(d.path(), None),
+            Err(CacheError::Missing(_))
+        ));
         write_header(d.path(), &header(42, entry)).unwrap();
         let cache = Cache::open(d.path(), Some(42)).unwrap();
         assert_eq!(cache.load_clips(None).unwrap(), vec![c]);
         assert!(cache.load_clips(Some(Split::Test)).unwrap().is_empty());
         let err = Cache::open(d.path(), Some(43)).unwrap_err().to_string();
-        assert!(err.contains("stale") && err.contains("re-run `dyad prepare`"), "{err}");
-        let text = std::fs::read_to_string(d.path().join("cache.json")).unwrap().replace("\"format_version\": 1", "\"format_version\": 0");
+        assert!(
+            err.contains("stale") && err.contains("re-run `dyad prepare`"),
+            "{err}"
+        );
+        let text = std::fs::read_to_string(d.path().join("cache.json"))
+            .unwrap()
+            .replace("\"format_version\": 1", "\"format_version\": 0");
         std::fs::write(d.path().join("cache.json"), text).unwrap();
-        assert!(matches!(Cache::open(d.path(), None), Err(CacheError::Version { found: 0, .. })));
+        assert!(matches!(
+            Cache::open(d.path(), None),
+            Err(CacheError::Version { found: 0, .. })
+        ));
     }
 
     #[test]
     fn truncated_clip_files_are_corrupt_not_panics() {
         let c = clip();
         let bytes = encode_clip(&c);
-        let entry = ClipEntry { name: "c1".into(), kind: DatasetKind::Beat, split: Split::Train, persons: 2, frames: 7, file: String::new() };
+        let entry = ClipEntry {
+            name: "c1".into(),
+            kind: DatasetKind::Beat,
+            split: Split::Train,
+            persons: 2,
+            frames: 7,
+            file: String::new(),
+        };
         for cut in [0, 7, 31, 100, bytes.len() - 1] {
             assert!(decode_clip(&bytes[..cut], &entry, Path::new("x")).is_err());
         }
@@ -284,7 +387,13 @@ mod tests {
         let d = tempfile::tempdir().unwrap();
         let f = d.path().join("a.bvh");
         std::fs::write(&f, b"1").unwrap();
-        let fp = |cfg: &str| Fingerprint::default().add_str(cfg).add_file(d.path(), &f).unwrap().finish();
+        let fp = |cfg: &str| {
+            Fingerprint::default()
+                .add_str(cfg)
+                .add_file(d.path(), &f)
+                .unwrap()
+                .finish()
+        };
         let a = fp("x");
         assert_eq!(a, fp("x"));
         assert_ne!(a, fp("y"));

@@ -63,7 +63,9 @@ impl PersonTrack {
     /// Whether all three streams hold the same number of frames.
     pub fn is_consistent(&self) -> bool {
         let f = self.frames();
-        self.motion.len() == f * MOTION_DIM && self.speech.len() == f * SPEECH_DIM && self.trajectory.len() == f * TRAJ_DIM
+        self.motion.len() == f * MOTION_DIM
+            && self.speech.len() == f * SPEECH_DIM
+            && self.trajectory.len() == f * TRAJ_DIM
     }
 }
 

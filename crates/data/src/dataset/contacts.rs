@@ -18,7 +18,11 @@ pub fn foot_contacts(skeleton: &Skeleton, positions: &[Vec<Vec3>]) -> Vec<[f32; 
     let n = positions.len();
     (0..n)
         .map(|t| {
-            let (a, b) = if t == 0 { (0, 1.min(n - 1)) } else { (t - 1, t) };
+            let (a, b) = if t == 0 {
+                (0, 1.min(n - 1))
+            } else {
+                (t - 1, t)
+            };
             sides.clone().map(|toes| {
                 let on = !toes.is_empty()
                     && toes.iter().all(|&j| {
@@ -39,14 +43,22 @@ mod tests {
     #[test]
     fn standing_is_contact_and_lifting_or_sliding_is_not() {
         let rig = Skeleton::mixamo();
-        let rest = Motion::rest(rig.clone(), 30.0, 3).unwrap().world_positions();
+        let rest = Motion::rest(rig.clone(), 30.0, 3)
+            .unwrap()
+            .world_positions();
         assert_eq!(foot_contacts(&rig, &rest), vec![[1.0, 1.0]; 3]);
         // Lift the whole body 10 cm: no contact.
-        let lifted: Vec<Vec<Vec3>> = rest.iter().map(|f| f.iter().map(|p| *p + Vec3::Y * 0.1).collect()).collect();
+        let lifted: Vec<Vec<Vec3>> = rest
+            .iter()
+            .map(|f| f.iter().map(|p| *p + Vec3::Y * 0.1).collect())
+            .collect();
         assert_eq!(foot_contacts(&rig, &lifted), vec![[0.0, 0.0]; 3]);
         // Slide the body 2 cm per frame along X: speed above threshold.
-        let sliding: Vec<Vec<Vec3>> =
-            rest.iter().enumerate().map(|(t, f)| f.iter().map(|p| *p + Vec3::X * (0.02 * t as f64)).collect()).collect();
+        let sliding: Vec<Vec<Vec3>> = rest
+            .iter()
+            .enumerate()
+            .map(|(t, f)| f.iter().map(|p| *p + Vec3::X * (0.02 * t as f64)).collect())
+            .collect();
         assert_eq!(foot_contacts(&rig, &sliding), vec![[0.0, 0.0]; 3]);
         // Lift only the left toes at frame 2.
         let mut one = rest.clone();

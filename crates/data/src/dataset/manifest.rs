@@ -27,12 +27,19 @@ pub enum ManifestError {
     #[error("cannot build the manifest table: {0}")]
     Polars(#[from] PolarsError),
     #[error("cannot write {path}: {source}")]
-    Io { path: String, source: std::io::Error },
+    Io {
+        path: String,
+        source: std::io::Error,
+    },
 }
 
 /// The rows as a polars table.
 pub fn manifest_frame(rows: &[ManifestRow]) -> Result<DataFrame, ManifestError> {
-    let col = |f: fn(&ManifestRow) -> &str| rows.iter().map(|r| f(r).to_string()).collect::<Vec<String>>();
+    let col = |f: fn(&ManifestRow) -> &str| {
+        rows.iter()
+            .map(|r| f(r).to_string())
+            .collect::<Vec<String>>()
+    };
     Ok(df!(
         "clip" => col(|r| &r.clip),
         "kind" => col(|r| &r.kind),
@@ -49,12 +56,17 @@ pub fn manifest_frame(rows: &[ManifestRow]) -> Result<DataFrame, ManifestError> 
 pub fn write_manifest(dir: &Path, rows: &[ManifestRow]) -> Result<DataFrame, ManifestError> {
     let mut df = manifest_frame(rows)?;
     let mut csv = Vec::new();
-    CsvWriter::new(&mut csv).include_header(true).finish(&mut df)?;
+    CsvWriter::new(&mut csv)
+        .include_header(true)
+        .finish(&mut df)?;
     let mut parquet = Vec::new();
     ParquetWriter::new(&mut parquet).finish(&mut df)?;
     for (name, bytes) in [("manifest.csv", csv), ("manifest.parquet", parquet)] {
         let path = dir.join(name);
-        write_atomic(&path, &bytes).map_err(|source| ManifestError::Io { path: path.display().to_string(), source })?;
+        write_atomic(&path, &bytes).map_err(|source| ManifestError::Io {
+            path: path.display().to_string(),
+            source,
+        })?;
     }
     Ok(df)
 }
@@ -95,7 +107,13 @@ mod tests {
         let file = std::fs::File::open(d.path().join("manifest.parquet")).unwrap();
         let back = ParquetReader::new(file).finish().unwrap();
         assert_eq!(back.height(), 2);
-        assert_eq!(back.column("frames").unwrap().u64().unwrap().get(0), Some(300));
-        assert_eq!(back.column("notes").unwrap().str().unwrap().get(1), Some("audio trimmed by 3 frames"));
+        assert_eq!(
+            back.column("frames").unwrap().u64().unwrap().get(0),
+            Some(300)
+        );
+        assert_eq!(
+            back.column("notes").unwrap().str().unwrap().get(1),
+            Some("audio trimmed by 3 frames")
+        );
     }
 }

@@ -17,8 +17,8 @@ pub mod source;
 pub mod trajectory;
 pub mod window;
 
-pub use clip::{ClipData, PersonTrack, Split};
 pub use beat::scan_beat;
+pub use clip::{ClipData, PersonTrack, Split};
 pub use interact::scan_interact;
 pub use normalise::{Normalisation, NormalisationMode};
 pub use source::{ClipSource, DatasetKind, PersonFiles, Scan, ScanError, Skipped};

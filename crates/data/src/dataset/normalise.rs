@@ -39,7 +39,11 @@ fn rotate_xz(x: f64, z: f64, yaw: f64) -> (f64, f64) {
 }
 
 impl Normalisation {
-    pub const IDENTITY: Normalisation = Normalisation { origin_x: 0.0, origin_z: 0.0, yaw: 0.0 };
+    pub const IDENTITY: Normalisation = Normalisation {
+        origin_x: 0.0,
+        origin_z: 0.0,
+        yaw: 0.0,
+    };
 
     fn map_xz(&self, x: f64, z: f64, forward: bool) -> (f64, f64) {
         if forward {
@@ -61,7 +65,11 @@ impl Normalisation {
 
     fn motion(&self, row: &mut [f32], forward: bool) {
         debug_assert_eq!(row.len(), MOTION_DIM);
-        let (x, z) = self.map_xz(f64::from(row[ROOT.start]), f64::from(row[ROOT.start + 2]), forward);
+        let (x, z) = self.map_xz(
+            f64::from(row[ROOT.start]),
+            f64::from(row[ROOT.start + 2]),
+            forward,
+        );
         row[ROOT.start] = x as f32;
         row[ROOT.start + 2] = z as f32;
         if self.yaw != 0.0 {
@@ -82,22 +90,26 @@ impl Normalisation {
 
     /// Normalises motion rows (`frames * MOTION_DIM`) in place.
     pub fn apply_motion(&self, rows: &mut [f32]) {
-        rows.chunks_exact_mut(MOTION_DIM).for_each(|r| self.motion(r, true));
+        rows.chunks_exact_mut(MOTION_DIM)
+            .for_each(|r| self.motion(r, true));
     }
 
     /// Undoes [`Normalisation::apply_motion`].
     pub fn invert_motion(&self, rows: &mut [f32]) {
-        rows.chunks_exact_mut(MOTION_DIM).for_each(|r| self.motion(r, false));
+        rows.chunks_exact_mut(MOTION_DIM)
+            .for_each(|r| self.motion(r, false));
     }
 
     /// Normalises trajectory rows (`frames * TRAJ_DIM`) in place.
     pub fn apply_trajectory(&self, rows: &mut [f32]) {
-        rows.chunks_exact_mut(TRAJ_DIM).for_each(|r| self.trajectory(r, true));
+        rows.chunks_exact_mut(TRAJ_DIM)
+            .for_each(|r| self.trajectory(r, true));
     }
 
     /// Undoes [`Normalisation::apply_trajectory`].
     pub fn invert_trajectory(&self, rows: &mut [f32]) {
-        rows.chunks_exact_mut(TRAJ_DIM).for_each(|r| self.trajectory(r, false));
+        rows.chunks_exact_mut(TRAJ_DIM)
+            .for_each(|r| self.trajectory(r, false));
     }
 }
 
@@ -113,7 +125,10 @@ pub fn mirror_motion_row(row: &[f32], mirror_map: &[usize]) -> Vec<f32> {
     for (j, &m) in mirror_map.iter().enumerate() {
         let src = &row[6 * m..6 * m + 6];
         let q = Rot6d(std::array::from_fn(|i| f64::from(src[i]))).to_quat();
-        for (o, v) in out[6 * j..6 * j + 6].iter_mut().zip(Rot6d::from_quat(mirror_quat(q)).0) {
+        for (o, v) in out[6 * j..6 * j + 6]
+            .iter_mut()
+            .zip(Rot6d::from_quat(mirror_quat(q)).0)
+        {
             *o = v as f32;
         }
     }
@@ -145,13 +160,25 @@ mod tests {
 
     #[test]
     fn denormalise_of_normalise_is_identity_and_keeps_distances() {
-        let (mut a, mut b) = (row(1, Vec3::new(3.0, 0.9, -2.0)), row(2, Vec3::new(4.5, 1.0, 0.5)));
+        let (mut a, mut b) = (
+            row(1, Vec3::new(3.0, 0.9, -2.0)),
+            row(2, Vec3::new(4.5, 1.0, 0.5)),
+        );
         let (a0, b0) = (a.clone(), b.clone());
-        let dist = |a: &[f32], b: &[f32]| ((a[ROOT.start] - b[ROOT.start]).hypot(a[ROOT.start + 2] - b[ROOT.start + 2])) as f64;
-        let n = Normalisation { origin_x: 3.0, origin_z: -2.0, yaw: 0.8 };
+        let dist = |a: &[f32], b: &[f32]| {
+            ((a[ROOT.start] - b[ROOT.start]).hypot(a[ROOT.start + 2] - b[ROOT.start + 2])) as f64
+        };
+        let n = Normalisation {
+            origin_x: 3.0,
+            origin_z: -2.0,
+            yaw: 0.8,
+        };
         n.apply_motion(&mut a);
         n.apply_motion(&mut b);
-        assert!(a[ROOT.start].abs() < 1e-6 && a[ROOT.start + 2].abs() < 1e-6, "primary at the origin");
+        assert!(
+            a[ROOT.start].abs() < 1e-6 && a[ROOT.start + 2].abs() < 1e-6,
+            "primary at the origin"
+        );
         assert!((dist(&a, &b) - dist(&a0, &b0)).abs() < 1e-5);
         assert_eq!(a[ROOT.start + 1], a0[ROOT.start + 1], "height untouched");
         n.invert_motion(&mut a);
@@ -167,7 +194,11 @@ mod tests {
         let mut r = row(3, Vec3::new(1.0, 1.0, 0.0));
         let before = decode_motion_frame(&r);
         let p0 = forward_kinematics(&rig, &before.rotations, before.root).positions;
-        let n = Normalisation { origin_x: 0.0, origin_z: 0.0, yaw: std::f64::consts::FRAC_PI_2 };
+        let n = Normalisation {
+            origin_x: 0.0,
+            origin_z: 0.0,
+            yaw: std::f64::consts::FRAC_PI_2,
+        };
         n.apply_motion(&mut r);
         let after = decode_motion_frame(&r);
         let p1 = forward_kinematics(&rig, &after.rotations, after.root).positions;
@@ -181,7 +212,11 @@ mod tests {
     fn trajectory_rows_normalise_and_invert() {
         let mut t = super::super::trajectory::trajectory_row(2.0, 1.0, 0.3).to_vec();
         let t0 = t.clone();
-        let n = Normalisation { origin_x: 2.0, origin_z: 1.0, yaw: -1.1 };
+        let n = Normalisation {
+            origin_x: 2.0,
+            origin_z: 1.0,
+            yaw: -1.1,
+        };
         n.apply_trajectory(&mut t);
         assert!(t[0].abs() < 1e-6 && t[1].abs() < 1e-6);
         assert!((super::super::trajectory::row_yaw(&t) - (0.3 - 1.1)).abs() < 1e-5);

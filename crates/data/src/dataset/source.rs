@@ -33,7 +33,9 @@ impl std::str::FromStr for DatasetKind {
             "beat" => Ok(DatasetKind::Beat),
             "interact" | "interact++" => Ok(DatasetKind::Interact),
             "synth" | "synthetic" => Ok(DatasetKind::Synth),
-            _ => Err(format!("unknown dataset kind `{s}` (expected beat, interact or synth)")),
+            _ => Err(format!(
+                "unknown dataset kind `{s}` (expected beat, interact or synth)"
+            )),
         }
     }
 }
@@ -85,29 +87,53 @@ pub struct Scan {
 /// Why a dataset root cannot be scanned at all.
 #[derive(Debug, thiserror::Error)]
 pub enum ScanError {
-    #[error("dataset root {path} does not exist or is not a folder; pass the folder that holds the {kind} data")]
+    #[error(
+        "dataset root {path} does not exist or is not a folder; pass the folder that holds the {kind} data"
+    )]
     NoRoot { path: PathBuf, kind: &'static str },
     #[error("{path}: expected {expected}; is this a {kind} dataset root?")]
-    WrongLayout { path: PathBuf, kind: &'static str, expected: String },
+    WrongLayout {
+        path: PathBuf,
+        kind: &'static str,
+        expected: String,
+    },
     #[error("cannot read {path}: {source}")]
-    Io { path: PathBuf, source: std::io::Error },
+    Io {
+        path: PathBuf,
+        source: std::io::Error,
+    },
     #[error("{path}:{line}: {message}")]
-    SplitFile { path: PathBuf, line: usize, message: String },
+    SplitFile {
+        path: PathBuf,
+        line: usize,
+        message: String,
+    },
 }
 
 /// Sorted entries of a folder (deterministic order on every file system).
 pub(crate) fn list_dir(dir: &Path) -> Result<Vec<PathBuf>, ScanError> {
-    let rd = std::fs::read_dir(dir).map_err(|source| ScanError::Io { path: dir.to_path_buf(), source })?;
+    let rd = std::fs::read_dir(dir).map_err(|source| ScanError::Io {
+        path: dir.to_path_buf(),
+        source,
+    })?;
     let mut out = Vec::new();
     for e in rd {
-        out.push(e.map_err(|source| ScanError::Io { path: dir.to_path_buf(), source })?.path());
+        out.push(
+            e.map_err(|source| ScanError::Io {
+                path: dir.to_path_buf(),
+                source,
+            })?
+            .path(),
+        );
     }
     out.sort();
     Ok(out)
 }
 
 pub(crate) fn has_ext(p: &Path, ext: &str) -> bool {
-    p.extension().and_then(|e| e.to_str()).is_some_and(|e| e.eq_ignore_ascii_case(ext))
+    p.extension()
+        .and_then(|e| e.to_str())
+        .is_some_and(|e| e.eq_ignore_ascii_case(ext))
 }
 
 /// SplitMix64's output mixing (Steele et al. 2014): spreads any 64-bit key over all bits.
@@ -156,7 +182,10 @@ pub(crate) mod tests {
         assert_eq!(a.iter().filter(|s| **s == Split::Test).count(), 10);
         assert_eq!(a, seeded_split(&names, 1));
         assert_ne!(a, seeded_split(&names, 2));
-        assert!(a[10..].contains(&Split::Test), "the test clips are spread over the names");
+        assert!(
+            a[10..].contains(&Split::Test),
+            "the test clips are spread over the names"
+        );
         let mut rev = names.clone();
         rev.reverse();
         let b = seeded_split(&rev, 1);

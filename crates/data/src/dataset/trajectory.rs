@@ -19,7 +19,9 @@ pub fn gaussian_smooth(values: &[Vec3], sigma: f64) -> Vec<Vec3> {
         return values.to_vec();
     }
     let radius = (3.0 * sigma).ceil() as isize;
-    let weights: Vec<f64> = (-radius..=radius).map(|k| (-(k * k) as f64 / (2.0 * sigma * sigma)).exp()).collect();
+    let weights: Vec<f64> = (-radius..=radius)
+        .map(|k| (-(k * k) as f64 / (2.0 * sigma * sigma)).exp())
+        .collect();
     let total: f64 = weights.iter().sum();
     let n = values.len() as isize;
     (0..n)
@@ -51,9 +53,19 @@ pub fn row_yaw(row: &[f32]) -> f64 {
 }
 
 /// Trajectory rows `[frames][8]` from world positions `[frames][joints]`.
-pub fn trajectory(skeleton: &Skeleton, positions: &[Vec<Vec3>], sigma: f64) -> Vec<[f32; TRAJ_DIM]> {
-    let (l, r) = (skeleton.index_of("LeftUpLeg"), skeleton.index_of("RightUpLeg"));
-    let floor: Vec<Vec3> = positions.iter().map(|p| Vec3::new(p[0].x, 0.0, p[0].z)).collect();
+pub fn trajectory(
+    skeleton: &Skeleton,
+    positions: &[Vec<Vec3>],
+    sigma: f64,
+) -> Vec<[f32; TRAJ_DIM]> {
+    let (l, r) = (
+        skeleton.index_of("LeftUpLeg"),
+        skeleton.index_of("RightUpLeg"),
+    );
+    let floor: Vec<Vec3> = positions
+        .iter()
+        .map(|p| Vec3::new(p[0].x, 0.0, p[0].z))
+        .collect();
     let facing: Vec<Vec3> = positions
         .iter()
         .map(|p| match (l, r) {
@@ -90,7 +102,8 @@ mod tests {
         for f in 0..4 {
             rots[f * n] = Quat::from_axis_angle(Vec3::Y, 1.0);
         }
-        let turned = Motion::new(rig.clone(), 30.0, rots, vec![Vec3::new(2.0, 1.0, -1.0); 4]).unwrap();
+        let turned =
+            Motion::new(rig.clone(), 30.0, rots, vec![Vec3::new(2.0, 1.0, -1.0); 4]).unwrap();
         let tr = trajectory(&rig, &turned.world_positions(), 5.0);
         assert!((row_yaw(&tr[2]) - 1.0).abs() < 1e-5);
         assert!((tr[2][0] - 2.0).abs() < 1e-6 && (tr[2][1] + 1.0).abs() < 1e-6);
@@ -104,7 +117,9 @@ mod tests {
         for i in 16..24 {
             assert!((s[i].x - i as f64).abs() < 1e-9);
         }
-        let zigzag: Vec<Vec3> = (0..40).map(|i| Vec3::new(if i % 2 == 0 { 1.0 } else { -1.0 }, 0.0, 0.0)).collect();
+        let zigzag: Vec<Vec3> = (0..40)
+            .map(|i| Vec3::new(if i % 2 == 0 { 1.0 } else { -1.0 }, 0.0, 0.0))
+            .collect();
         assert!(gaussian_smooth(&zigzag, 5.0)[20].x.abs() < 1e-3);
     }
 }

@@ -12,7 +12,9 @@
 //! adapter is one line; this crate stays free of Burn.
 
 use super::clip::ClipData;
-use super::normalise::{Normalisation, NormalisationMode, mirror_motion_row, mirror_trajectory_row};
+use super::normalise::{
+    Normalisation, NormalisationMode, mirror_motion_row, mirror_trajectory_row,
+};
 use crate::layout::{MOTION_DIM, ROOT, SPEECH_DIM, TRAJ_DIM};
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -61,7 +63,12 @@ impl WindowConfig {
     /// A config for validation: same shape, no augmentation, the generated person is the
     /// primary (as at inference).
     pub fn for_validation(&self) -> WindowConfig {
-        WindowConfig { normalisation: NormalisationMode::SelfPrimary, yaw_augmentation: false, mirror_probability: 0.0, ..self.clone() }
+        WindowConfig {
+            normalisation: NormalisationMode::SelfPrimary,
+            yaw_augmentation: false,
+            mirror_probability: 0.0,
+            ..self.clone()
+        }
     }
 }
 
@@ -119,7 +126,10 @@ pub struct WindowDataset {
 
 fn mix(mut h: u64, v: u64) -> u64 {
     // SplitMix64 step over the combined value: a cheap, well-spread key for item streams.
-    h ^= v.wrapping_add(0x9E37_79B9_7F4A_7C15).wrapping_add(h << 6).wrapping_add(h >> 2);
+    h ^= v
+        .wrapping_add(0x9E37_79B9_7F4A_7C15)
+        .wrapping_add(h << 6)
+        .wrapping_add(h >> 2);
     super::source::splitmix_finalise(h.wrapping_add(0x9E37_79B9_7F4A_7C15))
 }
 
@@ -130,7 +140,12 @@ pub fn item_rng(seed: u64, epoch: u64, index: u64) -> ChaCha8Rng {
 
 impl WindowDataset {
     /// Indexes every window of `config.span()` frames with `config.stride` in the clips.
-    pub fn new(clips: Arc<Vec<ClipData>>, config: WindowConfig, source: usize, seed: u64) -> WindowDataset {
+    pub fn new(
+        clips: Arc<Vec<ClipData>>,
+        config: WindowConfig,
+        source: usize,
+        seed: u64,
+    ) -> WindowDataset {
         let span = config.span();
         let stride = config.stride.max(1);
         let index = clips
@@ -139,11 +154,23 @@ impl WindowDataset {
             .flat_map(|(c, clip)| {
                 let frames = clip.frames();
                 let last = frames.checked_sub(span);
-                last.into_iter().flat_map(move |last| (0..=last).step_by(stride).map(move |start| WindowIndex { clip: c, start }))
+                last.into_iter().flat_map(move |last| {
+                    (0..=last)
+                        .step_by(stride)
+                        .map(move |start| WindowIndex { clip: c, start })
+                })
             })
             .collect();
         let mirror_map = crate::skeleton::Skeleton::mixamo().mirror_map();
-        WindowDataset { clips, index, config, source, seed, epoch: AtomicU64::new(0), mirror_map }
+        WindowDataset {
+            clips,
+            index,
+            config,
+            source,
+            seed,
+            epoch: AtomicU64::new(0),
+            mirror_map,
+        }
     }
 
     pub fn len(&self) -> usize {
@@ -191,15 +218,28 @@ impl WindowDataset {
         let other = if pair { 1 - me } else { 0 };
         let primary = match c.normalisation {
             NormalisationMode::Alternant if pair => {
-                if rng.random_bool(0.5) { me } else { other }
+                if rng.random_bool(0.5) {
+                    me
+                } else {
+                    other
+                }
             }
             _ => me,
         };
-        let yaw = if c.yaw_augmentation { rng.random_range(-std::f64::consts::PI..std::f64::consts::PI) } else { 0.0 };
-        let mirror = c.mirror_probability > 0.0 && rng.random_bool(c.mirror_probability.clamp(0.0, 1.0));
+        let yaw = if c.yaw_augmentation {
+            rng.random_range(-std::f64::consts::PI..std::f64::consts::PI)
+        } else {
+            0.0
+        };
+        let mirror =
+            c.mirror_probability > 0.0 && rng.random_bool(c.mirror_probability.clamp(0.0, 1.0));
 
         let s = w.start;
-        let slice = |person: usize, width: usize, from: usize, len: usize, data: fn(&super::clip::PersonTrack) -> &Vec<f32>| {
+        let slice = |person: usize,
+                     width: usize,
+                     from: usize,
+                     len: usize,
+                     data: fn(&super::clip::PersonTrack) -> &Vec<f32>| {
             data(&clip.persons[person])[(s + from) * width..(s + from + len) * width].to_vec()
         };
         fn motion(t: &super::clip::PersonTrack) -> &Vec<f32> {
@@ -219,10 +259,17 @@ impl WindowDataset {
         let mut tr_other = slice(other, TRAJ_DIM, 0, p + f, traj);
 
         let norm = match c.normalisation {
-            NormalisationMode::None => Normalisation { yaw, ..Normalisation::IDENTITY },
+            NormalisationMode::None => Normalisation {
+                yaw,
+                ..Normalisation::IDENTITY
+            },
             _ => {
                 let row = clip.persons[primary].motion_row(s + p - 1);
-                Normalisation { origin_x: f64::from(row[ROOT.start]), origin_z: f64::from(row[ROOT.start + 2]), yaw }
+                Normalisation {
+                    origin_x: f64::from(row[ROOT.start]),
+                    origin_z: f64::from(row[ROOT.start + 2]),
+                    yaw,
+                }
             }
         };
         for rows in [&mut past, &mut future, &mut partner_past] {
@@ -233,19 +280,29 @@ impl WindowDataset {
         }
         if mirror {
             for rows in [&mut past, &mut future, &mut partner_past] {
-                let mirrored: Vec<f32> =
-                    rows.chunks_exact(MOTION_DIM).flat_map(|r| mirror_motion_row(r, &self.mirror_map)).collect();
+                let mirrored: Vec<f32> = rows
+                    .chunks_exact(MOTION_DIM)
+                    .flat_map(|r| mirror_motion_row(r, &self.mirror_map))
+                    .collect();
                 *rows = mirrored;
             }
             for rows in [&mut tr_me, &mut tr_other] {
-                let mirrored: Vec<f32> = rows.chunks_exact(TRAJ_DIM).flat_map(mirror_trajectory_row).collect();
+                let mirrored: Vec<f32> = rows
+                    .chunks_exact(TRAJ_DIM)
+                    .flat_map(mirror_trajectory_row)
+                    .collect();
                 *rows = mirrored;
             }
         }
 
         let pair_rows = |from: usize, len: usize| -> Vec<f32> {
             (from..from + len)
-                .flat_map(|t| tr_me[t * TRAJ_DIM..(t + 1) * TRAJ_DIM].iter().chain(&tr_other[t * TRAJ_DIM..(t + 1) * TRAJ_DIM]).copied())
+                .flat_map(|t| {
+                    tr_me[t * TRAJ_DIM..(t + 1) * TRAJ_DIM]
+                        .iter()
+                        .chain(&tr_other[t * TRAJ_DIM..(t + 1) * TRAJ_DIM])
+                        .copied()
+                })
                 .collect()
         };
         let path = |rows: &[f32]| -> f64 {
@@ -258,9 +315,16 @@ impl WindowDataset {
         let fut_me = &tr_me[(p.saturating_sub(1)) * TRAJ_DIM..];
         let fut_other = &tr_other[(p.saturating_sub(1)) * TRAJ_DIM..];
         let seconds = f as f64 / 30.0;
-        let mean_speed = if pair { (path(fut_me) + path(fut_other)) / 2.0 } else { path(fut_me) } / seconds.max(1e-9);
+        let mean_speed = if pair {
+            (path(fut_me) + path(fut_other)) / 2.0
+        } else {
+            path(fut_me)
+        } / seconds.max(1e-9);
         let activity = (10.0 * mean_speed / ACTIVITY_FULL_SPEED).clamp(0.0, 10.0) as f32;
-        let contacts = future.chunks_exact(MOTION_DIM).flat_map(|r| [r[MOTION_DIM - 2], r[MOTION_DIM - 1]]).collect();
+        let contacts = future
+            .chunks_exact(MOTION_DIM)
+            .flat_map(|r| [r[MOTION_DIM - 2], r[MOTION_DIM - 1]])
+            .collect();
 
         WindowItem {
             trajectory: tr_me[p * TRAJ_DIM..].to_vec(),
@@ -296,8 +360,16 @@ pub struct MixedDataset {
 impl MixedDataset {
     /// `len` items per epoch; weights need not sum to one. Empty sources are skipped.
     pub fn new(sources: Vec<(WindowDataset, f64)>, len: usize, seed: u64) -> MixedDataset {
-        let sources = sources.into_iter().filter(|(d, w)| !d.is_empty() && *w > 0.0).collect();
-        MixedDataset { sources, len, seed, epoch: AtomicU64::new(0) }
+        let sources = sources
+            .into_iter()
+            .filter(|(d, w)| !d.is_empty() && *w > 0.0)
+            .collect();
+        MixedDataset {
+            sources,
+            len,
+            seed,
+            epoch: AtomicU64::new(0),
+        }
     }
 
     pub fn len(&self) -> usize {
@@ -327,7 +399,11 @@ impl MixedDataset {
                 pick -= w;
                 pick < 0.0
             })
-            .unwrap_or_else(|| self.sources.last().expect("non-empty: len() is 0 otherwise"));
+            .unwrap_or_else(|| {
+                self.sources
+                    .last()
+                    .expect("non-empty: len() is 0 otherwise")
+            });
         let inner = rng.random_range(0..ds.len());
         ds.get_in_epoch(inner, epoch.wrapping_mul(31).wrapping_add(index as u64))
     }
@@ -346,23 +422,55 @@ mod tests {
         let mut trajectory = Vec::new();
         for t in 0..frames {
             let x = x0 + speed * t as f64;
-            encode_motion_frame(&vec![Quat::IDENTITY; 65], Vec3::new(x, 1.0, z), [1.0, 0.0], &mut motion[t * MOTION_DIM..(t + 1) * MOTION_DIM]);
+            encode_motion_frame(
+                &vec![Quat::IDENTITY; 65],
+                Vec3::new(x, 1.0, z),
+                [1.0, 0.0],
+                &mut motion[t * MOTION_DIM..(t + 1) * MOTION_DIM],
+            );
             trajectory.extend(super::super::trajectory::trajectory_row(x, z, 0.0));
         }
-        PersonTrack { motion, speech: vec![tag; frames * SPEECH_DIM], trajectory }
+        PersonTrack {
+            motion,
+            speech: vec![tag; frames * SPEECH_DIM],
+            trajectory,
+        }
     }
 
     fn clips() -> Arc<Vec<ClipData>> {
         Arc::new(vec![
-            ClipData { name: "pair".into(), split: Split::Train, persons: vec![person(100, 0.0, 0.0, 0.01, 1.0), person(100, 3.0, 1.0, 0.0, 2.0)] },
-            ClipData { name: "solo".into(), split: Split::Train, persons: vec![person(60, 5.0, 5.0, 0.0, 3.0)] },
-            ClipData { name: "short".into(), split: Split::Train, persons: vec![person(30, 0.0, 0.0, 0.0, 4.0)] },
+            ClipData {
+                name: "pair".into(),
+                split: Split::Train,
+                persons: vec![
+                    person(100, 0.0, 0.0, 0.01, 1.0),
+                    person(100, 3.0, 1.0, 0.0, 2.0),
+                ],
+            },
+            ClipData {
+                name: "solo".into(),
+                split: Split::Train,
+                persons: vec![person(60, 5.0, 5.0, 0.0, 3.0)],
+            },
+            ClipData {
+                name: "short".into(),
+                split: Split::Train,
+                persons: vec![person(30, 0.0, 0.0, 0.0, 4.0)],
+            },
         ])
     }
 
     #[test]
     fn index_covers_every_full_window_with_the_stride() {
-        let ds = WindowDataset::new(clips(), WindowConfig { stride: 10, ..Default::default() }, 0, 7);
+        let ds = WindowDataset::new(
+            clips(),
+            WindowConfig {
+                stride: 10,
+                ..Default::default()
+            },
+            0,
+            7,
+        );
         // 100 frames: starts 0..=45 step 10 -> 5; 60 frames: 0..=5 -> 1; 30 frames: none.
         assert_eq!(ds.len(), 6);
         assert!(ds.windows().iter().all(|w| w.clip < 2));
@@ -371,7 +479,10 @@ mod tests {
 
     #[test]
     fn items_have_the_model_shapes_and_normalised_roots() {
-        let cfg = WindowConfig { yaw_augmentation: true, ..Default::default() };
+        let cfg = WindowConfig {
+            yaw_augmentation: true,
+            ..Default::default()
+        };
         let ds = WindowDataset::new(clips(), cfg, 3, 7);
         for i in 0..ds.len() {
             let it = ds.get(i).unwrap();
@@ -387,18 +498,33 @@ mod tests {
             assert_eq!(it.source, 3);
             assert!((0.0..=10.0).contains(&it.activity));
             // One of the two persons' last past root is at the origin.
-            let last = |rows: &[f32]| (rows[9 * MOTION_DIM + ROOT.start], rows[9 * MOTION_DIM + ROOT.start + 2]);
+            let last = |rows: &[f32]| {
+                (
+                    rows[9 * MOTION_DIM + ROOT.start],
+                    rows[9 * MOTION_DIM + ROOT.start + 2],
+                )
+            };
             let (a, b) = (last(&it.past), last(&it.partner_past));
-            assert!(a.0.hypot(a.1) < 1e-5 || b.0.hypot(b.1) < 1e-5, "{a:?} {b:?}");
+            assert!(
+                a.0.hypot(a.1) < 1e-5 || b.0.hypot(b.1) < 1e-5,
+                "{a:?} {b:?}"
+            );
             if it.has_partner {
                 // The pair's distance is the clip's, whatever the normalisation and yaw.
                 let d = (a.0 - b.0).hypot(a.1 - b.1);
                 let clip = &ds.clips()[it.clip];
-                let (pa, pb) = (clip.persons[0].motion_row(it.start + 9), clip.persons[1].motion_row(it.start + 9));
-                let want = (pa[ROOT.start] - pb[ROOT.start]).hypot(pa[ROOT.start + 2] - pb[ROOT.start + 2]);
+                let (pa, pb) = (
+                    clip.persons[0].motion_row(it.start + 9),
+                    clip.persons[1].motion_row(it.start + 9),
+                );
+                let want = (pa[ROOT.start] - pb[ROOT.start])
+                    .hypot(pa[ROOT.start + 2] - pb[ROOT.start + 2]);
                 assert!((d - want).abs() < 1e-4);
             } else {
-                assert_eq!(it.past, it.partner_past, "single-person clips use the speaker as partner");
+                assert_eq!(
+                    it.past, it.partner_past,
+                    "single-person clips use the speaker as partner"
+                );
                 assert_eq!(it.speech, it.partner_speech);
             }
         }
@@ -412,12 +538,23 @@ mod tests {
         let differs = (1..20).any(|e| ds.get_in_epoch(1, e).unwrap() != a);
         assert!(differs);
         let other_seed = WindowDataset::new(clips(), WindowConfig::default(), 0, 8);
-        assert!((0..5).any(|e| other_seed.get_in_epoch(1, e).unwrap() != ds.get_in_epoch(1, e).unwrap()));
+        assert!(
+            (0..5)
+                .any(|e| other_seed.get_in_epoch(1, e).unwrap() != ds.get_in_epoch(1, e).unwrap())
+        );
     }
 
     #[test]
     fn self_is_drawn_from_both_persons_and_the_primary_alternates() {
-        let ds = WindowDataset::new(clips(), WindowConfig { yaw_augmentation: false, ..Default::default() }, 0, 1);
+        let ds = WindowDataset::new(
+            clips(),
+            WindowConfig {
+                yaw_augmentation: false,
+                ..Default::default()
+            },
+            0,
+            1,
+        );
         let (mut selves, mut primaries_other) = (std::collections::HashSet::new(), 0);
         for e in 0..64 {
             let it = ds.get_in_epoch(0, e).unwrap();
@@ -429,7 +566,15 @@ mod tests {
         }
         assert_eq!(selves.len(), 2);
         assert!((16..48).contains(&primaries_other), "{primaries_other}");
-        let fixed = WindowDataset::new(clips(), WindowConfig { normalisation: NormalisationMode::SelfPrimary, ..Default::default() }, 0, 1);
+        let fixed = WindowDataset::new(
+            clips(),
+            WindowConfig {
+                normalisation: NormalisationMode::SelfPrimary,
+                ..Default::default()
+            },
+            0,
+            1,
+        );
         for e in 0..16 {
             let it = fixed.get_in_epoch(0, e).unwrap();
             let last = &it.past[9 * MOTION_DIM + ROOT.start..];
@@ -439,7 +584,11 @@ mod tests {
 
     #[test]
     fn activity_follows_walking_speed() {
-        let cfg = WindowConfig { yaw_augmentation: false, normalisation: NormalisationMode::SelfPrimary, ..Default::default() };
+        let cfg = WindowConfig {
+            yaw_augmentation: false,
+            normalisation: NormalisationMode::SelfPrimary,
+            ..Default::default()
+        };
         let ds = WindowDataset::new(clips(), cfg, 0, 1);
         let it = ds.get(0).unwrap();
         // One person walks 0.3 m/s, the other stands: mean 0.15 m/s -> 1.0.
@@ -451,7 +600,9 @@ mod tests {
         let a = WindowDataset::new(clips(), WindowConfig::default(), 0, 1);
         let b = WindowDataset::new(clips(), WindowConfig::default(), 1, 2);
         let mixed = MixedDataset::new(vec![(a, 0.3), (b, 0.7)], 2000, 5);
-        let ones = (0..2000).filter(|&i| mixed.get(i).unwrap().source == 1).count();
+        let ones = (0..2000)
+            .filter(|&i| mixed.get(i).unwrap().source == 1)
+            .count();
         assert!((1250..1550).contains(&ones), "{ones}");
         assert!(mixed.get(2000).is_none());
     }

@@ -47,12 +47,20 @@ impl Motion {
         let joints: Vec<Joint> = bvh
             .joints
             .iter()
-            .map(|j| Joint { name: j.name.clone(), parent: j.parent, offset: Vec3::from_array(j.offset) * scale })
+            .map(|j| Joint {
+                name: j.name.clone(),
+                parent: j.parent,
+                offset: Vec3::from_array(j.offset) * scale,
+            })
             .collect();
         let skeleton = Skeleton::new(joints)?;
         let n = skeleton.len();
         let starts = bvh.channel_offsets();
-        let has_joint_translations = bvh.joints.iter().skip(1).any(|j| j.channels.iter().any(|c| c.is_position()));
+        let has_joint_translations = bvh
+            .joints
+            .iter()
+            .skip(1)
+            .any(|j| j.channels.iter().any(|c| c.is_position()));
         let frames = bvh.num_frames;
         let mut rotations = Vec::with_capacity(frames * n);
         let mut root = Vec::with_capacity(frames);
@@ -80,7 +88,13 @@ impl Motion {
                 }
             }
         }
-        Ok(Motion::with_translations(skeleton, bvh.fps(), rotations, root, translations)?)
+        Ok(Motion::with_translations(
+            skeleton,
+            bvh.fps(),
+            rotations,
+            root,
+            translations,
+        )?)
     }
 
     /// Writes the clip as BVH: the root with `Xposition Yposition Zposition` and rotations in
@@ -124,7 +138,12 @@ impl Motion {
                 motion.extend(Euler::from_quat(*q, order).to_degrees());
             }
         }
-        Bvh { joints, frame_time: 1.0 / self.fps, num_frames: self.num_frames(), motion }
+        Bvh {
+            joints,
+            frame_time: 1.0 / self.fps,
+            num_frames: self.num_frames(),
+            motion,
+        }
     }
 }
 
@@ -144,16 +163,35 @@ pub struct UnitGuess {
 pub fn guess_unit(bvh: &Bvh) -> Option<UnitGuess> {
     let mut pos: Vec<[f64; 3]> = Vec::with_capacity(bvh.joints.len());
     for j in &bvh.joints {
-        let base = j.parent.and_then(|p| pos.get(p).copied()).unwrap_or([0.0; 3]);
-        pos.push([base[0] + j.offset[0], base[1] + j.offset[1], base[2] + j.offset[2]]);
+        let base = j
+            .parent
+            .and_then(|p| pos.get(p).copied())
+            .unwrap_or([0.0; 3]);
+        pos.push([
+            base[0] + j.offset[0],
+            base[1] + j.offset[1],
+            base[2] + j.offset[2],
+        ]);
     }
-    let (lo, hi) = pos.iter().fold((f64::MAX, f64::MIN), |(lo, hi), p| (lo.min(p[1]), hi.max(p[1])));
+    let (lo, hi) = pos.iter().fold((f64::MAX, f64::MIN), |(lo, hi), p| {
+        (lo.min(p[1]), hi.max(p[1]))
+    });
     let h = hi - lo;
-    let units: [(&str, f64); 5] = [("m", 1.0), ("cm", 0.01), ("mm", 0.001), ("in", 0.0254), ("ft", 0.3048)];
+    let units: [(&str, f64); 5] = [
+        ("m", 1.0),
+        ("cm", 0.01),
+        ("mm", 0.001),
+        ("in", 0.0254),
+        ("ft", 0.3048),
+    ];
     units
         .into_iter()
         .find(|(_, s)| (1.2..2.3).contains(&(h * s)))
-        .map(|(unit, scale)| UnitGuess { scale, unit, rest_height: h })
+        .map(|(unit, scale)| UnitGuess {
+            scale,
+            unit,
+            rest_height: h,
+        })
 }
 
 #[cfg(test)]
@@ -167,7 +205,11 @@ mod tests {
         let beat = rigs::beat_like().scaled(0.01);
         let n = beat.len();
         let rots = random_quats(31, 3 * n);
-        let roots = vec![Vec3::new(0.1, 1.0, -0.2), Vec3::new(0.2, 1.1, -0.1), Vec3::new(0.3, 0.9, 0.0)];
+        let roots = vec![
+            Vec3::new(0.1, 1.0, -0.2),
+            Vec3::new(0.2, 1.1, -0.1),
+            Vec3::new(0.3, 0.9, 0.0),
+        ];
         let clip = Motion::new(beat, 120.0, rots, roots).unwrap();
         for order in EulerOrder::ALL {
             let bvh = clip.to_bvh(order, 100.0);
@@ -187,8 +229,16 @@ mod tests {
     #[test]
     fn units_are_guessed_from_the_rest_height() {
         let clip = Motion::rest(rigs::beat_like().scaled(0.01), 30.0, 1).unwrap();
-        assert_eq!(guess_unit(&clip.to_bvh(EulerOrder::ZYX, 100.0)).unwrap().unit, "cm");
-        assert_eq!(guess_unit(&clip.to_bvh(EulerOrder::ZYX, 1.0)).unwrap().unit, "m");
+        assert_eq!(
+            guess_unit(&clip.to_bvh(EulerOrder::ZYX, 100.0))
+                .unwrap()
+                .unit,
+            "cm"
+        );
+        assert_eq!(
+            guess_unit(&clip.to_bvh(EulerOrder::ZYX, 1.0)).unwrap().unit,
+            "m"
+        );
         assert!(guess_unit(&clip.to_bvh(EulerOrder::ZYX, 1e4)).is_none());
     }
 
@@ -203,6 +253,9 @@ mod tests {
         assert!((pose.positions[0] - Vec3::new(0.01, 0.02, 0.03)).norm() < 1e-12);
         // b's channels say (0, 20, 0) cm instead of its OFFSET (0, 10, 0).
         assert!((pose.positions[1] - Vec3::new(0.01, 0.22, 0.03)).norm() < 1e-12);
-        assert!(pose.rotations[1].angle_to(Quat::from_axis_angle(Vec3::Z, std::f64::consts::FRAC_PI_2)) < 1e-12);
+        assert!(
+            pose.rotations[1].angle_to(Quat::from_axis_angle(Vec3::Z, std::f64::consts::FRAC_PI_2))
+                < 1e-12
+        );
     }
 }

@@ -19,7 +19,12 @@ pub enum MotionError {
     #[error("frame rate must be positive and finite, got {0}")]
     BadFps(f64),
     #[error("expected {expected} rotations ({frames} frames x {joints} joints), got {got}")]
-    RotationCount { expected: usize, frames: usize, joints: usize, got: usize },
+    RotationCount {
+        expected: usize,
+        frames: usize,
+        joints: usize,
+        got: usize,
+    },
     #[error("expected {expected} per-frame joint translations, got {got}")]
     TranslationCount { expected: usize, got: usize },
     #[error("non-finite value at frame {frame} (joint `{joint}`)")]
@@ -41,7 +46,12 @@ pub struct Motion {
 impl Motion {
     /// Builds a clip from per-frame rotations (`frames * joints`, frame-major) and root
     /// translations; rotations are normalised.
-    pub fn new(skeleton: Skeleton, fps: f64, rotations: Vec<Quat>, root: Vec<Vec3>) -> Result<Self, MotionError> {
+    pub fn new(
+        skeleton: Skeleton,
+        fps: f64,
+        rotations: Vec<Quat>,
+        root: Vec<Vec3>,
+    ) -> Result<Self, MotionError> {
         Self::with_translations(skeleton, fps, rotations, root, None)
     }
 
@@ -58,29 +68,51 @@ impl Motion {
         }
         let (frames, joints) = (root.len(), skeleton.len());
         if rotations.len() != frames * joints {
-            return Err(MotionError::RotationCount { expected: frames * joints, frames, joints, got: rotations.len() });
+            return Err(MotionError::RotationCount {
+                expected: frames * joints,
+                frames,
+                joints,
+                got: rotations.len(),
+            });
         }
         if let Some(t) = &translations {
             if t.len() != frames * joints {
-                return Err(MotionError::TranslationCount { expected: frames * joints, got: t.len() });
+                return Err(MotionError::TranslationCount {
+                    expected: frames * joints,
+                    got: t.len(),
+                });
             }
         }
         for f in 0..frames {
             let bad = (0..joints).find(|&j| {
                 !rotations[f * joints + j].is_finite()
-                    || translations.as_ref().is_some_and(|t| !t[f * joints + j].is_finite())
+                    || translations
+                        .as_ref()
+                        .is_some_and(|t| !t[f * joints + j].is_finite())
             });
             if let Some(j) = bad {
-                return Err(MotionError::NonFinite { frame: f, joint: skeleton.name(j).to_string() });
+                return Err(MotionError::NonFinite {
+                    frame: f,
+                    joint: skeleton.name(j).to_string(),
+                });
             }
             if !root[f].is_finite() {
-                return Err(MotionError::NonFinite { frame: f, joint: skeleton.name(0).to_string() });
+                return Err(MotionError::NonFinite {
+                    frame: f,
+                    joint: skeleton.name(0).to_string(),
+                });
             }
         }
         for q in &mut rotations {
             *q = q.normalize();
         }
-        Ok(Self { skeleton, fps, rotations, root, translations })
+        Ok(Self {
+            skeleton,
+            fps,
+            rotations,
+            root,
+            translations,
+        })
     }
 
     /// `frames` frames of the rest pose (identity rotations, the root at its rest offset).
@@ -139,14 +171,20 @@ impl Motion {
     /// World pose of frame `f`.
     pub fn pose(&self, f: usize) -> Pose {
         match self.translations(f) {
-            Some(t) => fk::forward_kinematics_with(&self.skeleton, self.rotations(f), self.root[f], |j| t[j]),
+            Some(t) => {
+                fk::forward_kinematics_with(&self.skeleton, self.rotations(f), self.root[f], |j| {
+                    t[j]
+                })
+            }
             None => fk::forward_kinematics(&self.skeleton, self.rotations(f), self.root[f]),
         }
     }
 
     /// World positions of every frame: `[frames][joints]`.
     pub fn world_positions(&self) -> Vec<Vec<Vec3>> {
-        (0..self.num_frames()).map(|f| self.pose(f).positions).collect()
+        (0..self.num_frames())
+            .map(|f| self.pose(f).positions)
+            .collect()
     }
 
     /// Frames `range` as a new clip.
@@ -158,13 +196,22 @@ impl Motion {
             fps: self.fps,
             rotations: self.rotations[r.start * n..r.end * n].to_vec(),
             root: self.root[r.clone()].to_vec(),
-            translations: self.translations.as_ref().map(|t| t[r.start * n..r.end * n].to_vec()),
+            translations: self
+                .translations
+                .as_ref()
+                .map(|t| t[r.start * n..r.end * n].to_vec()),
         }
     }
 
     /// Decomposes into `(skeleton, fps, rotations, root, translations)`.
     pub fn into_parts(self) -> (Skeleton, f64, Vec<Quat>, Vec<Vec3>, Option<Vec<Vec3>>) {
-        (self.skeleton, self.fps, self.rotations, self.root, self.translations)
+        (
+            self.skeleton,
+            self.fps,
+            self.rotations,
+            self.root,
+            self.translations,
+        )
     }
 }
 
@@ -176,13 +223,28 @@ mod tests {
     fn validates_counts_fps_and_values() {
         let s = Skeleton::mixamo();
         let n = s.len();
-        assert!(matches!(Motion::rest(s.clone(), 0.0, 2), Err(MotionError::BadFps(_))));
-        let err = Motion::new(s.clone(), 30.0, vec![Quat::IDENTITY; n], vec![Vec3::ZERO; 2]).unwrap_err();
+        assert!(matches!(
+            Motion::rest(s.clone(), 0.0, 2),
+            Err(MotionError::BadFps(_))
+        ));
+        let err = Motion::new(
+            s.clone(),
+            30.0,
+            vec![Quat::IDENTITY; n],
+            vec![Vec3::ZERO; 2],
+        )
+        .unwrap_err();
         assert!(matches!(err, MotionError::RotationCount { .. }));
         let mut rots = vec![Quat::IDENTITY; 2 * n];
         rots[n + 10].x = f64::NAN;
         let err = Motion::new(s.clone(), 30.0, rots, vec![Vec3::ZERO; 2]).unwrap_err();
-        assert_eq!(err, MotionError::NonFinite { frame: 1, joint: s.name(10).to_string() });
+        assert_eq!(
+            err,
+            MotionError::NonFinite {
+                frame: 1,
+                joint: s.name(10).to_string()
+            }
+        );
     }
 
     #[test]

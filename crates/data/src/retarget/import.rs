@@ -41,17 +41,27 @@ pub enum ImportError {
     )]
     UnknownUnit { path: PathBuf },
     #[error("{path}: {source}")]
-    Motion { path: PathBuf, source: MotionBvhError },
+    Motion {
+        path: PathBuf,
+        source: MotionBvhError,
+    },
     #[error("{path}: {source}")]
     Resample { path: PathBuf, source: MotionError },
     #[error("{path}: {source}")]
     Map { path: PathBuf, source: MapError },
     #[error("{path}: {source}")]
-    Retarget { path: PathBuf, source: RetargetError },
+    Retarget {
+        path: PathBuf,
+        source: RetargetError,
+    },
 }
 
 /// Imports `path` onto `rig`.
-pub fn import_bvh(path: &Path, options: &ImportOptions, rig: &Skeleton) -> Result<Imported, ImportError> {
+pub fn import_bvh(
+    path: &Path,
+    options: &ImportOptions,
+    rig: &Skeleton,
+) -> Result<Imported, ImportError> {
     let p = || path.to_path_buf();
     let file = bvh::read(path)?;
     let (scale, unit) = match options.scale {
@@ -61,13 +71,21 @@ pub fn import_bvh(path: &Path, options: &ImportOptions, rig: &Skeleton) -> Resul
             (g.scale, Some(g))
         }
     };
-    let motion = Motion::from_bvh(&file, scale).map_err(|source| ImportError::Motion { path: p(), source })?;
+    let motion = Motion::from_bvh(&file, scale)
+        .map_err(|source| ImportError::Motion { path: p(), source })?;
     let source_fps = motion.fps();
-    let motion = resample(&motion, options.fps).map_err(|source| ImportError::Resample { path: p(), source })?;
+    let motion = resample(&motion, options.fps)
+        .map_err(|source| ImportError::Resample { path: p(), source })?;
     let map = match &options.map {
         Some(m) => m.clone(),
-        None => JointMap::detect(motion.skeleton()).map_err(|source| ImportError::Map { path: p(), source })?,
+        None => JointMap::detect(motion.skeleton())
+            .map_err(|source| ImportError::Map { path: p(), source })?,
     };
-    let retargeted = retarget(&motion, &map, rig).map_err(|source| ImportError::Retarget { path: p(), source })?;
-    Ok(Imported { retargeted, unit, source_fps })
+    let retargeted = retarget(&motion, &map, rig)
+        .map_err(|source| ImportError::Retarget { path: p(), source })?;
+    Ok(Imported {
+        retargeted,
+        unit,
+        source_fps,
+    })
 }

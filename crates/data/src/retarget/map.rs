@@ -24,15 +24,31 @@ use std::path::Path;
 #[derive(Debug, thiserror::Error)]
 pub enum MapError {
     #[error("cannot read joint map {path}: {source}")]
-    Io { path: String, source: std::io::Error },
+    Io {
+        path: String,
+        source: std::io::Error,
+    },
     #[error("joint map {path} is not valid TOML for a map: {message}")]
     Toml { path: String, message: String },
-    #[error("joint map `{map}`: `{target}` is not a joint of the target rig (known joints: {known})")]
-    UnknownTarget { map: String, target: String, known: String },
+    #[error(
+        "joint map `{map}`: `{target}` is not a joint of the target rig (known joints: {known})"
+    )]
+    UnknownTarget {
+        map: String,
+        target: String,
+        known: String,
+    },
     #[error("joint map `{map}`: source joint(s) not found in the source skeleton: {missing}")]
     MissingSource { map: String, missing: String },
-    #[error("joint map `{map}`: source joint `{source_joint}` drives both `{first}` and `{second}`")]
-    DuplicateSource { map: String, source_joint: String, first: String, second: String },
+    #[error(
+        "joint map `{map}`: source joint `{source_joint}` drives both `{first}` and `{second}`"
+    )]
+    DuplicateSource {
+        map: String,
+        source_joint: String,
+        first: String,
+        second: String,
+    },
     #[error("joint map `{map}` must map the root `{root}`")]
     NoRoot { map: String, root: String },
     #[error(
@@ -41,7 +57,12 @@ pub enum MapError {
          Write a map TOML that names the source joint for each rig joint, e.g.\n  [joints]\n  Hips = \"<your root joint>\"\n  Spine = \"...\"\n  LeftUpLeg = \"...\"\n\
          and pass it with --map <file.toml> (the 65 rig joint names are listed by `dyad inspect` on any retargeted file)"
     )]
-    UnknownSkeleton { count: usize, best: String, best_hits: usize, unmatched: String },
+    UnknownSkeleton {
+        count: usize,
+        best: String,
+        best_hits: usize,
+        unmatched: String,
+    },
 }
 
 /// A map from target joint names to source joint names.
@@ -61,8 +82,19 @@ struct MapFile {
 
 /// Joints every built-in map must find for it to be chosen automatically.
 const CORE: [&str; 13] = [
-    "Hips", "Spine", "Head", "LeftUpLeg", "LeftLeg", "LeftFoot", "RightUpLeg", "RightLeg", "RightFoot", "LeftArm",
-    "LeftForeArm", "RightArm", "RightForeArm",
+    "Hips",
+    "Spine",
+    "Head",
+    "LeftUpLeg",
+    "LeftLeg",
+    "LeftFoot",
+    "RightUpLeg",
+    "RightLeg",
+    "RightFoot",
+    "LeftArm",
+    "LeftForeArm",
+    "RightArm",
+    "RightForeArm",
 ];
 
 /// Lower-cased name without any `namespace:` prefix.
@@ -79,7 +111,10 @@ pub(crate) fn resolve(source: &Skeleton, name: &str) -> Option<usize> {
 }
 
 fn identity_pairs(names: &[&str]) -> Vec<(String, String)> {
-    names.iter().map(|n| (n.to_string(), n.to_string())).collect()
+    names
+        .iter()
+        .map(|n| (n.to_string(), n.to_string()))
+        .collect()
 }
 
 impl JointMap {
@@ -87,7 +122,10 @@ impl JointMap {
     pub fn mixamo() -> JointMap {
         let rig = Skeleton::mixamo();
         let names: Vec<&str> = rig.names().collect();
-        JointMap { name: "mixamo".into(), pairs: identity_pairs(&names) }
+        JointMap {
+            name: "mixamo".into(),
+            pairs: identity_pairs(&names),
+        }
     }
 
     /// The BEAT / ZEGGS 75-joint rig (SPEC 3.1). Its spine `Spine Spine1 Spine2 Spine3 Neck
@@ -99,17 +137,25 @@ impl JointMap {
         pairs.push(("Spine2".into(), "Spine3".into()));
         pairs.push(("HeadTop_End".into(), "HeadEnd".into()));
         for side in ["Left", "Right"] {
-            for j in ["Shoulder", "Arm", "ForeArm", "Hand", "UpLeg", "Leg", "Foot", "ToeBase"] {
+            for j in [
+                "Shoulder", "Arm", "ForeArm", "Hand", "UpLeg", "Leg", "Foot", "ToeBase",
+            ] {
                 pairs.push((format!("{side}{j}"), format!("{side}{j}")));
             }
             pairs.push((format!("{side}Toe_End"), format!("{side}ToeBaseEnd")));
             for finger in ["Thumb", "Index", "Middle", "Ring", "Pinky"] {
                 for k in 1..=4 {
-                    pairs.push((format!("{side}Hand{finger}{k}"), format!("{side}Hand{finger}{k}")));
+                    pairs.push((
+                        format!("{side}Hand{finger}{k}"),
+                        format!("{side}Hand{finger}{k}"),
+                    ));
                 }
             }
         }
-        JointMap { name: "beat".into(), pairs }
+        JointMap {
+            name: "beat".into(),
+            pairs,
+        }
     }
 
     /// The CMU 31-joint rig (the common BVH conversion: `LowerBack Spine Spine1 Neck Neck1`,
@@ -120,11 +166,16 @@ impl JointMap {
         pairs.push(("Spine1".into(), "Spine".into()));
         pairs.push(("Spine2".into(), "Spine1".into()));
         for side in ["Left", "Right"] {
-            for j in ["Shoulder", "Arm", "ForeArm", "Hand", "UpLeg", "Leg", "Foot", "ToeBase"] {
+            for j in [
+                "Shoulder", "Arm", "ForeArm", "Hand", "UpLeg", "Leg", "Foot", "ToeBase",
+            ] {
                 pairs.push((format!("{side}{j}"), format!("{side}{j}")));
             }
         }
-        JointMap { name: "cmu".into(), pairs }
+        JointMap {
+            name: "cmu".into(),
+            pairs,
+        }
     }
 
     pub fn builtins() -> Vec<JointMap> {
@@ -143,19 +194,30 @@ impl JointMap {
 
     /// Parses a user map (see the module docs); `origin` names the file in errors.
     pub fn from_toml(text: &str, origin: &str) -> Result<JointMap, MapError> {
-        let file: MapFile =
-            toml::from_str(text).map_err(|e| MapError::Toml { path: origin.to_string(), message: e.to_string() })?;
-        Ok(JointMap { name: file.name.unwrap_or_else(|| origin.to_string()), pairs: file.joints.into_iter().collect() })
+        let file: MapFile = toml::from_str(text).map_err(|e| MapError::Toml {
+            path: origin.to_string(),
+            message: e.to_string(),
+        })?;
+        Ok(JointMap {
+            name: file.name.unwrap_or_else(|| origin.to_string()),
+            pairs: file.joints.into_iter().collect(),
+        })
     }
 
     pub fn load(path: &Path) -> Result<JointMap, MapError> {
-        let text = std::fs::read_to_string(path).map_err(|source| MapError::Io { path: path.display().to_string(), source })?;
+        let text = std::fs::read_to_string(path).map_err(|source| MapError::Io {
+            path: path.display().to_string(),
+            source,
+        })?;
         JointMap::from_toml(&text, &path.display().to_string())
     }
 
     /// The TOML form of this map (what [`JointMap::from_toml`] reads).
     pub fn to_toml(&self) -> String {
-        let mut out = format!("# target joint = source joint\nname = {:?}\n\n[joints]\n", self.name);
+        let mut out = format!(
+            "# target joint = source joint\nname = {:?}\n\n[joints]\n",
+            self.name
+        );
         for (t, s) in &self.pairs {
             out.push_str(&format!("{t} = {s:?}\n"));
         }
@@ -168,31 +230,54 @@ impl JointMap {
         let mut best: Option<(usize, JointMap)> = None;
         let mut best_any = ("none".to_string(), 0);
         for map in JointMap::builtins() {
-            let found: Vec<(String, String)> =
-                map.pairs.iter().filter(|(_, s)| resolve(source, s).is_some()).cloned().collect();
+            let found: Vec<(String, String)> = map
+                .pairs
+                .iter()
+                .filter(|(_, s)| resolve(source, s).is_some())
+                .cloned()
+                .collect();
             if found.len() > best_any.1 {
                 best_any = (map.name.clone(), found.len());
             }
             let core_ok = CORE.iter().all(|c| found.iter().any(|(t, _)| t == c));
             if core_ok && best.as_ref().is_none_or(|(n, _)| found.len() > *n) {
-                best = Some((found.len(), JointMap { name: map.name.clone(), pairs: found }));
+                best = Some((
+                    found.len(),
+                    JointMap {
+                        name: map.name.clone(),
+                        pairs: found,
+                    },
+                ));
             }
         }
         best.map(|(_, m)| m).ok_or_else(|| {
-            let known: Vec<String> =
-                JointMap::builtins().iter().flat_map(|m| m.pairs.iter().map(|(_, s)| normalise(s))).collect();
-            let unmatched: Vec<&str> = source.names().filter(|n| !known.contains(&normalise(n))).collect();
+            let known: Vec<String> = JointMap::builtins()
+                .iter()
+                .flat_map(|m| m.pairs.iter().map(|(_, s)| normalise(s)))
+                .collect();
+            let unmatched: Vec<&str> = source
+                .names()
+                .filter(|n| !known.contains(&normalise(n)))
+                .collect();
             MapError::UnknownSkeleton {
                 count: source.len(),
                 best: best_any.0,
                 best_hits: best_any.1,
-                unmatched: if unmatched.is_empty() { "(none; the core body joints are missing)".into() } else { unmatched.join(", ") },
+                unmatched: if unmatched.is_empty() {
+                    "(none; the core body joints are missing)".into()
+                } else {
+                    unmatched.join(", ")
+                },
             }
         })
     }
 
     /// Resolves names to indices: `result[target_joint] = Some(source_joint)`.
-    pub fn resolve(&self, source: &Skeleton, target: &Skeleton) -> Result<Vec<Option<usize>>, MapError> {
+    pub fn resolve(
+        &self,
+        source: &Skeleton,
+        target: &Skeleton,
+    ) -> Result<Vec<Option<usize>>, MapError> {
         let mut out = vec![None; target.len()];
         let mut missing = Vec::new();
         let mut used: HashMap<usize, &str> = HashMap::new();
@@ -220,10 +305,16 @@ impl JointMap {
             }
         }
         if !missing.is_empty() {
-            return Err(MapError::MissingSource { map: self.name.clone(), missing: missing.join(", ") });
+            return Err(MapError::MissingSource {
+                map: self.name.clone(),
+                missing: missing.join(", "),
+            });
         }
         if out[0].is_none() {
-            return Err(MapError::NoRoot { map: self.name.clone(), root: target.name(0).to_string() });
+            return Err(MapError::NoRoot {
+                map: self.name.clone(),
+                root: target.name(0).to_string(),
+            });
         }
         Ok(out)
     }
@@ -231,7 +322,14 @@ impl JointMap {
     /// The map read the other way (source names become targets), for retargeting from the
     /// 65-joint rig onto another rig.
     pub fn inverted(&self) -> JointMap {
-        JointMap { name: format!("{}-inverted", self.name), pairs: self.pairs.iter().map(|(t, s)| (s.clone(), t.clone())).collect() }
+        JointMap {
+            name: format!("{}-inverted", self.name),
+            pairs: self
+                .pairs
+                .iter()
+                .map(|(t, s)| (s.clone(), t.clone()))
+                .collect(),
+        }
     }
 }
 
@@ -256,8 +354,14 @@ mod tests {
     fn detects_mixamo_with_and_without_namespace_and_beat() {
         let rig = Skeleton::mixamo();
         assert_eq!(JointMap::detect(&rig).unwrap().name, "mixamo");
-        let prefixed: Vec<Joint> =
-            rig.joints().iter().map(|j| Joint { name: format!("mixamorig:{}", j.name), ..j.clone() }).collect();
+        let prefixed: Vec<Joint> = rig
+            .joints()
+            .iter()
+            .map(|j| Joint {
+                name: format!("mixamorig:{}", j.name),
+                ..j.clone()
+            })
+            .collect();
         let prefixed = Skeleton::new(prefixed).unwrap();
         let map = JointMap::detect(&prefixed).unwrap();
         assert_eq!(map.name, "mixamo");
@@ -272,10 +376,20 @@ mod tests {
     #[test]
     fn unknown_skeleton_error_lists_unmatched_joints_and_how_to_map() {
         let joints = vec![
-            Joint { name: "pelvis".into(), parent: None, offset: Default::default() },
-            Joint { name: "thigh_l".into(), parent: Some(0), offset: Default::default() },
+            Joint {
+                name: "pelvis".into(),
+                parent: None,
+                offset: Default::default(),
+            },
+            Joint {
+                name: "thigh_l".into(),
+                parent: Some(0),
+                offset: Default::default(),
+            },
         ];
-        let err = JointMap::detect(&Skeleton::new(joints).unwrap()).unwrap_err().to_string();
+        let err = JointMap::detect(&Skeleton::new(joints).unwrap())
+            .unwrap_err()
+            .to_string();
         assert!(err.contains("pelvis") && err.contains("thigh_l"), "{err}");
         assert!(err.contains("[joints]") && err.contains("--map"), "{err}");
     }
@@ -290,16 +404,31 @@ mod tests {
         a.sort();
         b.sort();
         assert_eq!(a, b);
-        let err = JointMap::from_toml("nmae = \"x\"\n[joints]\nHips = \"a\"\n", "typo.toml").unwrap_err().to_string();
+        let err = JointMap::from_toml("nmae = \"x\"\n[joints]\nHips = \"a\"\n", "typo.toml")
+            .unwrap_err()
+            .to_string();
         assert!(err.contains("typo.toml") && err.contains("nmae"), "{err}");
         let rig = Skeleton::mixamo();
         let bad = JointMap::from_toml("[joints]\nHipz = \"Hips\"\n", "m.toml").unwrap();
-        assert!(matches!(bad.resolve(&rig, &rig), Err(MapError::UnknownTarget { .. })));
+        assert!(matches!(
+            bad.resolve(&rig, &rig),
+            Err(MapError::UnknownTarget { .. })
+        ));
         let missing = JointMap::from_toml("[joints]\nHips = \"Pelvis\"\n", "m.toml").unwrap();
-        assert!(matches!(missing.resolve(&rig, &rig), Err(MapError::MissingSource { .. })));
-        let dup = JointMap::from_toml("[joints]\nHips = \"Hips\"\nSpine = \"Hips\"\n", "m.toml").unwrap();
-        assert!(matches!(dup.resolve(&rig, &rig), Err(MapError::DuplicateSource { .. })));
+        assert!(matches!(
+            missing.resolve(&rig, &rig),
+            Err(MapError::MissingSource { .. })
+        ));
+        let dup =
+            JointMap::from_toml("[joints]\nHips = \"Hips\"\nSpine = \"Hips\"\n", "m.toml").unwrap();
+        assert!(matches!(
+            dup.resolve(&rig, &rig),
+            Err(MapError::DuplicateSource { .. })
+        ));
         let noroot = JointMap::from_toml("[joints]\nSpine = \"Spine\"\n", "m.toml").unwrap();
-        assert!(matches!(noroot.resolve(&rig, &rig), Err(MapError::NoRoot { .. })));
+        assert!(matches!(
+            noroot.resolve(&rig, &rig),
+            Err(MapError::NoRoot { .. })
+        ));
     }
 }

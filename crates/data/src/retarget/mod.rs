@@ -44,7 +44,11 @@ pub struct Retargeted {
 }
 
 /// Retargets `source` onto `target` with `map`.
-pub fn retarget(source: &Motion, map: &JointMap, target: &Skeleton) -> Result<Retargeted, RetargetError> {
+pub fn retarget(
+    source: &Motion,
+    map: &JointMap,
+    target: &Skeleton,
+) -> Result<Retargeted, RetargetError> {
     let src = source.skeleton();
     let source_of = map.resolve(src, target)?;
     let plan = Plan::new(src, target, source_of);
@@ -54,7 +58,11 @@ pub fn retarget(source: &Motion, map: &JointMap, target: &Skeleton) -> Result<Re
     let (mut sum, mut max) = (vec![0.0; nb], vec![0.0f64; nb]);
     for f in 0..motion.num_frames() {
         let s_pos = source.pose(f).positions;
-        for (b, e) in plan.bone_errors(&s_pos, motion.rotations(f), motion.root(f)).into_iter().enumerate() {
+        for (b, e) in plan
+            .bone_errors(&s_pos, motion.rotations(f), motion.root(f))
+            .into_iter()
+            .enumerate()
+        {
             sum[b] += e;
             max[b] = max[b].max(e);
         }
@@ -68,16 +76,28 @@ pub fn retarget(source: &Motion, map: &JointMap, target: &Skeleton) -> Result<Re
             mean_deg: sum[b] / frames,
             max_deg: max[b],
         };
-        if bone.branch { branch.push(e) } else { chain.push(e) }
+        if bone.branch {
+            branch.push(e)
+        } else {
+            chain.push(e)
+        }
     }
     let used: Vec<usize> = plan.source_of.iter().flatten().copied().collect();
     let report = RetargetReport {
         map: map.name.clone(),
         mapped: (0..target.len())
-            .filter_map(|t| plan.source_of[t].map(|s| (target.name(t).to_string(), src.name(s).to_string())))
+            .filter_map(|t| {
+                plan.source_of[t].map(|s| (target.name(t).to_string(), src.name(s).to_string()))
+            })
             .collect(),
-        unmapped_target: (0..target.len()).filter(|&t| plan.source_of[t].is_none()).map(|t| target.name(t).to_string()).collect(),
-        unused_source: (0..src.len()).filter(|s| !used.contains(s)).map(|s| src.name(s).to_string()).collect(),
+        unmapped_target: (0..target.len())
+            .filter(|&t| plan.source_of[t].is_none())
+            .map(|t| target.name(t).to_string())
+            .collect(),
+        unused_source: (0..src.len())
+            .filter(|s| !used.contains(s))
+            .map(|s| src.name(s).to_string())
+            .collect(),
         chain_bones: chain,
         branch_bones: branch,
         root_scale: plan.ratio,

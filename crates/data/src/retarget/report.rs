@@ -34,23 +34,42 @@ pub struct RetargetReport {
 
 impl RetargetReport {
     pub fn max_chain_error(&self) -> f64 {
-        self.chain_bones.iter().map(|b| b.max_deg).fold(0.0, f64::max)
+        self.chain_bones
+            .iter()
+            .map(|b| b.max_deg)
+            .fold(0.0, f64::max)
     }
 
     pub fn max_branch_error(&self) -> f64 {
-        self.branch_bones.iter().map(|b| b.max_deg).fold(0.0, f64::max)
+        self.branch_bones
+            .iter()
+            .map(|b| b.max_deg)
+            .fold(0.0, f64::max)
     }
 }
 
 impl fmt::Display for RetargetReport {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         writeln!(f, "map: {} ({} frames)", self.map, self.frames)?;
-        writeln!(f, "mapped joints: {} of {}", self.mapped.len(), self.mapped.len() + self.unmapped_target.len())?;
+        writeln!(
+            f,
+            "mapped joints: {} of {}",
+            self.mapped.len(),
+            self.mapped.len() + self.unmapped_target.len()
+        )?;
         if !self.unmapped_target.is_empty() {
-            writeln!(f, "kept at rest (no source joint): {}", self.unmapped_target.join(", "))?;
+            writeln!(
+                f,
+                "kept at rest (no source joint): {}",
+                self.unmapped_target.join(", ")
+            )?;
         }
         if !self.unused_source.is_empty() {
-            writeln!(f, "source joints driving nothing: {}", self.unused_source.join(", "))?;
+            writeln!(
+                f,
+                "source joints driving nothing: {}",
+                self.unused_source.join(", ")
+            )?;
         }
         writeln!(f, "root translation scale: {:.4}", self.root_scale)?;
         writeln!(
@@ -61,10 +80,18 @@ impl fmt::Display for RetargetReport {
             self.max_branch_error(),
             self.branch_bones.len()
         )?;
-        let mut worst: Vec<&BoneError> = self.branch_bones.iter().filter(|b| b.max_deg > 2.0).collect();
+        let mut worst: Vec<&BoneError> = self
+            .branch_bones
+            .iter()
+            .filter(|b| b.max_deg > 2.0)
+            .collect();
         worst.sort_by(|a, b| b.max_deg.total_cmp(&a.max_deg));
         for b in worst.iter().take(8) {
-            writeln!(f, "  branch bone {} -> {}: mean {:.2} deg, max {:.2} deg", b.from, b.to, b.mean_deg, b.max_deg)?;
+            writeln!(
+                f,
+                "  branch bone {} -> {}: mean {:.2} deg, max {:.2} deg",
+                b.from, b.to, b.mean_deg, b.max_deg
+            )?;
         }
         Ok(())
     }

@@ -105,7 +105,12 @@ impl Plan {
             let first = bones.len();
             let branch = ends.len() > 1 || t == 0;
             for &d in &ends {
-                bones.push(Bone { from: t, to: d, rest: t_rest[d] - t_rest[t], branch });
+                bones.push(Bone {
+                    from: t,
+                    to: d,
+                    rest: t_rest[d] - t_rest[t],
+                    branch,
+                });
             }
             let best = (first..bones.len())
                 .max_by(|&a, &b| {
@@ -134,13 +139,27 @@ impl Plan {
                 num += xp.cross(yp).dot(axis);
                 den += xp.dot(yp);
             }
-            let twist = if num == 0.0 && den == 0.0 { 0.0 } else { num.atan2(den) };
+            let twist = if num == 0.0 && den == 0.0 {
+                0.0
+            } else {
+                num.atan2(den)
+            };
             correction[t] = (Quat::from_axis_angle(axis, twist) * q1).normalize();
         }
         let root_src = source_of[0].expect("maps are checked to drive the root");
-        let (ht, hs) = (height_above_floor(target, 0), height_above_floor(source, root_src));
+        let (ht, hs) = (
+            height_above_floor(target, 0),
+            height_above_floor(source, root_src),
+        );
         let ratio = if hs > 1e-9 && ht > 1e-9 { ht / hs } else { 1.0 };
-        Plan { target: target.clone(), source_of, correction, primary, bones, ratio }
+        Plan {
+            target: target.clone(),
+            source_of,
+            correction,
+            primary,
+            bones,
+            ratio,
+        }
     }
 
     /// Solves one frame from the source's world pose: target local rotations and root.
@@ -162,7 +181,11 @@ impl Plan {
                     g.normalize()
                 }
             };
-            local[t] = if t == 0 { world[0] } else { (parent_world.conjugate() * world[t]).normalize() };
+            local[t] = if t == 0 {
+                world[0]
+            } else {
+                (parent_world.conjugate() * world[t]).normalize()
+            };
         }
         let root_src = self.source_of[0].expect("maps are checked to drive the root");
         (local, s_pos[root_src] * self.ratio)
@@ -189,7 +212,8 @@ impl Plan {
         self.bones
             .iter()
             .map(|b| {
-                let want = s_pos[self.source_of[b.to].expect("mapped")] - s_pos[self.source_of[b.from].expect("mapped")];
+                let want = s_pos[self.source_of[b.to].expect("mapped")]
+                    - s_pos[self.source_of[b.from].expect("mapped")];
                 let got = pose.positions[b.to] - pose.positions[b.from];
                 got.angle_to(want).to_degrees()
             })

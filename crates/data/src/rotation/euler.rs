@@ -20,8 +20,14 @@ pub enum EulerOrder {
 }
 
 impl EulerOrder {
-    pub const ALL: [EulerOrder; 6] =
-        [EulerOrder::XYZ, EulerOrder::XZY, EulerOrder::YXZ, EulerOrder::YZX, EulerOrder::ZXY, EulerOrder::ZYX];
+    pub const ALL: [EulerOrder; 6] = [
+        EulerOrder::XYZ,
+        EulerOrder::XZY,
+        EulerOrder::YXZ,
+        EulerOrder::YZX,
+        EulerOrder::ZXY,
+        EulerOrder::ZYX,
+    ];
 
     /// Axis indices (0 = X, 1 = Y, 2 = Z) in order.
     pub fn axes(self) -> [usize; 3] {
@@ -63,7 +69,9 @@ impl FromStr for EulerOrder {
         EulerOrder::ALL
             .into_iter()
             .find(|o| o.to_string().eq_ignore_ascii_case(s))
-            .ok_or_else(|| format!("unknown Euler order `{s}` (expected one of XYZ, XZY, YXZ, YZX, ZXY, ZYX)"))
+            .ok_or_else(|| {
+                format!("unknown Euler order `{s}` (expected one of XYZ, XZY, YXZ, YZX, ZXY, ZYX)")
+            })
     }
 }
 
@@ -97,8 +105,16 @@ impl Euler {
     pub fn to_quat(&self) -> Quat {
         let [i, j, k] = self.order.axes();
         let [a, b, c] = self.angles;
-        let axis = |n: usize| super::Vec3::new((n == 0) as u8 as f64, (n == 1) as u8 as f64, (n == 2) as u8 as f64);
-        Quat::from_axis_angle(axis(i), a) * Quat::from_axis_angle(axis(j), b) * Quat::from_axis_angle(axis(k), c)
+        let axis = |n: usize| {
+            super::Vec3::new(
+                (n == 0) as u8 as f64,
+                (n == 1) as u8 as f64,
+                (n == 2) as u8 as f64,
+            )
+        };
+        Quat::from_axis_angle(axis(i), a)
+            * Quat::from_axis_angle(axis(j), b)
+            * Quat::from_axis_angle(axis(k), c)
     }
 
     /// Decomposes a rotation matrix into angles of `order`, the middle angle in

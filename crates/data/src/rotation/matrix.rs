@@ -11,7 +11,9 @@ pub struct Mat3 {
 }
 
 impl Mat3 {
-    pub const IDENTITY: Mat3 = Mat3 { m: [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]] };
+    pub const IDENTITY: Mat3 = Mat3 {
+        m: [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]],
+    };
 
     pub const fn from_rows(m: [[f64; 3]; 3]) -> Self {
         Self { m }
@@ -19,7 +21,9 @@ impl Mat3 {
 
     /// A matrix whose columns are `a`, `b`, `c`.
     pub fn from_cols(a: Vec3, b: Vec3, c: Vec3) -> Self {
-        Self { m: [[a.x, b.x, c.x], [a.y, b.y, c.y], [a.z, b.z, c.z]] }
+        Self {
+            m: [[a.x, b.x, c.x], [a.y, b.y, c.y], [a.z, b.z, c.z]],
+        }
     }
 
     pub fn row(&self, r: usize) -> Vec3 {
@@ -33,7 +37,11 @@ impl Mat3 {
     pub fn transpose(&self) -> Mat3 {
         let m = &self.m;
         Mat3 {
-            m: [[m[0][0], m[1][0], m[2][0]], [m[0][1], m[1][1], m[2][1]], [m[0][2], m[1][2], m[2][2]]],
+            m: [
+                [m[0][0], m[1][0], m[2][0]],
+                [m[0][1], m[1][1], m[2][1]],
+                [m[0][2], m[1][2], m[2][2]],
+            ],
         }
     }
 

@@ -36,7 +36,12 @@ pub(crate) mod testing {
                 let (u1, u2, u3): (f64, f64, f64) = (rng.random(), rng.random(), rng.random());
                 let tau = std::f64::consts::TAU;
                 let (a, b) = ((1.0 - u1).sqrt(), u1.sqrt());
-                Quat::new(a * (tau * u2).sin(), a * (tau * u2).cos(), b * (tau * u3).sin(), b * (tau * u3).cos())
+                Quat::new(
+                    a * (tau * u2).sin(),
+                    a * (tau * u2).cos(),
+                    b * (tau * u3).sin(),
+                    b * (tau * u3).cos(),
+                )
             })
             .collect()
     }
@@ -55,7 +60,11 @@ mod tests {
     #[test]
     fn hand_computed_axis_rotations() {
         // Rz(90 deg) takes +X to +Y; Rx(90) takes +Y to +Z; Ry(90) takes +Z to +X.
-        let cases = [(Vec3::Z, Vec3::X, Vec3::Y), (Vec3::X, Vec3::Y, Vec3::Z), (Vec3::Y, Vec3::Z, Vec3::X)];
+        let cases = [
+            (Vec3::Z, Vec3::X, Vec3::Y),
+            (Vec3::X, Vec3::Y, Vec3::Z),
+            (Vec3::Y, Vec3::Z, Vec3::X),
+        ];
         for (axis, from, to) in cases {
             let q = Quat::from_axis_angle(axis, FRAC_PI_2);
             assert!((q.rotate(from) - to).norm() < 1e-12, "{axis:?}");
@@ -143,7 +152,10 @@ mod tests {
             for middle in [FRAC_PI_2, -FRAC_PI_2] {
                 let e = Euler::new(order, [0.4, middle, -0.7]);
                 let back = Euler::from_mat3(&e.to_mat3(), order);
-                assert!(back.to_mat3().max_abs_diff(&e.to_mat3()) < 1e-6, "{order} {middle}");
+                assert!(
+                    back.to_mat3().max_abs_diff(&e.to_mat3()) < 1e-6,
+                    "{order} {middle}"
+                );
             }
         }
     }

@@ -27,7 +27,12 @@ impl Default for Quat {
 }
 
 impl Quat {
-    pub const IDENTITY: Quat = Quat { w: 1.0, x: 0.0, y: 0.0, z: 0.0 };
+    pub const IDENTITY: Quat = Quat {
+        w: 1.0,
+        x: 0.0,
+        y: 0.0,
+        z: 0.0,
+    };
 
     pub const fn new(w: f64, x: f64, y: f64, z: f64) -> Self {
         Self { w, x, y, z }
@@ -70,7 +75,11 @@ impl Quat {
 
     /// The same rotation with `w >= 0` (q and -q are the same rotation).
     pub fn canonical(self) -> Quat {
-        if self.w < 0.0 { Quat::new(-self.w, -self.x, -self.y, -self.z) } else { self }
+        if self.w < 0.0 {
+            Quat::new(-self.w, -self.x, -self.y, -self.z)
+        } else {
+            self
+        }
     }
 
     pub fn is_finite(self) -> bool {
@@ -86,7 +95,9 @@ impl Quat {
     }
 
     pub fn from_axis_angle(axis: Vec3, angle: f64) -> Quat {
-        let Some(a) = axis.try_normalize() else { return Quat::IDENTITY };
+        let Some(a) = axis.try_normalize() else {
+            return Quat::IDENTITY;
+        };
         let (s, c) = (angle * 0.5).sin_cos();
         Quat::new(c, a.x * s, a.y * s, a.z * s)
     }
@@ -94,7 +105,11 @@ impl Quat {
     /// Rotation vector (axis times angle in radians), e.g. SMPL-style axis-angle.
     pub fn from_rotation_vector(v: Vec3) -> Quat {
         let angle = v.norm();
-        if angle < 1e-12 { Quat::IDENTITY } else { Quat::from_axis_angle(v / angle, angle) }
+        if angle < 1e-12 {
+            Quat::IDENTITY
+        } else {
+            Quat::from_axis_angle(v / angle, angle)
+        }
     }
 
     /// Axis and angle in `[0, pi]`; the identity gives axis +X and angle 0.
@@ -104,7 +119,10 @@ impl Quat {
         let angle = 2.0 * s.atan2(q.w);
         match q.vector().try_normalize() {
             Some(axis) if s > 1e-12 => AxisAngle { axis, angle },
-            _ => AxisAngle { axis: Vec3::X, angle: 0.0 },
+            _ => AxisAngle {
+                axis: Vec3::X,
+                angle: 0.0,
+            },
         }
     }
 
@@ -138,9 +156,21 @@ impl Quat {
     pub fn to_mat3(self) -> Mat3 {
         let Quat { w, x, y, z } = self.normalize();
         Mat3::from_rows([
-            [1.0 - 2.0 * (y * y + z * z), 2.0 * (x * y - w * z), 2.0 * (x * z + w * y)],
-            [2.0 * (x * y + w * z), 1.0 - 2.0 * (x * x + z * z), 2.0 * (y * z - w * x)],
-            [2.0 * (x * z - w * y), 2.0 * (y * z + w * x), 1.0 - 2.0 * (x * x + y * y)],
+            [
+                1.0 - 2.0 * (y * y + z * z),
+                2.0 * (x * y - w * z),
+                2.0 * (x * z + w * y),
+            ],
+            [
+                2.0 * (x * y + w * z),
+                1.0 - 2.0 * (x * x + z * z),
+                2.0 * (y * z - w * x),
+            ],
+            [
+                2.0 * (x * z - w * y),
+                2.0 * (y * z + w * x),
+                1.0 - 2.0 * (x * x + y * y),
+            ],
         ])
     }
 
@@ -151,16 +181,36 @@ impl Quat {
         let trace = m[0][0] + m[1][1] + m[2][2];
         let q = if trace > 0.0 {
             let s = (trace + 1.0).sqrt() * 2.0;
-            Quat::new(0.25 * s, (m[2][1] - m[1][2]) / s, (m[0][2] - m[2][0]) / s, (m[1][0] - m[0][1]) / s)
+            Quat::new(
+                0.25 * s,
+                (m[2][1] - m[1][2]) / s,
+                (m[0][2] - m[2][0]) / s,
+                (m[1][0] - m[0][1]) / s,
+            )
         } else if m[0][0] > m[1][1] && m[0][0] > m[2][2] {
             let s = (1.0 + m[0][0] - m[1][1] - m[2][2]).sqrt() * 2.0;
-            Quat::new((m[2][1] - m[1][2]) / s, 0.25 * s, (m[0][1] + m[1][0]) / s, (m[0][2] + m[2][0]) / s)
+            Quat::new(
+                (m[2][1] - m[1][2]) / s,
+                0.25 * s,
+                (m[0][1] + m[1][0]) / s,
+                (m[0][2] + m[2][0]) / s,
+            )
         } else if m[1][1] > m[2][2] {
             let s = (1.0 + m[1][1] - m[0][0] - m[2][2]).sqrt() * 2.0;
-            Quat::new((m[0][2] - m[2][0]) / s, (m[0][1] + m[1][0]) / s, 0.25 * s, (m[1][2] + m[2][1]) / s)
+            Quat::new(
+                (m[0][2] - m[2][0]) / s,
+                (m[0][1] + m[1][0]) / s,
+                0.25 * s,
+                (m[1][2] + m[2][1]) / s,
+            )
         } else {
             let s = (1.0 + m[2][2] - m[0][0] - m[1][1]).sqrt() * 2.0;
-            Quat::new((m[1][0] - m[0][1]) / s, (m[0][2] + m[2][0]) / s, (m[1][2] + m[2][1]) / s, 0.25 * s)
+            Quat::new(
+                (m[1][0] - m[0][1]) / s,
+                (m[0][2] + m[2][0]) / s,
+                (m[1][2] + m[2][1]) / s,
+                0.25 * s,
+            )
         };
         q.normalize().canonical()
     }
@@ -189,7 +239,12 @@ impl Quat {
         let s = theta.sin();
         let wa = ((1.0 - t) * theta).sin() / s;
         let wb = (t * theta).sin() / s;
-        Quat::new(a.w * wa + b.w * wb, a.x * wa + b.x * wb, a.y * wa + b.y * wb, a.z * wa + b.z * wb)
+        Quat::new(
+            a.w * wa + b.w * wb,
+            a.x * wa + b.x * wb,
+            a.y * wa + b.y * wb,
+            a.z * wa + b.z * wb,
+        )
     }
 }
 

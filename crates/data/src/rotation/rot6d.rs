@@ -26,8 +26,12 @@ impl Rot6d {
     pub fn to_mat3(&self) -> Mat3 {
         let a = Vec3::new(self.0[0], self.0[1], self.0[2]);
         let b = Vec3::new(self.0[3], self.0[4], self.0[5]);
-        let Some(r0) = a.try_normalize() else { return Mat3::IDENTITY };
-        let Some(r1) = (b - r0 * r0.dot(b)).try_normalize() else { return Mat3::IDENTITY };
+        let Some(r0) = a.try_normalize() else {
+            return Mat3::IDENTITY;
+        };
+        let Some(r1) = (b - r0 * r0.dot(b)).try_normalize() else {
+            return Mat3::IDENTITY;
+        };
         let r2 = r0.cross(r1);
         Mat3::from_rows([r0.to_array(), r1.to_array(), r2.to_array()])
     }

@@ -44,7 +44,16 @@ impl BodyRig {
     /// The 65-joint Mixamo rig with its limbs.
     pub fn mixamo() -> BodyRig {
         let rig = Skeleton::mixamo();
-        let arm = |s: &str| Limb::new(&rig, &format!("{s}Arm"), &format!("{s}ForeArm"), &format!("{s}Hand"), Vec3::Z).expect("Mixamo arms are chains");
+        let arm = |s: &str| {
+            Limb::new(
+                &rig,
+                &format!("{s}Arm"),
+                &format!("{s}ForeArm"),
+                &format!("{s}Hand"),
+                Vec3::Z,
+            )
+            .expect("Mixamo arms are chains")
+        };
         let j = |n: &str| rig.index_of(n).expect("a Mixamo joint");
         BodyRig {
             arms: [arm("Left"), arm("Right")],
@@ -56,7 +65,11 @@ impl BodyRig {
             chest: j("Spine2"),
             fingers: ["Left", "Right"]
                 .iter()
-                .flat_map(|side| ["Index", "Middle", "Ring", "Pinky"].into_iter().flat_map(move |f| (1..=3).map(move |k| format!("{side}Hand{f}{k}"))))
+                .flat_map(|side| {
+                    ["Index", "Middle", "Ring", "Pinky"]
+                        .into_iter()
+                        .flat_map(move |f| (1..=3).map(move |k| format!("{side}Hand{f}{k}")))
+                })
                 .map(|n| (j(&n), if n.starts_with("Left") { -1.0 } else { 1.0 }))
                 .collect(),
             rig,
@@ -96,7 +109,12 @@ fn pitch(a: f64) -> Quat {
 }
 
 /// Animates `frames` frames at `fps`.
-pub fn animate(body: &BodyRig, p: &Performance, fps: f64, frames: usize) -> Result<Motion, MotionError> {
+pub fn animate(
+    body: &BodyRig,
+    p: &Performance,
+    fps: f64,
+    frames: usize,
+) -> Result<Motion, MotionError> {
     let rig = &body.rig;
     let n = rig.len();
     let mut rotations = Vec::with_capacity(frames * n);
@@ -139,13 +157,18 @@ pub fn animate(body: &BodyRig, p: &Performance, fps: f64, frames: usize) -> Resu
                 pole = pole.lerp(h.pole, h.weight);
             }
             let sol = arm.solve(pose.positions[arm.upper], target, pole);
-            local[arm.upper] = (pose.rotations[body.clavicles[hand]].conjugate() * sol.upper).normalize();
+            local[arm.upper] =
+                (pose.rotations[body.clavicles[hand]].conjugate() * sol.upper).normalize();
             local[arm.lower] = (sol.upper.conjugate() * sol.lower).normalize();
         }
         for (side, leg) in body.legs.legs.iter().enumerate() {
             let forward = hips.rotate(Vec3::Z);
             let outward = hips.rotate(Vec3::new(if side == 0 { 0.15 } else { -0.15 }, 0.0, 0.0));
-            let sol = leg.solve(pose.positions[leg.upper], p.feet.ankle[side][f], forward + outward);
+            let sol = leg.solve(
+                pose.positions[leg.upper],
+                p.feet.ankle[side][f],
+                forward + outward,
+            );
             local[leg.upper] = (hips.conjugate() * sol.upper).normalize();
             local[leg.lower] = (sol.upper.conjugate() * sol.lower).normalize();
             local[leg.end] = (sol.lower.conjugate() * yaw(p.feet.yaw[side][f])).normalize();

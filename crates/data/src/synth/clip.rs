@@ -75,7 +75,12 @@ struct Clip<'a> {
 }
 
 impl Clip<'_> {
-    fn person(&self, p: usize, own: &PersonScript, partner: Option<&PersonScript>) -> Result<PersonClip, SynthError> {
+    fn person(
+        &self,
+        p: usize,
+        own: &PersonScript,
+        partner: Option<&PersonScript>,
+    ) -> Result<PersonClip, SynthError> {
         let id = |d: u64| (d + self.base, self.index, p as u64);
         let s = |d: u64| {
             let (d, c, p) = id(d);
@@ -84,19 +89,42 @@ impl Clip<'_> {
         let seconds = self.frames as f64 / self.fps;
         let voice = Voice::random(&mut s(domain::VOICE));
         let audio_len = (seconds * SAMPLE_RATE as f64).round() as usize;
-        let mut audio = speech::render(own, &voice, seconds, SAMPLE_RATE, self.cfg.noise_amplitude, &mut s(domain::AUDIO));
+        let mut audio = speech::render(
+            own,
+            &voice,
+            seconds,
+            SAMPLE_RATE,
+            self.cfg.noise_amplitude,
+            &mut s(domain::AUDIO),
+        );
         audio.resize(audio_len, 0.0);
 
         let b = self.body;
-        let rest = [b.chest_offset(Vec3::new(0.21, 0.92, 0.0)), b.chest_offset(Vec3::new(-0.21, 0.92, 0.0))];
-        let centre = [b.chest_offset(Vec3::new(0.15, 1.05, 0.26)), b.chest_offset(Vec3::new(-0.15, 1.05, 0.26))];
+        let rest = [
+            b.chest_offset(Vec3::new(0.21, 0.92, 0.0)),
+            b.chest_offset(Vec3::new(-0.21, 0.92, 0.0)),
+        ];
+        let centre = [
+            b.chest_offset(Vec3::new(0.15, 1.05, 0.26)),
+            b.chest_offset(Vec3::new(-0.15, 1.05, 0.26)),
+        ];
         let gestures = GesturePlan::new(&own.phrases, rest, centre, &mut s(domain::GESTURE));
-        let roots: Vec<(f64, f64, f64)> = (0..self.frames).map(|f| self.scene.pose_at(p, f as f64 / self.fps)).collect();
+        let roots: Vec<(f64, f64, f64)> = (0..self.frames)
+            .map(|f| self.scene.pose_at(p, f as f64 / self.fps))
+            .collect();
         let feet = gait::plan(&b.legs, &roots, self.fps);
         let nods = head::nods(own, self.fps, self.frames);
         let mut body_rng = s(domain::BODY);
         let drift = body_rng.random_range(0.0..std::f64::consts::TAU);
-        let look = head::look(self.scene, p, own, partner.map(|q| (1 - p, q)), self.fps, self.frames, drift);
+        let look = head::look(
+            self.scene,
+            p,
+            own,
+            partner.map(|q| (1 - p, q)),
+            self.fps,
+            self.frames,
+            drift,
+        );
         let perf = Performance {
             scene: self.scene,
             person: p,
@@ -109,31 +137,78 @@ impl Clip<'_> {
             finger_curl: body_rng.random_range(12.0f64..22.0).to_radians(),
         };
         let motion = animate(b, &perf, self.fps, self.frames)?;
-        Ok(PersonClip { motion, audio, script: own.clone() })
+        Ok(PersonClip {
+            motion,
+            audio,
+            script: own.clone(),
+        })
     }
 }
 
 /// Conversation `index` (two persons) at `fps`.
-pub fn conversation(cfg: &SynthConfig, body: &BodyRig, index: usize, fps: f64) -> Result<Conversation, SynthError> {
+pub fn conversation(
+    cfg: &SynthConfig,
+    body: &BodyRig,
+    index: usize,
+    fps: f64,
+) -> Result<Conversation, SynthError> {
     let i = index as u64;
-    let scripts = script::dialogue(&mut stream(cfg.seed, domain::SCRIPT, i, 0), cfg.seconds, cfg);
+    let scripts = script::dialogue(
+        &mut stream(cfg.seed, domain::SCRIPT, i, 0),
+        cfg.seconds,
+        cfg,
+    );
     let scene = Scene::conversation(&mut stream(cfg.seed, domain::SCENE, i, 0), cfg.seconds, cfg);
     let interactions = Interactions::new(&scene, &body.rig);
     let frames = frame_count(cfg.seconds, fps);
-    let clip = Clip { cfg, body, scene: &scene, interactions: &interactions, fps, frames, base: 0, index: i };
+    let clip = Clip {
+        cfg,
+        body,
+        scene: &scene,
+        interactions: &interactions,
+        fps,
+        frames,
+        base: 0,
+        index: i,
+    };
     let a = clip.person(0, &scripts[0], Some(&scripts[1]))?;
     let b = clip.person(1, &scripts[1], Some(&scripts[0]))?;
-    Ok(Conversation { scene: scene.clone(), interactions: interactions.clone(), persons: [a, b] })
+    Ok(Conversation {
+        scene: scene.clone(),
+        interactions: interactions.clone(),
+        persons: [a, b],
+    })
 }
 
 /// BEAT-layout clip `index` (one speaker, standing) at `fps`.
-pub fn monologue(cfg: &SynthConfig, body: &BodyRig, index: usize, fps: f64) -> Result<Monologue, SynthError> {
+pub fn monologue(
+    cfg: &SynthConfig,
+    body: &BodyRig,
+    index: usize,
+    fps: f64,
+) -> Result<Monologue, SynthError> {
     let i = index as u64;
-    let own = script::monologue(&mut stream(cfg.seed, domain::SCRIPT + domain::BEAT, i, 0), cfg.beat_seconds, cfg);
-    let scene = Scene::monologue(&mut stream(cfg.seed, domain::SCENE + domain::BEAT, i, 0), cfg.beat_seconds);
+    let own = script::monologue(
+        &mut stream(cfg.seed, domain::SCRIPT + domain::BEAT, i, 0),
+        cfg.beat_seconds,
+        cfg,
+    );
+    let scene = Scene::monologue(
+        &mut stream(cfg.seed, domain::SCENE + domain::BEAT, i, 0),
+        cfg.beat_seconds,
+    );
     let interactions = Interactions::new(&scene, &body.rig);
     let frames = frame_count(cfg.beat_seconds, fps);
-    let clip = Clip { cfg, body, scene: &scene, interactions: &interactions, fps, frames, base: domain::BEAT, index: i };
+    let clip = Clip {
+        cfg,
+        body,
+        scene: &scene,
+        interactions: &interactions,
+        fps,
+        frames,
+        base: domain::BEAT,
+        index: i,
+    };
     let person = clip.person(0, &own, None)?;
     Ok(Monologue { scene, person })
 }

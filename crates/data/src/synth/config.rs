@@ -31,8 +31,12 @@ pub enum InteractionKind {
 }
 
 impl InteractionKind {
-    pub const ALL: [InteractionKind; 4] =
-        [InteractionKind::Handshake, InteractionKind::Wave, InteractionKind::HighFive, InteractionKind::Hug];
+    pub const ALL: [InteractionKind; 4] = [
+        InteractionKind::Handshake,
+        InteractionKind::Wave,
+        InteractionKind::HighFive,
+        InteractionKind::Hug,
+    ];
 
     pub fn name(self) -> &'static str {
         match self {
@@ -123,14 +127,17 @@ impl Default for SynthConfig {
 }
 
 fn bad(key: &str, message: String) -> SynthError {
-    SynthError::Config { key: key.to_string(), message }
+    SynthError::Config {
+        key: key.to_string(),
+        message,
+    }
 }
 
 impl SynthConfig {
     /// Parses a TOML config; `origin` names the file in errors.
     pub fn from_toml(text: &str, origin: &str) -> Result<SynthConfig, SynthError> {
-        let cfg: SynthConfig =
-            toml::from_str(text).map_err(|e| bad(origin, format!("not a valid synth config: {e}")))?;
+        let cfg: SynthConfig = toml::from_str(text)
+            .map_err(|e| bad(origin, format!("not a valid synth config: {e}")))?;
         cfg.validate()?;
         Ok(cfg)
     }
@@ -138,53 +145,113 @@ impl SynthConfig {
     /// Checks every knob; the error names the key and what is allowed.
     pub fn validate(&self) -> Result<(), SynthError> {
         if self.pairs == 0 && self.beat_clips == 0 {
-            return Err(bad("pairs", "pairs and beat_clips are both 0: nothing to generate".into()));
+            return Err(bad(
+                "pairs",
+                "pairs and beat_clips are both 0: nothing to generate".into(),
+            ));
         }
-        if self.pairs > 0 && !(self.seconds.is_finite() && (MIN_CONVERSATION_SECONDS..=MAX_SECONDS).contains(&self.seconds)) {
-            return Err(bad("seconds", format!("must be in [{MIN_CONVERSATION_SECONDS}, {MAX_SECONDS}], got {}", self.seconds)));
+        if self.pairs > 0
+            && !(self.seconds.is_finite()
+                && (MIN_CONVERSATION_SECONDS..=MAX_SECONDS).contains(&self.seconds))
+        {
+            return Err(bad(
+                "seconds",
+                format!(
+                    "must be in [{MIN_CONVERSATION_SECONDS}, {MAX_SECONDS}], got {}",
+                    self.seconds
+                ),
+            ));
         }
-        if self.beat_clips > 0 && !(self.beat_seconds.is_finite() && (MIN_BEAT_SECONDS..=MAX_SECONDS).contains(&self.beat_seconds)) {
-            return Err(bad("beat_seconds", format!("must be in [{MIN_BEAT_SECONDS}, {MAX_SECONDS}], got {}", self.beat_seconds)));
+        if self.beat_clips > 0
+            && !(self.beat_seconds.is_finite()
+                && (MIN_BEAT_SECONDS..=MAX_SECONDS).contains(&self.beat_seconds))
+        {
+            return Err(bad(
+                "beat_seconds",
+                format!(
+                    "must be in [{MIN_BEAT_SECONDS}, {MAX_SECONDS}], got {}",
+                    self.beat_seconds
+                ),
+            ));
         }
         if self.pairs > 999 {
-            return Err(bad("pairs", format!("at most 999 (scenario ids are 3 digits), got {}", self.pairs)));
+            return Err(bad(
+                "pairs",
+                format!(
+                    "at most 999 (scenario ids are 3 digits), got {}",
+                    self.pairs
+                ),
+            ));
         }
         if !(1..=30).contains(&self.beat_speakers) {
-            return Err(bad("beat_speakers", format!("must be in [1, 30] (BEAT has 30 English speakers), got {}", self.beat_speakers)));
+            return Err(bad(
+                "beat_speakers",
+                format!(
+                    "must be in [1, 30] (BEAT has 30 English speakers), got {}",
+                    self.beat_speakers
+                ),
+            ));
         }
         if !(2..=99).contains(&self.actors) {
-            return Err(bad("actors", format!("must be in [2, 99], got {}", self.actors)));
+            return Err(bad(
+                "actors",
+                format!("must be in [2, 99], got {}", self.actors),
+            ));
         }
         let [lo, hi] = self.syllable_rate;
         if !(lo.is_finite() && hi.is_finite() && 1.0 <= lo && lo <= hi && hi <= 10.0) {
-            return Err(bad("syllable_rate", format!("must be [lo, hi] with 1 <= lo <= hi <= 10 Hz, got [{lo}, {hi}]")));
+            return Err(bad(
+                "syllable_rate",
+                format!("must be [lo, hi] with 1 <= lo <= hi <= 10 Hz, got [{lo}, {hi}]"),
+            ));
         }
         let [lo, hi] = self.turn_seconds;
         if !(lo.is_finite() && hi.is_finite() && 0.5 <= lo && lo <= hi && hi <= 60.0) {
-            return Err(bad("turn_seconds", format!("must be [lo, hi] with 0.5 <= lo <= hi <= 60 s, got [{lo}, {hi}]")));
+            return Err(bad(
+                "turn_seconds",
+                format!("must be [lo, hi] with 0.5 <= lo <= hi <= 60 s, got [{lo}, {hi}]"),
+            ));
         }
-        for (key, p) in
-            [("backchannel_probability", self.backchannel_probability), ("listener_nod_probability", self.listener_nod_probability)]
-        {
+        for (key, p) in [
+            ("backchannel_probability", self.backchannel_probability),
+            ("listener_nod_probability", self.listener_nod_probability),
+        ] {
             if !(0.0..=1.0).contains(&p) {
-                return Err(bad(key, format!("must be a probability in [0, 1], got {p}")));
+                return Err(bad(
+                    key,
+                    format!("must be a probability in [0, 1], got {p}"),
+                ));
             }
         }
         if !(0.0..=0.5).contains(&self.noise_amplitude) {
-            return Err(bad("noise_amplitude", format!("must be in [0, 0.5], got {}", self.noise_amplitude)));
+            return Err(bad(
+                "noise_amplitude",
+                format!("must be in [0, 0.5], got {}", self.noise_amplitude),
+            ));
         }
         if !(0.2..=1.5).contains(&self.walk_speed) {
-            return Err(bad("walk_speed", format!("must be in [0.2, 1.5] m/s, got {}", self.walk_speed)));
+            return Err(bad(
+                "walk_speed",
+                format!("must be in [0.2, 1.5] m/s, got {}", self.walk_speed),
+            ));
         }
         if self.pairs > 0 && !self.interactions.iter().any(|k| k.has_contact()) {
-            return Err(bad("interactions", "needs at least one of handshake, high_five, hug".into()));
+            return Err(bad(
+                "interactions",
+                "needs at least one of handshake, high_five, hug".into(),
+            ));
         }
         Ok(())
     }
 
     /// The contact interactions allowed (in a fixed order, for deterministic draws).
     pub(crate) fn contact_kinds(&self) -> Vec<InteractionKind> {
-        let mut k: Vec<InteractionKind> = self.interactions.iter().copied().filter(|k| k.has_contact()).collect();
+        let mut k: Vec<InteractionKind> = self
+            .interactions
+            .iter()
+            .copied()
+            .filter(|k| k.has_contact())
+            .collect();
         k.sort();
         k.dedup();
         k
@@ -198,27 +265,68 @@ mod tests {
     #[test]
     fn defaults_are_valid_and_toml_overrides_only_what_it_names() {
         SynthConfig::default().validate().unwrap();
-        let cfg = SynthConfig::from_toml("seed = 3\npairs = 1\ninteractions = [\"hug\"]\n", "x.toml").unwrap();
+        let cfg =
+            SynthConfig::from_toml("seed = 3\npairs = 1\ninteractions = [\"hug\"]\n", "x.toml")
+                .unwrap();
         assert_eq!((cfg.seed, cfg.pairs, cfg.seconds), (3, 1, 20.0));
         assert_eq!(cfg.contact_kinds(), vec![InteractionKind::Hug]);
     }
 
     #[test]
     fn bad_values_and_unknown_keys_name_the_key() {
-        let err = SynthConfig::from_toml("sedd = 3\n", "x.toml").unwrap_err().to_string();
+        let err = SynthConfig::from_toml("sedd = 3\n", "x.toml")
+            .unwrap_err()
+            .to_string();
         assert!(err.contains("sedd") && err.contains("x.toml"), "{err}");
         let cases = [
-            (SynthConfig { seconds: 5.0, ..Default::default() }, "seconds"),
-            (SynthConfig { syllable_rate: [6.0, 3.0], ..Default::default() }, "syllable_rate"),
-            (SynthConfig { interactions: vec![InteractionKind::Wave], ..Default::default() }, "interactions"),
-            (SynthConfig { pairs: 0, beat_clips: 0, ..Default::default() }, "pairs"),
-            (SynthConfig { beat_speakers: 31, ..Default::default() }, "beat_speakers"),
+            (
+                SynthConfig {
+                    seconds: 5.0,
+                    ..Default::default()
+                },
+                "seconds",
+            ),
+            (
+                SynthConfig {
+                    syllable_rate: [6.0, 3.0],
+                    ..Default::default()
+                },
+                "syllable_rate",
+            ),
+            (
+                SynthConfig {
+                    interactions: vec![InteractionKind::Wave],
+                    ..Default::default()
+                },
+                "interactions",
+            ),
+            (
+                SynthConfig {
+                    pairs: 0,
+                    beat_clips: 0,
+                    ..Default::default()
+                },
+                "pairs",
+            ),
+            (
+                SynthConfig {
+                    beat_speakers: 31,
+                    ..Default::default()
+                },
+                "beat_speakers",
+            ),
         ];
         for (cfg, key) in cases {
             let err = cfg.validate().unwrap_err().to_string();
             assert!(err.contains(key), "{err}");
         }
         // Seconds do not matter when no conversation is made.
-        SynthConfig { pairs: 0, seconds: 1.0, ..Default::default() }.validate().unwrap();
+        SynthConfig {
+            pairs: 0,
+            seconds: 1.0,
+            ..Default::default()
+        }
+        .validate()
+        .unwrap();
     }
 }

@@ -47,11 +47,24 @@ pub struct LegRig {
 
 impl LegRig {
     pub fn new(rig: &Skeleton) -> Option<LegRig> {
-        let leg = |s: &str| Limb::new(rig, &format!("{s}UpLeg"), &format!("{s}Leg"), &format!("{s}Foot"), -Vec3::Z);
+        let leg = |s: &str| {
+            Limb::new(
+                rig,
+                &format!("{s}UpLeg"),
+                &format!("{s}Leg"),
+                &format!("{s}Foot"),
+                -Vec3::Z,
+            )
+        };
         let legs = [leg("Left")?, leg("Right")?];
         let toes = [rig.index_of("LeftToeBase")?, rig.index_of("RightToeBase")?];
         let rel = rig.rest_positions_from_root();
-        Some(LegRig { ankle_rel: [rel[legs[0].end], rel[legs[1].end]], legs, toes, hip_height: rig.offset(0).y })
+        Some(LegRig {
+            ankle_rel: [rel[legs[0].end], rel[legs[1].end]],
+            legs,
+            toes,
+            hip_height: rig.offset(0).y,
+        })
     }
 
     /// Ankle height above the floor with the foot flat.
@@ -64,7 +77,11 @@ impl LegRig {
     }
 
     fn home(&self, side: usize, (x, z, yaw): (f64, f64, f64)) -> Vec3 {
-        let r = Quat::from_axis_angle(Vec3::Y, yaw).rotate(Vec3::new(self.ankle_rel[side].x, 0.0, self.ankle_rel[side].z));
+        let r = Quat::from_axis_angle(Vec3::Y, yaw).rotate(Vec3::new(
+            self.ankle_rel[side].x,
+            0.0,
+            self.ankle_rel[side].z,
+        ));
         Vec3::new(x + r.x, self.ankle_height(side), z + r.z)
     }
 }
@@ -85,7 +102,11 @@ pub fn plan(legs: &LegRig, roots: &[(f64, f64, f64)], fps: f64) -> Feet {
     let mut swing: Option<Swing> = None;
     let mut ready = 0;
     let mut last = 1;
-    let mut feet = Feet { ankle: [Vec::with_capacity(n), Vec::with_capacity(n)], yaw: [Vec::with_capacity(n), Vec::with_capacity(n)], hip_height: Vec::with_capacity(n) };
+    let mut feet = Feet {
+        ankle: [Vec::with_capacity(n), Vec::with_capacity(n)],
+        yaw: [Vec::with_capacity(n), Vec::with_capacity(n)],
+        hip_height: Vec::with_capacity(n),
+    };
     for f in 0..n {
         if swing.is_none() && f >= ready {
             let ahead = roots[(f + swing_len + lead).min(n - 1)];
@@ -95,9 +116,20 @@ pub fn plan(legs: &LegRig, roots: &[(f64, f64, f64)], fps: f64) -> Feet {
                 (h - p).norm() + 0.25 * (ahead.2 - y).abs()
             };
             // The foot that is further from home steps; on a tie, not the one that just did.
-            let side = if (err(0) - err(1)).abs() < 1e-9 { 1 - last } else if err(0) > err(1) { 0 } else { 1 };
+            let side = if (err(0) - err(1)).abs() < 1e-9 {
+                1 - last
+            } else if err(0) > err(1) {
+                0
+            } else {
+                1
+            };
             if err(side) > STEP_THRESHOLD {
-                swing = Some(Swing { side, start: f, from: planted[side], to: (legs.home(side, ahead), ahead.2) });
+                swing = Some(Swing {
+                    side,
+                    start: f,
+                    from: planted[side],
+                    to: (legs.home(side, ahead), ahead.2),
+                });
             }
         }
         for (s, &(planted_at, planted_yaw)) in planted.iter().enumerate() {
@@ -105,7 +137,8 @@ pub fn plan(legs: &LegRig, roots: &[(f64, f64, f64)], fps: f64) -> Feet {
             if let Some(sw) = swing.as_ref().filter(|sw| sw.side == s) {
                 let u = (f - sw.start) as f64 / swing_len as f64;
                 let e = smoothstep(u);
-                p = sw.from.0.lerp(sw.to.0, e) + Vec3::new(0.0, LIFT * (std::f64::consts::PI * u).sin(), 0.0);
+                p = sw.from.0.lerp(sw.to.0, e)
+                    + Vec3::new(0.0, LIFT * (std::f64::consts::PI * u).sin(), 0.0);
                 y = sw.from.1 + (sw.to.1 - sw.from.1) * e;
             }
             feet.ankle[s].push(p);
@@ -123,13 +156,18 @@ pub fn plan(legs: &LegRig, roots: &[(f64, f64, f64)], fps: f64) -> Feet {
     let speed: Vec<f64> = (0..n)
         .map(|f| {
             let (a, b) = (f.saturating_sub(1), (f + 1).min(n - 1));
-            if b == a { 0.0 } else { ((roots[b].0 - roots[a].0).hypot(roots[b].1 - roots[a].1)) * fps / (b - a) as f64 }
+            if b == a {
+                0.0
+            } else {
+                ((roots[b].0 - roots[a].0).hypot(roots[b].1 - roots[a].1)) * fps / (b - a) as f64
+            }
         })
         .collect();
     for f in 0..n {
         let (a, b) = (f.saturating_sub(half), (f + half).min(n - 1));
         let mean = speed[a..=b].iter().sum::<f64>() / (b - a + 1) as f64;
-        feet.hip_height.push(legs.hip_height - HIP_DROP * (mean / 0.5).min(1.0));
+        feet.hip_height
+            .push(legs.hip_height - HIP_DROP * (mean / 0.5).min(1.0));
     }
     feet
 }
@@ -154,10 +192,17 @@ mod tests {
         let feet = plan(&legs, &roots, fps);
         for s in 0..2 {
             for f in 0..10 {
-                assert_eq!(feet.ankle[s][f], legs.home(s, roots[0]), "no step while standing");
+                assert_eq!(
+                    feet.ankle[s][f],
+                    legs.home(s, roots[0]),
+                    "no step while standing"
+                );
             }
             let end = feet.ankle[s][149];
-            assert!((end - legs.home(s, roots[149])).norm() < STEP_THRESHOLD + 1e-9, "feet end under the hips");
+            assert!(
+                (end - legs.home(s, roots[149])).norm() < STEP_THRESHOLD + 1e-9,
+                "feet end under the hips"
+            );
             assert!((feet.ankle[s][120].z - 2.0).abs() < 0.2);
         }
         // At most one foot in the air at a time, and a foot on the ground does not slide.
@@ -167,7 +212,10 @@ mod tests {
             assert!(!(lifted(0, f) && lifted(1, f)), "frame {f}");
             for s in 0..2 {
                 if !lifted(s, f) && !lifted(s, f - 1) {
-                    assert!((feet.ankle[s][f] - feet.ankle[s][f - 1]).norm() < 1e-12, "foot {s} slides at {f}");
+                    assert!(
+                        (feet.ankle[s][f] - feet.ankle[s][f - 1]).norm() < 1e-12,
+                        "foot {s} slides at {f}"
+                    );
                 }
                 steps += (lifted(s, f) && !lifted(s, f - 1)) as usize;
             }

@@ -57,11 +57,20 @@ fn smoothstep(u: f64) -> f64 {
 impl GesturePlan {
     /// Plans gestures for `phrases` (backchannels get none). `rest` is each wrist's resting
     /// offset (hanging arms) and `centre` the typical gesture centre, both in the chest frame.
-    pub fn new(phrases: &[Phrase], rest: [Vec3; 2], centre: [Vec3; 2], rng: &mut ChaCha8Rng) -> GesturePlan {
+    pub fn new(
+        phrases: &[Phrase],
+        rest: [Vec3; 2],
+        centre: [Vec3; 2],
+        rng: &mut ChaCha8Rng,
+    ) -> GesturePlan {
         let mut segments: [Vec<Segment>; 2] = [Vec::new(), Vec::new()];
         for phrase in phrases.iter().filter(|p| !p.backchannel) {
             let one_handed = rng.random_bool(1.0 / 3.0);
-            let jitter = Vec3::new(rng.random_range(-0.04..0.04), rng.random_range(-0.05..0.05), rng.random_range(-0.04..0.04));
+            let jitter = Vec3::new(
+                rng.random_range(-0.04..0.04),
+                rng.random_range(-0.05..0.05),
+                rng.random_range(-0.04..0.04),
+            );
             let scale = rng.random_range(0.85..1.15);
             let onsets: Vec<f64> = phrase.syllables.iter().map(|s| s.onset).collect();
             let first = onsets[0];
@@ -72,22 +81,51 @@ impl GesturePlan {
                     continue;
                 }
                 // Mirror the jitter's lateral part for the left hand.
-                let c = centre[hand] + Vec3::new(if left { -jitter.x } else { jitter.x }, jitter.y, jitter.z);
+                let c = centre[hand]
+                    + Vec3::new(if left { -jitter.x } else { jitter.x }, jitter.y, jitter.z);
                 let segs = &mut segments[hand];
                 let joined = matches!(segs.last(), Some(Segment { end, motion: Motion::Move { to, .. }, .. }) if *to == rest[hand] && *end > first - PREPARE_S);
                 if joined {
                     let prev = segs.pop().expect("checked above");
-                    let Motion::Move { from, .. } = prev.motion else { unreachable!("matched a Move") };
-                    segs.push(Segment { start: prev.start, end: first, motion: Motion::Move { from, to: c } });
+                    let Motion::Move { from, .. } = prev.motion else {
+                        unreachable!("matched a Move")
+                    };
+                    segs.push(Segment {
+                        start: prev.start,
+                        end: first,
+                        motion: Motion::Move { from, to: c },
+                    });
                 } else {
-                    segs.push(Segment { start: first - PREPARE_S, end: first, motion: Motion::Move { from: rest[hand], to: c } });
+                    segs.push(Segment {
+                        start: first - PREPARE_S,
+                        end: first,
+                        motion: Motion::Move {
+                            from: rest[hand],
+                            to: c,
+                        },
+                    });
                 }
                 for (k, w) in onsets.windows(2).enumerate() {
-                    let stress = if phrase.syllables[k + 1].stress { 1.3 } else { 1.0 };
+                    let stress = if phrase.syllables[k + 1].stress {
+                        1.3
+                    } else {
+                        1.0
+                    };
                     let radius = RADIUS_PER_SECOND * (w[1] - w[0]) * scale * gain * stress;
-                    segs.push(Segment { start: w[0], end: w[1], motion: Motion::Loop { centre: c, radius } });
+                    segs.push(Segment {
+                        start: w[0],
+                        end: w[1],
+                        motion: Motion::Loop { centre: c, radius },
+                    });
                 }
-                segs.push(Segment { start: last, end: last + RETRACT_S, motion: Motion::Move { from: c, to: rest[hand] } });
+                segs.push(Segment {
+                    start: last,
+                    end: last + RETRACT_S,
+                    motion: Motion::Move {
+                        from: c,
+                        to: rest[hand],
+                    },
+                });
             }
         }
         GesturePlan { rest, segments }
@@ -97,7 +135,9 @@ impl GesturePlan {
     pub fn offset(&self, hand: usize, t: f64) -> Vec3 {
         let segs = &self.segments[hand];
         let i = segs.partition_point(|s| s.end <= t);
-        let Some(s) = segs.get(i).filter(|s| s.start <= t) else { return self.rest[hand] };
+        let Some(s) = segs.get(i).filter(|s| s.start <= t) else {
+            return self.rest[hand];
+        };
         let u = (t - s.start) / (s.end - s.start);
         match s.motion {
             Motion::Move { from, to } => from.lerp(to, smoothstep(u)),
@@ -128,8 +168,19 @@ mod tests {
     use rand::SeedableRng;
 
     fn phrase(onsets: &[f64]) -> Phrase {
-        let syllables = onsets.iter().map(|&onset| Syllable { onset, duration: 0.1, stress: false, vowel: 0 }).collect();
-        Phrase { syllables, backchannel: false }
+        let syllables = onsets
+            .iter()
+            .map(|&onset| Syllable {
+                onset,
+                duration: 0.1,
+                stress: false,
+                vowel: 0,
+            })
+            .collect();
+        Phrase {
+            syllables,
+            backchannel: false,
+        }
     }
 
     #[test]
@@ -137,7 +188,12 @@ mod tests {
         let rest = [Vec3::new(0.02, -0.5, 0.06), Vec3::new(-0.02, -0.5, 0.06)];
         let centre = [Vec3::new(0.15, -0.35, 0.3), Vec3::new(-0.15, -0.35, 0.3)];
         let onsets = [1.0, 1.2, 1.45, 1.7, 1.9];
-        let plan = GesturePlan::new(&[phrase(&onsets), phrase(&[2.5, 2.75])], rest, centre, &mut ChaCha8Rng::seed_from_u64(4));
+        let plan = GesturePlan::new(
+            &[phrase(&onsets), phrase(&[2.5, 2.75])],
+            rest,
+            centre,
+            &mut ChaCha8Rng::seed_from_u64(4),
+        );
         let speed = |t: f64| (plan.offset(1, t + 1e-5) - plan.offset(1, t - 1e-5)).norm() / 2e-5;
         for &t in &onsets {
             assert!(speed(t) < 1e-3, "speed {} at onset {t}", speed(t));
@@ -152,9 +208,20 @@ mod tests {
         }
         // One speed bump per interval: rising then falling, no dip in between.
         for w in onsets.windows(2) {
-            let v: Vec<f64> = (1..40).map(|k| speed(w[0] + (w[1] - w[0]) * k as f64 / 40.0)).collect();
-            let peak = v.iter().cloned().enumerate().max_by(|a, b| a.1.total_cmp(&b.1)).unwrap().0;
-            assert!(v[..=peak].windows(2).all(|p| p[0] <= p[1] + 1e-9) && v[peak..].windows(2).all(|p| p[0] + 1e-9 >= p[1]));
+            let v: Vec<f64> = (1..40)
+                .map(|k| speed(w[0] + (w[1] - w[0]) * k as f64 / 40.0))
+                .collect();
+            let peak = v
+                .iter()
+                .cloned()
+                .enumerate()
+                .max_by(|a, b| a.1.total_cmp(&b.1))
+                .unwrap()
+                .0;
+            assert!(
+                v[..=peak].windows(2).all(|p| p[0] <= p[1] + 1e-9)
+                    && v[peak..].windows(2).all(|p| p[0] + 1e-9 >= p[1])
+            );
         }
         // Rest before the first preparation, and the short pause joins the phrases directly.
         assert_eq!(plan.offset(1, 0.2), rest[1]);

@@ -24,7 +24,14 @@ const LOOK_TAU: f64 = 0.35;
 
 /// Per-frame head pitch from nods.
 pub fn nods(own: &PersonScript, fps: f64, frames: usize) -> Vec<f64> {
-    let stressed: Vec<f64> = own.phrases.iter().filter(|p| !p.backchannel).flat_map(|p| p.syllables.iter()).filter(|s| s.stress).map(|s| s.onset + 0.08).collect();
+    let stressed: Vec<f64> = own
+        .phrases
+        .iter()
+        .filter(|p| !p.backchannel)
+        .flat_map(|p| p.syllables.iter())
+        .filter(|s| s.stress)
+        .map(|s| s.onset + 0.08)
+        .collect();
     (0..frames)
         .map(|f| {
             let t = f as f64 / fps;
@@ -57,7 +64,15 @@ fn wrap(a: f64) -> f64 {
 }
 
 /// Per-frame look yaw of `person` relative to its hips. `partner` is `None` for a monologue.
-pub fn look(scene: &Scene, person: usize, own: &PersonScript, partner: Option<(usize, &PersonScript)>, fps: f64, frames: usize, drift_phase: f64) -> Vec<f64> {
+pub fn look(
+    scene: &Scene,
+    person: usize,
+    own: &PersonScript,
+    partner: Option<(usize, &PersonScript)>,
+    fps: f64,
+    frames: usize,
+    drift_phase: f64,
+) -> Vec<f64> {
     let alpha = 1.0 - (-1.0 / (fps * LOOK_TAU)).exp();
     let mut y = 0.0;
     (0..frames)
@@ -70,7 +85,13 @@ pub fn look(scene: &Scene, person: usize, own: &PersonScript, partner: Option<(u
                     let (ox, oz, _) = scene.pose_at(other, t);
                     // Bearing of the partner: 0 straight ahead (sin yaw, cos yaw), positive to the left.
                     let towards = wrap((ox - x).atan2(oz - z) - yaw).clamp(-MAX_LOOK, MAX_LOOK);
-                    let weight = if speaking(script, t) { 1.0 } else if speaking(own, t) { 0.5 } else { 0.7 };
+                    let weight = if speaking(script, t) {
+                        1.0
+                    } else if speaking(own, t) {
+                        0.5
+                    } else {
+                        0.7
+                    };
                     towards * weight
                 }
             };
@@ -94,12 +115,22 @@ mod tests {
 
     #[test]
     fn listener_turns_towards_the_partner_and_nods_in_the_pause() {
-        let scene = Scene::conversation(&mut ChaCha8Rng::seed_from_u64(2), 20.0, &SynthConfig::default());
+        let scene = Scene::conversation(
+            &mut ChaCha8Rng::seed_from_u64(2),
+            20.0,
+            &SynthConfig::default(),
+        );
         let walk = scene.phases[4].span;
         let t = walk.start + 0.5 * walk.len();
         // Side by side: the partner is 90 degrees to one side; the listener looks towards it.
-        let speaker = PersonScript { turns: vec![Span::new(0.0, 20.0)], ..Default::default() };
-        let listener = PersonScript { listener_nods: vec![Span::new(3.0, 3.6)], ..Default::default() };
+        let speaker = PersonScript {
+            turns: vec![Span::new(0.0, 20.0)],
+            ..Default::default()
+        };
+        let listener = PersonScript {
+            listener_nods: vec![Span::new(3.0, 3.6)],
+            ..Default::default()
+        };
         let fps = 30.0;
         let yaw = look(&scene, 0, &listener, Some((1, &speaker)), fps, 600, 0.0);
         let (x, z, y0) = scene.pose_at(0, t);
@@ -107,7 +138,10 @@ mod tests {
         let bearing = wrap((ox - x).atan2(oz - z) - y0);
         assert!((bearing.abs() - PI / 2.0).abs() < 0.05, "{bearing}");
         let got = yaw[(t * fps) as usize];
-        assert!(got.signum() == bearing.signum() && got.abs() > 0.9 * MAX_LOOK, "{got}");
+        assert!(
+            got.signum() == bearing.signum() && got.abs() > 0.9 * MAX_LOOK,
+            "{got}"
+        );
         let pitch = nods(&listener, fps, 600);
         assert!(pitch[(3.15 * fps) as usize] > 0.8 * LISTENER_NOD);
         assert_eq!(pitch[(2.0 * fps) as usize], 0.0);

@@ -47,7 +47,11 @@ impl Limb {
     /// direction the lower bone turns towards when the middle joint bends (+Z, forward, for
     /// elbows; -Z for knees). Returns `None` if the joints do not form such a chain.
     pub fn new(rig: &Skeleton, upper: &str, lower: &str, end: &str, fold: Vec3) -> Option<Limb> {
-        let (u, l, e) = (rig.index_of(upper)?, rig.index_of(lower)?, rig.index_of(end)?);
+        let (u, l, e) = (
+            rig.index_of(upper)?,
+            rig.index_of(lower)?,
+            rig.index_of(end)?,
+        );
         if rig.parent(l) != Some(u) || rig.parent(e) != Some(l) {
             return None;
         }
@@ -55,7 +59,16 @@ impl Limb {
         let rest_upper = ou.try_normalize()?;
         let rest_lower = ol.try_normalize()?;
         let rest_hinge = rest_upper.cross(fold).try_normalize()?;
-        Some(Limb { upper: u, lower: l, end: e, upper_len: ou.norm(), lower_len: ol.norm(), rest_upper, rest_lower, rest_hinge })
+        Some(Limb {
+            upper: u,
+            lower: l,
+            end: e,
+            upper_len: ou.norm(),
+            lower_len: ol.norm(),
+            rest_upper,
+            rest_lower,
+            rest_hinge,
+        })
     }
 
     /// Full reach (both bones straight).
@@ -68,22 +81,39 @@ impl Limb {
         let (l1, l2) = (self.upper_len, self.lower_len);
         let to = target - root;
         let dir = to.try_normalize().unwrap_or(Vec3::new(0.0, -1.0, 0.0));
-        let d = to.norm().clamp((l1 - l2).abs() + 1e-6, (l1 + l2) * (1.0 - 1e-9));
+        let d = to
+            .norm()
+            .clamp((l1 - l2).abs() + 1e-6, (l1 + l2) * (1.0 - 1e-9));
         let a = (l1 * l1 - l2 * l2 + d * d) / (2.0 * d);
         let h = (l1 * l1 - a * a).max(0.0).sqrt();
-        let side = (pole - dir * dir.dot(pole)).try_normalize().unwrap_or_else(|| dir.any_orthogonal());
+        let side = (pole - dir * dir.dot(pole))
+            .try_normalize()
+            .unwrap_or_else(|| dir.any_orthogonal());
         let middle = root + dir * a + side * h;
         let end = root + dir * d;
         let up = (middle - root).normalize_or_zero();
         let low = (end - middle).normalize_or_zero();
         // The hinge of the solved pose; for a straight limb, the one the pole implies.
-        let hinge = up.cross(low).try_normalize().unwrap_or_else(|| up.cross(-side).normalize_or_zero());
-        let rest = Mat3::from_cols(self.rest_upper, self.rest_hinge, self.rest_upper.cross(self.rest_hinge));
+        let hinge = up
+            .cross(low)
+            .try_normalize()
+            .unwrap_or_else(|| up.cross(-side).normalize_or_zero());
+        let rest = Mat3::from_cols(
+            self.rest_upper,
+            self.rest_hinge,
+            self.rest_upper.cross(self.rest_hinge),
+        );
         let now = Mat3::from_cols(up, hinge, up.cross(hinge));
         let upper = Quat::from_mat3(&(now * rest.transpose()));
         // Fold the lower bone about the hinge so that it points exactly at the end joint.
-        let lower = (Quat::from_rotation_arc(upper.rotate(self.rest_lower), low) * upper).normalize();
-        LimbPose { upper, lower, middle, end }
+        let lower =
+            (Quat::from_rotation_arc(upper.rotate(self.rest_lower), low) * upper).normalize();
+        LimbPose {
+            upper,
+            lower,
+            middle,
+            end,
+        }
     }
 }
 
@@ -109,12 +139,23 @@ mod tests {
         let rig = Skeleton::mixamo();
         let arm = Limb::new(&rig, "LeftArm", "LeftForeArm", "LeftHand", Vec3::Z).unwrap();
         let shoulder = forward_kinematics_rest(&rig).positions[arm.upper];
-        for target in [Vec3::new(0.3, -0.3, 0.3), Vec3::new(0.1, -0.5, 0.1), Vec3::new(-0.1, 0.1, 0.35)] {
-            let (end, elbow) = solve_in_rig(&arm, &rig, shoulder + target, Vec3::new(0.4, -1.0, -0.5));
-            assert!((end - (shoulder + target)).norm() < 1e-9, "{target:?}: {end:?}");
+        for target in [
+            Vec3::new(0.3, -0.3, 0.3),
+            Vec3::new(0.1, -0.5, 0.1),
+            Vec3::new(-0.1, 0.1, 0.35),
+        ] {
+            let (end, elbow) =
+                solve_in_rig(&arm, &rig, shoulder + target, Vec3::new(0.4, -1.0, -0.5));
+            assert!(
+                (end - (shoulder + target)).norm() < 1e-9,
+                "{target:?}: {end:?}"
+            );
             // The elbow bends about its rest hinge (-Y for the left arm): a pure hinge rotation.
             let aa = elbow.to_axis_angle();
-            assert!(aa.axis.dot(Vec3::new(0.0, -1.0, 0.0)) > 0.999 || aa.angle < 1e-6, "{aa:?}");
+            assert!(
+                aa.axis.dot(Vec3::new(0.0, -1.0, 0.0)) > 0.999 || aa.angle < 1e-6,
+                "{aa:?}"
+            );
         }
     }
 
@@ -126,7 +167,12 @@ mod tests {
         let far = hip + Vec3::new(0.0, -2.0, 0.0);
         let (end, _) = solve_in_rig(&leg, &rig, far, Vec3::Z);
         assert!(((end - hip).norm() - leg.reach()).abs() < 1e-6);
-        assert!((end - hip).normalize_or_zero().dot(Vec3::new(0.0, -1.0, 0.0)) > 0.9999);
+        assert!(
+            (end - hip)
+                .normalize_or_zero()
+                .dot(Vec3::new(0.0, -1.0, 0.0))
+                > 0.9999
+        );
         // The knee points along the pole (forward) when bent.
         let pose = leg.solve(hip, hip + Vec3::new(0.0, -0.7, 0.0), Vec3::Z);
         assert!(pose.middle.z - hip.z > 0.1, "{:?}", pose.middle);

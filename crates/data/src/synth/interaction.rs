@@ -65,10 +65,19 @@ fn root_at(scene: &Scene, p: usize, t: f64) -> (Vec3, Quat) {
 impl Interactions {
     pub fn new(scene: &Scene, rig: &Skeleton) -> Interactions {
         let rel = rig.rest_positions_from_root();
-        let arm = rig.index_of("RightArm").expect("the synthetic rig is the Mixamo rig");
+        let arm = rig
+            .index_of("RightArm")
+            .expect("the synthetic rig is the Mixamo rig");
         let right_shoulder = rel[arm] + Vec3::new(0.0, rig.offset(0).y, 0.0);
-        let mut me = Interactions { events: Vec::new(), right_shoulder };
-        let events = scene.events.iter().map(|e| (*e, me.meeting_point(scene, e))).collect();
+        let mut me = Interactions {
+            events: Vec::new(),
+            right_shoulder,
+        };
+        let events = scene
+            .events
+            .iter()
+            .map(|e| (*e, me.meeting_point(scene, e)))
+            .collect();
         me.events = events;
         me
     }
@@ -91,7 +100,10 @@ impl Interactions {
             InteractionKind::Wave => None,
             InteractionKind::Handshake => Some(at(1.1, self.shoulder_mid(scene, t))),
             InteractionKind::HighFive => Some(at(1.62, self.shoulder_mid(scene, t))),
-            InteractionKind::Hug => Some(at(1.2, (root_at(scene, 0, t).0 + root_at(scene, 1, t).0) * 0.5)),
+            InteractionKind::Hug => Some(at(
+                1.2,
+                (root_at(scene, 0, t).0 + root_at(scene, 1, t).0) * 0.5,
+            )),
         }
     }
 
@@ -113,7 +125,14 @@ impl Interactions {
 
     /// The target of `hand` (0 left, 1 right) of `person` at `t`, if an event drives it.
     /// `chest` is the person's chest joint position and rotation (for the wave).
-    pub fn hand(&self, scene: &Scene, person: usize, hand: usize, t: f64, chest: (Vec3, Quat)) -> Option<HandTarget> {
+    pub fn hand(
+        &self,
+        scene: &Scene,
+        person: usize,
+        hand: usize,
+        t: f64,
+        chest: (Vec3, Quat),
+    ) -> Option<HandTarget> {
         let (e, meet) = self.events.iter().find(|(e, _)| e.span.contains(t))?;
         let weight = envelope(e, t);
         let (own, q) = root_at(scene, person, t);
@@ -124,7 +143,11 @@ impl Interactions {
         let in_contact = e.contact.contains(t);
         let position = match (e.kind, meet) {
             (InteractionKind::Handshake, Some(m)) if hand == 1 => {
-                let pump = if in_contact { 0.03 * (TAU * 2.0 * (t - e.contact.start)).sin() } else { 0.0 };
+                let pump = if in_contact {
+                    0.03 * (TAU * 2.0 * (t - e.contact.start)).sin()
+                } else {
+                    0.0
+                };
                 *m + towards_self * 0.035 + Vec3::new(0.0, pump, 0.0)
             }
             (InteractionKind::HighFive, Some(m)) if hand == 1 => *m + towards_self * 0.03,
@@ -135,7 +158,11 @@ impl Interactions {
                 other + lateral + Vec3::new(0.0, y, 0.0)
             }
             (InteractionKind::Wave, _) if hand == 1 => {
-                let swing = if in_contact { 0.07 * (TAU * 2.5 * (t - e.contact.start)).sin() } else { 0.0 };
+                let swing = if in_contact {
+                    0.07 * (TAU * 2.5 * (t - e.contact.start)).sin()
+                } else {
+                    0.0
+                };
                 chest.0 + chest.1.rotate(Vec3::new(-0.30 + swing, 0.22, 0.12))
             }
             _ => return None,
@@ -145,7 +172,11 @@ impl Interactions {
             InteractionKind::Wave => q.rotate(Vec3::new(side, -1.0, 0.0)),
             _ => down_out,
         };
-        Some(HandTarget { position, weight, pole })
+        Some(HandTarget {
+            position,
+            weight,
+            pole,
+        })
     }
 }
 
@@ -158,11 +189,18 @@ mod tests {
 
     #[test]
     fn handshake_targets_meet_between_the_persons_within_arm_reach() {
-        let cfg = SynthConfig { interactions: vec![InteractionKind::Handshake], ..Default::default() };
+        let cfg = SynthConfig {
+            interactions: vec![InteractionKind::Handshake],
+            ..Default::default()
+        };
         let scene = Scene::conversation(&mut ChaCha8Rng::seed_from_u64(9), 16.0, &cfg);
         let rig = Skeleton::mixamo();
         let it = Interactions::new(&scene, &rig);
-        let (e, m) = it.events.iter().find(|(e, _)| e.kind == InteractionKind::Handshake).unwrap();
+        let (e, m) = it
+            .events
+            .iter()
+            .find(|(e, _)| e.kind == InteractionKind::Handshake)
+            .unwrap();
         let m = m.unwrap();
         let t = e.contact.start + 0.3;
         let chest = (Vec3::ZERO, Quat::IDENTITY);
@@ -170,7 +208,10 @@ mod tests {
         let b = it.hand(&scene, 1, 1, t, chest).unwrap();
         assert_eq!((a.weight, b.weight), (1.0, 1.0));
         assert!(((a.position - b.position).norm() - 0.07).abs() < 1e-9);
-        assert!(it.hand(&scene, 0, 0, t, chest).is_none(), "the left hand is free");
+        assert!(
+            it.hand(&scene, 0, 0, t, chest).is_none(),
+            "the left hand is free"
+        );
         // The meeting point lies between the two roots.
         let (r0, _) = root_at(&scene, 0, t);
         let (r1, _) = root_at(&scene, 1, t);

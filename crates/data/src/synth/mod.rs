@@ -55,7 +55,11 @@ pub enum SynthError {
     )]
     NotEmpty { path: PathBuf },
     #[error("cannot {action} {path}: {source}")]
-    Io { action: &'static str, path: PathBuf, source: std::io::Error },
+    Io {
+        action: &'static str,
+        path: PathBuf,
+        source: std::io::Error,
+    },
     #[error(transparent)]
     Bvh(#[from] crate::bvh::BvhError),
     #[error("{path} is not a synthetic-set sidecar: {message}")]

@@ -64,7 +64,11 @@ pub struct Event {
 impl Event {
     fn new(kind: InteractionKind, start: f64) -> Event {
         let (reach, hold, release) = timing(kind);
-        Event { kind, span: Span::new(start, start + reach + hold + release), contact: Span::new(start + reach, start + reach + hold) }
+        Event {
+            kind,
+            span: Span::new(start, start + reach + hold + release),
+            contact: Span::new(start + reach, start + reach + hold),
+        }
     }
 }
 
@@ -114,28 +118,72 @@ fn smoothstep(u: f64) -> f64 {
 impl Scene {
     /// One person standing still for the whole clip at a random place and facing.
     pub fn monologue(rng: &mut ChaCha8Rng, seconds: f64) -> Scene {
-        let (x, z, yaw) = (rng.random_range(-1.0..1.0), rng.random_range(-1.0..1.0), rng.random_range(0.0..TAU));
-        let keys = vec![vec![Key { t: 0.0, x, z, yaw }, Key { t: seconds, x, z, yaw }]];
-        Scene { seconds, phases: vec![Phase { kind: PhaseKind::Stand, span: Span::new(0.0, seconds) }], events: vec![], keys }
+        let (x, z, yaw) = (
+            rng.random_range(-1.0..1.0),
+            rng.random_range(-1.0..1.0),
+            rng.random_range(0.0..TAU),
+        );
+        let keys = vec![vec![
+            Key { t: 0.0, x, z, yaw },
+            Key {
+                t: seconds,
+                x,
+                z,
+                yaw,
+            },
+        ]];
+        Scene {
+            seconds,
+            phases: vec![Phase {
+                kind: PhaseKind::Stand,
+                span: Span::new(0.0, seconds),
+            }],
+            events: vec![],
+            keys,
+        }
     }
 
     /// The seven-phase conversation of the module docs.
     pub fn conversation(rng: &mut ChaCha8Rng, seconds: f64, cfg: &SynthConfig) -> Scene {
         use PhaseKind::*;
-        let kinds = [Stand, Approach, Face, Turn, WalkSideBySide, TurnToFace, Face];
+        let kinds = [
+            Stand,
+            Approach,
+            Face,
+            Turn,
+            WalkSideBySide,
+            TurnToFace,
+            Face,
+        ];
         let base = [0.16, 0.10, 0.22, 0.06, 0.18, 0.06, 0.22];
-        let jittered: Vec<f64> = base.iter().map(|f| f * rng.random_range(0.9..1.1)).collect();
+        let jittered: Vec<f64> = base
+            .iter()
+            .map(|f| f * rng.random_range(0.9..1.1))
+            .collect();
         let total: f64 = jittered.iter().sum();
         let mut bounds = vec![0.0];
         for f in &jittered {
             bounds.push(bounds.last().expect("starts with 0") + f / total * seconds);
         }
         bounds[7] = seconds;
-        let phases: Vec<Phase> = (0..7).map(|i| Phase { kind: kinds[i], span: Span::new(bounds[i], bounds[i + 1]) }).collect();
+        let phases: Vec<Phase> = (0..7)
+            .map(|i| Phase {
+                kind: kinds[i],
+                span: Span::new(bounds[i], bounds[i + 1]),
+            })
+            .collect();
 
         let contact = cfg.contact_kinds();
-        let close: Vec<InteractionKind> = contact.iter().copied().filter(|&k| k != InteractionKind::Hug).collect();
-        let first = if close.is_empty() { contact[0] } else { close[rng.random_range(0..close.len())] };
+        let close: Vec<InteractionKind> = contact
+            .iter()
+            .copied()
+            .filter(|&k| k != InteractionKind::Hug)
+            .collect();
+        let first = if close.is_empty() {
+            contact[0]
+        } else {
+            close[rng.random_range(0..close.len())]
+        };
         let second = contact[rng.random_range(0..contact.len())];
         let mut events = Vec::new();
         let place = |rng: &mut ChaCha8Rng, kind: InteractionKind, span: Span| {
@@ -170,12 +218,28 @@ impl Scene {
                 at(bounds[7], s * d2 / 2.0, walk, face),
             ]
         };
-        let (psi, ox, oz) = (rng.random_range(0.0..TAU), rng.random_range(-1.5..1.5), rng.random_range(-1.5..1.5));
+        let (psi, ox, oz) = (
+            rng.random_range(0.0..TAU),
+            rng.random_range(-1.5..1.5),
+            rng.random_range(-1.5..1.5),
+        );
         let (sp, cp) = psi.sin_cos();
         // Rotating by psi about +Y: (x, z) -> (x cos + z sin, -x sin + z cos); yaw + psi.
-        let world = |k: Key| Key { t: k.t, x: ox + k.x * cp + k.z * sp, z: oz - k.x * sp + k.z * cp, yaw: k.yaw + psi };
-        let keys = (0..2).map(|p| layout(p).into_iter().map(world).collect()).collect();
-        Scene { seconds, phases, events, keys }
+        let world = |k: Key| Key {
+            t: k.t,
+            x: ox + k.x * cp + k.z * sp,
+            z: oz - k.x * sp + k.z * cp,
+            yaw: k.yaw + psi,
+        };
+        let keys = (0..2)
+            .map(|p| layout(p).into_iter().map(world).collect())
+            .collect();
+        Scene {
+            seconds,
+            phases,
+            events,
+            keys,
+        }
     }
 
     /// Root position on the floor (y = 0) and yaw of `person` at time `t`.
@@ -183,19 +247,38 @@ impl Scene {
         let keys = &self.keys[person];
         let i = keys.partition_point(|k| k.t <= t).clamp(1, keys.len() - 1);
         let (a, b) = (keys[i - 1], keys[i]);
-        let u = if b.t > a.t { smoothstep((t - a.t) / (b.t - a.t)) } else { 1.0 };
-        (a.x + (b.x - a.x) * u, a.z + (b.z - a.z) * u, a.yaw + (b.yaw - a.yaw) * u)
+        let u = if b.t > a.t {
+            smoothstep((t - a.t) / (b.t - a.t))
+        } else {
+            1.0
+        };
+        (
+            a.x + (b.x - a.x) * u,
+            a.z + (b.z - a.z) * u,
+            a.yaw + (b.yaw - a.yaw) * u,
+        )
     }
 
     /// 1 while the roots stand still (stand / face phases), 0 while moving, with 0.4 s
     /// linear ramps inside the standing phases next to a moving one.
     pub fn standing_weight(&self, t: f64) -> f64 {
         const RAMP: f64 = 0.4;
-        let Some(p) = self.phases.iter().find(|p| p.span.contains(t)).or(self.phases.last()) else { return 1.0 };
+        let Some(p) = self
+            .phases
+            .iter()
+            .find(|p| p.span.contains(t))
+            .or(self.phases.last())
+        else {
+            return 1.0;
+        };
         if !p.kind.is_standing() {
             return 0.0;
         }
-        let i = self.phases.iter().position(|q| q == p).expect("p comes from phases");
+        let i = self
+            .phases
+            .iter()
+            .position(|q| q == p)
+            .expect("p comes from phases");
         let before = i > 0 && !self.phases[i - 1].kind.is_standing();
         let after = i + 1 < self.phases.len() && !self.phases[i + 1].kind.is_standing();
         let mut w: f64 = 1.0;
@@ -209,7 +292,10 @@ impl Scene {
     }
 
     pub fn phase_at(&self, t: f64) -> Option<PhaseKind> {
-        self.phases.iter().find(|p| p.span.contains(t)).map(|p| p.kind)
+        self.phases
+            .iter()
+            .find(|p| p.span.contains(t))
+            .map(|p| p.kind)
     }
 }
 
@@ -225,11 +311,21 @@ mod tests {
             let s = Scene::conversation(&mut ChaCha8Rng::seed_from_u64(seed), 16.0, &cfg);
             assert_eq!(s.phases.first().unwrap().span.start, 0.0);
             assert_eq!(s.phases.last().unwrap().span.end, 16.0);
-            assert!(s.phases.windows(2).all(|w| w[0].span.end == w[1].span.start));
+            assert!(
+                s.phases
+                    .windows(2)
+                    .all(|w| w[0].span.end == w[1].span.start)
+            );
             assert!(s.events.iter().filter(|e| e.kind.has_contact()).count() == 2);
             for e in &s.events {
-                let p = s.phases.iter().find(|p| p.span.start <= e.span.start && e.span.end <= p.span.end);
-                assert!(p.is_some_and(|p| p.kind.is_standing()), "seed {seed}: {e:?}");
+                let p = s
+                    .phases
+                    .iter()
+                    .find(|p| p.span.start <= e.span.start && e.span.end <= p.span.end);
+                assert!(
+                    p.is_some_and(|p| p.kind.is_standing()),
+                    "seed {seed}: {e:?}"
+                );
                 // Roots do not move during an interaction; both face each other at its distance.
                 let (ax, az, _) = s.pose_at(0, e.contact.start);
                 let (bx, bz, _) = s.pose_at(1, e.contact.start);
@@ -246,14 +342,22 @@ mod tests {
     fn walking_side_by_side_covers_the_walk_speed() {
         let cfg = SynthConfig::default();
         let s = Scene::conversation(&mut ChaCha8Rng::seed_from_u64(3), 20.0, &cfg);
-        let walk = s.phases.iter().find(|p| p.kind == PhaseKind::WalkSideBySide).unwrap().span;
+        let walk = s
+            .phases
+            .iter()
+            .find(|p| p.kind == PhaseKind::WalkSideBySide)
+            .unwrap()
+            .span;
         let (x0, z0, y0) = s.pose_at(0, walk.start);
         let (x1, z1, y1) = s.pose_at(0, walk.end);
         let dist = ((x1 - x0).powi(2) + (z1 - z0).powi(2)).sqrt();
         assert!((dist / walk.len() - cfg.walk_speed).abs() < 1e-9);
         assert_eq!(y0, y1);
         // Walking along the facing direction (sin yaw, cos yaw).
-        assert!(((x1 - x0) / dist - y0.sin()).abs() < 1e-9 && ((z1 - z0) / dist - y0.cos()).abs() < 1e-9);
+        assert!(
+            ((x1 - x0) / dist - y0.sin()).abs() < 1e-9
+                && ((z1 - z0) / dist - y0.cos()).abs() < 1e-9
+        );
         assert_eq!(s.standing_weight(walk.start + 0.1), 0.0);
         assert_eq!(s.standing_weight(s.phases[2].span.start + 1.0), 1.0);
     }

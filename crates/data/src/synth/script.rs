@@ -57,8 +57,14 @@ pub struct Phrase {
 
 impl Phrase {
     pub fn span(&self) -> Span {
-        let first = self.syllables.first().expect("phrases have at least one syllable");
-        let last = self.syllables.last().expect("phrases have at least one syllable");
+        let first = self
+            .syllables
+            .first()
+            .expect("phrases have at least one syllable");
+        let last = self
+            .syllables
+            .last()
+            .expect("phrases have at least one syllable");
         Span::new(first.onset, last.onset + last.duration)
     }
 }
@@ -83,9 +89,18 @@ impl PersonScript {
 
     /// Pauses between consecutive non-backchannel phrases of the same turn.
     pub fn pauses(&self) -> Vec<Span> {
-        let own: Vec<Span> = self.phrases.iter().filter(|p| !p.backchannel).map(Phrase::span).collect();
+        let own: Vec<Span> = self
+            .phrases
+            .iter()
+            .filter(|p| !p.backchannel)
+            .map(Phrase::span)
+            .collect();
         own.windows(2)
-            .filter(|w| self.turns.iter().any(|t| t.start <= w[0].start && w[1].end <= t.end + 1e-9))
+            .filter(|w| {
+                self.turns
+                    .iter()
+                    .any(|t| t.start <= w[0].start && w[1].end <= t.end + 1e-9)
+            })
             .map(|w| Span::new(w[0].end, w[1].start))
             .collect()
     }
@@ -95,9 +110,20 @@ impl PersonScript {
 pub const VOWELS: usize = 5;
 
 /// A phrase starting at `start`, ending before `limit`; `None` if not even one syllable fits.
-fn phrase(rng: &mut ChaCha8Rng, start: f64, limit: f64, syllables: usize, cfg: &SynthConfig, backchannel: bool) -> Option<Phrase> {
+fn phrase(
+    rng: &mut ChaCha8Rng,
+    start: f64,
+    limit: f64,
+    syllables: usize,
+    cfg: &SynthConfig,
+    backchannel: bool,
+) -> Option<Phrase> {
     let [lo, hi] = cfg.syllable_rate;
-    let rate = if hi > lo { rng.random_range(lo..hi) } else { lo };
+    let rate = if hi > lo {
+        rng.random_range(lo..hi)
+    } else {
+        lo
+    };
     let mut out = Vec::with_capacity(syllables);
     let mut onset = start;
     for k in 0..syllables {
@@ -114,7 +140,10 @@ fn phrase(rng: &mut ChaCha8Rng, start: f64, limit: f64, syllables: usize, cfg: &
         });
         onset += interval;
     }
-    (!out.is_empty()).then_some(Phrase { syllables: out, backchannel })
+    (!out.is_empty()).then_some(Phrase {
+        syllables: out,
+        backchannel,
+    })
 }
 
 /// Phrases filling one turn `[start, end)`.
@@ -138,7 +167,11 @@ fn turn_phrases(rng: &mut ChaCha8Rng, start: f64, end: f64, cfg: &SynthConfig) -
 pub fn monologue(rng: &mut ChaCha8Rng, seconds: f64, cfg: &SynthConfig) -> PersonScript {
     let turn = Span::new(0.4, seconds - 0.3);
     let phrases = turn_phrases(rng, turn.start, turn.end, cfg);
-    PersonScript { phrases, turns: vec![turn], listener_nods: Vec::new() }
+    PersonScript {
+        phrases,
+        turns: vec![turn],
+        listener_nods: Vec::new(),
+    }
 }
 
 /// Two persons taking turns; the one not speaking listens, nods in the speaker's pauses and
@@ -149,7 +182,11 @@ pub fn dialogue(rng: &mut ChaCha8Rng, seconds: f64, cfg: &SynthConfig) -> [Perso
     let mut t = 0.3;
     let [tlo, thi] = cfg.turn_seconds;
     while t < seconds - 1.0 {
-        let len = if thi > tlo { rng.random_range(tlo..thi) } else { tlo };
+        let len = if thi > tlo {
+            rng.random_range(tlo..thi)
+        } else {
+            tlo
+        };
         let end = (t + len).min(seconds - 0.3);
         let phrases = turn_phrases(rng, t, end, cfg);
         let Some(last) = phrases.last() else { break };
@@ -159,7 +196,9 @@ pub fn dialogue(rng: &mut ChaCha8Rng, seconds: f64, cfg: &SynthConfig) -> [Perso
             let pause = Span::new(w[0].span().end, w[1].span().start);
             if rng.random_bool(cfg.listener_nod_probability) {
                 let start = pause.start + 0.05;
-                people[listener].listener_nods.push(Span::new(start, start + 0.6));
+                people[listener]
+                    .listener_nods
+                    .push(Span::new(start, start + 0.6));
             }
             if pause.len() >= 0.45 && rng.random_bool(cfg.backchannel_probability) {
                 let n = rng.random_range(1..3);
@@ -174,7 +213,8 @@ pub fn dialogue(rng: &mut ChaCha8Rng, seconds: f64, cfg: &SynthConfig) -> [Perso
         speaker = listener;
     }
     for p in &mut people {
-        p.phrases.sort_by(|a, b| a.span().start.total_cmp(&b.span().start));
+        p.phrases
+            .sort_by(|a, b| a.span().start.total_cmp(&b.span().start));
     }
     people
 }
@@ -204,7 +244,10 @@ mod tests {
                 }
             }
             let onsets = p.onsets();
-            assert!(onsets.windows(2).all(|w| w[0] < w[1]), "onsets sorted and distinct");
+            assert!(
+                onsets.windows(2).all(|w| w[0] < w[1]),
+                "onsets sorted and distinct"
+            );
             assert!(onsets.iter().all(|&t| (0.0..30.0).contains(&t)));
         }
         // The listener's syllables are rare: backchannels only.

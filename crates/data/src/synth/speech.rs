@@ -17,8 +17,13 @@ use rand::RngExt;
 use rand_chacha::ChaCha8Rng;
 
 /// Peterson & Barney (1952) F1, F2, F3 in Hz for /a/ /i/ /u/ /e/ /o/ (men).
-const FORMANTS: [[f64; 3]; VOWELS] =
-    [[730.0, 1090.0, 2440.0], [270.0, 2290.0, 3010.0], [300.0, 870.0, 2240.0], [530.0, 1840.0, 2480.0], [570.0, 840.0, 2410.0]];
+const FORMANTS: [[f64; 3]; VOWELS] = [
+    [730.0, 1090.0, 2440.0],
+    [270.0, 2290.0, 3010.0],
+    [300.0, 870.0, 2240.0],
+    [530.0, 1840.0, 2480.0],
+    [570.0, 840.0, 2410.0],
+];
 /// Formant bandwidths in Hz (F1, F2, F3).
 const BANDWIDTHS: [f64; 3] = [90.0, 110.0, 170.0];
 const MAX_HARMONIC_HZ: f64 = 4000.0;
@@ -41,8 +46,16 @@ impl Voice {
     /// A random voice: low (f0 100-140 Hz) or high (f0 180-240 Hz, formants x1.15).
     pub fn random(rng: &mut ChaCha8Rng) -> Voice {
         let high = rng.random_bool(0.5);
-        let f0 = if high { rng.random_range(180.0..240.0) } else { rng.random_range(100.0..140.0) };
-        Voice { f0, formant_scale: if high { 1.15 } else { 1.0 }, gain: rng.random_range(0.35..0.5) }
+        let f0 = if high {
+            rng.random_range(180.0..240.0)
+        } else {
+            rng.random_range(100.0..140.0)
+        };
+        Voice {
+            f0,
+            formant_scale: if high { 1.15 } else { 1.0 },
+            gain: rng.random_range(0.35..0.5),
+        }
     }
 }
 
@@ -53,7 +66,14 @@ fn ramp(x: f64) -> f64 {
 }
 
 /// Renders `script` with `voice` into `seconds * sample_rate` samples.
-pub fn render(script: &PersonScript, voice: &Voice, seconds: f64, sample_rate: u32, noise: f64, rng: &mut ChaCha8Rng) -> Vec<f32> {
+pub fn render(
+    script: &PersonScript,
+    voice: &Voice,
+    seconds: f64,
+    sample_rate: u32,
+    noise: f64,
+    rng: &mut ChaCha8Rng,
+) -> Vec<f32> {
     let sr = sample_rate as f64;
     let n = (seconds * sr).round() as usize;
     let mut out = vec![0.0f64; n];
@@ -74,13 +94,20 @@ pub fn render(script: &PersonScript, voice: &Voice, seconds: f64, sample_rate: u
             let weights: Vec<f64> = (1..=harmonics)
                 .map(|k| {
                     let f = k as f64 * f0_mid;
-                    let res: f64 = formants.iter().zip(BANDWIDTHS).map(|(&fk, b)| 1.0 / (1.0 + ((f - fk) / b).powi(2))).sum();
+                    let res: f64 = formants
+                        .iter()
+                        .zip(BANDWIDTHS)
+                        .map(|(&fk, b)| 1.0 / (1.0 + ((f - fk) / b).powi(2)))
+                        .sum();
                     res / k as f64
                 })
                 .collect();
             let norm: f64 = weights.iter().sum::<f64>().max(1e-9);
             let amp = voice.gain * if syl.stress { 1.0 } else { 0.7 };
-            let (s0, s1) = (((syl.onset - BURST) * sr).floor().max(0.0) as usize, ((syl.onset + syl.duration) * sr).ceil() as usize);
+            let (s0, s1) = (
+                ((syl.onset - BURST) * sr).floor().max(0.0) as usize,
+                ((syl.onset + syl.duration) * sr).ceil() as usize,
+            );
             let mut phase = rng.random_range(0.0..tau);
             for (i, o) in out.iter_mut().enumerate().take(s1.min(n)).skip(s0) {
                 let t = i as f64 / sr;
@@ -90,7 +117,8 @@ pub fn render(script: &PersonScript, voice: &Voice, seconds: f64, sample_rate: u
                     *o += amp * 0.12 * x * rng.random_range(-1.0..1.0);
                     continue;
                 }
-                let env = ramp((t - syl.onset) / ATTACK) * ramp((syl.onset + syl.duration - t) / RELEASE);
+                let env =
+                    ramp((t - syl.onset) / ATTACK) * ramp((syl.onset + syl.duration - t) / RELEASE);
                 phase = (phase + tau * f0_at(t) / sr) % tau;
                 // sin(k p) by the Chebyshev recurrence sin((k+1)p) = 2 cos p sin(kp) - sin((k-1)p).
                 let (s, c) = phase.sin_cos();
@@ -105,7 +133,9 @@ pub fn render(script: &PersonScript, voice: &Voice, seconds: f64, sample_rate: u
             }
         }
     }
-    out.iter().map(|&v| (v + noise * rng.random_range(-0.5..0.5)).clamp(-1.0, 1.0) as f32).collect()
+    out.iter()
+        .map(|&v| (v + noise * rng.random_range(-0.5..0.5)).clamp(-1.0, 1.0) as f32)
+        .collect()
 }
 
 #[cfg(test)]
@@ -115,22 +145,52 @@ mod tests {
     use rand::SeedableRng;
 
     fn one_syllable(onset: f64) -> PersonScript {
-        let syl = Syllable { onset, duration: 0.2, stress: true, vowel: 0 };
-        PersonScript { phrases: vec![Phrase { syllables: vec![syl], backchannel: false }], turns: vec![Span::new(0.4, 0.7)], listener_nods: vec![] }
+        let syl = Syllable {
+            onset,
+            duration: 0.2,
+            stress: true,
+            vowel: 0,
+        };
+        PersonScript {
+            phrases: vec![Phrase {
+                syllables: vec![syl],
+                backchannel: false,
+            }],
+            turns: vec![Span::new(0.4, 0.7)],
+            listener_nods: vec![],
+        }
     }
 
     #[test]
     fn syllables_are_voiced_at_the_voice_pitch_and_silent_elsewhere() {
-        let voice = Voice { f0: 125.0, formant_scale: 1.0, gain: 0.5 };
-        let x = render(&one_syllable(0.5), &voice, 1.0, 16000, 0.0, &mut ChaCha8Rng::seed_from_u64(1));
+        let voice = Voice {
+            f0: 125.0,
+            formant_scale: 1.0,
+            gain: 0.5,
+        };
+        let x = render(
+            &one_syllable(0.5),
+            &voice,
+            1.0,
+            16000,
+            0.0,
+            &mut ChaCha8Rng::seed_from_u64(1),
+        );
         assert_eq!(x.len(), 16000);
-        let rms = |a: usize, b: usize| (x[a..b].iter().map(|v| (*v as f64).powi(2)).sum::<f64>() / (b - a) as f64).sqrt();
+        let rms = |a: usize, b: usize| {
+            (x[a..b].iter().map(|v| (*v as f64).powi(2)).sum::<f64>() / (b - a) as f64).sqrt()
+        };
         assert_eq!(rms(0, 7500), 0.0, "silent before the burst");
         assert!(rms(8400, 10400) > 0.05, "voiced inside the syllable");
         assert_eq!(rms(11300, 16000), 0.0, "silent after");
         // Autocorrelation peak at the pitch period (16000 / ~125 Hz, with declination).
         let seg = &x[8400..10400];
-        let ac = |lag: usize| seg.iter().zip(&seg[lag..]).map(|(a, b)| (*a * *b) as f64).sum::<f64>();
+        let ac = |lag: usize| {
+            seg.iter()
+                .zip(&seg[lag..])
+                .map(|(a, b)| (*a * *b) as f64)
+                .sum::<f64>()
+        };
         let best = (60..250).max_by(|&a, &b| ac(a).total_cmp(&ac(b))).unwrap();
         let f0 = 16000.0 / best as f64;
         assert!((110.0..145.0).contains(&f0), "{f0}");
@@ -138,10 +198,26 @@ mod tests {
 
     #[test]
     fn amplitude_rises_at_the_onset() {
-        let voice = Voice { f0: 200.0, formant_scale: 1.15, gain: 0.5 };
-        let x = render(&one_syllable(0.5), &voice, 1.0, 16000, 0.0, &mut ChaCha8Rng::seed_from_u64(2));
+        let voice = Voice {
+            f0: 200.0,
+            formant_scale: 1.15,
+            gain: 0.5,
+        };
+        let x = render(
+            &one_syllable(0.5),
+            &voice,
+            1.0,
+            16000,
+            0.0,
+            &mut ChaCha8Rng::seed_from_u64(2),
+        );
         let peak = |a: usize, b: usize| x[a..b].iter().fold(0.0f32, |m, v| m.max(v.abs()));
         // 10 ms before the onset only the weak burst; 25-50 ms after it the full vowel.
-        assert!(peak(7840, 7960) < 0.2 * peak(8400, 8800), "{} vs {}", peak(7840, 7960), peak(8400, 8800));
+        assert!(
+            peak(7840, 7960) < 0.2 * peak(8400, 8800),
+            "{} vs {}",
+            peak(7840, 7960),
+            peak(8400, 8800)
+        );
     }
 }

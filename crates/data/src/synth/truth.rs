@@ -120,9 +120,23 @@ impl PersonTruth {
                 o.sort_by(f64::total_cmp);
                 o
             },
-            stressed_onsets: s.syllables().filter(|x| x.stress).map(|x| round(x.onset)).collect(),
-            phrases: s.phrases.iter().filter(|p| !p.backchannel).map(|p| span(p.span())).collect(),
-            backchannels: s.phrases.iter().filter(|p| p.backchannel).map(|p| span(p.span())).collect(),
+            stressed_onsets: s
+                .syllables()
+                .filter(|x| x.stress)
+                .map(|x| round(x.onset))
+                .collect(),
+            phrases: s
+                .phrases
+                .iter()
+                .filter(|p| !p.backchannel)
+                .map(|p| span(p.span()))
+                .collect(),
+            backchannels: s
+                .phrases
+                .iter()
+                .filter(|p| p.backchannel)
+                .map(|p| span(p.span()))
+                .collect(),
             turns: s.turns.iter().copied().map(span).collect(),
             listener_nods: s.listener_nods.iter().copied().map(span).collect(),
         }
@@ -130,13 +144,28 @@ impl PersonTruth {
 }
 
 pub fn phases(scene: &Scene) -> Vec<PhaseTruth> {
-    scene.phases.iter().map(|&Phase { kind, span }| PhaseTruth { kind, start: span.start, end: span.end }).collect()
+    scene
+        .phases
+        .iter()
+        .map(|&Phase { kind, span }| PhaseTruth {
+            kind,
+            start: span.start,
+            end: span.end,
+        })
+        .collect()
 }
 
-pub fn event(kind: InteractionKind, span: Span, contact: Span, meeting: Option<Vec3>) -> EventTruth {
+pub fn event(
+    kind: InteractionKind,
+    span: Span,
+    contact: Span,
+    meeting: Option<Vec3>,
+) -> EventTruth {
     let hands = match kind {
         InteractionKind::Wave => vec![],
-        InteractionKind::Handshake | InteractionKind::HighFive => vec![vec!["RightHand".to_string()], vec!["RightHand".to_string()]],
+        InteractionKind::Handshake | InteractionKind::HighFive => {
+            vec![vec!["RightHand".to_string()], vec!["RightHand".to_string()]]
+        }
         InteractionKind::Hug => {
             let both = vec!["LeftHand".to_string(), "RightHand".to_string()];
             vec![both.clone(), both]
@@ -155,7 +184,8 @@ pub fn event(kind: InteractionKind, span: Span, contact: Span, meeting: Option<V
 
 impl SynthTruth {
     pub fn to_json(&self) -> String {
-        let mut s = serde_json::to_string_pretty(self).expect("the sidecar has only plain data and finite numbers");
+        let mut s = serde_json::to_string_pretty(self)
+            .expect("the sidecar has only plain data and finite numbers");
         s.push('\n');
         s
     }
@@ -167,10 +197,20 @@ impl SynthTruth {
     /// Reads `<dir>/synth_truth.json` of a generated set.
     pub fn load(dir: &std::path::Path) -> Result<SynthTruth, super::SynthError> {
         let path = dir.join(super::SIDECAR);
-        let text = std::fs::read_to_string(&path).map_err(|source| super::SynthError::Io { action: "read", path: path.clone(), source })?;
-        let truth = SynthTruth::from_json(&text).map_err(|e| super::SynthError::Sidecar { path: path.clone(), message: e.to_string() })?;
+        let text = std::fs::read_to_string(&path).map_err(|source| super::SynthError::Io {
+            action: "read",
+            path: path.clone(),
+            source,
+        })?;
+        let truth = SynthTruth::from_json(&text).map_err(|e| super::SynthError::Sidecar {
+            path: path.clone(),
+            message: e.to_string(),
+        })?;
         if truth.format != TRUTH_FORMAT {
-            let message = format!("sidecar format {} but this build reads format {TRUTH_FORMAT}; re-run `dyad synth`", truth.format);
+            let message = format!(
+                "sidecar format {} but this build reads format {TRUTH_FORMAT}; re-run `dyad synth`",
+                truth.format
+            );
             return Err(super::SynthError::Sidecar { path, message });
         }
         Ok(truth)

@@ -21,11 +21,11 @@
 //! previous synthetic set (`synth_truth.json`): its `interact/`, `beat/`, `truth/` and
 //! sidecar are removed first, so no stale clip survives a smaller re-run.
 
+use super::SynthError;
 use super::body::BodyRig;
 use super::clip::{self, PersonClip, SAMPLE_RATE};
 use super::config::SynthConfig;
 use super::truth::{self, BeatTruth, ConversationTruth, PersonTruth, SynthTruth, TRUTH_FORMAT};
-use super::SynthError;
 use crate::bvh;
 use crate::retarget::{JointMap, retarget};
 use crate::rigs;
@@ -40,15 +40,46 @@ pub const BEAT_FPS: f64 = 120.0;
 pub const DATE: &str = "20240101";
 /// BEAT's English speakers, in speaker-id order.
 const BEAT_NAMES: [&str; 30] = [
-    "wayne", "scott", "solomon", "lawrence", "stewart", "carla", "sophie", "catherine", "miranda", "kieks", "nidal", "zhao",
-    "lu", "zhang", "carlos", "jorge", "itoi", "daiki", "jaime", "li", "ayana", "luqi", "hailing", "kexin", "goto", "reamey",
-    "yingqing", "tiffnay", "hanieh", "katya",
+    "wayne",
+    "scott",
+    "solomon",
+    "lawrence",
+    "stewart",
+    "carla",
+    "sophie",
+    "catherine",
+    "miranda",
+    "kieks",
+    "nidal",
+    "zhao",
+    "lu",
+    "zhang",
+    "carlos",
+    "jorge",
+    "itoi",
+    "daiki",
+    "jaime",
+    "li",
+    "ayana",
+    "luqi",
+    "hailing",
+    "kexin",
+    "goto",
+    "reamey",
+    "yingqing",
+    "tiffnay",
+    "hanieh",
+    "katya",
 ];
 pub const SIDECAR: &str = "synth_truth.json";
 
 fn io(action: &'static str, path: &Path) -> impl FnOnce(std::io::Error) -> SynthError {
     let path = path.to_path_buf();
-    move |source| SynthError::Io { action, path, source }
+    move |source| SynthError::Io {
+        action,
+        path,
+        source,
+    }
 }
 
 /// Creates `dir`, or clears a previous synthetic set in it.
@@ -57,7 +88,9 @@ fn prepare_dir(dir: &Path) -> Result<(), SynthError> {
         let mut entries = std::fs::read_dir(dir).map_err(io("read", dir))?;
         if entries.next().is_some() {
             if !dir.join(SIDECAR).is_file() {
-                return Err(SynthError::NotEmpty { path: dir.to_path_buf() });
+                return Err(SynthError::NotEmpty {
+                    path: dir.to_path_buf(),
+                });
             }
             for sub in ["interact", "beat", "truth"] {
                 let p = dir.join(sub);
@@ -77,11 +110,20 @@ fn prepare_dir(dir: &Path) -> Result<(), SynthError> {
 }
 
 fn write_wav(path: &Path, samples: &[f32]) -> Result<(), SynthError> {
-    let spec = hound::WavSpec { channels: 1, sample_rate: SAMPLE_RATE, bits_per_sample: 16, sample_format: hound::SampleFormat::Int };
-    let wav = |e: hound::Error| SynthError::Wav { path: path.to_path_buf(), message: e.to_string() };
+    let spec = hound::WavSpec {
+        channels: 1,
+        sample_rate: SAMPLE_RATE,
+        bits_per_sample: 16,
+        sample_format: hound::SampleFormat::Int,
+    };
+    let wav = |e: hound::Error| SynthError::Wav {
+        path: path.to_path_buf(),
+        message: e.to_string(),
+    };
     let mut w = hound::WavWriter::create(path, spec).map_err(wav)?;
     for &s in samples {
-        w.write_sample((s.clamp(-1.0, 1.0) * 32767.0).round() as i16).map_err(wav)?;
+        w.write_sample((s.clamp(-1.0, 1.0) * 32767.0).round() as i16)
+            .map_err(wav)?;
     }
     w.finalize().map_err(wav)
 }
@@ -91,7 +133,13 @@ fn rel(parts: &[&str]) -> String {
     parts.join("/")
 }
 
-fn write_person(dir: &Path, bvh_rel: &str, wav_rel: &str, person: &PersonClip, order: EulerOrder) -> Result<(), SynthError> {
+fn write_person(
+    dir: &Path,
+    bvh_rel: &str,
+    wav_rel: &str,
+    person: &PersonClip,
+    order: EulerOrder,
+) -> Result<(), SynthError> {
     bvh::write(&dir.join(bvh_rel), &person.motion.to_bvh(order, 100.0))?;
     write_wav(&dir.join(wav_rel), &person.audio)
 }
@@ -106,13 +154,21 @@ fn beat_id(cfg: &SynthConfig, k: usize) -> (usize, &'static str, usize) {
 /// The last 20 % of the BEAT clips (at least one when there are two or more) are `test`.
 fn beat_split(cfg: &SynthConfig, k: usize) -> &'static str {
     let n = cfg.beat_clips;
-    let test = if n >= 2 { ((n as f64) * 0.2).round().max(1.0) as usize } else { 0 };
+    let test = if n >= 2 {
+        ((n as f64) * 0.2).round().max(1.0) as usize
+    } else {
+        0
+    };
     if k >= n - test { "test" } else { "train" }
 }
 
 /// Generates the whole set described by `cfg` into `dir`; `progress` gets one line per clip.
 /// Returns the sidecar that was written.
-pub fn generate(cfg: &SynthConfig, dir: &Path, progress: &mut dyn FnMut(&str)) -> Result<SynthTruth, SynthError> {
+pub fn generate(
+    cfg: &SynthConfig,
+    dir: &Path,
+    progress: &mut dyn FnMut(&str),
+) -> Result<SynthTruth, SynthError> {
     cfg.validate()?;
     prepare_dir(dir)?;
     let body = BodyRig::mixamo();
@@ -128,13 +184,29 @@ pub fn generate(cfg: &SynthConfig, dir: &Path, progress: &mut dyn FnMut(&str)) -
         for (p, actor) in [(0, a), (1, b)] {
             let actor = format!("A{:02}", actor + 1);
             let stem = format!("{DATE}_{actor}_{scenario}");
-            let (bvh_rel, wav_rel) = (rel(&["interact", "bvhs", &format!("{stem}.bvh")]), rel(&["interact", "wav", &format!("{stem}.wav")]));
+            let (bvh_rel, wav_rel) = (
+                rel(&["interact", "bvhs", &format!("{stem}.bvh")]),
+                rel(&["interact", "wav", &format!("{stem}.wav")]),
+            );
             write_person(dir, &bvh_rel, &wav_rel, &c.persons[p], EulerOrder::XYZ)?;
-            persons.push(PersonTruth::new(&actor, bvh_rel, wav_rel, &c.persons[p].script));
+            persons.push(PersonTruth::new(
+                &actor,
+                bvh_rel,
+                wav_rel,
+                &c.persons[p].script,
+            ));
         }
-        let events = c.interactions.events.iter().map(|(e, m)| truth::event(e.kind, e.span, e.contact, *m)).collect();
+        let events = c
+            .interactions
+            .events
+            .iter()
+            .map(|(e, m)| truth::event(e.kind, e.span, e.contact, *m))
+            .collect();
         let name = format!("{DATE}_{scenario}");
-        progress(&format!("interact {name}: {} + {}, {:.1} s", persons[0].actor, persons[1].actor, cfg.seconds));
+        progress(&format!(
+            "interact {name}: {} + {}, {:.1} s",
+            persons[0].actor, persons[1].actor, cfg.seconds
+        ));
         conversations.push(ConversationTruth {
             name,
             date: DATE.to_string(),
@@ -156,12 +228,23 @@ pub fn generate(cfg: &SynthConfig, dir: &Path, progress: &mut dyn FnMut(&str)) -
         let (speaker_id, name, r) = beat_id(cfg, k);
         let stem = format!("{speaker_id}_{name}_0_{r}_{r}");
         let folder = speaker_id.to_string();
-        std::fs::create_dir_all(dir.join("beat").join(&folder)).map_err(io("create", &dir.join("beat").join(&folder)))?;
+        std::fs::create_dir_all(dir.join("beat").join(&folder))
+            .map_err(io("create", &dir.join("beat").join(&folder)))?;
         let truth_rel = rel(&["truth", &format!("{stem}.bvh")]);
-        bvh::write(&dir.join(&truth_rel), &m.person.motion.to_bvh(EulerOrder::XYZ, 100.0))?;
+        bvh::write(
+            &dir.join(&truth_rel),
+            &m.person.motion.to_bvh(EulerOrder::XYZ, 100.0),
+        )?;
         let on_beat = retarget(&m.person.motion, &map, &beat_rig)?.motion;
-        let retargeted = PersonClip { motion: on_beat, audio: m.person.audio, script: m.person.script };
-        let (bvh_rel, wav_rel) = (rel(&["beat", &folder, &format!("{stem}.bvh")]), rel(&["beat", &folder, &format!("{stem}.wav")]));
+        let retargeted = PersonClip {
+            motion: on_beat,
+            audio: m.person.audio,
+            script: m.person.script,
+        };
+        let (bvh_rel, wav_rel) = (
+            rel(&["beat", &folder, &format!("{stem}.bvh")]),
+            rel(&["beat", &folder, &format!("{stem}.wav")]),
+        );
         write_person(dir, &bvh_rel, &wav_rel, &retargeted, EulerOrder::ZYX)?;
         progress(&format!("beat {stem}: {:.1} s", cfg.beat_seconds));
         beat.push(BeatTruth {
@@ -184,7 +267,12 @@ pub fn generate(cfg: &SynthConfig, dir: &Path, progress: &mut dyn FnMut(&str)) -
         let p = dir.join("beat").join("train_test_split.csv");
         std::fs::write(&p, csv).map_err(io("write", &p))?;
     }
-    let truth = SynthTruth { format: TRUTH_FORMAT, config: cfg.clone(), conversations, beat };
+    let truth = SynthTruth {
+        format: TRUTH_FORMAT,
+        config: cfg.clone(),
+        conversations,
+        beat,
+    };
     let p: PathBuf = dir.join(SIDECAR);
     std::fs::write(&p, truth.to_json()).map_err(io("write", &p))?;
     Ok(truth)
@@ -196,7 +284,11 @@ mod tests {
 
     #[test]
     fn beat_names_and_split_follow_the_layout() {
-        let cfg = SynthConfig { beat_clips: 5, beat_speakers: 2, ..Default::default() };
+        let cfg = SynthConfig {
+            beat_clips: 5,
+            beat_speakers: 2,
+            ..Default::default()
+        };
         assert_eq!(beat_id(&cfg, 0), (1, "wayne", 1));
         assert_eq!(beat_id(&cfg, 1), (2, "scott", 1));
         assert_eq!(beat_id(&cfg, 4), (1, "wayne", 3));

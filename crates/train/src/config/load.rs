@@ -31,20 +31,31 @@ pub struct ConfigSource {
 }
 
 /// Loads `path` with its `extends` chain, applies `overrides` and validates.
-pub fn load(path: &Path, overrides: &[String]) -> Result<(ExperimentConfig, ConfigSource), ConfigError> {
+pub fn load(
+    path: &Path,
+    overrides: &[String],
+) -> Result<(ExperimentConfig, ConfigSource), ConfigError> {
     let mut files = Vec::new();
     let table = read_layered(path, &mut files, &mut Vec::new())?;
     let name = path.display().to_string();
     let config = finish(table, overrides, &name)?;
-    Ok((config, ConfigSource { files, overrides: overrides.to_vec() }))
+    Ok((
+        config,
+        ConfigSource {
+            files,
+            overrides: overrides.to_vec(),
+        },
+    ))
 }
 
 /// Loads a config from a string (no `extends`), applies `overrides` and validates.
 pub fn load_str(text: &str, overrides: &[String]) -> Result<ExperimentConfig, ConfigError> {
-    let table: Table = text.parse().map_err(|e: toml::de::Error| ConfigError::Parse {
-        file: "<string>".into(),
-        message: e.message().to_string(),
-    })?;
+    let table: Table = text
+        .parse()
+        .map_err(|e: toml::de::Error| ConfigError::Parse {
+            file: "<string>".into(),
+            message: e.message().to_string(),
+        })?;
     if table.contains_key("extends") {
         return Err(ConfigError::Invalid {
             key: "extends".into(),
@@ -66,29 +77,52 @@ fn finish(file: Table, overrides: &[String], name: &str) -> Result<ExperimentCon
     for o in overrides {
         apply_override(&mut table, o)?;
     }
-    let config: ExperimentConfig = serde_path_to_error::deserialize(Value::Table(table)).map_err(|e| {
-        let key = e.path().to_string();
-        let message = e.into_inner().to_string();
-        // The TOML deserialiser appends "in `key`" lines; the key is named already.
-        let message = message.lines().next().unwrap_or_default().to_string();
-        ConfigError::Key { file: name.to_string(), key, message }
-    })?;
+    let config: ExperimentConfig =
+        serde_path_to_error::deserialize(Value::Table(table)).map_err(|e| {
+            let key = e.path().to_string();
+            let message = e.into_inner().to_string();
+            // The TOML deserialiser appends "in `key`" lines; the key is named already.
+            let message = message.lines().next().unwrap_or_default().to_string();
+            ConfigError::Key {
+                file: name.to_string(),
+                key,
+                message,
+            }
+        })?;
     config.validate()?;
     Ok(config)
 }
 
 /// Reads `path` and its parents; `chain` collects the files root first, `visiting` holds the
 /// canonical paths on the current `extends` path (for cycle detection).
-fn read_layered(path: &Path, chain: &mut Vec<PathBuf>, visiting: &mut Vec<PathBuf>) -> Result<Table, ConfigError> {
-    let canonical = path.canonicalize().map_err(|e| ConfigError::Read { path: path.to_path_buf(), message: e.to_string() })?;
+fn read_layered(
+    path: &Path,
+    chain: &mut Vec<PathBuf>,
+    visiting: &mut Vec<PathBuf>,
+) -> Result<Table, ConfigError> {
+    let canonical = path.canonicalize().map_err(|e| ConfigError::Read {
+        path: path.to_path_buf(),
+        message: e.to_string(),
+    })?;
     if visiting.contains(&canonical) {
-        return Err(ConfigError::Cycle { path: path.to_path_buf() });
+        return Err(ConfigError::Cycle {
+            path: path.to_path_buf(),
+        });
     }
     visiting.push(canonical);
-    let text = std::fs::read_to_string(path).map_err(|e| ConfigError::Read { path: path.to_path_buf(), message: e.to_string() })?;
+    let text = std::fs::read_to_string(path).map_err(|e| ConfigError::Read {
+        path: path.to_path_buf(),
+        message: e.to_string(),
+    })?;
     let mut table: Table = text.parse().map_err(|e: toml::de::Error| {
-        let at = e.span().map(|s| format!(" (line {})", text[..s.start].lines().count().max(1))).unwrap_or_default();
-        ConfigError::Parse { file: path.display().to_string(), message: format!("{}{at}", e.message()) }
+        let at = e
+            .span()
+            .map(|s| format!(" (line {})", text[..s.start].lines().count().max(1)))
+            .unwrap_or_default();
+        ConfigError::Parse {
+            file: path.display().to_string(),
+            message: format!("{}{at}", e.message()),
+        }
     })?;
     let parent = match table.remove("extends") {
         None => None,
@@ -133,7 +167,9 @@ fn merge(base: &mut Table, child: Table) {
 fn parse_value(raw: &str) -> Value {
     let raw = raw.trim();
     match format!("v = {raw}").parse::<Table>() {
-        Ok(mut t) => t.remove("v").expect("the table has the key it was parsed with"),
+        Ok(mut t) => t
+            .remove("v")
+            .expect("the table has the key it was parsed with"),
         Err(_) => Value::String(raw.to_string()),
     }
 }
@@ -150,8 +186,13 @@ pub(crate) fn apply_override(table: &mut Table, raw: &str) -> Result<(), ConfigE
 }
 
 fn apply_to(root: &mut Value, raw: &str) -> Result<(), ConfigError> {
-    let bad = |why: &str| ConfigError::Override { raw: raw.to_string(), reason: why.to_string() };
-    let (key, value) = raw.split_once('=').ok_or_else(|| bad("expected key=value, e.g. train.lr=1e-4"))?;
+    let bad = |why: &str| ConfigError::Override {
+        raw: raw.to_string(),
+        reason: why.to_string(),
+    };
+    let (key, value) = raw
+        .split_once('=')
+        .ok_or_else(|| bad("expected key=value, e.g. train.lr=1e-4"))?;
     let parts: Vec<&str> = key.trim().split('.').collect();
     if parts.iter().any(|p| p.is_empty()) {
         return Err(bad("the key has an empty segment"));
@@ -170,8 +211,12 @@ fn apply_to(root: &mut Value, raw: &str) -> Result<(), ConfigError> {
         }
         Value::Array(items) => {
             let len = items.len();
-            let i: usize = last.parse().map_err(|_| bad(&format!("`{here}`: the parent is a list; use an index")))?;
-            *items.get_mut(i).ok_or_else(|| bad(&format!("`{here}`: the list has {len} elements")))? = value;
+            let i: usize = last
+                .parse()
+                .map_err(|_| bad(&format!("`{here}`: the parent is a list; use an index")))?;
+            *items
+                .get_mut(i)
+                .ok_or_else(|| bad(&format!("`{here}`: the list has {len} elements")))? = value;
         }
         _ => return Err(bad(&format!("`{}` is not a table", path.join(".")))),
     }
@@ -182,11 +227,17 @@ fn apply_to(root: &mut Value, raw: &str) -> Result<(), ConfigError> {
 /// typed deserialisation, which names them).
 fn step_into<'a>(node: &'a mut Value, part: &str, here: &str) -> Result<&'a mut Value, String> {
     match node {
-        Value::Table(t) => Ok(t.entry(part.to_string()).or_insert_with(|| Value::Table(Table::new()))),
+        Value::Table(t) => Ok(t
+            .entry(part.to_string())
+            .or_insert_with(|| Value::Table(Table::new()))),
         Value::Array(items) => {
             let len = items.len();
-            let i: usize = part.parse().map_err(|_| format!("`{here}`: the parent is a list; use an index"))?;
-            items.get_mut(i).ok_or_else(|| format!("`{here}`: the list has {len} elements"))
+            let i: usize = part
+                .parse()
+                .map_err(|_| format!("`{here}`: the parent is a list; use an index"))?;
+            items
+                .get_mut(i)
+                .ok_or_else(|| format!("`{here}`: the list has {len} elements"))
         }
         _ => Err(format!("`{here}` is not a table")),
     }
@@ -205,10 +256,21 @@ mod tests {
     #[test]
     fn extends_merges_tables_and_replaces_values() {
         let dir = tempfile::tempdir().unwrap();
-        write(dir.path(), "base.toml", "[train]\nlr = 1e-3\nbatch_size = 8\n[model.transformer]\nd_model = 64\nn_heads = 2\n");
-        let child = write(dir.path(), "child.toml", "extends = \"base.toml\"\n[train]\nlr = 2e-3\n");
+        write(
+            dir.path(),
+            "base.toml",
+            "[train]\nlr = 1e-3\nbatch_size = 8\n[model.transformer]\nd_model = 64\nn_heads = 2\n",
+        );
+        let child = write(
+            dir.path(),
+            "child.toml",
+            "extends = \"base.toml\"\n[train]\nlr = 2e-3\n",
+        );
         let (c, source) = load(&child, &[]).unwrap();
-        assert_eq!((c.train.lr, c.train.batch_size, c.model.transformer.d_model), (2e-3, 8, 64));
+        assert_eq!(
+            (c.train.lr, c.train.batch_size, c.model.transformer.d_model),
+            (2e-3, 8, 64)
+        );
         assert_eq!(source.files.len(), 2);
         assert!(source.files[0].ends_with("base.toml"));
     }
@@ -235,35 +297,63 @@ mod tests {
         )
         .unwrap();
         assert_eq!(c.train.lr, 1e-4);
-        assert_eq!(c.data.window.normalisation, dyad_data::dataset::NormalisationMode::SelfPrimary);
-        assert_eq!(c.model.condition_tokens, dyad_model::ConditionTokens::Merged);
+        assert_eq!(
+            c.data.window.normalisation,
+            dyad_data::dataset::NormalisationMode::SelfPrimary
+        );
+        assert_eq!(
+            c.model.condition_tokens,
+            dyad_model::ConditionTokens::Merged
+        );
         assert_eq!(c.data.sources[0].weight, 0.3);
         assert_eq!(c.experiment.models, vec![super::super::ModelKind::Motion]);
     }
 
     #[test]
     fn typos_and_wrong_types_name_the_key() {
-        let err = load_str("[train]\nlrr = 1.0\n", &[]).unwrap_err().to_string();
-        assert!(err.contains("`train.lrr`") && err.contains("unknown field"), "{err}");
-        let err = load_str("", &["train.lr=fast".into()]).unwrap_err().to_string();
-        assert!(err.contains("`train.lr`") && err.contains("invalid type"), "{err}");
-        let err = load_str("", &["model.transformer.d_modle=3".into()]).unwrap_err().to_string();
+        let err = load_str("[train]\nlrr = 1.0\n", &[])
+            .unwrap_err()
+            .to_string();
+        assert!(
+            err.contains("`train.lrr`") && err.contains("unknown field"),
+            "{err}"
+        );
+        let err = load_str("", &["train.lr=fast".into()])
+            .unwrap_err()
+            .to_string();
+        assert!(
+            err.contains("`train.lr`") && err.contains("invalid type"),
+            "{err}"
+        );
+        let err = load_str("", &["model.transformer.d_modle=3".into()])
+            .unwrap_err()
+            .to_string();
         assert!(err.contains("model.transformer.d_modle"), "{err}");
         let err = load_str("", &["train.lr".into()]).unwrap_err().to_string();
         assert!(err.contains("key=value"), "{err}");
-        let err = load_str("", &["data.sources.5.weight=1".into()]).unwrap_err().to_string();
+        let err = load_str("", &["data.sources.5.weight=1".into()])
+            .unwrap_err()
+            .to_string();
         assert!(err.contains("has 1 elements"), "{err}");
-        let err = load_str("", &["train.max_steps=0".into()]).unwrap_err().to_string();
+        let err = load_str("", &["train.max_steps=0".into()])
+            .unwrap_err()
+            .to_string();
         assert!(err.contains("train.max_steps"), "{err}");
     }
 
     #[test]
     fn parse_errors_give_the_file_and_line() {
         let dir = tempfile::tempdir().unwrap();
-        let p = write(dir.path(), "bad.toml", "[train]\nlr = 1e-3\nbatch_size = = 3\n");
+        let p = write(
+            dir.path(),
+            "bad.toml",
+            "[train]\nlr = 1e-3\nbatch_size = = 3\n",
+        );
         let err = load(&p, &[]).unwrap_err().to_string();
         assert!(err.contains("bad.toml") && err.contains("line 3"), "{err}");
-        let err = load(&dir.path().join("missing.toml"), &[]).unwrap_err().to_string();
+        let err = load(&dir.path().join("missing.toml"), &[])
+            .unwrap_err()
+            .to_string();
         assert!(err.contains("missing.toml"), "{err}");
     }
 }

@@ -94,7 +94,11 @@ pub struct ExperimentSection {
 
 impl Default for ExperimentSection {
     fn default() -> Self {
-        Self { name: "base".into(), seed: 0, models: vec![ModelKind::Motion, ModelKind::Trajectory] }
+        Self {
+            name: "base".into(),
+            seed: 0,
+            models: vec![ModelKind::Motion, ModelKind::Trajectory],
+        }
     }
 }
 
@@ -176,7 +180,11 @@ pub struct TrajectorySection {
 impl Default for TrajectorySection {
     fn default() -> Self {
         let d = TrajectoryModelConfig::default();
-        Self { transformer: d.transformer, token_vocab: d.token_vocab, target_mask_probability: 0.5 }
+        Self {
+            transformer: d.transformer,
+            token_vocab: d.token_vocab,
+            target_mask_probability: 0.5,
+        }
     }
 }
 
@@ -257,16 +265,30 @@ pub struct ExperimentConfig {
     pub train: TrainConfig,
 }
 
-fn check(ok: bool, key: &str, value: impl std::fmt::Display, reason: &str) -> Result<(), ConfigError> {
+fn check(
+    ok: bool,
+    key: &str,
+    value: impl std::fmt::Display,
+    reason: &str,
+) -> Result<(), ConfigError> {
     if ok {
         Ok(())
     } else {
-        Err(ConfigError::Invalid { key: key.to_string(), value: value.to_string(), reason: reason.to_string() })
+        Err(ConfigError::Invalid {
+            key: key.to_string(),
+            value: value.to_string(),
+            reason: reason.to_string(),
+        })
     }
 }
 
 fn probability(key: &str, p: f64) -> Result<(), ConfigError> {
-    check((0.0..=1.0).contains(&p), key, p, "must be a probability in [0, 1]")
+    check(
+        (0.0..=1.0).contains(&p),
+        key,
+        p,
+        "must be a probability in [0, 1]",
+    )
 }
 
 impl ExperimentConfig {
@@ -303,54 +325,164 @@ impl ExperimentConfig {
     /// Checks every value; errors name the dotted key.
     pub fn validate(&self) -> Result<(), ConfigError> {
         let e = &self.experiment;
-        check(!e.name.trim().is_empty(), "experiment.name", "\"\"", "must not be empty")?;
         check(
-            e.name.chars().all(|c| c.is_ascii_alphanumeric() || "-_.".contains(c)),
+            !e.name.trim().is_empty(),
+            "experiment.name",
+            "\"\"",
+            "must not be empty",
+        )?;
+        check(
+            e.name
+                .chars()
+                .all(|c| c.is_ascii_alphanumeric() || "-_.".contains(c)),
             "experiment.name",
             &e.name,
             "use letters, digits, '-', '_' and '.' only (it names folders)",
         )?;
-        check(!e.models.is_empty(), "experiment.models", "[]", "name at least one of \"motion\", \"trajectory\"")?;
+        check(
+            !e.models.is_empty(),
+            "experiment.models",
+            "[]",
+            "name at least one of \"motion\", \"trajectory\"",
+        )?;
 
         let d = &self.data;
-        check(!d.sources.is_empty(), "data.sources", "[]", "add at least one [[data.sources]] with a prepared cache")?;
+        check(
+            !d.sources.is_empty(),
+            "data.sources",
+            "[]",
+            "add at least one [[data.sources]] with a prepared cache",
+        )?;
         for (i, s) in d.sources.iter().enumerate() {
             let key = |f: &str| format!("data.sources[{i}].{f}");
-            check(!s.name.is_empty(), &key("name"), "\"\"", "must not be empty")?;
-            check(s.weight.is_finite() && s.weight > 0.0, &key("weight"), s.weight, "must be > 0")?;
+            check(
+                !s.name.is_empty(),
+                &key("name"),
+                "\"\"",
+                "must not be empty",
+            )?;
+            check(
+                s.weight.is_finite() && s.weight > 0.0,
+                &key("weight"),
+                s.weight,
+                "must be > 0",
+            )?;
             if d.sources[..i].iter().any(|o| o.name == s.name) {
-                return Err(ConfigError::Invalid { key: key("name"), value: s.name.clone(), reason: "names must be unique".into() });
+                return Err(ConfigError::Invalid {
+                    key: key("name"),
+                    value: s.name.clone(),
+                    reason: "names must be unique".into(),
+                });
             }
         }
         let w = &d.window;
         check(w.past > 0, "data.window.past", w.past, "must be > 0")?;
-        check(w.future >= 2, "data.window.future", w.future, "must be >= 2 (velocity terms)")?;
+        check(
+            w.future >= 2,
+            "data.window.future",
+            w.future,
+            "must be >= 2 (velocity terms)",
+        )?;
         check(w.stride > 0, "data.window.stride", w.stride, "must be > 0")?;
         probability("data.window.mirror_probability", w.mirror_probability)?;
-        check(d.validation_windows > 0, "data.validation_windows", d.validation_windows, "must be > 0")?;
+        check(
+            d.validation_windows > 0,
+            "data.validation_windows",
+            d.validation_windows,
+            "must be > 0",
+        )?;
 
-        self.motion().validate().map_err(|err| model_key("model", err))?;
-        self.trajectory_model().validate().map_err(|err| model_key("trajectory", err))?;
-        probability("trajectory.target_mask_probability", self.trajectory.target_mask_probability)?;
-        self.diffusion.init().map_err(|err| model_key("diffusion", err))?;
+        self.motion()
+            .validate()
+            .map_err(|err| model_key("model", err))?;
+        self.trajectory_model()
+            .validate()
+            .map_err(|err| model_key("trajectory", err))?;
+        probability(
+            "trajectory.target_mask_probability",
+            self.trajectory.target_mask_probability,
+        )?;
+        self.diffusion
+            .init()
+            .map_err(|err| model_key("diffusion", err))?;
         self.loss.validate().map_err(|err| model_key("loss", err))?;
 
         let t = &self.train;
-        check(t.max_steps > 0, "train.max_steps", t.max_steps, "must be > 0")?;
-        check(t.batch_size > 0, "train.batch_size", t.batch_size, "must be > 0")?;
-        check(t.lr.is_finite() && t.lr > 0.0 && t.lr <= 1.0, "train.lr", t.lr, "must be in (0, 1]")?;
+        check(
+            t.max_steps > 0,
+            "train.max_steps",
+            t.max_steps,
+            "must be > 0",
+        )?;
+        check(
+            t.batch_size > 0,
+            "train.batch_size",
+            t.batch_size,
+            "must be > 0",
+        )?;
+        check(
+            t.lr.is_finite() && t.lr > 0.0 && t.lr <= 1.0,
+            "train.lr",
+            t.lr,
+            "must be in (0, 1]",
+        )?;
         probability("train.final_lr_fraction", t.final_lr_fraction)?;
-        check((0.0..1.0).contains(&t.beta1), "train.beta1", t.beta1, "must be in [0, 1)")?;
-        check((0.0..1.0).contains(&t.beta2), "train.beta2", t.beta2, "must be in [0, 1)")?;
+        check(
+            (0.0..1.0).contains(&t.beta1),
+            "train.beta1",
+            t.beta1,
+            "must be in [0, 1)",
+        )?;
+        check(
+            (0.0..1.0).contains(&t.beta2),
+            "train.beta2",
+            t.beta2,
+            "must be in [0, 1)",
+        )?;
         check(t.epsilon > 0.0, "train.epsilon", t.epsilon, "must be > 0")?;
-        check(t.weight_decay >= 0.0, "train.weight_decay", t.weight_decay, "must be >= 0")?;
-        check(t.grad_clip >= 0.0 && t.grad_clip.is_finite(), "train.grad_clip", t.grad_clip, "must be >= 0 (0 = off)")?;
-        check((0.0..1.0).contains(&t.ema_decay), "train.ema_decay", t.ema_decay, "must be in [0, 1) (0 = off)")?;
+        check(
+            t.weight_decay >= 0.0,
+            "train.weight_decay",
+            t.weight_decay,
+            "must be >= 0",
+        )?;
+        check(
+            t.grad_clip >= 0.0 && t.grad_clip.is_finite(),
+            "train.grad_clip",
+            t.grad_clip,
+            "must be >= 0 (0 = off)",
+        )?;
+        check(
+            (0.0..1.0).contains(&t.ema_decay),
+            "train.ema_decay",
+            t.ema_decay,
+            "must be in [0, 1) (0 = off)",
+        )?;
         probability("train.partner_mask_probability", t.partner_mask_probability)?;
-        check(t.validate_every > 0, "train.validate_every", t.validate_every, "must be > 0")?;
-        check(t.checkpoint_every > 0, "train.checkpoint_every", t.checkpoint_every, "must be > 0")?;
-        check(t.keep_checkpoints > 0, "train.keep_checkpoints", t.keep_checkpoints, "must be > 0")?;
-        check(t.log_every > 0, "train.log_every", t.log_every, "must be > 0")?;
+        check(
+            t.validate_every > 0,
+            "train.validate_every",
+            t.validate_every,
+            "must be > 0",
+        )?;
+        check(
+            t.checkpoint_every > 0,
+            "train.checkpoint_every",
+            t.checkpoint_every,
+            "must be > 0",
+        )?;
+        check(
+            t.keep_checkpoints > 0,
+            "train.keep_checkpoints",
+            t.keep_checkpoints,
+            "must be > 0",
+        )?;
+        check(
+            t.log_every > 0,
+            "train.log_every",
+            t.log_every,
+            "must be > 0",
+        )?;
         check(t.devices > 0, "train.devices", t.devices, "must be > 0")?;
         check(
             t.batch_size >= t.devices,
@@ -371,9 +503,17 @@ fn model_key(section: &str, err: dyad_model::ModelError) -> ConfigError {
     match err {
         dyad_model::ModelError::Config { key, value, reason } => {
             let key = key.strip_prefix("trajectory.").unwrap_or(key);
-            ConfigError::Invalid { key: format!("{section}.{key}"), value, reason }
+            ConfigError::Invalid {
+                key: format!("{section}.{key}"),
+                value,
+                reason,
+            }
         }
-        other => ConfigError::Invalid { key: section.to_string(), value: String::new(), reason: other.to_string() },
+        other => ConfigError::Invalid {
+            key: section.to_string(),
+            value: String::new(),
+            reason: other.to_string(),
+        },
     }
 }
 
@@ -385,7 +525,10 @@ mod tests {
     fn defaults_are_valid_and_the_paper_values() {
         let c = ExperimentConfig::default();
         c.validate().unwrap();
-        assert_eq!((c.train.batch_size, c.train.lr, c.diffusion.steps), (1024, 5e-4, 8));
+        assert_eq!(
+            (c.train.batch_size, c.train.lr, c.diffusion.steps),
+            (1024, 5e-4, 8)
+        );
         assert_eq!(c.model.transformer.d_model, 512);
         assert_eq!(c.train.partner_mask_probability, 0.15);
         assert_eq!(c.motion().past_frames, 10);
@@ -401,10 +544,18 @@ mod tests {
         let mut c = ExperimentConfig::default();
         c.model.transformer.n_heads = 3;
         let err = c.validate().unwrap_err().to_string();
-        assert!(err.starts_with("invalid config value `model.transformer.n_heads`"), "{err}");
+        assert!(
+            err.starts_with("invalid config value `model.transformer.n_heads`"),
+            "{err}"
+        );
         let mut c = ExperimentConfig::default();
         c.data.sources.clear();
-        assert!(c.validate().unwrap_err().to_string().contains("data.sources"));
+        assert!(
+            c.validate()
+                .unwrap_err()
+                .to_string()
+                .contains("data.sources")
+        );
     }
 
     #[test]

@@ -249,7 +249,10 @@ fn csv_field(field: &str) -> String {
 
 /// Replaces `path` with `bytes`: temp file in the same folder, `sync_all`, rename.
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), SweepError> {
-    dyad_data::atomic::write_atomic(path, bytes).map_err(|source| SweepError::Write { path: path.to_owned(), source })
+    dyad_data::atomic::write_atomic(path, bytes).map_err(|source| SweepError::Write {
+        path: path.to_owned(),
+        source,
+    })
 }
 
 #[cfg(test)]

@@ -33,7 +33,15 @@ pub fn cache() -> &'static Path {
             let data = dir.path().join("synth");
             generate(&SynthConfig::default(), &data, &mut |_| {}).unwrap();
             let cache = dir.path().join("cache");
-            prepare(DatasetKind::Synth, &data, &cache, &PrepareConfig::default(), false, &mut |_| {}).unwrap();
+            prepare(
+                DatasetKind::Synth,
+                &data,
+                &cache,
+                &PrepareConfig::default(),
+                false,
+                &mut |_| {},
+            )
+            .unwrap();
             Fixture { _dir: dir, cache }
         })
         .cache
@@ -42,7 +50,10 @@ pub fn cache() -> &'static Path {
 /// `experiments/tiny.toml` on the shared cache, with `extra` overrides.
 pub fn tiny(extra: &[&str]) -> (ExperimentConfig, ConfigSource) {
     let path = format!("{:?}", cache().display().to_string());
-    let mut overrides = vec![format!("data.sources.0.path={path}"), format!("data.sources.1.path={path}")];
+    let mut overrides = vec![
+        format!("data.sources.0.path={path}"),
+        format!("data.sources.1.path={path}"),
+    ];
     overrides.extend(extra.iter().map(|s| s.to_string()));
     config::load(&experiments().join("tiny.toml"), &overrides).unwrap()
 }
@@ -65,5 +76,8 @@ pub fn weights<M: Module>(module: &M) -> Vec<Vec<f32>> {
 /// The largest absolute difference between two weight lists.
 pub fn max_diff(a: &[Vec<f32>], b: &[Vec<f32>]) -> f32 {
     assert_eq!(a.len(), b.len(), "same parameter count");
-    a.iter().zip(b).flat_map(|(x, y)| x.iter().zip(y).map(|(p, q)| (p - q).abs())).fold(0.0, f32::max)
+    a.iter()
+        .zip(b)
+        .flat_map(|(x, y)| x.iter().zip(y).map(|(p, q)| (p - q).abs()))
+        .fold(0.0, f32::max)
 }

@@ -10,10 +10,25 @@ use crate::common::{cache, tiny};
 fn a_missing_dataset_names_the_source_and_what_to_do() {
     let (cfg, source) = tiny(&["data.sources.1.path=\"/nonexistent/cache\""]);
     let dir = tempfile::tempdir().unwrap();
-    let err = train(&cfg, &source, &TrainOptions::new(dir.path().join("r")), &mut Silent).unwrap_err().to_string();
-    assert!(err.contains("`singles`") && err.contains("/nonexistent/cache") && err.contains("dyad prepare"), "{err}");
+    let err = train(
+        &cfg,
+        &source,
+        &TrainOptions::new(dir.path().join("r")),
+        &mut Silent,
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(
+        err.contains("`singles`")
+            && err.contains("/nonexistent/cache")
+            && err.contains("dyad prepare"),
+        "{err}"
+    );
     assert!(!err.contains('\n'));
-    assert!(!dir.path().join("r").exists(), "nothing is written for a run that cannot start");
+    assert!(
+        !dir.path().join("r").exists(),
+        "nothing is written for a run that cannot start"
+    );
 }
 
 #[test]
@@ -24,29 +39,64 @@ fn a_nan_in_the_data_stops_with_the_step_and_term_and_keeps_the_checkpoint() {
     let dir = tempfile::tempdir().unwrap();
     let copy = dir.path().join("cache");
     copy_dir(cache(), &copy);
-    let header: serde_json::Value = serde_json::from_slice(&std::fs::read(copy.join("cache.json")).unwrap()).unwrap();
-    let clip = header["clips"].as_array().unwrap().iter().find(|c| c["persons"] == 2 && c["split"] == "train").expect("a two-person training clip");
+    let header: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(copy.join("cache.json")).unwrap()).unwrap();
+    let clip = header["clips"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|c| c["persons"] == 2 && c["split"] == "train")
+        .expect("a two-person training clip");
     let path = copy.join(clip["file"].as_str().unwrap());
     let mut bytes = std::fs::read(&path).unwrap();
     let frames = clip["frames"].as_u64().unwrap() as usize;
     let row = dyad_data::layout::MOTION_DIM * 4;
-    let header_len = bytes.len() - 2 * frames * (dyad_data::layout::MOTION_DIM + dyad_data::layout::SPEECH_DIM + dyad_data::layout::TRAJ_DIM) * 4;
-    for chunk in bytes[header_len + (frames / 2) * row..header_len + (frames / 2 + 10) * row].chunks_exact_mut(4) {
+    let header_len = bytes.len()
+        - 2 * frames
+            * (dyad_data::layout::MOTION_DIM
+                + dyad_data::layout::SPEECH_DIM
+                + dyad_data::layout::TRAJ_DIM)
+            * 4;
+    for chunk in bytes[header_len + (frames / 2) * row..header_len + (frames / 2 + 10) * row]
+        .chunks_exact_mut(4)
+    {
         chunk.copy_from_slice(&f32::NAN.to_le_bytes());
     }
     std::fs::write(&path, bytes).unwrap();
     let p = format!("{:?}", copy.display().to_string());
-    let (cfg, source) = tiny(&[&format!("data.sources.0.path={p}"), "train.batch_size=2", "train.max_steps=300", "train.checkpoint_every=2", "train.validate_every=1000"]);
+    let (cfg, source) = tiny(&[
+        &format!("data.sources.0.path={p}"),
+        "train.batch_size=2",
+        "train.max_steps=300",
+        "train.checkpoint_every=2",
+        "train.validate_every=1000",
+    ]);
     let run = dir.path().join("run");
     let err = train(&cfg, &source, &TrainOptions::new(&run), &mut Silent).unwrap_err();
-    let TrainError::NonFinite { step, ref what, ref last_good, .. } = err else { panic!("expected a NaN error, got {err}") };
+    let TrainError::NonFinite {
+        step,
+        ref what,
+        ref last_good,
+        ..
+    } = err
+    else {
+        panic!("expected a NaN error, got {err}")
+    };
     let text = err.to_string();
     assert!(what.contains("motion loss term"), "{text}");
     assert!(text.contains(&format!("step {step}")), "{text}");
-    assert!(step > 1, "the seeded data order reaches the NaN after a few clean steps ({text})");
-    let ck = checkpoint::latest(&run).0.expect("the last good checkpoint stays");
+    assert!(
+        step > 1,
+        "the seeded data order reaches the NaN after a few clean steps ({text})"
+    );
+    let ck = checkpoint::latest(&run)
+        .0
+        .expect("the last good checkpoint stays");
     assert_eq!(ck.state.step, step - 1);
-    assert!(last_good.contains(&checkpoint::step_name(step - 1)), "{text}");
+    assert!(
+        last_good.contains(&checkpoint::step_name(step - 1)),
+        "{text}"
+    );
 }
 
 fn copy_dir(from: &std::path::Path, to: &std::path::Path) {

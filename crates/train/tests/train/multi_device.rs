@@ -15,7 +15,17 @@ use crate::common::{max_diff, tiny, weights};
 
 #[test]
 fn two_flex_devices_match_one_with_the_same_global_batch() {
-    let common = ["train.max_steps=5", "train.validate_every=5", "model.transformer.dropout=0.0", "trajectory.transformer.dropout=0.0", "train.batch_size=12", "loss.foot=0", "train.epsilon=1", "train.lr=0.05", "train.warmup_steps=0"];
+    let common = [
+        "train.max_steps=5",
+        "train.validate_every=5",
+        "model.transformer.dropout=0.0",
+        "trajectory.transformer.dropout=0.0",
+        "train.batch_size=12",
+        "loss.foot=0",
+        "train.epsilon=1",
+        "train.lr=0.05",
+        "train.warmup_steps=0",
+    ];
     let dir = tempfile::tempdir().unwrap();
     let mut finals = Vec::new();
     for devices in [1, 2] {
@@ -34,9 +44,19 @@ fn two_flex_devices_match_one_with_the_same_global_batch() {
     let diff = max_diff(&finals[0], &finals[1]);
     let (cfg, _) = tiny(&[]);
     let device = burn::tensor::Device::flex();
-    let init = weights(&init_seeded(&device, dyad_train::seeding::backend_seed(cfg.experiment.seed, Stream::Init, 0), || cfg.motion().init(&device)).unwrap());
+    let init = weights(
+        &init_seeded(
+            &device,
+            dyad_train::seeding::backend_seed(cfg.experiment.seed, Stream::Init, 0),
+            || cfg.motion().init(&device),
+        )
+        .unwrap(),
+    );
     let moved = max_diff(&finals[0], &init);
     // Only the summation order differs between the two runs.
     assert!(moved > 1e-3, "training moved the weights ({moved})");
-    assert!(diff < 1e-3 * moved, "one vs two devices: max weight difference {diff} (training moved them by {moved})");
+    assert!(
+        diff < 1e-3 * moved,
+        "one vs two devices: max weight difference {diff} (training moved them by {moved})"
+    );
 }

@@ -14,7 +14,9 @@
 mod person;
 mod tokenizer;
 
-use super::cache::{CACHE_VERSION, Cache, CacheError, CacheHeader, ClipEntry, Fingerprint, write_clip, write_header};
+use super::cache::{
+    CACHE_VERSION, Cache, CacheError, CacheHeader, ClipEntry, Fingerprint, write_clip, write_header,
+};
 use super::clip::{ClipData, PersonTrack, Split};
 use super::manifest::{ManifestError, ManifestRow, write_manifest};
 use super::source::{ClipSource, DatasetKind, Scan, ScanError, Skipped};
@@ -72,7 +74,10 @@ pub enum PrepareError {
     #[error("no usable clips in {root} ({skipped} files skipped; see the reasons above)")]
     Empty { root: PathBuf, skipped: usize },
     #[error("cannot write {path}: {source}")]
-    Io { path: PathBuf, source: std::io::Error },
+    Io {
+        path: PathBuf,
+        source: std::io::Error,
+    },
     #[error("the prepare config is invalid: {0}")]
     Config(String),
 }
@@ -83,7 +88,11 @@ pub enum Progress {
     /// Fitting the tokenizer on this many files.
     Tokenizer { files: usize },
     /// Starting clip `index` of `total`.
-    Clip { index: usize, total: usize, name: String },
+    Clip {
+        index: usize,
+        total: usize,
+        name: String,
+    },
 }
 
 /// What a run did.
@@ -105,7 +114,10 @@ pub fn scan(kind: DatasetKind, root: &Path, seed: u64) -> Result<Scan, ScanError
         DatasetKind::Interact => scan_interact(root, seed),
         DatasetKind::Synth => {
             if !root.is_dir() {
-                return Err(ScanError::NoRoot { path: root.to_path_buf(), kind: "synthetic" });
+                return Err(ScanError::NoRoot {
+                    path: root.to_path_buf(),
+                    kind: "synthetic",
+                });
             }
             let (a, b) = (root.join("interact"), root.join("beat"));
             if !a.is_dir() && !b.is_dir() {
@@ -137,13 +149,24 @@ pub fn fingerprint(root: &Path, scan: &Scan, config: &PrepareConfig) -> Result<u
     let mut files: Vec<&Path> = scan
         .clips
         .iter()
-        .flat_map(|c| c.persons.iter().flat_map(|p| [Some(p.bvh.as_path()), Some(p.wav.as_path()), p.tokens.as_deref()]))
+        .flat_map(|c| {
+            c.persons.iter().flat_map(|p| {
+                [
+                    Some(p.bvh.as_path()),
+                    Some(p.wav.as_path()),
+                    p.tokens.as_deref(),
+                ]
+            })
+        })
         .flatten()
         .chain(scan.skipped.iter().map(|s| s.file.as_path()))
         .collect();
     files.sort();
     for f in files {
-        fp.add_file(root, f).map_err(|source| PrepareError::Io { path: f.to_path_buf(), source })?;
+        fp.add_file(root, f).map_err(|source| PrepareError::Io {
+            path: f.to_path_buf(),
+            source,
+        })?;
     }
     Ok(fp.finish())
 }
@@ -152,8 +175,13 @@ pub fn fingerprint(root: &Path, scan: &Scan, config: &PrepareConfig) -> Result<u
 /// with its config and refuses the cache when the fingerprint differs.
 pub fn open_verified(dir: &Path) -> Result<Cache, PrepareError> {
     let cache = Cache::open(dir, None)?;
-    let config: PrepareConfig = serde_json::from_value(cache.header.config.clone())
-        .map_err(|e| PrepareError::Cache(CacheError::Corrupt { path: dir.join("cache.json"), reason: e.to_string() }))?;
+    let config: PrepareConfig =
+        serde_json::from_value(cache.header.config.clone()).map_err(|e| {
+            PrepareError::Cache(CacheError::Corrupt {
+                path: dir.join("cache.json"),
+                reason: e.to_string(),
+            })
+        })?;
     let root = PathBuf::from(&cache.header.root);
     let scan = scan(cache.header.kind, &root, config.split_seed)?;
     let expected = fingerprint(&root, &scan, &config)?;
@@ -162,16 +190,27 @@ pub fn open_verified(dir: &Path) -> Result<Cache, PrepareError> {
 
 fn validate(config: &PrepareConfig) -> Result<(), PrepareError> {
     if !(config.fps.is_finite() && config.fps > 0.0) {
-        return Err(PrepareError::Config(format!("fps = {} must be positive", config.fps)));
+        return Err(PrepareError::Config(format!(
+            "fps = {} must be positive",
+            config.fps
+        )));
     }
     if f64::from(config.features.fps) != config.fps {
-        return Err(PrepareError::Config(format!("features.fps = {} must equal fps = {}", config.features.fps, config.fps)));
+        return Err(PrepareError::Config(format!(
+            "features.fps = {} must equal fps = {}",
+            config.features.fps, config.fps
+        )));
     }
     if config.scale.is_some_and(|s| !(s.is_finite() && s > 0.0)) {
-        return Err(PrepareError::Config("scale must be a positive number of metres per unit".into()));
+        return Err(PrepareError::Config(
+            "scale must be a positive number of metres per unit".into(),
+        ));
     }
     if config.tokenizer.k < 2 {
-        return Err(PrepareError::Config(format!("tokenizer.k = {} must be at least 2", config.tokenizer.k)));
+        return Err(PrepareError::Config(format!(
+            "tokenizer.k = {} must be at least 2",
+            config.tokenizer.k
+        )));
     }
     Ok(())
 }
@@ -201,26 +240,51 @@ pub fn prepare(
             });
         }
     }
-    let Scan { clips: sources, mut skipped } = scanned;
+    let Scan {
+        clips: sources,
+        mut skipped,
+    } = scanned;
     // From here on the folder is not a valid cache until the new header is written: drop the
     // old header first, so an interrupted run never leaves an old header over new clips.
-    std::fs::create_dir_all(out).map_err(|source| PrepareError::Io { path: out.to_path_buf(), source })?;
+    std::fs::create_dir_all(out).map_err(|source| PrepareError::Io {
+        path: out.to_path_buf(),
+        source,
+    })?;
     let header_path = out.join("cache.json");
     if header_path.exists() {
-        std::fs::remove_file(&header_path).map_err(|source| PrepareError::Io { path: header_path.clone(), source })?;
+        std::fs::remove_file(&header_path).map_err(|source| PrepareError::Io {
+            path: header_path.clone(),
+            source,
+        })?;
     }
 
-    let needs_codebook = sources.iter().any(|c| c.persons.iter().any(|p| p.tokens.is_none()));
+    let needs_codebook = sources
+        .iter()
+        .any(|c| c.persons.iter().any(|p| p.tokens.is_none()));
     let codebook: Option<Codebook> = if needs_codebook {
         let train: Vec<PathBuf> = sources
             .iter()
             .filter(|c| c.split == Split::Train)
-            .flat_map(|c| c.persons.iter().filter(|p| p.tokens.is_none()).map(|p| p.wav.clone()))
+            .flat_map(|c| {
+                c.persons
+                    .iter()
+                    .filter(|p| p.tokens.is_none())
+                    .map(|p| p.wav.clone())
+            })
             .collect();
-        let files = if train.is_empty() { sources.iter().flat_map(|c| c.persons.iter().map(|p| p.wav.clone())).collect() } else { train };
+        let files = if train.is_empty() {
+            sources
+                .iter()
+                .flat_map(|c| c.persons.iter().map(|p| p.wav.clone()))
+                .collect()
+        } else {
+            train
+        };
         progress(Progress::Tokenizer { files: files.len() });
-        let book = tokenizer::fit_on_files(&files, &config.tokenizer).map_err(PrepareError::Tokenizer)?;
-        book.save(&out.join("codebook.bin")).map_err(|e| PrepareError::Tokenizer(e.to_string()))?;
+        let book =
+            tokenizer::fit_on_files(&files, &config.tokenizer).map_err(PrepareError::Tokenizer)?;
+        book.save(&out.join("codebook.bin"))
+            .map_err(|e| PrepareError::Tokenizer(e.to_string()))?;
         Some(book)
     } else {
         None
@@ -231,7 +295,11 @@ pub fn prepare(
     let mut rows = Vec::new();
     let total = sources.len();
     for (index, source) in sources.iter().enumerate() {
-        progress(Progress::Clip { index, total, name: source.name.clone() });
+        progress(Progress::Clip {
+            index,
+            total,
+            name: source.name.clone(),
+        });
         match prepare_clip(source, config, codebook.as_ref(), &rig) {
             Ok((clip, notes)) => {
                 let file = write_clip(out, &clip)?;
@@ -239,7 +307,12 @@ pub fn prepare(
                 rows.push(ManifestRow {
                     clip: clip.name.clone(),
                     kind: source.kind.as_str().into(),
-                    persons: source.persons.iter().map(|p| p.actor.as_str()).collect::<Vec<_>>().join("+"),
+                    persons: source
+                        .persons
+                        .iter()
+                        .map(|p| p.actor.as_str())
+                        .collect::<Vec<_>>()
+                        .join("+"),
                     files: source
                         .persons
                         .iter()
@@ -252,22 +325,38 @@ pub fn prepare(
                     split: clip.split.as_str().into(),
                     notes: notes.join("; "),
                 });
-                entries.push(ClipEntry { name: clip.name.clone(), kind: source.kind, split: clip.split, persons: clip.persons.len(), frames, file });
+                entries.push(ClipEntry {
+                    name: clip.name.clone(),
+                    kind: source.kind,
+                    split: clip.split,
+                    persons: clip.persons.len(),
+                    frames,
+                    file,
+                });
             }
             Err(reason) => {
                 for p in &source.persons {
-                    skipped.push(Skipped { file: p.bvh.clone(), reason: format!("clip {} skipped: {reason}", source.name) });
+                    skipped.push(Skipped {
+                        file: p.bvh.clone(),
+                        reason: format!("clip {} skipped: {reason}", source.name),
+                    });
                 }
             }
         }
     }
     if entries.is_empty() {
-        return Err(PrepareError::Empty { root, skipped: skipped.len() });
+        return Err(PrepareError::Empty {
+            root,
+            skipped: skipped.len(),
+        });
     }
     write_manifest(out, &rows)?;
     let report = render_report(&root, &rows, &skipped, codebook.is_some());
     let report_path = out.join("report.txt");
-    write_atomic(&report_path, report.as_bytes()).map_err(|source| PrepareError::Io { path: report_path.clone(), source })?;
+    write_atomic(&report_path, report.as_bytes()).map_err(|source| PrepareError::Io {
+        path: report_path.clone(),
+        source,
+    })?;
     write_header(
         out,
         &CacheHeader {
@@ -280,11 +369,23 @@ pub fn prepare(
             clips: entries,
         },
     )?;
-    Ok(PrepareSummary { dir: out.to_path_buf(), clips: rows, skipped, up_to_date: false, codebook_fitted: codebook.is_some(), fingerprint: fp })
+    Ok(PrepareSummary {
+        dir: out.to_path_buf(),
+        clips: rows,
+        skipped,
+        up_to_date: false,
+        codebook_fitted: codebook.is_some(),
+        fingerprint: fp,
+    })
 }
 
 /// One clip: every person's rows, trimmed to the common length.
-fn prepare_clip(source: &ClipSource, config: &PrepareConfig, codebook: Option<&Codebook>, rig: &Skeleton) -> Result<(ClipData, Vec<String>), String> {
+fn prepare_clip(
+    source: &ClipSource,
+    config: &PrepareConfig,
+    codebook: Option<&Codebook>,
+    rig: &Skeleton,
+) -> Result<(ClipData, Vec<String>), String> {
     let mut persons = Vec::new();
     let mut notes = Vec::new();
     for p in &source.persons {
@@ -292,7 +393,11 @@ fn prepare_clip(source: &ClipSource, config: &PrepareConfig, codebook: Option<&C
         notes.extend(rows.notes.iter().map(|n| format!("{}: {n}", p.actor)));
         persons.push(rows);
     }
-    let common = persons.iter().flat_map(|p| [p.motion_frames, p.speech_frames]).min().unwrap_or(0);
+    let common = persons
+        .iter()
+        .flat_map(|p| [p.motion_frames, p.speech_frames])
+        .min()
+        .unwrap_or(0);
     if common == 0 {
         return Err("no frames after aligning motion and audio".into());
     }
@@ -301,29 +406,61 @@ fn prepare_clip(source: &ClipSource, config: &PrepareConfig, codebook: Option<&C
         // Frame-centred audio rows run to the last sample, so one row more than motion
         // frames is the normal rounding; only larger differences are worth a note.
         if m.abs_diff(s) > 1 {
-            let (longer, by) = if m > s { ("motion", m - s) } else { ("audio", s - m) };
+            let (longer, by) = if m > s {
+                ("motion", m - s)
+            } else {
+                ("audio", s - m)
+            };
             notes.push(format!("{}: {longer} longer by {by} frames", files.actor));
         }
         p.truncate(common);
     }
-    if persons.iter().any(|p| p.motion_frames.min(p.speech_frames) > common) {
+    if persons
+        .iter()
+        .any(|p| p.motion_frames.min(p.speech_frames) > common)
+    {
         notes.push(format!("trimmed to the common length of {common} frames"));
     }
-    let tracks = persons.into_iter().map(|p| PersonTrack { motion: p.motion, speech: p.speech, trajectory: p.trajectory }).collect();
-    Ok((ClipData { name: source.name.clone(), split: source.split, persons: tracks }, notes))
+    let tracks = persons
+        .into_iter()
+        .map(|p| PersonTrack {
+            motion: p.motion,
+            speech: p.speech,
+            trajectory: p.trajectory,
+        })
+        .collect();
+    Ok((
+        ClipData {
+            name: source.name.clone(),
+            split: source.split,
+            persons: tracks,
+        },
+        notes,
+    ))
 }
 
 fn render_report(root: &Path, rows: &[ManifestRow], skipped: &[Skipped], codebook: bool) -> String {
     let mut out = format!("dyad prepare report for {}\n\n", root.display());
     let seconds: f64 = rows.iter().map(|r| r.seconds).sum();
-    out.push_str(&format!("clips: {} ({:.1} s of motion)\n", rows.len(), seconds));
+    out.push_str(&format!(
+        "clips: {} ({:.1} s of motion)\n",
+        rows.len(),
+        seconds
+    ));
     for split in ["train", "val", "test"] {
         let n = rows.iter().filter(|r| r.split == split).count();
         if n > 0 {
             out.push_str(&format!("  {split}: {n}\n"));
         }
     }
-    out.push_str(&format!("tokens: {}\n", if codebook { "built-in MFCC k-means tokenizer (codebook.bin)" } else { "from .tokens.npy files" }));
+    out.push_str(&format!(
+        "tokens: {}\n",
+        if codebook {
+            "built-in MFCC k-means tokenizer (codebook.bin)"
+        } else {
+            "from .tokens.npy files"
+        }
+    ));
     let noted: Vec<&ManifestRow> = rows.iter().filter(|r| !r.notes.is_empty()).collect();
     if !noted.is_empty() {
         out.push_str("\nnotes:\n");
@@ -334,7 +471,11 @@ fn render_report(root: &Path, rows: &[ManifestRow], skipped: &[Skipped], codeboo
     if !skipped.is_empty() {
         out.push_str(&format!("\nskipped ({}):\n", skipped.len()));
         for s in skipped {
-            out.push_str(&format!("  {}: {}\n", s.file.strip_prefix(root).unwrap_or(&s.file).display(), s.reason));
+            out.push_str(&format!(
+                "  {}: {}\n",
+                s.file.strip_prefix(root).unwrap_or(&s.file).display(),
+                s.reason
+            ));
         }
     }
     out

@@ -26,21 +26,37 @@ pub(crate) struct PersonRows {
 
 /// The motion of one person on the 65-joint rig at the configured rate, with notes on what
 /// a user should know (a unit other than cm guessed, a map other than Mixamo's).
-fn load_motion(files: &PersonFiles, config: &PrepareConfig, rig: &Skeleton) -> Result<(Motion, Vec<String>), String> {
-    let options = ImportOptions { fps: config.fps, scale: config.scale, map: None };
+fn load_motion(
+    files: &PersonFiles,
+    config: &PrepareConfig,
+    rig: &Skeleton,
+) -> Result<(Motion, Vec<String>), String> {
+    let options = ImportOptions {
+        fps: config.fps,
+        scale: config.scale,
+        map: None,
+    };
     let imported = import_bvh(&files.bvh, &options, rig).map_err(|e| e.to_string())?;
     let mut notes = Vec::new();
     if let Some(u) = imported.unit.filter(|u| u.unit != "cm") {
         notes.push(format!("units guessed as {}", u.unit));
     }
     if imported.retargeted.report.map != "mixamo" {
-        notes.push(format!("retargeted with the {} map", imported.retargeted.report.map));
+        notes.push(format!(
+            "retargeted with the {} map",
+            imported.retargeted.report.map
+        ));
     }
     Ok((imported.retargeted.motion, notes))
 }
 
 /// Motion, trajectory and speech rows of one person.
-pub(crate) fn person_rows(files: &PersonFiles, config: &PrepareConfig, codebook: Option<&Codebook>, rig: &Skeleton) -> Result<PersonRows, String> {
+pub(crate) fn person_rows(
+    files: &PersonFiles,
+    config: &PrepareConfig,
+    codebook: Option<&Codebook>,
+    rig: &Skeleton,
+) -> Result<PersonRows, String> {
     let (motion, notes) = load_motion(files, config, rig)?;
     let positions = motion.world_positions();
     let contacts = foot_contacts(rig, &positions);
@@ -48,9 +64,15 @@ pub(crate) fn person_rows(files: &PersonFiles, config: &PrepareConfig, codebook:
     let frames = motion.num_frames();
     let mut motion_rows = vec![0.0f32; frames * MOTION_DIM];
     for f in 0..frames {
-        encode_motion_frame(motion.rotations(f), motion.root(f), contacts[f], &mut motion_rows[f * MOTION_DIM..(f + 1) * MOTION_DIM]);
+        encode_motion_frame(
+            motion.rotations(f),
+            motion.root(f),
+            contacts[f],
+            &mut motion_rows[f * MOTION_DIM..(f + 1) * MOTION_DIM],
+        );
     }
-    let features = clip_features(&files.wav, &config.features, codebook).map_err(|e| e.to_string())?;
+    let features =
+        clip_features(&files.wav, &config.features, codebook).map_err(|e| e.to_string())?;
     let mut speech = Vec::with_capacity(features.rows.len() * SPEECH_DIM);
     for row in &features.rows {
         speech.extend_from_slice(&row.mel);
