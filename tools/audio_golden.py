@@ -8,6 +8,9 @@ test signal:
     pip install librosa==0.11.0
     python3 tools/audio_golden.py
 
+`python3 tools/audio_golden.py --lcg SEED N` prints the first N outputs of the LCG (needs
+neither librosa nor numpy); `lcg_mirrors_the_python_generator` in audio_golden.rs holds them.
+
 The test signals are not stored. They are regenerated bit-exactly in Rust from the parameters
 stored here: every random number comes from the 64-bit LCG below (integer arithmetic, identical
 in both languages) and every signal is quantised to 16-bit integers, so one-ulp differences
@@ -24,10 +27,14 @@ import math
 import os
 import sys
 
-import librosa
-import numpy as np
-import scipy
-import scipy.ndimage
+try:
+    import librosa
+    import numpy as np
+    import scipy
+    import scipy.ndimage
+except ImportError:
+    if sys.argv[1:2] != ["--lcg"]:
+        raise
 
 MASK = (1 << 64) - 1
 
@@ -192,5 +199,14 @@ def main():
     print(f"wrote {os.path.normpath(path)} ({os.path.getsize(path)} bytes) with librosa {librosa.__version__}")
 
 
-if __name__ == "__main__":
+def print_lcg(seed, n):
+    rng = Lcg(seed)
+    for _ in range(n):
+        print(f"{rng.next_u64()}")
+    print(f"uniform() of a fresh Lcg({seed}): {Lcg(seed).uniform()!r}")
+
+
+if __name__ == "__main__" and sys.argv[1:2] == ["--lcg"]:
+    print_lcg(int(sys.argv[2], 0), int(sys.argv[3]))
+elif __name__ == "__main__":
     main()

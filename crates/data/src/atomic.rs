@@ -1,6 +1,10 @@
 //! Atomic file writes: write a temporary file next to the target, sync it, rename it over the
 //! target. A reader sees the old file or the new one, never half of one; a crash leaves at
 //! most a stray `.<name>.<pid>.<n>.tmp` file, never a truncated target.
+//!
+//! [`write_atomic`] syncs the data to disk before the rename (a crash cannot leave an empty
+//! file that looks complete); [`write_atomic_with`] with [`WriteOptions::no_sync`] skips that
+//! for files that are redrawn often and cost nothing to lose (the loss plot).
 
 use std::io::Write;
 use std::path::{Path, PathBuf};
@@ -19,8 +23,35 @@ pub fn temp_path(path: &Path) -> PathBuf {
     path.with_file_name(format!(".{name}.{}.{n}.tmp", std::process::id()))
 }
 
-/// Writes `bytes` to `path` atomically, creating the parent folder if needed.
+/// How [`write_atomic_with`] writes.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct WriteOptions {
+    /// Sync the temporary file to disk before the rename (on by default).
+    pub sync: bool,
+}
+
+impl Default for WriteOptions {
+    fn default() -> Self {
+        WriteOptions { sync: true }
+    }
+}
+
+impl WriteOptions {
+    /// Atomic against readers and crashes of the process, but not synced to disk: after a
+    /// power loss the file may be old or empty. For outputs that are rewritten often.
+    pub fn no_sync() -> Self {
+        WriteOptions { sync: false }
+    }
+}
+
+/// Writes `bytes` to `path` atomically and synced to disk, creating the parent folder if
+/// needed.
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
+    write_atomic_with(path, bytes, WriteOptions::default())
+}
+
+/// [`write_atomic`] with [`WriteOptions`] (e.g. without the fsync).
+pub fn write_atomic_with(path: &Path, bytes: &[u8], options: WriteOptions) -> std::io::Result<()> {
     if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
         std::fs::create_dir_all(dir)?;
     }
@@ -28,7 +59,9 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
     let result = (|| {
         let mut f = std::fs::File::create(&tmp)?;
         f.write_all(bytes)?;
-        f.sync_all()?;
+        if options.sync {
+            f.sync_all()?;
+        }
         std::fs::rename(&tmp, path)
     })();
     if result.is_err() {
@@ -48,6 +81,9 @@ mod tests {
         write_atomic(&p, b"one").unwrap();
         write_atomic(&p, b"two").unwrap();
         assert_eq!(std::fs::read(&p).unwrap(), b"two");
+        assert_eq!(std::fs::read_dir(p.parent().unwrap()).unwrap().count(), 1);
+        write_atomic_with(&p, b"three", WriteOptions::no_sync()).unwrap();
+        assert_eq!(std::fs::read(&p).unwrap(), b"three");
         assert_eq!(std::fs::read_dir(p.parent().unwrap()).unwrap().count(), 1);
     }
 

@@ -88,18 +88,18 @@ pub fn decode_motion_frame(row: &[f32]) -> MotionFrame {
     }
 }
 
+// The widths follow the spec and the blocks tile each row: checked when the crate compiles.
+const _: () = {
+    assert!(MOTION_DIM == 395);
+    assert!(CONTACT.end == MOTION_DIM);
+    assert!(TRAJ_FACING.end == TRAJ_DIM);
+    assert!(TOKEN + 1 == SPEECH_DIM);
+};
+
 #[cfg(test)]
 mod tests {
     use super::*;
     use crate::rotation::testing::random_quats;
-
-    #[test]
-    fn widths_follow_the_spec() {
-        assert_eq!(MOTION_DIM, 395);
-        assert_eq!(CONTACT.end, MOTION_DIM);
-        assert_eq!(TRAJ_FACING.end, TRAJ_DIM);
-        assert_eq!(TOKEN + 1, SPEECH_DIM);
-    }
 
     #[test]
     fn encode_decode_round_trip() {

@@ -27,6 +27,7 @@ pub mod audio;
 pub mod bvh;
 pub mod dataset;
 pub mod fk;
+pub mod hash;
 pub mod layout;
 pub mod motion;
 pub mod resample;

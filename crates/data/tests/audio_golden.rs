@@ -187,12 +187,18 @@ fn mfcc_matches_librosa_and_delta_matches_in_the_interior() {
 
 #[test]
 fn lcg_mirrors_the_python_generator() {
-    // First outputs of Lcg(1), computed by hand: 1 * a + c mod 2^64.
+    // Printed by the reference: `python3 tools/audio_golden.py --lcg 1 3`.
     let mut rng = Lcg::new(1);
+    let outputs: Vec<u64> = (0..3).map(|_| rng.next_u64()).collect();
     assert_eq!(
-        rng.next_u64(),
-        6364136223846793005u64.wrapping_add(1442695040888963407)
+        outputs,
+        [
+            7806831264735756412,
+            9396908728118811419,
+            11960119808228829710
+        ]
     );
+    assert_eq!(Lcg::new(1).uniform(), 0.42320917087271326);
 }
 
 #[test]

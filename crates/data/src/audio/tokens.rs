@@ -61,43 +61,13 @@ pub fn read_tokens(path: &Path) -> Result<Vec<u32>, AudioError> {
     };
     let read_err = |e: std::io::Error| bad(e.to_string());
     let values: Vec<i64> = match (kind, size) {
-        (TypeChar::Int, 1) => npy
-            .into_vec::<i8>()
-            .map_err(read_err)?
-            .into_iter()
-            .map(i64::from)
-            .collect(),
-        (TypeChar::Int, 2) => npy
-            .into_vec::<i16>()
-            .map_err(read_err)?
-            .into_iter()
-            .map(i64::from)
-            .collect(),
-        (TypeChar::Int, 4) => npy
-            .into_vec::<i32>()
-            .map_err(read_err)?
-            .into_iter()
-            .map(i64::from)
-            .collect(),
-        (TypeChar::Int, 8) => npy.into_vec::<i64>().map_err(read_err)?,
-        (TypeChar::Uint, 1) => npy
-            .into_vec::<u8>()
-            .map_err(read_err)?
-            .into_iter()
-            .map(i64::from)
-            .collect(),
-        (TypeChar::Uint, 2) => npy
-            .into_vec::<u16>()
-            .map_err(read_err)?
-            .into_iter()
-            .map(i64::from)
-            .collect(),
-        (TypeChar::Uint, 4) => npy
-            .into_vec::<u32>()
-            .map_err(read_err)?
-            .into_iter()
-            .map(i64::from)
-            .collect(),
+        (TypeChar::Int, 1) => widen::<i8>(npy).map_err(read_err)?,
+        (TypeChar::Int, 2) => widen::<i16>(npy).map_err(read_err)?,
+        (TypeChar::Int, 4) => widen::<i32>(npy).map_err(read_err)?,
+        (TypeChar::Int, 8) => widen::<i64>(npy).map_err(read_err)?,
+        (TypeChar::Uint, 1) => widen::<u8>(npy).map_err(read_err)?,
+        (TypeChar::Uint, 2) => widen::<u16>(npy).map_err(read_err)?,
+        (TypeChar::Uint, 4) => widen::<u32>(npy).map_err(read_err)?,
         (kind, size) => {
             return Err(bad(format!(
                 "element type {kind:?} of {size} bytes is not an integer"
@@ -115,6 +85,14 @@ pub fn read_tokens(path: &Path) -> Result<Vec<u32>, AudioError> {
                 .map_err(|_| bad(format!("token {i} is {v}, tokens must be in 0..2^32")))
         })
         .collect()
+}
+
+/// Reads the array's elements as `T` (its stored integer type) and widens them to `i64`.
+fn widen<T>(npy: NpyFile<impl std::io::Read>) -> std::io::Result<Vec<i64>>
+where
+    T: npyz::Deserialize + Into<i64>,
+{
+    Ok(npy.into_vec::<T>()?.into_iter().map(Into::into).collect())
 }
 
 /// Checks that a 50 Hz token sequence covers a clip of `seconds` (within 5 frames, 100 ms;

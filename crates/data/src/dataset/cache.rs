@@ -14,6 +14,7 @@
 use super::clip::{ClipData, PersonTrack, Split};
 use super::source::DatasetKind;
 use crate::atomic::write_atomic;
+use crate::hash::Fnv1a;
 use crate::layout::{MOTION_DIM, SPEECH_DIM, TRAJ_DIM};
 use std::path::{Path, PathBuf};
 
@@ -88,24 +89,15 @@ pub struct CacheHeader {
     pub clips: Vec<ClipEntry>,
 }
 
-/// 64-bit FNV-1a, for fingerprints (stable across platforms and releases, unlike std's
-/// hasher).
-#[derive(Debug, Clone)]
-pub struct Fingerprint(u64);
-
-impl Default for Fingerprint {
-    fn default() -> Self {
-        Fingerprint(0xcbf2_9ce4_8422_2325)
-    }
-}
+/// A fingerprint: [`Fnv1a`] over parts, each followed by a `0xff` separator (stable across platforms and
+/// releases, unlike std's hasher).
+#[derive(Debug, Clone, Default)]
+pub struct Fingerprint(Fnv1a);
 
 impl Fingerprint {
     pub fn add_bytes(&mut self, bytes: &[u8]) -> &mut Self {
-        for b in bytes {
-            self.0 = (self.0 ^ u64::from(*b)).wrapping_mul(0x0100_0000_01b3);
-        }
         // A separator so that ("ab","c") and ("a","bc") differ.
-        self.0 = (self.0 ^ 0xff).wrapping_mul(0x0100_0000_01b3);
+        self.0 = self.0.update(bytes).update(&[0xff]);
         self
     }
 
@@ -130,7 +122,7 @@ impl Fingerprint {
     }
 
     pub fn finish(&self) -> u64 {
-        self.0
+        self.0.finish()
     }
 }
 

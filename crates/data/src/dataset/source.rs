@@ -7,12 +7,15 @@ use std::path::{Path, PathBuf};
 /// The dataset layouts `dyad prepare` reads.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 #[serde(rename_all = "lowercase")]
+#[cfg_attr(feature = "clap", derive(clap::ValueEnum))]
 pub enum DatasetKind {
     /// BEAT: single person, 120 fps BVH on the 75-joint rig, 16 kHz WAV.
     Beat,
     /// InterAct / InterAct++: two persons per conversation, 30 fps.
+    #[cfg_attr(feature = "clap", value(alias = "interact++"))]
     Interact,
     /// The synthetic set of `dyad synth`: an `interact/` and a `beat/` subset.
+    #[cfg_attr(feature = "clap", value(alias = "synthetic"))]
     Synth,
 }
 
@@ -149,10 +152,7 @@ pub fn seeded_split(names: &[String], seed: u64) -> Vec<Split> {
     let key = |n: &str| {
         // FNV-1a over the name, then a SplitMix64 finaliser over it and the seed: well spread
         // whatever the names look like.
-        let mut h: u64 = 0xcbf2_9ce4_8422_2325;
-        for b in n.bytes() {
-            h = (h ^ u64::from(b)).wrapping_mul(0x0100_0000_01b3);
-        }
+        let h = crate::hash::fnv1a_64(n.as_bytes());
         splitmix_finalise(h ^ seed.wrapping_mul(0x9E37_79B9_7F4A_7C15))
     };
     let mut order: Vec<usize> = (0..names.len()).collect();

@@ -147,15 +147,10 @@ fn short_float(f: f64) -> String {
     if sci.len() < plain.len() { sci } else { plain }
 }
 
-/// 64-bit FNV-1a (Fowler-Noll-Vo; offset basis 0xcbf29ce484222325, prime 0x100000001b3),
-/// folded to 32 bits by xor of the halves. Stable across platforms and Rust versions, unlike
-/// `std`'s `DefaultHasher`.
+/// 64-bit FNV-1a ([`dyad_data::hash`]) folded to 32 bits by xor of the halves. Stable across
+/// platforms and Rust versions, unlike `std`'s `DefaultHasher`.
 fn fnv1a_32(bytes: &[u8]) -> u32 {
-    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
-    for &b in bytes {
-        h ^= u64::from(b);
-        h = h.wrapping_mul(0x0000_0100_0000_01b3);
-    }
+    let h = dyad_data::hash::fnv1a_64(bytes);
     (h ^ (h >> 32)) as u32
 }
 
