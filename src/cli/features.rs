@@ -25,7 +25,7 @@ pub struct FeaturesArgs {
     #[arg(short, long)]
     pub output: PathBuf,
     /// Motion frames per second: one CSV row per motion frame.
-    #[arg(long, default_value_t = 30)]
+    #[arg(long, default_value_t = 30, value_parser = clap::value_parser!(u32).range(1..))]
     pub fps: u32,
     /// Codebook of the built-in MFCC tokenizer (used when there is no `<in>.tokens.npy`).
     #[arg(long)]
@@ -57,9 +57,6 @@ fn write_row(out: &mut impl Write, k: usize, fps: u32, row: &FeatureRow) -> std:
 }
 
 pub fn run(args: FeaturesArgs) -> anyhow::Result<()> {
-    if args.fps == 0 {
-        anyhow::bail!("--fps must be positive (motion is 30 fps by default)");
-    }
     let codebook = args.codebook.as_deref().map(Codebook::load).transpose()?;
     let config = FeatureConfig {
         fps: args.fps,
@@ -67,17 +64,12 @@ pub fn run(args: FeaturesArgs) -> anyhow::Result<()> {
     };
     let features = clip_features(&args.input, &config, codebook.as_ref())?;
 
-    let file = std::fs::File::create(&args.output)
-        .with_context(|| format!("{}: cannot create the output CSV", args.output.display()))?;
-    let mut out = std::io::BufWriter::new(file);
-    let write_all = |out: &mut std::io::BufWriter<std::fs::File>| -> std::io::Result<()> {
-        writeln!(out, "{}", header())?;
-        for (k, row) in features.rows.iter().enumerate() {
-            write_row(out, k, args.fps, row)?;
-        }
-        out.flush()
-    };
-    write_all(&mut out)
+    let mut csv = Vec::new();
+    writeln!(csv, "{}", header())?;
+    for (k, row) in features.rows.iter().enumerate() {
+        write_row(&mut csv, k, args.fps, row)?;
+    }
+    dyad_data::atomic::write_atomic(&args.output, &csv)
         .with_context(|| format!("{}: cannot write the output CSV", args.output.display()))?;
 
     let tokens = match &features.token_origin {

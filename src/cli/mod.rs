@@ -1,6 +1,25 @@
 //! Subcommands. Raw arguments are parsed once by clap here and handed to each command's
 //! `run` as a typed struct.
+//!
+//! # The convention every command follows
+//! - One command, one file `cli/<cmd>.rs` with `<Cmd>Args` and `run`, registered below with
+//!   two lines (its `mod` and its `Command` variant + `run` arm).
+//! - Inputs are positional (`dyad features <in.wav>`); what the command writes is
+//!   `-o/--output <path>` (a file or a folder). A trained model is named
+//!   `--model <bundle|run|checkpoint>` (an inference bundle, a run folder, or one checkpoint
+//!   folder of a run).
+//! - `--overwrite` means one thing everywhere: replace this command's own earlier output at
+//!   `-o` instead of refusing it or reusing it (train: start the run folder again; prepare:
+//!   rebuild an up-to-date cache; sweep: run again runs the manifest lists as done). Files are
+//!   always written atomically (`dyad_data::atomic`), so a single output file is simply
+//!   replaced.
+//! - Choices are `clap::ValueEnum`s (`--help` lists them); numbers with a range are checked
+//!   by a value parser (`args.rs`, or clap's `value_parser!(u32).range(..)`).
+//! - A default is clap's `default_value_t` (shown as `[default: ..]`); a default that comes
+//!   from a config file is an `Option` whose help ends with `[default: <where it comes from>]`.
+//! - Errors are `anyhow` with context naming the file or flag; `main` prints one line.
 
+mod args;
 mod features;
 mod inspect;
 mod prepare;
@@ -50,5 +69,16 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Train(args) => train::run(args),
         Command::Sweep(args) => sweep::run(args),
         Command::Quickstart(args) => quickstart::run(args),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use clap::CommandFactory;
+
+    #[test]
+    fn the_command_line_definition_is_consistent() {
+        // Catches conflicting flags, duplicate short options, bad defaults at test time.
+        super::Cli::command().debug_assert();
     }
 }

@@ -1,4 +1,4 @@
-//! `dyad prepare <kind> <root> -o <cache> [--config prepare.toml] [--force]`: a dataset layout
+//! `dyad prepare <kind> <root> -o <cache> [--config prepare.toml] [--overwrite]`: a dataset layout
 //! (beat | interact | synth) into a versioned cache with a manifest (SPEC 3.3).
 //!
 //! The config file may name the job itself (`kind`, `root`, `output`) and holds the
@@ -15,7 +15,8 @@ use std::time::Instant;
 
 #[derive(Debug, Args)]
 pub struct PrepareArgs {
-    /// Dataset layout: beat, interact or synth.
+    /// Dataset layout.
+    #[arg(value_enum, ignore_case = true)]
     pub kind: Option<DatasetKind>,
     /// The dataset root folder.
     pub root: Option<PathBuf>,
@@ -25,9 +26,9 @@ pub struct PrepareArgs {
     /// A TOML job file: `kind`, `root`, `output` and a `[settings]` table.
     #[arg(long)]
     pub config: Option<PathBuf>,
-    /// Rebuild even when the cache is up to date.
-    #[arg(long)]
-    pub force: bool,
+    /// Rebuild the cache even when it is up to date with the dataset.
+    #[arg(long, alias = "force")]
+    pub overwrite: bool,
 }
 
 /// The job file of `--config`.
@@ -47,7 +48,7 @@ pub fn run_prepare(
     root: &Path,
     output: &Path,
     config: &PrepareConfig,
-    force: bool,
+    overwrite: bool,
 ) -> Result<PrepareSummary> {
     let start = Instant::now();
     let bar = ProgressBar::new(0);
@@ -67,12 +68,12 @@ pub fn run_prepare(
             bar.set_message(name);
         }
     };
-    let summary = prepare(kind, root, output, config, force, &mut on_progress)
+    let summary = prepare(kind, root, output, config, overwrite, &mut on_progress)
         .with_context(|| format!("preparing {} data from {}", kind.as_str(), root.display()))?;
     bar.finish_and_clear();
     if summary.up_to_date {
         eprintln!(
-            "{} is up to date with {} (use --force to rebuild)",
+            "{} is up to date with {} (use --overwrite to rebuild)",
             output.display(),
             root.display()
         );
@@ -117,6 +118,6 @@ pub fn run(args: PrepareArgs) -> Result<()> {
     let Some(output) = args.output.or(job.output) else {
         bail!("say where to write the cache: `-o <cache folder>`")
     };
-    run_prepare(kind, &root, &output, &job.settings, args.force)?;
+    run_prepare(kind, &root, &output, &job.settings, args.overwrite)?;
     Ok(())
 }

@@ -1,7 +1,7 @@
 //! `dyad retarget <in.bvh> -o <out.bvh> [--map <map.toml|mixamo|beat|cmu>] [--fps 30]`:
 //! any BVH skeleton onto the 65-joint rig, resampled, written as BVH (cm, XYZ like Mixamo).
 
-use anyhow::{Context, Result, bail};
+use anyhow::{Context, Result};
 use clap::Args;
 use dyad_data::bvh;
 use dyad_data::retarget::{ImportOptions, JointMap, import_bvh};
@@ -21,20 +21,17 @@ pub struct RetargetArgs {
     #[arg(long)]
     pub map: Option<String>,
     /// Output frame rate.
-    #[arg(long, default_value_t = 30.0)]
+    #[arg(long, default_value_t = 30.0, value_parser = super::args::positive_f64)]
     pub fps: f64,
     /// Metres per source file unit (0.01 for cm). Default: guessed from the rest height.
     #[arg(long)]
     pub scale: Option<f64>,
     /// Euler order of the output rotation channels.
-    #[arg(long, default_value = "XYZ")]
+    #[arg(long, value_enum, ignore_case = true, default_value_t = EulerOrder::XYZ)]
     pub order: EulerOrder,
 }
 
 pub fn run(args: RetargetArgs) -> Result<()> {
-    if !(args.fps.is_finite() && args.fps > 0.0) {
-        bail!("--fps must be a positive number, got {}", args.fps);
-    }
     let map = match args.map.as_deref() {
         Some(name) => Some(match JointMap::builtin(name) {
             Some(m) => m,

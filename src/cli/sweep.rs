@@ -1,5 +1,5 @@
-//! `dyad sweep <sweep.toml> [--jobs N] [--slurm out.sh] [--dry-run] [--force] [--only a,b]
-//! [--out DIR]`: expand a base config and a grid / list of variants into named runs with a
+//! `dyad sweep <sweep.toml> [--jobs N] [--slurm out.sh] [--dry-run] [--overwrite] [--only a,b]
+//! [-o DIR]`: expand a base config and a grid / list of variants into named runs with a
 //! manifest, check every run's config, then run them here (N at a time, each a `dyad train`
 //! child process with its own log), print the commands, or write a Slurm array script.
 
@@ -24,20 +24,20 @@ pub struct SweepArgs {
     /// Print the commands and what would be skipped; run nothing.
     #[arg(long)]
     pub dry_run: bool,
-    /// Run again even the runs the manifest lists as done.
-    #[arg(long)]
-    pub force: bool,
+    /// Run again (from step 0) even the runs the manifest lists as done.
+    #[arg(long, alias = "force")]
+    pub overwrite: bool,
     /// Only these runs (comma-separated names).
     #[arg(long, value_delimiter = ',')]
     pub only: Vec<String>,
-    /// Output folder (default: the sweep file's `out`, else runs/sweeps).
-    #[arg(long)]
-    pub out: Option<PathBuf>,
+    /// Output folder [default: the sweep file's `out`, else runs/sweeps].
+    #[arg(short, long, visible_alias = "out", value_name = "DIR")]
+    pub output: Option<PathBuf>,
 }
 
 pub fn run(args: SweepArgs) -> Result<()> {
     let mut spec = SweepSpec::load(&args.sweep)?;
-    if let Some(out) = args.out.clone() {
+    if let Some(out) = args.output.clone() {
         spec.out = out;
     }
     let sweep = spec.expand()?;
@@ -52,7 +52,7 @@ pub fn run(args: SweepArgs) -> Result<()> {
         for o in &run.overrides {
             c.arg("--set").arg(o);
         }
-        c.arg("--run-dir").arg(&run.run_dir);
+        c.arg("--output").arg(&run.run_dir);
         // New and retried runs continue a run folder that holds a checkpoint (a crashed or
         // re-queued job) and start one otherwise; a changed run starts again.
         c.arg(match launch {
@@ -63,7 +63,7 @@ pub fn run(args: SweepArgs) -> Result<()> {
     };
     let options = RunOptions {
         jobs: args.jobs.unwrap_or(1).max(1),
-        force: args.force,
+        force: args.overwrite,
         only: args.only.clone(),
     };
     eprintln!(

@@ -1,4 +1,4 @@
-//! `dyad train <config> [--set key=value]... [--run-dir D] [--resume | --overwrite]
+//! `dyad train <config> [--set key=value]... [-o RUN_DIR] [--resume | --overwrite]
 //! [--backend flex|wgpu|cuda] [--devices N]`: one training run (SPEC 5) with a progress bar
 //! (steps/s, loss, ETA); Ctrl-C stops after the current step and writes a checkpoint (a
 //! second Ctrl-C aborts at once; checkpoints are atomic, so nothing half-written is left).
@@ -23,9 +23,9 @@ pub struct TrainArgs {
     /// Override one config key, e.g. --set train.lr=1e-4 (repeatable; typed like the file).
     #[arg(long = "set", value_name = "KEY=VALUE")]
     pub overrides: Vec<String>,
-    /// Run folder (default runs/<experiment.name>).
-    #[arg(long)]
-    pub run_dir: Option<PathBuf>,
+    /// Run folder [default: runs/<experiment.name>].
+    #[arg(short, long, visible_alias = "run-dir", value_name = "RUN_DIR")]
+    pub output: Option<PathBuf>,
     /// Continue the run in the run folder from its newest complete checkpoint.
     #[arg(long, conflicts_with = "overwrite")]
     pub resume: bool,
@@ -36,11 +36,11 @@ pub struct TrainArgs {
     /// re-queued cluster jobs use).
     #[arg(long, conflicts_with = "resume")]
     pub auto_resume: bool,
-    /// Backend: flex (CPU, always compiled), wgpu, cuda (cargo features).
-    #[arg(long, default_value = "flex")]
-    pub backend: String,
-    /// Data-parallel devices (overrides train.devices).
-    #[arg(long)]
+    /// Backend (wgpu and cuda are cargo features of the binary).
+    #[arg(long, value_enum, default_value_t = Backend::Flex)]
+    pub backend: Backend,
+    /// Data-parallel devices [default: train.devices of the config].
+    #[arg(long, value_parser = super::args::at_least_one)]
     pub devices: Option<usize>,
     /// Bit-reproducible runs on Flex: one CPU thread. Flex sums large tensors in parallel
     /// chunks whose partial sums rayon combines in an order that depends on work stealing, so
@@ -108,9 +108,9 @@ fn resolve(args: &TrainArgs) -> Result<(dyad_train::ExperimentConfig, ConfigSour
         Some(path) => config::load(path, &args.overrides)?,
         None if args.resume || args.auto_resume => {
             let dir = args
-                .run_dir
+                .output
                 .clone()
-                .context("--resume without a config needs --run-dir")?;
+                .context("--resume without a config needs the run folder, -o <run folder>")?;
             let text = std::fs::read_to_string(dir.join("config.toml"))
                 .with_context(|| format!("reading {}/config.toml", dir.display()))?;
             let cfg = config::load_str(&text, &args.overrides)?;
@@ -129,7 +129,7 @@ fn resolve(args: &TrainArgs) -> Result<(dyad_train::ExperimentConfig, ConfigSour
         cfg.validate()?;
     }
     let dir = args
-        .run_dir
+        .output
         .clone()
         .unwrap_or_else(|| PathBuf::from("runs").join(&cfg.experiment.name));
     Ok((cfg, source, dir))
@@ -158,11 +158,14 @@ pub fn print_summary(summary: &TrainSummary, dir: &std::path::Path) {
 
 pub fn run(args: TrainArgs) -> Result<()> {
     if args.deterministic {
-        // SAFETY: no other thread exists yet: nothing has started rayon's pool or Burn.
-        unsafe { std::env::set_var("RAYON_NUM_THREADS", "1") };
+        // Before anything starts rayon's global pool (Burn's Flex runs on it).
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(1)
+            .build_global()
+            .context("--deterministic: rayon's thread pool is already running")?;
     }
     let (cfg, source, dir) = resolve(&args)?;
-    let backend: Backend = args.backend.parse()?;
+    let backend = args.backend;
     let mode = match (args.resume, args.overwrite, args.auto_resume) {
         (true, _, _) => RunMode::Resume,
         (_, true, _) => RunMode::Overwrite,
@@ -178,13 +181,14 @@ pub fn run(args: TrainArgs) -> Result<()> {
     let stop = Arc::new(AtomicBool::new(false));
     let flag = stop.clone();
     // A second Ctrl-C aborts at once (checkpoints are atomic, nothing half-written stays).
-    let _ = ctrlc::set_handler(move || {
+    ctrlc::set_handler(move || {
         if flag.swap(true, Ordering::SeqCst) {
             eprintln!("\naborted");
             std::process::exit(130);
         }
         eprintln!("\nstopping after this step and writing a checkpoint (Ctrl-C again to abort)");
-    });
+    })
+    .context("installing the Ctrl-C handler (stop after the current step)")?;
     eprintln!("training `{}` into {}", cfg.experiment.name, dir.display());
     let options = TrainOptions {
         run_dir: dir.clone(),

@@ -15,9 +15,14 @@ use crate::error::TrainError;
 /// A Burn backend dyad can train on.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
+#[cfg_attr(feature = "clap", derive(clap::ValueEnum))]
 pub enum Backend {
+    /// Burn's pure-Rust CPU backend (always compiled).
+    #[cfg_attr(feature = "clap", value(alias = "cpu"))]
     Flex,
+    /// WebGPU (Vulkan, Metal, DX12); cargo feature `wgpu`.
     Wgpu,
+    /// NVIDIA CUDA; cargo feature `cuda`.
     Cuda,
 }
 

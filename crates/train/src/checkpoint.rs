@@ -27,7 +27,7 @@ use burn::optim::ModuleOptimizer;
 use dyad_model::{MotionDenoiserConfig, TrajectoryModelConfig};
 use serde::{Deserialize, Serialize};
 
-use crate::error::{TrainError, io};
+use crate::error::{Cause, TrainError, io};
 
 /// The folder of numbered checkpoints in a run.
 pub const CHECKPOINTS: &str = "checkpoints";
@@ -129,10 +129,22 @@ impl CheckpointState {
     }
 }
 
-fn ck_err(path: &Path, message: impl std::fmt::Display) -> TrainError {
+/// A checkpoint error without an underlying error.
+fn ck_err(path: &Path, message: impl Into<String>) -> TrainError {
     TrainError::Checkpoint {
         path: path.to_path_buf(),
-        message: message.to_string(),
+        message: message.into(),
+        cause: None,
+    }
+}
+
+/// A checkpoint error caused by `cause` (kept as the error's source).
+fn ck_cause(path: &Path, cause: impl Into<Cause>) -> TrainError {
+    let cause = cause.into();
+    TrainError::Checkpoint {
+        path: path.to_path_buf(),
+        message: cause.to_string(),
+        cause: Some(cause),
     }
 }
 
@@ -188,7 +200,7 @@ impl CheckpointWriter {
         module
             .clone()
             .save_file(&path)
-            .map_err(|e| ck_err(&path, e))?;
+            .map_err(|e| ck_cause(&path, e))?;
         self.files.insert(file, sync_file(&path)?);
         Ok(())
     }
@@ -197,7 +209,7 @@ impl CheckpointWriter {
     pub fn optimizer(&mut self, name: &str, optim: &ModuleOptimizer) -> Result<(), TrainError> {
         let file = format!("{name}.bpk");
         let path = self.tmp.join(&file);
-        optim.save(&path).map_err(|e| ck_err(&path, e))?;
+        optim.save(&path).map_err(|e| ck_cause(&path, e))?;
         self.files.insert(file, sync_file(&path)?);
         Ok(())
     }
@@ -261,7 +273,7 @@ impl Checkpoint {
         let text = std::fs::read(&marker)
             .map_err(|_| ck_err(dir, "no completion marker (an interrupted write)"))?;
         let files: BTreeMap<String, u64> =
-            serde_json::from_slice(&text).map_err(|e| ck_err(&marker, e))?;
+            serde_json::from_slice(&text).map_err(|e| ck_cause(&marker, e))?;
         for (file, size) in &files {
             let path = dir.join(file);
             let found = std::fs::metadata(&path)
@@ -277,7 +289,7 @@ impl Checkpoint {
         let path = dir.join(STATE);
         let state: CheckpointState =
             serde_json::from_slice(&std::fs::read(&path).map_err(io(&path))?)
-                .map_err(|e| ck_err(&path, e))?;
+                .map_err(|e| ck_cause(&path, e))?;
         if state.format != FORMAT {
             return Err(ck_err(
                 &path,
@@ -293,7 +305,7 @@ impl Checkpoint {
     /// Loads `<name>.bpk` into `module` (same architecture; parameter ids restored).
     pub fn module<M: Module>(&self, name: &str, module: M) -> Result<M, TrainError> {
         let path = self.dir.join(format!("{name}.bpk"));
-        module.try_load_file(&path).map_err(|e| ck_err(&path, e))
+        module.try_load_file(&path).map_err(|e| ck_cause(&path, e))
     }
 
     /// Loads the optimiser state `<name>.bpk`.
@@ -303,7 +315,7 @@ impl Checkpoint {
         optim: ModuleOptimizer,
     ) -> Result<ModuleOptimizer, TrainError> {
         let path = self.dir.join(format!("{name}.bpk"));
-        optim.load(&path).map_err(|e| ck_err(&path, e))
+        optim.load(&path).map_err(|e| ck_cause(&path, e))
     }
 }
 

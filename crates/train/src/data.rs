@@ -16,7 +16,7 @@ use dyad_data::dataset::prepare::open_verified;
 use dyad_data::dataset::{ClipData, MixedDataset, Split, WindowDataset, WindowItem};
 
 use crate::config::{ClipFilter, ExperimentConfig, SourceConfig};
-use crate::error::TrainError;
+use crate::error::{Cause, TrainError};
 
 /// Held-out windows of one source.
 #[derive(Debug)]
@@ -64,6 +64,18 @@ fn source_error(source: &SourceConfig, message: impl Into<String>) -> TrainError
         source_name: source.name.clone(),
         path: source.path.clone(),
         message: message.into(),
+        cause: None,
+    }
+}
+
+/// A source's error caused by the data crate's `cause` (kept as the error's source).
+fn source_cause(source: &SourceConfig, cause: impl Into<Cause>) -> TrainError {
+    let cause = cause.into();
+    TrainError::Data {
+        source_name: source.name.clone(),
+        path: source.path.clone(),
+        message: cause.to_string(),
+        cause: Some(cause),
     }
 }
 
@@ -81,12 +93,12 @@ pub fn load(config: &ExperimentConfig) -> Result<TrainingData, TrainError> {
                 "no prepared cache here; run `dyad prepare <beat|interact|synth> <dataset> -o <this folder>` (or `dyad quickstart`) first",
             ));
         }
-        let cache = open_verified(&source.path).map_err(|e| source_error(source, e.to_string()))?;
+        let cache = open_verified(&source.path).map_err(|e| source_cause(source, e))?;
         let load = |split| {
             cache
                 .load_clips(Some(split))
                 .map(|c| select(c, source.clips))
-                .map_err(|e| source_error(source, e.to_string()))
+                .map_err(|e| source_cause(source, e))
         };
         let train = load(Split::Train)?;
         let train = WindowDataset::new(Arc::new(train), window.clone(), index, seed);
@@ -133,6 +145,7 @@ pub fn load(config: &ExperimentConfig) -> Result<TrainingData, TrainError> {
             message:
                 "no held-out (val or test split) windows in any source for the validation loss"
                     .into(),
+            cause: None,
         });
     }
     let epoch_len = match config.data.epoch_windows {

@@ -38,11 +38,18 @@ pub enum TrainError {
         source_name: String,
         path: PathBuf,
         message: String,
+        /// The error of the data crate behind `message`, if one is.
+        #[source]
+        cause: Option<Cause>,
     },
     #[error(transparent)]
     Model(#[from] dyad_model::ModelError),
-    #[error("{path}: {message}")]
-    Io { path: PathBuf, message: String },
+    #[error("{path}: {source}")]
+    Io {
+        path: PathBuf,
+        #[source]
+        source: std::io::Error,
+    },
     #[error(
         "run folder {path} already exists; pass --resume to continue it or --overwrite to replace it"
     )]
@@ -50,11 +57,17 @@ pub enum TrainError {
     #[error("nothing to resume in {path}: {reason}")]
     NoCheckpoint { path: PathBuf, reason: String },
     #[error(
-        "cannot resume {path}: {reason}; start a new run (another --run-dir) for a different architecture"
+        "cannot resume {path}: {reason}; start a new run (another -o/--output) for a different architecture"
     )]
     Architecture { path: PathBuf, reason: String },
     #[error("checkpoint {path}: {message}")]
-    Checkpoint { path: PathBuf, message: String },
+    Checkpoint {
+        path: PathBuf,
+        message: String,
+        /// The error of Burn's recorder or serde behind `message`, if one is.
+        #[source]
+        cause: Option<Cause>,
+    },
     #[error(
         "step {step}: {what} is not finite ({value}); stopped without saving this step. The last good checkpoint is {last_good}"
     )]
@@ -70,10 +83,14 @@ pub enum TrainError {
     Log(#[from] crate::logging::LogError),
 }
 
+/// The error behind a [`TrainError`] that adds context to it (what
+/// [`std::error::Error::source`] returns).
+pub type Cause = Box<dyn std::error::Error + Send + Sync + 'static>;
+
 /// Wraps an io error with the path it concerns.
 pub(crate) fn io(path: &std::path::Path) -> impl FnOnce(std::io::Error) -> TrainError + '_ {
-    move |e| TrainError::Io {
+    move |source| TrainError::Io {
         path: path.to_path_buf(),
-        message: e.to_string(),
+        source,
     }
 }

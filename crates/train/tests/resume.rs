@@ -22,9 +22,13 @@ use common::{tiny, weights};
 /// One rayon thread before anything starts the global pool (see the module docs).
 fn single_threaded() {
     static ONCE: std::sync::Once = std::sync::Once::new();
-    // SAFETY: set once, before any thread of this test binary reads the environment
-    // (rayon's pool is built lazily by the first Burn operation, after this call).
-    ONCE.call_once(|| unsafe { std::env::set_var("RAYON_NUM_THREADS", "1") });
+    // Every test calls this first, so the pool is built here, before any Burn operation.
+    ONCE.call_once(|| {
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(1)
+            .build_global()
+            .expect("no test of this binary started rayon's global pool before this call");
+    });
 }
 
 /// Raises the stop flag after `at` steps (what Ctrl-C does).
@@ -66,6 +70,7 @@ fn resume_equals_continue_bit_for_bit() {
         "train.validate_every=4",
         "train.checkpoint_every=100",
         "train.warmup_steps=3",
+        "train.log_every=1",
     ]);
     let dir = tempfile::tempdir().unwrap();
 
@@ -95,16 +100,22 @@ fn resume_equals_continue_bit_for_bit() {
     assert!(wa == wb, "motion weights differ after resume");
     assert!(ea == eb, "EMA weights differ after resume");
     assert!(ta == tb, "trajectory weights differ after resume");
-    // The logs continue: one training line per log_every, none repeated.
+    // The logs continue across the interruption: every step once, in order (log_every = 1).
     let records = dyad_train::logging::read_jsonl(&split.join("log.jsonl")).unwrap();
     let steps: Vec<u64> = records
         .iter()
         .filter(|r| r["kind"] == "train")
         .map(|r| r["step"].as_u64().unwrap())
         .collect();
-    let mut sorted = steps.clone();
-    sorted.dedup();
-    assert_eq!(steps, sorted, "no step logged twice");
+    assert!(
+        steps.windows(2).all(|w| w[0] < w[1]),
+        "steps strictly increase: {steps:?}"
+    );
+    assert_eq!(
+        steps,
+        (1..=12).collect::<Vec<u64>>(),
+        "no step lost or repeated"
+    );
 }
 
 #[test]

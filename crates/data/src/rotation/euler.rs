@@ -10,6 +10,11 @@ use std::str::FromStr;
 
 /// The six Tait-Bryan orders. The axes are read left to right; see the module docs.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+#[cfg_attr(
+    feature = "clap",
+    derive(clap::ValueEnum),
+    value(rename_all = "verbatim")
+)]
 pub enum EulerOrder {
     XYZ,
     XZY,

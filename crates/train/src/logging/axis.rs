@@ -1,60 +1,10 @@
 //! The axes of the loss plot: where the ticks go and how their labels read.
 //!
-//! In: the data range (steps on x, log10 of the loss on y) through [`Mapping`]. Out: grid
-//! lines, tick marks and labels drawn on the canvas. The y axis is log10 with ticks at decades
+//! In: the data range (steps on x, log10 of the loss on y). Out: the tick positions and their
+//! labels, which `plot.rs` hands to plotters as the axes' key points (plotters' own log-axis
+//! ticks vanish on ranges narrower than a decade). The y axis is log10 with ticks at decades
 //! (wide ranges), at 1-2-5 (one to 2.5 decades) or at 1..9 (narrow ranges), labelled `1e-2`,
 //! `0.3`, `20`; the x axis is linear with 1-2-5 spacing, labelled `1500`, `20k`, `1.5M`.
-
-use super::canvas::Canvas;
-use super::font::{CAP_HEIGHT, text_width};
-use super::plot::{Mapping, PLOT, TEXT};
-
-const GRID: [u8; 3] = [222, 222, 222];
-const MINOR_GRID: [u8; 3] = [240, 240, 240];
-
-/// Grid, tick marks and tick labels of both axes.
-pub(crate) fn draw_axes(canvas: &mut Canvas, map: &Mapping) {
-    let (labelled, minor) = log_ticks(map.y_lo, map.y_hi);
-    for tick in minor {
-        canvas.hline(
-            PLOT.left,
-            PLOT.right,
-            map.y(tick).round() as i32,
-            MINOR_GRID,
-        );
-    }
-    let mut last_label_y = i32::MAX;
-    for (tick, label) in labelled {
-        let y = map.y(tick).round() as i32;
-        canvas.hline(PLOT.left, PLOT.right, y, GRID);
-        canvas.hline(PLOT.left - 5, PLOT.left - 1, y, TEXT);
-        if last_label_y - y >= 18 {
-            canvas.text(
-                PLOT.left - 9 - text_width(&label, 2) as i32,
-                y - CAP_HEIGHT as i32,
-                &label,
-                2,
-                TEXT,
-            );
-            last_label_y = y;
-        }
-    }
-    let (ticks, spacing) = step_ticks(map.x_lo, map.x_hi);
-    let thousands = ticks.last().is_some_and(|t| t.abs() >= 10_000.0) && spacing >= 1000.0;
-    for tick in ticks {
-        let x = map.x(tick).round() as i32;
-        canvas.vline(x, PLOT.top, PLOT.bottom, GRID);
-        canvas.vline(x, PLOT.bottom + 1, PLOT.bottom + 5, TEXT);
-        let label = format_step(tick, thousands);
-        canvas.text(
-            x - text_width(&label, 2) as i32 / 2,
-            PLOT.bottom + 10,
-            &label,
-            2,
-            TEXT,
-        );
-    }
-}
 
 /// Ticks of a log10 axis over `[lo, hi]` (log10 units): labelled `(position, label)` and
 /// unlabelled minor positions. Decades only for wide ranges, then 1-2-5, then 1..9.

@@ -43,10 +43,10 @@ pub fn read_scalars(path: &Path) -> Result<Vec<ScalarEvent>, LogError> {
         let bytes = std::fs::read(&file).map_err(io_error("read", &file))?;
         for record in Records::new(&bytes, &file) {
             let (offset, data) = record?;
-            let event = Event::decode(data).map_err(|reason| LogError::Protobuf {
+            let event = Event::decode(data).map_err(|source| LogError::Protobuf {
                 path: file.clone(),
                 offset,
-                reason,
+                source,
             })?;
             scalars.extend(event.scalars.into_iter().map(|(tag, value)| ScalarEvent {
                 tag,

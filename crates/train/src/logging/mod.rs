@@ -9,8 +9,8 @@
 //! - `tensorboard/` ([`TENSORBOARD_DIR`]): tensorboard-rs event files with one scalar per
 //!   value, tagged `"<kind>/<name>"`. TensorBoard stores `f32`; non-finite values (also finite
 //!   `f64` beyond the `f32` range) are left out there.
-//! - `loss.png` ([`PLOT_FILE`]), drawn by [`plot::plot_losses`] from [`Series`] (see
-//!   [`Series::from_records`] to build them from `log.jsonl`).
+//! - `loss.png` ([`PLOT_FILE`]), drawn with plotters by [`plot::plot_losses`] from [`Series`]
+//!   (see [`Series::from_records`] to build them from `log.jsonl`).
 //!
 //! Resuming at step `k` ([`ScalarLog::create`] with `resume_from = Some(k)`) makes both logs
 //! read as if the run had never stopped: lines and events with a step greater than `k` (logged
@@ -20,15 +20,12 @@
 //!
 //! Files: `scalar_log.rs` is the facade over the two sinks, `jsonl.rs` and `tensorboard.rs`
 //! (tensorboard-rs and its quirks). `events.rs` reads event files back through `tfrecord.rs`
-//! (framing, CRC-32C) and `event_proto.rs` (the protobuf decoder). `plot.rs` draws the
-//! `series.rs` data with `axis.rs` (ticks, labels), `canvas.rs` (pixels, PNG) and the bitmap
-//! font of `font.rs`.
+//! (framing, tensorboard-rs's CRC-32C) and `event_proto.rs` (tensorboard-proto's `Event`). `plot.rs` draws the
+//! `series.rs` data with plotters, at the ticks of `axis.rs`.
 
 mod axis;
-mod canvas;
 mod event_proto;
 pub mod events;
-pub mod font;
 pub mod jsonl;
 pub mod plot;
 mod scalar_log;
@@ -37,7 +34,8 @@ pub mod tensorboard;
 pub mod tfrecord;
 
 use std::path::{Path, PathBuf};
-use std::sync::atomic::{AtomicU64, Ordering};
+
+use dyad_data::atomic::{WriteOptions, write_atomic_with};
 
 pub use events::{ScalarEvent, read_scalars};
 pub use jsonl::{JsonlWriter, read_jsonl};
@@ -97,14 +95,15 @@ pub enum LogError {
         part: &'static str,
     },
     /// A record passed its checksums but is not a valid `Event` protobuf.
-    #[error("{}: the event at byte {offset} is not a valid Event message: {reason}", path.display())]
+    #[error("{}: the event at byte {offset} is not a valid Event message: {source}", path.display())]
     Protobuf {
         /// The event file.
         path: PathBuf,
         /// Byte offset of the record's start.
         offset: u64,
         /// What the decoder found.
-        reason: &'static str,
+        #[source]
+        source: protobuf::ProtobufError,
     },
     /// A line of a JSONL log is not what the log writes.
     #[error("{}, line {line}: {reason}; fix or delete that line", path.display())]
@@ -151,6 +150,15 @@ pub enum LogError {
         /// The panic message.
         message: String,
     },
+    /// plotters could not draw the plot (a font or backend error).
+    #[error("cannot draw the plot {}: {source}", path.display())]
+    Plot {
+        /// The plot file.
+        path: PathBuf,
+        /// plotters' error.
+        #[source]
+        source: Box<dyn std::error::Error + Send + Sync>,
+    },
     /// The PNG encoder failed.
     #[error("cannot encode the plot {}: {source}", path.display())]
     Png {
@@ -175,41 +183,17 @@ pub(crate) fn io_error(
     }
 }
 
-/// Replaces `path` with `bytes` atomically: a temporary file in the same folder is written and
-/// renamed over `path`, so readers see the old or the new file, never a mix. With
-/// `sync_to_disk` the data is synced before the rename (the log rewrites of a resume want
-/// that; the plot, redrawn after every validation, skips the milliseconds it costs).
+/// Replaces `path` with `bytes` through [`dyad_data::atomic`]: readers see the old or the new
+/// file, never a mix. With `sync_to_disk` the data is synced before the rename (the log
+/// rewrites of a resume want that; the plot, redrawn after every validation, skips the
+/// milliseconds it costs).
 pub(crate) fn write_atomic(path: &Path, bytes: &[u8], sync_to_disk: bool) -> Result<(), LogError> {
-    use std::io::Write;
-    static COUNTER: AtomicU64 = AtomicU64::new(0);
-    let name = path.file_name().ok_or_else(|| LogError::Io {
-        action: "write",
-        path: path.to_path_buf(),
-        source: std::io::Error::new(
-            std::io::ErrorKind::InvalidInput,
-            "the path has no file name",
-        ),
-    })?;
-    let unique = COUNTER.fetch_add(1, Ordering::Relaxed);
-    let tmp_name = format!(
-        ".{}.{}-{unique}.tmp",
-        name.to_string_lossy(),
-        std::process::id()
-    );
-    let tmp = path.with_file_name(tmp_name);
-    let written = (|| {
-        let mut file = std::fs::File::create(&tmp).map_err(io_error("create", &tmp))?;
-        file.write_all(bytes).map_err(io_error("write", &tmp))?;
-        if sync_to_disk {
-            file.sync_all().map_err(io_error("sync", &tmp))?;
-        }
-        std::fs::rename(&tmp, path).map_err(io_error("rename a temporary file to", path))
-    })();
-    if written.is_err() {
-        // Best effort: the temporary file is useless after a failure.
-        let _ = std::fs::remove_file(&tmp);
-    }
-    written
+    let options = if sync_to_disk {
+        WriteOptions::default()
+    } else {
+        WriteOptions::no_sync()
+    };
+    write_atomic_with(path, bytes, options).map_err(io_error("write", path))
 }
 
 /// Seconds since the Unix epoch, as `f64` (the clock TensorBoard's `wall_time` uses too).
@@ -232,7 +216,10 @@ mod tests {
         write_atomic(&path, b"second", false).unwrap();
         assert_eq!(std::fs::read(&path).unwrap(), b"second");
         assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 1);
-        let err = write_atomic(&dir.path().join("missing").join("x"), b"", true).unwrap_err();
-        assert!(err.to_string().contains("missing"), "{err}");
+        // A directory in the way of the target: the error names the file.
+        let blocked = dir.path().join("blocked");
+        std::fs::create_dir_all(blocked.join("inside")).unwrap();
+        let err = write_atomic(&blocked, b"", true).unwrap_err();
+        assert!(err.to_string().contains("blocked"), "{err}");
     }
 }

@@ -1,230 +1,241 @@
-//! The loss-curve PNG (`loss.png` in the run folder), redrawn by the trainer after each
-//! validation.
+//! The loss-curve plot (`loss.png` in the run folder), drawn with plotters and redrawn by the
+//! trainer after each validation.
 //!
 //! In: [`Series`] of `(step, loss)` points, with a name and a colour each, and a title. Out: a
-//! 900x500 RGB PNG, written atomically (temporary file in the same folder, then rename): white
-//! background, step on x (linear), loss on y (log10), grid lines at the ticks, tick labels
-//! such as `2000`, `20k`, `0.3`, `1e-2`, axis names, a legend and the title, all in the
-//! built-in bitmap font of [`super::font`]. Points that a log axis cannot show (zero,
-//! negative, NaN, infinite) are left out; with nothing left the plot says "no data".
+//! 900x500 RGB PNG, written atomically without fsync ([`plot_losses`]), or the same drawing as
+//! SVG text ([`render_svg`]): white background, step on x (linear), loss on y (log10), grid
+//! lines at the ticks of [`super::axis`] (labels such as `2000`, `20k`, `0.3`, `1e-2`), axis
+//! names, a legend with one entry per series and the title. Text is set in DejaVu Sans (an
+//! ASCII subset embedded in the binary, `assets/LICENSE-DejaVu.txt`), so no system font is
+//! needed. Points that a log axis cannot show (zero, negative, NaN, infinite) are left out;
+//! with nothing left the plot says "no data".
 //!
 //! It is fast enough to redraw often: each series is decimated to its minimum and maximum per
-//! pixel column ([`super::series`]), so 10k or 1M points draw as at most about 1.5k; lines are
-//! 2 px Bresenham lines.
+//! pixel column ([`super::series`]), so 10k or 1M points draw as at most about 1.5k.
 
 use std::path::Path;
 
-use super::axis::draw_axes;
-use super::canvas::{Canvas, Rect};
-use super::font::{CAP_HEIGHT, text_width};
+use plotters::coord::Shift;
+use plotters::prelude::*;
+use plotters::style::text_anchor::{HPos, Pos, VPos};
+use plotters::style::{FontStyle, register_font};
+
+use super::axis::{format_step, log_ticks, step_ticks};
 use super::series::{Series, decimate, loggable};
 use super::{LogError, write_atomic};
 
-/// Width of the PNG in pixels.
-pub const WIDTH: usize = 900;
-/// Height of the PNG in pixels.
-pub const HEIGHT: usize = 500;
+/// Width of the plot in pixels.
+pub const WIDTH: u32 = 900;
+/// Height of the plot in pixels.
+pub const HEIGHT: u32 = 500;
+/// What an empty plot says.
+pub const NO_DATA: &str = "no data";
+/// The y axis' name.
+pub const Y_NAME: &str = "loss (log scale)";
+/// The x axis' name.
+pub const X_NAME: &str = "step";
+
+/// Width of the plot area in pixels, about (for decimation only).
+const PLOT_WIDTH: f64 = 780.0;
+const FONT: &[u8] = include_bytes!("../../assets/DejaVuSans-ascii.ttf");
+const TEXT: RGBColor = RGBColor(30, 30, 30);
+const MUTED: RGBColor = RGBColor(110, 110, 110);
+const GRID: RGBColor = RGBColor(222, 222, 222);
+const MINOR_GRID: RGBColor = RGBColor(240, 240, 240);
+
 /// Draws `series` under `title` and writes the PNG to `path` atomically.
 pub fn plot_losses(path: &Path, series: &[Series], title: &str) -> Result<(), LogError> {
-    let png = render(series, title)
-        .encode_png()
-        .map_err(|source| LogError::Png {
-            path: path.to_path_buf(),
-            source,
-        })?;
+    let mut rgb = vec![0u8; (WIDTH * HEIGHT * 3) as usize];
+    {
+        let root = BitMapBackend::with_buffer(&mut rgb, (WIDTH, HEIGHT)).into_drawing_area();
+        draw(&root, series, title)
+            .and_then(|()| root.present())
+            .map_err(|e| plot_error(path, e))?;
+    }
+    let png = encode_png(&rgb).map_err(|source| LogError::Png {
+        path: path.to_path_buf(),
+        source,
+    })?;
     write_atomic(path, &png, false)
 }
 
-/// The plot area (inclusive pixel bounds): the frame of the axes.
-pub(crate) const PLOT: Rect = Rect {
-    left: 100,
-    top: 50,
-    right: WIDTH as i32 - 24,
-    bottom: HEIGHT as i32 - 60,
-};
-/// What an empty plot says.
-pub(crate) const NO_DATA: &str = "no data";
-const NO_DATA_SCALE: usize = 3;
-pub(crate) const TEXT: [u8; 3] = [30, 30, 30];
-const MUTED: [u8; 3] = [110, 110, 110];
-const WHITE: [u8; 3] = [255, 255, 255];
-
-/// Top left corner of `text` at `scale` centred in `rect` (on its cap height).
-pub(crate) fn centered_text(rect: Rect, text: &str, scale: usize) -> (i32, i32) {
-    let x = (rect.left + rect.right + 1 - text_width(text, scale) as i32) / 2;
-    let y = (rect.top + rect.bottom + 1 - (CAP_HEIGHT * scale) as i32) / 2;
-    (x, y)
+/// The plot of [`plot_losses`] as an SVG document (the same drawing code, vector output).
+pub fn render_svg(series: &[Series], title: &str) -> Result<String, LogError> {
+    let mut svg = String::new();
+    {
+        let root = SVGBackend::with_string(&mut svg, (WIDTH, HEIGHT)).into_drawing_area();
+        draw(&root, series, title)
+            .and_then(|()| root.present())
+            .map_err(|e| plot_error(Path::new("<svg>"), e))?;
+    }
+    Ok(svg)
 }
 
-/// Renders the whole plot.
-pub(crate) fn render(series: &[Series], title: &str) -> Canvas {
-    let mut canvas = Canvas::new(WIDTH, HEIGHT, WHITE);
-    draw_title(&mut canvas, title);
-    let axis_name = "loss (log scale)";
-    canvas.text_up(
-        14,
-        (PLOT.top + PLOT.bottom - text_width(axis_name, 2) as i32) / 2,
-        axis_name,
-        2,
-        TEXT,
-    );
-    let step_name_x = (PLOT.left + PLOT.right - text_width("step", 2) as i32) / 2;
-    canvas.text(step_name_x, PLOT.bottom + 34, "step", 2, TEXT);
+type DrawResult<DB> = Result<(), DrawingAreaErrorKind<<DB as DrawingBackend>::ErrorType>>;
 
+fn plot_error<E>(path: &Path, source: DrawingAreaErrorKind<E>) -> LogError
+where
+    E: std::error::Error + Send + Sync + 'static,
+{
+    LogError::Plot {
+        path: path.to_path_buf(),
+        source: Box::new(source),
+    }
+}
+
+/// The embedded font, registered with plotters once per process as its sans-serif face.
+fn register_fonts() {
+    static ONCE: std::sync::Once = std::sync::Once::new();
+    ONCE.call_once(|| {
+        let registered = register_font("sans-serif", FontStyle::Normal, FONT);
+        assert!(
+            registered.is_ok(),
+            "the embedded DejaVu Sans subset is a valid TrueType font"
+        );
+    });
+}
+
+fn draw<DB: DrawingBackend>(
+    root: &DrawingArea<DB, Shift>,
+    series: &[Series],
+    title: &str,
+) -> DrawResult<DB> {
+    register_fonts();
+    root.fill(&WHITE)?;
     let cleaned: Vec<Vec<(u64, f64)>> = series.iter().map(|s| loggable(&s.points)).collect();
     let all = || cleaned.iter().flatten();
-    if let (Some(x_lo), Some(x_hi)) = (all().map(|p| p.0).min(), all().map(|p| p.0).max()) {
-        let (mut y_lo, mut y_hi) = all().fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), p| {
-            (lo.min(p.1), hi.max(p.1))
-        });
-        if y_hi - y_lo < 0.3 {
-            let middle = (y_lo + y_hi) / 2.0;
-            (y_lo, y_hi) = (middle - 0.15, middle + 0.15);
-        } else {
-            let pad = 0.05 * (y_hi - y_lo);
-            (y_lo, y_hi) = (y_lo - pad, y_hi + pad);
-        }
-        let (x_lo, x_hi) = if x_lo == x_hi {
-            (x_lo as f64 - 1.0, x_hi as f64 + 1.0)
-        } else {
-            (x_lo as f64, x_hi as f64)
-        };
-        let map = Mapping {
-            x_lo,
-            x_hi,
-            y_lo,
-            y_hi,
-        };
-        draw_axes(&mut canvas, &map);
-        for (series, points) in series.iter().zip(&cleaned) {
-            draw_series(&mut canvas, &map, points, series.color);
-        }
+    let (Some(x_lo), Some(x_hi)) = (all().map(|p| p.0).min(), all().map(|p| p.0).max()) else {
+        root.titled(&fit(title, 70), ("sans-serif", 26).into_font().color(&TEXT))?
+            .draw_text(
+                NO_DATA,
+                &("sans-serif", 40)
+                    .into_font()
+                    .color(&MUTED)
+                    .pos(Pos::new(HPos::Center, VPos::Center)),
+                (WIDTH as i32 / 2, HEIGHT as i32 / 2 - 30),
+            )?;
+        return Ok(());
+    };
+    let (mut y_lo, mut y_hi) = all().fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), p| {
+        (lo.min(p.1), hi.max(p.1))
+    });
+    if y_hi - y_lo < 0.3 {
+        let middle = (y_lo + y_hi) / 2.0;
+        (y_lo, y_hi) = (middle - 0.15, middle + 0.15);
     } else {
-        let (x, y) = centered_text(PLOT, NO_DATA, NO_DATA_SCALE);
-        canvas.text(x, y, NO_DATA, NO_DATA_SCALE, MUTED);
+        let pad = 0.05 * (y_hi - y_lo);
+        (y_lo, y_hi) = (y_lo - pad, y_hi + pad);
     }
-    canvas.frame(PLOT, TEXT);
-    draw_legend(&mut canvas, series);
-    canvas
-}
+    let (x_lo, x_hi) = if x_lo == x_hi {
+        (x_lo as f64 - 1.0, x_hi as f64 + 1.0)
+    } else {
+        (x_lo as f64, x_hi as f64)
+    };
 
-/// Data to pixel coordinates (y in log10 units).
-pub(crate) struct Mapping {
-    pub(crate) x_lo: f64,
-    pub(crate) x_hi: f64,
-    pub(crate) y_lo: f64,
-    pub(crate) y_hi: f64,
-}
-
-impl Mapping {
-    pub(crate) fn x(&self, step: f64) -> f64 {
-        PLOT.left as f64
-            + 1.0
-            + (step - self.x_lo) / (self.x_hi - self.x_lo) * f64::from(PLOT.right - PLOT.left - 2)
-    }
-    pub(crate) fn y(&self, log_value: f64) -> f64 {
-        PLOT.bottom as f64
-            - (log_value - self.y_lo) / (self.y_hi - self.y_lo) * f64::from(PLOT.bottom - PLOT.top)
-    }
-}
-
-fn draw_series(canvas: &mut Canvas, map: &Mapping, points: &[(u64, f64)], color: [u8; 3]) {
-    let pixels: Vec<(f64, f64)> = points
+    let (labelled, minor) = log_ticks(y_lo, y_hi);
+    let y_labels: Vec<(f64, String)> = labelled
         .iter()
-        .map(|&(s, v)| (map.x(s as f64), map.y(v)))
+        .map(|(p, label)| (10f64.powf(*p), label.clone()))
         .collect();
-    let line = decimate(&pixels);
-    let inside = Rect {
-        left: PLOT.left + 1,
-        top: PLOT.top + 1,
-        right: PLOT.right - 1,
-        bottom: PLOT.bottom - 1,
-    };
-    if let [(x, y)] = line[..] {
-        let (x, y) = (x.round() as i32, y.round() as i32);
-        canvas.fill(
-            Rect {
-                left: x - 3,
-                top: y - 3,
-                right: x + 3,
-                bottom: y + 3,
-            },
-            inside,
-            color,
-        );
-    }
-    for pair in line.windows(2) {
-        let [a, b] = [pair[0], pair[1]].map(|(x, y)| (x.round() as i32, y.round() as i32));
-        canvas.line(a, b, inside, color);
-    }
-}
+    let (x_ticks, spacing) = step_ticks(x_lo, x_hi);
+    let thousands = x_ticks.last().is_some_and(|t| t.abs() >= 10_000.0) && spacing >= 1000.0;
+    let y_axis = (10f64.powf(y_lo)..10f64.powf(y_hi))
+        .log_scale()
+        .with_key_points(y_labels.iter().map(|t| t.0).collect())
+        .with_light_points(minor.iter().map(|p| 10f64.powf(*p)));
+    // plotters' own linear ticks are 1-2-5 spaced like `step_ticks`; no more labels than steps.
+    let x_labels = x_ticks.len().max(2);
 
-fn draw_title(canvas: &mut Canvas, title: &str) {
-    let room = WIDTH - 40;
-    let scale = if text_width(title, 3) <= room { 3 } else { 2 };
-    let fits = room / (6 * scale);
-    let fitting: String = if title.chars().count() <= fits {
-        title.to_string()
-    } else {
-        title.chars().take(fits - 3).chain("...".chars()).collect()
+    let mut chart = ChartBuilder::on(root)
+        .caption(fit(title, 70), ("sans-serif", 26).into_font().color(&TEXT))
+        .margin(16)
+        .margin_right(28)
+        .x_label_area_size(50)
+        .y_label_area_size(76)
+        .build_cartesian_2d(x_lo..x_hi, y_axis)?;
+    let y_label = |v: &f64| {
+        y_labels
+            .iter()
+            .find(|(tick, _)| ((tick / v).ln()).abs() < 1e-9)
+            .map_or_else(String::new, |t| t.1.clone())
     };
-    let x = (WIDTH - text_width(&fitting, scale)) / 2;
-    canvas.text(x as i32, 14, &fitting, scale, TEXT);
-}
+    let x_label = |v: &f64| format_step(*v, thousands);
+    chart
+        .configure_mesh()
+        .bold_line_style(GRID)
+        .light_line_style(MINOR_GRID)
+        .axis_style(TEXT)
+        .label_style(("sans-serif", 16).into_font().color(&TEXT))
+        .axis_desc_style(("sans-serif", 18).into_font().color(&TEXT))
+        .x_desc(X_NAME)
+        .y_desc(Y_NAME)
+        .x_labels(x_labels)
+        .x_label_formatter(&x_label)
+        .y_label_formatter(&y_label)
+        .draw()?;
 
-fn draw_legend(canvas: &mut Canvas, series: &[Series]) {
-    if series.is_empty() {
-        return;
-    }
-    let row = 22;
-    let room = ((PLOT.bottom - PLOT.top - 28) / row) as usize;
-    let shown = if series.len() > room {
-        room - 1
-    } else {
-        series.len()
-    };
-    let mut names: Vec<String> = series[..shown]
-        .iter()
-        .map(|s| s.name.chars().take(32).collect())
-        .collect();
-    if shown < series.len() {
-        names.push(format!("+{} more", series.len() - shown));
-    }
-    let widest = names.iter().map(|n| text_width(n, 2)).max().unwrap_or(0) as i32;
-    let width = 10 + 28 + 8 + widest + 12;
-    let right = PLOT.right - 10;
-    let top = PLOT.top + 10;
-    let area = Rect {
-        left: right - width,
-        top,
-        right,
-        bottom: top + 8 + row * names.len() as i32,
-    };
-    canvas.fill(area, area, WHITE);
-    canvas.frame(area, [180, 180, 180]);
-    for (i, name) in names.iter().enumerate() {
-        let y = top + 8 + row * i as i32;
-        let mid = y + CAP_HEIGHT as i32;
-        if let Some(series) = series[..shown].get(i) {
-            canvas.fill(
-                Rect {
-                    left: area.left + 10,
-                    top: mid - 1,
-                    right: area.left + 38,
-                    bottom: mid,
-                },
-                area,
-                series.color,
-            );
+    for (s, points) in series.iter().zip(&cleaned) {
+        let color = RGBColor(s.color[0], s.color[1], s.color[2]);
+        let line = thin(points, x_lo, x_hi);
+        if let [only] = line[..] {
+            chart.draw_series(std::iter::once(Circle::new(only, 4, color.filled())))?;
         }
-        canvas.text(area.left + 46, y, name, 2, TEXT);
+        chart
+            .draw_series(LineSeries::new(line, color.stroke_width(2)))?
+            .label(fit(&s.name, 32))
+            .legend(move |(x, y)| {
+                PathElement::new(vec![(x, y), (x + 28, y)], color.stroke_width(2))
+            });
     }
+    chart
+        .configure_series_labels()
+        .position(SeriesLabelPosition::UpperRight)
+        .margin(12)
+        .legend_area_size(36)
+        .background_style(WHITE)
+        .border_style(RGBColor(180, 180, 180))
+        .label_font(("sans-serif", 16).into_font().color(&TEXT))
+        .draw()?;
+    Ok(())
+}
+
+/// `(step, log10 loss)` points decimated per pixel column, as `(step, loss)` for plotters.
+fn thin(points: &[(u64, f64)], x_lo: f64, x_hi: f64) -> Vec<(f64, f64)> {
+    let scale = PLOT_WIDTH / (x_hi - x_lo);
+    let columns: Vec<(f64, f64)> = points
+        .iter()
+        .map(|&(s, v)| ((s as f64 - x_lo) * scale, v))
+        .collect();
+    decimate(&columns)
+        .into_iter()
+        .map(|(x, v)| (x_lo + x / scale, 10f64.powf(v)))
+        .collect()
+}
+
+/// `text` cut to `chars` characters, ending in an ellipsis when cut.
+fn fit(text: &str, chars: usize) -> String {
+    if text.chars().count() <= chars {
+        text.to_string()
+    } else {
+        text.chars().take(chars - 1).chain(['…']).collect()
+    }
+}
+
+fn encode_png(rgb: &[u8]) -> Result<Vec<u8>, png::EncodingError> {
+    let mut bytes = Vec::new();
+    let mut encoder = png::Encoder::new(&mut bytes, WIDTH, HEIGHT);
+    encoder.set_color(png::ColorType::Rgb);
+    encoder.set_depth(png::BitDepth::Eight);
+    encoder.set_compression(png::Compression::Fast);
+    let mut writer = encoder.write_header()?;
+    writer.write_image_data(rgb)?;
+    writer.finish()?;
+    Ok(bytes)
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::logging::font::text_pixels;
     use crate::logging::series::PALETTE;
 
     fn decode(path: &Path) -> (u32, u32, Vec<u8>) {
@@ -236,11 +247,11 @@ mod tests {
         (info.width, info.height, rgb)
     }
 
-    /// Rows of the middle column of the plot where `color` is.
+    /// Rows of the middle column of the image where `color` is.
     fn rows_of(rgb: &[u8], color: [u8; 3]) -> Vec<usize> {
-        let x = (PLOT.left + PLOT.right) as usize / 2;
-        (0..HEIGHT)
-            .filter(|y| rgb[(y * WIDTH + x) * 3..][..3] == color)
+        let x = WIDTH as usize / 2;
+        (0..HEIGHT as usize)
+            .filter(|y| rgb[(y * WIDTH as usize + x) * 3..][..3] == color)
             .collect()
     }
 
@@ -250,6 +261,23 @@ mod tests {
             color,
             points: (0..=1000).map(|s| (s, value)).collect(),
         }
+    }
+
+    /// The texts of an SVG document's `<text>` elements.
+    fn svg_texts(svg: &str) -> Vec<String> {
+        svg.split("<text")
+            .skip(1)
+            .filter_map(|t| {
+                Some(
+                    t.split_once('>')?
+                        .1
+                        .split_once("</text>")?
+                        .0
+                        .trim()
+                        .to_owned(),
+                )
+            })
+            .collect()
     }
 
     #[test]
@@ -263,19 +291,18 @@ mod tests {
         ];
         plot_losses(&path, &series, "three decades").unwrap();
         let (width, height, rgb) = decode(&path);
-        assert_eq!((width as usize, height as usize), (WIDTH, HEIGHT));
-        assert_eq!(rgb[..3], WHITE, "white background");
+        assert_eq!((width, height), (WIDTH, HEIGHT));
+        assert_eq!(rgb[..3], [255, 255, 255], "white background");
         let rows: Vec<f64> = series
             .iter()
             .map(|s| {
                 let rows = rows_of(&rgb, s.color);
-                assert_eq!(
-                    rows.len(),
-                    2,
+                assert!(
+                    (2..=3).contains(&rows.len()),
                     "{} is a 2 px line in the middle column: {rows:?}",
                     s.name
                 );
-                (rows[0] + rows[1]) as f64 / 2.0
+                rows.iter().sum::<usize>() as f64 / rows.len() as f64
             })
             .collect();
         assert!(
@@ -283,7 +310,7 @@ mod tests {
             "larger losses are higher up: {rows:?}"
         );
         assert!(
-            ((rows[1] - rows[0]) - (rows[2] - rows[1])).abs() <= 1.0,
+            ((rows[1] - rows[0]) - (rows[2] - rows[1])).abs() <= 1.5,
             "equal decades, equal spacing: {rows:?}"
         );
         assert_eq!(
@@ -294,7 +321,39 @@ mod tests {
     }
 
     #[test]
-    fn empty_or_unloggable_data_still_makes_a_png_that_says_no_data() {
+    fn the_plot_has_a_legend_entry_per_term_and_numeric_ticks_on_both_axes() {
+        let series = [
+            constant("train: motion", PALETTE[0], 2.0),
+            constant("valid: motion (EMA)", PALETTE[1], 0.05),
+        ];
+        let svg = render_svg(&series, "tiny: training and validation loss").unwrap();
+        let texts = svg_texts(&svg);
+        for name in [
+            "train: motion",
+            "valid: motion (EMA)",
+            "tiny: training and validation loss",
+            X_NAME,
+            Y_NAME,
+        ] {
+            assert!(texts.iter().any(|t| t == name), "{name:?} in {texts:?}");
+        }
+        // Log scale: the y labels are the decades and 1-2-5 steps between 0.05 and 2.
+        for label in ["0.1", "0.2", "0.5", "1", "2"] {
+            assert!(
+                texts.iter().any(|t| t == label),
+                "y tick {label} in {texts:?}"
+            );
+        }
+        for label in ["0", "200", "400", "600", "800", "1000"] {
+            assert!(
+                texts.iter().any(|t| t == label),
+                "x tick {label} in {texts:?}"
+            );
+        }
+    }
+
+    #[test]
+    fn empty_or_unloggable_data_still_makes_a_plot_that_says_no_data() {
         let dir = tempfile::tempdir().unwrap();
         let path = dir.path().join("loss.png");
         let nan = Series {
@@ -305,23 +364,15 @@ mod tests {
         for series in [vec![], vec![nan]] {
             plot_losses(&path, &series, "nothing yet").unwrap();
             let (width, height, rgb) = decode(&path);
-            assert_eq!((width as usize, height as usize), (WIDTH, HEIGHT));
-            let (x0, y0) = centered_text(PLOT, NO_DATA, NO_DATA_SCALE);
-            let mut pixels = 0;
-            text_pixels(NO_DATA, NO_DATA_SCALE, |dx, dy| {
-                let (x, y) = (x0 as usize + dx, y0 as usize + dy);
-                assert_eq!(
-                    rgb[(y * WIDTH + x) * 3..][..3],
-                    MUTED,
-                    "'no data' pixel ({x}, {y})"
-                );
-                pixels += 1;
-            });
-            assert!(pixels > 100);
+            assert_eq!((width, height), (WIDTH, HEIGHT));
             assert!(
                 rows_of(&rgb, PALETTE[3]).is_empty(),
                 "nothing drawn for unloggable points"
             );
+            let texts = svg_texts(&render_svg(&series, "nothing yet").unwrap());
+            assert!(texts.contains(&NO_DATA.to_string()), "{texts:?}");
+            let muted = rgb.chunks(3).filter(|p| *p == [110, 110, 110]).count();
+            assert!(muted > 100, "'no data' is drawn in the PNG: {muted} pixels");
         }
     }
 }

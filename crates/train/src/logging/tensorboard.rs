@@ -176,10 +176,10 @@ fn keep_until(path: &Path, last_step: u64) -> Result<(), LogError> {
             }
             Err(err) => return Err(err),
         };
-        let event = Event::decode(data).map_err(|reason| LogError::Protobuf {
+        let event = Event::decode(data).map_err(|source| LogError::Protobuf {
             path: path.to_path_buf(),
             offset,
-            reason,
+            source,
         })?;
         if u64::try_from(event.step).is_ok_and(|step| step > last_step) {
             changed = true;

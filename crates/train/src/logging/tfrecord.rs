@@ -5,44 +5,14 @@
 //!
 //! A record is `u64 LE length | u32 LE masked CRC32C of the 8 length bytes | data | u32 LE
 //! masked CRC32C of the data` (TensorFlow `core/lib/io/record_writer.cc`, which tensorboard-rs
-//! follows).
+//! follows). The checksums are tensorboard-rs's own `masked_crc32c`, the function its writer
+//! frames records with.
 
 use std::path::Path;
 
+use tensorboard_rs::masked_crc32c::masked_crc32c;
+
 use super::LogError;
-
-/// CRC-32C (Castagnoli, reflected polynomial 0x82F63B78), as in RFC 3720 appendix B.4.
-pub fn crc32c(data: &[u8]) -> u32 {
-    !data.iter().fold(!0u32, |crc, &byte| {
-        CRC32C_TABLE[((crc ^ u32::from(byte)) & 0xff) as usize] ^ (crc >> 8)
-    })
-}
-
-/// TFRecord's masked CRC (TensorFlow `core/lib/hash/crc32c.h`, `Mask`): rotate right by 15
-/// and add 0xa282ead8, so that CRCs of data containing CRCs stay well distributed.
-pub fn masked_crc32c(data: &[u8]) -> u32 {
-    crc32c(data).rotate_right(15).wrapping_add(0xa282_ead8)
-}
-
-const CRC32C_TABLE: [u32; 256] = {
-    let mut table = [0u32; 256];
-    let mut i = 0;
-    while i < 256 {
-        let mut crc = i as u32;
-        let mut bit = 0;
-        while bit < 8 {
-            crc = if crc & 1 == 1 {
-                (crc >> 1) ^ 0x82F6_3B78
-            } else {
-                crc >> 1
-            };
-            bit += 1;
-        }
-        table[i] = crc;
-        i += 1;
-    }
-    table
-};
 
 /// Appends `data` to `out` framed as one TFRecord.
 pub(crate) fn encode_record(data: &[u8], out: &mut Vec<u8>) {
@@ -132,11 +102,13 @@ mod tests {
 
     #[test]
     fn crc32c_matches_published_check_values() {
+        use tensorboard_rs::masked_crc32c::crc32c;
         assert_eq!(crc32c(b"123456789"), 0xE306_9283);
         // RFC 3720 appendix B.4.
         assert_eq!(crc32c(&[0u8; 32]), 0x8A91_36AA);
         assert_eq!(crc32c(&[0xffu8; 32]), 0x62A8_AB43);
         assert_eq!(crc32c(&(0u8..32).collect::<Vec<_>>()), 0x46DD_794E);
+        // TensorFlow's mask: rotate right by 15, add 0xa282ead8.
         assert_eq!(
             masked_crc32c(b"123456789"),
             0xE306_9283u32.rotate_right(15).wrapping_add(0xa282_ead8)

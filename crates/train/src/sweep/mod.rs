@@ -12,7 +12,7 @@
 //! ```
 //!
 //! The command builder is the caller's (`FnMut(&SweepRun, Launch) -> Command`): the CLI makes
-//! `dyad train <config> --set <override>... --run-dir <run_dir>`, so this module knows nothing
+//! `dyad train <config> --set <override>... --output <run_dir>`, so this module knows nothing
 //! about training and its tests run fake commands.
 //!
 //! ## The sweep file

@@ -128,7 +128,7 @@ pub fn dry_run(
         .map(|(run, action)| match action {
             Ok(launch) => display_line(&build(run, launch)),
             Err(SkipReason::Done) => {
-                format!("# {}: skipped (done; --force runs it again)", run.name)
+                format!("# {}: skipped (done; --overwrite runs it again)", run.name)
             }
             Err(SkipReason::NotSelected) => format!("# {}: skipped (not selected)", run.name),
         });

@@ -31,15 +31,36 @@ fn quote_program(s: &str) -> String {
     }
 }
 
-fn utf8<'a>(s: &'a OsStr, what: &str) -> Result<&'a str, String> {
-    s.to_str()
-        .ok_or_else(|| format!("{what} {s:?} is not valid UTF-8"))
+/// Why a [`Command`] cannot be written as a shell line.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+pub enum ShellError {
+    /// A part is not UTF-8 (a script is text).
+    #[error("{what} {value} is not valid UTF-8")]
+    NotUtf8 {
+        /// Which part: "argument", "program", ...
+        what: &'static str,
+        /// The part, shown lossily and quoted.
+        value: String,
+    },
+    /// `env PROGRAM` would read a program name with `=` as a variable.
+    #[error("program {program:?} contains `=`, which `env` reads as a variable")]
+    ProgramWithEquals {
+        /// The program.
+        program: String,
+    },
+}
+
+fn utf8<'a>(s: &'a OsStr, what: &'static str) -> Result<&'a str, ShellError> {
+    s.to_str().ok_or_else(|| ShellError::NotUtf8 {
+        what,
+        value: format!("{s:?}"),
+    })
 }
 
 /// `cmd` as a shell command line: `[cd -- DIR && ][env -u K1 'K2=V' ]program args...`. Only
 /// what `Command` exposes is written (program, arguments, variables set or removed, working
 /// dir); stdio and `env_clear` are not. Errors when a part is not UTF-8.
-pub fn command_line(cmd: &Command) -> Result<String, String> {
+pub fn command_line(cmd: &Command) -> Result<String, ShellError> {
     let mut words = Vec::new();
     let envs: Vec<_> = cmd.get_envs().collect();
     if !envs.is_empty() {
@@ -58,9 +79,9 @@ pub fn command_line(cmd: &Command) -> Result<String, String> {
         }
         let program = utf8(cmd.get_program(), "program")?;
         if program.contains('=') {
-            return Err(format!(
-                "program {program:?} contains `=`, which `env` reads as a variable"
-            ));
+            return Err(ShellError::ProgramWithEquals {
+                program: program.to_owned(),
+            });
         }
         words.push(quote(program));
     } else {
@@ -72,9 +93,7 @@ pub fn command_line(cmd: &Command) -> Result<String, String> {
     let line = words.join(" ");
     match cmd.get_current_dir() {
         Some(dir) => {
-            let dir = dir
-                .to_str()
-                .ok_or_else(|| format!("working dir {dir:?} is not valid UTF-8"))?;
+            let dir = utf8(dir.as_os_str(), "working dir")?;
             Ok(format!("cd -- {} && {line}", quote(dir)))
         }
         None => Ok(line),
@@ -161,6 +180,7 @@ mod tests {
         let line = command_line(&cmd).expect("all UTF-8");
         assert!(line.starts_with("cd -- "), "{line}");
         let Some(out) = sh(&format!("B=set; export B; {line}")) else {
+            eprintln!("note: no `sh` here; the `cd` and environment round trip not checked");
             return;
         };
         let real = dir.path().canonicalize().expect("temp dir exists");
@@ -174,7 +194,17 @@ mod tests {
         let mut cmd = Command::new("dyad");
         cmd.arg(OsStr::from_bytes(b"bad\xff"));
         let err = command_line(&cmd).expect_err("not UTF-8");
-        assert!(err.contains("argument"), "{err}");
+        assert!(
+            matches!(
+                &err,
+                ShellError::NotUtf8 {
+                    what: "argument",
+                    ..
+                }
+            ),
+            "{err}"
+        );
+        assert!(err.to_string().contains("argument"), "{err}");
         assert!(display_line(&cmd).starts_with("dyad 'bad"));
     }
 }

@@ -84,7 +84,7 @@ fn dry_run_shows_commands_and_writes_nothing() {
     done.runs[1].status = RunStatus::Done;
     done.write(&sweep.dir).expect("write");
     let lines = dry_run(&sweep, &RunOptions::default(), build).expect("plans");
-    assert_eq!(lines[1], "# b: skipped (done; --force runs it again)");
+    assert_eq!(lines[1], "# b: skipped (done; --overwrite runs it again)");
 }
 
 #[test]

@@ -1,0 +1,35 @@
+//! Value parsers shared by the commands: ranges are checked by clap while it parses, so a bad
+//! value is refused with clap's one-line error naming the flag, before any work starts.
+
+/// A finite number above zero (frame rates, scales).
+pub fn positive_f64(text: &str) -> Result<f64, String> {
+    match text.parse::<f64>() {
+        Ok(v) if v.is_finite() && v > 0.0 => Ok(v),
+        Ok(v) => Err(format!("must be a positive number, got {v}")),
+        Err(e) => Err(format!("`{text}` is not a number: {e}")),
+    }
+}
+
+/// A whole number of at least one (device and job counts).
+pub fn at_least_one(text: &str) -> Result<usize, String> {
+    match text.parse::<usize>() {
+        Ok(0) => Err("must be at least 1".into()),
+        Ok(n) => Ok(n),
+        Err(e) => Err(format!("`{text}` is not a whole number: {e}")),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn ranges_are_enforced() {
+        assert_eq!(positive_f64("29.97"), Ok(29.97));
+        for bad in ["0", "-1", "inf", "NaN", "fast"] {
+            assert!(positive_f64(bad).is_err(), "{bad}");
+        }
+        assert_eq!(at_least_one("3"), Ok(3));
+        assert!(at_least_one("0").is_err() && at_least_one("-2").is_err());
+    }
+}
