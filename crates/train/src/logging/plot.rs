@@ -164,6 +164,8 @@ fn draw<DB: DrawingBackend>(
         .configure_mesh()
         .bold_line_style(GRID)
         .light_line_style(MINOR_GRID)
+        // No minor grid between the step ticks (the y axis has its own minor ticks).
+        .x_max_light_lines(1)
         .axis_style(TEXT)
         .label_style(("sans-serif", 16).into_font().color(&TEXT))
         .axis_desc_style(("sans-serif", 18).into_font().color(&TEXT))

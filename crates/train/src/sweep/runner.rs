@@ -142,49 +142,135 @@ pub fn run(
     std::fs::create_dir_all(&logs).map_err(|source| SweepError::Write { path: logs, source })?;
     manifest.write(&sweep.dir)?;
 
-    let total = sweep.runs.len();
-    let mut outcome = SweepOutcome::default();
-    let mut finished = 0;
+    let mut state = State {
+        outcome: SweepOutcome::default(),
+        finished: 0,
+        total: sweep.runs.len(),
+        launches: vec![None; sweep.runs.len()],
+    };
     let mut queue = VecDeque::new();
-    let mut launches: Vec<Option<Launch>> = vec![None; total];
     for (index, (run, action)) in sweep.runs.iter().zip(actions).enumerate() {
         match action {
             Err(reason) => {
-                finished += 1;
-                outcome.skipped += 1;
-                let event = ProgressEvent::Skipped(reason);
-                progress(&Progress {
-                    run,
-                    event,
-                    finished,
-                    total,
-                });
+                state.finished += 1;
+                state.outcome.skipped += 1;
+                progress(&state.progress(run, ProgressEvent::Skipped(reason)));
             }
             Ok(launch) => {
-                let cmd = build(run, launch);
-                let header = format!(
-                    "==== dyad sweep `{}`: run `{}` ({launch:?}) at unix time {}: {}",
-                    sweep.name,
-                    run.name,
-                    SystemTime::now()
-                        .duration_since(UNIX_EPOCH)
-                        .map_or(0, |d| d.as_secs()),
-                    display_line(&cmd)
-                );
+                state.launches[index] = Some(launch);
                 let log = manifest.runs[index].log.clone();
-                launches[index] = Some(launch);
-                queue.push_back(Job {
-                    index,
-                    cmd,
-                    log,
-                    header,
-                });
+                queue.push_back(Job::new(sweep, run, index, launch, log, &mut build));
             }
         }
     }
-    // The calling thread hands out jobs one at a time as workers finish, so that after a
-    // manifest write error no new run starts.
-    let workers = opts.jobs.min(queue.len());
+    let write_error = run_queue(sweep, &mut manifest, &mut state, queue, opts.jobs, progress);
+    match write_error {
+        Some(e) => Err(e),
+        None => Ok(state.outcome),
+    }
+}
+
+/// What [`run`] counts while the sweep runs.
+struct State {
+    outcome: SweepOutcome,
+    /// Runs finished or skipped so far.
+    finished: usize,
+    total: usize,
+    /// How each queued run is launched (`None`: skipped).
+    launches: Vec<Option<Launch>>,
+}
+
+impl State {
+    fn progress<'a>(&self, run: &'a SweepRun, event: ProgressEvent) -> Progress<'a> {
+        Progress {
+            run,
+            event,
+            finished: self.finished,
+            total: self.total,
+        }
+    }
+
+    /// Records a worker's message in the manifest and the outcome; the run's index and the
+    /// event to report.
+    fn record(&mut self, manifest: &mut Manifest, message: Message) -> (usize, ProgressEvent) {
+        match message {
+            Message::Started(index) => {
+                manifest.runs[index].status = RunStatus::Running;
+                let launch = self.launches[index].expect("only queued runs start");
+                (index, ProgressEvent::Started(launch))
+            }
+            Message::Finished {
+                index,
+                status,
+                seconds,
+                note,
+            } => {
+                self.finished += 1;
+                let entry = &mut manifest.runs[index];
+                entry.status = status;
+                entry.seconds = Some(seconds);
+                entry.note = note.clone();
+                match status {
+                    RunStatus::Done => self.outcome.done += 1,
+                    _ => self.outcome.failures.push(RunFailure {
+                        name: entry.name.clone(),
+                        status,
+                        log: entry.log.clone(),
+                        note,
+                    }),
+                }
+                let log = entry.log.clone();
+                let event = ProgressEvent::Finished {
+                    status,
+                    seconds,
+                    log,
+                };
+                (index, event)
+            }
+        }
+    }
+}
+
+impl Job {
+    /// The job of `run`: its command from `build` and the header line of its log.
+    fn new(
+        sweep: &Sweep,
+        run: &SweepRun,
+        index: usize,
+        launch: Launch,
+        log: PathBuf,
+        build: &mut impl FnMut(&SweepRun, Launch) -> Command,
+    ) -> Job {
+        let cmd = build(run, launch);
+        let header = format!(
+            "==== dyad sweep `{}`: run `{}` ({launch:?}) at unix time {}: {}",
+            sweep.name,
+            run.name,
+            SystemTime::now()
+                .duration_since(UNIX_EPOCH)
+                .map_or(0, |d| d.as_secs()),
+            display_line(&cmd)
+        );
+        Job {
+            index,
+            cmd,
+            log,
+            header,
+        }
+    }
+}
+
+/// Runs the queued jobs on `jobs` worker threads. The calling thread hands out jobs one at a
+/// time as workers finish, so that after a manifest write error (returned) no new run starts.
+fn run_queue(
+    sweep: &Sweep,
+    manifest: &mut Manifest,
+    state: &mut State,
+    mut queue: VecDeque<Job>,
+    jobs: usize,
+    mut progress: impl FnMut(&Progress<'_>),
+) -> Option<SweepError> {
+    let workers = jobs.min(queue.len());
     let (job_tx, job_rx) = mpsc::channel::<Job>();
     let job_rx = Mutex::new(job_rx);
     let mut in_flight = 0;
@@ -193,26 +279,7 @@ pub fn run(
         let (tx, rx) = mpsc::channel();
         for _ in 0..workers {
             let (tx, job_rx) = (tx.clone(), &job_rx);
-            scope.spawn(move || {
-                loop {
-                    // The guard drops at the end of this statement: one worker waits at a
-                    // time, none holds the lock while its run runs. Ends when the calling
-                    // thread drops the job sender.
-                    let next = job_rx.lock().unwrap_or_else(|p| p.into_inner()).recv();
-                    let Ok(job) = next else { break };
-                    // A send fails only once the calling thread stopped listening.
-                    let _ = tx.send(Message::Started(job.index));
-                    let start = Instant::now();
-                    let (status, note) = execute(job.cmd, &job.log, &job.header);
-                    let seconds = start.elapsed().as_secs_f64();
-                    let _ = tx.send(Message::Finished {
-                        index: job.index,
-                        status,
-                        seconds,
-                        note,
-                    });
-                }
-            });
+            scope.spawn(move || worker(job_rx, tx));
         }
         drop(tx);
         while in_flight < workers {
@@ -224,43 +291,10 @@ pub fn run(
         }
         while in_flight > 0 {
             let Ok(message) = rx.recv() else { break };
-            let (index, event) = match message {
-                Message::Started(index) => {
-                    manifest.runs[index].status = RunStatus::Running;
-                    let launch = launches[index].expect("only queued runs start");
-                    (index, ProgressEvent::Started(launch))
-                }
-                Message::Finished {
-                    index,
-                    status,
-                    seconds,
-                    note,
-                } => {
-                    finished += 1;
-                    in_flight -= 1;
-                    let entry = &mut manifest.runs[index];
-                    entry.status = status;
-                    entry.seconds = Some(seconds);
-                    entry.note = note.clone();
-                    match status {
-                        RunStatus::Done => outcome.done += 1,
-                        _ => outcome.failures.push(RunFailure {
-                            name: entry.name.clone(),
-                            status,
-                            log: entry.log.clone(),
-                            note,
-                        }),
-                    }
-                    (
-                        index,
-                        ProgressEvent::Finished {
-                            status,
-                            seconds,
-                            log: entry.log.clone(),
-                        },
-                    )
-                }
-            };
+            if matches!(message, Message::Finished { .. }) {
+                in_flight -= 1;
+            }
+            let (index, event) = state.record(manifest, message);
             if let Err(e) = manifest.write(&sweep.dir) {
                 write_error.get_or_insert(e);
             }
@@ -273,18 +307,32 @@ pub fn run(
                     .expect("workers wait for jobs until the sender is dropped");
                 in_flight += 1;
             }
-            progress(&Progress {
-                run: &sweep.runs[index],
-                event,
-                finished,
-                total,
-            });
+            progress(&state.progress(&sweep.runs[index], event));
         }
         drop(job_tx);
     });
-    match write_error {
-        Some(e) => Err(e),
-        None => Ok(outcome),
+    write_error
+}
+
+/// A worker thread: takes jobs until the job sender is dropped, runs each and reports its
+/// start and end.
+fn worker(jobs: &Mutex<mpsc::Receiver<Job>>, tx: mpsc::Sender<Message>) {
+    loop {
+        // The guard drops at the end of this statement: one worker waits at a time, none
+        // holds the lock while its run runs.
+        let next = jobs.lock().unwrap_or_else(|p| p.into_inner()).recv();
+        let Ok(job) = next else { break };
+        // A send fails only once the calling thread stopped listening.
+        let _ = tx.send(Message::Started(job.index));
+        let start = Instant::now();
+        let (status, note) = execute(job.cmd, &job.log, &job.header);
+        let seconds = start.elapsed().as_secs_f64();
+        let _ = tx.send(Message::Finished {
+            index: job.index,
+            status,
+            seconds,
+            note,
+        });
     }
 }
 

@@ -393,5 +393,26 @@ fn check_overrides(set: &[String], key: &str, path: &Path) -> Result<(), SweepEr
     Ok(())
 }
 
+/// A sweep `abl` of runs named `names` under `dir`, each `base.toml` with one override (for
+/// the tests of the sweep modules).
+#[cfg(test)]
+pub(crate) fn test_sweep(dir: &Path, names: &[&str]) -> Sweep {
+    let sweep_dir = dir.join("abl");
+    Sweep {
+        name: "abl".into(),
+        file: dir.join("abl.toml"),
+        runs: names
+            .iter()
+            .map(|name| SweepRun {
+                name: name.to_string(),
+                config: dir.join("base.toml"),
+                overrides: vec![format!("x.name=\"{name}\"")],
+                run_dir: sweep_dir.join(name),
+            })
+            .collect(),
+        dir: sweep_dir,
+    }
+}
+
 #[cfg(test)]
 mod tests;

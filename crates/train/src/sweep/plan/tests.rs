@@ -1,27 +1,8 @@
 //! Tests of the launch plan and the dry run.
 
-use std::path::Path;
-
 use super::*;
 use crate::sweep::shell::quote;
-
-fn sweep(dir: &Path, names: &[&str]) -> Sweep {
-    let sweep_dir = dir.join("abl");
-    Sweep {
-        name: "abl".into(),
-        file: dir.join("abl.toml"),
-        runs: names
-            .iter()
-            .map(|name| SweepRun {
-                name: name.to_string(),
-                config: dir.join("base.toml"),
-                overrides: vec![format!("x.name=\"{name}\"")],
-                run_dir: sweep_dir.join(name),
-            })
-            .collect(),
-        dir: sweep_dir,
-    }
-}
+use crate::sweep::spec::test_sweep as sweep;
 
 #[test]
 fn interrupted_runs_are_retried_and_changed_runs_redone() {

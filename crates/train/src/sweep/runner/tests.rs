@@ -1,28 +1,10 @@
 //! Tests of the local runner with fake commands (`sh -c ...`) in temp dirs.
 
-use std::path::Path;
 use std::sync::Mutex;
 
 use super::*;
 use crate::sweep::manifest::MANIFEST_JSON;
-
-fn sweep(dir: &Path, names: &[&str]) -> Sweep {
-    let sweep_dir = dir.join("abl");
-    Sweep {
-        name: "abl".into(),
-        file: dir.join("abl.toml"),
-        runs: names
-            .iter()
-            .map(|name| SweepRun {
-                name: name.to_string(),
-                config: dir.join("base.toml"),
-                overrides: vec![format!("x.name=\"{name}\"")],
-                run_dir: sweep_dir.join(name),
-            })
-            .collect(),
-        dir: sweep_dir,
-    }
-}
+use crate::sweep::spec::test_sweep as sweep;
 
 fn sh(script: &str, args: &[&str]) -> Command {
     let mut cmd = Command::new("sh");
