@@ -85,9 +85,10 @@ mod tests {
         let s = Skeleton::mixamo();
         let pose = forward_kinematics_rest(&s);
         let rel = s.rest_positions_from_root();
-        for j in 0..s.len() {
-            assert!((pose.positions[j] - (rel[j] + s.offset(0))).norm() < 1e-12);
-            assert_eq!(pose.rotations[j], Quat::IDENTITY);
+        assert_eq!((pose.positions.len(), rel.len()), (s.len(), s.len()));
+        for ((position, rotation), rel) in pose.positions.iter().zip(&pose.rotations).zip(&rel) {
+            assert!((*position - (*rel + s.offset(0))).norm() < 1e-12);
+            assert_eq!(*rotation, Quat::IDENTITY);
         }
         // Hand-computed: LeftHand = Hips + Spine + Spine1 + Spine2 + LeftShoulder + LeftArm
         // + LeftForeArm + LeftHand offsets.

@@ -67,7 +67,7 @@ fn synthetic_set_prepares_and_beat_clips_match_the_ground_truth() {
             // Tokens came from the fitted codebook: integers in 0..16.
             for f in 0..p.frames() {
                 let tok = p.speech_row(f)[SPEECH_DIM - 1];
-                assert!(tok >= 0.0 && tok < 16.0 && tok.fract() == 0.0);
+                assert!((0.0..16.0).contains(&tok) && tok.fract() == 0.0);
             }
         }
     }

@@ -63,10 +63,11 @@ impl ForwardKinematics {
         // Resolve depths; a parent cycle or a parent out of range leaves a joint unresolved.
         for _ in 0..n {
             for j in 0..n {
-                if let Some(p) = parents[j] {
-                    if p < n && depth[p] != usize::MAX {
-                        depth[j] = depth[p] + 1;
-                    }
+                if let Some(p) = parents[j]
+                    && p < n
+                    && depth[p] != usize::MAX
+                {
+                    depth[j] = depth[p] + 1;
                 }
             }
         }

@@ -45,10 +45,11 @@ impl Observer for StopAt {
     }
 }
 
-fn final_weights(
-    cfg: &ExperimentConfig,
-    ck: &Checkpoint,
-) -> (Vec<Vec<f32>>, Vec<Vec<f32>>, Vec<Vec<f32>>) {
+/// A module's parameters, one flat vector each.
+type Weights = Vec<Vec<f32>>;
+
+/// The motion, EMA and trajectory weights of a checkpoint.
+fn final_weights(cfg: &ExperimentConfig, ck: &Checkpoint) -> (Weights, Weights, Weights) {
     let device = burn::tensor::Device::flex();
     // Initialise under the backend-RNG lock: a bare init here would draw from Flex's global RNG
     // while another test's training step (holding the lock) draws its dropout masks.

@@ -262,14 +262,14 @@ impl Cache {
                 path: path.clone(),
                 reason: e.to_string(),
             })?;
-        if let Some(expected) = expected_fingerprint {
-            if expected != header.fingerprint {
-                return Err(CacheError::Stale {
-                    path: dir.to_path_buf(),
-                    found: header.fingerprint,
-                    expected,
-                });
-            }
+        if let Some(expected) = expected_fingerprint
+            && expected != header.fingerprint
+        {
+            return Err(CacheError::Stale {
+                path: dir.to_path_buf(),
+                found: header.fingerprint,
+                expected,
+            });
         }
         Ok(Cache {
             dir: dir.to_path_buf(),

@@ -114,8 +114,8 @@ mod tests {
         let line: Vec<Vec3> = (0..40).map(|i| Vec3::new(i as f64, 0.0, 0.0)).collect();
         let s = gaussian_smooth(&line, 5.0);
         // Interior points of a straight line are unchanged by a symmetric kernel.
-        for i in 16..24 {
-            assert!((s[i].x - i as f64).abs() < 1e-9);
+        for (i, p) in s.iter().enumerate().take(24).skip(16) {
+            assert!((p.x - i as f64).abs() < 1e-9);
         }
         let zigzag: Vec<Vec3> = (0..40)
             .map(|i| Vec3::new(if i % 2 == 0 { 1.0 } else { -1.0 }, 0.0, 0.0))

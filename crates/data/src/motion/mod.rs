@@ -75,13 +75,13 @@ impl Motion {
                 got: rotations.len(),
             });
         }
-        if let Some(t) = &translations {
-            if t.len() != frames * joints {
-                return Err(MotionError::TranslationCount {
-                    expected: frames * joints,
-                    got: t.len(),
-                });
-            }
+        if let Some(t) = &translations
+            && t.len() != frames * joints
+        {
+            return Err(MotionError::TranslationCount {
+                expected: frames * joints,
+                got: t.len(),
+            });
         }
         for f in 0..frames {
             let bad = (0..joints).find(|&j| {

@@ -128,12 +128,12 @@ impl Plan {
             let q1 = Quat::from_rotation_arc(bones[best].rest, src_dir(bones[best].to));
             let axis = src_dir(bones[best].to).normalize_or_zero();
             let (mut num, mut den) = (0.0, 0.0);
-            for b in first..bones.len() {
+            for (b, bone) in bones.iter().enumerate().skip(first) {
                 if b == best {
                     continue;
                 }
-                let x = q1.rotate(bones[b].rest);
-                let y = src_dir(bones[b].to);
+                let x = q1.rotate(bone.rest);
+                let y = src_dir(bone.to);
                 let xp = x - axis * axis.dot(x);
                 let yp = y - axis * axis.dot(y);
                 num += xp.cross(yp).dot(axis);

@@ -228,17 +228,15 @@ pub fn prepare(
     let root = std::path::absolute(root).unwrap_or_else(|_| root.to_path_buf());
     let scanned = scan(kind, &root, config.split_seed)?;
     let fp = fingerprint(&root, &scanned, config)?;
-    if !force {
-        if let Ok(existing) = Cache::open(out, Some(fp)) {
-            return Ok(PrepareSummary {
-                dir: out.to_path_buf(),
-                clips: Vec::new(),
-                skipped: scanned.skipped,
-                up_to_date: true,
-                codebook_fitted: false,
-                fingerprint: existing.header.fingerprint,
-            });
-        }
+    if !force && let Ok(existing) = Cache::open(out, Some(fp)) {
+        return Ok(PrepareSummary {
+            dir: out.to_path_buf(),
+            clips: Vec::new(),
+            skipped: scanned.skipped,
+            up_to_date: true,
+            codebook_fitted: false,
+            fingerprint: existing.header.fingerprint,
+        });
     }
     let Scan {
         clips: sources,
