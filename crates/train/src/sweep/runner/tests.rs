@@ -6,6 +6,20 @@ use super::*;
 use crate::sweep::manifest::MANIFEST_JSON;
 use crate::sweep::spec::test_sweep as sweep;
 
+/// A command builder that records each `(run, launch)` in `launches` and runs `script`.
+fn recording<'a>(
+    launches: &'a Mutex<Vec<(String, Launch)>>,
+    script: &'a str,
+) -> impl Fn(&SweepRun, Launch) -> Command + Copy + 'a {
+    move |run, launch| {
+        launches
+            .lock()
+            .expect("not poisoned")
+            .push((run.name.clone(), launch));
+        sh(script, &[])
+    }
+}
+
 fn sh(script: &str, args: &[&str]) -> Command {
     let mut cmd = Command::new("sh");
     cmd.arg("-c").arg(script).arg("sh").args(args);
@@ -101,13 +115,7 @@ fn two_workers_run_everything_record_failures_and_a_relaunch_retries_only_those(
 
     // Re-launch: done runs are skipped, the failed one is retried (and now succeeds).
     launches.lock().expect("not poisoned").clear();
-    let build = |run: &SweepRun, launch: Launch| {
-        launches
-            .lock()
-            .expect("not poisoned")
-            .push((run.name.clone(), launch));
-        sh("echo second try", &[])
-    };
+    let build = recording(&launches, "echo second try");
     let outcome = run(&sweep, &opts, build, |_| {}).expect("sweep runs");
     assert_eq!(
         (outcome.done, outcome.skipped, outcome.failures.len()),
@@ -131,13 +139,7 @@ fn two_workers_run_everything_record_failures_and_a_relaunch_retries_only_those(
 
     // Everything done: nothing runs; forced: everything runs again as a redo.
     launches.lock().expect("not poisoned").clear();
-    let build = |run: &SweepRun, launch: Launch| {
-        launches
-            .lock()
-            .expect("not poisoned")
-            .push((run.name.clone(), launch));
-        sh("true", &[])
-    };
+    let build = recording(&launches, "true");
     let outcome = run(&sweep, &opts, build, |_| {}).expect("sweep runs");
     assert_eq!((outcome.done, outcome.skipped), (0, 4));
     assert!(launches.lock().expect("not poisoned").is_empty());
