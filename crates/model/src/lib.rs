@@ -54,6 +54,7 @@ pub mod guidance;
 pub mod loss;
 pub mod noise;
 pub mod sinusoid;
+pub mod stored;
 pub mod tokens;
 pub mod trajectory;
 

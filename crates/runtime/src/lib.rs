@@ -1,4 +1,49 @@
 //! # dyad-runtime — the real-time auto-regressive two-person generator (SPEC 6)
 //!
-//! Not built yet: the runtime issue adds the streaming generator on `dyad-data` and
-//! `dyad-model` (never on train or eval). Until then this crate is empty on purpose.
+//! Depends on `dyad-model` and `dyad-data` only (never on train or eval).
+//!
+//! Data flow: trained models are read from a bundle, run or checkpoint folder
+//! ([`Runtime::open`], through [`dyad_model::stored`]); two voices arrive as audio chunks in a
+//! [`TwoPersonStream`] (streaming resampler -> streaming feature extractor -> 29 speech values
+//! per frame and person); whenever both voices cover a window, the [`Generator`] runs it:
+//! input trajectories ([`TrajectorySource`]: the trajectory model, a file, targets, or given
+//! paths) blended with each person's own extended path ([`hfte`]), the two-person
+//! [`MotionStep`] (each person conditioned on the partner's last played frames), then the
+//! first 15 of 45 frames played, dead-blended at the seam ([`DeadBlend`]). Timings per
+//! window feed the [`LatencyReport`]. [`generate`] is the offline form (two WAV files, the
+//! stream fed whole clips) and [`output`] writes BVH, WAV, `motion.npz` and `timing.json`.
+//!
+//! ```no_run
+//! use dyad_runtime::{GenerationOptions, Runtime, Voice, generate};
+//! use dyad_model::stored::CheckpointChoice;
+//! # fn main() -> Result<(), dyad_runtime::RuntimeError> {
+//! let runtime = Runtime::open("runs/tiny".as_ref(), CheckpointChoice::Best)?;
+//! let (a, b) = (Voice::read("a.wav".as_ref())?, Voice::read("b.wav".as_ref())?);
+//! let out = generate(&runtime, [&a, &b], &GenerationOptions::default(), &mut |_, _| {})?;
+//! assert_eq!(out.frames[0].len(), out.frames[1].len());
+//! # Ok(()) }
+//! ```
+
+pub mod dead_blend;
+pub mod error;
+pub mod generator;
+pub mod hfte;
+pub mod latency;
+pub mod offline;
+pub mod output;
+pub mod rows;
+pub mod session;
+pub mod step;
+pub mod stream;
+pub mod trajectory;
+
+pub use dead_blend::DeadBlend;
+pub use error::RuntimeError;
+pub use generator::{Generator, LoopConfig, Start};
+pub use latency::{LatencyReport, StepTiming};
+pub use offline::{Generated, Voice, generate};
+pub use rows::Placement;
+pub use session::{GenerationOptions, Runtime};
+pub use step::{MotionStep, MotionStepInput, TrajectoryStep, TrajectoryStepInput};
+pub use stream::TwoPersonStream;
+pub use trajectory::{KeyedPath, TrajectorySource, read_trajectory_file};

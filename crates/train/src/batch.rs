@@ -128,7 +128,7 @@ impl TrajectoryBatch {
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
     use dyad_data::dataset::{Normalisation, WindowItem};
 

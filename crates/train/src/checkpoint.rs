@@ -1,10 +1,13 @@
-//! Checkpoints (SPEC 5): the only place that touches Burn's record API.
+//! Checkpoints (SPEC 5): the only place that touches Burn's record API for writing; the
+//! reading side (marker check, state, newest complete checkpoint) is shared with the runtime in
+//! [`dyad_model::stored`].
 //!
 //! ```text
 //! <run>/checkpoints/step-00001000/
 //!     motion.bpk  motion_ema.bpk  motion_optim.bpk        (per trained model: weights, EMA, AdamW)
 //!     trajectory.bpk  trajectory_ema.bpk  trajectory_optim.bpk
 //!     state.json                                          (step, seed, data position, best, architecture)
+//!     inference.json  codebook.bin                        (what generation needs: dyad_model::stored)
 //!     COMPLETE                                            (file names and sizes; written last)
 //! <run>/best/                                             (the same layout: best validation loss)
 //! ```
@@ -24,110 +27,13 @@ use std::path::{Path, PathBuf};
 
 use burn::module::Module;
 use burn::optim::ModuleOptimizer;
-use dyad_model::{MotionDenoiserConfig, TrajectoryModelConfig};
-use serde::{Deserialize, Serialize};
 
 use crate::error::{TrainError, io};
 
-/// The folder of numbered checkpoints in a run.
-pub const CHECKPOINTS: &str = "checkpoints";
-/// The folder of the best checkpoint in a run.
-pub const BEST: &str = "best";
-/// The completion marker.
-pub const MARKER: &str = "COMPLETE";
-const STATE: &str = "state.json";
-const FORMAT: u32 = 1;
-
-/// What must not change between a checkpoint and the config that resumes it.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct Architecture {
-    pub motion: Option<MotionDenoiserConfig>,
-    pub trajectory: Option<TrajectoryModelConfig>,
-    pub diffusion_steps: usize,
-}
-
-impl Architecture {
-    /// The first difference, as a sentence, or `None`.
-    pub fn difference(&self, other: &Architecture) -> Option<String> {
-        if self.diffusion_steps != other.diffusion_steps {
-            return Some(format!(
-                "diffusion.steps is {} in the checkpoint and {} in the config",
-                self.diffusion_steps, other.diffusion_steps
-            ));
-        }
-        for (name, a, b) in [
-            (
-                "model (motion denoiser)",
-                show(&self.motion),
-                show(&other.motion),
-            ),
-            (
-                "trajectory",
-                show(&self.trajectory),
-                show(&other.trajectory),
-            ),
-        ] {
-            if a != b {
-                return Some(format!(
-                    "the {name} architecture differs: checkpoint {a}, config {b}"
-                ));
-            }
-        }
-        None
-    }
-}
-
-/// A compact one-line JSON rendering for messages.
-fn show<T: Serialize>(value: &T) -> String {
-    serde_json::to_string(value).unwrap_or_default()
-}
-
-/// The best validation loss so far.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-pub struct Best {
-    pub step: u64,
-    pub loss: f64,
-}
-
-/// `state.json`.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct CheckpointState {
-    pub format: u32,
-    /// Optimiser steps completed; a resumed run continues with this step index.
-    pub step: u64,
-    pub seed: u64,
-    /// Data position of the next step: (epoch, index within the epoch).
-    pub data_epoch: u64,
-    pub data_index: usize,
-    pub best: Option<Best>,
-    pub config_hash: String,
-    pub architecture: Architecture,
-    pub dyad_version: String,
-}
-
-impl CheckpointState {
-    /// A state of the current format.
-    pub fn new(
-        step: u64,
-        seed: u64,
-        data: (u64, usize),
-        best: Option<Best>,
-        config_hash: String,
-        architecture: Architecture,
-    ) -> Self {
-        CheckpointState {
-            format: FORMAT,
-            step,
-            seed,
-            data_epoch: data.0,
-            data_index: data.1,
-            best,
-            config_hash,
-            architecture,
-            dyad_version: env!("CARGO_PKG_VERSION").to_string(),
-        }
-    }
-}
+pub use dyad_model::stored::{
+    Architecture, BEST, Best, CHECKPOINTS, CheckpointState, MARKER, step_name,
+};
+use dyad_model::stored::{STATE, StoredCheckpoint, numbered_checkpoints};
 
 fn ck_err(path: &Path, message: impl std::fmt::Display) -> TrainError {
     TrainError::Checkpoint {
@@ -202,6 +108,15 @@ impl CheckpointWriter {
         Ok(())
     }
 
+    /// Writes `bytes` as the file `name` of the checkpoint (the inference manifest, the
+    /// tokenizer codebook).
+    pub fn file(&mut self, name: &str, bytes: &[u8]) -> Result<(), TrainError> {
+        let path = self.tmp.join(name);
+        std::fs::write(&path, bytes).map_err(io(&path))?;
+        self.files.insert(name.to_string(), sync_file(&path)?);
+        Ok(())
+    }
+
     /// Writes `state.json` and the marker, and moves the folder into place.
     pub fn finish(mut self, state: &CheckpointState) -> Result<PathBuf, TrainError> {
         let path = self.tmp.join(STATE);
@@ -242,11 +157,6 @@ fn file_name(p: &Path) -> String {
         .unwrap_or_default()
 }
 
-/// `step-00001000`.
-pub fn step_name(step: u64) -> String {
-    format!("step-{step:08}")
-}
-
 /// A complete checkpoint on disk.
 #[derive(Debug, Clone)]
 pub struct Checkpoint {
@@ -257,37 +167,9 @@ pub struct Checkpoint {
 impl Checkpoint {
     /// Opens `dir` if its marker exists and every file it lists has the listed size.
     pub fn open(dir: &Path) -> Result<Checkpoint, TrainError> {
-        let marker = dir.join(MARKER);
-        let text = std::fs::read(&marker)
-            .map_err(|_| ck_err(dir, "no completion marker (an interrupted write)"))?;
-        let files: BTreeMap<String, u64> =
-            serde_json::from_slice(&text).map_err(|e| ck_err(&marker, e))?;
-        for (file, size) in &files {
-            let path = dir.join(file);
-            let found = std::fs::metadata(&path)
-                .map(|m| m.len())
-                .map_err(|_| ck_err(&path, "listed in the marker but missing"))?;
-            if found != *size {
-                return Err(ck_err(
-                    &path,
-                    format!("{found} bytes, the marker says {size}"),
-                ));
-            }
-        }
-        let path = dir.join(STATE);
-        let state: CheckpointState =
-            serde_json::from_slice(&std::fs::read(&path).map_err(io(&path))?)
-                .map_err(|e| ck_err(&path, e))?;
-        if state.format != FORMAT {
-            return Err(ck_err(
-                &path,
-                format!("format {} (this dyad reads {FORMAT})", state.format),
-            ));
-        }
-        Ok(Checkpoint {
-            dir: dir.to_path_buf(),
-            state,
-        })
+        let StoredCheckpoint { dir, state } =
+            StoredCheckpoint::open(dir).map_err(|e| ck_err(dir, e))?;
+        Ok(Checkpoint { dir, state })
     }
 
     /// Loads `<name>.bpk` into `module` (same architecture; parameter ids restored).
@@ -307,28 +189,10 @@ impl Checkpoint {
     }
 }
 
-/// Numbered checkpoint folders of a run (complete or not), newest first.
-fn numbered(run_dir: &Path) -> Vec<(u64, PathBuf)> {
-    let dir = run_dir.join(CHECKPOINTS);
-    let mut found: Vec<(u64, PathBuf)> = std::fs::read_dir(&dir)
-        .into_iter()
-        .flatten()
-        .flatten()
-        .filter_map(|e| {
-            let name = e.file_name().to_string_lossy().into_owned();
-            name.strip_prefix("step-")
-                .and_then(|n| n.parse().ok())
-                .map(|step| (step, e.path()))
-        })
-        .collect();
-    found.sort_by(|a, b| b.0.cmp(&a.0));
-    found
-}
-
 /// The newest complete checkpoint of a run, with the reasons the newer ones were skipped.
 pub fn latest(run_dir: &Path) -> (Option<Checkpoint>, Vec<String>) {
     let mut skipped = Vec::new();
-    for (_, dir) in numbered(run_dir) {
+    for (_, dir) in numbered_checkpoints(run_dir) {
         match Checkpoint::open(&dir) {
             Ok(c) => return (Some(c), skipped),
             Err(e) => skipped.push(e.to_string()),
@@ -345,7 +209,7 @@ pub fn prune(run_dir: &Path, keep: usize) -> Result<(), TrainError> {
             let _ = std::fs::remove_dir_all(entry.path());
         }
     }
-    let complete: Vec<PathBuf> = numbered(run_dir)
+    let complete: Vec<PathBuf> = numbered_checkpoints(run_dir)
         .into_iter()
         .map(|(_, d)| d)
         .filter(|d| d.join(MARKER).is_file())

@@ -12,7 +12,8 @@
 
 use std::sync::Arc;
 
-use dyad_data::dataset::prepare::open_verified;
+use dyad_data::audio::extractor::FeatureConfig;
+use dyad_data::dataset::prepare::{PrepareConfig, open_verified};
 use dyad_data::dataset::{ClipData, MixedDataset, Split, WindowDataset, WindowItem};
 
 use crate::config::{ClipFilter, ExperimentConfig, SourceConfig};
@@ -40,6 +41,42 @@ pub struct TrainingData {
     pub validation: Vec<ValidationSet>,
     /// Items per epoch.
     pub epoch_len: usize,
+    /// What generation needs to know about the data (from the first source's cache).
+    pub inference: DataForInference,
+}
+
+/// What the inference manifest records about the training data (SPEC 6).
+#[derive(Debug, Clone)]
+pub struct DataForInference {
+    /// Speech features of the caches.
+    pub features: FeatureConfig,
+    /// Motion frame rate of the caches.
+    pub fps: f64,
+    /// The built-in tokenizer's codebook file (`codebook.bin`), when the first source has one.
+    pub codebook: Option<Vec<u8>>,
+    /// Mean activity level of the two-person training windows (0 when there are none).
+    pub activity_mean: f32,
+}
+
+/// Windows sampled (evenly spaced) per source for the mean activity level.
+const ACTIVITY_SAMPLE: usize = 2048;
+
+/// Mean activity of `windows`' two-person items (evenly spaced sample), with the count.
+fn pair_activity(windows: &WindowDataset) -> (f64, usize) {
+    let n = windows.len().min(ACTIVITY_SAMPLE);
+    (0..n)
+        .filter_map(|k| windows.get_in_epoch(k * windows.len() / n.max(1), 0))
+        .filter(|item| item.has_partner)
+        .fold((0.0, 0), |(sum, count), item| {
+            (sum + f64::from(item.activity), count + 1)
+        })
+}
+
+/// The items of `items` whose partner is a real second person. The trajectory model learns
+/// the joint paths of two people, so single-person windows (whose "partner" is the speaker
+/// copied onto itself) never reach it.
+pub fn paired(items: &[WindowItem]) -> Vec<WindowItem> {
+    items.iter().filter(|i| i.has_partner).cloned().collect()
 }
 
 /// Where item `k` of a run's endless item sequence lives.
@@ -74,6 +111,8 @@ pub fn load(config: &ExperimentConfig) -> Result<TrainingData, TrainError> {
     let mut mixed = Vec::new();
     let mut validation = Vec::new();
     let mut source_windows = Vec::new();
+    let mut inference: Option<DataForInference> = None;
+    let (mut activity_sum, mut activity_count) = (0.0, 0);
     for (index, source) in config.data.sources.iter().enumerate() {
         if !source.path.join("cache.json").is_file() {
             return Err(source_error(
@@ -101,6 +140,31 @@ pub fn load(config: &ExperimentConfig) -> Result<TrainingData, TrainError> {
             ));
         }
         source_windows.push(train.len());
+        let (sum, count) = pair_activity(&train);
+        activity_sum += sum;
+        activity_count += count;
+        if inference.is_none() {
+            let prepared: PrepareConfig = serde_json::from_value(cache.header.config.clone())
+                .map_err(|e| {
+                    source_error(
+                        source,
+                        format!("the cache's preprocessing config does not parse ({e}); run `dyad prepare` again"),
+                    )
+                })?;
+            let book = cache.dir.join("codebook.bin");
+            inference = Some(DataForInference {
+                features: prepared.features,
+                fps: prepared.fps,
+                codebook: book
+                    .is_file()
+                    .then(|| std::fs::read(&book))
+                    .transpose()
+                    .map_err(|e| {
+                        source_error(source, format!("cannot read {}: {e}", book.display()))
+                    })?,
+                activity_mean: 0.0,
+            });
+        }
         mixed.push((train, source.weight));
 
         let mut held_out = load(Split::Val)?;
@@ -139,7 +203,12 @@ pub fn load(config: &ExperimentConfig) -> Result<TrainingData, TrainError> {
         0 => source_windows.iter().sum(),
         n => n,
     };
+    let mut inference = inference.expect("validated: at least one source, each loaded above");
+    if activity_count > 0 {
+        inference.activity_mean = (activity_sum / activity_count as f64) as f32;
+    }
     Ok(TrainingData {
+        inference,
         train: MixedDataset::new(mixed, epoch_len, seed),
         sources: config.data.sources.iter().map(|s| s.name.clone()).collect(),
         source_windows,

@@ -186,6 +186,11 @@ pub fn motion_objective(
 
 /// The trajectory model's loss on `items[range]` (both persons, MSE each).
 ///
+/// # Panics
+/// If an item has no real partner: the trainer hands this only two-person windows
+/// ([`crate::data::paired`]); a single-person window would teach G_traj pairs that stand on one
+/// spot with identical speech.
+///
 /// # Shapes
 /// - the items' pair trajectories `[P, 16]` and `[F, 16]`; the draws for the whole batch
 pub fn trajectory_objective(
@@ -196,6 +201,10 @@ pub fn trajectory_objective(
     range: Range<usize>,
     device: &Device,
 ) -> Result<Objective, ModelError> {
+    assert!(
+        items[range.clone()].iter().all(|i| i.has_partner),
+        "the trajectory objective is given two-person windows only (data::paired)"
+    );
     let batch = TrajectoryBatch::new(&items[range.clone()], device);
     let b = batch.future.dims()[0];
     let (x_t, t) = noised(
@@ -231,6 +240,37 @@ mod tests {
     use super::*;
     use rand::SeedableRng;
     use rand_chacha::ChaCha8Rng;
+
+    #[test]
+    #[should_panic(expected = "two-person windows only")]
+    fn single_person_windows_never_reach_the_trajectory_model() {
+        let device = Device::flex();
+        let config = dyad_model::TrajectoryModelConfig {
+            transformer: dyad_model::TransformerConfig {
+                d_model: 16,
+                n_heads: 2,
+                n_layers: 1,
+                d_ff: 32,
+                dropout: 0.0,
+            },
+            past_frames: 2,
+            future_frames: 3,
+            token_vocab: 8,
+        };
+        let model = config.init(&device).unwrap();
+        let diffusion = dyad_model::DiffusionConfig::default().init().unwrap();
+        let mut single = crate::batch::tests::item(2, 3, 0.0);
+        single.has_partner = false;
+        let items = vec![crate::batch::tests::item(2, 3, 1.0), single];
+        // What the trainer does: only the pairs go through.
+        let pairs = crate::data::paired(&items);
+        assert_eq!(pairs.len(), 1);
+        let (mut a, mut b) = (ChaCha8Rng::seed_from_u64(1), ChaCha8Rng::seed_from_u64(2));
+        let draws = Draws::draw(2, Draws::trajectory_values(3), 2, 8, 0.5, &mut a, &mut b);
+        trajectory_objective(&model, &diffusion, &pairs, &draws, 0..1, &device).unwrap();
+        // The unfiltered batch is refused.
+        let _ = trajectory_objective(&model, &diffusion, &items, &draws, 0..2, &device);
+    }
 
     #[test]
     fn draws_have_the_batch_shape_and_mask_rate() {

@@ -77,7 +77,7 @@ impl Accumulator {
     pub fn push(
         &mut self,
         report: &StepReport,
-        source_of: &[usize],
+        source_of: &[(&'static str, Vec<usize>)],
         source_names: &[String],
         t_of: &[(&'static str, Vec<i64>)],
     ) {
@@ -92,8 +92,12 @@ impl Accumulator {
             for (name, v) in &stats.terms {
                 self.add(format!("{model}/{name}"), *v);
             }
+            let sources = source_of
+                .iter()
+                .find(|(m, _)| m == model)
+                .map_or(&[][..], |(_, s)| s.as_slice());
             for (i, &e) in stats.per_sample.iter().enumerate() {
-                if let Some(name) = source_of.get(i).and_then(|&s| source_names.get(s)) {
+                if let Some(name) = sources.get(i).and_then(|&s| source_names.get(s)) {
                     self.add(format!("{model}/source/{name}"), f64::from(e));
                 }
             }
@@ -183,8 +187,18 @@ mod tests {
             batch: 3,
         };
         let names = vec!["a".to_string(), "b".to_string()];
-        acc.push(&report, &[0, 1, 1], &names, &[("motion", vec![0, 0, 7])]);
-        acc.push(&report, &[0, 1, 1], &names, &[("motion", vec![0, 0, 7])]);
+        acc.push(
+            &report,
+            &[("motion", vec![0, 1, 1])],
+            &names,
+            &[("motion", vec![0, 0, 7])],
+        );
+        acc.push(
+            &report,
+            &[("motion", vec![0, 1, 1])],
+            &names,
+            &[("motion", vec![0, 0, 7])],
+        );
         let out: BTreeMap<String, f64> = acc.take().into_iter().collect();
         assert_eq!(out["motion/loss"], 2.0);
         assert_eq!(out["motion/source/a"], 1.0);

@@ -20,12 +20,15 @@ use std::time::Instant;
 use burn::module::Module;
 use burn::tensor::Device;
 use dyad_data::skeleton::Skeleton;
+use dyad_model::stored::{
+    CODEBOOK, FeatureLayout, InferenceManifest, MANIFEST, MANIFEST_FORMAT, rig_description,
+};
 use dyad_model::{Diffusion, MotionDenoiser, MotionLoss, TrajectoryModel};
 
 use crate::backend::Backend;
 use crate::checkpoint::{self, Architecture, Best, Checkpoint, CheckpointState, CheckpointWriter};
 use crate::config::{ConfigSource, ExperimentConfig, ModelKind};
-use crate::data::{self, TrainingData};
+use crate::data::{self, DataForInference, TrainingData, ValidationSet, paired};
 use crate::error::TrainError;
 use crate::logging::{PALETTE, ScalarLog, Series, plot_losses, read_jsonl};
 use crate::objective::{Draws, motion_objective, trajectory_objective};
@@ -135,10 +138,39 @@ fn write_trained<M: Module + Clone>(
     w.optimizer(&format!("{name}_optim"), &t.optim)
 }
 
+/// The inference manifest of a checkpoint at `step` (what `dyad generate` and `dyad export`
+/// read; [`dyad_model::stored`]).
+fn inference_manifest(
+    config: &ExperimentConfig,
+    data: &DataForInference,
+    step: u64,
+) -> InferenceManifest {
+    let arch = architecture(config);
+    InferenceManifest {
+        format: MANIFEST_FORMAT,
+        experiment: config.experiment.name.clone(),
+        step,
+        motion: arch.motion,
+        trajectory: arch.trajectory,
+        diffusion: config.diffusion.clone(),
+        guidance: config.inference.guidance,
+        features: data.features.clone(),
+        fps: data.fps,
+        layout: FeatureLayout::current(),
+        rig: rig_description(&Skeleton::mixamo()),
+        codebook: data.codebook.is_some(),
+        activity_mean: data.activity_mean,
+        config_hash: config_hash(config),
+        source_revision: run_dir::SOURCE_REVISION.to_string(),
+        dyad_version: env!("CARGO_PKG_VERSION").to_string(),
+    }
+}
+
 fn write_models(
     mut w: CheckpointWriter,
     models: &Models,
     state: &CheckpointState,
+    inference: (&ExperimentConfig, &DataForInference),
 ) -> Result<PathBuf, TrainError> {
     if let Some(m) = &models.motion {
         write_trained(&mut w, "motion", m)?;
@@ -146,12 +178,23 @@ fn write_models(
     if let Some(t) = &models.trajectory {
         write_trained(&mut w, "trajectory", t)?;
     }
+    let (config, data) = inference;
+    let manifest = inference_manifest(config, data, state.step);
+    w.file(
+        MANIFEST,
+        &serde_json::to_vec_pretty(&manifest).expect("the manifest serialises"),
+    )?;
+    if let Some(book) = &data.codebook {
+        w.file(CODEBOOK, book)?;
+    }
     w.finish(state)
 }
 
 struct Validator<'a> {
     config: &'a ExperimentConfig,
     data: &'a TrainingData,
+    /// The validation windows with a real second person (the trajectory model's).
+    pairs: Vec<ValidationSet>,
     diffusion: &'a Diffusion,
     loss: &'a MotionLoss,
     device: Device,
@@ -200,7 +243,7 @@ impl Validator<'_> {
         if let Some(t) = &models.trajectory {
             let r = validate(
                 &t.ema,
-                &self.data.validation,
+                &self.pairs,
                 batch,
                 seed,
                 steps,
@@ -359,6 +402,15 @@ pub fn train(
     let validator = Validator {
         config,
         data: &data,
+        pairs: data
+            .validation
+            .iter()
+            .map(|v| ValidationSet {
+                name: v.name.clone(),
+                items: paired(&v.items),
+            })
+            .filter(|v| !v.items.is_empty())
+            .collect(),
         diffusion: &diffusion,
         loss: &loss,
         device: validation_device(&device),
@@ -429,6 +481,7 @@ pub fn train(
             batch,
         };
         let mut t_of = Vec::new();
+        let mut source_of = Vec::new();
         let fail = |e: TrainError| match e {
             TrainError::NonFinite {
                 step, what, value, ..
@@ -468,9 +521,12 @@ pub fn train(
                 )
                 .map_err(fail)?;
             t_of.push(("motion", draws.steps.clone()));
+            source_of.push(("motion", items.iter().map(|i| i.source).collect()));
             report.models.push(("motion", stats));
         }
-        if let Some(tr) = models.trajectory.as_mut() {
+        let pairs = paired(&items);
+        if let Some(tr) = models.trajectory.as_mut().filter(|_| !pairs.is_empty()) {
+            let (items, batch) = (&pairs, pairs.len());
             let k = 2 * step + 1;
             let p = config.trajectory.target_mask_probability;
             let draws = Draws::draw(
@@ -493,19 +549,19 @@ pub fn train(
                     |shard| backend_seed(seed, Stream::Dropout, k * 64 + shard as u64),
                     |model, range, dev| {
                         Ok(trajectory_objective(
-                            model, &diffusion, &items, &draws, range, dev,
+                            model, &diffusion, items, &draws, range, dev,
                         )?)
                     },
                 )
                 .map_err(fail)?;
             t_of.push(("trajectory", draws.steps.clone()));
+            source_of.push(("trajectory", items.iter().map(|i| i.source).collect()));
             report.models.push(("trajectory", stats));
         }
         done = step + 1;
         report.seconds = began.elapsed().as_secs_f64();
         windows += batch;
         seconds += report.seconds;
-        let source_of: Vec<usize> = items.iter().map(|i| i.source).collect();
         acc.push(&report, &source_of, &data.sources, &t_of);
         observer.step(&report);
 
@@ -522,7 +578,12 @@ pub fn train(
                     step: done,
                     loss: score,
                 });
-                write_models(CheckpointWriter::best(run)?, &models, &state_at(done, best))?;
+                write_models(
+                    CheckpointWriter::best(run)?,
+                    &models,
+                    &state_at(done, best),
+                    (config, &data.inference),
+                )?;
             }
             observer.validated(done, score, is_best);
             log.flush()?;
@@ -533,6 +594,7 @@ pub fn train(
                 CheckpointWriter::numbered(run, done)?,
                 &models,
                 &state_at(done, best),
+                (config, &data.inference),
             )?;
             checkpoint::prune(run, t.keep_checkpoints)?;
             observer.message(&format!("checkpoint {}", last_checkpoint.display()));
@@ -543,6 +605,7 @@ pub fn train(
             CheckpointWriter::numbered(run, done)?,
             &models,
             &state_at(done, best),
+            (config, &data.inference),
         )?;
         checkpoint::prune(run, t.keep_checkpoints)?;
         observer.message(&format!(

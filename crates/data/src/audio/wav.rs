@@ -28,8 +28,17 @@ impl Pcm {
     }
 }
 
-/// Reads a WAV file, averages channels to mono and validates the samples.
+/// Reads a WAV file, averages channels to mono and validates the samples (empty, non-finite
+/// and silent files are refused: a dataset clip must carry speech).
 pub fn load_wav(path: &Path) -> Result<Pcm, AudioError> {
+    let pcm = read_wav(path)?;
+    validate_samples(path, &pcm.samples)?;
+    Ok(pcm)
+}
+
+/// Reads a WAV file and averages channels to mono; refuses empty and non-finite audio but
+/// accepts silence (a person who never speaks is valid input for generation).
+pub fn read_wav(path: &Path) -> Result<Pcm, AudioError> {
     let unreadable = |e: hound::Error| AudioError::Unreadable {
         path: path.to_path_buf(),
         reason: e.to_string(),
@@ -62,7 +71,10 @@ pub fn load_wav(path: &Path) -> Result<Pcm, AudioError> {
         (format, bits) => return Err(unsupported(format!("{format:?} with {bits} bits"))),
     };
     let samples = downmix(&interleaved, usize::from(spec.channels));
-    validate_samples(path, &samples)?;
+    match validate_samples(path, &samples) {
+        Ok(()) | Err(AudioError::Silent { .. }) => {}
+        Err(e) => return Err(e),
+    }
     Ok(Pcm {
         samples,
         sample_rate: spec.sample_rate,

@@ -252,6 +252,22 @@ impl Default for TrainConfig {
     }
 }
 
+/// `[inference]`: defaults carried into the run's inference manifest (SPEC 4.3, 6); the
+/// runtime's own options (`dyad generate --gamma`) override them.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct InferenceSection {
+    /// Classifier-free guidance scale gamma over the partner groups:
+    /// `x0 = G(null) + gamma * (G(c) - G(null))`; 1 = plain conditional (one pass per step).
+    pub guidance: f32,
+}
+
+impl Default for InferenceSection {
+    fn default() -> Self {
+        Self { guidance: 1.0 }
+    }
+}
+
 /// A whole experiment.
 #[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -263,6 +279,7 @@ pub struct ExperimentConfig {
     pub diffusion: DiffusionConfig,
     pub loss: LossWeights,
     pub train: TrainConfig,
+    pub inference: InferenceSection,
 }
 
 fn check(
@@ -406,6 +423,12 @@ impl ExperimentConfig {
             .init()
             .map_err(|err| model_key("diffusion", err))?;
         self.loss.validate().map_err(|err| model_key("loss", err))?;
+        check(
+            self.inference.guidance.is_finite() && self.inference.guidance >= 0.0,
+            "inference.guidance",
+            self.inference.guidance,
+            "must be a finite number >= 0 (1 = no guidance)",
+        )?;
 
         let t = &self.train;
         check(

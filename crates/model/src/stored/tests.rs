@@ -1,0 +1,258 @@
+//! Round trips through checkpoints and bundles, and the refusals that name the difference.
+
+use super::*;
+use crate::backbone::TransformerConfig;
+use crate::noise::constant_timestep;
+use crate::{MotionConditions, TrajectoryConditions};
+use burn::tensor::Tensor;
+
+fn tiny_motion() -> MotionDenoiserConfig {
+    MotionDenoiserConfig {
+        transformer: TransformerConfig {
+            d_model: 16,
+            n_heads: 2,
+            n_layers: 1,
+            d_ff: 32,
+            dropout: 0.0,
+        },
+        past_frames: 2,
+        future_frames: 3,
+        token_vocab: 8,
+        ..Default::default()
+    }
+}
+
+fn tiny_trajectory() -> TrajectoryModelConfig {
+    TrajectoryModelConfig {
+        transformer: TransformerConfig {
+            d_model: 16,
+            n_heads: 2,
+            n_layers: 1,
+            d_ff: 32,
+            dropout: 0.0,
+        },
+        past_frames: 2,
+        future_frames: 3,
+        token_vocab: 8,
+    }
+}
+
+pub(crate) fn manifest(motion: MotionDenoiserConfig) -> InferenceManifest {
+    InferenceManifest {
+        format: MANIFEST_FORMAT,
+        experiment: "test".into(),
+        step: 7,
+        motion: Some(motion),
+        trajectory: Some(tiny_trajectory()),
+        diffusion: DiffusionConfig::default(),
+        guidance: 1.0,
+        features: FeatureConfig::default(),
+        fps: 30.0,
+        layout: FeatureLayout::current(),
+        rig: rig_description(&Skeleton::mixamo()),
+        codebook: false,
+        activity_mean: 2.5,
+        config_hash: "abc".into(),
+        source_revision: "test".into(),
+        dyad_version: "0".into(),
+    }
+}
+
+/// A checkpoint folder as the trainer writes it (EMA files, state, manifest, marker).
+fn write_checkpoint(dir: &Path, manifest: &InferenceManifest, device: &Device) -> TrainedModels {
+    std::fs::create_dir_all(dir).unwrap();
+    let motion = manifest.motion.as_ref().unwrap().init(device).unwrap();
+    let trajectory = manifest.trajectory.as_ref().unwrap().init(device).unwrap();
+    motion
+        .clone()
+        .save_file(dir.join("motion_ema.bpk"))
+        .unwrap();
+    trajectory
+        .clone()
+        .save_file(dir.join("trajectory_ema.bpk"))
+        .unwrap();
+    let state = CheckpointState::new(
+        7,
+        0,
+        (0, 0),
+        None,
+        "abc".into(),
+        Architecture {
+            motion: manifest.motion.clone(),
+            trajectory: manifest.trajectory.clone(),
+            diffusion_steps: 8,
+        },
+    );
+    std::fs::write(dir.join(STATE), serde_json::to_vec(&state).unwrap()).unwrap();
+    std::fs::write(dir.join(MANIFEST), serde_json::to_vec(manifest).unwrap()).unwrap();
+    let mut files = BTreeMap::new();
+    for f in ["motion_ema.bpk", "trajectory_ema.bpk", STATE, MANIFEST] {
+        files.insert(f.to_string(), std::fs::metadata(dir.join(f)).unwrap().len());
+    }
+    std::fs::write(dir.join(MARKER), serde_json::to_vec(&files).unwrap()).unwrap();
+    TrainedModels {
+        manifest: manifest.clone(),
+        motion: Some(motion),
+        trajectory: Some(trajectory),
+        codebook: None,
+        dir: dir.to_path_buf(),
+        kind: StoredKind::Checkpoint,
+    }
+}
+
+fn motion_out(m: &MotionDenoiser, device: &Device) -> Vec<f32> {
+    let c = m.config.clone();
+    let (p, f) = (c.past_frames, c.future_frames);
+    // Fixed inputs: a deterministic ramp, so both models see the same numbers.
+    let ramp = |shape: [usize; 3]| {
+        let n: usize = shape.iter().product();
+        Tensor::<3>::from_data(
+            burn::tensor::TensorData::new(
+                (0..n).map(|i| ((i % 17) as f32) * 0.05).collect::<Vec<_>>(),
+                shape,
+            ),
+            device,
+        )
+    };
+    let conditions = MotionConditions {
+        past_motion: ramp([1, p, MOTION_DIM]),
+        trajectory: ramp([1, f, TRAJ_DIM]),
+        speech: ramp([1, f, SPEECH_DIM]),
+        partner_motion: ramp([1, p, MOTION_DIM]),
+        partner_speech: ramp([1, f, SPEECH_DIM]),
+        partner_masked: None,
+    };
+    m.forward(
+        ramp([1, f, MOTION_DIM]),
+        constant_timestep(3, 1, device),
+        &conditions,
+    )
+    .unwrap()
+    .into_data()
+    .try_to_vec::<f32>()
+    .unwrap()
+}
+
+fn trajectory_out(m: &TrajectoryModel, device: &Device) -> Vec<f32> {
+    let (p, f) = (m.config.past_frames, m.config.future_frames);
+    let z = |shape: [usize; 3]| Tensor::<3>::ones(shape, device).mul_scalar(0.1);
+    let c = TrajectoryConditions {
+        past: [z([1, p, TRAJ_DIM]), z([1, p, TRAJ_DIM])],
+        speech: [z([1, f, SPEECH_DIM]), z([1, f, SPEECH_DIM])],
+        activity: Tensor::ones([1], device),
+        target: Tensor::zeros([1, 2, 2], device),
+        target_masked: None,
+    };
+    m.forward(z([1, f, 2 * TRAJ_DIM]), constant_timestep(2, 1, device), &c)
+        .unwrap()
+        .into_data()
+        .try_to_vec::<f32>()
+        .unwrap()
+}
+
+#[test]
+fn checkpoint_run_and_bundle_give_the_same_models() {
+    let device = Device::flex();
+    let tmp = tempfile::tempdir().unwrap();
+    let run = tmp.path().join("run");
+    let ck = run.join(CHECKPOINTS).join(step_name(7));
+    let original = write_checkpoint(&ck, &manifest(tiny_motion()), &device);
+    let want_m = motion_out(original.motion.as_ref().unwrap(), &device);
+    let want_t = trajectory_out(original.trajectory.as_ref().unwrap(), &device);
+
+    // A run folder without best/ falls back to the newest complete checkpoint.
+    let from_run = load(&run, CheckpointChoice::Best, &device).unwrap();
+    assert_eq!(from_run.dir, ck);
+    assert_eq!(
+        motion_out(from_run.motion.as_ref().unwrap(), &device),
+        want_m
+    );
+    let from_step = load(&run, CheckpointChoice::Step(7), &device).unwrap();
+    assert_eq!(from_step.kind, StoredKind::Checkpoint);
+
+    let bundle = tmp.path().join("bundle");
+    export(&from_run, &bundle, false).unwrap();
+    assert!(bundle.join("motion.safetensors").is_file());
+    let from_bundle = load(&bundle, CheckpointChoice::Best, &device).unwrap();
+    assert_eq!(from_bundle.kind, StoredKind::Bundle);
+    assert_eq!(from_bundle.manifest, from_run.manifest);
+    assert_eq!(
+        motion_out(from_bundle.motion.as_ref().unwrap(), &device),
+        want_m
+    );
+    assert_eq!(
+        trajectory_out(from_bundle.trajectory.as_ref().unwrap(), &device),
+        want_t
+    );
+    // Exporting over an existing bundle needs the overwrite flag.
+    let err = export(&from_run, &bundle, false).unwrap_err().to_string();
+    assert!(err.contains("--overwrite"), "{err}");
+    export(&from_run, &bundle, true).unwrap();
+}
+
+#[test]
+fn a_bundle_of_another_architecture_is_refused_naming_the_difference() {
+    let device = Device::flex();
+    let tmp = tempfile::tempdir().unwrap();
+    let ck = tmp.path().join("ck");
+    let models = write_checkpoint(&ck, &manifest(tiny_motion()), &device);
+    let bundle = tmp.path().join("bundle");
+    export(&models, &bundle, false).unwrap();
+
+    // The manifest claims a wider model than the weights hold.
+    let path = bundle.join(BUNDLE_MANIFEST);
+    let mut wider = models.manifest.clone();
+    wider.motion.as_mut().unwrap().transformer.d_ff = 64;
+    std::fs::write(&path, serde_json::to_vec(&wider).unwrap()).unwrap();
+    let err = load(&bundle, CheckpointChoice::Best, &device)
+        .unwrap_err()
+        .to_string();
+    assert!(
+        err.contains("motion.safetensors") && err.contains("does not fit"),
+        "{err}"
+    );
+
+    // Another feature layout.
+    let mut other = models.manifest.clone();
+    other.layout.motion_dim = 396;
+    std::fs::write(&path, serde_json::to_vec(&other).unwrap()).unwrap();
+    let err = load(&bundle, CheckpointChoice::Best, &device)
+        .unwrap_err()
+        .to_string();
+    assert!(err.contains("layout.motion_dim is 396"), "{err}");
+    assert_eq!(err.lines().count(), 1, "{err}");
+
+    // A key this code does not know.
+    let mut value = serde_json::to_value(&models.manifest).unwrap();
+    value["motion"]["transformer"]["rotary"] = serde_json::json!(true);
+    std::fs::write(&path, serde_json::to_vec(&value).unwrap()).unwrap();
+    let err = load(&bundle, CheckpointChoice::Best, &device)
+        .unwrap_err()
+        .to_string();
+    assert!(
+        err.contains("motion.transformer") && err.contains("rotary"),
+        "{err}"
+    );
+}
+
+#[test]
+fn incomplete_checkpoints_and_missing_paths_are_explained() {
+    let device = Device::flex();
+    let tmp = tempfile::tempdir().unwrap();
+    let err = load(&tmp.path().join("nope"), CheckpointChoice::Best, &device)
+        .unwrap_err()
+        .to_string();
+    assert!(err.contains("no such file or folder"), "{err}");
+    let ck = tmp.path().join("run").join(CHECKPOINTS).join(step_name(3));
+    write_checkpoint(&ck, &manifest(tiny_motion()), &device);
+    std::fs::remove_file(ck.join(MARKER)).unwrap();
+    let err = load(&tmp.path().join("run"), CheckpointChoice::Latest, &device)
+        .unwrap_err()
+        .to_string();
+    assert!(err.contains("no complete checkpoint"), "{err}");
+    assert_eq!(
+        "step-12".parse::<CheckpointChoice>().unwrap(),
+        CheckpointChoice::Step(12)
+    );
+    assert!("bestest".parse::<CheckpointChoice>().is_err());
+}

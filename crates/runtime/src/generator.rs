@@ -1,0 +1,357 @@
+//! The auto-regressive two-person loop (SPEC 6, paper sec. 3.3), independent of where the
+//! speech rows come from.
+//!
+//! Per window at frame `t` (the first frame not yet played):
+//! 1. each person's input path `p` for frames `t .. t+F` from the [`TrajectorySource`] (the
+//!    trajectory model runs once for both persons, its past their last P played root paths);
+//! 2. blending: `alpha * p + (1 - alpha) * HFTE(own last P played root path)` ([`crate::hfte`]);
+//! 3. the [`MotionStep`]: both persons' next F frames, each conditioned on the partner's last P
+//!    played frames;
+//! 4. the first `play` frames (15 by default) are played: dead-blended at the seam
+//!    ([`DeadBlend`]) and appended to the history that the next window's past is cut from.
+//!
+//! A person can be *given* instead of generated (the paper's Table 4): its played frames are
+//! read from its rows, the other person reacts to them. Every window draws its noise from a
+//! stream keyed by `(seed, window)`, so a run is a function of the seed and the inputs, however
+//! the audio arrived.
+
+use std::time::Instant;
+
+use dyad_data::layout::{SPEECH_DIM, TRAJ_DIM};
+use dyad_data::skeleton::Skeleton;
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+
+use crate::dead_blend::DeadBlend;
+use crate::error::RuntimeError;
+use crate::hfte::{blend, hfte};
+use crate::latency::StepTiming;
+use crate::rows::{Placement, canonical_row, rest_row, root_path};
+use crate::step::{MotionStep, MotionStepInput, TrajectoryStep, TrajectoryStepInput};
+use crate::trajectory::{TrajectorySource, walk_to};
+
+/// Frames of history kept per person beyond the model's past (root paths are smoothed over
+/// them, as the data pipeline smooths whole clips).
+const PATH_HISTORY: usize = 30;
+
+/// How the first window's past is made.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Start {
+    /// The T-pose repeated P times at each person's placement (the paper's evaluation).
+    Rest([Placement; 2]),
+    /// Given world-space frames per person (at least one each; the last P are used, the first
+    /// repeated when there are fewer).
+    Frames([Vec<Vec<f32>>; 2]),
+}
+
+impl Default for Start {
+    fn default() -> Self {
+        Start::Rest(Placement::facing_pair(1.5))
+    }
+}
+
+/// Settings of the loop.
+#[derive(Debug, Clone, PartialEq)]
+pub struct LoopConfig {
+    /// Frames played per window (SPEC 6: 15 of the 45 generated).
+    pub play: usize,
+    /// Dead blending at every seam (`frames = 0` turns it off).
+    pub dead_blend: DeadBlend,
+    /// Trajectory blending weight of the input path (1 = the input alone).
+    pub alpha: f32,
+    /// Root seed of every window's noise.
+    pub seed: u64,
+    /// Force a person's partner to the null tokens (no reaction to the other).
+    pub partner_masked: [bool; 2],
+    /// Motion frame rate (30).
+    pub fps: f64,
+}
+
+impl Default for LoopConfig {
+    fn default() -> Self {
+        Self {
+            play: 15,
+            dead_blend: DeadBlend::default(),
+            alpha: 0.5,
+            seed: 0,
+            partner_masked: [false, false],
+            fps: 30.0,
+        }
+    }
+}
+
+/// The state of a two-person generation.
+pub struct Generator {
+    motion: MotionStep,
+    trajectory_model: Option<TrajectoryStep>,
+    source: TrajectorySource,
+    config: LoopConfig,
+    skeleton: Skeleton,
+    activity_default: f32,
+    /// Per person: the frames of a given (not generated) person, world space.
+    given: [Option<Vec<Vec<f32>>>; 2],
+    /// Per person: the last `P + PATH_HISTORY` played frames (the start frames first).
+    history: [Vec<Vec<f32>>; 2],
+    /// Frames played so far.
+    played: usize,
+    window: u64,
+    timings: Vec<StepTiming>,
+}
+
+fn window_rng(seed: u64, window: u64, stream: u64) -> ChaCha8Rng {
+    // SplitMix64 of (seed, stream, window): well-spread, independent per window.
+    let mut z = seed
+        ^ stream.wrapping_mul(0xD1B5_4A32_D192_ED03)
+        ^ window.wrapping_mul(0x9E37_79B9_7F4A_7C15);
+    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+    ChaCha8Rng::seed_from_u64(z ^ (z >> 31))
+}
+
+impl Generator {
+    /// A generator at frame 0.
+    ///
+    /// `given[i]` holds person i's frames when it is given rather than generated (then its
+    /// start is its first given frame). `activity_default` is used when the source is the
+    /// trajectory model without an activity level.
+    pub fn new(
+        motion: MotionStep,
+        trajectory_model: Option<TrajectoryStep>,
+        source: TrajectorySource,
+        config: LoopConfig,
+        start: Start,
+        given: [Option<Vec<Vec<f32>>>; 2],
+        activity_default: f32,
+    ) -> Result<Self, RuntimeError> {
+        if config.play == 0 || config.play > motion.future_frames() {
+            return Err(RuntimeError::Input(format!(
+                "play = {} frames; it must be in 1..={} (the model generates {} frames per window)",
+                config.play,
+                motion.future_frames(),
+                motion.future_frames()
+            )));
+        }
+        if !(0.0..=1.0).contains(&config.alpha) {
+            return Err(RuntimeError::Input(format!(
+                "alpha = {}; the trajectory blending weight must be in [0, 1]",
+                config.alpha
+            )));
+        }
+        if matches!(source, TrajectorySource::Model { .. }) && trajectory_model.is_none() {
+            return Err(RuntimeError::Input(
+                "the model has no trajectory model; give a trajectory file or targets instead (--trajectory <file> or --trajectory target)".into(),
+            ));
+        }
+        if given.iter().all(Option::is_some) {
+            return Err(RuntimeError::Input(
+                "both persons are given: at least one must be generated".into(),
+            ));
+        }
+        for (i, g) in given.iter().enumerate() {
+            if g.as_ref().is_some_and(Vec::is_empty) {
+                return Err(RuntimeError::Input(format!(
+                    "the given motion of person {} has no frames",
+                    ["A", "B"][i]
+                )));
+            }
+        }
+        let skeleton = Skeleton::mixamo();
+        let p = motion.past_frames();
+        let starts: [Vec<Vec<f32>>; 2] = std::array::from_fn(|i| {
+            if let Some(g) = &given[i] {
+                return vec![g[0].clone()];
+            }
+            match &start {
+                Start::Rest(places) => vec![rest_row(&skeleton, places[i])],
+                Start::Frames(frames) => frames[i].iter().map(|r| canonical_row(r)).collect(),
+            }
+        });
+        let mut history: [Vec<Vec<f32>>; 2] = [Vec::new(), Vec::new()];
+        for (i, s) in starts.into_iter().enumerate() {
+            if s.is_empty() {
+                return Err(RuntimeError::Input(format!(
+                    "the start frames of person {} are empty",
+                    ["A", "B"][i]
+                )));
+            }
+            let missing = p.saturating_sub(s.len());
+            history[i] = std::iter::repeat_n(s[0].clone(), missing)
+                .chain(s)
+                .collect();
+        }
+        Ok(Generator {
+            motion,
+            trajectory_model,
+            source,
+            config,
+            skeleton,
+            activity_default,
+            given,
+            history,
+            played: 0,
+            window: 0,
+            timings: Vec::new(),
+        })
+    }
+
+    /// Past frames P.
+    pub fn past_frames(&self) -> usize {
+        self.motion.past_frames()
+    }
+
+    /// Future frames F per window.
+    pub fn future_frames(&self) -> usize {
+        self.motion.future_frames()
+    }
+
+    /// Frames played so far.
+    pub fn played(&self) -> usize {
+        self.played
+    }
+
+    /// Per-window timings so far.
+    pub fn timings(&self) -> &[StepTiming] {
+        &self.timings
+    }
+
+    /// The settings.
+    pub fn config(&self) -> &LoopConfig {
+        &self.config
+    }
+
+    fn past(&self, person: usize) -> &[Vec<f32>] {
+        let h = &self.history[person];
+        &h[h.len() - self.past_frames()..]
+    }
+
+    /// The last P played root paths of a person (smoothed over the kept history).
+    fn past_path(&self, person: usize) -> Vec<[f32; TRAJ_DIM]> {
+        let path = root_path(&self.skeleton, &self.history[person]);
+        path[path.len() - self.past_frames()..].to_vec()
+    }
+
+    fn input_paths(
+        &self,
+        speech: [&[f32]; 2],
+        past_paths: &[Vec<[f32; TRAJ_DIM]>; 2],
+    ) -> Result<[Vec<[f32; TRAJ_DIM]>; 2], RuntimeError> {
+        let f = self.future_frames();
+        let t = self.played;
+        match &self.source {
+            TrajectorySource::Model { activity, target } => {
+                let model = self
+                    .trajectory_model
+                    .as_ref()
+                    .expect("checked in Generator::new");
+                let mut rng = window_rng(self.config.seed, self.window, 1);
+                model.run(
+                    &TrajectoryStepInput {
+                        past: [&past_paths[0], &past_paths[1]],
+                        speech,
+                        activity: activity.unwrap_or(self.activity_default),
+                        target: *target,
+                    },
+                    &mut rng,
+                )
+            }
+            TrajectorySource::File(keys) => Ok(std::array::from_fn(|i| {
+                (1..=f)
+                    .map(|k| keys[i].at((t + k - 1) as f64 / self.config.fps))
+                    .collect()
+            })),
+            TrajectorySource::Target { target, speed } => Ok(std::array::from_fn(|i| {
+                let last = past_paths[i][past_paths[i].len() - 1];
+                let from = (
+                    f64::from(last[0]),
+                    f64::from(last[1]),
+                    dyad_data::dataset::trajectory::row_yaw(&last),
+                );
+                walk_to(from, target[i], speed / self.config.fps, f)
+            })),
+            TrajectorySource::Given(paths) => Ok(std::array::from_fn(|i| {
+                let rows = &paths[i];
+                (t..t + f)
+                    .map(|k| rows[k.min(rows.len().saturating_sub(1))])
+                    .collect()
+            })),
+        }
+    }
+
+    /// Runs one window on `speech` (each person's rows for frames `t .. t+F`, flattened
+    /// `[F * 29]`) and plays `frames` of it (at most `play`). Returns the played frames of both
+    /// persons, world space.
+    ///
+    /// # Shapes
+    /// - speech: 2 x `[F * 29]`
+    /// - output: 2 x `[frames][395]`
+    pub fn step(
+        &mut self,
+        speech: [&[f32]; 2],
+        frames: usize,
+    ) -> Result<[Vec<Vec<f32>>; 2], RuntimeError> {
+        let f = self.future_frames();
+        let frames = frames.min(self.config.play);
+        for (i, s) in speech.iter().enumerate() {
+            if s.len() != f * SPEECH_DIM {
+                return Err(RuntimeError::Input(format!(
+                    "person {}: {} speech values for a window of {f} frames (needs {})",
+                    ["A", "B"][i],
+                    s.len(),
+                    f * SPEECH_DIM
+                )));
+            }
+        }
+        let began = Instant::now();
+        let past_paths = [self.past_path(0), self.past_path(1)];
+        let input = self.input_paths(speech, &past_paths)?;
+        let trajectory_seconds = began.elapsed().as_secs_f64();
+        let blended: [Vec<[f32; TRAJ_DIM]>; 2] =
+            std::array::from_fn(|i| blend(&input[i], &hfte(&past_paths[i], f), self.config.alpha));
+        let generate = [self.given[0].is_none(), self.given[1].is_none()];
+        let mut rng = window_rng(self.config.seed, self.window, 0);
+        let out = self.motion.run(
+            &MotionStepInput {
+                past: [self.past(0), self.past(1)],
+                speech,
+                trajectory: [&blended[0], &blended[1]],
+                generate,
+                partner_masked: self.config.partner_masked,
+            },
+            &mut rng,
+        )?;
+        let mut played: [Vec<Vec<f32>>; 2] = [Vec::new(), Vec::new()];
+        for (i, generated) in out.into_iter().enumerate() {
+            let mut clip = match (generated, &self.given[i]) {
+                (Some(rows), _) => rows[..frames].to_vec(),
+                (None, Some(g)) => (self.played..self.played + frames)
+                    .map(|k| canonical_row(&g[k.min(g.len() - 1)]))
+                    .collect(),
+                (None, None) => unreachable!("a person is either generated or given"),
+            };
+            if generate[i] {
+                let h = &self.history[i];
+                let (a, b) = (&h[h.len() - 2.min(h.len())], &h[h.len() - 1]);
+                self.config.dead_blend.apply([a, b], &mut clip);
+            }
+            let keep = self.past_frames() + PATH_HISTORY;
+            let h = &mut self.history[i];
+            h.extend(clip.iter().cloned());
+            if h.len() > keep {
+                h.drain(..h.len() - keep);
+            }
+            played[i] = clip;
+        }
+        let seconds = began.elapsed().as_secs_f64();
+        self.timings.push(StepTiming {
+            window: self.window,
+            start_frame: self.played,
+            played_frames: frames,
+            compute_seconds: seconds,
+            trajectory_seconds,
+            played_seconds: frames as f64 / self.config.fps,
+        });
+        self.played += frames;
+        self.window += 1;
+        Ok(played)
+    }
+}

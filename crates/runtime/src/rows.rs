@@ -1,0 +1,125 @@
+//! Motion rows in world space: the T-pose start, canonical 6D, FK positions and root paths.
+//!
+//! The runtime keeps every person's played frames as motion rows (`[395]`, SPEC 2 layout) in
+//! *world* coordinates: root x/z where the person stands, root rotation in the world. The
+//! two-person step normalises them per window ([`dyad_data::dataset::Normalisation`]) and maps
+//! its output back.
+
+use dyad_data::dataset::trajectory::{TRAJECTORY_SIGMA, trajectory, trajectory_row};
+use dyad_data::fk::forward_kinematics;
+use dyad_data::layout::{
+    CONTACT, JOINTS, MOTION_DIM, ROOT, TRAJ_DIM, decode_motion_frame, encode_motion_frame,
+};
+use dyad_data::rotation::{Quat, Vec3};
+use dyad_data::skeleton::Skeleton;
+
+/// Where a person stands and faces at the start: floor position (x, z) in metres and facing
+/// as a yaw angle about +Y in radians (0 faces +Z).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Placement {
+    pub x: f64,
+    pub z: f64,
+    pub yaw: f64,
+}
+
+impl Placement {
+    /// The default two-person start: 1.5 m apart on the x axis, facing each other.
+    pub fn facing_pair(distance: f64) -> [Placement; 2] {
+        let h = distance / 2.0;
+        [
+            Placement {
+                x: -h,
+                z: 0.0,
+                yaw: std::f64::consts::FRAC_PI_2,
+            },
+            Placement {
+                x: h,
+                z: 0.0,
+                yaw: -std::f64::consts::FRAC_PI_2,
+            },
+        ]
+    }
+}
+
+/// The rig's T-pose (every local rotation the identity) standing at `at`, as a motion row
+/// with both feet in contact.
+pub fn rest_row(skeleton: &Skeleton, at: Placement) -> Vec<f32> {
+    let mut rotations = vec![Quat::IDENTITY; JOINTS];
+    rotations[0] = Quat::from_axis_angle(Vec3::Y, at.yaw);
+    let root = Vec3::new(at.x, skeleton.offset(0).y, at.z);
+    let mut row = vec![0.0; MOTION_DIM];
+    encode_motion_frame(&rotations, root, [1.0, 1.0], &mut row);
+    row
+}
+
+/// The row with its 6D columns re-orthonormalised (decoded by Gram-Schmidt and encoded again),
+/// so that every played frame holds proper rotations.
+pub fn canonical_row(row: &[f32]) -> Vec<f32> {
+    let frame = decode_motion_frame(row);
+    let mut out = vec![0.0; MOTION_DIM];
+    encode_motion_frame(&frame.rotations, frame.root, frame.contact, &mut out);
+    out
+}
+
+/// World joint positions of each row, `[frames][65]`.
+pub fn positions(skeleton: &Skeleton, rows: &[Vec<f32>]) -> Vec<Vec<Vec3>> {
+    rows.iter()
+        .map(|r| {
+            let f = decode_motion_frame(r);
+            forward_kinematics(skeleton, &f.rotations, f.root).positions
+        })
+        .collect()
+}
+
+/// The planar root path (x, z, facing 6D) of `rows`, computed as the data pipeline computes
+/// trajectories (facing from the hips, Gaussian smoothing with sigma 5 frames).
+pub fn root_path(skeleton: &Skeleton, rows: &[Vec<f32>]) -> Vec<[f32; TRAJ_DIM]> {
+    trajectory(skeleton, &positions(skeleton, rows), TRAJECTORY_SIGMA)
+}
+
+/// The root's floor position (x, z) of a row.
+pub fn root_xz(row: &[f32]) -> (f64, f64) {
+    (f64::from(row[ROOT.start]), f64::from(row[ROOT.start + 2]))
+}
+
+/// Contact labels of a row.
+pub fn contacts(row: &[f32]) -> [f32; 2] {
+    [row[CONTACT.start], row[CONTACT.start + 1]]
+}
+
+/// A stationary path: `frames` rows at (x, z) facing `yaw`.
+pub fn standing_path(x: f64, z: f64, yaw: f64, frames: usize) -> Vec<[f32; TRAJ_DIM]> {
+    vec![trajectory_row(x, z, yaw); frames]
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use dyad_data::dataset::trajectory::row_yaw;
+
+    #[test]
+    fn the_rest_row_stands_on_the_floor_where_placed() {
+        let rig = Skeleton::mixamo();
+        let at = Placement {
+            x: 1.0,
+            z: -2.0,
+            yaw: 0.7,
+        };
+        let row = rest_row(&rig, at);
+        let p = &positions(&rig, &[row.clone()])[0];
+        let lowest = p.iter().map(|v| v.y).fold(f64::INFINITY, f64::min);
+        assert!(lowest.abs() < 1e-6, "{lowest}");
+        assert_eq!(root_xz(&row), (1.0, -2.0));
+        let path = root_path(&rig, &[row.clone(), row]);
+        assert!((row_yaw(&path[0]) - 0.7).abs() < 1e-5);
+        assert!((f64::from(path[0][0]) - 1.0).abs() < 1e-6);
+    }
+
+    #[test]
+    fn the_default_pair_faces_each_other() {
+        let [a, b] = Placement::facing_pair(1.5);
+        assert!((b.x - a.x - 1.5).abs() < 1e-12);
+        // A at -x faces +x (yaw +90 deg), B faces -x.
+        assert!(a.yaw.sin() > 0.99 && b.yaw.sin() < -0.99);
+    }
+}

@@ -1,0 +1,157 @@
+//! A loaded model with the options of one generation: builds [`Generator`]s and
+//! [`TwoPersonStream`]s.
+
+use std::path::Path;
+
+use burn::tensor::Device;
+use dyad_data::audio::tokens::TokenSource;
+use dyad_model::stored::{CheckpointChoice, TrainedModels, load};
+
+use crate::dead_blend::DeadBlend;
+use crate::error::RuntimeError;
+use crate::generator::{Generator, LoopConfig, Start};
+use crate::step::{MotionStep, TrajectoryStep};
+use crate::stream::TwoPersonStream;
+use crate::trajectory::TrajectorySource;
+
+/// Everything a generation can set; `Default` is the paper's runtime.
+#[derive(Debug, Clone, PartialEq)]
+pub struct GenerationOptions {
+    /// Guidance gamma; `None` = the model's manifest value.
+    pub gamma: Option<f32>,
+    /// Trajectory blending weight of the input path (1 = "w/o blending").
+    pub alpha: f32,
+    /// Frames played per window.
+    pub play: usize,
+    /// Dead-blending frames M at each seam (0 = off).
+    pub blend_frames: usize,
+    pub seed: u64,
+    pub trajectory: TrajectorySource,
+    pub start: Start,
+    /// Per person: its frames when given instead of generated (world space rows).
+    pub given: [Option<Vec<Vec<f32>>>; 2],
+    /// Per person: force its partner groups to the null tokens.
+    pub partner_masked: [bool; 2],
+}
+
+impl Default for GenerationOptions {
+    fn default() -> Self {
+        let l = LoopConfig::default();
+        Self {
+            gamma: None,
+            alpha: l.alpha,
+            play: l.play,
+            blend_frames: l.dead_blend.frames,
+            seed: l.seed,
+            trajectory: TrajectorySource::Model {
+                activity: None,
+                target: [None, None],
+            },
+            start: Start::default(),
+            given: [None, None],
+            partner_masked: [false, false],
+        }
+    }
+}
+
+/// Trained models ready to generate, on one device.
+#[derive(Debug, Clone)]
+pub struct Runtime {
+    pub models: TrainedModels,
+    pub device: Device,
+}
+
+impl Runtime {
+    /// Loads a bundle, run folder or checkpoint folder onto Flex (CPU).
+    pub fn open(path: &Path, choice: CheckpointChoice) -> Result<Self, RuntimeError> {
+        let device = Device::flex();
+        let models = load(path, choice, &device)?;
+        if models.motion.is_none() {
+            return Err(RuntimeError::Input(format!(
+                "{} holds no motion denoiser (the run trained only the trajectory model)",
+                models.dir.display()
+            )));
+        }
+        Ok(Runtime { models, device })
+    }
+
+    /// Wraps already loaded models.
+    pub fn new(models: TrainedModels, device: Device) -> Self {
+        Runtime { models, device }
+    }
+
+    /// The token source of the models' speech features (the built-in tokenizer's codebook, or
+    /// none: token column -1).
+    pub fn tokens(&self) -> TokenSource {
+        match &self.models.codebook {
+            Some(book) => TokenSource::Codebook(Box::new(book.clone())),
+            None => TokenSource::None,
+        }
+    }
+
+    /// The guidance gamma `options` resolves to.
+    pub fn gamma(&self, options: &GenerationOptions) -> f32 {
+        options.gamma.unwrap_or(self.models.manifest.guidance)
+    }
+
+    /// A generator at frame 0.
+    pub fn generator(&self, options: &GenerationOptions) -> Result<Generator, RuntimeError> {
+        let m = &self.models;
+        let diffusion = m.manifest.diffusion.init()?;
+        let gamma = self.gamma(options);
+        if !(gamma.is_finite() && gamma >= 0.0) {
+            return Err(RuntimeError::Input(format!(
+                "gamma = {gamma}; the guidance scale must be a finite number >= 0"
+            )));
+        }
+        let motion = MotionStep {
+            model: m
+                .motion
+                .clone()
+                .ok_or_else(|| RuntimeError::Input("the model holds no motion denoiser".into()))?,
+            diffusion: diffusion.clone(),
+            gamma,
+            device: self.device.clone(),
+        };
+        let trajectory = m.trajectory.clone().map(|model| TrajectoryStep {
+            model,
+            diffusion,
+            device: self.device.clone(),
+        });
+        let config = LoopConfig {
+            play: options.play,
+            dead_blend: DeadBlend {
+                frames: options.blend_frames,
+                ..DeadBlend::default()
+            },
+            alpha: options.alpha,
+            seed: options.seed,
+            partner_masked: options.partner_masked,
+            fps: m.manifest.fps,
+        };
+        Generator::new(
+            motion,
+            trajectory,
+            options.trajectory.clone(),
+            config,
+            options.start.clone(),
+            options.given.clone(),
+            m.manifest.activity_mean,
+        )
+    }
+
+    /// A stream for audio at `sample_rates`, with each person's token source.
+    pub fn stream(
+        &self,
+        options: &GenerationOptions,
+        sample_rates: [u32; 2],
+        tokens: [TokenSource; 2],
+    ) -> Result<TwoPersonStream, RuntimeError> {
+        TwoPersonStream::new(
+            self.generator(options)?,
+            &self.models.manifest.features,
+            sample_rates,
+            tokens,
+        )
+    }
+}
