@@ -2,3 +2,5 @@
 //!
 //! Not built yet: the runtime issue adds the streaming generator on `dyad-data` and
 //! `dyad-model` (never on train or eval). Until then this crate is empty on purpose.
+
+pub mod preview;
