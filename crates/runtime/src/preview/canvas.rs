@@ -266,7 +266,7 @@ impl Canvas {
                 y1 = y1.max(y + 1);
             }
         }
-        (x0 != usize::MAX).then(|| Rect {
+        (x0 != usize::MAX).then_some(Rect {
             x0: x0 as i32,
             y0: y0 as i32,
             x1: x1 as i32,

@@ -34,7 +34,7 @@ fn scene(rig: &Skeleton, frames: usize, gap: f64) -> [Vec<Vec<Vec3>>; 2] {
                 rig,
                 -0.5 * gap,
                 0.1 * t,
-                1.5708,
+                std::f64::consts::FRAC_PI_2,
                 1.0 + 0.4 * (2.0 * t).sin(),
             )
         })
@@ -42,7 +42,13 @@ fn scene(rig: &Skeleton, frames: usize, gap: f64) -> [Vec<Vec<Vec3>>; 2] {
     let b = (0..frames)
         .map(|f| {
             let t = f as f64 / 30.0;
-            pose(rig, 0.5 * gap, 0.0, -1.5708, 1.2 + 0.3 * (3.0 * t).cos())
+            pose(
+                rig,
+                0.5 * gap,
+                0.0,
+                -std::f64::consts::FRAC_PI_2,
+                1.2 + 0.3 * (3.0 * t).cos(),
+            )
         })
         .collect();
     [a, b]
@@ -402,8 +408,8 @@ fn a_twenty_second_gif_stays_small() {
     let frames = 20 * 30;
     let m = scene(&rig, frames, 1.5);
     let speaking = [
-        (0..frames).map(|f| (f / 45) % 2 == 0).collect(),
-        (0..frames).map(|f| (f / 45) % 2 == 1).collect(),
+        (0..frames).map(|f| f % 90 < 45).collect(),
+        (0..frames).map(|f| f % 90 >= 45).collect(),
     ];
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("preview.gif");
