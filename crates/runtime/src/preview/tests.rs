@@ -438,3 +438,27 @@ fn a_twenty_second_gif_stays_small() {
         eprintln!("20 s GIF: {bytes} bytes");
     }
 }
+
+#[test]
+fn one_person_of_one_frame_still_renders() {
+    let rig = Skeleton::mixamo();
+    let frames = vec![pose(&rig, 3.0, -2.0, 0.4, 1.3)];
+    let p = PreviewPerson {
+        positions: &frames,
+        speaking: &[true],
+        label: "solo",
+    };
+    let dir = tempfile::tempdir().unwrap();
+    let opts = PreviewOptions::default();
+    render_png(&[p], &rig, &opts, &dir.path().join("p.png")).unwrap();
+    render_gif(&[p], &rig, &opts, &dir.path().join("p.gif")).unwrap();
+    assert_eq!(decode_gif(&dir.path().join("p.gif")).2.len(), 1);
+    let ps = [p];
+    let scene = Scene::new(&ps, &rig);
+    let sheet = render_sheet(&scene, &opts);
+    assert_eq!(sheet.frames, vec![0], "one column for a one-frame clip");
+    let rgba = sheet.canvas.to_rgba();
+    let own = PALETTE[person_ink(0) as usize];
+    let bx = scene.screen_box(&sheet.side[0], 0, 0);
+    assert!(count_in(&rgba, sheet.canvas.width(), bx, 0.0, own) > 20);
+}
