@@ -31,6 +31,7 @@ pub mod hfte;
 pub mod latency;
 pub mod offline;
 pub mod output;
+pub mod preview;
 pub mod rows;
 pub mod session;
 pub mod step;
