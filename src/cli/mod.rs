@@ -1,7 +1,10 @@
 //! Subcommands. Raw arguments are parsed once by clap here and handed to each command's
 //! `run` as a typed struct.
 
+mod bench;
+mod export;
 mod features;
+mod generate;
 mod inspect;
 mod prepare;
 mod quickstart;
@@ -36,6 +39,12 @@ pub enum Command {
     Train(train::TrainArgs),
     /// Expand a sweep file into runs and run them (here or as a Slurm array).
     Sweep(sweep::SweepArgs),
+    /// Write an inference bundle (safetensors weights + manifest) from a run or checkpoint.
+    Export(export::ExportArgs),
+    /// Generate both persons' motion from two voices (BVH, WAV, npz, timing, previews).
+    Generate(generate::GenerateArgs),
+    /// Time the denoiser and the whole two-person step (per window, real-time factor).
+    Bench(bench::BenchArgs),
     /// Run the whole chain on the built-in synthetic data.
     Quickstart(quickstart::QuickstartArgs),
 }
@@ -50,5 +59,8 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Train(args) => train::run(args),
         Command::Sweep(args) => sweep::run(args),
         Command::Quickstart(args) => quickstart::run(args),
+        Command::Export(args) => export::run(args),
+        Command::Generate(args) => generate::run(args),
+        Command::Bench(args) => bench::run(args),
     }
 }

@@ -308,7 +308,10 @@ impl Generator {
         let blended: [Vec<[f32; TRAJ_DIM]>; 2] =
             std::array::from_fn(|i| blend(&input[i], &hfte(&past_paths[i], f), self.config.alpha));
         let generate = [self.given[0].is_none(), self.given[1].is_none()];
-        let mut rng = window_rng(self.config.seed, self.window, 0);
+        let mut rngs = [
+            window_rng(self.config.seed, self.window, 2),
+            window_rng(self.config.seed, self.window, 3),
+        ];
         let out = self.motion.run(
             &MotionStepInput {
                 past: [self.past(0), self.past(1)],
@@ -317,7 +320,7 @@ impl Generator {
                 generate,
                 partner_masked: self.config.partner_masked,
             },
-            &mut rng,
+            &mut rngs,
         )?;
         let mut played: [Vec<Vec<f32>>; 2] = [Vec::new(), Vec::new()];
         for (i, generated) in out.into_iter().enumerate() {

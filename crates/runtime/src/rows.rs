@@ -87,6 +87,43 @@ pub fn contacts(row: &[f32]) -> [f32; 2] {
     [row[CONTACT.start], row[CONTACT.start + 1]]
 }
 
+/// World-space motion rows of a clip on the rig (contacts labelled from its FK as the data
+/// pipeline labels them); e.g. a given partner read from a BVH file.
+pub fn motion_rows(motion: &dyad_data::motion::Motion) -> Vec<Vec<f32>> {
+    let positions = motion.world_positions();
+    let contacts = dyad_data::dataset::contacts::foot_contacts(motion.skeleton(), &positions);
+    (0..motion.num_frames())
+        .map(|f| {
+            let mut row = vec![0.0; MOTION_DIM];
+            encode_motion_frame(motion.rotations(f), motion.root(f), contacts[f], &mut row);
+            row
+        })
+        .collect()
+}
+
+/// Per frame: whether the person speaks, from its speech rows (`[frames * 29]`): the frame's
+/// mel energy (mean of the exp of the log-mel bands) above 10 % of the clip's 95th percentile
+/// and above an absolute floor, held for 5 frames so short gaps between syllables stay
+/// "speaking". Used by the previews.
+pub fn speaking(speech: &[f32]) -> Vec<bool> {
+    use dyad_data::layout::{MEL, SPEECH_DIM};
+    let energy: Vec<f64> = speech
+        .chunks_exact(SPEECH_DIM)
+        .map(|r| r[MEL].iter().map(|&v| f64::from(v).exp()).sum::<f64>() / MEL.len() as f64)
+        .collect();
+    let mut sorted = energy.clone();
+    sorted.sort_by(f64::total_cmp);
+    let p95 = sorted
+        .get((sorted.len() as f64 * 0.95) as usize)
+        .copied()
+        .unwrap_or(0.0);
+    let threshold = (0.1 * p95).max(1e-4);
+    let on: Vec<bool> = energy.iter().map(|&e| e > threshold).collect();
+    (0..on.len())
+        .map(|i| on[i.saturating_sub(4)..=i].iter().any(|&b| b))
+        .collect()
+}
+
 /// A stationary path: `frames` rows at (x, z) facing `yaw`.
 pub fn standing_path(x: f64, z: f64, yaw: f64, frames: usize) -> Vec<[f32; TRAJ_DIM]> {
     vec![trajectory_row(x, z, yaw); frames]

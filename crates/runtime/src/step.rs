@@ -19,6 +19,7 @@
 use burn::tensor::{Bool, Device, Tensor, TensorData};
 use dyad_data::dataset::Normalisation;
 use dyad_data::layout::{MOTION_DIM, SPEECH_DIM, TRAJ_DIM};
+use dyad_model::noise::{constant_timestep, gaussian};
 use dyad_model::{
     Diffusion, MotionConditions, MotionDenoiser, TrajectoryConditions, TrajectoryModel,
 };
@@ -76,7 +77,9 @@ impl MotionStep {
         self.model.config.future_frames
     }
 
-    /// Generates the next F frames of the persons in `input.generate`.
+    /// Generates the next F frames of the persons in `input.generate`. Each person's noise
+    /// comes from its own stream (`rngs[person]`), so a person's result does not depend on
+    /// whether the other is generated in the same batch.
     ///
     /// # Shapes
     /// - past: 2 x `[P][395]`; speech: 2 x `[F * 29]`; trajectory: 2 x `[F][8]`
@@ -84,7 +87,7 @@ impl MotionStep {
     pub fn run(
         &self,
         input: &MotionStepInput,
-        rng: &mut impl Rng,
+        rngs: &mut [impl Rng; 2],
     ) -> Result<[Option<Vec<Vec<f32>>>; 2], RuntimeError> {
         let (p, f) = (self.past_frames(), self.future_frames());
         for person in 0..2 {
@@ -148,11 +151,31 @@ impl MotionStep {
                 .any(|&m| m)
                 .then(|| Tensor::<1, Bool>::from_data(TensorData::new(masked, [b]), d)),
         };
-        let x0 = self
-            .diffusion
-            .sample([b, f, MOTION_DIM], rng, d, |x_t, t| {
-                self.model.forward_guided(x_t, t, &conditions, self.gamma)
-            })?;
+        let noise = |rngs: &mut [_; 2]| {
+            Tensor::cat(
+                persons
+                    .iter()
+                    .map(|&i| gaussian(&mut rngs[i], [1, f, MOTION_DIM], d))
+                    .collect(),
+                0,
+            )
+        };
+        let mut x = noise(rngs);
+        for t in (0..self.diffusion.steps()).rev() {
+            let x0 = self.model.forward_guided(
+                x.clone(),
+                constant_timestep(t, b, d),
+                &conditions,
+                self.gamma,
+            )?;
+            let z = if t == 0 {
+                Tensor::zeros([b, f, MOTION_DIM], d)
+            } else {
+                noise(rngs)
+            };
+            x = self.diffusion.p_step(x, x0, t, z);
+        }
+        let x0 = x;
         let values: Vec<f32> = x0
             .into_data()
             .try_to_vec::<f32>()

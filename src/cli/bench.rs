@@ -1,0 +1,267 @@
+//! `dyad bench [--size paper|camdm|tiny] [--model <bundle|run|checkpoint>] [--threads N]
+//! [--steps 8] [--gamma G] [--windows N] [--json]`: per-window latency of the denoiser alone
+//! (both persons, guidance doubling the batch when gamma != 1, all diffusion steps: what the
+//! PyTorch anchor `shared/bench/torch_denoiser.py` times) and of the whole two-person step
+//! (trajectory model, blending, denoiser, decoding, dead blending), the generated frames per
+//! second and the real-time factor for two persons. Random weights unless `--model` is given
+//! (timing only).
+
+use std::time::Instant;
+
+use anyhow::{Context, Result};
+use burn::tensor::{Device, Tensor};
+use clap::{Args, ValueEnum};
+use dyad_data::layout::{MOTION_DIM, SPEECH_DIM, TRAJ_DIM};
+use dyad_model::stored::CheckpointChoice;
+use dyad_model::{
+    DiffusionConfig, MotionConditions, MotionDenoiserConfig, TrajectoryModelConfig,
+    TransformerConfig,
+};
+use dyad_runtime::latency::quantile;
+use dyad_runtime::{
+    Generator, LoopConfig, MotionStep, Runtime, Start, TrajectorySource, TrajectoryStep,
+};
+use rand::SeedableRng;
+
+/// Network sizes of the benchmark.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum Size {
+    /// The paper's printout: d_model 512, 4 heads, ff 1024, 4 layers.
+    Paper,
+    /// d_model 256, ff 1024 (the anchor's `--size camdm`).
+    Camdm,
+    /// experiments/tiny.toml: d_model 64, 2 heads, ff 128, 2 layers.
+    Tiny,
+}
+
+#[derive(Debug, Args)]
+pub struct BenchArgs {
+    /// Network size (random weights); ignored with --model.
+    #[arg(long, value_enum, default_value_t = Size::Paper)]
+    pub size: Size,
+    /// Time a trained model instead (bundle, run or checkpoint folder).
+    #[arg(long)]
+    pub model: Option<std::path::PathBuf>,
+    /// CPU threads (default: all cores).
+    #[arg(long)]
+    pub threads: Option<usize>,
+    /// Diffusion steps.
+    #[arg(long, default_value_t = 8)]
+    pub steps: usize,
+    /// Guidance gamma (!= 1 doubles the batch: A and B, conditional and unconditional).
+    #[arg(long, default_value_t = 2.0)]
+    pub gamma: f32,
+    /// Timed windows (after one warm-up window).
+    #[arg(long, default_value_t = 10)]
+    pub windows: usize,
+    /// Print one JSON object instead of text.
+    #[arg(long)]
+    pub json: bool,
+}
+
+fn transformer(size: Size) -> (TransformerConfig, TransformerConfig) {
+    let t = |d_model, n_heads, n_layers, d_ff| TransformerConfig {
+        d_model,
+        n_heads,
+        n_layers,
+        d_ff,
+        dropout: 0.0,
+    };
+    match size {
+        Size::Paper => (t(512, 4, 4, 1024), t(256, 4, 4, 1024)),
+        Size::Camdm => (t(256, 4, 4, 1024), t(256, 4, 4, 1024)),
+        Size::Tiny => (t(64, 2, 2, 128), t(32, 2, 1, 64)),
+    }
+}
+
+fn steps(args: &BenchArgs, device: &Device) -> Result<(MotionStep, TrajectoryStep, String)> {
+    let diffusion = DiffusionConfig {
+        steps: args.steps,
+        ..DiffusionConfig::default()
+    }
+    .init()?;
+    if let Some(path) = &args.model {
+        let rt = Runtime::open(path, CheckpointChoice::Best)?;
+        let motion = rt
+            .models
+            .motion
+            .clone()
+            .context("the model has no motion denoiser")?;
+        let trajectory = rt
+            .models
+            .trajectory
+            .clone()
+            .context("the model has no trajectory model")?;
+        return Ok((
+            MotionStep {
+                model: motion,
+                diffusion: diffusion.clone(),
+                gamma: args.gamma,
+                device: device.clone(),
+            },
+            TrajectoryStep {
+                model: trajectory,
+                diffusion,
+                device: device.clone(),
+            },
+            format!("model {}", path.display()),
+        ));
+    }
+    let (m, t) = transformer(args.size);
+    let motion = MotionDenoiserConfig {
+        transformer: m,
+        ..MotionDenoiserConfig::default()
+    }
+    .init(device)?;
+    let trajectory = TrajectoryModelConfig {
+        transformer: t,
+        ..TrajectoryModelConfig::default()
+    }
+    .init(device)?;
+    Ok((
+        MotionStep {
+            model: motion,
+            diffusion: diffusion.clone(),
+            gamma: args.gamma,
+            device: device.clone(),
+        },
+        TrajectoryStep {
+            model: trajectory,
+            diffusion,
+            device: device.clone(),
+        },
+        format!("random weights, size {:?}", args.size).to_lowercase(),
+    ))
+}
+
+fn bench(args: &BenchArgs) -> Result<serde_json::Value> {
+    let device = Device::flex();
+    let (motion, trajectory, what) = steps(args, &device)?;
+    let (p, f) = (motion.past_frames(), motion.future_frames());
+    let summary = motion.model.summary();
+    let flops = motion.model.config.flops_per_sample();
+    let batch = if args.gamma == 1.0 { 2 } else { 4 };
+
+    // The denoiser alone: both persons (x CFG) through all steps, as the anchor times it.
+    let conditions = MotionConditions {
+        past_motion: Tensor::zeros([2, p, MOTION_DIM], &device),
+        trajectory: Tensor::zeros([2, f, TRAJ_DIM], &device),
+        speech: Tensor::zeros([2, f, SPEECH_DIM], &device),
+        partner_motion: Tensor::zeros([2, p, MOTION_DIM], &device),
+        partner_speech: Tensor::zeros([2, f, SPEECH_DIM], &device),
+        partner_masked: None,
+    };
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(0);
+    let mut denoiser_ms = Vec::new();
+    for i in 0..=args.windows {
+        let t0 = Instant::now();
+        let x = motion
+            .diffusion
+            .sample([2, f, MOTION_DIM], &mut rng, &device, |x_t, t| {
+                motion.model.forward_guided(x_t, t, &conditions, args.gamma)
+            })?;
+        let _ = x.into_data();
+        if i > 0 {
+            denoiser_ms.push(t0.elapsed().as_secs_f64() * 1e3);
+        }
+    }
+
+    // The whole two-person step on silence-like speech.
+    let config = LoopConfig::default();
+    let fps = config.fps;
+    let play = config.play;
+    let mut generator = Generator::new(
+        motion,
+        Some(trajectory),
+        TrajectorySource::Model {
+            activity: Some(2.0),
+            target: [None, None],
+        },
+        config,
+        Start::default(),
+        [None, None],
+        2.0,
+    )?;
+    let speech = vec![0.0f32; f * SPEECH_DIM];
+    let mut step_ms = Vec::new();
+    for i in 0..=args.windows {
+        let t0 = Instant::now();
+        generator.step([&speech, &speech], play)?;
+        if i > 0 {
+            step_ms.push(t0.elapsed().as_secs_f64() * 1e3);
+        }
+    }
+    let median_step = quantile(&step_ms, 0.5);
+    let median_den = quantile(&denoiser_ms, 0.5);
+    let window_flops = flops * batch as f64 * args.steps as f64;
+    Ok(serde_json::json!({
+        "what": what,
+        "model": summary,
+        "backend": "flex (CPU)",
+        "threads": rayon::current_num_threads(),
+        "diffusion_steps": args.steps,
+        "gamma": args.gamma,
+        "batch": batch,
+        "windows": args.windows,
+        "denoiser": {
+            "median_ms": median_den,
+            "p95_ms": quantile(&denoiser_ms, 0.95),
+            "gflop_per_window": window_flops / 1e9,
+            "gflop_per_s": window_flops / 1e9 / (median_den / 1e3),
+        },
+        "two_person_step": {
+            "median_ms": median_step,
+            "p95_ms": quantile(&step_ms, 0.95),
+            "frames_per_s": 2.0 * play as f64 / (median_step / 1e3),
+            "real_time_factor": (median_step / 1e3) / (play as f64 / fps),
+            "played_frames": play,
+        },
+    }))
+}
+
+pub fn run(args: BenchArgs) -> Result<()> {
+    let result = match args.threads {
+        Some(n) => rayon::ThreadPoolBuilder::new()
+            .num_threads(n)
+            .build()
+            .context("cannot start the thread pool")?
+            .install(|| bench(&args))?,
+        None => bench(&args)?,
+    };
+    if args.json {
+        println!("{result}");
+        return Ok(());
+    }
+    let d = &result["denoiser"];
+    let s = &result["two_person_step"];
+    println!(
+        "{} — {}",
+        result["what"].as_str().unwrap_or(""),
+        result["model"].as_str().unwrap_or("")
+    );
+    println!(
+        "backend {}, {} threads, {} diffusion steps, gamma {} (batch {}), {} windows",
+        result["backend"].as_str().unwrap_or(""),
+        result["threads"],
+        result["diffusion_steps"],
+        result["gamma"],
+        result["batch"],
+        result["windows"]
+    );
+    println!(
+        "denoiser per window:        median {:.1} ms, p95 {:.1} ms ({:.1} GFLOP, {:.1} GFLOP/s)",
+        d["median_ms"].as_f64().unwrap_or(0.0),
+        d["p95_ms"].as_f64().unwrap_or(0.0),
+        d["gflop_per_window"].as_f64().unwrap_or(0.0),
+        d["gflop_per_s"].as_f64().unwrap_or(0.0)
+    );
+    println!(
+        "two-person step per window: median {:.1} ms, p95 {:.1} ms; {:.0} generated frames/s; real-time factor {:.2} (two persons, {} frames played per window)",
+        s["median_ms"].as_f64().unwrap_or(0.0),
+        s["p95_ms"].as_f64().unwrap_or(0.0),
+        s["frames_per_s"].as_f64().unwrap_or(0.0),
+        s["real_time_factor"].as_f64().unwrap_or(0.0),
+        s["played_frames"]
+    );
+    Ok(())
+}

@@ -1,0 +1,275 @@
+//! `dyad generate --model <bundle|run|checkpoint> --a a.wav --b b.wav -o <dir>`: two voices in,
+//! two reacting characters out (SPEC 6).
+//!
+//! Writes `<name>.a.bvh`, `<name>.b.bvh` (65-joint rig, 30 fps), `<name>.a.wav`,
+//! `<name>.b.wav` (16 kHz, padded to the common length: the layout `dyad metrics` reads),
+//! `motion.npz`, `timing.json`, `preview.png` and `preview.gif`. Everything is computed before
+//! the first file is written, and each file is written atomically, so a failed run leaves
+//! nothing half-written. Trajectories: `auto` (the trajectory model; `--activity`,
+//! `--target-a/--target-b` through its target input), `target` (straight walks to the
+//! targets), or a trajectory file (see `dyad_runtime::trajectory` for its format). One person
+//! can be given instead of generated (`--given-a/--given-b <bvh>`, the paper's Table 4 task).
+
+use std::path::{Path, PathBuf};
+
+use anyhow::{Context, Result, bail};
+use clap::Args;
+use dyad_data::rotation::Vec3;
+use dyad_data::skeleton::Skeleton;
+use dyad_model::stored::CheckpointChoice;
+use dyad_runtime::preview::{PreviewOptions, PreviewPerson, render_gif, render_png};
+use dyad_runtime::rows::{motion_rows, positions, speaking};
+use dyad_runtime::{
+    GenerationOptions, Placement, Runtime, Start, TrajectorySource, Voice, generate,
+    read_trajectory_file,
+};
+use indicatif::{ProgressBar, ProgressStyle};
+
+#[derive(Debug, Args)]
+pub struct GenerateArgs {
+    /// The trained model: a bundle (`dyad export`), a run folder or a checkpoint folder.
+    #[arg(long)]
+    pub model: PathBuf,
+    /// Which checkpoint of a run: best, latest or step-N.
+    #[arg(long, default_value = "best")]
+    pub checkpoint: CheckpointChoice,
+    /// Person A's speech (WAV, any rate; stereo is mixed down).
+    #[arg(long)]
+    pub a: PathBuf,
+    /// Person B's speech.
+    #[arg(long)]
+    pub b: PathBuf,
+    /// Output folder.
+    #[arg(short, long)]
+    pub output: PathBuf,
+    /// Base name of the output files.
+    #[arg(long, default_value = "clip")]
+    pub name: String,
+    /// Root seed of the diffusion noise.
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    /// Classifier-free guidance scale over the partner (default: the model's).
+    #[arg(long)]
+    pub gamma: Option<f32>,
+    /// Trajectory blending weight of the input path (1 = input alone, "w/o blending").
+    #[arg(long, default_value_t = 0.5)]
+    pub alpha: f32,
+    /// Frames played per window (of the 45 generated).
+    #[arg(long, default_value_t = 15)]
+    pub play: usize,
+    /// Dead-blending frames at each clip seam (0 = off).
+    #[arg(long, default_value_t = 8)]
+    pub blend: usize,
+    /// `auto` (trajectory model), `target` (straight walks to --target-a/--target-b) or a
+    /// trajectory file (CSV: time,person,x,z,facing).
+    #[arg(long, default_value = "auto")]
+    pub trajectory: String,
+    /// Activity level 0-10 for the trajectory model (default: the training data's mean).
+    #[arg(long, value_parser = parse_activity)]
+    pub activity: Option<f32>,
+    /// Target floor point of A, `x,z` metres.
+    #[arg(long, value_parser = parse_point, allow_hyphen_values = true)]
+    pub target_a: Option<(f64, f64)>,
+    /// Target floor point of B, `x,z` metres.
+    #[arg(long, value_parser = parse_point, allow_hyphen_values = true)]
+    pub target_b: Option<(f64, f64)>,
+    /// Start distance between A and B (metres; they face each other).
+    #[arg(long, default_value_t = 1.5)]
+    pub distance: f64,
+    /// Person A's motion is given (BVH of any known rig) and only B is generated.
+    #[arg(long, conflicts_with = "given_b")]
+    pub given_a: Option<PathBuf>,
+    /// Person B's motion is given and only A is generated.
+    #[arg(long)]
+    pub given_b: Option<PathBuf>,
+    /// Replace earlier outputs of the same name in the output folder.
+    #[arg(long)]
+    pub overwrite: bool,
+    /// Do not write preview.png / preview.gif.
+    #[arg(long)]
+    pub no_preview: bool,
+}
+
+fn parse_point(s: &str) -> Result<(f64, f64), String> {
+    let (x, z) = s
+        .split_once(',')
+        .ok_or_else(|| format!("`{s}` is not a point; write x,z in metres, e.g. 1.5,-0.5"))?;
+    let num = |v: &str| {
+        v.trim()
+            .parse::<f64>()
+            .ok()
+            .filter(|v| v.is_finite())
+            .ok_or_else(|| format!("`{v}` is not a number"))
+    };
+    Ok((num(x)?, num(z)?))
+}
+
+fn parse_activity(s: &str) -> Result<f32, String> {
+    match s.parse::<f32>() {
+        Ok(v) if (0.0..=10.0).contains(&v) => Ok(v),
+        _ => Err(format!(
+            "`{s}`: the activity level is a number from 0 to 10"
+        )),
+    }
+}
+
+fn given(path: &Option<PathBuf>, fps: f64) -> Result<Option<Vec<Vec<f32>>>> {
+    let Some(path) = path else { return Ok(None) };
+    let options = dyad_data::retarget::ImportOptions {
+        fps,
+        scale: None,
+        map: None,
+    };
+    let imported = dyad_data::retarget::import_bvh(path, &options, &Skeleton::mixamo())
+        .with_context(|| format!("cannot read the given motion {}", path.display()))?;
+    Ok(Some(motion_rows(&imported.retargeted.motion)))
+}
+
+pub fn run(args: GenerateArgs) -> Result<()> {
+    if args.name.is_empty() || args.name.contains(['/', '\\']) {
+        bail!(
+            "--name `{}`: use a plain file name (letters, digits, -, _)",
+            args.name
+        );
+    }
+    let existing = args.output.join(format!("{}.a.bvh", args.name));
+    if existing.exists() && !args.overwrite {
+        bail!(
+            "{} exists; pass --overwrite to replace it or choose another --name / --output",
+            existing.display()
+        );
+    }
+    let voices = [
+        Voice::read(&args.a).context("person A's audio (--a)")?,
+        Voice::read(&args.b).context("person B's audio (--b)")?,
+    ];
+    let runtime = Runtime::open(&args.model, args.checkpoint)
+        .with_context(|| format!("cannot load the model {}", args.model.display()))?;
+    let fps = runtime.models.manifest.fps;
+    let targets = [args.target_a, args.target_b];
+    let trajectory = match args.trajectory.as_str() {
+        "auto" => TrajectorySource::Model {
+            activity: args.activity,
+            target: targets,
+        },
+        "target" => TrajectorySource::Target {
+            target: targets,
+            speed: 1.0,
+        },
+        file => TrajectorySource::File(read_trajectory_file(Path::new(file))?),
+    };
+    let options = GenerationOptions {
+        gamma: args.gamma,
+        alpha: args.alpha,
+        play: args.play,
+        blend_frames: args.blend,
+        seed: args.seed,
+        trajectory,
+        start: Start::Rest(Placement::facing_pair(args.distance)),
+        given: [given(&args.given_a, fps)?, given(&args.given_b, fps)?],
+        ..GenerationOptions::default()
+    };
+    let bar = ProgressBar::new(0).with_style(
+        ProgressStyle::with_template("{bar:40} {pos}/{len} frames  {per_sec}  eta {eta}")
+            .expect("a valid progress template"),
+    );
+    let started = std::time::Instant::now();
+    let generated = generate(
+        &runtime,
+        [&voices[0], &voices[1]],
+        &options,
+        &mut |done, total| {
+            bar.set_length(total as u64);
+            bar.set_position(done as u64);
+        },
+    )?;
+    bar.finish_and_clear();
+    for note in &generated.notes {
+        eprintln!("note: {note}");
+    }
+    let run_info = serde_json::json!({
+        "model": runtime.models.dir.display().to_string(),
+        "experiment": runtime.models.manifest.experiment,
+        "step": runtime.models.manifest.step,
+        "seed": args.seed,
+        "gamma": runtime.gamma(&options),
+        "alpha": args.alpha,
+        "play": args.play,
+        "blend": args.blend,
+        "trajectory": args.trajectory,
+        "wall_seconds": started.elapsed().as_secs_f64(),
+    });
+    let written = dyad_runtime::output::write_generation(
+        &args.output,
+        &args.name,
+        &generated,
+        fps,
+        run_info,
+    )?;
+    if !args.no_preview {
+        let skeleton = Skeleton::mixamo();
+        let pos: Vec<Vec<Vec<Vec3>>> = generated
+            .frames
+            .iter()
+            .map(|f| positions(&skeleton, f))
+            .collect();
+        let talk: Vec<Vec<bool>> = generated.speech.iter().map(|s| speaking(s)).collect();
+        let persons = [
+            PreviewPerson {
+                positions: &pos[0],
+                speaking: &talk[0],
+                label: "A",
+            },
+            PreviewPerson {
+                positions: &pos[1],
+                speaking: &talk[1],
+                label: "B",
+            },
+        ];
+        let preview = PreviewOptions {
+            fps,
+            ..PreviewOptions::default()
+        };
+        render_png(
+            &persons,
+            &skeleton,
+            &preview,
+            &args.output.join("preview.png"),
+        )?;
+        render_gif(
+            &persons,
+            &skeleton,
+            &preview,
+            &args.output.join("preview.gif"),
+        )?;
+    }
+    let l = &generated.latency;
+    eprintln!(
+        "generated {} frames ({:.1} s) of A and B in {:.1} s: {} windows, median {:.0} ms, p95 {:.0} ms per window, real-time factor {:.2}, {} deadline misses; look-ahead {:.2} s + features {:.2} s",
+        generated.frames[0].len(),
+        generated.frames[0].len() as f64 / fps,
+        started.elapsed().as_secs_f64(),
+        l.windows,
+        l.median_ms,
+        l.p95_ms,
+        l.real_time_factor,
+        l.deadline_misses,
+        l.lookahead_seconds,
+        l.feature_delay_seconds
+    );
+    eprintln!(
+        "wrote {}, {}, {}, {}, {}, {}{}",
+        written.bvh[0].display(),
+        written.bvh[1].display(),
+        written.wav[0].display(),
+        written.wav[1].display(),
+        written.npz.display(),
+        written.timing.display(),
+        if args.no_preview {
+            String::new()
+        } else {
+            format!(", preview.png, preview.gif in {}", args.output.display())
+        }
+    );
+    Ok(())
+}
