@@ -1,5 +1,62 @@
-//! # dyad-eval — metrics, evaluation runs and tables (SPEC 7)
+//! # dyad-eval — metrics, scoring of motion sets, results files and the paper's tables (SPEC 7)
 //!
-//! Not built yet: the evaluation issue adds the metrics (FPD, FDD, BA, Div, Dyn, Foot.Slid,
-//! Interaction Div, Inf.Time). Until then this crate is empty on purpose and nothing depends
-//! on it.
+//! Data flow: decoded motion — world joint positions on the 65-joint rig at 30 fps
+//! ([`JointPositions`]) plus each person's audio beats, grouped into [`ClipSample`]s of one or
+//! two persons — goes into [`score::score_sets`], which computes every metric of a generated set
+//! against a reference set ([`score::Scores`]). The metrics themselves are pure functions in
+//! [`metrics`], one file each, named by [`Metric`] (label, unit, [`Direction`]); the Frechet
+//! distances share [`frechet`]. [`files`] reads a directory in the `dyad metrics` layout into
+//! clip samples (any rig dyad can retarget, resampled to 30 fps) and lists what it could not
+//! read or pair. [`results`] is the results file of one evaluated system (mean and 95 % CI over
+//! seeds plus per-clip values) that `dyad eval` writes and [`table`] renders into the paper's
+//! tables (Markdown, CSV, LaTeX).
+//!
+//! # The `dyad metrics` layout
+//!
+//! One directory per set (reference and generated), flat:
+//! - two-person clip `<name>`: `<name>.a.bvh`, `<name>.b.bvh`, `<name>.a.wav`, `<name>.b.wav`
+//!   (person A and B, each with the speech it belongs to);
+//! - single-person clip `<name>`: `<name>.bvh` and `<name>.wav`.
+//!
+//! BVH files of any rig dyad knows (Mixamo, BEAT/ZEGGS, CMU; units guessed from the rest
+//! height) are retargeted onto the 65-joint rig and resampled to 30 fps; WAV files of any rate
+//! are resampled to 16 kHz for onset detection. Every file that cannot be read or paired is
+//! listed with the reason, and the rest is scored.
+//!
+//! ```
+//! use dyad_data::skeleton::Skeleton;
+//! use dyad_eval::{ClipSample, JointPositions, PersonSample, score};
+//! use dyad_data::fk::forward_kinematics_rest;
+//!
+//! let rig = Skeleton::mixamo();
+//! let rest = forward_kinematics_rest(&rig).positions;
+//! // 4 s of a slowly swaying rest pose.
+//! let frames: Vec<Vec<_>> = (0..120)
+//!     .map(|f| {
+//!         let dx = 0.05 * (f as f64 * 0.2).sin();
+//!         rest.iter().map(|p| *p + dyad_data::rotation::Vec3::new(dx, 0.0, 0.0)).collect()
+//!     })
+//!     .collect();
+//! let person = PersonSample {
+//!     positions: JointPositions::from_frames(rig.len(), 30.0, &frames),
+//!     audio_beats: vec![10, 40, 70],
+//! };
+//! let clip = ClipSample { name: "c".into(), persons: vec![person] };
+//! let scores = score::score_sets(&rig, &[clip.clone()], &[clip], &score::ScoreConfig::default());
+//! assert!(scores.value(dyad_eval::Metric::Fpd).unwrap().abs() < 1e-9);
+//! ```
+
+pub mod directory;
+pub mod error;
+pub mod files;
+pub mod frechet;
+pub mod metric;
+pub mod metrics;
+pub mod positions;
+pub mod results;
+pub mod score;
+pub mod table;
+
+pub use error::MetricError;
+pub use metric::{Direction, Metric};
+pub use positions::{ClipSample, JointPositions, PersonSample};

@@ -1,0 +1,161 @@
+//! A table definition (`experiments/tables/<name>.toml`): which metrics in which column
+//! groups, which rows from which results files, and the paper's published numbers.
+//!
+//! ```toml
+//! title = "Two-person speech-to-motion benchmark (paper Table 3)"
+//!
+//! [[groups]]
+//! label = "Motion Quality"
+//! metrics = ["fpd", "ba", "div", "dyn", "foot_slid"]
+//!
+//! [[groups]]
+//! label = "Interaction"
+//! metrics = ["fdd", "interaction_div"]
+//!
+//! [[rows]]
+//! label = "Ours"
+//! results = "runs/eval/ours/results.json"
+//!
+//! [[rows]]
+//! label = "GT"
+//! results = "runs/eval/ours/results.json"
+//! ground_truth = true          # the file's ground-truth block, never "best"
+//!
+//! [paper]
+//! source = "It Takes Two (CVPR 2025), Table 3, InterAct++ test split"
+//! [[paper.rows]]
+//! label = "Ours"
+//! values = { fpd = 47.74, ba = 0.63, div = 14.80 }
+//! ```
+//!
+//! Relative `results` paths resolve against the results root (`dyad table --results-root`,
+//! by default the current directory). Unknown keys and unknown metric names are errors that
+//! name the key.
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+use serde::Deserialize;
+
+use super::TableError;
+use crate::metric::Metric;
+
+/// A column group ("Motion Quality", "Interaction").
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Group {
+    #[serde(default)]
+    pub label: String,
+    pub metrics: Vec<Metric>,
+}
+
+/// One row of our numbers.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RowDef {
+    pub label: String,
+    /// The results file of `dyad eval` this row reads.
+    pub results: PathBuf,
+    /// Read the file's ground-truth block instead of the system's numbers.
+    #[serde(default)]
+    pub ground_truth: bool,
+}
+
+/// One quoted row of the paper.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PaperRow {
+    pub label: String,
+    /// Published values by metric key; metrics the paper does not report are left out.
+    pub values: BTreeMap<Metric, f64>,
+}
+
+/// The paper's published numbers, rendered as a separate labelled block.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PaperBlock {
+    /// Where the numbers come from (paper, table, dataset).
+    pub source: String,
+    pub rows: Vec<PaperRow>,
+}
+
+/// A whole table definition.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TableDef {
+    pub title: String,
+    /// Output file stem; by default the definition file's stem.
+    #[serde(default)]
+    pub name: Option<String>,
+    /// A note printed under the table (budget, dataset, ...).
+    #[serde(default)]
+    pub note: Option<String>,
+    pub groups: Vec<Group>,
+    pub rows: Vec<RowDef>,
+    #[serde(default)]
+    pub paper: Option<PaperBlock>,
+}
+
+impl TableDef {
+    /// Parses a definition; `origin` names the file in errors.
+    pub fn parse(text: &str, origin: &Path) -> Result<TableDef, TableError> {
+        let def: TableDef = toml::from_str(text).map_err(|e| TableError::Parse {
+            path: origin.to_path_buf(),
+            message: e.to_string(),
+        })?;
+        def.validate(origin)?;
+        Ok(def)
+    }
+
+    /// Reads and parses a definition file.
+    pub fn read(path: &Path) -> Result<TableDef, TableError> {
+        let text = std::fs::read_to_string(path).map_err(|source| TableError::Read {
+            path: path.to_path_buf(),
+            source,
+        })?;
+        let mut def = Self::parse(&text, path)?;
+        if def.name.is_none() {
+            def.name = path.file_stem().map(|s| s.to_string_lossy().into_owned());
+        }
+        Ok(def)
+    }
+
+    /// The metric columns in order.
+    pub fn columns(&self) -> Vec<Metric> {
+        self.groups
+            .iter()
+            .flat_map(|g| g.metrics.iter().copied())
+            .collect()
+    }
+
+    fn validate(&self, origin: &Path) -> Result<(), TableError> {
+        let bad = |key: &str, message: String| TableError::Invalid {
+            path: origin.to_path_buf(),
+            key: key.to_string(),
+            message,
+        };
+        let cols = self.columns();
+        if cols.is_empty() {
+            return Err(bad("groups", "name at least one metric".into()));
+        }
+        for (i, m) in cols.iter().enumerate() {
+            if cols[..i].contains(m) {
+                return Err(bad("groups.metrics", format!("`{m}` appears twice")));
+            }
+        }
+        if self.rows.is_empty() {
+            return Err(bad("rows", "name at least one row".into()));
+        }
+        if let Some(p) = &self.paper {
+            for r in &p.rows {
+                if let Some(m) = r.values.keys().find(|m| !cols.contains(m)) {
+                    return Err(bad(
+                        "paper.rows.values",
+                        format!("row `{}` quotes `{m}`, which is not a column", r.label),
+                    ));
+                }
+            }
+        }
+        Ok(())
+    }
+}
