@@ -3,6 +3,7 @@
 
 mod features;
 mod inspect;
+mod metrics;
 mod prepare;
 mod quickstart;
 mod retarget;
@@ -36,6 +37,8 @@ pub enum Command {
     Train(train::TrainArgs),
     /// Expand a sweep file into runs and run them (here or as a Slurm array).
     Sweep(sweep::SweepArgs),
+    /// Score generated BVH + WAV files against a reference set with every metric.
+    Metrics(metrics::MetricsArgs),
     /// Run the whole chain on the built-in synthetic data.
     Quickstart(quickstart::QuickstartArgs),
 }
@@ -49,6 +52,7 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Prepare(args) => prepare::run(args),
         Command::Train(args) => train::run(args),
         Command::Sweep(args) => sweep::run(args),
+        Command::Metrics(args) => metrics::run(args),
         Command::Quickstart(args) => quickstart::run(args),
     }
 }

@@ -97,16 +97,22 @@ impl DirectoryScores {
     }
 }
 
-/// Reads both directories onto `rig` and scores generated against reference.
+/// Reads both directories onto `rig` and scores generated against reference; `progress` is
+/// called with `"reference <clip>"` / `"generated <clip>"` before each clip is read.
 pub fn score_directories(
     reference: &Path,
     generated: &Path,
     options: &LoadOptions,
     config: &ScoreConfig,
     rig: &Skeleton,
+    progress: &mut dyn FnMut(&str),
 ) -> Result<DirectoryScores, ListError> {
-    let r = load_dir(reference, options, rig)?;
-    let g = load_dir(generated, options, rig)?;
+    let r = load_dir(reference, options, rig, &mut |n| {
+        progress(&format!("reference {n}"))
+    })?;
+    let g = load_dir(generated, options, rig, &mut |n| {
+        progress(&format!("generated {n}"))
+    })?;
     let names = |clips: &[crate::ClipSample]| -> Vec<String> {
         clips.iter().map(|c| c.name.clone()).collect()
     };

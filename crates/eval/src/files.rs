@@ -161,7 +161,13 @@ fn complete(slot: &Slot) -> Option<(&Path, &Path)> {
 }
 
 /// Reads every clip of `dir` (see the module docs); only an unlistable directory is an error.
-pub fn load_dir(dir: &Path, options: &LoadOptions, rig: &Skeleton) -> Result<LoadedSet, ListError> {
+/// `progress` is called with each clip name before it is read.
+pub fn load_dir(
+    dir: &Path,
+    options: &LoadOptions,
+    rig: &Skeleton,
+    progress: &mut dyn FnMut(&str),
+) -> Result<LoadedSet, ListError> {
     let list_error = |source| ListError {
         path: dir.to_path_buf(),
         source,
@@ -189,6 +195,7 @@ pub fn load_dir(dir: &Path, options: &LoadOptions, rig: &Skeleton) -> Result<Loa
 
     let mut set = LoadedSet::default();
     for (name, e) in &entries {
+        progress(name);
         // Single person.
         unpaired(dir, name, None, &e.single, &mut set.problems);
         if let Some((bvh, wav)) = complete(&e.single) {
