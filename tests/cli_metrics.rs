@@ -185,3 +185,82 @@ fn fails_with_a_clear_line_when_nothing_can_be_scored() {
     assert!(!out.status.success());
     assert!(String::from_utf8_lossy(&out.stderr).contains("--reference /nonexistent/r"));
 }
+
+/// A results file with every Table 3 metric at `base` (+ a GT block when asked).
+fn results_file(path: &Path, system: &str, base: f64, gt: bool) {
+    use dyad_eval::Metric;
+    use dyad_eval::results::{SystemResults, Task};
+    use dyad_eval::score::Scores;
+    use std::collections::BTreeMap;
+    let scores = |v: f64| Scores {
+        metrics: Metric::ALL
+            .iter()
+            .filter(|m| **m != Metric::InfTime)
+            .map(|m| (*m, v))
+            .collect::<BTreeMap<_, _>>(),
+        skipped: BTreeMap::new(),
+        clips: vec![],
+        generated_clips: 1,
+        reference_clips: 1,
+    };
+    let reps = [scores(base), scores(base + 0.1), scores(base + 0.2)];
+    let r = SystemResults::from_replications(
+        system,
+        Task::TwoPerson,
+        "test",
+        &[0, 1, 2],
+        &reps,
+        gt.then(|| scores(0.5)).as_ref(),
+        None,
+    )
+    .unwrap();
+    std::fs::create_dir_all(path.parent().unwrap()).unwrap();
+    r.write(path).unwrap();
+}
+
+#[test]
+fn table_renders_the_shipped_table_3_from_results_files() {
+    let tmp = tempfile::tempdir().unwrap();
+    let root = tmp.path();
+    let runs = root.join("runs/eval/two_person");
+    results_file(&runs.join("lda/results.json"), "lda", 3.0, false);
+    results_file(&runs.join("ours/results.json"), "ours", 1.0, true);
+    let def = Path::new(env!("CARGO_MANIFEST_DIR")).join("experiments/tables/table3.toml");
+    let out_dir = root.join("tables");
+    let args = [
+        "table",
+        def.to_str().unwrap(),
+        "--results-root",
+        root.to_str().unwrap(),
+        "-o",
+        out_dir.to_str().unwrap(),
+    ];
+    // LDA-dual has no results yet: the error names the row and the file.
+    let out = dyad(&args);
+    assert!(!out.status.success());
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        stderr.contains("row `LDA-dual`") && stderr.contains("lda_dual/results.json"),
+        "{stderr}"
+    );
+    results_file(&runs.join("lda_dual/results.json"), "lda_dual", 2.0, false);
+    let out = dyad(&args);
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        out.status.success(),
+        "{stdout}\n{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(stdout.contains("| Ours | **1.10 ± 0.25** |"), "{stdout}");
+    assert!(stdout.contains("| GT | 0.50 ± 0.00 |"), "{stdout}");
+    assert!(
+        stdout.contains("Published numbers (quoted from It Takes Two"),
+        "{stdout}"
+    );
+    for ext in ["md", "csv", "tex", "paper.csv"] {
+        assert!(
+            out_dir.join(format!("table3.{ext}")).is_file(),
+            "table3.{ext}"
+        );
+    }
+}

@@ -9,6 +9,7 @@ mod quickstart;
 mod retarget;
 mod sweep;
 mod synth;
+mod table;
 mod train;
 
 use clap::{Parser, Subcommand};
@@ -39,6 +40,8 @@ pub enum Command {
     Sweep(sweep::SweepArgs),
     /// Score generated BVH + WAV files against a reference set with every metric.
     Metrics(metrics::MetricsArgs),
+    /// Render one of the paper's tables from `dyad eval` results (Markdown, CSV, LaTeX).
+    Table(table::TableArgs),
     /// Run the whole chain on the built-in synthetic data.
     Quickstart(quickstart::QuickstartArgs),
 }
@@ -53,6 +56,7 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Train(args) => train::run(args),
         Command::Sweep(args) => sweep::run(args),
         Command::Metrics(args) => metrics::run(args),
+        Command::Table(args) => table::run(args),
         Command::Quickstart(args) => quickstart::run(args),
     }
 }

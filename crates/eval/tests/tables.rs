@@ -1,0 +1,334 @@
+//! Tables from small hand-made results files: bold best values (GT excluded), arrows, mean ±
+//! CI, the GT row, the paper block kept apart, the three formats, and errors that name the row
+//! and the path. Also checks that every shipped definition in `experiments/tables/` parses.
+
+use std::collections::BTreeMap;
+use std::path::Path;
+
+use dyad_eval::Metric;
+use dyad_eval::results::{GroundTruth, MetricSummary, SystemResults, Task};
+use dyad_eval::score::{ClipScores, Scores};
+use dyad_eval::table::{TableDef, TableError, load, render};
+
+fn summary(mean: f64, ci95: f64) -> MetricSummary {
+    MetricSummary {
+        mean,
+        ci95,
+        values: vec![mean - ci95, mean + ci95],
+    }
+}
+
+fn results(
+    system: &str,
+    fpd: f64,
+    ba: f64,
+    fdd: f64,
+    gt: Option<(f64, f64, f64)>,
+) -> SystemResults {
+    let metrics = |fpd: f64, ba: f64, fdd: f64, ci: f64| {
+        BTreeMap::from([
+            (Metric::Fpd, summary(fpd, ci)),
+            (Metric::Ba, summary(ba, ci / 100.0)),
+            (Metric::Fdd, summary(fdd, ci)),
+        ])
+    };
+    SystemResults {
+        format: "dyad-eval-results".into(),
+        version: 1,
+        system: system.into(),
+        task: Task::TwoPerson,
+        split: "test".into(),
+        seeds: vec![0, 1],
+        metrics: metrics(fpd, ba, fdd, 1.5),
+        clips: vec![],
+        ground_truth: gt.map(|(f, b, d)| GroundTruth {
+            metrics: metrics(f, b, d, 0.0),
+            clips: vec![],
+        }),
+        inference_time: None,
+    }
+}
+
+const DEF: &str = r#"
+title = "Two-person benchmark"
+[[groups]]
+label = "Motion Quality"
+metrics = ["fpd", "ba"]
+[[groups]]
+label = "Interaction"
+metrics = ["fdd", "interaction_div"]
+[[rows]]
+label = "LDA"
+results = "lda/results.json"
+[[rows]]
+label = "Ours"
+results = "ours/results.json"
+[[rows]]
+label = "GT"
+results = "ours/results.json"
+ground_truth = true
+[paper]
+source = "the paper, Table 3"
+[[paper.rows]]
+label = "Ours (paper)"
+values = { fpd = 47.74, ba = 0.63, fdd = 117.88 }
+"#;
+
+fn write_results(root: &Path) {
+    for (dir, r) in [
+        ("lda", results("lda", 89.4, 0.70, 583.0, None)),
+        // GT is better than everything; it must not take the bold.
+        (
+            "ours",
+            results("ours", 47.7, 0.63, 117.9, Some((0.0, 0.9, 0.0))),
+        ),
+    ] {
+        std::fs::create_dir_all(root.join(dir)).unwrap();
+        r.write(&root.join(dir).join("results.json")).unwrap();
+    }
+}
+
+#[test]
+fn renders_bold_best_arrows_ci_gt_and_a_separate_paper_block() {
+    let tmp = tempfile::tempdir().unwrap();
+    write_results(tmp.path());
+    let def = TableDef::parse(DEF, Path::new("t.toml")).unwrap();
+    let table = load(def, tmp.path()).unwrap();
+    let md = render::markdown(&table);
+    // Header: arrows per direction.
+    assert!(md.contains("| | FPD ↓ | BA ↑ | FDD ↓ | Div. ↑ |"), "{md}");
+    // Lower FPD/FDD: Ours is best; higher BA: LDA; GT (better still) never bold.
+    assert!(
+        md.contains("| LDA | 89.40 ± 1.50 | **0.70 ± 0.01** | 583.00 ± 1.50 | – |"),
+        "{md}"
+    );
+    assert!(
+        md.contains("| Ours | **47.70 ± 1.50** | 0.63 ± 0.01 | **117.90 ± 1.50** | – |"),
+        "{md}"
+    );
+    assert!(
+        md.contains("| GT | 0.00 ± 0.00 | 0.90 ± 0.00 | 0.00 ± 0.00 | – |"),
+        "{md}"
+    );
+    // The paper block comes after our rows, under its own heading.
+    let block = md
+        .find("Published numbers (quoted from the paper, Table 3")
+        .expect(&md);
+    assert!(md.find("| GT |").unwrap() < block);
+    assert!(
+        md[block..].contains("| Ours (paper) | 47.74 | 0.63 | 117.88 | – |"),
+        "{md}"
+    );
+    assert!(!md[..block].contains("47.74"));
+
+    let csv = render::csv(&table);
+    let lines: Vec<&str> = csv.lines().collect();
+    assert_eq!(
+        lines[0],
+        "row,ground_truth,seeds,fpd_mean,fpd_ci95,ba_mean,ba_ci95,fdd_mean,fdd_ci95,interaction_div_mean,interaction_div_ci95,results"
+    );
+    assert!(
+        lines[1].starts_with("LDA,false,2,89.4,1.5,0.7,0.015,583,1.5,,,"),
+        "{csv}"
+    );
+    assert!(lines[3].starts_with("GT,true,1,0,0,"), "{csv}");
+    assert!(
+        !csv.contains("47.74"),
+        "the paper's numbers are not in our CSV"
+    );
+    let paper = render::paper_csv(&table).unwrap();
+    assert_eq!(
+        paper.lines().nth(1),
+        Some("Ours (paper),47.74,0.63,117.88,")
+    );
+
+    let tex = render::latex(&table);
+    assert!(
+        tex.contains("\\multicolumn{2}{c|}{Motion Quality} & \\multicolumn{2}{c}{Interaction}"),
+        "{tex}"
+    );
+    assert!(tex.contains("FPD$\\downarrow$ & BA$\\uparrow$"), "{tex}");
+    assert!(tex.contains("Ours & \\textbf{47.70 $\\pm$ 1.50}"), "{tex}");
+    assert!(
+        tex.contains("Published numbers quoted from the paper, Table 3"),
+        "{tex}"
+    );
+
+    let out = tmp.path().join("out");
+    let files = render::write_all(&table, &out).unwrap();
+    assert_eq!(files.len(), 4);
+    for f in files {
+        assert!(f.is_file(), "{}", f.display());
+    }
+}
+
+#[test]
+fn a_missing_results_file_names_the_row_and_the_path() {
+    let tmp = tempfile::tempdir().unwrap();
+    write_results(tmp.path());
+    std::fs::remove_file(tmp.path().join("lda/results.json")).unwrap();
+    let def = TableDef::parse(DEF, Path::new("t.toml")).unwrap();
+    let err = load(def, tmp.path()).unwrap_err();
+    assert!(matches!(err, TableError::MissingResults { .. }));
+    let msg = err.to_string();
+    assert!(msg.contains("row `LDA`"), "{msg}");
+    assert!(
+        msg.contains(&tmp.path().join("lda/results.json").display().to_string()),
+        "{msg}"
+    );
+}
+
+#[test]
+fn a_gt_row_needs_a_ground_truth_block_and_bad_files_are_named() {
+    let tmp = tempfile::tempdir().unwrap();
+    write_results(tmp.path());
+    // Ours without its GT block.
+    results("ours", 47.7, 0.63, 117.9, None)
+        .write(&tmp.path().join("ours/results.json"))
+        .unwrap();
+    let def = TableDef::parse(DEF, Path::new("t.toml")).unwrap();
+    let err = load(def.clone(), tmp.path()).unwrap_err().to_string();
+    assert!(
+        err.contains("row `GT`") && err.contains("no ground-truth block"),
+        "{err}"
+    );
+    std::fs::write(tmp.path().join("lda/results.json"), "{ not json").unwrap();
+    let err = load(def, tmp.path()).unwrap_err().to_string();
+    assert!(
+        err.contains("row `LDA`") && err.contains("lda/results.json"),
+        "{err}"
+    );
+}
+
+#[test]
+fn definitions_reject_unknown_keys_metrics_and_stray_paper_values() {
+    let bad_key = DEF.replace("title =", "titel = \"x\"\ntitle =");
+    let err = TableDef::parse(&bad_key, Path::new("t.toml"))
+        .unwrap_err()
+        .to_string();
+    assert!(err.contains("titel"), "{err}");
+    let bad_metric = DEF.replace("\"fpd\", \"ba\"", "\"fpd\", \"fid\"");
+    let err = TableDef::parse(&bad_metric, Path::new("t.toml"))
+        .unwrap_err()
+        .to_string();
+    assert!(err.contains("fid"), "{err}");
+    let stray = DEF.replace("fdd = 117.88", "fdd = 117.88, dyn = 6.5");
+    let err = TableDef::parse(&stray, Path::new("t.toml"))
+        .unwrap_err()
+        .to_string();
+    assert!(err.contains("dyn") && err.contains("not a column"), "{err}");
+}
+
+#[test]
+fn every_shipped_table_definition_parses_with_the_papers_layout() {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../experiments/tables");
+    let read = |name: &str| TableDef::read(&dir.join(name)).unwrap();
+    let labels = |d: &TableDef| d.rows.iter().map(|r| r.label.clone()).collect::<Vec<_>>();
+    let t2 = read("table2.toml");
+    assert_eq!(
+        t2.columns(),
+        [
+            Metric::Fpd,
+            Metric::Ba,
+            Metric::Div,
+            Metric::FootSlid,
+            Metric::InfTime
+        ]
+    );
+    let t3 = read("table3.toml");
+    assert_eq!(labels(&t3), ["LDA", "LDA-dual", "Ours", "GT"]);
+    assert_eq!(
+        t3.columns(),
+        [
+            Metric::Fpd,
+            Metric::Ba,
+            Metric::Div,
+            Metric::Dyn,
+            Metric::FootSlid,
+            Metric::Fdd,
+            Metric::InteractionDiv
+        ]
+    );
+    let t4 = read("table4.toml");
+    assert_eq!(labels(&t4)[..2], ["Ours w/o audio", "Ours with audio"]);
+    assert_eq!(
+        t4.columns(),
+        [
+            Metric::Fpd,
+            Metric::Div,
+            Metric::FootSlid,
+            Metric::Fdd,
+            Metric::InteractionDiv
+        ]
+    );
+    let t5 = read("table5.toml");
+    assert_eq!(
+        labels(&t5)[..5],
+        [
+            "w/o ref.Mot.",
+            "w/o traj.",
+            "w/o SCT",
+            "w/o blending",
+            "Full"
+        ]
+    );
+    assert_eq!(
+        t5.columns(),
+        [
+            Metric::Fpd,
+            Metric::Ba,
+            Metric::Div,
+            Metric::FootSlid,
+            Metric::Fdd,
+            Metric::InteractionDiv
+        ]
+    );
+    assert!(read("table5_extra.toml").paper.is_none());
+    // The paper's Full row of Table 5 is its Ours row of Table 3.
+    let full = &t5.paper.as_ref().unwrap().rows[4].values;
+    let ours = &t3.paper.as_ref().unwrap().rows[4].values;
+    assert_eq!(full[&Metric::Fpd], ours[&Metric::Fpd]);
+    assert_eq!(full[&Metric::Fdd], ours[&Metric::Fdd]);
+}
+
+#[test]
+fn results_aggregate_seeds_with_ci_and_round_trip() {
+    let scores = |fpd: f64| Scores {
+        metrics: BTreeMap::from([(Metric::Fpd, fpd)]),
+        skipped: BTreeMap::new(),
+        clips: vec![ClipScores {
+            name: "c".into(),
+            persons: 2,
+            frames: 90,
+            metrics: BTreeMap::from([(Metric::Fpd, fpd)]),
+        }],
+        generated_clips: 1,
+        reference_clips: 1,
+    };
+    let reps = [scores(1.0), scores(2.0), scores(3.0)];
+    let r = SystemResults::from_replications(
+        "ours",
+        Task::TwoPerson,
+        "test",
+        &[0, 1, 2],
+        &reps,
+        Some(&scores(0.0)),
+        None,
+    )
+    .unwrap();
+    let fpd = &r.metrics[&Metric::Fpd];
+    assert_eq!(fpd.values, [1.0, 2.0, 3.0]);
+    assert!((fpd.mean - 2.0).abs() < 1e-12);
+    assert!((fpd.ci95 - 4.303 / 3f64.sqrt()).abs() < 1e-9);
+    assert_eq!(r.clips.len(), 3);
+    assert_eq!(r.clips[2].seed, 2);
+    let tmp = tempfile::tempdir().unwrap();
+    let path = tmp.path().join("results.json");
+    r.write(&path).unwrap();
+    assert_eq!(SystemResults::read(&path).unwrap(), r);
+    // One seed per replication.
+    assert!(
+        SystemResults::from_replications("x", Task::Single, "test", &[0], &reps, None, None)
+            .is_err()
+    );
+}
