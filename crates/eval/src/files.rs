@@ -21,8 +21,7 @@ use dyad_data::audio::wav::load_wav;
 use dyad_data::retarget::{ImportOptions, JointMap, import_bvh};
 use dyad_data::skeleton::Skeleton;
 
-use crate::metrics::beat_align::audio_beats;
-use crate::positions::{ClipSample, JointPositions, PersonSample};
+use crate::positions::{ClipSample, PersonSample};
 
 /// Motion frame rate of every metric (SPEC 2).
 pub const METRIC_FPS: u32 = 30;
@@ -116,23 +115,13 @@ fn load_person(
         path: bvh.to_path_buf(),
         reason: format!("cannot read the motion: {e}"),
     })?;
-    let positions = JointPositions::from_motion(&imported.retargeted.motion);
     let audio_problem = |e: dyad_data::audio::AudioError| Problem {
         path: wav.to_path_buf(),
         reason: format!("cannot read the speech: {e}"),
     };
     let pcm = load_wav(wav).map_err(audio_problem)?;
-    let beats = audio_beats(
-        &pcm.samples,
-        pcm.sample_rate,
-        METRIC_FPS,
-        positions.frames(),
-    )
-    .map_err(audio_problem)?;
-    Ok(PersonSample {
-        positions,
-        audio_beats: beats,
-    })
+    PersonSample::from_motion(&imported.retargeted.motion, &pcm.samples, pcm.sample_rate)
+        .map_err(audio_problem)
 }
 
 /// Files of a slot that has only one of its two, as problems.

@@ -113,6 +113,28 @@ pub struct PersonSample {
     pub audio_beats: Vec<usize>,
 }
 
+impl PersonSample {
+    /// A person from a decoded clip and its speech (mono samples at any rate), as `dyad eval`
+    /// has them in memory: forward kinematics for the positions, onset detection
+    /// ([`crate::metrics::beat_align::audio_beats`]) for the beats, at the clip's frame rate
+    /// (rounded to whole frames per second; metrics run at 30 fps). Files go the same way
+    /// through [`crate::files`].
+    pub fn from_motion(
+        motion: &Motion,
+        samples: &[f32],
+        sample_rate: u32,
+    ) -> Result<PersonSample, dyad_data::audio::AudioError> {
+        let positions = JointPositions::from_motion(motion);
+        let fps = motion.fps().round().max(1.0) as u32;
+        let audio_beats =
+            crate::metrics::beat_align::audio_beats(samples, sample_rate, fps, positions.frames())?;
+        Ok(PersonSample {
+            positions,
+            audio_beats,
+        })
+    }
+}
+
 /// One clip: one person (single-person data) or two (`persons[0]` = A, `persons[1]` = B).
 #[derive(Debug, Clone, PartialEq)]
 pub struct ClipSample {

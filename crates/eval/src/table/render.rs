@@ -54,7 +54,9 @@ fn legend(table: &Table) -> String {
         })
         .collect();
     if !groups.is_empty() {
-        let _ = writeln!(s, "Column groups: {}.", groups.join("; "));
+        let text = groups.join("; ");
+        let stop = if text.ends_with('.') { "" } else { "." };
+        let _ = writeln!(s, "Column groups: {text}{stop}");
     }
     let seeds: Vec<String> = table
         .rows
@@ -67,7 +69,8 @@ fn legend(table: &Table) -> String {
          in bold; ↓ lower is better, ↑ higher is better.",
         seeds.join(", ")
     );
-    for r in &table.rows {
+    let timed = table.columns.contains(&Metric::InfTime);
+    for r in table.rows.iter().filter(|_| timed) {
         if let Some(t) = &r.inference_time {
             let _ = writeln!(
                 s,
