@@ -45,7 +45,10 @@ impl FeatureRows {
     /// # Panics
     /// If `values.len()` is not a multiple of `dim` (a programming error).
     pub fn from_values(dim: usize, values: Vec<f64>) -> Self {
-        assert!(dim > 0 && values.len() % dim == 0, "whole rows of `dim`");
+        assert!(
+            dim > 0 && values.len().is_multiple_of(dim),
+            "whole rows of `dim`"
+        );
         Self { dim, values }
     }
 

@@ -123,7 +123,7 @@ fn clip_scores(
     );
     record(&mut m, &mut ignored, Metric::Dyn, dynamics(skeleton, &pos));
     let slid = pos.iter().try_fold(SlidingSum::default(), |acc, p| {
-        sliding_sum(skeleton, p).map(|s| acc.add(s))
+        sliding_sum(skeleton, p).map(|s| acc + s)
     });
     record(
         &mut m,
@@ -191,7 +191,7 @@ pub fn score_sets(
     );
     record(m, s, Metric::Dyn, dynamics(skeleton, &gen_pos));
     let slid = gen_pos.iter().try_fold(SlidingSum::default(), |acc, p| {
-        sliding_sum(skeleton, p).map(|x| acc.add(x))
+        sliding_sum(skeleton, p).map(|x| acc + x)
     });
     record(m, s, Metric::FootSlid, slid.map(SlidingSum::mean));
     if gen_pairs.is_empty() || ref_pairs.is_empty() {

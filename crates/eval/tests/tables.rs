@@ -147,7 +147,10 @@ fn renders_bold_best_arrows_ci_gt_and_a_separate_paper_block() {
         tex.contains("\\multicolumn{2}{c|}{Motion Quality} & \\multicolumn{2}{c}{Interaction}"),
         "{tex}"
     );
-    assert!(tex.contains("FPD$\\downarrow$ & BA$\\uparrow$"), "{tex}");
+    assert!(
+        tex.contains("FPD$\\downarrow$ & BA$\\uparrow$ & FDD$\\downarrow$ & Div.$\\uparrow$ \\\\"),
+        "{tex}"
+    );
     assert!(tex.contains("Ours & \\textbf{47.70 $\\pm$ 1.50}"), "{tex}");
     assert!(
         tex.contains("Published numbers quoted from the paper, Table 3"),

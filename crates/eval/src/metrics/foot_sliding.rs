@@ -29,8 +29,12 @@ impl SlidingSum {
             self.displacement / self.contacts as f64
         }
     }
+}
 
-    pub fn add(self, o: SlidingSum) -> SlidingSum {
+impl std::ops::Add for SlidingSum {
+    type Output = SlidingSum;
+
+    fn add(self, o: SlidingSum) -> SlidingSum {
         SlidingSum {
             displacement: self.displacement + o.displacement,
             contacts: self.contacts + o.contacts,
@@ -67,7 +71,7 @@ pub fn foot_sliding(skeleton: &Skeleton, clips: &[&JointPositions]) -> Result<f6
     check_clips("Foot.Slid", skeleton, clips.iter().copied())?;
     let mut total = SlidingSum::default();
     for c in clips {
-        total = total.add(sliding_sum(skeleton, c)?);
+        total = total + sliding_sum(skeleton, c)?;
     }
     Ok(total.mean())
 }

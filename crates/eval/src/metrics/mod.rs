@@ -1,14 +1,14 @@
 //! The metrics of SPEC 7, one file each, as pure functions over [`crate::JointPositions`]
 //! (world joint positions in metres) and audio beats. Samplers take an explicit seed.
 //!
-//! - [`pose`]: root-relative pose features and **FPD**.
-//! - [`interaction`]: the two persons' key-joint distance matrices, **FDD** and
+//! - [`pose`] — root-relative pose features and **FPD**.
+//! - [`interaction`] — the two persons' key-joint distance matrices, **FDD** and
 //!   **Interaction Div**.
-//! - [`beat_align`]: audio beats from speech and **BA**.
-//! - [`diversity`]: 60-frame windows, seeded pair sampling and **Div**.
-//! - [`dynamics`]: **Dyn**.
-//! - [`foot_sliding`]: **Foot.Slid**.
-//! - [`inference_time`]: the **Inf.Time** record (the timing itself is the runtime's).
+//! - [`beat_align`] — audio beats from speech and **BA**.
+//! - [`diversity`] — 60-frame windows, seeded pair sampling and **Div**.
+//! - [`dynamics`] — **Dyn**.
+//! - [`foot_sliding`] — **Foot.Slid**.
+//! - [`inference_time`] — the **Inf.Time** record (the timing itself is the runtime's).
 //!
 //! Joints are found by name on the [`dyad_data::skeleton::Skeleton`], never by index.
 

@@ -10,15 +10,20 @@ use std::path::{Path, PathBuf};
 use super::{Cell, Table, TableError};
 use crate::metric::Metric;
 
-/// Column labels: the metric's label and arrow; a label that an earlier group already used
-/// (`Div.` under Motion Quality and Interaction) is prefixed with its group's label.
-pub fn column_labels(table: &Table, arrow: impl Fn(Metric) -> String) -> Vec<String> {
+/// Column labels: the metric's label and arrow; with `disambiguate`, a label that an earlier
+/// group already used (`Div.` under Motion Quality and Interaction) is prefixed with its
+/// group's label (Markdown and CSV have no group header row; LaTeX does).
+pub fn column_labels(
+    table: &Table,
+    disambiguate: bool,
+    arrow: impl Fn(Metric) -> String,
+) -> Vec<String> {
     let mut seen: Vec<&str> = Vec::new();
     let mut out = Vec::new();
     for g in &table.def.groups {
         for m in &g.metrics {
             let label = m.label();
-            let text = if seen.contains(&label) && !g.label.is_empty() {
+            let text = if disambiguate && seen.contains(&label) && !g.label.is_empty() {
                 format!("{} {label}", g.label)
             } else {
                 label.to_string()
@@ -88,7 +93,7 @@ fn legend(table: &Table) -> String {
 /// The Markdown table, its legend and the paper block.
 pub fn markdown(table: &Table) -> String {
     let mut s = String::new();
-    let labels = column_labels(table, |m| format!(" {}", m.direction().arrow()));
+    let labels = column_labels(table, true, |m| format!(" {}", m.direction().arrow()));
     let _ = writeln!(s, "### {}\n", table.def.title);
     let _ = writeln!(s, "| | {} |", labels.join(" | "));
     let _ = writeln!(s, "|---|{}", "---:|".repeat(labels.len()));
@@ -222,7 +227,8 @@ fn latex_header(table: &Table, s: &mut String) {
             .collect();
         let _ = writeln!(s, "   & {} \\\\ \\hline", heads.join(" & "));
     }
-    let labels: Vec<String> = column_labels(table, |m| m.direction().latex_arrow().to_string());
+    let labels: Vec<String> =
+        column_labels(table, false, |m| m.direction().latex_arrow().to_string());
     let _ = writeln!(s, "   & {} \\\\ \\hline", labels.join(" & "));
 }
 
