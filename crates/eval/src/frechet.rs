@@ -1,8 +1,8 @@
 //! Frechet distance between Gaussian fits of two feature sets (the FID formula; FPD and FDD
 //! use it).
 //!
-//! Rows of `d` features in ([`FeatureRows`]), a [`Gaussian`] fit each (mean, covariance with
-//! the unbiased `N - 1` denominator), then
+//! Rows of `d` features in ([`FeatureRows`], accumulated clip by clip in [`Moments`]), a
+//! [`Gaussian`] fit each (mean, covariance with the unbiased `N - 1` denominator), then
 //!
 //! `FD = |mu1 - mu2|^2 + tr S1 + tr S2 - 2 tr sqrt(S1 S2)`.
 //!
@@ -86,35 +86,6 @@ impl FeatureRows {
     pub fn rows(&self) -> impl Iterator<Item = &[f64]> {
         self.values.chunks_exact(self.dim.max(1))
     }
-
-    /// Per-dimension mean and population standard deviation (denominator `N`).
-    pub fn mean_and_population_std(&self) -> (Vec<f64>, Vec<f64>) {
-        let n = self.len().max(1) as f64;
-        let mut mean = vec![0.0; self.dim];
-        for r in self.rows() {
-            for (m, v) in mean.iter_mut().zip(r) {
-                *m += v;
-            }
-        }
-        mean.iter_mut().for_each(|m| *m /= n);
-        let mut var = vec![0.0; self.dim];
-        for r in self.rows() {
-            for ((s, v), m) in var.iter_mut().zip(r).zip(&mean) {
-                *s += (v - m) * (v - m);
-            }
-        }
-        let std = var.iter().map(|s| (s / n).sqrt()).collect();
-        (mean, std)
-    }
-
-    /// `(x - mean) / (std + eps)` per dimension, in place.
-    pub fn standardise(&mut self, mean: &[f64], std: &[f64], eps: f64) {
-        for r in self.values.chunks_exact_mut(self.dim) {
-            for ((v, m), s) in r.iter_mut().zip(mean).zip(std) {
-                *v = (*v - m) / (s + eps);
-            }
-        }
-    }
 }
 
 /// A Gaussian fit of a feature set.
@@ -128,35 +99,106 @@ pub struct Gaussian {
 impl Gaussian {
     /// Mean and covariance of `rows`; needs at least two finite rows.
     pub fn fit(metric: &'static str, rows: &FeatureRows) -> Result<Gaussian, MetricError> {
-        let (n, d) = (rows.len(), rows.dim());
-        if n < 2 {
+        let mut m = Moments::new(rows.dim());
+        m.add(rows);
+        m.gaussian(metric)
+    }
+
+    /// The Gaussian of the affinely standardised features `(x - shift) / scale` (per
+    /// dimension): mean `(mu - shift) / scale`, covariance `S_ij / (scale_i scale_j)`.
+    pub fn standardised(&self, shift: &[f64], scale: &[f64]) -> Gaussian {
+        let d = self.mean.len();
+        Gaussian {
+            mean: DVector::from_fn(d, |i, _| (self.mean[i] - shift[i]) / scale[i]),
+            cov: DMatrix::from_fn(d, d, |i, j| self.cov[(i, j)] / (scale[i] * scale[j])),
+        }
+    }
+}
+
+/// Running count, mean and scatter matrix (sum of centred outer products) of feature rows,
+/// merged chunk by chunk with the pairwise update of Chan, Golub & LeVeque
+/// (`M = Ma + Mb + d d^T na nb / n`, `d = mean_b - mean_a`), so a set is fitted clip by clip
+/// without holding all its rows, and as accurately as the two-pass formula.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Moments {
+    n: usize,
+    mean: DVector<f64>,
+    scatter: DMatrix<f64>,
+    finite: bool,
+}
+
+impl Moments {
+    pub fn new(dim: usize) -> Self {
+        Self {
+            n: 0,
+            mean: DVector::zeros(dim),
+            scatter: DMatrix::zeros(dim, dim),
+            finite: true,
+        }
+    }
+
+    /// Adds every row of `rows` (same dimension).
+    pub fn add(&mut self, rows: &FeatureRows) {
+        assert_eq!(
+            rows.dim(),
+            self.mean.len(),
+            "rows of the accumulator's dimension"
+        );
+        let d = rows.dim();
+        if rows.values.iter().any(|v| !v.is_finite()) {
+            self.finite = false;
+            return;
+        }
+        for start in (0..rows.len()).step_by(CHUNK_ROWS) {
+            let end = (start + CHUNK_ROWS).min(rows.len());
+            let nb = end - start;
+            let mut x = DMatrix::<f64>::from_row_slice(nb, d, &rows.values[start * d..end * d]);
+            let mean_b = DVector::from_fn(d, |j, _| x.column(j).sum() / nb as f64);
+            for mut row in x.row_iter_mut() {
+                row -= mean_b.transpose();
+            }
+            let scatter_b = x.tr_mul(&x);
+            let (na, n) = (self.n as f64, (self.n + nb) as f64);
+            let delta = &mean_b - &self.mean;
+            self.scatter += scatter_b + &delta * delta.transpose() * (na * nb as f64 / n);
+            self.mean += delta * (nb as f64 / n);
+            self.n += nb;
+        }
+    }
+
+    pub fn count(&self) -> usize {
+        self.n
+    }
+
+    pub fn mean(&self) -> &DVector<f64> {
+        &self.mean
+    }
+
+    /// Per-dimension population standard deviation (denominator `N`).
+    pub fn population_std(&self) -> Vec<f64> {
+        let n = self.n.max(1) as f64;
+        (0..self.mean.len())
+            .map(|i| (self.scatter[(i, i)] / n).max(0.0).sqrt())
+            .collect()
+    }
+
+    /// The Gaussian fit (covariance with `N - 1`); needs two or more finite rows.
+    pub fn gaussian(&self, metric: &'static str) -> Result<Gaussian, MetricError> {
+        if !self.finite {
+            return Err(MetricError::NonFinite { metric });
+        }
+        if self.n < 2 {
             return Err(MetricError::TooFew {
                 metric,
                 what: "feature rows",
                 need: 2,
-                got: n,
+                got: self.n,
             });
         }
-        if rows.values.iter().any(|v| !v.is_finite()) {
-            return Err(MetricError::NonFinite { metric });
-        }
-        let mut mean = DVector::<f64>::zeros(d);
-        for r in rows.rows() {
-            mean += DVector::from_row_slice(r);
-        }
-        mean /= n as f64;
-        let mut cov = DMatrix::<f64>::zeros(d, d);
-        for start in (0..n).step_by(CHUNK_ROWS) {
-            let end = (start + CHUNK_ROWS).min(n);
-            let mut x =
-                DMatrix::<f64>::from_row_slice(end - start, d, &rows.values[start * d..end * d]);
-            for mut row in x.row_iter_mut() {
-                row -= mean.transpose();
-            }
-            cov += x.tr_mul(&x);
-        }
-        cov /= (n - 1) as f64;
-        Ok(Gaussian { mean, cov })
+        Ok(Gaussian {
+            mean: self.mean.clone(),
+            cov: &self.scatter / (self.n - 1) as f64,
+        })
     }
 }
 
@@ -264,6 +306,40 @@ mod tests {
             .sum::<f64>()
             / (n - 1) as f64;
         assert!((g.cov[(0, 1)] - cxy).abs() < 1e-10 * cxy.abs().max(1.0));
+    }
+
+    #[test]
+    fn moments_merge_like_one_pass_and_standardise_like_the_rows() {
+        let v: Vec<f64> = (0..3 * 50)
+            .map(|i| ((i * 2654435761usize) % 977) as f64 / 97.0 + (i % 3) as f64 * 5.0)
+            .collect();
+        let whole = Gaussian::fit("t", &rows(3, &v)).unwrap();
+        let mut parts = Moments::new(3);
+        for chunk in [&v[..3 * 7], &v[3 * 7..3 * 31], &v[3 * 31..]] {
+            parts.add(&rows(3, chunk));
+        }
+        let merged = parts.gaussian("t").unwrap();
+        assert!((&merged.mean - &whole.mean).amax() < 1e-12);
+        assert!((&merged.cov - &whole.cov).amax() < 1e-10);
+        // Standardising the fit equals fitting the standardised rows.
+        let (shift, scale) = ([1.0, -2.0, 0.5], [2.0, 0.5, 4.0]);
+        let std_rows: Vec<f64> = v
+            .iter()
+            .enumerate()
+            .map(|(i, x)| (x - shift[i % 3]) / scale[i % 3])
+            .collect();
+        let direct = Gaussian::fit("t", &rows(3, &std_rows)).unwrap();
+        let via = whole.standardised(&shift, &scale);
+        assert!((&direct.mean - &via.mean).amax() < 1e-12);
+        assert!((&direct.cov - &via.cov).amax() < 1e-10);
+        let pop = parts.population_std();
+        assert!((pop[0] - (whole.cov[(0, 0)] * 49.0 / 50.0).sqrt()).abs() < 1e-10);
+    }
+
+    #[test]
+    fn non_finite_rows_are_an_error() {
+        let err = Gaussian::fit("FPD", &rows(1, &[0.0, f64::NAN, 1.0])).unwrap_err();
+        assert!(matches!(err, MetricError::NonFinite { metric: "FPD" }));
     }
 
     #[test]

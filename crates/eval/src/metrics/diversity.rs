@@ -12,10 +12,8 @@ use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
-use super::check_clips;
-use super::pose::pose_features;
+use super::{check_clips, root_joint};
 use crate::error::MetricError;
-use crate::frechet::FeatureRows;
 use crate::positions::JointPositions;
 
 /// Windowing and sampling of the diversity metrics.
@@ -40,31 +38,22 @@ impl Default for DiversityConfig {
     }
 }
 
-/// Consecutive non-overlapping windows of `window` rows, each flattened (`window * dim`).
-pub fn windows(rows: &FeatureRows, window: usize) -> Vec<Vec<f64>> {
-    if window == 0 {
-        return Vec::new();
-    }
-    (0..rows.len() / window)
-        .map(|w| {
-            (w * window..(w + 1) * window)
-                .flat_map(|i| rows.row(i).iter().copied())
-                .collect()
-        })
-        .collect()
+/// Start frames of the consecutive non-overlapping windows of `window` frames in a clip of
+/// `frames` frames (a shorter tail is dropped).
+pub fn window_starts(frames: usize, window: usize) -> impl Iterator<Item = usize> {
+    let count = frames.checked_div(window).unwrap_or(0);
+    (0..count).map(move |w| w * window)
 }
 
-fn l1(a: &[f64], b: &[f64]) -> f64 {
-    a.iter().zip(b).map(|(x, y)| (x - y).abs()).sum()
-}
-
-/// Mean L1 distance over pairs of distinct windows (see the module docs).
-pub fn mean_pairwise_l1(
+/// Mean of `dist(i, j)` over pairs of distinct windows `0..n` (see the module docs): every
+/// unordered pair when there are at most `config.max_pairs`, else that many seeded samples.
+/// Distances are computed on demand, so no window is materialised.
+pub fn mean_pairwise(
     metric: &'static str,
-    windows: &[Vec<f64>],
+    n: usize,
+    dist: impl Fn(usize, usize) -> f64,
     config: &DiversityConfig,
 ) -> Result<f64, MetricError> {
-    let n = windows.len();
     if n < 2 {
         return Err(MetricError::TooFew {
             metric,
@@ -84,7 +73,7 @@ pub fn mean_pairwise_l1(
         let mut sum = 0.0;
         for i in 0..n {
             for j in i + 1..n {
-                sum += l1(&windows[i], &windows[j]);
+                sum += dist(i, j);
             }
         }
         return Ok(sum / all as f64);
@@ -94,14 +83,33 @@ pub fn mean_pairwise_l1(
     for _ in 0..config.max_pairs {
         let i = rng.random_range(0..n);
         let j = (i + rng.random_range(1..n)) % n;
-        sum += l1(&windows[i], &windows[j]);
+        sum += dist(i, j);
     }
     Ok(sum / config.max_pairs as f64)
 }
 
+/// L1 distance between two windows of `len` frames of root-relative joint positions
+/// (`sum |(a_j - a_root) - (b_j - b_root)|` over frames, joints and x, y, z).
+fn pose_window_l1(
+    root: usize,
+    (a, sa): (&JointPositions, usize),
+    (b, sb): (&JointPositions, usize),
+    len: usize,
+) -> f64 {
+    let mut sum = 0.0;
+    for k in 0..len {
+        let (ra, rb) = (a.at(sa + k, root), b.at(sb + k, root));
+        for (pa, pb) in a.frame(sa + k).iter().zip(b.frame(sb + k)) {
+            let d = (*pa - ra) - (*pb - rb);
+            sum += d.x.abs() + d.y.abs() + d.z.abs();
+        }
+    }
+    sum
+}
+
 /// **Div** (paper sec. 4 "Diversity"): the mean pairwise L1 distance between windows of
 /// `config.window` frames of root-relative joint positions
-/// ([`super::pose::pose_features`]), over all windows of all `clips` (every person of every
+/// (as in [`super::pose::pose_features`]), over all windows of all `clips` (every person of every
 /// clip), sampled as described in the module docs with `config.seed`.
 ///
 /// Unit: m (L1 norm over the `window x joints x 3` values of a window). Direction: higher is
@@ -112,45 +120,53 @@ pub fn diversity(
     config: &DiversityConfig,
 ) -> Result<f64, MetricError> {
     check_clips("Div", skeleton, clips.iter().copied())?;
-    let mut all = Vec::new();
-    for c in clips {
-        all.extend(windows(&pose_features(skeleton, c), config.window));
-    }
-    mean_pairwise_l1("Div", &all, config)
+    let root = root_joint(skeleton);
+    let windows: Vec<(&JointPositions, usize)> = clips
+        .iter()
+        .flat_map(|c| window_starts(c.frames(), config.window).map(move |s| (*c, s)))
+        .collect();
+    mean_pairwise(
+        "Div",
+        windows.len(),
+        |i, j| pose_window_l1(root, windows[i], windows[j], config.window),
+        config,
+    )
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
 
+    fn l1_of(values: &[f64]) -> impl Fn(usize, usize) -> f64 + '_ {
+        move |i, j| (values[i] - values[j]).abs()
+    }
+
     #[test]
     fn all_pairs_when_few_and_seeded_samples_when_many() {
         // Three 1-d "windows" 0, 1, 3: pairs |0-1| + |0-3| + |1-3| = 6, mean 2.
-        let w = vec![vec![0.0], vec![1.0], vec![3.0]];
+        let w = [0.0, 1.0, 3.0];
         let cfg = DiversityConfig::default();
-        assert!((mean_pairwise_l1("t", &w, &cfg).unwrap() - 2.0).abs() < 1e-12);
+        assert!((mean_pairwise("t", 3, l1_of(&w), &cfg).unwrap() - 2.0).abs() < 1e-12);
         // Two pairs only: sampled, reproducible for a seed, and within the pair range.
         let few = DiversityConfig {
             max_pairs: 2,
             ..cfg.clone()
         };
-        let a = mean_pairwise_l1("t", &w, &few).unwrap();
-        assert_eq!(a, mean_pairwise_l1("t", &w, &few).unwrap());
+        let a = mean_pairwise("t", 3, l1_of(&w), &few).unwrap();
+        assert_eq!(a, mean_pairwise("t", 3, l1_of(&w), &few).unwrap());
         assert!((1.0..=3.0).contains(&a), "{a}");
     }
 
     #[test]
     fn windows_drop_the_tail() {
-        let rows = FeatureRows::from_values(1, (0..130).map(f64::from).collect());
-        let w = windows(&rows, 60);
-        assert_eq!(w.len(), 2);
-        assert_eq!(w[1][0], 60.0);
-        assert_eq!(w[1].len(), 60);
+        assert_eq!(window_starts(130, 60).collect::<Vec<_>>(), [0, 60]);
+        assert_eq!(window_starts(59, 60).count(), 0);
+        assert_eq!(window_starts(10, 0).count(), 0);
     }
 
     #[test]
     fn one_window_is_an_error() {
-        let err = mean_pairwise_l1("Div", &[vec![1.0]], &DiversityConfig::default()).unwrap_err();
+        let err = mean_pairwise("Div", 1, |_, _| 0.0, &DiversityConfig::default()).unwrap_err();
         assert!(matches!(err, MetricError::TooFew { got: 1, .. }));
     }
 }

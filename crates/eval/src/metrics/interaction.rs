@@ -7,10 +7,10 @@
 
 use dyad_data::skeleton::Skeleton;
 
-use super::diversity::{DiversityConfig, mean_pairwise_l1, windows};
+use super::diversity::{DiversityConfig, mean_pairwise, window_starts};
 use super::{check_clips, joints_by_name};
 use crate::error::MetricError;
-use crate::frechet::{FeatureRows, frechet_distance_sets};
+use crate::frechet::{FeatureRows, Moments, frechet_distance};
 use crate::positions::JointPositions;
 
 /// The key joints of the distance matrix (SPEC 7), in matrix order.
@@ -55,13 +55,14 @@ pub fn distance_features(
 /// A two-person clip: (person A, person B).
 pub type PairRef<'a> = (&'a JointPositions, &'a JointPositions);
 
-fn pooled(skeleton: &Skeleton, pairs: &[PairRef]) -> Result<FeatureRows, MetricError> {
+/// Moments of the distance features of every frame of every pair.
+fn pooled(skeleton: &Skeleton, pairs: &[PairRef]) -> Result<Moments, MetricError> {
     check_clips("FDD", skeleton, pairs.iter().flat_map(|(a, b)| [*a, *b]))?;
-    let mut rows = FeatureRows::new(KEY_JOINTS.len() * KEY_JOINTS.len());
+    let mut m = Moments::new(KEY_JOINTS.len() * KEY_JOINTS.len());
     for (a, b) in pairs {
-        rows.extend(&distance_features(skeleton, a, b)?);
+        m.add(&distance_features(skeleton, a, b)?);
     }
-    Ok(rows)
+    Ok(m)
 }
 
 /// **FDD** (Frechet distance-matrix distance, paper sec. 4): per frame the 100 distances of
@@ -75,12 +76,19 @@ pub fn fdd(
     generated: &[PairRef],
     reference: &[PairRef],
 ) -> Result<f64, MetricError> {
-    let mut generated = pooled(skeleton, generated)?;
-    let mut reference = pooled(skeleton, reference)?;
-    let (mean, std) = reference.mean_and_population_std();
-    generated.standardise(&mean, &std, STD_EPS);
-    reference.standardise(&mean, &std, STD_EPS);
-    frechet_distance_sets("FDD", &generated, &reference)
+    let generated = pooled(skeleton, generated)?;
+    let reference = pooled(skeleton, reference)?;
+    // Standardising every row by the reference's mean and std is affine per dimension, so it
+    // is applied to the two Gaussian fits instead of the rows.
+    let shift: Vec<f64> = reference.mean().iter().copied().collect();
+    let scale: Vec<f64> = reference
+        .population_std()
+        .iter()
+        .map(|s| s + STD_EPS)
+        .collect();
+    let g = generated.gaussian("FDD")?.standardised(&shift, &scale);
+    let r = reference.gaussian("FDD")?.standardised(&shift, &scale);
+    frechet_distance("FDD", &g, &r)
 }
 
 /// **Interaction Div**: the mean pairwise L1 distance between 60-frame windows of the clips'
@@ -98,9 +106,27 @@ pub fn interaction_diversity(
         skeleton,
         pairs.iter().flat_map(|(a, b)| [*a, *b]),
     )?;
-    let mut all = Vec::new();
-    for (a, b) in pairs {
-        all.extend(windows(&distance_features(skeleton, a, b)?, config.window));
-    }
-    mean_pairwise_l1("Interaction Div", &all, config)
+    let keys = joints_by_name("Interaction Div", skeleton, &KEY_JOINTS)?;
+    let windows: Vec<(PairRef, usize)> = pairs
+        .iter()
+        .flat_map(|p| {
+            let frames = p.0.frames().min(p.1.frames());
+            window_starts(frames, config.window).map(move |s| (*p, s))
+        })
+        .collect();
+    let dist = |i: usize, j: usize| {
+        let (((a1, b1), s1), ((a2, b2), s2)) = (windows[i], windows[j]);
+        let mut sum = 0.0;
+        for k in 0..config.window {
+            for &ja in &keys {
+                for &jb in &keys {
+                    let d1 = (a1.at(s1 + k, ja) - b1.at(s1 + k, jb)).norm();
+                    let d2 = (a2.at(s2 + k, ja) - b2.at(s2 + k, jb)).norm();
+                    sum += (d1 - d2).abs();
+                }
+            }
+        }
+        sum
+    };
+    mean_pairwise("Interaction Div", windows.len(), dist, config)
 }

@@ -8,7 +8,7 @@ use dyad_data::skeleton::Skeleton;
 
 use super::{check_clips, root_joint};
 use crate::error::MetricError;
-use crate::frechet::{FeatureRows, frechet_distance_sets};
+use crate::frechet::{FeatureRows, Moments, frechet_distance};
 use crate::positions::JointPositions;
 
 /// Root-relative joint positions of every frame: `[frames, joints * 3]`, metres.
@@ -40,12 +40,12 @@ pub fn fpd(
 ) -> Result<f64, MetricError> {
     const NAME: &str = "FPD";
     check_clips(NAME, skeleton, generated.iter().chain(reference).copied())?;
-    let pool = |clips: &[&JointPositions]| {
-        let mut rows = FeatureRows::new(skeleton.len() * 3);
+    let fit = |clips: &[&JointPositions]| {
+        let mut m = Moments::new(skeleton.len() * 3);
         for c in clips {
-            rows.extend(&pose_features(skeleton, c));
+            m.add(&pose_features(skeleton, c));
         }
-        rows
+        m.gaussian(NAME)
     };
-    frechet_distance_sets(NAME, &pool(generated), &pool(reference))
+    frechet_distance(NAME, &fit(generated)?, &fit(reference)?)
 }
