@@ -11,6 +11,22 @@
 //! seeds plus per-clip values) that `dyad eval` writes and [`table`] renders into the paper's
 //! tables (Markdown, CSV, LaTeX).
 //!
+//! # Scoring generated motion in memory (what `dyad eval` does)
+//!
+//! Per generated clip, build one [`PersonSample`] per person with
+//! [`PersonSample::from_motion`] (the decoded 30 fps motion on the 65-joint rig plus the
+//! speech samples that drove it), group them into [`ClipSample`]s, and call
+//! [`score::score_sets`]`(rig, reference, generated, config)` once per seed; the
+//! ground-truth row is `score_sets(rig, reference, reference, config)`.
+//! [`results::SystemResults::from_replications`] turns the per-seed [`score::Scores`] into a
+//! results file (mean and 95 % CI) that [`table`] renders. Writing the same clips in the layout
+//! below and running `dyad metrics` gives the same numbers (BA to 1e-3: BVH text rounding can
+//! flip a near-tied speed minimum; the rest to 1e-4; `tests/files_roundtrip.rs`).
+//!
+//! Memory: Gaussian fits accumulate clip by clip ([`frechet::Moments`]) and diversity
+//! distances are computed on demand, so scoring holds the decoded positions and nothing that
+//! grows with pooled feature rows.
+//!
 //! # The `dyad metrics` layout
 //!
 //! One directory per set (reference and generated), flat:
