@@ -6,11 +6,13 @@ mod export;
 mod features;
 mod generate;
 mod inspect;
+mod metrics;
 mod prepare;
 mod quickstart;
 mod retarget;
 mod sweep;
 mod synth;
+mod table;
 mod train;
 
 use clap::{Parser, Subcommand};
@@ -45,6 +47,10 @@ pub enum Command {
     Generate(generate::GenerateArgs),
     /// Time the denoiser and the whole two-person step (per window, real-time factor).
     Bench(bench::BenchArgs),
+    /// Score generated BVH + WAV files against a reference set with every metric.
+    Metrics(metrics::MetricsArgs),
+    /// Render one of the paper's tables from `dyad eval` results (Markdown, CSV, LaTeX).
+    Table(table::TableArgs),
     /// Run the whole chain on the built-in synthetic data.
     Quickstart(quickstart::QuickstartArgs),
 }
@@ -58,6 +64,8 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Prepare(args) => prepare::run(args),
         Command::Train(args) => train::run(args),
         Command::Sweep(args) => sweep::run(args),
+        Command::Metrics(args) => metrics::run(args),
+        Command::Table(args) => table::run(args),
         Command::Quickstart(args) => quickstart::run(args),
         Command::Export(args) => export::run(args),
         Command::Generate(args) => generate::run(args),
