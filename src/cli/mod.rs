@@ -9,6 +9,7 @@ mod retarget;
 mod sweep;
 mod synth;
 mod train;
+mod view;
 
 use clap::{Parser, Subcommand};
 
@@ -38,6 +39,8 @@ pub enum Command {
     Sweep(sweep::SweepArgs),
     /// Run the whole chain on the built-in synthetic data.
     Quickstart(quickstart::QuickstartArgs),
+    /// One offline HTML page: both persons in 3D with their audio.
+    View(view::ViewArgs),
 }
 
 pub fn run(cli: Cli) -> anyhow::Result<()> {
@@ -50,5 +53,6 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Train(args) => train::run(args),
         Command::Sweep(args) => sweep::run(args),
         Command::Quickstart(args) => quickstart::run(args),
+        Command::View(args) => view::run(args),
     }
 }
