@@ -109,6 +109,22 @@ async function main() {
     await p.evaluate("new Promise(r => requestAnimationFrame(() => requestAnimationFrame(r)))");
     const shot = await p.s("Page.captureScreenshot", { format: "png" });
     writeFileSync(join(outDir, "shot.png"), Buffer.from(shot.data, "base64"));
+    // Keyboard: arrows step frames, 1/2 mute A/B, space plays and pauses.
+    const key = async (k, code, keyCode) => {
+      const base = { key: k, code, windowsVirtualKeyCode: keyCode, nativeVirtualKeyCode: keyCode };
+      await p.s("Input.dispatchKeyEvent", { type: "keyDown", ...base, text: k.length === 1 ? k : undefined });
+      await p.s("Input.dispatchKeyEvent", { type: "keyUp", ...base });
+      return p.evaluate("window.dyadTest.state()");
+    };
+    out.keys = {
+      right: await key("ArrowRight", "ArrowRight", 39),
+      left2: (await key("ArrowLeft", "ArrowLeft", 37), await key("ArrowLeft", "ArrowLeft", 37)),
+      one: await key("1", "Digit1", 49),
+      two: await key("2", "Digit2", 50),
+      space: await key(" ", "Space", 32),
+    };
+    await p.evaluate("new Promise(r => setTimeout(r, 500))");
+    out.keys.afterHalfSecond = await key(" ", "Space", 32);
   } else if (mode === "open") {
     out.runs = [];
     for (let k = 0; k < Number(arg || 3); k++) {

@@ -88,7 +88,11 @@ fn seeked_frame_matches_fk_audio_time_and_screenshot_colours() {
     let report = write_view(&input, &page).unwrap();
     let frame = 200;
     let r = drive(&exe, "check", &page, &dir, &frame.to_string());
-    eprintln!("opened in {:.0} ms", f(&r["ready"]["now"]));
+    eprintln!(
+        "first frame at {:.0} ms, audio ready at {:.0} ms",
+        f(&r["ready"]["shown"]),
+        f(&r["ready"]["ready"])
+    );
 
     // Seek and audio clock.
     assert_eq!(r["seek"]["frame"].as_u64(), Some(frame as u64));
@@ -103,6 +107,17 @@ fn seeked_frame_matches_fk_audio_time_and_screenshot_colours() {
         );
         assert!((f(&a["duration"]) - report.frames as f64 / report.fps).abs() < 0.01);
     }
+
+    // Keyboard: arrows step, 1/2 mute, space plays (the frame moves on) and pauses.
+    let k = &r["keys"];
+    assert_eq!(k["right"]["frame"].as_u64(), Some(frame as u64 + 1), "{k}");
+    assert_eq!(k["left2"]["frame"].as_u64(), Some(frame as u64 - 1), "{k}");
+    assert_eq!(k["one"]["muted"], serde_json::json!([true, false]), "{k}");
+    assert_eq!(k["two"]["muted"], serde_json::json!([true, true]), "{k}");
+    assert_eq!(k["space"]["playing"], Value::Bool(true), "{k}");
+    let after = &k["afterHalfSecond"];
+    assert_eq!(after["playing"], Value::Bool(false), "{k}");
+    assert!(after["frame"].as_u64().unwrap() > frame as u64 + 5, "{k}");
 
     // Rendered joints against the FK.
     for (p, pair) in input.pairs.iter().enumerate() {
@@ -194,14 +209,16 @@ fn measure_ten_minute_page_and_one_minute_frame_time() {
     );
     assert!(report.bytes < 30_000_000);
     let r = drive(&exe, "open", &page, &dir, "3");
-    let opens: Vec<f64> = r["runs"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .map(|x| f(&x["now"]))
-        .collect();
-    eprintln!("10-minute page: navigation to first frame {opens:?} ms");
-    assert!(opens.iter().all(|&ms| ms < 2000.0), "{opens:?}");
+    let runs = r["runs"].as_array().unwrap();
+    let shown: Vec<f64> = runs.iter().map(|x| f(&x["shown"])).collect();
+    let ready: Vec<f64> = runs.iter().map(|x| f(&x["ready"])).collect();
+    eprintln!(
+        "10-minute page, ms from navigation: script starts {:?}, first frame drawn {shown:?}, audio decoded {ready:?}",
+        runs.iter()
+            .map(|x| f(&x["scriptStart"]))
+            .collect::<Vec<_>>()
+    );
+    assert!(shown.iter().all(|&ms| ms < 2000.0), "{shown:?}");
 
     let minute = ViewInput {
         title: "1 minute".into(),

@@ -19,79 +19,129 @@
   const fps = meta.fps, frames = meta.frames;
   const BONE_R = 0.035, FINGER_R = 0.009, HEAD_R = 0.1, NEAR = 0.05, FOV = 45 * Math.PI / 180;
 
-  // ---- decoding -------------------------------------------------------------------------
-  const B64 = new Uint8Array(128);
-  "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/".split("")
-    .forEach((c, i) => { B64[c.charCodeAt(0)] = i; });
-  function blobBytes(k) {
-    const s = document.getElementById("dyad-blob-" + k).textContent.trim();
-    const pad = s.endsWith("==") ? 2 : s.endsWith("=") ? 1 : 0;
-    const out = new Uint8Array(s.length / 4 * 3 - pad);
-    let o = 0;
-    for (let i = 0; i < s.length; i += 4) {
-      const n = (B64[s.charCodeAt(i)] << 18) | (B64[s.charCodeAt(i + 1)] << 12) |
-        (B64[s.charCodeAt(i + 2)] << 6) | B64[s.charCodeAt(i + 3)];
-      if (o < out.length) out[o++] = n >> 16;
-      if (o < out.length) out[o++] = (n >> 8) & 255;
-      if (o < out.length) out[o++] = n & 255;
+  // ---- decoding (in Web Workers when the browser allows, else on this thread) -----------
+  // decoderMain is self-contained: its source text also becomes each worker's script.
+  function decoderMain() {
+    const B64 = new Uint8Array(128);
+    "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/".split("")
+      .forEach((c, i) => { B64[c.charCodeAt(0)] = i; });
+    function unbase64(s) {
+      const pad = s.endsWith("==") ? 2 : s.endsWith("=") ? 1 : 0;
+      const out = new Uint8Array(s.length / 4 * 3 - pad);
+      const full = (s.length / 4 | 0) - (pad ? 1 : 0);
+      let o = 0, i = 0;
+      for (let q = 0; q < full; q++, i += 4) {
+        const n = (B64[s.charCodeAt(i)] << 18) | (B64[s.charCodeAt(i + 1)] << 12) |
+          (B64[s.charCodeAt(i + 2)] << 6) | B64[s.charCodeAt(i + 3)];
+        out[o++] = n >> 16; out[o++] = (n >> 8) & 255; out[o++] = n & 255;
+      }
+      if (pad) {
+        const n = (B64[s.charCodeAt(i)] << 18) | (B64[s.charCodeAt(i + 1)] << 12) | (B64[s.charCodeAt(i + 2)] << 6);
+        out[o++] = n >> 16;
+        if (pad === 1) out[o++] = (n >> 8) & 255;
+      }
+      return out;
     }
-    return out;
-  }
-  async function gunzip(bytes) {
-    const stream = new Blob([bytes]).stream().pipeThrough(new DecompressionStream("gzip"));
-    return new Uint8Array(await new Response(stream).arrayBuffer());
-  }
-  // Positions, frame-major: out[(f * joints + j) * 3 + axis], metres.
-  function decodePositions(raw, joints) {
-    const out = new Float32Array(frames * joints * 3);
-    let at = 0;
-    for (let s = 0; s < joints * 3; s++) {
-      const j = (s / 3) | 0, axis = s % 3;
-      let q = 0, d = 0;
-      for (let f = 0; f < frames; f++) {
-        let v = 0, mul = 1, b;
-        do { b = raw[at++]; v += (b & 127) * mul; mul *= 128; } while (b & 128);
-        d += (v % 2) ? -(v + 1) / 2 : v / 2;
-        q += d;
-        out[(f * joints + j) * 3 + axis] = q * meta.step;
+    async function gunzip(bytes) {
+      const stream = new Blob([bytes]).stream().pipeThrough(new DecompressionStream("gzip"));
+      return new Uint8Array(await new Response(stream).arrayBuffer());
+    }
+    // Positions, frame-major: out[(f * joints + j) * 3 + axis], metres (encode.rs: varints of
+    // second time differences of integers, one stream per joint and axis).
+    function decodePositions(raw, frames, joints, unit) {
+      const out = new Float32Array(frames * joints * 3);
+      let at = 0;
+      for (let s = 0; s < joints * 3; s++) {
+        const j = (s / 3) | 0, axis = s % 3;
+        let q = 0, d = 0;
+        for (let f = 0; f < frames; f++) {
+          let v = raw[at++];
+          if (v & 128) {
+            let mul = 128, b;
+            v &= 127;
+            do { b = raw[at++]; v += (b & 127) * mul; mul *= 128; } while (b & 128);
+          }
+          d += (v % 2) ? -(v + 1) / 2 : v / 2;
+          q += d;
+          out[(f * joints + j) * 3 + axis] = q * unit;
+        }
+      }
+      return out;
+    }
+    const STEPS = [7, 8, 9, 10, 11, 12, 13, 14, 16, 17, 19, 21, 23, 25, 28, 31, 34, 37, 41, 45,
+      50, 55, 60, 66, 73, 80, 88, 97, 107, 118, 130, 143, 157, 173, 190, 209, 230, 253, 279, 307,
+      337, 371, 408, 449, 494, 544, 598, 658, 724, 796, 876, 963, 1060, 1166, 1282, 1411, 1552,
+      1707, 1878, 2066, 2272, 2499, 2749, 3024, 3327, 3660, 4026, 4428, 4871, 5358, 5894, 6484,
+      7132, 7845, 8630, 9493, 10442, 11487, 12635, 13899, 15289, 16818, 18500, 20350, 22385,
+      24623, 27086, 29794, 32767];
+    const ADJ = [-1, -1, -1, -1, 2, 4, 6, 8];
+    // Per (step index, nibble): the signed difference added and the next step index.
+    const DIFF = new Int32Array(89 * 16), NEXT = new Int32Array(89 * 16);
+    for (let i = 0; i < 89; i++) {
+      for (let c = 0; c < 16; c++) {
+        const step = STEPS[i];
+        const d = (step >> 3) + (c & 4 ? step : 0) + (c & 2 ? step >> 1 : 0) + (c & 1 ? step >> 2 : 0);
+        DIFF[i * 16 + c] = c & 8 ? -d : d;
+        NEXT[i * 16 + c] = Math.max(0, Math.min(88, i + ADJ[c & 7]));
       }
     }
-    return out;
-  }
-  const STEPS = [7, 8, 9, 10, 11, 12, 13, 14, 16, 17, 19, 21, 23, 25, 28, 31, 34, 37, 41, 45,
-    50, 55, 60, 66, 73, 80, 88, 97, 107, 118, 130, 143, 157, 173, 190, 209, 230, 253, 279, 307,
-    337, 371, 408, 449, 494, 544, 598, 658, 724, 796, 876, 963, 1060, 1166, 1282, 1411, 1552,
-    1707, 1878, 2066, 2272, 2499, 2749, 3024, 3327, 3660, 4026, 4428, 4871, 5358, 5894, 6484,
-    7132, 7845, 8630, 9493, 10442, 11487, 12635, 13899, 15289, 16818, 18500, 20350, 22385,
-    24623, 27086, 29794, 32767];
-  const ADJ = [-1, -1, -1, -1, 2, 4, 6, 8];
-  // IMA ADPCM -> 16-bit mono WAV bytes (crates/view/src/adpcm.rs is the same arithmetic).
-  function adpcmToWav(bytes, n, rate) {
-    const wav = new DataView(new ArrayBuffer(44 + 2 * n));
-    const str = (o, s) => { for (let i = 0; i < s.length; i++) wav.setUint8(o + i, s.charCodeAt(i)); };
-    str(0, "RIFF"); wav.setUint32(4, 36 + 2 * n, true); str(8, "WAVE"); str(12, "fmt ");
-    wav.setUint32(16, 16, true); wav.setUint16(20, 1, true); wav.setUint16(22, 1, true);
-    wav.setUint32(24, rate, true); wav.setUint32(28, 2 * rate, true);
-    wav.setUint16(32, 2, true); wav.setUint16(34, 16, true); str(36, "data");
-    wav.setUint32(40, 2 * n, true);
-    const pcm = new Int16Array(wav.buffer, 44, n);
-    let pred = 0, index = 0, k = 0;
-    for (let i = 0; i < bytes.length && k < n; i++) {
-      for (let h = 0; h < 2 && k < n; h++) {
-        const code = h ? bytes[i] >> 4 : bytes[i] & 15;
-        const step = STEPS[index];
-        let diff = step >> 3;
-        if (code & 4) diff += step;
-        if (code & 2) diff += step >> 1;
-        if (code & 1) diff += step >> 2;
-        pred += (code & 8) ? -diff : diff;
-        pred = pred < -32768 ? -32768 : pred > 32767 ? 32767 : pred;
-        index += ADJ[code & 7];
-        index = index < 0 ? 0 : index > 88 ? 88 : index;
-        pcm[k++] = pred;
+    // IMA ADPCM -> 16-bit mono WAV file bytes (crates/view/src/adpcm.rs: the same arithmetic).
+    function adpcmToWav(bytes, n, rate) {
+      const buf = new ArrayBuffer(44 + 2 * n), wav = new DataView(buf);
+      const str = (o, t) => { for (let i = 0; i < t.length; i++) wav.setUint8(o + i, t.charCodeAt(i)); };
+      str(0, "RIFF"); wav.setUint32(4, 36 + 2 * n, true); str(8, "WAVE"); str(12, "fmt ");
+      wav.setUint32(16, 16, true); wav.setUint16(20, 1, true); wav.setUint16(22, 1, true);
+      wav.setUint32(24, rate, true); wav.setUint32(28, 2 * rate, true);
+      wav.setUint16(32, 2, true); wav.setUint16(34, 16, true); str(36, "data");
+      wav.setUint32(40, 2 * n, true);
+      const pcm = new Int16Array(buf, 44, n);
+      let pred = 0, index = 0, k = 0;
+      for (let i = 0; i < bytes.length && k < n; i++) {
+        const b = bytes[i];
+        let e = (index << 4) | (b & 15);
+        pred += DIFF[e]; pred = pred < -32768 ? -32768 : pred > 32767 ? 32767 : pred;
+        index = NEXT[e]; pcm[k++] = pred;
+        if (k === n) break;
+        e = (index << 4) | (b >> 4);
+        pred += DIFF[e]; pred = pred < -32768 ? -32768 : pred > 32767 ? 32767 : pred;
+        index = NEXT[e]; pcm[k++] = pred;
       }
+      return buf;
     }
-    return new Blob([wav.buffer], { type: "audio/wav" });
+    async function job(m) {
+      const bytes = unbase64(m.text);
+      if (m.kind === "motion") return decodePositions(await gunzip(bytes), m.frames, m.joints, m.unit).buffer;
+      if (m.kind === "flags") return (await gunzip(bytes)).buffer;
+      return adpcmToWav(bytes, m.samples, m.rate);
+    }
+    if (typeof window === "undefined") {
+      self.onmessage = async (e) => {
+        const out = await job(e.data);
+        self.postMessage({ id: e.data.id, out }, [out]);
+      };
+    }
+    return job;
+  }
+  const localJob = decoderMain();
+  const workers = [];
+  let jobs = 0;
+  const waiting = new Map();
+  try {
+    const url = URL.createObjectURL(new Blob(["(" + decoderMain.toString() + ")()"], { type: "text/javascript" }));
+    const count = Math.max(1, Math.min(4, navigator.hardwareConcurrency || 2));
+    for (let i = 0; i < count; i++) {
+      const w = new Worker(url);
+      w.onmessage = (e) => { waiting.get(e.data.id).ok(e.data.out); waiting.delete(e.data.id); };
+      w.onerror = (e) => { for (const v of waiting.values()) v.err(e); };
+      workers.push(w);
+    }
+  } catch (_) { workers.length = 0; /* decode on this thread */ }
+  // Decodes blob k as `kind` (motion | flags | audio); resolves to an ArrayBuffer.
+  function decodeBlob(k, kind, extra) {
+    const m = { kind, text: document.getElementById("dyad-blob-" + k).textContent.trim(), ...extra };
+    if (!workers.length) return localJob(m);
+    const id = jobs++;
+    return new Promise((ok, err) => { waiting.set(id, { ok, err }); workers[id % workers.length].postMessage({ id, ...m }); });
   }
 
   // ---- scene state ----------------------------------------------------------------------
@@ -102,70 +152,74 @@
   };
   const hex = (c, a) => a === undefined ? `rgb(${c[0]},${c[1]},${c[2]})` : `rgba(${c[0]},${c[1]},${c[2]},${a})`;
 
-  async function load() {
-    const t0 = performance.now();
-    const trackOf = new Map();
-    for (const pair of meta.pairs) {
-      const persons = [];
-      for (let i = 0; i < pair.persons.length; i++) {
-        const pm = pair.persons[i];
-        const joints = pm.joints.length;
-        const [raw, flags] = await Promise.all([gunzip(blobBytes(pm.motion)), gunzip(blobBytes(pm.flags))]);
-        const pos = decodePositions(raw, joints);
+  const timings = {};
+  // Motion first: the page shows its first frame as soon as the motion is decoded
+  // (`dyadTest.shown`); the speech follows (`dyadTest.ready`), the play button waits for it.
+  async function loadMotion() {
+    timings.scriptStart = performance.now();
+    const jobsDone = meta.pairs.map((pair) => Promise.all(pair.persons.map((pm) => Promise.all([
+      decodeBlob(pm.motion, "motion", { frames, joints: pm.joints.length, unit: meta.step }),
+      decodeBlob(pm.flags, "flags", {}),
+    ]))));
+    const decoded = await Promise.all(jobsDone);
+    meta.pairs.forEach((pair, p) => {
+      const persons = pair.persons.map((pm, i) => {
+        const joints = pm.joints.length, pos = new Float32Array(decoded[p][i][0]);
         const thin = pm.joints.map((n) => /Hand./.test(n) || /Toe_End|HeadTop/.test(n));
-        const head = pm.joints.indexOf("Head");
-        let track = null;
-        if (pm.audio !== null) {
-          if (!trackOf.has(pm.audio)) {
-            const el = document.createElement("audio");
-            el.preload = "auto";
-            el.src = URL.createObjectURL(adpcmToWav(blobBytes(pm.audio), pm.audio_samples, meta.sample_rate));
-            el.dataset.person = String(i);
-            document.body.appendChild(el);
-            trackOf.set(pm.audio, { el, person: i });
-            state.tracks.push(trackOf.get(pm.audio));
-          }
-          track = trackOf.get(pm.audio);
-        }
-        persons.push({ meta: pm, joints, pos, flags, thin, head, track, path: floorPath(pos, joints) });
-      }
-      state.pairs.push({ label: pair.label, persons, bounds: bounds(persons) });
-    }
-    await Promise.all(state.tracks.map((tr) => new Promise((res) => {
-      if (tr.el.readyState >= 1) res(); else {
-        tr.el.addEventListener("loadedmetadata", res, { once: true });
-        tr.el.addEventListener("error", res, { once: true });
-      }
-    })));
-    const b = state.pairs[0].bounds;
-    state.dist = Math.max(3.5, 1.1 * Math.max(b.x1 - b.x0, b.z1 - b.z0) + 2.5);
+        return { meta: pm, joints, pos, flags: new Uint8Array(decoded[p][i][1]), thin,
+          head: pm.joints.indexOf("Head"), track: null, path: floorPath(pos, joints) };
+      });
+      state.pairs.push({ label: pair.label, persons });
+    });
+    // Far enough to see both persons' whole bodies: their distance at the first frame.
+    const ps = state.pairs[0].persons;
+    const gap = Math.hypot(ps[0].pos[0] - ps[1].pos[0], ps[0].pos[2] - ps[1].pos[2]);
+    state.dist = Math.max(3.5, 1.3 * gap + 3);
     buildChips();
     ui.scrub.max = String(frames - 1);
-    ui.status.textContent = meta.pairs.map((p) => p.label).join("  |  ");
+    ui.status.textContent = meta.pairs.map((p) => p.label).join("  |  ") + "  ·  decoding audio…";
     resize();
     const hash = /frame=(\d+)/.exec(location.hash);
     seek(hash ? Number(hash[1]) : 0);
-    return { loadMs: performance.now() - t0, sinceNavigationMs: performance.now() };
+    timings.shown = performance.now();
+    return { shown: timings.shown };
+  }
+  async function loadAudio() {
+    await shown;
+    const trackOf = new Map(), pending = [];
+    state.pairs.forEach((pair) => pair.persons.forEach((person, i) => {
+      const pm = person.meta;
+      if (pm.audio === null) return;
+      if (!trackOf.has(pm.audio)) {
+        const el = document.createElement("audio");
+        el.preload = "auto";
+        el.dataset.person = String(i);
+        const tr = { el, person: i };
+        trackOf.set(pm.audio, tr);
+        pending.push(decodeBlob(pm.audio, "audio", { samples: pm.audio_samples, rate: meta.sample_rate }).then((wav) => {
+          el.src = URL.createObjectURL(new Blob([wav], { type: "audio/wav" }));
+          document.body.appendChild(el);
+          return new Promise((res) => {
+            el.addEventListener("loadedmetadata", res, { once: true });
+            el.addEventListener("error", res, { once: true });
+          });
+        }));
+      }
+      person.track = trackOf.get(pm.audio);
+    }));
+    await Promise.all(pending);
+    state.tracks = [...trackOf.values()];
+    for (const tr of state.tracks) { tr.el.currentTime = state.t; tr.el.muted = state.muted[tr.person]; }
+    for (const w of workers) w.terminate();
+    ui.status.textContent = meta.pairs.map((p) => p.label).join("  |  ");
+    timings.ready = performance.now();
+    return { ...timings };
   }
   // Root path on the floor, at most ~1500 points.
   function floorPath(pos, joints) {
     const every = Math.max(1, Math.ceil(frames / 1500)), out = [];
     for (let f = 0; f < frames; f += every) out.push(pos[f * joints * 3], pos[f * joints * 3 + 2]);
     return out;
-  }
-  function bounds(persons) {
-    let x0 = Infinity, x1 = -Infinity, z0 = Infinity, z1 = -Infinity, y1 = 0;
-    for (const p of persons) {
-      for (let f = 0; f < frames; f += Math.max(1, (frames / 500) | 0)) {
-        for (let j = 0; j < p.joints; j++) {
-          const o = (f * p.joints + j) * 3;
-          x0 = Math.min(x0, p.pos[o]); x1 = Math.max(x1, p.pos[o]);
-          z0 = Math.min(z0, p.pos[o + 2]); z1 = Math.max(z1, p.pos[o + 2]);
-          y1 = Math.max(y1, p.pos[o + 1]);
-        }
-      }
-    }
-    return { x0, x1, z0, z1, y1, cx: (x0 + x1) / 2, cz: (z0 + z1) / 2 };
   }
   function buildChips() {
     meta.pairs.forEach((pair, p) => pair.persons.forEach((pm, i) => {
@@ -188,8 +242,10 @@
     for (const tr of state.tracks) tr.el.currentTime = state.t;
     render();
   }
+  let audioReady = false;
   function play() {
     if (state.playing) return;
+    if (!audioReady) { ready.then(() => { audioReady = true; play(); }); return; }
     if (state.frame >= frames - 1) seek(0);
     state.playing = true; state.t0 = state.t; state.wall0 = performance.now();
     for (const tr of state.tracks) {
@@ -277,8 +333,9 @@
       const x = (W / n) * p, w = W / n;
       ctx.save();
       ctx.beginPath(); ctx.rect(x, 0, w, H); ctx.clip();
-      vp = camera(x, w, H, [pair.bounds.cx, 0.9, pair.bounds.cz]);
-      drawFloor(pair.bounds);
+      const c = centre(pair, state.frame);
+      vp = camera(x, w, H, [c[0], 0.9, c[1]]);
+      drawFloor(c);
       state.rendered.push(drawPair(pair));
       if (n > 1) {
         ctx.fillStyle = "#9aa1ac"; ctx.font = "14px system-ui, sans-serif";
@@ -291,10 +348,17 @@
     if (document.activeElement !== ui.scrub) ui.scrub.value = String(state.frame);
     state.stats.render.push(performance.now() - t0);
   }
-  function drawFloor(b) {
-    const step = 0.5, m = 2;
-    const x0 = Math.floor((b.x0 - m) / step) * step, x1 = Math.ceil((b.x1 + m) / step) * step;
-    const z0 = Math.floor((b.z0 - m) / step) * step, z1 = Math.ceil((b.z1 + m) / step) * step;
+  // The camera looks at the middle of the pair's roots (the grid stays put in the world, so
+  // sliding feet show against it).
+  function centre(pair, f) {
+    let x = 0, z = 0;
+    for (const p of pair.persons) { x += p.pos[f * p.joints * 3]; z += p.pos[f * p.joints * 3 + 2]; }
+    return [x / pair.persons.length, z / pair.persons.length];
+  }
+  function drawFloor(c) {
+    const step = 0.5, m = 6;
+    const x0 = Math.floor((c[0] - m) / step) * step, x1 = Math.ceil((c[0] + m) / step) * step;
+    const z0 = Math.floor((c[1] - m) / step) * step, z1 = Math.ceil((c[1] + m) / step) * step;
     ctx.lineWidth = 1;
     for (let pass = 0; pass < 2; pass++) {
       ctx.strokeStyle = pass ? "#3b414b" : "#262a31";
@@ -431,8 +495,11 @@
   });
 
   // ---- test hook (tools/view_browser_test.sh) --------------------------------------------
-  const ready = load().catch((err) => { ui.status.textContent = "cannot show this page: " + err; throw err; });
+  const shown = loadMotion();
+  const ready = loadAudio();
+  Promise.all([shown, ready]).catch((err) => { ui.status.textContent = "cannot show this page: " + err; });
   window.dyadTest = {
+    shown,
     ready,
     seek: (f) => { if (state.playing) pause(); seek(f); return { frame: state.frame, time: state.t }; },
     state: () => ({ frame: state.frame, time: state.t, playing: state.playing, speed: state.speed, muted: state.muted.slice() }),
