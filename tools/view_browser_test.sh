@@ -4,7 +4,8 @@
 # screenshot (crates/view/tests/view_browser.rs, driven by tools/view_browser.mjs).
 # Installs Debian's chromium when missing (root, apt). `--bench` also runs the measurements
 # (10-minute page size and open time, p95 frame time of a 1-minute pair).
-# DYAD_VIEW_SHOTS=<dir> keeps the pages and screenshots.
+# DYAD_VIEW_SHOTS=<dir> keeps the pages and screenshots. With firefox-esr installed the same
+# FK and audio-time check also runs in headless Firefox (optional; skipped without it).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 if [ ! -x /usr/bin/chromium ]; then

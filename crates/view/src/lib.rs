@@ -22,8 +22,14 @@
 //! highlighted; keys: space, arrows (frame step), 1/2 (mute A/B). `window.dyadTest` is a small
 //! hook for the browser test (`tools/view_browser_test.sh`).
 //!
-//! Sizes (measured, see the README section): a 10-minute pair with both audio tracks is about
-//! 13 MB of audio (fixed: 64 kbit/s per person as base64) plus a few MB of motion.
+//! Decoding runs in Web Workers (blob URLs; on this thread where a browser refuses them): the
+//! motion first, so the first frame shows before the speech is decoded (`dyadTest.shown`),
+//! then the audio (`dyadTest.ready`; play waits for it).
+//!
+//! Sizes (measured on a 10-minute synthetic pair with both audio tracks, headless Chromium on
+//! 2 busy CPU cores): page 15.1 MB (audio 9.6 MB and motion 1.7 MB before base64); first frame
+//! 0.5-0.9 s after navigation, audio decoded at 1.0-1.6 s. A 1-minute pair plays with a p95
+//! draw time of 2.4 ms per frame.
 //!
 //! ```no_run
 //! use dyad_view::{PairInput, PersonInput, ViewInput, write_view};

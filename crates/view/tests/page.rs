@@ -50,22 +50,10 @@ fn embedded_motion_is_the_fk_within_half_a_millimetre_and_flags_match_the_featur
         let audio = p.audio.as_ref().unwrap();
         let activity = speech_activity(&audio.samples, audio.sample_rate, 30, frames).unwrap();
         let contacts = foot_contacts(p.motion.skeleton(), &want);
-        for f in 0..frames {
-            assert_eq!(
-                flags[f] & 1 == 1,
-                activity.speaking[f],
-                "speaking at frame {f}"
-            );
-            assert_eq!(
-                (flags[f] >> 1) & 1 == 1,
-                contacts[f][0] > 0.5,
-                "left contact {f}"
-            );
-            assert_eq!(
-                (flags[f] >> 2) & 1 == 1,
-                contacts[f][1] > 0.5,
-                "right contact {f}"
-            );
+        for (f, (&flag, contact)) in flags.iter().zip(&contacts).enumerate() {
+            assert_eq!(flag & 1 == 1, activity.speaking[f], "speaking at frame {f}");
+            assert_eq!((flag >> 1) & 1 == 1, contact[0] > 0.5, "left contact {f}");
+            assert_eq!((flag >> 2) & 1 == 1, contact[1] > 0.5, "right contact {f}");
         }
         // Speech of a synthetic conversation: each person speaks some of the time, not all.
         let speaking = activity.speaking.iter().filter(|&&s| s).count();
@@ -165,13 +153,10 @@ fn the_same_speech_in_both_pairs_is_stored_once_and_colours_differ() {
     );
     // 4 motion + 4 flag blobs + 2 distinct audio tracks.
     assert_eq!(page.blobs.len(), 10);
-    let mut colours: Vec<String> = (0..2)
+    let colours: std::collections::BTreeSet<String> = (0..2)
         .flat_map(|p| (0..2).map(move |i| (p, i)))
         .map(|(p, i)| person(&page.meta, p, i)["color"].to_string())
         .collect();
-    colours.dedup();
-    colours.sort();
-    colours.dedup();
     assert_eq!(colours.len(), 4);
     assert!(report.audio_bytes <= 2 * 480 * 16_000 / 30 / 2 + 2);
 }

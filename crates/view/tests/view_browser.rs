@@ -120,23 +120,7 @@ fn seeked_frame_matches_fk_audio_time_and_screenshot_colours() {
     assert!(after["frame"].as_u64().unwrap() > frame as u64 + 5, "{k}");
 
     // Rendered joints against the FK.
-    for (p, pair) in input.pairs.iter().enumerate() {
-        for (i, person) in pair.persons.iter().enumerate() {
-            let want = &padded_positions(&person.motion, report.frames)[frame];
-            let got = r["pairs"][p][i]["joints"].as_array().unwrap();
-            assert_eq!(got.len(), want.len());
-            let mut worst = 0f64;
-            for (g, w) in got.iter().zip(want) {
-                let g = [f(&g[0]), f(&g[1]), f(&g[2])];
-                let d = ((g[0] - w.x).powi(2) + (g[1] - w.y).powi(2) + (g[2] - w.z).powi(2)).sqrt();
-                worst = worst.max(d);
-            }
-            assert!(
-                worst <= 1e-3,
-                "pair {p} person {i}: worst joint error {worst} m"
-            );
-        }
-    }
+    check_joints(&input, &r, frame, report.frames);
 
     // Screenshot: each colour inside its own box, nowhere else.
     let shot = std::fs::File::open(dir.join("shot.png")).unwrap();
@@ -184,6 +168,80 @@ fn seeked_frame_matches_fk_audio_time_and_screenshot_colours() {
             );
         }
     }
+}
+
+/// The joints page `r` drew at `frame` equal dyad-data's FK within 1 mm.
+fn check_joints(input: &ViewInput, r: &Value, frame: usize, frames: usize) {
+    for (p, pair) in input.pairs.iter().enumerate() {
+        for (i, person) in pair.persons.iter().enumerate() {
+            let want = &padded_positions(&person.motion, frames)[frame];
+            let got = r["pairs"][p][i]["joints"].as_array().unwrap();
+            assert_eq!(got.len(), want.len());
+            let mut worst = 0f64;
+            for (g, w) in got.iter().zip(want) {
+                let g = [f(&g[0]), f(&g[1]), f(&g[2])];
+                let d = ((g[0] - w.x).powi(2) + (g[1] - w.y).powi(2) + (g[2] - w.z).powi(2)).sqrt();
+                worst = worst.max(d);
+            }
+            assert!(
+                worst <= 1e-3,
+                "pair {p} person {i}: worst joint error {worst} m"
+            );
+        }
+    }
+}
+
+/// The same page in headless Firefox (WebDriver BiDi, `tools/view_firefox.mjs`) when
+/// `firefox-esr` is installed; otherwise it says so and passes (Firefox is optional).
+#[test]
+fn firefox_draws_the_same_fk_and_audio_time() {
+    let exe = std::env::var_os("DYAD_FIREFOX")
+        .map(PathBuf::from)
+        .unwrap_or_else(|| PathBuf::from("/usr/bin/firefox-esr"));
+    if !exe.is_file() || chromium().is_none() {
+        eprintln!(
+            "skipping the Firefox test: no {} (apt-get install firefox-esr)",
+            exe.display()
+        );
+        return;
+    }
+    let (dir, _keep) = out_dir("firefox");
+    let input = ViewInput {
+        title: "firefox test".into(),
+        pairs: vec![synth_pair(16.0, 0, "generated")],
+    };
+    let page = dir.join("view.html");
+    let report = write_view(&input, &page).unwrap();
+    let frame = 123;
+    let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../tools/view_firefox.mjs");
+    let res = Command::new("node")
+        .arg("--experimental-websocket")
+        .arg(script)
+        .args([
+            page.to_str().unwrap(),
+            dir.to_str().unwrap(),
+            &frame.to_string(),
+        ])
+        .env("DYAD_FIREFOX", &exe)
+        .output()
+        .expect("node runs");
+    assert!(
+        res.status.success(),
+        "firefox driver failed: {}",
+        String::from_utf8_lossy(&res.stderr)
+    );
+    eprintln!("{}", String::from_utf8_lossy(&res.stdout).trim());
+    let r: Value =
+        serde_json::from_slice(&std::fs::read(dir.join("result.json")).unwrap()).unwrap();
+    assert_eq!(r["seek"]["frame"].as_u64(), Some(frame as u64));
+    let t = frame as f64 / report.fps;
+    for a in r["audio"].as_array().unwrap() {
+        assert!(
+            (f(&a["time"]) - t).abs() < 1e-3,
+            "audio at {a} for frame time {t}"
+        );
+    }
+    check_joints(&input, &r, frame, report.frames);
 }
 
 /// Measurements for the report: `cargo test --workspace --test view_browser -- --ignored
