@@ -125,6 +125,18 @@ async function main() {
     };
     await p.evaluate("new Promise(r => setTimeout(r, 500))");
     out.keys.afterHalfSecond = await key(" ", "Space", 32);
+    // Speed 2x: the motion clock runs at twice the wall clock, the audio follows it.
+    out.speed = await p.evaluate(`new Promise(res => {
+      const d = window.dyadTest; d.seek(30); d.setSpeed(2);
+      d.play();
+      let t0, m0;
+      setTimeout(() => { t0 = performance.now(); m0 = d.state().time; }, 600);
+      setTimeout(() => {
+        const s = d.state(), wall = (performance.now() - t0) / 1000, audio = d.audioTimes();
+        d.pause(); d.setSpeed(1);
+        res({ rate: (s.time - m0) / wall, time: s.time, audio });
+      }, 1600);
+    })`);
   } else if (mode === "open") {
     out.runs = [];
     for (let k = 0; k < Number(arg || 3); k++) {

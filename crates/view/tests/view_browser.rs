@@ -119,6 +119,13 @@ fn seeked_frame_matches_fk_audio_time_and_screenshot_colours() {
     assert_eq!(after["playing"], Value::Bool(false), "{k}");
     assert!(after["frame"].as_u64().unwrap() > frame as u64 + 5, "{k}");
 
+    // Speed 2x: the clock runs at twice the wall clock; playing audio stays within 0.15 s.
+    let sp = &r["speed"];
+    assert!((f(&sp["rate"]) - 2.0).abs() < 0.25, "{sp}");
+    for a in sp["audio"].as_array().unwrap() {
+        assert!((f(&a["time"]) - f(&sp["time"])).abs() < 0.15, "{sp}");
+    }
+
     // Rendered joints against the FK.
     check_joints(&input, &r, frame, report.frames);
 

@@ -277,9 +277,17 @@
     state.t = state.t0 + (performance.now() - state.wall0) / 1000 * state.speed;
     if (state.t >= frames / fps) { state.t = (frames - 1) / fps; state.frame = frames - 1; pause(); render(); return; }
     state.frame = frameAt(state.t);
+    // The audio follows the clock: a big drift re-seeks it; a small one (start-up latency of
+    // the audio output) moves the clock a little towards the first playing track instead, so
+    // motion and speech converge within about a second without audible jumps.
+    let master = null;
     for (const tr of state.tracks) {
-      if (!tr.el.paused && Math.abs(tr.el.currentTime - state.t) > 0.15) tr.el.currentTime = state.t;
+      if (tr.el.paused) continue;
+      const err = tr.el.currentTime - state.t;
+      if (Math.abs(err) > 0.3) tr.el.currentTime = state.t;
+      else if (!master && tr.el.readyState >= 3 && tr.el.currentTime > 0) master = err;
     }
+    if (master !== null) state.t0 += master * 0.05;
     render();
     requestAnimationFrame(tick);
   }
