@@ -153,6 +153,7 @@
   const hex = (c, a) => a === undefined ? `rgb(${c[0]},${c[1]},${c[2]})` : `rgba(${c[0]},${c[1]},${c[2]},${a})`;
 
   const timings = {};
+  let audioReady = false;
   // Motion first: the page shows its first frame as soon as the motion is decoded
   // (`dyadTest.shown`); the speech follows (`dyadTest.ready`), the play button waits for it.
   async function loadMotion() {
@@ -213,6 +214,7 @@
     for (const w of workers) w.terminate();
     ui.status.textContent = meta.pairs.map((p) => p.label).join("  |  ");
     timings.ready = performance.now();
+    audioReady = true;
     return { ...timings };
   }
   // Root path on the floor, at most ~1500 points.
@@ -242,7 +244,6 @@
     for (const tr of state.tracks) tr.el.currentTime = state.t;
     render();
   }
-  let audioReady = false;
   function play() {
     if (state.playing) return;
     if (!audioReady) { ready.then(() => { audioReady = true; play(); }); return; }
