@@ -1,20 +1,23 @@
-//! Model benchmark (issue 5): one denoiser forward and one full two-person window at the
-//! paper size (d_model 512) and at d_model 256, plus a large square matmul as the backend's
-//! practical ceiling, on every CPU backend compiled in.
+//! Model benchmark (issues 5 and 11): one denoiser forward and one full two-person window at
+//! the paper size (d_model 512) and at d_model 256, on the full and on the cached path, plus a
+//! large square matmul as the backend's practical ceiling, on every CPU backend compiled in.
 //!
 //! - forward: one `MotionDenoiser::forward` of batch 4 (persons A and B x conditional and
 //!   unconditional), 201 tokens per sample.
 //! - window: `Diffusion::sample` over 8 steps for A and B with guidance (gamma 2), i.e. 8
-//!   forwards of the doubled batch 4.
+//!   forwards of the doubled batch 4, through `MotionDenoiser::predictor` (the runtime's call).
+//!   `window_8steps_cfg` is a model without cacheable conditions (the paper's network, full
+//!   sequence every step); `window_8steps_cfg_cached` the same size with
+//!   `cacheable_conditions` (conditions once per window, 46 rows per step).
 //! - matmul: `[2048, 2048] x [2048, 2048]`.
 //!
 //! Criterion's throughput is set to the FLOPs of each iteration, so its "elem/s" column reads
-//! as FLOP/s. Backends: Flex always (its gemm has AVX-512 kernels only when built with
-//! `--features x86-v4`; the benchmark names say which), NdArray with `--features ndarray`.
-//! Run: `cargo bench -p dyad-model [--features x86-v4,ndarray]` (bench profile: everything
-//! optimised, no overflow checks). `--profile dev` reuses the test build but is slower: the
-//! dev profile keeps overflow checks and debug assertions on in dependencies, which costs the
-//! gemm kernels about 40% (measured on gemm 0.19 alone: 50 vs 83 GFLOP/s at 2048^2).
+//! as FLOP/s (for the cached window: the FLOPs it does, not those of the full window). Flex's
+//! AVX-512 gemm kernels are compiled by default (`x86-v4`) and used where the CPU has them;
+//! NdArray runs too with `--features ndarray`. Run: `cargo bench --workspace --bench model`
+//! (bench profile: everything optimised). `--profile dev` reuses the test build: dependencies
+//! are optimised there too, only dyad's own crates run at opt-level 1. The machine must be
+//! quiet for numbers worth comparing; `tools/bench_vs_torch.sh` runs this next to PyTorch.
 
 use std::hint::black_box;
 use std::time::Duration;
@@ -34,13 +37,8 @@ const GAMMA: f32 = 2.0;
 const MATMUL: usize = 2048;
 
 fn backends() -> Vec<(String, Device)> {
-    let flex = if cfg!(feature = "x86-v4") {
-        "flex-x86v4"
-    } else {
-        "flex"
-    };
     #[allow(unused_mut)]
-    let mut list = vec![(flex.to_string(), Device::flex())];
+    let mut list = vec![("flex".to_string(), Device::flex())];
     #[cfg(feature = "ndarray")]
     #[allow(deprecated)]
     // NdArray is deprecated upstream; SPEC 1 asks for this comparison once.
@@ -115,18 +113,39 @@ fn bench_model(c: &mut Criterion, name: &str, device: &Device, d_model: usize) {
     });
 
     let pair = conditions(&config, 2, device);
-    group.throughput(Throughput::Elements((4.0 * 8.0 * flops) as u64));
-    group.bench_function("window_8steps_cfg", |b| {
-        b.iter(|| {
-            let mut rng = ChaCha8Rng::seed_from_u64(2);
-            let x = diffusion
-                .sample([2, 45, 395], &mut rng, device, |x_t, t| {
-                    model.forward_guided(x_t, t, &pair, GAMMA)
-                })
-                .unwrap();
-            sync(x)
-        })
-    });
+    // The same parameters with the condition mask (it changes no parameter).
+    let mut cached_model = model.clone();
+    cached_model.config.cacheable_conditions = true;
+    let n_conditions = config.tokens_per_sample() - 1 - config.future_frames;
+    let cached_flops = config.transformer.cached_window_flops_per_sample(
+        n_conditions,
+        config.future_frames,
+        395,
+        diffusion.steps(),
+    );
+    eprintln!(
+        "[{name} d_model {d_model}] cached window {:.1} GFLOP (conditions once, 8 steps of {} rows)",
+        4.0 * cached_flops / 1e9,
+        1 + config.future_frames
+    );
+    for (name, model, flops) in [
+        ("window_8steps_cfg", &model, 8.0 * flops),
+        ("window_8steps_cfg_cached", &cached_model, cached_flops),
+    ] {
+        group.throughput(Throughput::Elements((4.0 * flops) as u64));
+        group.bench_function(name, |b| {
+            b.iter(|| {
+                let mut rng = ChaCha8Rng::seed_from_u64(2);
+                let mut predictor = model.predictor(&pair, GAMMA).unwrap();
+                let x = diffusion
+                    .sample([2, 45, 395], &mut rng, device, |x_t, t| {
+                        predictor.predict(x_t, t)
+                    })
+                    .unwrap();
+                sync(x)
+            })
+        });
+    }
     group.finish();
 }
 

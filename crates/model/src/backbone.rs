@@ -6,6 +6,13 @@
 //! positions are read out (CAMDM's layout) and projected back to `d_x`: the x0 prediction.
 //! Out: `[batch, frames, d_x]`.
 //!
+//! With *cacheable conditions* (SPEC 4.1 "Option", `cacheable_conditions` in the model
+//! configs) the encoder gets an attention mask: condition tokens attend only to condition
+//! tokens, never to the step token or the `x_t` tokens, so their encoder states do not depend
+//! on the diffusion step and can be computed once per window ([`crate::cached`]). The step and
+//! `x_t` tokens still attend to every token. The mask changes no parameter: a checkpoint of
+//! either kind loads into the other, only the numbers differ.
+//!
 //! Layer choices follow the paper's printout (supplementary "Model Architecture"), which is
 //! PyTorch's `nn.TransformerEncoderLayer` defaults plus MDM's GELU: post-norm, GELU,
 //! LayerNorm eps 1e-5, dropout on the positional encoding and inside every layer.
@@ -15,7 +22,7 @@ use burn::nn::transformer::{
     TransformerEncoder, TransformerEncoderConfig, TransformerEncoderInput,
 };
 use burn::nn::{Dropout, DropoutConfig, Linear, LinearConfig};
-use burn::tensor::{Device, Int, Tensor};
+use burn::tensor::{Bool, Device, Int, Tensor, TensorData};
 use serde::{Deserialize, Serialize};
 
 use crate::error::{ModelError, ensure};
@@ -149,7 +156,8 @@ impl Backbone {
 
     /// Predicts x0 from `x_t`, the step and the condition tokens.
     ///
-    /// `x_start` is the frame-time index of the first `x_t` frame (the number of past frames).
+    /// `x_start` is the frame-time index of the first `x_t` frame (the number of past frames);
+    /// `cacheable_conditions` switches on the condition mask (see the module docs).
     ///
     /// # Shapes
     /// - x_t: `[batch, frames, d_x]`
@@ -162,6 +170,53 @@ impl Backbone {
         t: Tensor<1, Int>,
         conditions: Vec<Tensor<3>>,
         x_start: usize,
+        cacheable_conditions: bool,
+    ) -> Tensor<3> {
+        let [_, frames, _] = x_t.dims();
+        let encoded = self.encode(x_t, t, conditions, x_start, cacheable_conditions);
+        let n = encoded.dims()[1];
+        self.output.forward(encoded.narrow(1, n - frames, frames))
+    }
+
+    /// The encoder states of the whole sequence `[step | conditions | x_t]` (what
+    /// [`Backbone::forward`] reads its `x_t` rows from).
+    ///
+    /// # Shapes
+    /// - x_t: `[batch, frames, d_x]`
+    /// - t: `[batch]`
+    /// - conditions: each `[batch, n_i, d_model]`
+    /// - output: `[batch, 1 + sum n_i + frames, d_model]`
+    pub fn encode(
+        &self,
+        x_t: Tensor<3>,
+        t: Tensor<1, Int>,
+        conditions: Vec<Tensor<3>>,
+        x_start: usize,
+        cacheable_conditions: bool,
+    ) -> Tensor<3> {
+        let [_, frames, _] = x_t.dims();
+        let device = x_t.device();
+        let n_conditions: usize = conditions.iter().map(|c| c.dims()[1]).sum();
+        let tokens = self.tokens(x_t, t, conditions, x_start);
+        let mask = cacheable_conditions.then(|| condition_mask(n_conditions, frames, &device));
+        if device.is_autodiff() {
+            self.encode_burn(tokens, mask)
+        } else {
+            // Inference: the same layers with Burn's fused attention kernel (crate::inference).
+            self.encode_inference(tokens, mask)
+        }
+    }
+
+    /// The assembled token sequence `[step | conditions | x_t]` (dropout applied).
+    ///
+    /// # Shapes
+    /// - output: `[batch, 1 + sum n_i + frames, d_model]`
+    pub(crate) fn tokens(
+        &self,
+        x_t: Tensor<3>,
+        t: Tensor<1, Int>,
+        conditions: Vec<Tensor<3>>,
+        x_start: usize,
     ) -> Tensor<3> {
         let [_, frames, _] = x_t.dims();
         let noisy = self.noisy.forward(x_t) + self.positions(x_start, frames);
@@ -169,11 +224,38 @@ impl Backbone {
         sequence.push(self.timestep.forward(t));
         sequence.extend(conditions);
         sequence.push(noisy);
-        let tokens = self.dropout.forward(Tensor::cat(sequence, 1));
-        let encoded = self.encoder.forward(TransformerEncoderInput::new(tokens));
-        let n = encoded.dims()[1];
-        self.output.forward(encoded.narrow(1, n - frames, frames))
+        self.dropout.forward(Tensor::cat(sequence, 1))
     }
+
+    /// Burn's `TransformerEncoder` over the tokens (training, and the reference the inference
+    /// path is tested against); `mask` from [`condition_mask`].
+    ///
+    /// # Shapes
+    /// - tokens: `[batch, n, d_model]`
+    /// - mask: `[n, n]`
+    /// - output: `[batch, n, d_model]`
+    pub fn encode_burn(&self, tokens: Tensor<3>, mask: Option<Tensor<2, Bool>>) -> Tensor<3> {
+        let [batch, n, _] = tokens.dims();
+        let mut input = TransformerEncoderInput::new(tokens);
+        if let Some(mask) = mask {
+            input = input.mask_attn(mask.unsqueeze_dim::<3>(0).expand([batch, n, n]));
+        }
+        self.encoder.forward(input)
+    }
+}
+
+/// The cacheable-conditions attention mask for the sequence `[step | conditions | x_t]`:
+/// true (masked) where a condition row would attend to the step column or an `x_t` column.
+///
+/// # Shapes
+/// - output: `[n, n]` with `n = 1 + n_conditions + frames`
+pub fn condition_mask(n_conditions: usize, frames: usize, device: &Device) -> Tensor<2, Bool> {
+    let n = 1 + n_conditions + frames;
+    let is_condition = |i: usize| (1..=n_conditions).contains(&i);
+    let mask: Vec<bool> = (0..n * n)
+        .map(|k| is_condition(k / n) && !is_condition(k % n))
+        .collect();
+    Tensor::<2, Bool>::from_data(TensorData::new(mask, [n, n]), device)
 }
 
 #[cfg(test)]
@@ -220,6 +302,33 @@ mod tests {
         let x_t = Tensor::<3>::zeros([3, 4, 5], &device);
         let t = Tensor::<1, Int>::zeros([3], &device);
         let conditions = vec![Tensor::<3>::zeros([3, 6, 16], &device)];
-        assert_eq!(backbone.forward(x_t, t, conditions, 6).dims(), [3, 4, 5]);
+        assert_eq!(
+            backbone
+                .forward(x_t.clone(), t.clone(), conditions.clone(), 6, false)
+                .dims(),
+            [3, 4, 5]
+        );
+        assert_eq!(
+            backbone.forward(x_t, t, conditions, 6, true).dims(),
+            [3, 4, 5]
+        );
+    }
+
+    #[test]
+    fn the_mask_hides_step_and_noisy_columns_from_condition_rows_only() {
+        let device = Device::flex();
+        let mask: Vec<bool> = condition_mask(2, 1, &device)
+            .into_data()
+            .try_to_vec()
+            .unwrap();
+        // Rows and columns: step, c0, c1, x0.
+        #[rustfmt::skip]
+        let want = [
+            false, false, false, false,
+            true, false, false, true,
+            true, false, false, true,
+            false, false, false, false,
+        ];
+        assert_eq!(mask, want);
     }
 }

@@ -56,6 +56,11 @@ pub struct MotionDenoiserConfig {
     /// table of this many entries (1024 covers SpeechTokenizer's first RVQ layer; the built-in
     /// tokenizer's K = 256 fits).
     pub token_vocab: usize,
+    /// Cacheable conditions (SPEC 4.1 "Option", not in the paper): condition tokens attend
+    /// only to condition tokens, so inference computes them once per window and runs only the
+    /// step and `x_t` tokens per diffusion step ([`MotionDenoiser::predictor`]). Off by
+    /// default until its quality is shown; checkpoints without the key load with it off.
+    pub cacheable_conditions: bool,
 }
 
 impl Default for MotionDenoiserConfig {
@@ -69,6 +74,7 @@ impl Default for MotionDenoiserConfig {
             partner_speech: true,
             condition_tokens: ConditionTokens::Separate,
             token_vocab: 1024,
+            cacheable_conditions: false,
         }
     }
 }
@@ -254,12 +260,57 @@ impl MotionDenoiser {
         t: Tensor<1, Int>,
         conditions: &MotionConditions,
     ) -> Result<Tensor<3>, ModelError> {
+        let (tokens, p) = self.checked_tokens(&x_t, &t, conditions)?;
+        let cacheable = self.config.cacheable_conditions;
+        Ok(self.backbone.forward(x_t, t, tokens, p, cacheable))
+    }
+
+    /// The encoder states of the whole sequence `[step | conditions | x_t]`
+    /// ([`Backbone::encode`]), with the model's own mask setting.
+    ///
+    /// # Shapes
+    /// - x_t: `[batch, F, 395]`
+    /// - t: `[batch]`
+    /// - output: `[batch, tokens_per_sample, d_model]`
+    pub fn encode(
+        &self,
+        x_t: Tensor<3>,
+        t: Tensor<1, Int>,
+        conditions: &MotionConditions,
+    ) -> Result<Tensor<3>, ModelError> {
+        let (tokens, p) = self.checked_tokens(&x_t, &t, conditions)?;
+        let cacheable = self.config.cacheable_conditions;
+        Ok(self.backbone.encode(x_t, t, tokens, p, cacheable))
+    }
+
+    /// Checks `x_t` and `t` against the conditions, then tokenizes the conditions; also
+    /// returns P (the frame-time index of the first `x_t` frame).
+    fn checked_tokens(
+        &self,
+        x_t: &Tensor<3>,
+        t: &Tensor<1, Int>,
+        conditions: &MotionConditions,
+    ) -> Result<(Vec<Tensor<3>>, usize), ModelError> {
+        let tokens = self.condition_tokens(conditions)?;
+        let b = Some(conditions.batch());
+        let f = Some(self.config.future_frames);
+        check_shape("x_t", &x_t.dims(), &[b, f, Some(MOTION_DIM)])?;
+        check_shape("t", &t.dims(), &[b])?;
+        Ok((tokens, self.config.past_frames))
+    }
+
+    /// The condition tokens in sequence order `[m | m_ref | p | s | s_ref]` (or the merged
+    /// past and future tokens of "w/o SCT"), positions added.
+    ///
+    /// # Shapes
+    /// - output: each `[batch, n_i, d_model]`
+    pub fn condition_tokens(
+        &self,
+        conditions: &MotionConditions,
+    ) -> Result<Vec<Tensor<3>>, ModelError> {
         let config = &self.config;
         conditions.validate(config)?;
-        let b = Some(conditions.batch());
         let (p, f) = (config.past_frames, config.future_frames);
-        check_shape("x_t", &x_t.dims(), &[b, Some(f), Some(MOTION_DIM)])?;
-        check_shape("t", &t.dims(), &[b])?;
 
         let mask = conditions.null_mask();
         let c = conditions.clone();
@@ -278,7 +329,7 @@ impl MotionDenoiser {
         }
 
         let (past_pos, future_pos) = (self.backbone.positions(0, p), self.backbone.positions(p, f));
-        let tokens = match config.condition_tokens {
+        Ok(match config.condition_tokens {
             ConditionTokens::Separate => {
                 let mut tokens = vec![own_past + past_pos.clone()];
                 tokens.extend(partner_past.map(|t| t + past_pos));
@@ -294,8 +345,7 @@ impl MotionDenoiser {
                     + future_pos;
                 vec![past, future]
             }
-        };
-        Ok(self.backbone.forward(x_t, t, tokens, p))
+        })
     }
 
     /// Parameter count and token count, one line (printed by the trainer and the benchmark).

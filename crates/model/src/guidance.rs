@@ -81,8 +81,17 @@ impl MotionDenoiser {
         let x_t = Tensor::cat(vec![x_t.clone(), x_t], 0);
         let t = Tensor::cat(vec![t.clone(), t], 0);
         let x0 = self.forward(x_t, t, &doubled)?;
-        let conditional = x0.clone().narrow(0, 0, b);
-        let unconditional = x0.narrow(0, b, b);
-        Ok(unconditional.clone() + (conditional - unconditional).mul_scalar(gamma))
+        Ok(guide(x0, b, gamma))
     }
+}
+
+/// The guidance formula on a doubled batch's prediction `[conditional; unconditional]`.
+///
+/// # Shapes
+/// - x0: `[2 * batch, F, d]`
+/// - output: `[batch, F, d]`
+pub(crate) fn guide(x0: Tensor<3>, batch: usize, gamma: f32) -> Tensor<3> {
+    let conditional = x0.clone().narrow(0, 0, batch);
+    let unconditional = x0.narrow(0, batch, batch);
+    unconditional.clone() + (conditional - unconditional).mul_scalar(gamma)
 }

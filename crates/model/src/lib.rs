@@ -11,14 +11,20 @@
 //! [`MotionDenoiser::forward`] with [`MotionConditions`] (partner mask drawn by the caller) ->
 //! x0 prediction -> [`MotionLoss::forward`] -> named, weighted [`LossTerms`]. In inference:
 //! [`Diffusion::sample`] around [`MotionDenoiser::forward_guided`] (classifier-free guidance,
-//! both persons and both guidance halves in one batch).
+//! both persons and both guidance halves in one batch), or, per window, a
+//! [`GuidedPredictor`] ([`MotionDenoiser::predictor`]; [`TrajectoryPredictor`] for G_traj)
+//! whose `predict` the sampler calls per step: with the `cacheable_conditions` option the
+//! condition tokens attend only to each other, and the predictor runs them through the
+//! encoder once per window ([`cached`]) and only the step and `x_t` tokens per step.
 //!
-//! Cargo features (all off by default; Flex with SIMD and rayon is always compiled and is
-//! what the tests use): `x86-v4` (AVX-512 kernels in Flex's gemm), `ndarray` (NdArray,
-//! deprecated upstream, kept for the one benchmark comparison SPEC 1 asks for), `wgpu`,
-//! `cuda` (GPU backends with fusion and autotune). The benchmark (`benches/model.rs`,
-//! `cargo bench -p dyad-model [--features x86-v4,ndarray]`) times one denoiser forward and
-//! one 8-step two-person window with guidance, and a square matmul as the backend's ceiling.
+//! Cargo features: `x86-v4` is on by default (Flex's AVX-512 gemm kernels, selected at run
+//! time only on CPUs that have AVX-512; other CPUs run the AVX2/SSE kernels of the same
+//! binary). Off by default: `ndarray` (NdArray, deprecated upstream, kept for the one
+//! benchmark comparison SPEC 1 asks for), `wgpu`, `cuda` (GPU backends with fusion and
+//! autotune). Flex with SIMD and rayon is always compiled and is what the tests use. The
+//! benchmark (`benches/model.rs`, `cargo bench --workspace --bench model`) times one denoiser
+//! forward, one 8-step two-person window with guidance on the full and the cached path, and a
+//! square matmul as the backend's ceiling.
 //!
 //! ```
 //! use burn::tensor::{Device, Tensor};
@@ -46,23 +52,28 @@
 //! ```
 
 pub mod backbone;
+pub mod cached;
 pub mod denoiser;
 pub mod diffusion;
 pub mod error;
 pub mod fk;
 pub mod guidance;
+pub mod inference;
 pub mod loss;
 pub mod noise;
+pub mod predictor;
 pub mod sinusoid;
 pub mod tokens;
 pub mod trajectory;
 
 pub use backbone::{Backbone, TransformerConfig};
+pub use cached::ConditionCache;
 pub use denoiser::{ConditionTokens, MotionConditions, MotionDenoiser, MotionDenoiserConfig};
 pub use diffusion::{Diffusion, DiffusionConfig};
 pub use error::ModelError;
 pub use fk::ForwardKinematics;
 pub use loss::{LossTerm, LossTerms, LossWeights, MotionLoss};
+pub use predictor::{GuidedPredictor, InferencePath, TrajectoryPredictor};
 pub use trajectory::{
     TrajectoryConditions, TrajectoryLoss, TrajectoryModel, TrajectoryModelConfig, trajectory_loss,
 };

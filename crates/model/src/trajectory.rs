@@ -39,6 +39,10 @@ pub struct TrajectoryModelConfig {
     /// Semantic token vocabulary of the speech rows' token column (as
     /// `MotionDenoiserConfig::token_vocab`).
     pub token_vocab: usize,
+    /// Cacheable conditions, as `MotionDenoiserConfig::cacheable_conditions`: condition
+    /// tokens attend only to condition tokens ([`TrajectoryModel::predictor`] then computes
+    /// them once per window). Off by default; checkpoints without the key load with it off.
+    pub cacheable_conditions: bool,
 }
 
 impl Default for TrajectoryModelConfig {
@@ -54,6 +58,7 @@ impl Default for TrajectoryModelConfig {
             past_frames: 10,
             future_frames: 45,
             token_vocab: 1024,
+            cacheable_conditions: false,
         }
     }
 }
@@ -193,13 +198,39 @@ impl TrajectoryModel {
         t: Tensor<1, Int>,
         c: &TrajectoryConditions,
     ) -> Result<Tensor<3>, ModelError> {
+        let tokens = self.condition_tokens(c)?;
+        self.check_sample(&x_t, &t, c.batch())?;
+        let (p, cacheable) = (self.config.past_frames, self.config.cacheable_conditions);
+        Ok(self.backbone.forward(x_t, t, tokens, p, cacheable))
+    }
+
+    /// Checks `x_t` `[batch, F, 16]` and `t` `[batch]`.
+    pub(crate) fn check_sample(
+        &self,
+        x_t: &Tensor<3>,
+        t: &Tensor<1, Int>,
+        batch: usize,
+    ) -> Result<(), ModelError> {
+        let f = self.config.future_frames;
+        check_shape(
+            "x_t",
+            &x_t.dims(),
+            &[Some(batch), Some(f), Some(2 * TRAJ_DIM)],
+        )?;
+        check_shape("t", &t.dims(), &[Some(batch)])
+    }
+
+    /// The condition tokens in sequence order
+    /// `[past A | past B | speech A | speech B | activity | target A | target B]`.
+    ///
+    /// # Shapes
+    /// - output: each `[batch, n_i, d_model]`
+    pub fn condition_tokens(&self, c: &TrajectoryConditions) -> Result<Vec<Tensor<3>>, ModelError> {
         let config = &self.config;
         c.validate(config)?;
         let b = c.batch();
         let (p, f) = (config.past_frames, config.future_frames);
-        check_shape("x_t", &x_t.dims(), &[Some(b), Some(f), Some(2 * TRAJ_DIM)])?;
-        check_shape("t", &t.dims(), &[Some(b)])?;
-        let device = x_t.device();
+        let device = c.activity.device();
         let keep: Vec<i64> = MEL.map(|c| c as i64).chain([TOKEN as i64]).collect();
         let keep = Tensor::<1, Int>::from_data(TensorData::new(keep, [TRAJ_SPEECH_DIM]), &device);
 
@@ -226,7 +257,7 @@ impl TrajectoryModel {
                 .map(|m| m.clone().narrow(1, person, 1).float().reshape([b, 1, 1]));
             tokens.push(group.forward(target, mask.as_ref()));
         }
-        Ok(self.backbone.forward(x_t, t, tokens, p))
+        Ok(tokens)
     }
 
     /// Parameter and token count, one line.

@@ -1,7 +1,9 @@
 //! Integration tests of dyad-model on Flex (one test binary; each module guards one claim of
 //! issue 5: shapes and ablations, partner masking and guidance, gradients and losses, the
-//! overfitting run, the trajectory model, and tensor FK against the CPU FK of dyad-data).
+//! overfitting run, the trajectory model, and tensor FK against the CPU FK of dyad-data; and one
+//! of issue 11: the cached inference path of cacheable conditions).
 
+mod cached;
 mod config;
 mod denoiser;
 mod fk_cpu;

@@ -22,6 +22,7 @@ fn tiny() -> TrajectoryModelConfig {
         past_frames: 3,
         future_frames: 5,
         token_vocab: 16,
+        cacheable_conditions: false,
     }
 }
 

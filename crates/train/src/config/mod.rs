@@ -148,6 +148,8 @@ pub struct MotionModelSection {
     pub condition_tokens: ConditionTokens,
     /// Semantic token vocabulary.
     pub token_vocab: usize,
+    /// Condition tokens attend only to condition tokens (SPEC 4.1 "Option"; cached inference).
+    pub cacheable_conditions: bool,
 }
 
 impl Default for MotionModelSection {
@@ -160,6 +162,7 @@ impl Default for MotionModelSection {
             partner_speech: d.partner_speech,
             condition_tokens: d.condition_tokens,
             token_vocab: d.token_vocab,
+            cacheable_conditions: d.cacheable_conditions,
         }
     }
 }
@@ -172,6 +175,8 @@ pub struct TrajectorySection {
     pub transformer: TransformerConfig,
     /// Semantic token vocabulary.
     pub token_vocab: usize,
+    /// Condition tokens attend only to condition tokens (SPEC 4.1 "Option"; cached inference).
+    pub cacheable_conditions: bool,
     /// Probability, per person and sample, that the target position is replaced by the null
     /// token in training (so targets can be omitted at inference).
     pub target_mask_probability: f64,
@@ -183,6 +188,7 @@ impl Default for TrajectorySection {
         Self {
             transformer: d.transformer,
             token_vocab: d.token_vocab,
+            cacheable_conditions: d.cacheable_conditions,
             target_mask_probability: 0.5,
         }
     }
@@ -304,6 +310,7 @@ impl ExperimentConfig {
             partner_speech: m.partner_speech,
             condition_tokens: m.condition_tokens,
             token_vocab: m.token_vocab,
+            cacheable_conditions: m.cacheable_conditions,
         }
     }
 
@@ -314,6 +321,7 @@ impl ExperimentConfig {
             past_frames: self.data.window.past,
             future_frames: self.data.window.future,
             token_vocab: self.trajectory.token_vocab,
+            cacheable_conditions: self.trajectory.cacheable_conditions,
         }
     }
 

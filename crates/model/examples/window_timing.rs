@@ -1,0 +1,165 @@
+//! Times one two-person window (persons A and B, guidance, 8 steps) on the full and on the
+//! cached path and prints ONE JSON line, the counterpart of `../shared/bench/torch_denoiser.py`
+//! for `tools/bench_vs_torch.sh` (criterion's report is for people; this is for the table).
+//!
+//! `window_timing [paper|camdm] [runs]` — `paper` is d_model 512 / ff 1024, `camdm` d_model 256 /
+//! ff 1024 (the anchor's two sizes). Threads: set `RAYON_NUM_THREADS`. Every timed block also
+//! reports `other_cpu_frac`, the share of the machine's CPU that other processes used while it
+//! ran (from `/proc/stat` minus this process), as the anchor does: above 0.05 the numbers are
+//! contaminated. Build: `cargo build --workspace --examples`, run
+//! `target/debug/examples/window_timing`.
+
+use std::time::Instant;
+
+use burn::tensor::{Device, Tensor};
+use dyad_model::{
+    DiffusionConfig, MotionConditions, MotionDenoiserConfig, TransformerConfig, noise,
+};
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+use serde_json::{Value, json};
+
+/// The anchor's guidance strength.
+const GAMMA: f32 = 2.5;
+
+/// Busy CPU seconds of the whole machine (user + system + irq + softirq) and of this process.
+fn cpu_seconds() -> Option<(f64, f64)> {
+    let stat = std::fs::read_to_string("/proc/stat").ok()?;
+    let v: Vec<f64> = stat
+        .lines()
+        .next()?
+        .split_whitespace()
+        .skip(1)
+        .filter_map(|x| x.parse().ok())
+        .collect();
+    // USER_HZ is 100 on every Linux this runs on.
+    let busy = (v.first()? + v.get(2)? + v.get(5)? + v.get(6)?) / 100.0;
+    let own = std::fs::read_to_string("/proc/self/stat").ok()?;
+    let fields: Vec<&str> = own.rsplit(')').next()?.split_whitespace().collect();
+    let own = (fields.get(11)?.parse::<f64>().ok()? + fields.get(12)?.parse::<f64>().ok()?) / 100.0;
+    Some((busy, own))
+}
+
+/// Runs `f` `warmup + runs` times; median/min in ms, GFLOP/s of `flops`, foreign CPU share.
+fn time(runs: usize, warmup: usize, flops: f64, mut f: impl FnMut()) -> Value {
+    for _ in 0..warmup {
+        f();
+    }
+    let cores = std::thread::available_parallelism().map_or(1, |n| n.get()) as f64;
+    let (start, cpu0) = (Instant::now(), cpu_seconds());
+    let mut ms: Vec<f64> = (0..runs)
+        .map(|_| {
+            let t = Instant::now();
+            f();
+            t.elapsed().as_secs_f64() * 1e3
+        })
+        .collect();
+    let wall = start.elapsed().as_secs_f64();
+    ms.sort_by(f64::total_cmp);
+    let median = ms[ms.len() / 2];
+    let other = match (cpu0, cpu_seconds()) {
+        (Some((b0, o0)), Some((b1, o1))) => ((b1 - b0) - (o1 - o0)).max(0.0) / (wall * cores),
+        _ => f64::NAN,
+    };
+    json!({
+        "median_ms": median,
+        "min_ms": ms[0],
+        "runs": runs,
+        "gflops": flops / (median * 1e-3) / 1e9,
+        "other_cpu_frac": (other * 1000.0).round() / 1000.0,
+    })
+}
+
+fn sync(x: Tensor<3>) -> f32 {
+    x.narrow(0, 0, 1)
+        .narrow(1, 0, 1)
+        .narrow(2, 0, 1)
+        .into_scalar()
+}
+
+fn main() {
+    let mut args = std::env::args().skip(1);
+    let size = args.next().unwrap_or_else(|| "paper".into());
+    let runs: usize = args
+        .next()
+        .map_or(10, |r| r.parse().expect("runs: a number"));
+    let d_model = match size.as_str() {
+        "paper" => 512,
+        "camdm" => 256,
+        other => panic!("size {other:?}: use paper or camdm"),
+    };
+    let device = Device::flex();
+    device.seed(0);
+    let config = MotionDenoiserConfig {
+        transformer: TransformerConfig {
+            d_model,
+            ..Default::default()
+        },
+        ..Default::default()
+    };
+    let full = config.init(&device).expect("default config is valid");
+    let mut cached = full.clone();
+    cached.config.cacheable_conditions = true;
+    let diffusion = DiffusionConfig::default()
+        .init()
+        .expect("default config is valid");
+    let mut rng = ChaCha8Rng::seed_from_u64(1);
+    let (p, f) = (config.past_frames, config.future_frames);
+    let pair = MotionConditions {
+        past_motion: noise::gaussian(&mut rng, [2, p, 395], &device),
+        trajectory: noise::gaussian(&mut rng, [2, f, 8], &device),
+        speech: noise::gaussian(&mut rng, [2, f, 29], &device),
+        partner_motion: noise::gaussian(&mut rng, [2, p, 395], &device),
+        partner_speech: noise::gaussian(&mut rng, [2, f, 29], &device),
+        partner_masked: None,
+    };
+    let forward_flops = 4.0 * config.flops_per_sample();
+    let n_conditions = config.tokens_per_sample() - 1 - f;
+    let cached_flops = 4.0
+        * config
+            .transformer
+            .cached_window_flops_per_sample(n_conditions, f, 395, 8);
+
+    let doubled = pair.with_unconditional();
+    let x_t = noise::gaussian(&mut rng, [4, f, 395], &device);
+    let t = noise::constant_timestep(5, 4, &device);
+    let forward = time(runs, 2, forward_flops, || {
+        sync(full.forward(x_t.clone(), t.clone(), &doubled).unwrap());
+    });
+    let window = |model: &dyad_model::MotionDenoiser| {
+        let mut rng = ChaCha8Rng::seed_from_u64(2);
+        let mut predictor = model.predictor(&pair, GAMMA).unwrap();
+        let x = diffusion
+            .sample([2, f, 395], &mut rng, &device, |x_t, t| {
+                predictor.predict(x_t, t)
+            })
+            .unwrap();
+        sync(x);
+    };
+    let full_window = time(runs, 2, 8.0 * forward_flops, || window(&full));
+    let cached_window = time(runs, 2, cached_flops, || window(&cached));
+    let n = 2048;
+    let a: Tensor<2> = noise::gaussian(&mut rng, [n, n], &device);
+    let b: Tensor<2> = noise::gaussian(&mut rng, [n, n], &device);
+    let matmul = time(runs, 2, 2.0 * (n as f64).powi(3), || {
+        let c = a.clone().matmul(b.clone());
+        c.narrow(0, 0, 1).narrow(1, 0, 1).into_scalar::<f32>();
+    });
+    let threads = std::env::var("RAYON_NUM_THREADS").unwrap_or_else(|_| "all".into());
+    println!(
+        "{}",
+        json!({
+            "bench": "dyad_window",
+            "size": size,
+            "d_model": d_model,
+            "threads": threads,
+            "flops_forward_b4": forward_flops,
+            "flops_window": 8.0 * forward_flops,
+            "flops_window_cached": cached_flops,
+            "forward_b4": forward,
+            "window": full_window,
+            "window_cached": cached_window,
+            "matmul_2048": matmul,
+        })
+    );
+}

@@ -1,0 +1,209 @@
+//! The cached inference path of a backbone with cacheable conditions (SPEC 4.1 "Option").
+//!
+//! With the condition mask on, condition tokens attend only to condition tokens, so their
+//! states in every encoder layer are the same for all diffusion steps of a window. This file
+//! computes them once ([`Backbone::cache_conditions`]: the condition tokens alone through the
+//! layers, keeping each layer's keys and values) and then, per step, runs only the step token
+//! and the `x_t` tokens ([`Backbone::forward_cached`]): in every layer their queries attend to
+//! `[cached condition keys | own keys]`, and the condition rows are never recomputed. The
+//! result equals the masked full-sequence [`Backbone::forward`] up to float rounding (the keys
+//! are summed in another order); `tests` below pins that.
+//!
+//! The layer arithmetic is [`crate::inference`]'s: Burn's post-norm `TransformerEncoderLayer`
+//! written out on the same parameters (so any checkpoint runs on this path unchanged), with
+//! Burn's fused attention kernel; no mask is needed here, the split into condition rows and
+//! step rows is the mask.
+//!
+//! Work per step at the paper size: 46 of 201 rows through every projection and feed-forward,
+//! and a 46 x 201 instead of a 201 x 201 attention — about a quarter of a full step.
+
+use burn::tensor::{Int, Tensor};
+
+use crate::backbone::{Backbone, TransformerConfig};
+use crate::inference::{attend, finish, project, split_heads};
+
+/// Per-layer keys and values of a window's condition tokens, for [`Backbone::forward_cached`].
+#[derive(Debug, Clone)]
+pub struct ConditionCache {
+    /// Per encoder layer: keys and values `[batch, heads, n_conditions, d_k]`.
+    layers: Vec<(Tensor<4>, Tensor<4>)>,
+    /// Samples the cache was built for.
+    batch: usize,
+}
+
+impl ConditionCache {
+    /// Samples the cache was built for.
+    pub fn batch(&self) -> usize {
+        self.batch
+    }
+
+    /// Condition tokens per sample.
+    pub fn tokens(&self) -> usize {
+        self.layers.first().map_or(0, |(k, _)| k.dims()[2])
+    }
+}
+
+impl TransformerConfig {
+    /// Multiply-add FLOPs (2 per MAC) of one sample's window of `steps` steps on the cached
+    /// path: the condition cache once (all layers but the last in full, the last only its
+    /// keys and values), then per step the step token and `frames` rows through every layer
+    /// against `n_conditions + 1 + frames` keys, the step MLP and the readout. Counted like
+    /// [`TransformerConfig::flops_per_sample`] (input projections not included).
+    pub fn cached_window_flops_per_sample(
+        &self,
+        n_conditions: usize,
+        frames: usize,
+        d_out: usize,
+        steps: usize,
+    ) -> f64 {
+        let (d, ff, layers) = (self.d_model as f64, self.d_ff as f64, self.n_layers as f64);
+        let rows =
+            |r: f64, keys: f64| 2.0 * 4.0 * r * d * d + 4.0 * r * keys * d + 4.0 * r * d * ff;
+        let c = n_conditions as f64;
+        let cache = (layers - 1.0) * rows(c, c) + 2.0 * 2.0 * c * d * d;
+        let r = 1.0 + frames as f64;
+        let step =
+            layers * rows(r, c + r) + 2.0 * 2.0 * d * d + 2.0 * frames as f64 * d * d_out as f64;
+        cache + steps as f64 * step
+    }
+}
+
+impl Backbone {
+    /// Runs the condition tokens alone through the encoder (they attend only to each other)
+    /// and keeps every layer's keys and values. The last layer's attention and feed-forward
+    /// are skipped: nothing reads the condition rows' outputs.
+    ///
+    /// # Shapes
+    /// - conditions: each `[batch, n_i, d_model]` (positions added), in sequence order
+    pub fn cache_conditions(&self, conditions: Vec<Tensor<3>>) -> ConditionCache {
+        assert!(
+            !self.encoder.norm_first,
+            "the backbone builds a post-norm encoder (Backbone::new)"
+        );
+        let mut x = self.dropout.forward(Tensor::cat(conditions, 1));
+        let batch = x.dims()[0];
+        let n_layers = self.encoder.layers.len();
+        let mut layers = Vec::with_capacity(n_layers);
+        for (i, layer) in self.encoder.layers.iter().enumerate() {
+            let heads = layer.mha.n_heads;
+            let keys = split_heads(layer.mha.key.forward(x.clone()), heads);
+            let values = split_heads(layer.mha.value.forward(x.clone()), heads);
+            if i + 1 < n_layers {
+                let query = split_heads(layer.mha.query.forward(x.clone()), heads);
+                let attention = attend(&layer.mha, query, keys.clone(), values.clone(), None);
+                x = finish(layer, x, attention);
+            }
+            layers.push((keys, values));
+        }
+        ConditionCache { layers, batch }
+    }
+
+    /// Predicts x0 from `x_t` and the step against a [`ConditionCache`]; equals
+    /// [`Backbone::forward`] with the condition mask on and the cached conditions.
+    ///
+    /// The caller checks that `x_t` and `t` have the cache's batch.
+    ///
+    /// # Shapes
+    /// - x_t: `[batch, frames, d_x]`
+    /// - t: `[batch]`
+    /// - output: `[batch, frames, d_x]`
+    pub fn forward_cached(
+        &self,
+        x_t: Tensor<3>,
+        t: Tensor<1, Int>,
+        cache: &ConditionCache,
+        x_start: usize,
+    ) -> Tensor<3> {
+        let [_, frames, _] = x_t.dims();
+        let noisy = self.noisy.forward(x_t) + self.positions(x_start, frames);
+        let mut x = self
+            .dropout
+            .forward(Tensor::cat(vec![self.timestep.forward(t), noisy], 1));
+        for (layer, (cached_keys, cached_values)) in self.encoder.layers.iter().zip(&cache.layers) {
+            let (query, keys, values) = project(&layer.mha, &x);
+            let keys = Tensor::cat(vec![cached_keys.clone(), keys], 2);
+            let values = Tensor::cat(vec![cached_values.clone(), values], 2);
+            let attention = attend(&layer.mha, query, keys, values, None);
+            x = finish(layer, x, attention);
+        }
+        self.output.forward(x.narrow(1, 1, frames))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::backbone::condition_mask;
+    use crate::noise;
+    use burn::tensor::Device;
+    use rand::SeedableRng;
+    use rand_chacha::ChaCha8Rng;
+
+    fn max_abs(x: &[f32]) -> f32 {
+        x.iter().fold(0.0, |m, v| m.max(v.abs()))
+    }
+
+    #[test]
+    fn the_cached_window_is_about_a_third_of_the_full_one_at_paper_size() {
+        // Issue 11: about 39 of 120 GFLOP per two-person window (batch 4, 8 steps).
+        let c = TransformerConfig::default();
+        let full = 4.0 * 8.0 * c.flops_per_sample(201, 45, 395);
+        let cached = 4.0 * c.cached_window_flops_per_sample(155, 45, 395, 8);
+        assert!((35e9..40e9).contains(&cached), "{cached}");
+        assert!(cached < full / 3.0, "{cached} vs {full}");
+    }
+
+    #[test]
+    fn cached_forward_equals_the_masked_full_forward() {
+        let device = Device::flex();
+        device.seed(5);
+        let config = TransformerConfig {
+            d_model: 32,
+            n_heads: 4,
+            n_layers: 3,
+            d_ff: 48,
+            dropout: 0.2,
+        };
+        let backbone = Backbone::new(&config, 7, 20, &device);
+        let mut rng = ChaCha8Rng::seed_from_u64(1);
+        let conditions = vec![
+            noise::gaussian(&mut rng, [3, 5, 32], &device),
+            noise::gaussian(&mut rng, [3, 1, 32], &device),
+            noise::gaussian(&mut rng, [3, 6, 32], &device),
+        ];
+        let x_t = noise::gaussian(&mut rng, [3, 6, 7], &device);
+        let t = noise::timesteps(&mut rng, 3, 8, &device);
+        // The reference: Burn's own encoder with the mask, read out like Backbone::forward.
+        let tokens = backbone.tokens(x_t.clone(), t.clone(), conditions.clone(), 5);
+        let mask = condition_mask(12, 6, &device);
+        let encoded = backbone.encode_burn(tokens, Some(mask));
+        let full: Vec<f32> = backbone
+            .output
+            .forward(encoded.narrow(1, 13, 6))
+            .into_data()
+            .try_to_vec()
+            .unwrap();
+        let cache = backbone.cache_conditions(conditions.clone());
+        assert_eq!((cache.batch(), cache.tokens()), (3, 12));
+        let cached: Vec<f32> = backbone
+            .forward_cached(x_t.clone(), t.clone(), &cache, 5)
+            .into_data()
+            .try_to_vec()
+            .unwrap();
+        let diff = full.iter().zip(&cached).map(|(a, b)| (a - b).abs());
+        let diff = diff.fold(0.0f32, f32::max);
+        assert!(
+            diff <= 1e-5 * max_abs(&full),
+            "{diff} vs {}",
+            max_abs(&full)
+        );
+        // Without the mask the full forward is a different function (the test can fail).
+        let unmasked: Vec<f32> = backbone
+            .forward(x_t, t, conditions, 5, false)
+            .into_data()
+            .try_to_vec()
+            .unwrap();
+        let diff = unmasked.iter().zip(&cached).map(|(a, b)| (a - b).abs());
+        assert!(diff.fold(0.0f32, f32::max) > 1e-3 * max_abs(&full));
+    }
+}
