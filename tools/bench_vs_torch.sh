@@ -38,6 +38,9 @@ ONNX=""
 if "$TORCH_PY" -c "import onnxruntime, onnx" 2>/dev/null; then ONNX="--onnx"; fi
 
 echo "load before: $(cut -d' ' -f1-3 /proc/loadavg)" >&2
+if awk '{ exit !($1 > 0.5) }' /proc/loadavg; then
+    echo "WARNING: load average $(cut -d' ' -f1 /proc/loadavg) > 0.5: the machine is not quiet" >&2
+fi
 cargo build --workspace --examples --profile "$PROFILE" >&2
 dir="debug"
 [[ "$PROFILE" != "dev" ]] && dir="$PROFILE"

@@ -169,6 +169,9 @@ fn bench_matmul(c: &mut Criterion, name: &str, device: &Device) {
 }
 
 fn benches(c: &mut Criterion) {
+    // As a runtime would: freed tensor buffers stay in the heap (dyad_model::allocator).
+    let tuned = dyad_model::allocator::keep_freed_memory();
+    eprintln!("allocator tuned (freed memory kept): {tuned}");
     eprintln!(
         "threads: RAYON_NUM_THREADS={} (available parallelism {})",
         std::env::var("RAYON_NUM_THREADS").unwrap_or_else(|_| "unset".into()),

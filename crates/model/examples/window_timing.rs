@@ -6,7 +6,11 @@
 //! ff 1024 (the anchor's two sizes). Threads: set `RAYON_NUM_THREADS`. Every timed block also
 //! reports `other_cpu_frac`, the share of the machine's CPU that other processes used while it
 //! ran (from `/proc/stat` minus this process), as the anchor does: above 0.05 the numbers are
-//! contaminated. Build: `cargo build --workspace --examples`, run
+//! contaminated; `cpu_ms` is this process's CPU time per run (with one thread the work itself,
+//! the fairer A/B measure on a busy machine). `encoder_b4_burn` / `encoder_b4_inference` time the encoder alone on one
+//! batch-4 sequence: Burn's `TransformerEncoder` against dyad's inference encoder. The
+//! allocator is tuned as a runtime should ([`dyad_model::allocator::keep_freed_memory`]);
+//! `DYAD_SYSTEM_MALLOC=1` keeps glibc's defaults. Build: `cargo build --workspace --examples`, run
 //! `target/debug/examples/window_timing`.
 
 use std::time::Instant;
@@ -57,9 +61,12 @@ fn time(runs: usize, warmup: usize, flops: f64, mut f: impl FnMut()) -> Value {
     let wall = start.elapsed().as_secs_f64();
     ms.sort_by(f64::total_cmp);
     let median = ms[ms.len() / 2];
-    let other = match (cpu0, cpu_seconds()) {
-        (Some((b0, o0)), Some((b1, o1))) => ((b1 - b0) - (o1 - o0)).max(0.0) / (wall * cores),
-        _ => f64::NAN,
+    let (other, own) = match (cpu0, cpu_seconds()) {
+        (Some((b0, o0)), Some((b1, o1))) => (
+            ((b1 - b0) - (o1 - o0)).max(0.0) / (wall * cores),
+            (o1 - o0) / runs as f64 * 1e3,
+        ),
+        _ => (f64::NAN, f64::NAN),
     };
     json!({
         "median_ms": median,
@@ -67,6 +74,7 @@ fn time(runs: usize, warmup: usize, flops: f64, mut f: impl FnMut()) -> Value {
         "runs": runs,
         "gflops": flops / (median * 1e-3) / 1e9,
         "other_cpu_frac": (other * 1000.0).round() / 1000.0,
+        "cpu_ms": own,
     })
 }
 
@@ -88,6 +96,9 @@ fn main() {
         "camdm" => 256,
         other => panic!("size {other:?}: use paper or camdm"),
     };
+    // As a runtime would (DYAD_SYSTEM_MALLOC=1 keeps glibc's defaults, for comparison).
+    let tuned = std::env::var_os("DYAD_SYSTEM_MALLOC").is_none()
+        && dyad_model::allocator::keep_freed_memory();
     let device = Device::flex();
     device.seed(0);
     let config = MotionDenoiserConfig {
@@ -126,6 +137,23 @@ fn main() {
     let forward = time(runs, 2, forward_flops, || {
         sync(full.forward(x_t.clone(), t.clone(), &doubled).unwrap());
     });
+    // The encoder alone, Burn's TransformerEncoder against the inference encoder.
+    let tokens = full.backbone.tokens(
+        x_t.clone(),
+        t.clone(),
+        full.condition_tokens(&doubled).unwrap(),
+        p,
+    );
+    let encoder_flops = 4.0
+        * config
+            .transformer
+            .flops_per_sample(config.tokens_per_sample(), 0, 0);
+    let encoder_burn = time(runs, 2, encoder_flops, || {
+        sync(full.backbone.encode_burn(tokens.clone(), None));
+    });
+    let encoder_inference = time(runs, 2, encoder_flops, || {
+        sync(full.backbone.encode_inference(tokens.clone(), None));
+    });
     let window = |model: &dyad_model::MotionDenoiser| {
         let mut rng = ChaCha8Rng::seed_from_u64(2);
         let mut predictor = model.predictor(&pair, GAMMA).unwrap();
@@ -153,10 +181,13 @@ fn main() {
             "size": size,
             "d_model": d_model,
             "threads": threads,
+            "allocator_tuned": tuned,
             "flops_forward_b4": forward_flops,
             "flops_window": 8.0 * forward_flops,
             "flops_window_cached": cached_flops,
             "forward_b4": forward,
+            "encoder_b4_burn": encoder_burn,
+            "encoder_b4_inference": encoder_inference,
             "window": full_window,
             "window_cached": cached_window,
             "matmul_2048": matmul,

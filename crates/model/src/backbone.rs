@@ -207,11 +207,15 @@ impl Backbone {
         }
     }
 
-    /// The assembled token sequence `[step | conditions | x_t]` (dropout applied).
+    /// The assembled token sequence `[step | conditions | x_t]` (dropout applied), the input
+    /// of [`Backbone::encode_burn`] and [`Backbone::encode_inference`].
     ///
     /// # Shapes
+    /// - x_t: `[batch, frames, d_x]`
+    /// - t: `[batch]`
+    /// - conditions: each `[batch, n_i, d_model]`
     /// - output: `[batch, 1 + sum n_i + frames, d_model]`
-    pub(crate) fn tokens(
+    pub fn tokens(
         &self,
         x_t: Tensor<3>,
         t: Tensor<1, Int>,

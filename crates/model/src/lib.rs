@@ -51,6 +51,7 @@
 //! assert_eq!(x0.dims(), [2, 3, 395]);
 //! ```
 
+pub mod allocator;
 pub mod backbone;
 pub mod cached;
 pub mod denoiser;
