@@ -2,7 +2,7 @@
 //! cached path and prints ONE JSON line, the counterpart of `../shared/bench/torch_denoiser.py`
 //! for `tools/bench_vs_torch.sh` (criterion's report is for people; this is for the table).
 //!
-//! `window_timing [paper|camdm] [runs]` — `paper` is d_model 512 / ff 1024, `camdm` d_model 256 /
+//! `window_timing [paper|camdm] [runs] [cached]` — `paper` is d_model 512 / ff 1024, `camdm` d_model 256 /
 //! ff 1024 (the anchor's two sizes). Threads: set `RAYON_NUM_THREADS`. Every timed block also
 //! reports `other_cpu_frac`, the share of the machine's CPU that other processes used while it
 //! ran (from `/proc/stat` minus this process), as the anchor does: above 0.05 the numbers are
@@ -91,6 +91,8 @@ fn main() {
     let runs: usize = args
         .next()
         .map_or(10, |r| r.parse().expect("runs: a number"));
+    // Optional third argument: `cached` times only the cached window (for profiling).
+    let only_cached = args.next().as_deref() == Some("cached");
     let d_model = match size.as_str() {
         "paper" => 512,
         "camdm" => 256,
@@ -134,6 +136,24 @@ fn main() {
     let doubled = pair.with_unconditional();
     let x_t = noise::gaussian(&mut rng, [4, f, 395], &device);
     let t = noise::constant_timestep(5, 4, &device);
+    let window = |model: &dyad_model::MotionDenoiser| {
+        let mut rng = ChaCha8Rng::seed_from_u64(2);
+        let mut predictor = model.predictor(&pair, GAMMA).unwrap();
+        let x = diffusion
+            .sample([2, f, 395], &mut rng, &device, |x_t, t| {
+                predictor.predict(x_t, t)
+            })
+            .unwrap();
+        sync(x);
+    };
+    if only_cached {
+        let cached_window = time(runs, 2, cached_flops, || window(&cached));
+        println!(
+            "{}",
+            json!({ "bench": "dyad_window", "size": size, "window_cached": cached_window })
+        );
+        return;
+    }
     let forward = time(runs, 2, forward_flops, || {
         sync(full.forward(x_t.clone(), t.clone(), &doubled).unwrap());
     });
@@ -154,16 +174,6 @@ fn main() {
     let encoder_inference = time(runs, 2, encoder_flops, || {
         sync(full.backbone.encode_inference(tokens.clone(), None));
     });
-    let window = |model: &dyad_model::MotionDenoiser| {
-        let mut rng = ChaCha8Rng::seed_from_u64(2);
-        let mut predictor = model.predictor(&pair, GAMMA).unwrap();
-        let x = diffusion
-            .sample([2, f, 395], &mut rng, &device, |x_t, t| {
-                predictor.predict(x_t, t)
-            })
-            .unwrap();
-        sync(x);
-    };
     let full_window = time(runs, 2, 8.0 * forward_flops, || window(&full));
     let cached_window = time(runs, 2, cached_flops, || window(&cached));
     let n = 2048;

@@ -65,7 +65,7 @@ impl TransformerConfig {
     pub fn validate(&self) -> Result<(), ModelError> {
         let d = self.d_model;
         ensure(
-            d > 0 && d % 2 == 0,
+            d > 0 && d.is_multiple_of(2),
             "transformer.d_model",
             d,
             "must be even and > 0",
@@ -77,7 +77,7 @@ impl TransformerConfig {
             "must be > 0",
         )?;
         ensure(
-            d % self.n_heads == 0,
+            d.is_multiple_of(self.n_heads),
             "transformer.n_heads",
             self.n_heads,
             &format!("must divide d_model = {d}"),
