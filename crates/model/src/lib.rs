@@ -15,7 +15,11 @@
 //! [`GuidedPredictor`] ([`MotionDenoiser::predictor`]; [`TrajectoryPredictor`] for G_traj)
 //! whose `predict` the sampler calls per step: with the `cacheable_conditions` option the
 //! condition tokens attend only to each other, and the predictor runs them through the
-//! encoder once per window ([`cached`]) and only the step and `x_t` tokens per step.
+//! encoder once per window ([`cached`]) and only the step and `x_t` tokens per step. Without
+//! autodiff the encoder runs as [`inference`] (Burn's layer arithmetic on Burn's fused
+//! attention kernel); training keeps Burn's `TransformerEncoder`. An inference binary should
+//! call [`allocator::keep_freed_memory`] once at start (freed tensor buffers stay in the heap:
+//! about 17 % less CPU per window here).
 //!
 //! Cargo features: `x86-v4` is on by default (Flex's AVX-512 gemm kernels, selected at run
 //! time only on CPUs that have AVX-512; other CPUs run the AVX2/SSE kernels of the same

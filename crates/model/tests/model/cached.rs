@@ -171,18 +171,27 @@ fn without_the_option_the_predictor_is_forward_guided_and_refuses_the_cache() {
         .unwrap_err()
         .to_string();
     assert!(err.contains("cacheable_conditions"), "{err}");
-    // A masked model may still run the full path, and it gives the cached numbers.
+    // A masked model may still run the full path, and it gives the cached numbers, with and
+    // without the doubled guidance batch.
     let mut masked = model.clone();
     masked.config.cacheable_conditions = true;
-    let full = values(
-        masked
-            .predictor_on(&c, 2.0, InferencePath::Full)
-            .unwrap()
-            .predict(x_t.clone(), t.clone())
-            .unwrap(),
-    );
-    let cached = values(masked.predictor(&c, 2.0).unwrap().predict(x_t, t).unwrap());
-    assert_same(&full, &cached, "masked full vs cached");
+    for gamma in [1.0, 2.0] {
+        let full = values(
+            masked
+                .predictor_on(&c, gamma, InferencePath::Full)
+                .unwrap()
+                .predict(x_t.clone(), t.clone())
+                .unwrap(),
+        );
+        let mut predictor = masked.predictor(&c, gamma).unwrap();
+        assert_eq!(predictor.path(), InferencePath::Cached);
+        let cached = values(predictor.predict(x_t.clone(), t.clone()).unwrap());
+        assert_same(
+            &full,
+            &cached,
+            &format!("masked full vs cached, gamma {gamma}"),
+        );
+    }
     // Wrong shapes are errors naming the input on the cached path too.
     let err = masked
         .predictor(&c, 2.0)
