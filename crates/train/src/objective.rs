@@ -256,6 +256,7 @@ mod tests {
             past_frames: 2,
             future_frames: 3,
             token_vocab: 8,
+            ..Default::default()
         };
         let model = config.init(&device).unwrap();
         let diffusion = dyad_model::DiffusionConfig::default().init().unwrap();

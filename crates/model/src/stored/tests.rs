@@ -34,6 +34,7 @@ fn tiny_trajectory() -> TrajectoryModelConfig {
         past_frames: 2,
         future_frames: 3,
         token_vocab: 8,
+        ..Default::default()
     }
 }
 
