@@ -9,6 +9,10 @@
 //!    played frames;
 //! 4. the first `play` frames (15 by default) are played: dead-blended at the seam
 //!    ([`DeadBlend`]) and appended to the history that the next window's past is cut from.
+//!    The T-pose start ([`Start::Rest`]) is a condition, not played motion, so the first
+//!    window is not blended from it (the output starts with the first generated frame, as in
+//!    the paper's evaluation); given start frames ([`Start::Frames`]) were played, so the seam
+//!    to them is blended.
 //!
 //! A person can be *given* instead of generated (the paper's Table 4): its played frames are
 //! read from its rows, the other person reacts to them. Every window draws its noise from a
@@ -95,6 +99,8 @@ pub struct Generator {
     /// Frames played so far.
     played: usize,
     window: u64,
+    /// Whether the first window is dead-blended from the start frames.
+    blend_start: bool,
     timings: Vec<StepTiming>,
 }
 
@@ -157,6 +163,7 @@ impl Generator {
         }
         let skeleton = Skeleton::mixamo();
         let p = motion.past_frames();
+        let blend_start = matches!(start, Start::Frames(_));
         let starts: [Vec<Vec<f32>>; 2] = std::array::from_fn(|i| {
             if let Some(g) = &given[i] {
                 return vec![g[0].clone()];
@@ -190,6 +197,7 @@ impl Generator {
             history,
             played: 0,
             window: 0,
+            blend_start,
             timings: Vec::new(),
         })
     }
@@ -334,7 +342,12 @@ impl Generator {
             if generate[i] {
                 let h = &self.history[i];
                 let (a, b) = (&h[h.len() - 2.min(h.len())], &h[h.len() - 1]);
-                self.config.dead_blend.apply([a, b], &mut clip);
+                // The T-pose start is a condition, not played motion: the output starts with
+                // the first generated frame, as in the paper's evaluation. Given start frames
+                // were played, so the seam to them is blended.
+                if self.window > 0 || self.blend_start {
+                    self.config.dead_blend.apply([a, b], &mut clip);
+                }
             }
             let keep = self.past_frames() + PATH_HISTORY;
             let h = &mut self.history[i];

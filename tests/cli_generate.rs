@@ -1,0 +1,461 @@
+//! `dyad generate`, `dyad export` and `dyad bench` end to end on a tiny model trained here
+//! (the quickstart's config on the synthetic set): the BVHs pass `dyad inspect`, a bundle
+//! generates the same frames as its run, a one-minute two-person stream stays physically
+//! plausible, dead blending hides the clip seams, and bad input is one clear line with
+//! nothing half-written.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+use std::sync::OnceLock;
+
+use dyad_data::layout::{MOTION_DIM, ROOT};
+use dyad_data::skeleton::{Side, Skeleton};
+
+fn dyad() -> Command {
+    let mut c = Command::new(env!("CARGO_BIN_EXE_dyad"));
+    // One thread: Flex's parallel sums then have one order, so runs repeat bit for bit.
+    c.env("BURN_DEVICE", "flex").env("RAYON_NUM_THREADS", "1");
+    c
+}
+
+fn run(args: &mut Command) -> Output {
+    let out = args.output().unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    out
+}
+
+struct Trained {
+    _dir: tempfile::TempDir,
+    run: PathBuf,
+    wavs: Vec<PathBuf>,
+}
+
+/// Synthesizes the default set, prepares it and trains the tiny config as `dyad quickstart`
+/// does (once per test binary).
+fn trained() -> &'static Trained {
+    static T: OnceLock<Trained> = OnceLock::new();
+    T.get_or_init(|| {
+        let dir = tempfile::tempdir().unwrap();
+        // DYAD_TEST_RUN=<run dir>,<synth dir>: measure on an existing model instead (e.g. the
+        // quickstart's `out/quickstart/runs/tiny,out/quickstart/synth`).
+        if let Ok(given) = std::env::var("DYAD_TEST_RUN") {
+            let (run, data) = given
+                .split_once(',')
+                .expect("DYAD_TEST_RUN=<run>,<synth dir>");
+            let mut wavs: Vec<PathBuf> = std::fs::read_dir(Path::new(data).join("interact/wav"))
+                .unwrap()
+                .map(|e| e.unwrap().path())
+                .filter(|p| p.extension().is_some_and(|e| e == "wav"))
+                .collect();
+            wavs.sort();
+            return Trained {
+                _dir: dir,
+                run: run.into(),
+                wavs,
+            };
+        }
+        let (data, cache, runs) = (
+            dir.path().join("synth"),
+            dir.path().join("cache"),
+            dir.path().join("run"),
+        );
+        // The quickstart's data and training (experiments/tiny.toml: 300 steps).
+        run(dyad().args(["synth", "-o"]).arg(&data));
+        run(dyad()
+            .args(["prepare", "synth"])
+            .arg(&data)
+            .arg("-o")
+            .arg(&cache));
+        let p = format!("{:?}", cache.display().to_string());
+        let repo = PathBuf::from(env!("CARGO_MANIFEST_DIR"));
+        run(dyad()
+            .arg("train")
+            .arg(repo.join("experiments/tiny.toml"))
+            .args(["--set", &format!("data.sources.0.path={p}")])
+            .args(["--set", &format!("data.sources.1.path={p}")])
+            .arg("--run-dir")
+            .arg(&runs));
+        let mut wavs: Vec<PathBuf> = std::fs::read_dir(data.join("interact").join("wav"))
+            .unwrap()
+            .map(|e| e.unwrap().path())
+            .filter(|p| p.extension().is_some_and(|e| e == "wav"))
+            .collect();
+        wavs.sort();
+        Trained {
+            _dir: dir,
+            run: runs,
+            wavs,
+        }
+    })
+}
+
+fn generate(model: &Path, a: &Path, b: &Path, out: &Path, extra: &[&str]) -> Output {
+    dyad()
+        .arg("generate")
+        .arg("--model")
+        .arg(model)
+        .arg("--a")
+        .arg(a)
+        .arg("--b")
+        .arg(b)
+        .arg("-o")
+        .arg(out)
+        .args(extra)
+        .output()
+        .unwrap()
+}
+
+fn ok(out: Output) -> Output {
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    out
+}
+
+/// Reads a `.npy` member of `motion.npz` as rows of `width`.
+fn npz_rows(npz: &Path, name: &str, width: usize) -> Vec<Vec<f32>> {
+    let file = std::fs::File::open(npz).unwrap();
+    let mut zip = zip::ZipArchive::new(file).unwrap();
+    let mut entry = zip.by_name(&format!("{name}.npy")).unwrap();
+    let mut bytes = Vec::new();
+    std::io::Read::read_to_end(&mut entry, &mut bytes).unwrap();
+    let header = u16::from_le_bytes([bytes[8], bytes[9]]) as usize;
+    bytes[10 + header..]
+        .chunks_exact(4)
+        .map(|c| f32::from_le_bytes(c.try_into().unwrap()))
+        .collect::<Vec<_>>()
+        .chunks_exact(width)
+        .map(<[f32]>::to_vec)
+        .collect()
+}
+
+fn wav_seconds(path: &Path) -> f64 {
+    let r = hound::WavReader::open(path).unwrap();
+    f64::from(r.duration()) / f64::from(r.spec().sample_rate)
+}
+
+#[test]
+fn generated_bvhs_pass_inspect_and_the_bundle_generates_the_same_frames() {
+    let t = trained();
+    let out = tempfile::tempdir().unwrap();
+    let (a, b) = (&t.wavs[0], &t.wavs[1]);
+    let stderr = ok(generate(&t.run, a, b, out.path(), &["--seed", "3"])).stderr;
+    let stderr = String::from_utf8_lossy(&stderr);
+    assert!(stderr.contains("real-time factor"), "{stderr}");
+    let seconds = wav_seconds(a).max(wav_seconds(b));
+    for person in ["a", "b"] {
+        let bvh = out.path().join(format!("clip.{person}.bvh"));
+        let report =
+            String::from_utf8_lossy(&ok(dyad().arg("inspect").arg(&bvh).output().unwrap()).stdout)
+                .to_string();
+        assert!(report.contains("problems: none"), "{report}");
+        assert!(report.contains("joints: 65"), "{report}");
+        let frames = dyad_data::bvh::read(&bvh).unwrap().num_frames as f64;
+        assert!(
+            (frames - seconds * 30.0).abs() <= 1.0,
+            "{frames} frames for {seconds} s"
+        );
+        assert!(out.path().join(format!("clip.{person}.wav")).is_file());
+    }
+    for f in ["motion.npz", "timing.json", "preview.png", "preview.gif"] {
+        assert!(out.path().join(f).is_file(), "{f}");
+    }
+    let timing: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(out.path().join("timing.json")).unwrap()).unwrap();
+    assert!(timing["summary"]["real_time_factor"].as_f64().unwrap() > 0.0);
+    assert!((timing["summary"]["lookahead_seconds"].as_f64().unwrap() - 1.5).abs() < 1e-9);
+
+    // A bundle of the run generates the same frames (same seed, one thread).
+    let bundle = out.path().join("bundle");
+    ok(dyad()
+        .arg("export")
+        .arg(&t.run)
+        .arg("-o")
+        .arg(&bundle)
+        .output()
+        .unwrap());
+    assert!(bundle.join("motion.safetensors").is_file() && bundle.join("bundle.json").is_file());
+    let again = out.path().join("from-bundle");
+    ok(generate(
+        &bundle,
+        a,
+        b,
+        &again,
+        &["--seed", "3", "--no-preview"],
+    ));
+    let (x, y) = (
+        npz_rows(&out.path().join("motion.npz"), "a", MOTION_DIM),
+        npz_rows(&again.join("motion.npz"), "a", MOTION_DIM),
+    );
+    assert!(x == y, "the bundle generates other frames than its run");
+}
+
+/// Joint positions per frame of rows.
+fn positions(rows: &[Vec<f32>]) -> Vec<Vec<dyad_data::rotation::Vec3>> {
+    dyad_runtime::rows::positions(&Skeleton::mixamo(), rows)
+}
+
+/// Per frame transition `t -> t+1`: the largest joint speed change (m/s per frame) between
+/// `t-1 -> t` and `t -> t+1`.
+fn speed_jumps(p: &[Vec<dyad_data::rotation::Vec3>]) -> Vec<f64> {
+    (1..p.len() - 1)
+        .map(|t| {
+            (0..p[t].len())
+                .map(|j| {
+                    let v0 = (p[t][j] - p[t - 1][j]) * 30.0;
+                    let v1 = (p[t + 1][j] - p[t][j]) * 30.0;
+                    (v1 - v0).norm()
+                })
+                .fold(0.0, f64::max)
+        })
+        .collect()
+}
+
+fn p95(v: &[f64]) -> f64 {
+    dyad_runtime::latency::quantile(v, 0.95)
+}
+
+/// One minute of each voice: the synthetic clips concatenated.
+fn minute(wavs: &[PathBuf], offset: usize, out: &Path) -> PathBuf {
+    let mut samples = Vec::new();
+    let mut k = offset;
+    let mut rate = 16_000;
+    while samples.len() < 60 * rate as usize {
+        let pcm = dyad_data::audio::wav::load_wav(&wavs[k % wavs.len()]).unwrap();
+        rate = pcm.sample_rate;
+        samples.extend(pcm.samples);
+        k += 1;
+    }
+    samples.truncate(60 * rate as usize);
+    let path = out.join(format!("minute{offset}.wav"));
+    let spec = hound::WavSpec {
+        channels: 1,
+        sample_rate: rate,
+        bits_per_sample: 16,
+        sample_format: hound::SampleFormat::Int,
+    };
+    let mut w = hound::WavWriter::create(&path, spec).unwrap();
+    for s in samples {
+        w.write_sample((s.clamp(-1.0, 1.0) * 32767.0) as i16)
+            .unwrap();
+    }
+    w.finalize().unwrap();
+    path
+}
+
+#[test]
+fn a_minute_of_two_person_motion_stays_plausible_and_seams_are_hidden() {
+    let t = trained();
+    let dir = tempfile::tempdir().unwrap();
+    let (a, b) = (
+        minute(&t.wavs, 0, dir.path()),
+        minute(&t.wavs, 1, dir.path()),
+    );
+    let out = dir.path().join("long");
+    ok(generate(&t.run, &a, &b, &out, &["--no-preview"]));
+    let rig = Skeleton::mixamo();
+    let feet: Vec<usize> = [Side::Left, Side::Right]
+        .iter()
+        .map(|&s| rig.toes(s)[0])
+        .collect();
+    let rows: Vec<Vec<Vec<f32>>> = ["a", "b"]
+        .iter()
+        .map(|p| npz_rows(&out.join("motion.npz"), p, MOTION_DIM))
+        .collect();
+    assert!((rows[0].len() as f64 - 1800.0).abs() <= 1.0);
+    let pos: Vec<_> = rows.iter().map(|r| positions(r)).collect();
+    let mut report = Vec::new();
+    for (person, (r, p)) in rows.iter().zip(&pos).enumerate() {
+        assert!(
+            r.iter().flatten().all(|v| v.is_finite()),
+            "person {person}: non-finite"
+        );
+        let (mut max_speed, mut at) = (0.0f64, (0, 0));
+        for (t, w) in p.windows(2).enumerate() {
+            for (j, (x, y)) in w[0].iter().zip(&w[1]).enumerate() {
+                let v = (*y - *x).norm() * 30.0;
+                if v > max_speed {
+                    (max_speed, at) = (v, (t, j));
+                }
+            }
+        }
+        if std::env::var("DYAD_TEST_VERBOSE").is_ok() {
+            for (t, w) in p.windows(2).enumerate() {
+                for (j, (x, y)) in w[0].iter().zip(&w[1]).enumerate() {
+                    let v = (*y - *x).norm() * 30.0;
+                    if v > 8.0 {
+                        eprintln!(
+                            "  fast: frame {t} (mod 15: {}) {} {v:.1} m/s",
+                            t % 15,
+                            rig.name(j)
+                        );
+                    }
+                }
+            }
+        }
+        let mut speeds: Vec<f64> = p
+            .windows(2)
+            .flat_map(|w| w[0].iter().zip(&w[1]).map(|(x, y)| (*y - *x).norm() * 30.0))
+            .collect();
+        speeds.sort_by(f64::total_cmp);
+        eprintln!(
+            "person {person}: max joint speed {max_speed:.2} m/s at frame {} joint {}; p99 {:.2}, p999 {:.2}",
+            at.0,
+            rig.name(at.1),
+            speeds[speeds.len() * 99 / 100],
+            speeds[speeds.len() * 999 / 1000]
+        );
+        assert!(
+            max_speed <= 8.0,
+            "person {person}: joint speed {max_speed} m/s"
+        );
+        let heights: Vec<f64> = r.iter().map(|row| f64::from(row[ROOT.start + 1])).collect();
+        let (lo, hi) = heights
+            .iter()
+            .fold((f64::INFINITY, 0.0f64), |(l, h), &y| (l.min(y), h.max(y)));
+        assert!(
+            lo >= 0.6 && hi <= 1.2,
+            "person {person}: root height {lo}..{hi}"
+        );
+        // Feet within 5 cm of the floor where the generated contact says so.
+        let (mut contact_frames, mut worst) = (0usize, 0.0f64);
+        for (row, frame) in r.iter().zip(p) {
+            for (side, &toe) in feet.iter().enumerate() {
+                if row[MOTION_DIM - 2 + side] > 0.5 {
+                    contact_frames += 1;
+                    worst = worst.max(frame[toe].y);
+                }
+            }
+        }
+        report.push(format!(
+            "person {person}: max speed {max_speed:.2} m/s, root {lo:.2}..{hi:.2} m, contact share {:.2}, max toe height in contact {worst:.3} m",
+            contact_frames as f64 / (2 * r.len()) as f64
+        ));
+        assert!(worst <= 0.05, "{}", report.last().unwrap());
+    }
+    let root = |r: &Vec<f32>| (f64::from(r[ROOT.start]), f64::from(r[ROOT.start + 2]));
+    for (ra, rb) in rows[0].iter().zip(&rows[1]) {
+        let ((xa, za), (xb, zb)) = (root(ra), root(rb));
+        let d = (xa - xb).hypot(za - zb);
+        assert!((0.3..=6.0).contains(&d), "the roots are {d} m apart");
+    }
+    // Seams: the transitions into frames 15, 30, ... (a new window's first played frame).
+    let jumps = speed_jumps(&pos[0]);
+    let (mut seam, mut inside) = (Vec::new(), Vec::new());
+    for (i, &j) in jumps.iter().enumerate() {
+        // jumps[i] is the change at frame i+1 -> i+2 vs i -> i+1: a seam when i+2 is a window start.
+        if (i + 2) % 15 == 0 {
+            seam.push(j);
+        } else {
+            inside.push(j);
+        }
+    }
+    eprintln!(
+        "{}; seams p95 {:.3}, inside p95 {:.3}",
+        report.join("; "),
+        p95(&seam),
+        p95(&inside)
+    );
+    assert!(
+        p95(&seam) <= 1.5 * p95(&inside),
+        "seam jumps p95 {} vs inside {}",
+        p95(&seam),
+        p95(&inside)
+    );
+}
+
+#[test]
+fn odd_but_valid_audio_works() {
+    let t = trained();
+    let dir = tempfile::tempdir().unwrap();
+    // 44.1 kHz stereo: resampled and mixed down.
+    let stereo = dir.path().join("stereo.wav");
+    let spec = hound::WavSpec {
+        channels: 2,
+        sample_rate: 44_100,
+        bits_per_sample: 16,
+        sample_format: hound::SampleFormat::Int,
+    };
+    let mut w = hound::WavWriter::create(&stereo, spec).unwrap();
+    for i in 0..44_100 * 2 {
+        let s = (0.3 * (i as f64 * 0.05).sin() * 32767.0) as i16;
+        w.write_sample(s).unwrap();
+        w.write_sample(s / 2).unwrap();
+    }
+    w.finalize().unwrap();
+    // Silence: a listener.
+    let silent = dir.path().join("silent.wav");
+    let spec = hound::WavSpec {
+        channels: 1,
+        sample_rate: 16_000,
+        ..spec
+    };
+    let mut w = hound::WavWriter::create(&silent, spec).unwrap();
+    for _ in 0..16_000 * 2 {
+        w.write_sample(0i16).unwrap();
+    }
+    w.finalize().unwrap();
+    let out = dir.path().join("out");
+    let stderr = String::from_utf8_lossy(&ok(generate(&t.run, &stereo, &silent, &out, &[])).stderr)
+        .to_string();
+    assert!(stderr.contains("resampled from 44100 Hz"), "{stderr}");
+    assert!(stderr.contains("silent"), "{stderr}");
+    let rows = npz_rows(&out.join("motion.npz"), "b", MOTION_DIM);
+    assert!(rows.iter().flatten().all(|v| v.is_finite()));
+    assert_eq!(rows.len(), 61);
+}
+
+#[test]
+fn bad_input_is_one_line_and_writes_nothing() {
+    let t = trained();
+    let dir = tempfile::tempdir().unwrap();
+    let not_wav = dir.path().join("notes.wav");
+    std::fs::write(&not_wav, "these are not samples").unwrap();
+    let missing = dir.path().join("missing.wav");
+    // A bundle whose architecture does not fit its weights.
+    let bundle = dir.path().join("bundle");
+    ok(dyad()
+        .arg("export")
+        .arg(&t.run)
+        .arg("-o")
+        .arg(&bundle)
+        .output()
+        .unwrap());
+    let manifest = bundle.join("bundle.json");
+    let mut m: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(&manifest).unwrap()).unwrap();
+    m["motion"]["transformer"]["d_model"] = serde_json::json!(128);
+    std::fs::write(&manifest, serde_json::to_vec(&m).unwrap()).unwrap();
+    for (model, a, needle) in [
+        (&t.run, &missing, "missing.wav: no such file"),
+        (&t.run, &not_wav, "notes.wav"),
+        (&bundle, &t.wavs[0], "does not fit"),
+    ] {
+        let out = dir.path().join("out");
+        let o = generate(model, a, &t.wavs[1], &out, &[]);
+        assert!(!o.status.success());
+        let err = String::from_utf8_lossy(&o.stderr).to_string();
+        let err = err.trim();
+        assert!(err.contains(needle), "{err}");
+        assert_eq!(err.lines().count(), 1, "{err}");
+        assert!(!out.exists(), "nothing is written on failure: {err}");
+    }
+}
+
+#[test]
+fn bench_times_both_paths() {
+    let out = ok(dyad()
+        .args(["bench", "--size", "tiny", "--windows", "2", "--json"])
+        .output()
+        .unwrap());
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert!(v["denoiser"]["median_ms"].as_f64().unwrap() > 0.0);
+    assert!(v["two_person_step"]["real_time_factor"].as_f64().unwrap() > 0.0);
+    assert_eq!(v["threads"], 1);
+}
