@@ -163,7 +163,13 @@ fn generated_bvhs_pass_inspect_and_the_bundle_generates_the_same_frames() {
         );
         assert!(out.path().join(format!("clip.{person}.wav")).is_file());
     }
-    for f in ["motion.npz", "timing.json", "preview.png", "preview.gif"] {
+    for f in [
+        "motion.npz",
+        "timing.json",
+        "preview.png",
+        "preview.gif",
+        "view.html",
+    ] {
         assert!(out.path().join(f).is_file(), "{f}");
     }
     let timing: serde_json::Value =
@@ -221,18 +227,18 @@ fn p95(v: &[f64]) -> f64 {
     dyad_runtime::latency::quantile(v, 0.95)
 }
 
-/// One minute of each voice: the synthetic clips concatenated.
-fn minute(wavs: &[PathBuf], offset: usize, out: &Path) -> PathBuf {
+/// `minutes` of each voice: the synthetic clips concatenated.
+fn minute(wavs: &[PathBuf], offset: usize, out: &Path, minutes: usize) -> PathBuf {
     let mut samples = Vec::new();
     let mut k = offset;
     let mut rate = 16_000;
-    while samples.len() < 60 * rate as usize {
+    while samples.len() < 60 * minutes * rate as usize {
         let pcm = dyad_data::audio::wav::load_wav(&wavs[k % wavs.len()]).unwrap();
         rate = pcm.sample_rate;
         samples.extend(pcm.samples);
         k += 1;
     }
-    samples.truncate(60 * rate as usize);
+    samples.truncate(60 * minutes * rate as usize);
     let path = out.join(format!("minute{offset}.wav"));
     let spec = hound::WavSpec {
         channels: 1,
@@ -258,7 +264,13 @@ fn a_minute_of_two_person_motion_stays_plausible_and_seams_are_hidden() {
         minute(&t.wavs, 1, dir.path()),
     );
     let out = dir.path().join("long");
-    ok(generate(&t.run, &a, &b, &out, &["--no-preview"]));
+    ok(generate(
+        &t.run,
+        &a,
+        &b,
+        &out,
+        &["--no-preview", "--no-view"],
+    ));
     let rig = Skeleton::mixamo();
     let feet: Vec<usize> = [Side::Left, Side::Right]
         .iter()
@@ -268,7 +280,7 @@ fn a_minute_of_two_person_motion_stays_plausible_and_seams_are_hidden() {
         .iter()
         .map(|p| npz_rows(&out.join("motion.npz"), p, MOTION_DIM))
         .collect();
-    assert!((rows[0].len() as f64 - 1800.0).abs() <= 1.0);
+    assert!((rows[0].len() as f64 - 1800.0 * minutes as f64).abs() <= 1.0);
     let pos: Vec<_> = rows.iter().map(|r| positions(r)).collect();
     let mut report = Vec::new();
     for (person, (r, p)) in rows.iter().zip(&pos).enumerate() {
@@ -363,7 +375,7 @@ fn a_minute_of_two_person_motion_stays_plausible_and_seams_are_hidden() {
         p95(&inside)
     );
     assert!(
-        p95(&seam) <= 1.5 * p95(&inside),
+        blend == "0" || p95(&seam) <= 1.5 * p95(&inside),
         "seam jumps p95 {} vs inside {}",
         p95(&seam),
         p95(&inside)

@@ -54,6 +54,10 @@ pub struct BenchArgs {
     /// Timed windows (after one warm-up window).
     #[arg(long, default_value_t = 10)]
     pub windows: usize,
+    /// Random weights with `cacheable_conditions` on, timed on the cached inference path
+    /// (conditions encoded once per window); ignored with --model (a model runs its own path).
+    #[arg(long)]
+    pub cached: bool,
     /// Print one JSON object instead of text.
     #[arg(long)]
     pub json: bool,
@@ -110,11 +114,13 @@ fn steps(args: &BenchArgs, device: &Device) -> Result<(MotionStep, TrajectorySte
     let (m, t) = transformer(args.size);
     let motion = MotionDenoiserConfig {
         transformer: m,
+        cacheable_conditions: args.cached,
         ..MotionDenoiserConfig::default()
     }
     .init(device)?;
     let trajectory = TrajectoryModelConfig {
         transformer: t,
+        cacheable_conditions: args.cached,
         ..TrajectoryModelConfig::default()
     }
     .init(device)?;
@@ -130,7 +136,12 @@ fn steps(args: &BenchArgs, device: &Device) -> Result<(MotionStep, TrajectorySte
             diffusion,
             device: device.clone(),
         },
-        format!("random weights, size {:?}", args.size).to_lowercase(),
+        format!(
+            "random weights, size {:?}, {} path",
+            args.size,
+            if args.cached { "cached" } else { "full" }
+        )
+        .to_lowercase(),
     ))
 }
 
@@ -139,6 +150,8 @@ fn bench(args: &BenchArgs) -> Result<serde_json::Value> {
     let (motion, trajectory, what) = steps(args, &device)?;
     let (p, f) = (motion.past_frames(), motion.future_frames());
     let summary = motion.model.summary();
+    let motion_path = motion.model.inference_path();
+    let step_config = motion.model.config.clone();
     let flops = motion.model.config.flops_per_sample();
     let batch = if args.gamma == 1.0 { 2 } else { 4 };
 
@@ -155,10 +168,11 @@ fn bench(args: &BenchArgs) -> Result<serde_json::Value> {
     let mut denoiser_ms = Vec::new();
     for i in 0..=args.windows {
         let t0 = Instant::now();
+        let mut predictor = motion.model.predictor(&conditions, args.gamma)?;
         let x = motion
             .diffusion
             .sample([2, f, MOTION_DIM], &mut rng, &device, |x_t, t| {
-                motion.model.forward_guided(x_t, t, &conditions, args.gamma)
+                predictor.predict(x_t, t)
             })?;
         let _ = x.into_data();
         if i > 0 {
@@ -193,9 +207,22 @@ fn bench(args: &BenchArgs) -> Result<serde_json::Value> {
     }
     let median_step = quantile(&step_ms, 0.5);
     let median_den = quantile(&denoiser_ms, 0.5);
-    let window_flops = flops * batch as f64 * args.steps as f64;
+    let window_flops = match motion_path {
+        dyad_model::InferencePath::Full => flops * batch as f64 * args.steps as f64,
+        dyad_model::InferencePath::Cached => {
+            let c = &step_config;
+            let conditions = c.tokens_per_sample() - 1 - c.future_frames;
+            c.transformer.cached_window_flops_per_sample(
+                conditions,
+                c.future_frames,
+                MOTION_DIM,
+                args.steps,
+            ) * batch as f64
+        }
+    };
     Ok(serde_json::json!({
         "what": what,
+        "path": format!("{:?}", motion_path).to_lowercase(),
         "model": summary,
         "backend": "flex (CPU)",
         "threads": rayon::current_num_threads(),

@@ -3,7 +3,8 @@
 //!
 //! Writes `<name>.a.bvh`, `<name>.b.bvh` (65-joint rig, 30 fps), `<name>.a.wav`,
 //! `<name>.b.wav` (16 kHz, padded to the common length: the layout `dyad metrics` reads),
-//! `motion.npz`, `timing.json`, `preview.png` and `preview.gif`. Everything is computed before
+//! `motion.npz`, `timing.json`, `preview.png`, `preview.gif` and `view.html` (the offline
+//! viewer, `dyad view`). Everything is computed before
 //! the first file is written, and each file is written atomically, so a failed run leaves
 //! nothing half-written. Trajectories: `auto` (the trajectory model; `--activity`,
 //! `--target-a/--target-b` through its target input), `target` (straight walks to the
@@ -88,6 +89,9 @@ pub struct GenerateArgs {
     /// Do not write preview.png / preview.gif.
     #[arg(long)]
     pub no_preview: bool,
+    /// Do not write view.html (the offline viewer page with both persons and their audio).
+    #[arg(long)]
+    pub no_view: bool,
 }
 
 fn parse_point(s: &str) -> Result<(f64, f64), String> {
@@ -245,6 +249,29 @@ pub fn run(args: GenerateArgs) -> Result<()> {
             &args.output.join("preview.gif"),
         )?;
     }
+    if !args.no_view {
+        let person = |i: usize, name: &str| -> Result<dyad_view::PersonInput> {
+            Ok(dyad_view::PersonInput {
+                name: name.to_string(),
+                motion: dyad_runtime::output::to_motion(&generated.frames[i], fps)?,
+                audio: Some(dyad_view::Audio {
+                    samples: generated.audio[i].clone(),
+                    sample_rate: dyad_data::audio::resample::PIPELINE_RATE,
+                }),
+            })
+        };
+        let input = dyad_view::ViewInput {
+            title: format!("{} (dyad generate, seed {})", args.name, args.seed),
+            pairs: vec![dyad_view::PairInput {
+                label: "generated".into(),
+                persons: [person(0, "A")?, person(1, "B")?],
+            }],
+        };
+        let report = dyad_view::write_view(&input, &args.output.join("view.html"))?;
+        for w in &report.warnings {
+            eprintln!("note: view.html: {w}");
+        }
+    }
     let l = &generated.latency;
     eprintln!(
         "generated {} frames ({:.1} s) of A and B in {:.1} s: {} windows, median {:.0} ms, p95 {:.0} ms per window, real-time factor {:.2}, {} deadline misses; look-ahead {:.2} s + features {:.2} s",
@@ -267,10 +294,14 @@ pub fn run(args: GenerateArgs) -> Result<()> {
         written.wav[1].display(),
         written.npz.display(),
         written.timing.display(),
-        if args.no_preview {
-            String::new()
-        } else {
-            format!(", preview.png, preview.gif in {}", args.output.display())
+        match (args.no_preview, args.no_view) {
+            (true, true) => String::new(),
+            (false, true) => format!(", preview.png, preview.gif in {}", args.output.display()),
+            (true, false) => format!(", view.html in {}", args.output.display()),
+            (false, false) => format!(
+                ", preview.png, preview.gif, view.html in {}",
+                args.output.display()
+            ),
         }
     );
     Ok(())

@@ -160,14 +160,12 @@ impl MotionStep {
                 0,
             )
         };
+        // The model's own inference path: with `cacheable_conditions` the condition tokens
+        // are encoded once per window and each step runs only the step and x_t tokens.
+        let mut predictor = self.model.predictor(&conditions, self.gamma)?;
         let mut x = noise(rngs);
         for t in (0..self.diffusion.steps()).rev() {
-            let x0 = self.model.forward_guided(
-                x.clone(),
-                constant_timestep(t, b, d),
-                &conditions,
-                self.gamma,
-            )?;
+            let x0 = predictor.predict(x.clone(), constant_timestep(t, b, d))?;
             let z = if t == 0 {
                 Tensor::zeros([b, f, MOTION_DIM], d)
             } else {
@@ -280,10 +278,11 @@ impl TrajectoryStep {
             target: Tensor::from_data(TensorData::new(target, [1, 2, 2]), d),
             target_masked: Some(Tensor::from_data(TensorData::new(target_masked, [1, 2]), d)),
         };
+        let mut predictor = self.model.predictor(&conditions)?;
         let x0 = self
             .diffusion
             .sample([1, f, 2 * TRAJ_DIM], rng, d, |x_t, t| {
-                self.model.forward(x_t, t, &conditions)
+                predictor.predict(x_t, t)
             })?;
         let mut values: Vec<f32> = x0
             .into_data()
