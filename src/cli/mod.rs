@@ -20,14 +20,20 @@
 //! - Errors are `anyhow` with context naming the file or flag; `main` prints one line.
 
 mod args;
+mod bench;
+mod export;
 mod features;
+mod generate;
 mod inspect;
+mod metrics;
 mod prepare;
 mod quickstart;
 mod retarget;
 mod sweep;
 mod synth;
+mod table;
 mod train;
+mod view;
 
 use clap::{Parser, Subcommand};
 
@@ -55,8 +61,20 @@ pub enum Command {
     Train(train::TrainArgs),
     /// Expand a sweep file into runs and run them (here or as a Slurm array).
     Sweep(sweep::SweepArgs),
+    /// Write an inference bundle (safetensors weights + manifest) from a run or checkpoint.
+    Export(export::ExportArgs),
+    /// Generate both persons' motion from two voices (BVH, WAV, npz, timing, previews).
+    Generate(generate::GenerateArgs),
+    /// Time the denoiser and the whole two-person step (per window, real-time factor).
+    Bench(bench::BenchArgs),
+    /// Score generated BVH + WAV files against a reference set with every metric.
+    Metrics(metrics::MetricsArgs),
+    /// Render one of the paper's tables from `dyad eval` results (Markdown, CSV, LaTeX).
+    Table(table::TableArgs),
     /// Run the whole chain on the built-in synthetic data.
     Quickstart(quickstart::QuickstartArgs),
+    /// One offline HTML page: both persons in 3D with their audio.
+    View(view::ViewArgs),
 }
 
 pub fn run(cli: Cli) -> anyhow::Result<()> {
@@ -68,7 +86,13 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Prepare(args) => prepare::run(args),
         Command::Train(args) => train::run(args),
         Command::Sweep(args) => sweep::run(args),
+        Command::Metrics(args) => metrics::run(args),
+        Command::Table(args) => table::run(args),
         Command::Quickstart(args) => quickstart::run(args),
+        Command::Export(args) => export::run(args),
+        Command::Generate(args) => generate::run(args),
+        Command::Bench(args) => bench::run(args),
+        Command::View(args) => view::run(args),
     }
 }
 

@@ -148,6 +148,8 @@ pub struct MotionModelSection {
     pub condition_tokens: ConditionTokens,
     /// Semantic token vocabulary.
     pub token_vocab: usize,
+    /// Condition tokens attend only to condition tokens (SPEC 4.1 "Option"; cached inference).
+    pub cacheable_conditions: bool,
 }
 
 impl Default for MotionModelSection {
@@ -160,6 +162,7 @@ impl Default for MotionModelSection {
             partner_speech: d.partner_speech,
             condition_tokens: d.condition_tokens,
             token_vocab: d.token_vocab,
+            cacheable_conditions: d.cacheable_conditions,
         }
     }
 }
@@ -172,6 +175,8 @@ pub struct TrajectorySection {
     pub transformer: TransformerConfig,
     /// Semantic token vocabulary.
     pub token_vocab: usize,
+    /// Condition tokens attend only to condition tokens (SPEC 4.1 "Option"; cached inference).
+    pub cacheable_conditions: bool,
     /// Probability, per person and sample, that the target position is replaced by the null
     /// token in training (so targets can be omitted at inference).
     pub target_mask_probability: f64,
@@ -183,6 +188,7 @@ impl Default for TrajectorySection {
         Self {
             transformer: d.transformer,
             token_vocab: d.token_vocab,
+            cacheable_conditions: d.cacheable_conditions,
             target_mask_probability: 0.5,
         }
     }
@@ -252,6 +258,22 @@ impl Default for TrainConfig {
     }
 }
 
+/// `[inference]`: defaults carried into the run's inference manifest (SPEC 4.3, 6); the
+/// runtime's own options (`dyad generate --gamma`) override them.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct InferenceSection {
+    /// Classifier-free guidance scale gamma over the partner groups:
+    /// `x0 = G(null) + gamma * (G(c) - G(null))`; 1 = plain conditional (one pass per step).
+    pub guidance: f32,
+}
+
+impl Default for InferenceSection {
+    fn default() -> Self {
+        Self { guidance: 1.0 }
+    }
+}
+
 /// A whole experiment.
 #[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -263,6 +285,7 @@ pub struct ExperimentConfig {
     pub diffusion: DiffusionConfig,
     pub loss: LossWeights,
     pub train: TrainConfig,
+    pub inference: InferenceSection,
 }
 
 fn check(
@@ -304,6 +327,7 @@ impl ExperimentConfig {
             partner_speech: m.partner_speech,
             condition_tokens: m.condition_tokens,
             token_vocab: m.token_vocab,
+            cacheable_conditions: m.cacheable_conditions,
         }
     }
 
@@ -314,6 +338,7 @@ impl ExperimentConfig {
             past_frames: self.data.window.past,
             future_frames: self.data.window.future,
             token_vocab: self.trajectory.token_vocab,
+            cacheable_conditions: self.trajectory.cacheable_conditions,
         }
     }
 
@@ -406,6 +431,12 @@ impl ExperimentConfig {
             .init()
             .map_err(|err| model_key("diffusion", err))?;
         self.loss.validate().map_err(|err| model_key("loss", err))?;
+        check(
+            self.inference.guidance.is_finite() && self.inference.guidance >= 0.0,
+            "inference.guidance",
+            self.inference.guidance,
+            "must be a finite number >= 0 (1 = no guidance)",
+        )?;
 
         let t = &self.train;
         check(
