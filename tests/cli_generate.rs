@@ -259,9 +259,13 @@ fn minute(wavs: &[PathBuf], offset: usize, out: &Path, minutes: usize) -> PathBu
 fn a_minute_of_two_person_motion_stays_plausible_and_seams_are_hidden() {
     let t = trained();
     let dir = tempfile::tempdir().unwrap();
+    // DYAD_TEST_MINUTES=10 for the long run of the notes; DYAD_TEST_BLEND=0 measures the seams
+    // without dead blending (the seam assertion then only reports).
+    let minutes: usize = std::env::var("DYAD_TEST_MINUTES").map_or(1, |m| m.parse().unwrap());
+    let blend = std::env::var("DYAD_TEST_BLEND").unwrap_or_else(|_| "8".into());
     let (a, b) = (
-        minute(&t.wavs, 0, dir.path()),
-        minute(&t.wavs, 1, dir.path()),
+        minute(&t.wavs, 0, dir.path(), minutes),
+        minute(&t.wavs, 1, dir.path(), minutes),
     );
     let out = dir.path().join("long");
     ok(generate(
@@ -269,7 +273,7 @@ fn a_minute_of_two_person_motion_stays_plausible_and_seams_are_hidden() {
         &a,
         &b,
         &out,
-        &["--no-preview", "--no-view"],
+        &["--no-preview", "--no-view", "--blend", &blend],
     ));
     let rig = Skeleton::mixamo();
     let feet: Vec<usize> = [Side::Left, Side::Right]
