@@ -35,9 +35,6 @@ pub use dyad_model::stored::{
 };
 use dyad_model::stored::{STATE, StoredCheckpoint, numbered_checkpoints};
 
-/// A checkpoint error without an underlying error.
-}
-
 /// A checkpoint error caused by `cause` (kept as the error's source).
 fn ck_cause(path: &Path, cause: impl Into<Cause>) -> TrainError {
     let cause = cause.into();
