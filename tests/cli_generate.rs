@@ -356,11 +356,26 @@ fn a_minute_of_two_person_motion_stays_plausible_and_seams_are_hidden() {
         assert!(worst <= 0.05, "{}", report.last().unwrap());
     }
     let root = |r: &Vec<f32>| (f64::from(r[ROOT.start]), f64::from(r[ROOT.start + 2]));
-    for (ra, rb) in rows[0].iter().zip(&rows[1]) {
-        let ((xa, za), (xb, zb)) = (root(ra), root(rb));
-        let d = (xa - xb).hypot(za - zb);
-        assert!((0.3..=6.0).contains(&d), "the roots are {d} m apart");
-    }
+    let distances: Vec<f64> = rows[0]
+        .iter()
+        .zip(&rows[1])
+        .map(|(ra, rb)| {
+            let ((xa, za), (xb, zb)) = (root(ra), root(rb));
+            (xa - xb).hypot(za - zb)
+        })
+        .collect();
+    let (near, far) = distances
+        .iter()
+        .fold((f64::INFINITY, 0.0f64), |(n, f), &d| (n.min(d), f.max(d)));
+    let outside = distances
+        .iter()
+        .filter(|d| !(0.3..=6.0).contains(*d))
+        .count();
+    eprintln!(
+        "roots {near:.3}..{far:.3} m apart; {outside} of {} frames outside 0.3..6 m",
+        distances.len()
+    );
+    assert_eq!(outside, 0, "the roots come {near} m close / {far} m apart");
     // Seams: the transitions into frames 15, 30, ... (a new window's first played frame).
     let jumps = speed_jumps(&pos[0]);
     let (mut seam, mut inside) = (Vec::new(), Vec::new());
