@@ -402,6 +402,34 @@ fn a_minute_of_two_person_motion_stays_plausible_and_seams_are_hidden() {
 }
 
 #[test]
+fn a_person_reacts_to_the_partners_audio_unless_the_partner_is_masked() {
+    let t = trained();
+    let dir = tempfile::tempdir().unwrap();
+    let a = &t.wavs[0];
+    let rows = |b: &Path, name: &str, extra: &[&str]| {
+        let out = dir.path().join(name);
+        let mut args = vec!["--no-preview", "--no-view"];
+        args.extend_from_slice(extra);
+        ok(generate(&t.run, a, b, &out, &args));
+        npz_rows(&out.join("motion.npz"), "a", MOTION_DIM)
+    };
+    let (b1, b2) = (&t.wavs[1], &t.wavs[2]);
+    let n = 300; // the first 10 s (both B voices are at least that long)
+    let (x1, x2) = (rows(b1, "b1", &[]), rows(b2, "b2", &[]));
+    let first_window_differs = x1[..15] != x2[..15];
+    let later_differs = x1[15..n] != x2[15..n];
+    assert!(later_differs, "A reacts to B's audio");
+    // A's partner masked and trajectories that do not read the audio: B cannot reach A.
+    let fixed = ["--mask-partner", "a", "--trajectory", "target"];
+    let (m1, m2) = (rows(b1, "m1", &fixed), rows(b2, "m2", &fixed));
+    assert!(
+        m1[..n] == m2[..n],
+        "with its partner masked A does not change at all"
+    );
+    eprintln!("partner audio changes A's first window: {first_window_differs}");
+}
+
+#[test]
 fn odd_but_valid_audio_works() {
     let t = trained();
     let dir = tempfile::tempdir().unwrap();

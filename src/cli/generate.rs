@@ -83,6 +83,10 @@ pub struct GenerateArgs {
     /// Person B's motion is given and only A is generated.
     #[arg(long)]
     pub given_b: Option<PathBuf>,
+    /// Mask this person's partner (a or b, repeatable): its partner groups become the null
+    /// tokens, so it does not react to the other person at all.
+    #[arg(long, value_parser = ["a", "b"])]
+    pub mask_partner: Vec<String>,
     /// Replace earlier outputs of the same name in the output folder.
     #[arg(long)]
     pub overwrite: bool,
@@ -173,7 +177,10 @@ pub fn run(args: GenerateArgs) -> Result<()> {
         trajectory,
         start: Start::Rest(Placement::facing_pair(args.distance)),
         given: [given(&args.given_a, fps)?, given(&args.given_b, fps)?],
-        ..GenerationOptions::default()
+        partner_masked: [
+            args.mask_partner.iter().any(|p| p == "a"),
+            args.mask_partner.iter().any(|p| p == "b"),
+        ],
     };
     let bar = ProgressBar::new(0).with_style(
         ProgressStyle::with_template("{bar:40} {pos}/{len} frames  {per_sec}  eta {eta}")
