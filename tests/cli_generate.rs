@@ -356,11 +356,26 @@ fn a_minute_of_two_person_motion_stays_plausible_and_seams_are_hidden() {
         assert!(worst <= 0.05, "{}", report.last().unwrap());
     }
     let root = |r: &Vec<f32>| (f64::from(r[ROOT.start]), f64::from(r[ROOT.start + 2]));
-    for (ra, rb) in rows[0].iter().zip(&rows[1]) {
-        let ((xa, za), (xb, zb)) = (root(ra), root(rb));
-        let d = (xa - xb).hypot(za - zb);
-        assert!((0.3..=6.0).contains(&d), "the roots are {d} m apart");
-    }
+    let distances: Vec<f64> = rows[0]
+        .iter()
+        .zip(&rows[1])
+        .map(|(ra, rb)| {
+            let ((xa, za), (xb, zb)) = (root(ra), root(rb));
+            (xa - xb).hypot(za - zb)
+        })
+        .collect();
+    let (near, far) = distances
+        .iter()
+        .fold((f64::INFINITY, 0.0f64), |(n, f), &d| (n.min(d), f.max(d)));
+    let outside = distances
+        .iter()
+        .filter(|d| !(0.3..=6.0).contains(*d))
+        .count();
+    eprintln!(
+        "roots {near:.3}..{far:.3} m apart; {outside} of {} frames outside 0.3..6 m",
+        distances.len()
+    );
+    assert_eq!(outside, 0, "the roots come {near} m close / {far} m apart");
     // Seams: the transitions into frames 15, 30, ... (a new window's first played frame).
     let jumps = speed_jumps(&pos[0]);
     let (mut seam, mut inside) = (Vec::new(), Vec::new());
@@ -384,6 +399,34 @@ fn a_minute_of_two_person_motion_stays_plausible_and_seams_are_hidden() {
         p95(&seam),
         p95(&inside)
     );
+}
+
+#[test]
+fn a_person_reacts_to_the_partners_audio_unless_the_partner_is_masked() {
+    let t = trained();
+    let dir = tempfile::tempdir().unwrap();
+    let a = &t.wavs[0];
+    let rows = |b: &Path, name: &str, extra: &[&str]| {
+        let out = dir.path().join(name);
+        let mut args = vec!["--no-preview", "--no-view"];
+        args.extend_from_slice(extra);
+        ok(generate(&t.run, a, b, &out, &args));
+        npz_rows(&out.join("motion.npz"), "a", MOTION_DIM)
+    };
+    let (b1, b2) = (&t.wavs[1], &t.wavs[2]);
+    let n = 300; // the first 10 s (both B voices are at least that long)
+    let (x1, x2) = (rows(b1, "b1", &[]), rows(b2, "b2", &[]));
+    let first_window_differs = x1[..15] != x2[..15];
+    let later_differs = x1[15..n] != x2[15..n];
+    assert!(later_differs, "A reacts to B's audio");
+    // A's partner masked and trajectories that do not read the audio: B cannot reach A.
+    let fixed = ["--mask-partner", "a", "--trajectory", "target"];
+    let (m1, m2) = (rows(b1, "m1", &fixed), rows(b2, "m2", &fixed));
+    assert!(
+        m1[..n] == m2[..n],
+        "with its partner masked A does not change at all"
+    );
+    eprintln!("partner audio changes A's first window: {first_window_differs}");
 }
 
 #[test]
