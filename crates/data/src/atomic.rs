@@ -1,10 +1,15 @@
 //! Atomic file writes: write a temporary file next to the target, sync it, rename it over the
 //! target. A reader sees the old file or the new one, never half of one; a crash leaves at
-//! most a stray `.<name>.<pid>.<n>.tmp` file, never a truncated target.
+//! most a stray `.<name>.<pid>.<n>.tmp` file, never a truncated target. A failed write (disk
+//! full, read-only folder) removes its temporary file and leaves the old target as it was.
+//! Failpoints `atomic.write`, `atomic.mid-write`, `atomic.before-rename` (see
+//! [`crate::failpoint`]) let tests kill the process or fail the write at each stage.
 
 use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicU64, Ordering};
+
+use crate::failpoint;
 
 static COUNTER: AtomicU64 = AtomicU64::new(0);
 
@@ -26,9 +31,18 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
     }
     let tmp = temp_path(path);
     let result = (|| {
+        failpoint::hit("atomic.write", path)?;
         let mut f = std::fs::File::create(&tmp)?;
-        f.write_all(bytes)?;
+        let half = bytes.len() / 2;
+        f.write_all(&bytes[..half])?;
+        if let Err(e) = failpoint::hit("atomic.mid-write", path) {
+            // An injected full disk: the write stops half-way, as a real one would.
+            let _ = f.sync_all();
+            return Err(e);
+        }
+        f.write_all(&bytes[half..])?;
         f.sync_all()?;
+        failpoint::hit("atomic.before-rename", path)?;
         std::fs::rename(&tmp, path)
     })();
     if result.is_err() {
@@ -63,5 +77,22 @@ mod tests {
         assert!(write_atomic(&blocked, b"new").is_err());
         assert_eq!(std::fs::read(&p).unwrap(), b"old");
         assert_eq!(std::fs::read_dir(d.path()).unwrap().count(), 2);
+    }
+
+    #[test]
+    fn an_injected_full_disk_keeps_the_old_file_and_leaves_no_temporary() {
+        let d = tempfile::tempdir().unwrap();
+        let p = d.path().join("out.txt");
+        write_atomic(&p, b"old").unwrap();
+        for spec in [
+            "atomic.write:enospc",
+            "atomic.mid-write:enospc",
+            "atomic.before-rename:erofs",
+        ] {
+            let err = failpoint::with(spec, || write_atomic(&p, b"new contents")).unwrap_err();
+            assert!(err.raw_os_error().is_some(), "{spec}: {err}");
+            assert_eq!(std::fs::read(&p).unwrap(), b"old", "{spec}");
+            assert_eq!(std::fs::read_dir(d.path()).unwrap().count(), 1, "{spec}");
+        }
     }
 }

@@ -24,6 +24,8 @@ use std::path::{Path, PathBuf};
 
 use burn::module::Module;
 use burn::optim::ModuleOptimizer;
+use dyad_data::atomic::write_atomic;
+use dyad_data::failpoint;
 use dyad_model::{MotionDenoiserConfig, TrajectoryModelConfig};
 use serde::{Deserialize, Serialize};
 
@@ -185,6 +187,7 @@ impl CheckpointWriter {
     pub fn module<M: Module + Clone>(&mut self, name: &str, module: &M) -> Result<(), TrainError> {
         let file = format!("{name}.bpk");
         let path = self.tmp.join(&file);
+        failpoint::hit("checkpoint.module", &path).map_err(io(&path))?;
         module
             .clone()
             .save_file(&path)
@@ -197,6 +200,7 @@ impl CheckpointWriter {
     pub fn optimizer(&mut self, name: &str, optim: &ModuleOptimizer) -> Result<(), TrainError> {
         let file = format!("{name}.bpk");
         let path = self.tmp.join(&file);
+        failpoint::hit("checkpoint.module", &path).map_err(io(&path))?;
         optim.save(&path).map_err(|e| ck_err(&path, e))?;
         self.files.insert(file, sync_file(&path)?);
         Ok(())
@@ -206,16 +210,17 @@ impl CheckpointWriter {
     pub fn finish(mut self, state: &CheckpointState) -> Result<PathBuf, TrainError> {
         let path = self.tmp.join(STATE);
         let json = serde_json::to_vec_pretty(state).expect("the checkpoint state serialises");
-        std::fs::write(&path, json).map_err(io(&path))?;
+        write_atomic(&path, &json).map_err(io(&path))?;
         self.files.insert(STATE.into(), sync_file(&path)?);
         let marker = self.tmp.join(MARKER);
-        std::fs::write(
+        failpoint::hit("checkpoint.before-marker", &self.target).map_err(io(&marker))?;
+        write_atomic(
             &marker,
-            serde_json::to_vec_pretty(&self.files).expect("a map of sizes serialises"),
+            &serde_json::to_vec_pretty(&self.files).expect("a map of sizes serialises"),
         )
         .map_err(io(&marker))?;
-        sync_file(&marker)?;
         sync_dir(&self.tmp);
+        failpoint::hit("checkpoint.before-rename", &self.target).map_err(io(&self.target))?;
         let old = self
             .target
             .with_file_name(format!(".old-{}", file_name(&self.target)));
@@ -233,6 +238,16 @@ impl CheckpointWriter {
             std::fs::remove_dir_all(&old).map_err(io(&old))?;
         }
         Ok(std::mem::take(&mut self.target))
+    }
+}
+
+impl Drop for CheckpointWriter {
+    /// A writer dropped before [`CheckpointWriter::finish`] moved its folder into place (a
+    /// failed write: disk full, read-only folder) removes its temporary folder.
+    fn drop(&mut self) {
+        if !self.target.as_os_str().is_empty() && self.tmp.exists() {
+            let _ = std::fs::remove_dir_all(&self.tmp);
+        }
     }
 }
 

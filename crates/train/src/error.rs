@@ -56,6 +56,14 @@ pub enum TrainError {
     #[error("checkpoint {path}: {message}")]
     Checkpoint { path: PathBuf, message: String },
     #[error(
+        "cannot write the checkpoint of step {step}: {message}. The last complete checkpoint is {last_good}; free space or make the folder writable, then run again with --auto-resume"
+    )]
+    CheckpointWrite {
+        step: u64,
+        message: String,
+        last_good: String,
+    },
+    #[error(
         "step {step}: {what} is not finite ({value}); stopped without saving this step. The last good checkpoint is {last_good}"
     )]
     NonFinite {
@@ -68,6 +76,9 @@ pub enum TrainError {
     Backend { name: String, reason: String },
     #[error("logging: {0}")]
     Log(#[from] crate::logging::LogError),
+    /// Another process trains in the same run folder.
+    #[error(transparent)]
+    Lock(#[from] dyad_data::lock::LockError),
 }
 
 /// Wraps an io error with the path it concerns.

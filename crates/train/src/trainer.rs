@@ -135,18 +135,33 @@ fn write_trained<M: Module + Clone>(
     w.optimizer(&format!("{name}_optim"), &t.optim)
 }
 
+/// Writes one checkpoint; a failed write (disk full, read-only folder) is one error that says
+/// which checkpoint stays usable (the writer removes its temporary folder).
 fn write_models(
-    mut w: CheckpointWriter,
+    w: Result<CheckpointWriter, TrainError>,
     models: &Models,
     state: &CheckpointState,
+    last_good: &std::path::Path,
 ) -> Result<PathBuf, TrainError> {
-    if let Some(m) = &models.motion {
-        write_trained(&mut w, "motion", m)?;
-    }
-    if let Some(t) = &models.trajectory {
-        write_trained(&mut w, "trajectory", t)?;
-    }
-    w.finish(state)
+    let write = || {
+        let mut w = w?;
+        if let Some(m) = &models.motion {
+            write_trained(&mut w, "motion", m)?;
+        }
+        if let Some(t) = &models.trajectory {
+            write_trained(&mut w, "trajectory", t)?;
+        }
+        w.finish(state)
+    };
+    write().map_err(|e| TrainError::CheckpointWrite {
+        step: state.step,
+        message: e.to_string(),
+        last_good: if last_good.as_os_str().is_empty() {
+            "none (no checkpoint written yet)".into()
+        } else {
+            format!("{} (it loads)", last_good.display())
+        },
+    })
 }
 
 struct Validator<'a> {
@@ -289,6 +304,14 @@ pub fn train(
 ) -> Result<TrainSummary, TrainError> {
     config.validate()?;
     let run = &options.run_dir;
+    // One writer per run folder, held to the end of the run (released by the OS if killed).
+    let _lock = dyad_data::lock::FolderLock::acquire(run, "dyad train")?;
+    if options.mode == RunMode::Resume && !run.join("config.toml").is_file() {
+        return Err(TrainError::NoCheckpoint {
+            path: run.clone(),
+            reason: "no run here (no config.toml); start it without --resume".into(),
+        });
+    }
     let devices = options.backend.devices(config.train.devices)?;
     let device = devices[0].clone();
     let data = data::load(config)?;
@@ -301,12 +324,6 @@ pub fn train(
     let mut last_checkpoint = PathBuf::new();
     match options.mode {
         RunMode::Resume => {
-            if !run.join("config.toml").is_file() {
-                return Err(TrainError::NoCheckpoint {
-                    path: run.clone(),
-                    reason: "no run here (no config.toml); start it without --resume".into(),
-                });
-            }
             let (found, skipped) = checkpoint::latest(run);
             for s in skipped {
                 observer.message(&format!("skipping an unusable checkpoint: {s}"));
@@ -352,6 +369,9 @@ pub fn train(
         mode => run_dir::create(run, mode, config, source, options.backend.as_str())?,
     }
     let mut log = ScalarLog::create(run, (options.mode == RunMode::Resume).then_some(start))?;
+    for note in log.notes() {
+        observer.message(&format!("warning: {note}"));
+    }
 
     let skeleton = Skeleton::mixamo();
     let loss = MotionLoss::from_skeleton(config.loss.clone(), &skeleton)?;
@@ -522,7 +542,12 @@ pub fn train(
                     step: done,
                     loss: score,
                 });
-                write_models(CheckpointWriter::best(run)?, &models, &state_at(done, best))?;
+                write_models(
+                    CheckpointWriter::best(run),
+                    &models,
+                    &state_at(done, best),
+                    &last_checkpoint,
+                )?;
             }
             observer.validated(done, score, is_best);
             log.flush()?;
@@ -530,9 +555,10 @@ pub fn train(
         }
         if done % t.checkpoint_every == 0 || done == max_steps {
             last_checkpoint = write_models(
-                CheckpointWriter::numbered(run, done)?,
+                CheckpointWriter::numbered(run, done),
                 &models,
                 &state_at(done, best),
+                &last_checkpoint,
             )?;
             checkpoint::prune(run, t.keep_checkpoints)?;
             observer.message(&format!("checkpoint {}", last_checkpoint.display()));
@@ -540,9 +566,10 @@ pub fn train(
     }
     if interrupted && done > start && !last_checkpoint.ends_with(checkpoint::step_name(done)) {
         last_checkpoint = write_models(
-            CheckpointWriter::numbered(run, done)?,
+            CheckpointWriter::numbered(run, done),
             &models,
             &state_at(done, best),
+            &last_checkpoint,
         )?;
         checkpoint::prune(run, t.keep_checkpoints)?;
         observer.message(&format!(

@@ -104,7 +104,17 @@ impl Codebook {
             reason,
         };
         let text = std::fs::read_to_string(path).map_err(|e| bad(e.to_string()))?;
-        let file: CodebookFile = toml::from_str(&text).map_err(|e| bad(e.to_string()))?;
+        Self::from_toml(&text, path)
+    }
+
+    /// [`Codebook::load`] of a file's text (`path` only names it in errors).
+    pub fn from_toml(text: &str, path: &Path) -> Result<Self, AudioError> {
+        let bad = |reason: String| AudioError::BadCodebook {
+            path: path.to_path_buf(),
+            reason,
+        };
+        let file: CodebookFile =
+            toml::from_str(text).map_err(|e| bad(crate::toml_error::one_line(text, &e)))?;
         if file.format != FORMAT || file.version != VERSION {
             return Err(bad(format!(
                 "format {:?} version {}, expected {FORMAT:?} version {VERSION}",

@@ -45,7 +45,29 @@ pub fn read_tokens(path: &Path) -> Result<Vec<u32>, AudioError> {
         reason,
     };
     let file = std::fs::File::open(path).map_err(|e| bad(e.to_string()))?;
-    let npy = NpyFile::new(std::io::BufReader::new(file)).map_err(|e| bad(e.to_string()))?;
+    let len = file.metadata().map_err(|e| bad(e.to_string()))?.len();
+    decode_tokens(std::io::BufReader::new(file), len, path)
+}
+
+/// [`read_tokens`] of a file's bytes (`path` only names it in errors).
+pub fn parse_tokens(bytes: &[u8], path: &Path) -> Result<Vec<u32>, AudioError> {
+    decode_tokens(bytes, bytes.len() as u64, path)
+}
+
+/// Reads tokens from `reader`, a file of `len` bytes: a shape that claims more values than
+/// the file holds is refused before anything is allocated for it.
+fn decode_tokens<R: std::io::Read>(
+    mut reader: R,
+    len: u64,
+    path: &Path,
+) -> Result<Vec<u32>, AudioError> {
+    let bad = |reason: String| AudioError::BadTokens {
+        path: path.to_path_buf(),
+        reason,
+    };
+    let head = read_npy_header(&mut reader).map_err(bad)?;
+    let npy = NpyFile::new(std::io::Read::chain(std::io::Cursor::new(head), reader))
+        .map_err(|e| bad(e.to_string()))?;
     let shape = npy.shape().to_vec();
     let ok_shape = match shape.as_slice() {
         [_] => true,
@@ -59,6 +81,14 @@ pub fn read_tokens(path: &Path) -> Result<Vec<u32>, AudioError> {
         DType::Plain(t) => (t.type_char(), t.size_field()),
         other => return Err(bad(format!("dtype {}", other.descr()))),
     };
+    let claimed = shape
+        .iter()
+        .try_fold(size as u64, |acc, &d| acc.checked_mul(d));
+    if claimed.is_none_or(|bytes| bytes > len) {
+        return Err(bad(format!(
+            "shape {shape:?} of {size}-byte values is more data than the file's {len} bytes (truncated?)"
+        )));
+    }
     let read_err = |e: std::io::Error| bad(e.to_string());
     let values: Vec<i64> = match (kind, size) {
         (TypeChar::Int, 1) => npy
@@ -115,6 +145,58 @@ pub fn read_tokens(path: &Path) -> Result<Vec<u32>, AudioError> {
                 .map_err(|_| bad(format!("token {i} is {v}, tokens must be in 0..2^32")))
         })
         .collect()
+}
+
+/// The deepest bracket nesting a token file's header may have (a plain dtype needs 2).
+const MAX_HEADER_DEPTH: usize = 8;
+
+/// Reads the `.npy` preamble and header dict and checks it before the npy parser sees it: a
+/// header is a short Python literal, and deep nesting makes the parser's time explode.
+/// Returns the bytes read, to be handed on.
+fn read_npy_header(reader: &mut impl std::io::Read) -> Result<Vec<u8>, String> {
+    let mut head = vec![0u8; 10];
+    reader
+        .read_exact(&mut head)
+        .map_err(|_| "not a .npy file (shorter than its preamble)".to_string())?;
+    if &head[..6] != b"\x93NUMPY" {
+        return Err("not a .npy file (no \\x93NUMPY magic)".into());
+    }
+    let header_len = match head[6] {
+        1 => usize::from(u16::from_le_bytes([head[8], head[9]])),
+        2 | 3 => {
+            let mut two = [0u8; 2];
+            reader
+                .read_exact(&mut two)
+                .map_err(|_| "the .npy preamble is cut short".to_string())?;
+            head.extend_from_slice(&two);
+            u32::from_le_bytes([head[8], head[9], two[0], two[1]]) as usize
+        }
+        v => return Err(format!(".npy format version {v} (this reads 1 to 3)")),
+    };
+    if header_len > 1 << 16 {
+        return Err(format!(
+            "a .npy header of {header_len} bytes (at most 65536)"
+        ));
+    }
+    let start = head.len();
+    head.resize(start + header_len, 0);
+    reader
+        .read_exact(&mut head[start..])
+        .map_err(|_| "the .npy header is cut short".to_string())?;
+    let mut depth = 0usize;
+    for &b in &head[start..] {
+        match b {
+            b'{' | b'[' | b'(' => depth += 1,
+            b'}' | b']' | b')' => depth = depth.saturating_sub(1),
+            _ => {}
+        }
+        if depth > MAX_HEADER_DEPTH {
+            return Err(format!(
+                "the .npy header nests brackets deeper than {MAX_HEADER_DEPTH}"
+            ));
+        }
+    }
+    Ok(head)
 }
 
 /// Checks that a 50 Hz token sequence covers a clip of `seconds` (within 5 frames, 100 ms;

@@ -30,12 +30,53 @@ impl Pcm {
 
 /// Reads a WAV file, averages channels to mono and validates the samples.
 pub fn load_wav(path: &Path) -> Result<Pcm, AudioError> {
+    let unreadable = |e: String| AudioError::Unreadable {
+        path: path.to_path_buf(),
+        reason: e,
+    };
+    let len = std::fs::metadata(path)
+        .map_err(|e| unreadable(e.to_string()))?
+        .len();
+    let reader = hound::WavReader::open(path).map_err(|e| unreadable(e.to_string()))?;
+    decode(reader, len, path)
+}
+
+/// [`load_wav`] of a file's bytes (`path` only names it in errors).
+pub fn decode_wav(bytes: &[u8], path: &Path) -> Result<Pcm, AudioError> {
+    let reader =
+        hound::WavReader::new(std::io::Cursor::new(bytes)).map_err(|e| AudioError::Unreadable {
+            path: path.to_path_buf(),
+            reason: e.to_string(),
+        })?;
+    decode(reader, bytes.len() as u64, path)
+}
+
+/// Samples are reserved up front for at most what the file's bytes can hold: a header's sample
+/// count is a claim (a hostile or truncated file may claim billions), the data is what counts.
+
+fn collect_samples<T, E>(
+    samples: impl Iterator<Item = Result<T, E>>,
+    claimed: usize,
+) -> Result<Vec<T>, E> {
+    let mut out = Vec::with_capacity(claimed);
+    for s in samples {
+        out.push(s?);
+    }
+    Ok(out)
+}
+
+fn decode<R: std::io::Read>(
+    reader: hound::WavReader<R>,
+    file_len: u64,
+    path: &Path,
+) -> Result<Pcm, AudioError> {
     let unreadable = |e: hound::Error| AudioError::Unreadable {
         path: path.to_path_buf(),
         reason: e.to_string(),
     };
-    let reader = hound::WavReader::open(path).map_err(unreadable)?;
     let spec = reader.spec();
+    let bytes_per_sample = u64::from(spec.bits_per_sample.div_ceil(8).max(1));
+    let claimed = (u64::from(reader.len())).min(file_len / bytes_per_sample) as usize;
     let unsupported = |format: String| AudioError::UnsupportedFormat {
         path: path.to_path_buf(),
         format,
@@ -49,16 +90,17 @@ pub fn load_wav(path: &Path) -> Result<Pcm, AudioError> {
     let interleaved: Vec<f32> = match (spec.sample_format, spec.bits_per_sample) {
         (hound::SampleFormat::Int, bits @ (8 | 16 | 24 | 32)) => {
             let scale = 1.0 / f64::from(1u32 << (bits - 1));
-            reader
-                .into_samples::<i32>()
-                .map(|s| s.map(|v| (f64::from(v) * scale) as f32))
-                .collect::<Result<_, _>>()
-                .map_err(unreadable)?
+            collect_samples(
+                reader
+                    .into_samples::<i32>()
+                    .map(|s| s.map(|v| (f64::from(v) * scale) as f32)),
+                claimed,
+            )
+            .map_err(unreadable)?
         }
-        (hound::SampleFormat::Float, 32) => reader
-            .into_samples::<f32>()
-            .collect::<Result<_, _>>()
-            .map_err(unreadable)?,
+        (hound::SampleFormat::Float, 32) => {
+            collect_samples(reader.into_samples::<f32>(), claimed).map_err(unreadable)?
+        }
         (format, bits) => return Err(unsupported(format!("{format:?} with {bits} bits"))),
     };
     let samples = downmix(&interleaved, usize::from(spec.channels));

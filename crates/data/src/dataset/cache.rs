@@ -191,13 +191,20 @@ pub fn decode_clip(bytes: &[u8], entry: &ClipEntry, path: &Path) -> Result<ClipD
         )));
     }
     let per_person = frames * (MOTION_DIM + SPEECH_DIM + TRAJ_DIM);
-    if bytes.len() != 32 + 4 * persons * per_person {
+    // u64: a header may claim more than usize holds on a 32-bit target; a claim that does
+    // not match the bytes is refused before anything is allocated for it.
+    let expected = (persons as u64)
+        .checked_mul(per_person as u64)
+        .and_then(|n| n.checked_mul(4))
+        .and_then(|n| n.checked_add(32));
+    let Some(expected) = expected.filter(|&n| n == bytes.len() as u64) else {
+        let expected = expected.map_or("more than fits in memory".into(), |n| n.to_string());
         return Err(corrupt(format!(
-            "{} bytes, expected {}",
-            bytes.len(),
-            32 + 4 * persons * per_person
+            "{} bytes, expected {expected}",
+            bytes.len()
         )));
-    }
+    };
+    debug_assert_eq!(bytes.len() as u64, expected);
     let floats: Vec<f32> = bytes[32..]
         .chunks_exact(4)
         .map(|c| f32::from_le_bytes(c.try_into().expect("4 bytes")))
@@ -234,6 +241,33 @@ pub fn write_header(dir: &Path, header: &CacheHeader) -> Result<(), CacheError> 
     write_atomic(&path, text.as_bytes()).map_err(io("write", &path))
 }
 
+impl CacheHeader {
+    /// Parses `cache.json` (`path` only names it in errors): a header of another format
+    /// version is [`CacheError::Version`], anything else that is not a header is corrupt.
+    pub fn from_json(text: &str, path: &Path) -> Result<CacheHeader, CacheError> {
+        let value: serde_json::Value =
+            serde_json::from_str(text).map_err(|e| CacheError::Corrupt {
+                path: path.to_path_buf(),
+                reason: e.to_string(),
+            })?;
+        let found = value
+            .get("format_version")
+            .and_then(serde_json::Value::as_u64)
+            .unwrap_or(0);
+        if found != u64::from(CACHE_VERSION) {
+            return Err(CacheError::Version {
+                path: path.to_path_buf(),
+                found: u32::try_from(found).unwrap_or(u32::MAX),
+                expected: CACHE_VERSION,
+            });
+        }
+        serde_json::from_value(value).map_err(|e| CacheError::Corrupt {
+            path: path.to_path_buf(),
+            reason: e.to_string(),
+        })
+    }
+}
+
 /// An opened cache.
 #[derive(Debug, Clone)]
 pub struct Cache {
@@ -249,27 +283,7 @@ impl Cache {
             return Err(CacheError::Missing(dir.to_path_buf()));
         }
         let text = std::fs::read_to_string(&path).map_err(io("read", &path))?;
-        let value: serde_json::Value =
-            serde_json::from_str(&text).map_err(|e| CacheError::Corrupt {
-                path: path.clone(),
-                reason: e.to_string(),
-            })?;
-        let found = value
-            .get("format_version")
-            .and_then(serde_json::Value::as_u64)
-            .unwrap_or(0) as u32;
-        if found != CACHE_VERSION {
-            return Err(CacheError::Version {
-                path,
-                found,
-                expected: CACHE_VERSION,
-            });
-        }
-        let header: CacheHeader =
-            serde_json::from_value(value).map_err(|e| CacheError::Corrupt {
-                path: path.clone(),
-                reason: e.to_string(),
-            })?;
+        let header = CacheHeader::from_json(&text, &path)?;
         if let Some(expected) = expected_fingerprint {
             if expected != header.fingerprint {
                 return Err(CacheError::Stale {

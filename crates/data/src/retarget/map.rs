@@ -196,7 +196,7 @@ impl JointMap {
     pub fn from_toml(text: &str, origin: &str) -> Result<JointMap, MapError> {
         let file: MapFile = toml::from_str(text).map_err(|e| MapError::Toml {
             path: origin.to_string(),
-            message: e.to_string(),
+            message: crate::toml_error::one_line(text, &e),
         })?;
         Ok(JointMap {
             name: file.name.unwrap_or_else(|| origin.to_string()),

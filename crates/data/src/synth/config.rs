@@ -136,8 +136,10 @@ fn bad(key: &str, message: String) -> SynthError {
 impl SynthConfig {
     /// Parses a TOML config; `origin` names the file in errors.
     pub fn from_toml(text: &str, origin: &str) -> Result<SynthConfig, SynthError> {
-        let cfg: SynthConfig = toml::from_str(text)
-            .map_err(|e| bad(origin, format!("not a valid synth config: {e}")))?;
+        let cfg: SynthConfig = toml::from_str(text).map_err(|e| {
+            let e = crate::toml_error::one_line(text, &e);
+            bad(origin, format!("not a valid synth config: {e}"))
+        })?;
         cfg.validate()?;
         Ok(cfg)
     }

@@ -9,8 +9,11 @@
 //! process loses nothing already logged (a power loss can still lose the OS's cache; `sync`
 //! at the end of the run closes that gap).
 //!
-//! A crash can leave a last line without its newline. Readers skip such a line when it does
-//! not parse; a resumed writer removes it (or completes it with its newline when it does).
+//! A crash can leave a torn last line: cut short (with or without its newline), or a tail of
+//! NUL bytes after a power loss. Readers skip a last line that does not parse; a resumed writer
+//! drops it with a warning ([`JsonlWriter::notes`]), or completes a last line that parses but
+//! lacks its newline. A line that does not parse with valid lines after it is an error naming
+//! the line: that is not what a crash leaves.
 
 use std::fs::{File, OpenOptions};
 use std::io::Write;
@@ -27,6 +30,7 @@ pub const RESERVED_KEYS: [&str; 3] = ["step", "kind", "time"];
 pub struct JsonlWriter {
     path: PathBuf,
     file: File,
+    notes: Vec<String>,
 }
 
 impl JsonlWriter {
@@ -34,6 +38,7 @@ impl JsonlWriter {
     /// ([`LogError::AlreadyExists`]). With `Some(step)` an existing file keeps its lines up to
     /// `step` (rewritten atomically if any line goes) and new lines are appended after them.
     pub fn create(path: &Path, resume_from: Option<u64>) -> Result<Self, LogError> {
+        let mut notes = Vec::new();
         let file = match resume_from {
             None => OpenOptions::new()
                 .write(true)
@@ -54,7 +59,7 @@ impl JsonlWriter {
                 })?,
             Some(step) => {
                 if path.exists() {
-                    keep_until(path, step)?;
+                    notes.extend(keep_until(path, step)?);
                 }
                 OpenOptions::new()
                     .append(true)
@@ -66,7 +71,14 @@ impl JsonlWriter {
         Ok(Self {
             path: path.to_path_buf(),
             file,
+            notes,
         })
+    }
+
+    /// What opening the log for a resume repaired (a torn last line dropped), one sentence
+    /// each, for the caller to show as warnings.
+    pub fn notes(&self) -> &[String] {
+        &self.notes
     }
 
     /// Writes one line (see the module docs), stamped with the current time.
@@ -148,7 +160,8 @@ fn json_number(value: f64) -> String {
 /// Reads every line of a JSONL log as a JSON object, skipping blank lines and an unfinished
 /// last line (one without newline that does not parse: the trace of a crash).
 pub fn read_jsonl(path: &Path) -> Result<Vec<Value>, LogError> {
-    let text = std::fs::read_to_string(path).map_err(io_error("read", path))?;
+    let bytes = std::fs::read(path).map_err(io_error("read", path))?;
+    let text = String::from_utf8_lossy(&bytes);
     Ok(parse_lines(&text, path)?
         .lines
         .into_iter()
@@ -166,20 +179,35 @@ struct Parsed<'a> {
     lines: Vec<ParsedLine<'a>>,
     /// Whether rewriting `lines` would change the file (blank lines, a missing last newline).
     untidy: bool,
+    /// A torn last line that was skipped: (line number, why it does not parse).
+    torn: Option<(usize, String)>,
 }
 
 fn parse_lines<'a>(text: &'a str, path: &Path) -> Result<Parsed<'a>, LogError> {
     let mut parsed = Parsed {
         lines: Vec::new(),
         untidy: false,
+        torn: None,
     };
     for (index, raw) in text.split_inclusive('\n').enumerate() {
         let terminated = raw.ends_with('\n');
         let line = raw.trim_end_matches(['\n', '\r']);
         parsed.untidy |= !terminated;
-        if line.trim().is_empty() {
+        // NUL bytes are what a power loss leaves where the file system had not written yet.
+        if line
+            .trim_matches(|c: char| c.is_whitespace() || c == '\0')
+            .is_empty()
+        {
             parsed.untidy = true;
             continue;
+        }
+        if let Some((number, reason)) = parsed.torn.take() {
+            // The unparsable line was not the last one: not what a crash leaves.
+            return Err(LogError::Jsonl {
+                path: path.to_path_buf(),
+                line: number,
+                reason,
+            });
         }
         let reason = match serde_json::from_str::<Value>(line) {
             Ok(Value::Object(object)) => {
@@ -193,22 +221,25 @@ fn parse_lines<'a>(text: &'a str, path: &Path) -> Result<Parsed<'a>, LogError> {
             Ok(_) => "the line is JSON but not an object".to_string(),
             Err(err) => format!("not valid JSON ({err})"),
         };
-        if terminated {
-            return Err(LogError::Jsonl {
-                path: path.to_path_buf(),
-                line: index + 1,
-                reason,
-            });
-        }
+        parsed.untidy = true;
+        parsed.torn = Some((index + 1, reason));
     }
     Ok(parsed)
 }
 
 /// Keeps the lines of `path` whose `step` is at most `last_step`, rewriting the file atomically
-/// when anything changes.
-fn keep_until(path: &Path, last_step: u64) -> Result<(), LogError> {
-    let text = std::fs::read_to_string(path).map_err(io_error("read", path))?;
+/// when anything changes; returns a note when a torn last line was dropped.
+fn keep_until(path: &Path, last_step: u64) -> Result<Option<String>, LogError> {
+    let bytes = std::fs::read(path).map_err(io_error("read", path))?;
+    // A torn write can cut a multi-byte character: only the bytes before it count then.
+    let text = String::from_utf8_lossy(&bytes);
     let parsed = parse_lines(&text, path)?;
+    let note = parsed.torn.as_ref().map(|(line, _)| {
+        format!(
+            "{}, line {line}: dropped a torn last line (what a killed process leaves); the run resumes from the lines before it",
+            path.display()
+        )
+    });
     let mut changed = parsed.untidy;
     let mut kept = String::with_capacity(text.len());
     for line in &parsed.lines {
@@ -229,10 +260,9 @@ fn keep_until(path: &Path, last_step: u64) -> Result<(), LogError> {
         }
     }
     if changed {
-        write_atomic(path, kept.as_bytes(), true)
-    } else {
-        Ok(())
+        write_atomic(path, kept.as_bytes(), true)?;
     }
+    Ok(note)
 }
 
 #[cfg(test)]
@@ -336,6 +366,32 @@ mod tests {
             3,
             "the resumed writer completed line 2"
         );
+    }
+
+    #[test]
+    fn a_torn_last_line_is_dropped_with_a_warning_on_resume() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("log.jsonl");
+        let head = "{\"step\":1}\n{\"step\":2}\n{\"step\":3}\n{\"step\":4}\n";
+        // Cut with its newline (what the report showed: line 5), cut mid-character, NULs.
+        for tail in [
+            "{\"step\":5,\"lo\n".as_bytes(),
+            b"{\"step\":5,\"k\":\"\xc3",
+            b"\0\0\0\0\n\0\0",
+            b"{\"step\":5,\"lo\n\0\0\0",
+        ] {
+            let mut bytes = head.as_bytes().to_vec();
+            bytes.extend_from_slice(tail);
+            std::fs::write(&path, &bytes).unwrap();
+            assert_eq!(read_jsonl(&path).unwrap().len(), 4, "{tail:?}");
+            let writer = JsonlWriter::create(&path, Some(4)).unwrap();
+            let torn = tail.iter().any(|b| *b != 0 && *b != b'\n');
+            assert_eq!(writer.notes().len(), usize::from(torn), "{tail:?}");
+            if torn {
+                assert!(writer.notes()[0].contains("log.jsonl, line 5: dropped a torn last line"));
+            }
+            assert_eq!(std::fs::read_to_string(&path).unwrap(), head, "{tail:?}");
+        }
     }
 
     #[test]

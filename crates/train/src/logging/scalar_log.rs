@@ -45,6 +45,11 @@ impl ScalarLog {
         Ok(Self { jsonl, tensorboard })
     }
 
+    /// What opening the logs repaired for a resume (see [`JsonlWriter::notes`]).
+    pub fn notes(&self) -> &[String] {
+        self.jsonl.notes()
+    }
+
     /// Logs one scalar: a JSONL line `{"step":..,"kind":"scalar","time":..,"<tag>":value}` and
     /// the TensorBoard scalar `tag`.
     pub fn scalar(&mut self, tag: &str, step: u64, value: f64) -> Result<(), LogError> {

@@ -165,4 +165,7 @@ pub enum SweepError {
     /// A Slurm script cannot express this sweep (non-UTF-8 argument, unquotable path).
     #[error("cannot write a Slurm script: {0}")]
     Slurm(String),
+    /// Another process runs a sweep in the same folder.
+    #[error(transparent)]
+    Lock(#[from] dyad_data::lock::LockError),
 }

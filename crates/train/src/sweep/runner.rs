@@ -136,6 +136,8 @@ pub fn run(
     mut build: impl FnMut(&SweepRun, Launch) -> Command,
     mut progress: impl FnMut(&Progress<'_>),
 ) -> Result<SweepOutcome, SweepError> {
+    // One sweep per folder: a second launch is refused while this one runs.
+    let _lock = dyad_data::lock::FolderLock::acquire(&sweep.dir, "dyad sweep")?;
     let previous = Manifest::read(&sweep.dir)?;
     let (mut manifest, actions) = plan(sweep, previous.as_ref(), opts)?;
     let logs = sweep.dir.join("logs");

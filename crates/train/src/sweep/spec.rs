@@ -131,7 +131,7 @@ impl SweepSpec {
     pub fn parse(text: &str, path: &Path) -> Result<Self, SweepError> {
         let file: SweepFile = toml::from_str(text).map_err(|e| SweepError::Parse {
             path: path.to_owned(),
-            message: e.to_string(),
+            message: dyad_data::toml_error::one_line(text, &e),
         })?;
         let invalid = |key: &str, message: String| SweepError::Invalid {
             path: path.to_owned(),
