@@ -41,6 +41,8 @@ fn train_killed_anywhere_resumes_to_the_uninterrupted_weights() {
         format!("train.validate_every={}", steps / 2),
         "--set".into(),
         "train.keep_checkpoints=3".into(),
+        "--set".into(),
+        "train.log_every=1".into(),
     ];
     let straight = dir.path().join("straight");
     let mut args = tiny_args(&cache, &straight);
@@ -89,15 +91,51 @@ fn train_killed_anywhere_resumes_to_the_uninterrupted_weights() {
     }
     run_ok(dyad().args(&args));
     check_checkpoints(&run, "after the last resume");
-    let last = format!("checkpoints/step-{steps:08}");
-    for file in ["motion.bpk", "motion_ema.bpk", "trajectory.bpk"] {
-        let a = std::fs::read(straight.join(&last).join(file)).unwrap();
-        let b = std::fs::read(run.join(&last).join(file)).unwrap();
-        assert!(a == b, "{file} differs from the uninterrupted run");
+    // The weights are compared through what they compute: every training loss and the final
+    // validation losses (EMA weights, both models) logged to all digits. The checkpoint files
+    // themselves differ in Burn's random parameter ids, not in values.
+    let (a, b) = (losses(&straight), losses(&run));
+    assert_eq!(
+        a.len() as u64,
+        steps + 2,
+        "a train line per step, two validations"
+    );
+    for (key, line) in &a {
+        assert_eq!(
+            Some(line),
+            b.get(key),
+            "{key:?} differs from the uninterrupted run"
+        );
     }
     eprintln!(
         "train: {random} random kills + {points} failpoint kills, all recovered to the uninterrupted weights"
     );
+}
+
+/// `(step, kind) -> values` of a run's log, without times, speeds and memory.
+fn losses(run: &Path) -> std::collections::BTreeMap<(u64, String), String> {
+    dyad_train::logging::read_jsonl(&run.join("log.jsonl"))
+        .unwrap()
+        .into_iter()
+        .filter(|r| r["kind"] == "train" || r["kind"] == "valid")
+        .map(|mut r| {
+            let o = r.as_object_mut().unwrap();
+            for timing in [
+                "time",
+                "data_fraction",
+                "rss_mb",
+                "steps_per_s",
+                "windows_per_s",
+            ] {
+                o.remove(timing);
+            }
+            let key = (
+                o["step"].as_u64().unwrap(),
+                o["kind"].as_str().unwrap().to_string(),
+            );
+            (key, serde_json::to_string(o).unwrap())
+        })
+        .collect()
 }
 
 /// Prepare failpoints: in the middle of a cache clip, before a clip's rename, before the
