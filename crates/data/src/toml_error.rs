@@ -1,8 +1,9 @@
 //! TOML errors as one line: `toml`'s `Display` spans several lines (a caret drawing under the
 //! offending text), which breaks the one-line error rule (STYLE) and hides what is wrong
-//! below the first line. In: the text and the error. Out: `<what is wrong> (line L, column C)`.
+//! below the first line. In: the text and the error. Out: `<what is wrong> (line L, column C:
+//! `<that line>`)`, the line shown so that the key it sets is named.
 
-/// `<message> (line L, column C)` for an error of parsing `text`.
+/// `<message> (line L, column C: `<line>`)` for an error of parsing `text`.
 pub fn one_line(text: &str, error: &toml::de::Error) -> String {
     let message = error.message().trim().replace('\n', "; ");
     match error.span() {
@@ -10,7 +11,15 @@ pub fn one_line(text: &str, error: &toml::de::Error) -> String {
             let before = &text[..span.start.min(text.len())];
             let line = before.matches('\n').count() + 1;
             let column = before.rsplit('\n').next().map_or(0, |l| l.chars().count()) + 1;
-            format!("{message} (line {line}, column {column})")
+            let shown: String = text
+                .lines()
+                .nth(line - 1)
+                .unwrap_or_default()
+                .trim()
+                .chars()
+                .take(80)
+                .collect();
+            format!("{message} (line {line}, column {column}: `{shown}`)")
         }
         None => message,
     }
@@ -33,7 +42,7 @@ mod tests {
         let line = one_line(text, &e);
         assert!(!line.contains('\n'), "{line}");
         assert!(
-            line.contains("unknown field `b`") && line.ends_with("(line 2, column 1)"),
+            line.contains("unknown field `b`") && line.ends_with("(line 2, column 1: `b = 2`)"),
             "{line}"
         );
     }
