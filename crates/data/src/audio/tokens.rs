@@ -81,9 +81,7 @@ fn decode_tokens<R: std::io::Read>(
         DType::Plain(t) => (t.type_char(), t.size_field()),
         other => return Err(bad(format!("dtype {}", other.descr()))),
     };
-    let claimed = shape
-        .iter()
-        .try_fold(size as u64, |acc, &d| acc.checked_mul(d));
+    let claimed = shape.iter().try_fold(size, |acc, &d| acc.checked_mul(d));
     if claimed.is_none_or(|bytes| bytes > len) {
         return Err(bad(format!(
             "shape {shape:?} of {size}-byte values is more data than the file's {len} bytes (truncated?)"

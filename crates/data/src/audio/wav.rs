@@ -53,7 +53,6 @@ pub fn decode_wav(bytes: &[u8], path: &Path) -> Result<Pcm, AudioError> {
 
 /// Samples are reserved up front for at most what the file's bytes can hold: a header's sample
 /// count is a claim (a hostile or truncated file may claim billions), the data is what counts.
-
 fn collect_samples<T, E>(
     samples: impl Iterator<Item = Result<T, E>>,
     claimed: usize,
