@@ -224,7 +224,7 @@ fn sweep_killed_anywhere_finishes_on_relaunch() {
     let mut rng = Rng::new(seed() ^ 3);
     let dir = tempfile::tempdir().unwrap();
     let cache = cache(dir.path());
-    let steps = 2 + kills;
+    let steps = 2 + 2 * kills;
     let sweep = write_sweep(dir.path(), &cache, steps);
     let out = dir.path().join("out/grid");
     let mut random = 0;
@@ -258,6 +258,10 @@ fn sweep_killed_anywhere_finishes_on_relaunch() {
             how
         };
         let status = child.wait().unwrap();
+        assert!(
+            !status.success(),
+            "kill {i} ({how}): the sweep finished before it was killed; make it longer"
+        );
         if how.starts_with("failpoint") {
             kill_group(child.id());
         }
