@@ -40,10 +40,20 @@ impl Default for DiffusionConfig {
     }
 }
 
+/// The most diffusion steps a config may ask for.
+pub const MAX_STEPS: usize = 100_000;
+
 impl DiffusionConfig {
     /// Checks the fields and computes the schedule tables.
     pub fn init(&self) -> Result<Diffusion, ModelError> {
-        ensure(self.steps > 0, "diffusion.steps", self.steps, "must be > 0")?;
+        // The schedule tables hold `steps` values each: a typo such as 2147483648 must be an
+        // error, not a 16 GiB allocation (found by the config fuzz target).
+        ensure(
+            (1..=MAX_STEPS).contains(&self.steps),
+            "diffusion.steps",
+            self.steps,
+            "must be in 1..=100000 (the paper uses 8)",
+        )?;
         let s = self.cosine_offset;
         ensure(
             s > 0.0 && s.is_finite(),

@@ -109,27 +109,34 @@ fn env_u64(name: &str) -> Option<u64> {
     std::env::var(name).ok().and_then(|v| v.parse().ok())
 }
 
-/// A label for an error: its Debug variant name and its message with numbers and quoted
-/// text folded, so that `line 3` and `line 7` count as one kind.
+/// A label for an error: its Debug variant name and its message with numbers folded and
+/// quoted text (paths, tokens, keys) replaced by `_`, cut after two quoted parts, so that
+/// `line 3` and `line 7` (or two bad tokens at one check) count as one kind: the labels
+/// count the checks that inputs reached.
 pub fn label<E: std::fmt::Debug + std::fmt::Display>(e: &E) -> String {
     let debug = format!("{e:?}");
     let variant: String = debug
         .chars()
         .take_while(|c| c.is_alphanumeric() || *c == '_')
         .collect();
+    let message = e.to_string();
     let mut folded = String::new();
-    let (mut in_digits, mut in_quote) = (false, None::<char>);
-    for c in e.to_string().chars() {
-        if let Some(q) = in_quote {
-            if c == q {
-                in_quote = None;
-                folded.push(c);
-            }
-            continue;
+    let (mut in_digits, mut quoted) = (false, 0);
+    let mut chars = message.chars();
+    while let Some(c) = chars.next() {
+        if folded.len() >= 60 {
+            break;
         }
         if c == '`' || c == '"' || c == '\'' {
-            in_quote = Some(c);
-            folded.push(c);
+            // Skip to the closing quote; an unclosed one ends the label.
+            if !chars.by_ref().any(|d| d == c) {
+                break;
+            }
+            folded.push('_');
+            quoted += 1;
+            if quoted == 2 {
+                break;
+            }
             continue;
         }
         if c.is_ascii_digit() {
@@ -142,8 +149,7 @@ pub fn label<E: std::fmt::Debug + std::fmt::Display>(e: &E) -> String {
         in_digits = false;
         folded.push(c);
     }
-    let folded: String = folded.chars().take(60).collect();
-    format!("{variant}: {folded}")
+    format!("{variant}: {}", folded.trim_end())
 }
 
 struct Rng(u64);
