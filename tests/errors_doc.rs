@@ -174,13 +174,21 @@ const CASES: &[Case] = &[
         },
     },
     Case {
-        what: "a run folder in use by another dyad process",
+        what: "a sweep folder in use by another dyad process (the same for a run folder)",
         make: |d| {
+            let text = format!(
+                "name = \"s\"\nbase = {:?}\nout = {:?}\n[grid]\n\"train.lr\" = [1e-3]\n",
+                repo().join("experiments/tiny.toml").display().to_string(),
+                d.display().to_string()
+            );
+            let p = write(d, "sweep.toml", text.as_bytes());
             std::mem::forget(dyad_data::lock::FolderLock::acquire(
-                &d.join("run"),
-                "dyad train",
+                &d.join("s"),
+                "dyad sweep",
             ));
-            train_tiny(d, "train.lr=1e-3")
+            let mut c = dyad();
+            c.arg("sweep").arg(p);
+            c
         },
     },
     Case {

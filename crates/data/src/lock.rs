@@ -14,6 +14,9 @@ use std::path::{Path, PathBuf};
 /// The lock file's name inside a locked folder.
 pub const LOCK_FILE: &str = "dyad.lock";
 
+/// Tries, 50 ms apart, before a held lock is reported as busy.
+const BUSY_TRIES: usize = 20;
+
 /// Why a folder could not be locked.
 #[derive(Debug, thiserror::Error)]
 pub enum LockError {
@@ -52,7 +55,17 @@ impl FolderLock {
             .truncate(false)
             .open(&path)
             .map_err(io)?;
-        match file.try_lock() {
+        // A lock held only by a child being spawned (fork shares the open file until exec
+        // closes it) goes within milliseconds: a few tries before calling it busy.
+        let mut result = file.try_lock();
+        for _ in 0..BUSY_TRIES {
+            if !matches!(result, Err(TryLockError::WouldBlock)) {
+                break;
+            }
+            std::thread::sleep(std::time::Duration::from_millis(50));
+            result = file.try_lock();
+        }
+        match result {
             Ok(()) => {}
             Err(TryLockError::WouldBlock) => {
                 let mut text = String::new();

@@ -352,7 +352,8 @@ pub fn latest(run_dir: &Path) -> (Option<Checkpoint>, Vec<String>) {
     (None, skipped)
 }
 
-/// Deletes all but the newest `keep` complete checkpoints, and leftover `.tmp-*` folders.
+/// Deletes all but the newest `keep` complete checkpoints, and leftover `.tmp-*` folders
+/// (unfinished writes and deletions).
 pub fn prune(run_dir: &Path, keep: usize) -> Result<(), TrainError> {
     let dir = run_dir.join(CHECKPOINTS);
     for entry in std::fs::read_dir(&dir).into_iter().flatten().flatten() {
@@ -366,7 +367,11 @@ pub fn prune(run_dir: &Path, keep: usize) -> Result<(), TrainError> {
         .filter(|d| d.join(MARKER).is_file())
         .collect();
     for old in complete.into_iter().skip(keep) {
-        std::fs::remove_dir_all(&old).map_err(io(&old))?;
+        // Renamed out of the way first: a process killed while deleting leaves a `.tmp-*`
+        // folder (removed next time), never a half-deleted `step-*` one.
+        let doomed = dir.join(format!(".tmp-del-{}", file_name(&old)));
+        std::fs::rename(&old, &doomed).map_err(io(&old))?;
+        std::fs::remove_dir_all(&doomed).map_err(io(&doomed))?;
     }
     Ok(())
 }

@@ -304,8 +304,6 @@ pub fn train(
 ) -> Result<TrainSummary, TrainError> {
     config.validate()?;
     let run = &options.run_dir;
-    // One writer per run folder, held to the end of the run (released by the OS if killed).
-    let _lock = dyad_data::lock::FolderLock::acquire(run, "dyad train")?;
     if options.mode == RunMode::Resume && !run.join("config.toml").is_file() {
         return Err(TrainError::NoCheckpoint {
             path: run.clone(),
@@ -322,6 +320,9 @@ pub fn train(
     let mut best: Option<Best> = None;
     let mut start = 0;
     let mut last_checkpoint = PathBuf::new();
+    // One writer per run folder from here, before anything is written, to the end of the run
+    // (released by the OS if the process is killed). A run that cannot start writes nothing.
+    let _lock = dyad_data::lock::FolderLock::acquire(run, "dyad train")?;
     match options.mode {
         RunMode::Resume => {
             let (found, skipped) = checkpoint::latest(run);
