@@ -5,10 +5,16 @@
 //! [`write_atomic`] syncs the data to disk before the rename (a crash cannot leave an empty
 //! file that looks complete); [`write_atomic_with`] with [`WriteOptions::no_sync`] skips that
 //! for files that are redrawn often and cost nothing to lose (the loss plot).
+//! A failed write (disk
+//! full, read-only folder) removes its temporary file and leaves the old target as it was.
+//! Failpoints `atomic.write`, `atomic.mid-write`, `atomic.before-rename` (see
+//! [`crate::failpoint`]) let tests kill the process or fail the write at each stage.
 
 use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicU64, Ordering};
+
+use crate::failpoint;
 
 static COUNTER: AtomicU64 = AtomicU64::new(0);
 
@@ -57,11 +63,20 @@ pub fn write_atomic_with(path: &Path, bytes: &[u8], options: WriteOptions) -> st
     }
     let tmp = temp_path(path);
     let result = (|| {
+        failpoint::hit("atomic.write", path)?;
         let mut f = std::fs::File::create(&tmp)?;
-        f.write_all(bytes)?;
+        let half = bytes.len() / 2;
+        f.write_all(&bytes[..half])?;
+        if let Err(e) = failpoint::hit("atomic.mid-write", path) {
+            // An injected full disk: the write stops half-way, as a real one would.
+            let _ = f.sync_all();
+            return Err(e);
+        }
+        f.write_all(&bytes[half..])?;
         if options.sync {
             f.sync_all()?;
         }
+        failpoint::hit("atomic.before-rename", path)?;
         std::fs::rename(&tmp, path)
     })();
     if result.is_err() {
@@ -99,5 +114,22 @@ mod tests {
         assert!(write_atomic(&blocked, b"new").is_err());
         assert_eq!(std::fs::read(&p).unwrap(), b"old");
         assert_eq!(std::fs::read_dir(d.path()).unwrap().count(), 2);
+    }
+
+    #[test]
+    fn an_injected_full_disk_keeps_the_old_file_and_leaves_no_temporary() {
+        let d = tempfile::tempdir().unwrap();
+        let p = d.path().join("out.txt");
+        write_atomic(&p, b"old").unwrap();
+        for spec in [
+            "atomic.write:enospc",
+            "atomic.mid-write:enospc",
+            "atomic.before-rename:erofs",
+        ] {
+            let err = failpoint::with(spec, || write_atomic(&p, b"new contents")).unwrap_err();
+            assert!(err.raw_os_error().is_some(), "{spec}: {err}");
+            assert_eq!(std::fs::read(&p).unwrap(), b"old", "{spec}");
+            assert_eq!(std::fs::read_dir(d.path()).unwrap().count(), 1, "{spec}");
+        }
     }
 }

@@ -27,6 +27,8 @@ use std::path::{Path, PathBuf};
 
 use burn::module::Module;
 use burn::optim::ModuleOptimizer;
+use dyad_data::atomic::write_atomic;
+use dyad_data::failpoint;
 
 use crate::error::{Cause, TrainError, io};
 
@@ -94,6 +96,7 @@ impl CheckpointWriter {
     pub fn module<M: Module + Clone>(&mut self, name: &str, module: &M) -> Result<(), TrainError> {
         let file = format!("{name}.bpk");
         let path = self.tmp.join(&file);
+        failpoint::hit("checkpoint.module", &path).map_err(io(&path))?;
         module
             .clone()
             .save_file(&path)
@@ -106,6 +109,7 @@ impl CheckpointWriter {
     pub fn optimizer(&mut self, name: &str, optim: &ModuleOptimizer) -> Result<(), TrainError> {
         let file = format!("{name}.bpk");
         let path = self.tmp.join(&file);
+        failpoint::hit("checkpoint.module", &path).map_err(io(&path))?;
         optim.save(&path).map_err(|e| ck_cause(&path, e))?;
         self.files.insert(file, sync_file(&path)?);
         Ok(())
@@ -124,16 +128,17 @@ impl CheckpointWriter {
     pub fn finish(mut self, state: &CheckpointState) -> Result<PathBuf, TrainError> {
         let path = self.tmp.join(STATE);
         let json = serde_json::to_vec_pretty(state).expect("the checkpoint state serialises");
-        std::fs::write(&path, json).map_err(io(&path))?;
+        write_atomic(&path, &json).map_err(io(&path))?;
         self.files.insert(STATE.into(), sync_file(&path)?);
         let marker = self.tmp.join(MARKER);
-        std::fs::write(
+        failpoint::hit("checkpoint.before-marker", &self.target).map_err(io(&marker))?;
+        write_atomic(
             &marker,
-            serde_json::to_vec_pretty(&self.files).expect("a map of sizes serialises"),
+            &serde_json::to_vec_pretty(&self.files).expect("a map of sizes serialises"),
         )
         .map_err(io(&marker))?;
-        sync_file(&marker)?;
         sync_dir(&self.tmp);
+        failpoint::hit("checkpoint.before-rename", &self.target).map_err(io(&self.target))?;
         let old = self
             .target
             .with_file_name(format!(".old-{}", file_name(&self.target)));
@@ -151,6 +156,16 @@ impl CheckpointWriter {
             std::fs::remove_dir_all(&old).map_err(io(&old))?;
         }
         Ok(std::mem::take(&mut self.target))
+    }
+}
+
+impl Drop for CheckpointWriter {
+    /// A writer dropped before [`CheckpointWriter::finish`] moved its folder into place (a
+    /// failed write: disk full, read-only folder) removes its temporary folder.
+    fn drop(&mut self) {
+        if !self.target.as_os_str().is_empty() && self.tmp.exists() {
+            let _ = std::fs::remove_dir_all(&self.tmp);
+        }
     }
 }
 
@@ -204,7 +219,8 @@ pub fn latest(run_dir: &Path) -> (Option<Checkpoint>, Vec<String>) {
     (None, skipped)
 }
 
-/// Deletes all but the newest `keep` complete checkpoints, and leftover `.tmp-*` folders.
+/// Deletes all but the newest `keep` complete checkpoints, and leftover `.tmp-*` folders
+/// (unfinished writes and deletions).
 pub fn prune(run_dir: &Path, keep: usize) -> Result<(), TrainError> {
     let dir = run_dir.join(CHECKPOINTS);
     for entry in std::fs::read_dir(&dir).into_iter().flatten().flatten() {
@@ -218,7 +234,11 @@ pub fn prune(run_dir: &Path, keep: usize) -> Result<(), TrainError> {
         .filter(|d| d.join(MARKER).is_file())
         .collect();
     for old in complete.into_iter().skip(keep) {
-        std::fs::remove_dir_all(&old).map_err(io(&old))?;
+        // Renamed out of the way first: a process killed while deleting leaves a `.tmp-*`
+        // folder (removed next time), never a half-deleted `step-*` one.
+        let doomed = dir.join(format!(".tmp-del-{}", file_name(&old)));
+        std::fs::rename(&old, &doomed).map_err(io(&old))?;
+        std::fs::remove_dir_all(&doomed).map_err(io(&doomed))?;
     }
     Ok(())
 }

@@ -166,28 +166,43 @@ fn inference_manifest(
     }
 }
 
+/// Writes one checkpoint; a failed write (disk full, read-only folder) is one error that says
+/// which checkpoint stays usable (the writer removes its temporary folder).
 fn write_models(
-    mut w: CheckpointWriter,
+    w: Result<CheckpointWriter, TrainError>,
     models: &Models,
     state: &CheckpointState,
     inference: (&ExperimentConfig, &DataForInference),
+    last_good: &std::path::Path,
 ) -> Result<PathBuf, TrainError> {
-    if let Some(m) = &models.motion {
-        write_trained(&mut w, "motion", m)?;
-    }
-    if let Some(t) = &models.trajectory {
-        write_trained(&mut w, "trajectory", t)?;
-    }
-    let (config, data) = inference;
-    let manifest = inference_manifest(config, data, state.step);
-    w.file(
-        MANIFEST,
-        &serde_json::to_vec_pretty(&manifest).expect("the manifest serialises"),
-    )?;
-    if let Some(book) = &data.codebook {
-        w.file(CODEBOOK, book)?;
-    }
-    w.finish(state)
+    let write = || {
+        let mut w = w?;
+        if let Some(m) = &models.motion {
+            write_trained(&mut w, "motion", m)?;
+        }
+        if let Some(t) = &models.trajectory {
+            write_trained(&mut w, "trajectory", t)?;
+        }
+        let (config, data) = inference;
+        let manifest = inference_manifest(config, data, state.step);
+        w.file(
+            MANIFEST,
+            &serde_json::to_vec_pretty(&manifest).expect("the manifest serialises"),
+        )?;
+        if let Some(book) = &data.codebook {
+            w.file(CODEBOOK, book)?;
+        }
+        w.finish(state)
+    };
+    write().map_err(|e| TrainError::CheckpointWrite {
+        step: state.step,
+        message: e.to_string(),
+        last_good: if last_good.as_os_str().is_empty() {
+            "none (no checkpoint written yet)".into()
+        } else {
+            format!("{} (it loads)", last_good.display())
+        },
+    })
 }
 
 struct Validator<'a> {
@@ -332,6 +347,12 @@ pub fn train(
 ) -> Result<TrainSummary, TrainError> {
     config.validate()?;
     let run = &options.run_dir;
+    if options.mode == RunMode::Resume && !run.join("config.toml").is_file() {
+        return Err(TrainError::NoCheckpoint {
+            path: run.clone(),
+            reason: "no run here (no config.toml); start it without --resume".into(),
+        });
+    }
     let devices = options.backend.devices(config.train.devices)?;
     let device = devices[0].clone();
     let data = data::load(config)?;
@@ -342,14 +363,11 @@ pub fn train(
     let mut best: Option<Best> = None;
     let mut start = 0;
     let mut last_checkpoint = PathBuf::new();
+    // One writer per run folder from here, before anything is written, to the end of the run
+    // (released by the OS if the process is killed). A run that cannot start writes nothing.
+    let _lock = dyad_data::lock::FolderLock::acquire(run, "dyad train")?;
     match options.mode {
         RunMode::Resume => {
-            if !run.join("config.toml").is_file() {
-                return Err(TrainError::NoCheckpoint {
-                    path: run.clone(),
-                    reason: "no run here (no config.toml); start it without --resume".into(),
-                });
-            }
             let (found, skipped) = checkpoint::latest(run);
             for s in skipped {
                 observer.message(&format!("skipping an unusable checkpoint: {s}"));
@@ -395,6 +413,9 @@ pub fn train(
         mode => run_dir::create(run, mode, config, source, options.backend.as_str())?,
     }
     let mut log = ScalarLog::create(run, (options.mode == RunMode::Resume).then_some(start))?;
+    for note in log.notes() {
+        observer.message(&format!("warning: {note}"));
+    }
 
     let skeleton = Skeleton::mixamo();
     let loss = MotionLoss::from_skeleton(config.loss.clone(), &skeleton)?;
@@ -579,10 +600,11 @@ pub fn train(
                     loss: score,
                 });
                 write_models(
-                    CheckpointWriter::best(run)?,
+                    CheckpointWriter::best(run),
                     &models,
                     &state_at(done, best),
                     (config, &data.inference),
+                    &last_checkpoint,
                 )?;
             }
             observer.validated(done, score, is_best);
@@ -591,10 +613,11 @@ pub fn train(
         }
         if done % t.checkpoint_every == 0 || done == max_steps {
             last_checkpoint = write_models(
-                CheckpointWriter::numbered(run, done)?,
+                CheckpointWriter::numbered(run, done),
                 &models,
                 &state_at(done, best),
                 (config, &data.inference),
+                &last_checkpoint,
             )?;
             checkpoint::prune(run, t.keep_checkpoints)?;
             observer.message(&format!("checkpoint {}", last_checkpoint.display()));
@@ -602,10 +625,11 @@ pub fn train(
     }
     if interrupted && done > start && !last_checkpoint.ends_with(checkpoint::step_name(done)) {
         last_checkpoint = write_models(
-            CheckpointWriter::numbered(run, done)?,
+            CheckpointWriter::numbered(run, done),
             &models,
             &state_at(done, best),
             (config, &data.inference),
+            &last_checkpoint,
         )?;
         checkpoint::prune(run, t.keep_checkpoints)?;
         observer.message(&format!(
