@@ -2,6 +2,7 @@
 //! `run` as a typed struct.
 
 mod bench;
+mod eval;
 mod export;
 mod features;
 mod generate;
@@ -50,6 +51,8 @@ pub enum Command {
     Bench(bench::BenchArgs),
     /// Score generated BVH + WAV files against a reference set with every metric.
     Metrics(metrics::MetricsArgs),
+    /// Generate a whole test split as the paper evaluates and score it (results.json).
+    Eval(eval::EvalArgs),
     /// Render one of the paper's tables from `dyad eval` results (Markdown, CSV, LaTeX).
     Table(table::TableArgs),
     /// Run the whole chain on the built-in synthetic data.
@@ -69,6 +72,7 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Sweep(args) => sweep::run(args),
         Command::Metrics(args) => metrics::run(args),
         Command::Table(args) => table::run(args),
+        Command::Eval(args) => eval::run(args),
         Command::Quickstart(args) => quickstart::run(args),
         Command::Export(args) => export::run(args),
         Command::Generate(args) => generate::run(args),

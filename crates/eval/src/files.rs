@@ -239,6 +239,20 @@ pub fn load_dir(
     Ok(set)
 }
 
+/// Reads the one two-person clip `<dir>/<name>.{a,b}.{bvh,wav}` exactly as [`load_dir`] reads
+/// it (what `dyad eval` scores each clip with right after writing it).
+pub fn load_pair(
+    dir: &Path,
+    name: &str,
+    options: &LoadOptions,
+    rig: &Skeleton,
+) -> Result<ClipSample, Problem> {
+    let file = |tag: &str, ext: &str| dir.join(format!("{name}.{tag}.{ext}"));
+    let a = load_person(&file("a", "bvh"), &file("a", "wav"), options, rig)?;
+    let b = load_person(&file("b", "bvh"), &file("b", "wav"), options, rig)?;
+    Ok(pair_clip(name, a, b))
+}
+
 /// A two-person clip, both persons cut to the shorter length.
 fn pair_clip(name: &str, a: PersonSample, b: PersonSample) -> ClipSample {
     let n = a.positions.frames().min(b.positions.frames());

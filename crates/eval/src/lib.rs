@@ -69,7 +69,9 @@ pub mod frechet;
 pub mod metric;
 pub mod metrics;
 pub mod positions;
+pub mod reference;
 pub mod results;
+pub mod run;
 pub mod score;
 pub mod table;
 

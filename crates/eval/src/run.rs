@@ -1,0 +1,474 @@
+//! `dyad eval` as a library call: generate a whole test split with the runtime as the paper
+//! evaluates, score it, and write the results file.
+//!
+//! Data flow, per evaluation unit (a clip of the split; for [`EvalTask::Interaction`] a clip
+//! and which person is generated) and per seed `0..R`:
+//! 1. start = the T-pose repeated P times at each person's ground-truth first-frame root
+//!    position and facing ([`GtClip::placements`], `Start::Rest`); trajectories from the
+//!    trajectory model on audio only (targets masked, activity = the training mean); the
+//!    clip's two WAVs as the voices. Interaction: the partner's ground-truth rows are given
+//!    (`GenerationOptions::given`); without audio both voices are replaced by silence of the
+//!    same length (this approximates the paper's null speech tokens; a trained null token for
+//!    the own speech group is future work).
+//! 2. the generated pair is written in the `dyad metrics` layout to `<out>/seed-<k>/<unit>.
+//!    {a,b}.{bvh,wav}` (each person with the speech that belongs to it, at 16 kHz), the ground
+//!    truth to `<out>/reference/<unit>.{a,b}.{bvh,wav}`;
+//! 3. the unit is scored from those files ([`crate::files::load_pair`], the reader of
+//!    `dyad metrics`) and `<out>/seed-<k>/<unit>.result.json` records its scores and timing. A
+//!    unit whose four files and result file exist is not generated again (resumable).
+//!
+//! Finally each seed directory is read with [`crate::files::load_dir`] and scored against the
+//! reference directory with [`score_sets`] — exactly what `dyad metrics --reference
+//! <out>/reference --generated <out>/seed-<k>` computes — and the R [`Scores`] plus the GT row
+//! (`score_sets(reference, reference)`) and Inf.Time (the runtime's per-window compute time)
+//! become `<out>/results.json` ([`SystemResults`]).
+//!
+//! Interaction scoring: the motion-quality metrics (FPD, BA, Div, Dyn, Foot.Slid) read only the
+//! generated person (against the same person of the reference), FDD and Interaction Div read
+//! the pair (generated person with the given partner). `dyad metrics` on a seed directory
+//! therefore reproduces the interaction task's FDD and Interaction Div, not its pooled FPD.
+
+use std::path::{Path, PathBuf};
+
+use dyad_data::dataset::Split;
+use dyad_data::skeleton::Skeleton;
+use dyad_model::stored::CheckpointChoice;
+use dyad_runtime::{GenerationOptions, Runtime, Start, TrajectorySource, Voice, generate};
+use serde::{Deserialize, Serialize};
+
+use crate::files::{LoadOptions, load_dir, load_pair};
+use crate::metric::Metric;
+use crate::metrics::inference_time::InferenceTime;
+use crate::positions::ClipSample;
+use crate::reference::{GtClip, load_split, pair_exists, write_pair, write_reference};
+use crate::results::{ResultsError, SystemResults, Task};
+use crate::score::{ClipScores, ScoreConfig, Scores, score_sets};
+
+/// Why an evaluation could not run.
+#[derive(Debug, thiserror::Error)]
+pub enum EvalError {
+    #[error(transparent)]
+    Runtime(#[from] dyad_runtime::RuntimeError),
+    #[error(transparent)]
+    Results(#[from] ResultsError),
+    #[error("{0}")]
+    Data(String),
+    #[error("{0}")]
+    Input(String),
+    #[error("cannot write {path}: {source}")]
+    Write {
+        path: PathBuf,
+        #[source]
+        source: std::io::Error,
+    },
+}
+
+/// Which evaluation to run.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum EvalTask {
+    /// Both persons generated from both speeches (paper Tables 3 and 5).
+    TwoPerson,
+    /// One person generated, the partner's ground truth given, both directions (Table 4).
+    Interaction,
+}
+
+/// Everything `dyad eval` takes.
+#[derive(Debug, Clone)]
+pub struct EvalOptions {
+    /// A bundle, run folder or checkpoint folder.
+    pub model: PathBuf,
+    pub checkpoint: CheckpointChoice,
+    /// A prepared cache (`dyad prepare`).
+    pub data: PathBuf,
+    pub split: Split,
+    /// Seeds `0..replications`.
+    pub replications: u64,
+    pub task: EvalTask,
+    /// Interaction only: whether the model hears the speech (false = silence for both).
+    pub audio: bool,
+    pub output: PathBuf,
+}
+
+/// What the evaluation reports while it runs.
+#[derive(Debug, Clone, Copy)]
+pub enum EvalProgress<'a> {
+    /// `units` (unit, seed) pairs in all, `to_generate` of them not done yet.
+    Plan { units: usize, to_generate: usize },
+    /// Unit `index` of `units` starts (`reused`: its files and result exist).
+    Unit {
+        index: usize,
+        seed: u64,
+        name: &'a str,
+        reused: bool,
+    },
+    /// Frames generated of the current unit.
+    Frames { done: usize, total: usize },
+    /// Scoring a directory.
+    Scoring { what: &'a str },
+}
+
+/// `<seed-dir>/<unit>.result.json`: one generated unit's scores and timing.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct UnitResult {
+    pub seed: u64,
+    pub name: String,
+    /// Frames generated (of the generated persons' clip).
+    pub frames: usize,
+    /// Compute time of all windows, milliseconds.
+    pub compute_ms: f64,
+    /// Backend and threads the runtime reported.
+    pub backend: String,
+    pub threads: usize,
+    pub scores: ClipScores,
+}
+
+/// What [`evaluate`] did.
+#[derive(Debug, Clone)]
+pub struct EvalSummary {
+    pub results: SystemResults,
+    pub results_path: PathBuf,
+    pub reference_dir: PathBuf,
+    pub seed_dirs: Vec<PathBuf>,
+    /// Units generated now / found done.
+    pub generated: usize,
+    pub reused: usize,
+}
+
+/// One evaluation unit: a clip and, for the interaction task, the generated person.
+struct Unit<'a> {
+    name: String,
+    clip: &'a GtClip,
+    generated: Option<usize>,
+}
+
+fn units(clips: &[GtClip], task: EvalTask) -> Vec<Unit<'_>> {
+    clips
+        .iter()
+        .flat_map(|clip| match task {
+            EvalTask::TwoPerson => vec![Unit {
+                name: clip.name.clone(),
+                clip,
+                generated: None,
+            }],
+            EvalTask::Interaction => (0..2)
+                .map(|g| Unit {
+                    name: format!("{}-gen-{}", clip.name, ["a", "b"][g]),
+                    clip,
+                    generated: Some(g),
+                })
+                .collect(),
+        })
+        .collect()
+}
+
+/// The role of an interaction unit from its name (`-gen-a` / `-gen-b`).
+fn generated_person(name: &str) -> Option<usize> {
+    if name.ends_with("-gen-a") {
+        Some(0)
+    } else if name.ends_with("-gen-b") {
+        Some(1)
+    } else {
+        None
+    }
+}
+
+fn result_path(dir: &Path, name: &str) -> PathBuf {
+    dir.join(format!("{name}.result.json"))
+}
+
+fn read_unit(path: &Path) -> Option<UnitResult> {
+    serde_json::from_slice(&std::fs::read(path).ok()?).ok()
+}
+
+fn silent(voice: &Voice) -> Voice {
+    let mut v = voice.clone();
+    v.pcm.samples.iter_mut().for_each(|s| *s = 0.0);
+    v.tokens = None;
+    v.name = format!("{} (silenced)", voice.name);
+    v
+}
+
+/// Scores `generated` against `reference` as the task defines (module docs).
+fn score_task(
+    rig: &Skeleton,
+    reference: &[ClipSample],
+    generated: &[ClipSample],
+    task: EvalTask,
+) -> Scores {
+    let config = ScoreConfig::default();
+    let pair_scores = score_sets(rig, reference, generated, &config);
+    if task == EvalTask::TwoPerson {
+        return pair_scores;
+    }
+    let own = |clips: &[ClipSample]| -> Vec<ClipSample> {
+        clips
+            .iter()
+            .filter_map(|c| {
+                let g = generated_person(&c.name)?;
+                Some(ClipSample {
+                    name: c.name.clone(),
+                    persons: vec![c.persons.get(g)?.clone()],
+                })
+            })
+            .collect()
+    };
+    let mut quality = score_sets(rig, &own(reference), &own(generated), &config);
+    for m in [Metric::Fdd, Metric::InteractionDiv] {
+        quality.skipped.remove(&m);
+        match pair_scores.metrics.get(&m) {
+            Some(v) => {
+                quality.metrics.insert(m, *v);
+            }
+            None => {
+                let why = pair_scores.skipped.get(&m).cloned().unwrap_or_default();
+                quality.skipped.insert(m, why);
+            }
+        }
+    }
+    for (q, p) in quality.clips.iter_mut().zip(&pair_scores.clips) {
+        if let Some(v) = p.metrics.get(&Metric::Fdd) {
+            q.metrics.insert(Metric::Fdd, *v);
+        }
+        q.persons = p.persons;
+    }
+    quality
+}
+
+/// Generates, writes and scores one unit.
+fn run_unit(
+    runtime: &Runtime,
+    unit: &Unit<'_>,
+    seed: u64,
+    options: &EvalOptions,
+    dirs: (&Path, &Path),
+    fps: f64,
+    progress: &mut dyn FnMut(EvalProgress<'_>),
+) -> Result<UnitResult, EvalError> {
+    let (reference, out) = dirs;
+    let rig = Skeleton::mixamo();
+    let clip = unit.clip;
+    let mut voices = [Voice::read(&clip.wavs[0])?, Voice::read(&clip.wavs[1])?];
+    if unit.generated.is_some() && !options.audio {
+        voices = [silent(&voices[0]), silent(&voices[1])];
+    }
+    let mut given: [Option<Vec<Vec<f32>>>; 2] = [None, None];
+    if let Some(g) = unit.generated {
+        given[1 - g] = Some(clip.rows[1 - g].clone());
+    }
+    let generation = GenerationOptions {
+        seed,
+        trajectory: TrajectorySource::Model {
+            activity: None,
+            target: [None, None],
+        },
+        start: Start::Rest(clip.placements(&rig)),
+        given,
+        ..GenerationOptions::default()
+    };
+    let generated = generate(
+        runtime,
+        [&voices[0], &voices[1]],
+        &generation,
+        &mut |d, t| progress(EvalProgress::Frames { done: d, total: t }),
+    )?;
+    write_pair(
+        out,
+        &unit.name,
+        [&generated.frames[0], &generated.frames[1]],
+        [&clip.wavs[0], &clip.wavs[1]],
+        fps,
+    )?;
+    let load = |dir: &Path| {
+        load_pair(dir, &unit.name, &LoadOptions::default(), &rig).map_err(|p| {
+            EvalError::Data(format!("reading back {}: {}", p.path.display(), p.reason))
+        })
+    };
+    let scores = score_task(&rig, &[load(reference)?], &[load(out)?], options.task);
+    let result =
+        UnitResult {
+            seed,
+            name: unit.name.clone(),
+            frames: generated.frames[0].len(),
+            compute_ms: generated
+                .timings
+                .iter()
+                .map(|t| t.compute_seconds)
+                .sum::<f64>()
+                * 1e3,
+            backend: generated.latency.backend.clone(),
+            threads: generated.latency.threads,
+            scores: scores.clips.into_iter().next().ok_or_else(|| {
+                EvalError::Data(format!("clip {} could not be scored", unit.name))
+            })?,
+        };
+    let path = result_path(out, &unit.name);
+    let json = serde_json::to_vec_pretty(&result).expect("unit results serialise");
+    dyad_data::atomic::write_atomic(&path, &json).map_err(|source| EvalError::Write {
+        path: path.clone(),
+        source,
+    })?;
+    Ok(result)
+}
+
+/// Reads a directory's clips, keeping only `names` (stale clips of earlier runs are ignored).
+fn load_set(dir: &Path, names: &[String], rig: &Skeleton) -> Result<Vec<ClipSample>, EvalError> {
+    let set = load_dir(dir, &LoadOptions::default(), rig, &mut |_| {})
+        .map_err(|e| EvalError::Data(e.to_string()))?;
+    let clips: Vec<ClipSample> = set
+        .clips
+        .into_iter()
+        .filter(|c| names.contains(&c.name))
+        .collect();
+    if clips.len() != names.len() {
+        let problems: Vec<String> = set
+            .problems
+            .iter()
+            .map(|p| format!("{}: {}", p.path.display(), p.reason))
+            .collect();
+        return Err(EvalError::Data(format!(
+            "{} holds {} of the {} clips; {}",
+            dir.display(),
+            clips.len(),
+            names.len(),
+            problems.join("; ")
+        )));
+    }
+    Ok(clips)
+}
+
+/// Runs the whole evaluation (module docs).
+pub fn evaluate(
+    options: &EvalOptions,
+    progress: &mut dyn FnMut(EvalProgress<'_>),
+) -> Result<EvalSummary, EvalError> {
+    if options.replications == 0 {
+        return Err(EvalError::Input(
+            "--replications 0: evaluate at least one seed (the paper uses 5)".into(),
+        ));
+    }
+    let rig = Skeleton::mixamo();
+    let (clips, fps) = load_split(&options.data, options.split)?;
+    let runtime = Runtime::open(&options.model, options.checkpoint)?;
+    let units = units(&clips, options.task);
+    let names: Vec<String> = units.iter().map(|u| u.name.clone()).collect();
+    let reference = options.output.join("reference");
+    for u in &units {
+        write_reference(&reference, &u.name, u.clip, fps)?;
+    }
+    let seeds: Vec<u64> = (0..options.replications).collect();
+    let seed_dirs: Vec<PathBuf> = seeds
+        .iter()
+        .map(|k| options.output.join(format!("seed-{k}")))
+        .collect();
+    let done = |dir: &Path, name: &str| {
+        pair_exists(dir, name)
+            .then(|| read_unit(&result_path(dir, name)))
+            .flatten()
+    };
+    let to_generate = seed_dirs
+        .iter()
+        .flat_map(|d| names.iter().map(move |n| (d, n)))
+        .filter(|(d, n)| done(d, n).is_none())
+        .count();
+    let total = units.len() * seeds.len();
+    progress(EvalProgress::Plan {
+        units: total,
+        to_generate,
+    });
+    let (mut generated, mut reused) = (0, 0);
+    let mut timed: Vec<UnitResult> = Vec::new();
+    let mut index = 0;
+    for (&seed, dir) in seeds.iter().zip(&seed_dirs) {
+        for unit in &units {
+            let existing = done(dir, &unit.name).filter(|r| r.seed == seed);
+            progress(EvalProgress::Unit {
+                index,
+                seed,
+                name: &unit.name,
+                reused: existing.is_some(),
+            });
+            index += 1;
+            let result = match existing {
+                Some(r) => {
+                    reused += 1;
+                    r
+                }
+                None => {
+                    generated += 1;
+                    run_unit(
+                        &runtime,
+                        unit,
+                        seed,
+                        options,
+                        (&reference, dir),
+                        fps,
+                        progress,
+                    )?
+                }
+            };
+            timed.push(result);
+        }
+    }
+
+    progress(EvalProgress::Scoring { what: "reference" });
+    let reference_clips = load_set(&reference, &names, &rig)?;
+    let mut replications = Vec::new();
+    for dir in &seed_dirs {
+        progress(EvalProgress::Scoring {
+            what: &dir.display().to_string(),
+        });
+        let clips = load_set(dir, &names, &rig)?;
+        replications.push(score_task(&rig, &reference_clips, &clips, options.task));
+    }
+    let ground_truth = score_task(&rig, &reference_clips, &reference_clips, options.task);
+    let inference_time = InferenceTime::from_measurement(
+        timed.iter().map(|r| r.frames).sum(),
+        timed.iter().map(|r| r.compute_ms).sum(),
+        timed.first().map_or("flex", |r| r.backend.as_str()),
+        format!(
+            "{} CPU thread(s)",
+            timed.first().map_or(1, |r| r.threads.max(1))
+        ),
+    );
+    // The name the user gave (a run folder, bundle or checkpoint), not `best`/`step-N`.
+    let named = std::fs::canonicalize(&options.model).unwrap_or_else(|_| options.model.clone());
+    let system = named
+        .file_name()
+        .map_or_else(|| "model".to_string(), |n| n.to_string_lossy().into_owned());
+    let task = match options.task {
+        EvalTask::TwoPerson => Task::TwoPerson,
+        EvalTask::Interaction => Task::Interaction,
+    };
+    let results = SystemResults::from_replications(
+        system,
+        task,
+        options.split.as_str(),
+        &seeds,
+        &replications,
+        Some(&ground_truth),
+        inference_time,
+    )?;
+    let results_path = options.output.join("results.json");
+    results.write(&results_path)?;
+    Ok(EvalSummary {
+        results,
+        results_path,
+        reference_dir: reference,
+        seed_dirs,
+        generated,
+        reused,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn interaction_units_name_the_generated_person() {
+        assert_eq!(generated_person("c01-gen-a"), Some(0));
+        assert_eq!(generated_person("c01-gen-b"), Some(1));
+        assert_eq!(generated_person("c01"), None);
+    }
+}

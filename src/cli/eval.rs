@@ -1,0 +1,185 @@
+//! `dyad eval --model <bundle|run|checkpoint> --data <cache> [--split test] [--replications R]
+//! [--task two-person|interaction] [--no-audio] -o <dir>`: generates the split as the paper
+//! evaluates (T-pose start at each person's ground-truth first-frame placement, trajectories
+//! from the trajectory model on audio only), scores it and writes `<dir>/results.json` (mean
+//! and 95 % CI over R seeds, per-clip values, the GT row, Inf.Time) for `dyad table`.
+//!
+//! Files: `<dir>/reference/` (ground truth) and `<dir>/seed-<k>/` (generated) in the
+//! `dyad metrics` layout, so `dyad metrics --reference <dir>/reference --generated
+//! <dir>/seed-0` gives seed 0's numbers; `<dir>/seed-<k>/<clip>.result.json` marks a clip done
+//! (a rerun generates only what is missing). See `dyad_eval::run` for the whole protocol.
+
+use std::path::PathBuf;
+
+use anyhow::{Context, Result, bail};
+use clap::{Args, ValueEnum};
+use dyad_data::dataset::Split;
+use dyad_eval::Metric;
+use dyad_eval::results::SystemResults;
+use dyad_eval::run::{EvalOptions, EvalProgress, EvalSummary, EvalTask, evaluate};
+use dyad_model::stored::CheckpointChoice;
+use indicatif::{ProgressBar, ProgressStyle};
+
+/// Which evaluation (`--task`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum TaskArg {
+    /// Both persons generated (paper Tables 3 and 5).
+    TwoPerson,
+    /// One person generated with the partner's ground truth given, both directions (Table 4).
+    Interaction,
+}
+
+/// Which split (`--split`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum SplitArg {
+    Train,
+    Val,
+    Test,
+}
+
+#[derive(Debug, Args)]
+pub struct EvalArgs {
+    /// The trained model: a bundle (`dyad export`), a run folder or a checkpoint folder.
+    #[arg(long)]
+    pub model: PathBuf,
+    /// Which checkpoint of a run: best, latest or step-N.
+    #[arg(long, default_value = "best")]
+    pub checkpoint: CheckpointChoice,
+    /// The prepared cache (`dyad prepare`) whose split is evaluated.
+    #[arg(long)]
+    pub data: PathBuf,
+    #[arg(long, value_enum, default_value = "test")]
+    pub split: SplitArg,
+    /// Generation seeds 0..R (mean and 95 % CI over them).
+    #[arg(short = 'R', long, default_value_t = 5)]
+    pub replications: u64,
+    #[arg(long, value_enum, default_value = "two-person")]
+    pub task: TaskArg,
+    /// Interaction task only: replace both voices by silence (approximates the paper's null
+    /// speech tokens; the model has no trained null token for its own speech yet).
+    #[arg(long)]
+    pub no_audio: bool,
+    /// Output folder (results.json, reference/, seed-<k>/).
+    #[arg(short, long)]
+    pub output: PathBuf,
+}
+
+/// The Ours-vs-GT table of the two-person benchmark (Table 3's columns).
+pub const TABLE_METRICS: [Metric; 7] = [
+    Metric::Fpd,
+    Metric::Ba,
+    Metric::Div,
+    Metric::Dyn,
+    Metric::FootSlid,
+    Metric::Fdd,
+    Metric::InteractionDiv,
+];
+
+/// A Markdown table of `label` (the system) and GT, mean +- 95 % CI per metric.
+pub fn two_row_table(results: &SystemResults, label: &str) -> String {
+    let cell = |summary: Option<&dyad_eval::results::MetricSummary>, m: Metric| match summary {
+        Some(s) => format!("{:.*} ± {:.*}", m.decimals(), s.mean, m.decimals(), s.ci95),
+        None => "-".into(),
+    };
+    let mut out = String::from("| |");
+    for m in TABLE_METRICS {
+        out.push_str(&format!(" {} {} |", m.label(), m.direction().arrow()));
+    }
+    out.push_str("\n|---|");
+    out.push_str(&"---|".repeat(TABLE_METRICS.len()));
+    out.push_str(&format!("\n| {label} |"));
+    for m in TABLE_METRICS {
+        out.push_str(&format!(" {} |", cell(results.metrics.get(&m), m)));
+    }
+    out.push_str("\n| GT |");
+    for m in TABLE_METRICS {
+        let gt = results
+            .ground_truth
+            .as_ref()
+            .and_then(|g| g.metrics.get(&m));
+        out.push_str(&format!(" {} |", cell(gt, m)));
+    }
+    out.push('\n');
+    out
+}
+
+/// Runs the evaluation with a progress bar; shared with `dyad quickstart`.
+pub fn run_with_bar(options: &EvalOptions) -> Result<EvalSummary> {
+    let bar = ProgressBar::new(0).with_style(
+        ProgressStyle::with_template("{bar:30} {pos}/{len} clips  {msg}")
+            .expect("a valid progress template"),
+    );
+    let summary = evaluate(options, &mut |p| match p {
+        EvalProgress::Plan { units, .. } => bar.set_length(units as u64),
+        EvalProgress::Unit {
+            index,
+            seed,
+            name,
+            reused,
+        } => {
+            bar.set_position(index as u64);
+            let what = if reused { "done earlier" } else { "generating" };
+            bar.set_message(format!("seed {seed} {name}: {what}"));
+        }
+        EvalProgress::Frames { done, total } => {
+            let msg = bar.message();
+            let head = msg.split(" [").next().unwrap_or_default().to_string();
+            bar.set_message(format!("{head} [{done}/{total} frames]"));
+        }
+        EvalProgress::Scoring { what } => {
+            bar.set_position(bar.length().unwrap_or(0));
+            bar.set_message(format!("scoring {what}"));
+        }
+    })
+    .with_context(|| format!("evaluating {}", options.model.display()))?;
+    bar.finish_and_clear();
+    Ok(summary)
+}
+
+pub fn run(args: EvalArgs) -> Result<()> {
+    dyad_model::allocator::keep_freed_memory();
+    if args.no_audio && args.task != TaskArg::Interaction {
+        bail!("--no-audio belongs to --task interaction (the two-person task always hears both)");
+    }
+    let options = EvalOptions {
+        model: args.model,
+        checkpoint: args.checkpoint,
+        data: args.data,
+        split: match args.split {
+            SplitArg::Train => Split::Train,
+            SplitArg::Val => Split::Val,
+            SplitArg::Test => Split::Test,
+        },
+        replications: args.replications,
+        task: match args.task {
+            TaskArg::TwoPerson => EvalTask::TwoPerson,
+            TaskArg::Interaction => EvalTask::Interaction,
+        },
+        audio: !args.no_audio,
+        output: args.output,
+    };
+    let started = std::time::Instant::now();
+    let summary = run_with_bar(&options)?;
+    print!(
+        "{}",
+        two_row_table(&summary.results, &summary.results.system)
+    );
+    eprintln!(
+        "evaluated {} clip(s) x {} seed(s) in {:.1} s ({} generated, {} done earlier); results {}, reference {}, generated {}",
+        summary.results.clips.len() / summary.seed_dirs.len().max(1),
+        summary.seed_dirs.len(),
+        started.elapsed().as_secs_f64(),
+        summary.generated,
+        summary.reused,
+        summary.results_path.display(),
+        summary.reference_dir.display(),
+        options.output.join("seed-<k>").display()
+    );
+    if let Some(t) = &summary.results.inference_time {
+        eprintln!(
+            "Inf.Time {:.1} ms per 100 two-person frames ({}, {})",
+            t.ms_per_100_frames, t.backend, t.device
+        );
+    }
+    Ok(())
+}
