@@ -1,0 +1,229 @@
+//! `dyad eval` end to end on a tiny dataset and a 20-step tiny model: the results file holds
+//! R seeds with mean and CI, the GT row and Inf.Time; a second run generates nothing, a run
+//! after deleting one clip's result regenerates only that clip; `dyad metrics` on the written
+//! files reproduces seed 0's numbers; the interaction task scores both directions.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+fn dyad() -> Command {
+    let mut c = Command::new(env!("CARGO_BIN_EXE_dyad"));
+    c.env("BURN_DEVICE", "flex");
+    c
+}
+
+fn repo() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+}
+
+fn ok(out: Output) -> String {
+    let err = String::from_utf8_lossy(&out.stderr).into_owned();
+    assert!(out.status.success(), "{err}");
+    err
+}
+
+/// A tiny synthetic set (5 conversations, 2 BEAT clips, 16 s each) and a 20-step tiny run.
+fn tiny_model(dir: &Path) -> (PathBuf, PathBuf) {
+    let (data, cache, run) = (dir.join("synth"), dir.join("cache"), dir.join("run"));
+    ok(dyad()
+        .args(["synth", "--pairs", "5", "--seconds", "16"])
+        .args(["--beat-clips", "2", "--beat-seconds", "16", "-o"])
+        .arg(&data)
+        .output()
+        .unwrap());
+    ok(dyad()
+        .args(["prepare", "synth"])
+        .arg(&data)
+        .arg("-o")
+        .arg(&cache)
+        .output()
+        .unwrap());
+    let p = format!("{:?}", cache.display().to_string());
+    ok(dyad()
+        .arg("train")
+        .arg(repo().join("experiments/tiny.toml"))
+        .args(["--set", &format!("data.sources.0.path={p}")])
+        .args(["--set", &format!("data.sources.1.path={p}")])
+        .args([
+            "--set",
+            "train.max_steps=20",
+            "--set",
+            "train.warmup_steps=2",
+        ])
+        .args([
+            "--set",
+            "train.validate_every=20",
+            "--set",
+            "train.checkpoint_every=20",
+        ])
+        .arg("--run-dir")
+        .arg(&run)
+        .output()
+        .unwrap());
+    (cache, run)
+}
+
+fn eval(run: &Path, cache: &Path, out: &Path, extra: &[&str]) -> String {
+    ok(dyad()
+        .args(["eval", "--model"])
+        .arg(run)
+        .arg("--data")
+        .arg(cache)
+        .args(extra)
+        .arg("-o")
+        .arg(out)
+        .output()
+        .unwrap())
+}
+
+fn json(path: &Path) -> serde_json::Value {
+    serde_json::from_slice(&std::fs::read(path).unwrap()).unwrap()
+}
+
+#[test]
+fn eval_writes_results_resumes_and_metrics_reproduces_it() {
+    let dir = tempfile::tempdir().unwrap();
+    let (cache, run) = tiny_model(dir.path());
+    let out = dir.path().join("eval");
+    let log = eval(&run, &cache, &out, &["-R", "2"]);
+    assert!(log.contains("2 generated, 0 done earlier"), "{log}");
+
+    let r = json(&out.join("results.json"));
+    assert_eq!(r["format"], "dyad-eval-results");
+    assert_eq!(r["task"], "two_person");
+    assert_eq!(r["system"], "run");
+    assert_eq!(r["seeds"], serde_json::json!([0, 1]));
+    for key in [
+        "fpd",
+        "ba",
+        "div",
+        "dyn",
+        "foot_slid",
+        "fdd",
+        "interaction_div",
+    ] {
+        let m = &r["metrics"][key];
+        let values = m["values"]
+            .as_array()
+            .unwrap_or_else(|| panic!("{key}: {r}"));
+        assert_eq!(values.len(), 2, "{key}");
+        let mean = (values[0].as_f64().unwrap() + values[1].as_f64().unwrap()) / 2.0;
+        assert!((m["mean"].as_f64().unwrap() - mean).abs() < 1e-9, "{key}");
+        assert!(m["ci95"].as_f64().unwrap() >= 0.0, "{key}");
+    }
+    // The GT row: the reference scored against itself, so its Frechet distances are 0 (up to
+    // the rounding of the covariance square root).
+    let gt = &r["ground_truth"]["metrics"];
+    assert!(gt["fpd"]["mean"].as_f64().unwrap().abs() < 1e-2, "{gt}");
+    assert!(gt["fdd"]["mean"].as_f64().unwrap().abs() < 1e-2, "{gt}");
+    // Generated motion is not the ground truth.
+    assert!(r["metrics"]["fpd"]["mean"].as_f64().unwrap() > 1e-3);
+    assert!(r["inference_time"]["ms_per_100_frames"].as_f64().unwrap() > 0.0);
+    let clips = r["clips"].as_array().unwrap();
+    assert_eq!(clips.len(), 2, "one test conversation x 2 seeds: {r}");
+    let name = clips[0]["name"].as_str().unwrap().to_string();
+
+    // Resumable: nothing is generated again, the files stay as they were.
+    let bvh = out.join("seed-1").join(format!("{name}.a.bvh"));
+    let before = std::fs::read(&bvh).unwrap();
+    let log = eval(&run, &cache, &out, &["-R", "2"]);
+    assert!(log.contains("0 generated, 2 done earlier"), "{log}");
+    assert_eq!(std::fs::read(&bvh).unwrap(), before);
+    assert_eq!(json(&out.join("results.json")), r);
+    // A clip without its result file is generated again, and only that one.
+    std::fs::remove_file(out.join("seed-1").join(format!("{name}.result.json"))).unwrap();
+    let log = eval(&run, &cache, &out, &["-R", "2"]);
+    assert!(log.contains("1 generated, 1 done earlier"), "{log}");
+    // Generation is deterministic per seed: the same numbers (all but the timing).
+    let without_time = |v: &serde_json::Value| {
+        let mut m = v["metrics"].as_object().unwrap().clone();
+        m.remove("inf_time");
+        m
+    };
+    assert_eq!(
+        without_time(&json(&out.join("results.json"))),
+        without_time(&r)
+    );
+
+    // `dyad metrics` on the written files gives seed 0's numbers.
+    let m = out.join("m0.json");
+    ok(dyad()
+        .arg("metrics")
+        .arg("--reference")
+        .arg(out.join("reference"))
+        .arg("--generated")
+        .arg(out.join("seed-0"))
+        .arg("-o")
+        .arg(&m)
+        .output()
+        .unwrap());
+    let scores = &json(&m)["scores"]["metrics"];
+    for (key, summary) in r["metrics"].as_object().unwrap() {
+        if key == "inf_time" {
+            continue;
+        }
+        let ours = summary["values"][0].as_f64().unwrap();
+        let theirs = scores[key]
+            .as_f64()
+            .unwrap_or_else(|| panic!("{key}: {scores}"));
+        assert!(
+            (ours - theirs).abs() <= 1e-9 * ours.abs().max(1.0),
+            "{key}: eval {ours} vs metrics {theirs}"
+        );
+    }
+
+    // Interaction: both directions of each clip, the partner given.
+    let inter = dir.path().join("interaction");
+    eval(
+        &run,
+        &cache,
+        &inter,
+        &["-R", "1", "--task", "interaction", "--no-audio"],
+    );
+    let r = json(&inter.join("results.json"));
+    assert_eq!(r["task"], "interaction");
+    let names: Vec<&str> = r["clips"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|c| c["name"].as_str().unwrap())
+        .collect();
+    assert_eq!(names, [format!("{name}-gen-a"), format!("{name}-gen-b")]);
+    assert!(r["metrics"]["fdd"]["mean"].as_f64().unwrap().is_finite());
+    // The given partner is the ground truth, frame for frame.
+    let given = std::fs::read_to_string(inter.join(format!("seed-0/{name}-gen-a.b.bvh"))).unwrap();
+    let gt = std::fs::read_to_string(inter.join(format!("reference/{name}-gen-a.b.bvh"))).unwrap();
+    let frame = |s: &str, f: usize| -> Vec<f64> {
+        let body = s.split("Frame Time:").nth(1).unwrap();
+        let line = body.lines().nth(1 + f).unwrap();
+        line.split_whitespace()
+            .map(|v| v.parse().unwrap())
+            .collect()
+    };
+    for f in [0, 40, 200] {
+        let (a, b) = (frame(&given, f), frame(&gt, f));
+        assert_eq!(a.len(), b.len());
+        let worst = a
+            .iter()
+            .zip(&b)
+            .map(|(x, y)| (x - y).abs())
+            .fold(0.0, f64::max);
+        assert!(
+            worst < 1e-2,
+            "frame {f}: the given partner differs by {worst}"
+        );
+    }
+
+    // --no-audio outside the interaction task is one clear error.
+    let out = dyad()
+        .args(["eval", "--no-audio", "--model"])
+        .arg(&run)
+        .arg("--data")
+        .arg(&cache)
+        .arg("-o")
+        .arg(dir.path().join("x"))
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    assert!(String::from_utf8_lossy(&out.stderr).contains("--task interaction"));
+}
