@@ -1,8 +1,10 @@
-//! `dyad quickstart [-o out/quickstart] [--steps N]`: the whole chain that exists so far, on
+//! `dyad quickstart [-o out/quickstart] [--steps N] [--replications R]`: the whole chain on
 //! data it makes itself — synthesize the two-person set, prepare it into a cache, cut training
-//! windows, and train both models with `experiments/tiny.toml` (written into the output folder
-//! with `base.toml`, so the run is reproducible from there). Generation, evaluation and tables
-//! join this command as those parts land.
+//! windows, train both models with `experiments/tiny.toml` (written into the output folder
+//! with `base.toml`, so the run is reproducible from there), generate a two-person clip from
+//! the test split's first pair of voices (`generate/`: BVH, WAV, previews, `view.html`),
+//! evaluate the test split as the paper does (`eval/`, R = 2 seeds) and print the Ours-vs-GT
+//! table, then a summary naming every output.
 
 use super::prepare::run_prepare;
 use anyhow::{Context, Result};
@@ -25,6 +27,9 @@ pub struct QuickstartArgs {
     /// Training steps of the tiny run (experiments/tiny.toml says 300).
     #[arg(long)]
     pub steps: Option<u64>,
+    /// Evaluation seeds (the paper uses 5; 2 keeps the quickstart fast).
+    #[arg(short = 'R', long, default_value_t = 2)]
+    pub replications: u64,
 }
 
 /// The experiment configs the quickstart trains with (the repository's own files).
@@ -38,7 +43,7 @@ pub fn run(args: QuickstartArgs) -> Result<()> {
         .with_context(|| format!("cannot create {}", args.output.display()))?;
 
     eprintln!(
-        "[1/4] synthesizing the two-person dataset into {}",
+        "[1/6] synthesizing the two-person dataset into {}",
         data.display()
     );
     let synth = SynthConfig {
@@ -47,14 +52,14 @@ pub fn run(args: QuickstartArgs) -> Result<()> {
     };
     generate(&synth, &data, &mut |_| {}).context("synthesizing the dataset")?;
 
-    eprintln!("[2/4] preparing it into {}", cache.display());
+    eprintln!("[2/6] preparing it into {}", cache.display());
     let config = PrepareConfig {
         split_seed: args.seed,
         ..PrepareConfig::default()
     };
     run_prepare(DatasetKind::Synth, &data, &cache, &config, false)?;
 
-    eprintln!("[3/4] cutting training windows");
+    eprintln!("[3/6] cutting training windows");
     let cache = open_verified(&cache)?;
     for split in [Split::Train, Split::Test] {
         let clips = Arc::new(cache.load_clips(Some(split))?);
@@ -79,7 +84,7 @@ pub fn run(args: QuickstartArgs) -> Result<()> {
         );
     }
 
-    eprintln!("[4/4] training the tiny config (both models) on it");
+    eprintln!("[4/6] training the tiny config (both models) on it");
     let configs = args.output.join("config");
     std::fs::create_dir_all(&configs)
         .with_context(|| format!("cannot create {}", configs.display()))?;
@@ -115,11 +120,90 @@ pub fn run(args: QuickstartArgs) -> Result<()> {
             first.1, first.0, last.1, last.0
         );
     }
+    let t_train = t0.elapsed().as_secs_f64();
+
+    // A two-person clip from two voices: the test split's first pair.
+    let generated = args.output.join("generate");
+    let (test, _) = dyad_eval::reference::load_split(&cache.dir, Split::Test)?;
+    let first = &test[0];
     eprintln!(
-        "done in {:.1} s. Loss curve: {}. Generation, evaluation and tables join here as they are built. Manifest: {}",
+        "[5/6] generating a two-person clip from {} and {} into {}",
+        first.wavs[0].display(),
+        first.wavs[1].display(),
+        generated.display()
+    );
+    super::generate::run(super::generate::GenerateArgs {
+        model: run.clone(),
+        checkpoint: dyad_model::stored::CheckpointChoice::Best,
+        a: first.wavs[0].clone(),
+        b: first.wavs[1].clone(),
+        output: generated.clone(),
+        name: "clip".into(),
+        seed: args.seed,
+        gamma: None,
+        alpha: 0.5,
+        play: 15,
+        blend: 8,
+        trajectory: "auto".into(),
+        activity: None,
+        target_a: None,
+        target_b: None,
+        distance: 1.5,
+        given_a: None,
+        given_b: None,
+        overwrite: true,
+        no_preview: false,
+    })?;
+    let view = generated.join("view.html");
+    super::view::run(super::view::ViewArgs {
+        inputs: vec![generated.clone()],
+        audio: None,
+        compare: None,
+        pair: None,
+        output: view.clone(),
+        title: Some("dyad quickstart".into()),
+        open: false,
+    })?;
+
+    let eval_dir = args.output.join("eval");
+    eprintln!(
+        "[6/6] evaluating the test split ({} clip(s) x {} seed(s)) into {}",
+        test.len(),
+        args.replications,
+        eval_dir.display()
+    );
+    let eval = super::eval::run_with_bar(&dyad_eval::run::EvalOptions {
+        model: run.clone(),
+        checkpoint: dyad_model::stored::CheckpointChoice::Best,
+        data: cache.dir.clone(),
+        split: Split::Test,
+        replications: args.replications,
+        task: dyad_eval::run::EvalTask::TwoPerson,
+        audio: true,
+        output: eval_dir.clone(),
+    })?;
+    println!(
+        "\nTwo-person benchmark on the synthetic test split (mean ± 95 % CI over {} seeds):\n",
+        args.replications
+    );
+    print!(
+        "{}",
+        super::eval::two_row_table(&eval.results, "Ours (tiny)")
+    );
+    eprintln!(
+        "\ndone in {:.1} s (training and earlier steps {:.1} s, generation + evaluation {:.1} s). Outputs:\n  dataset       {}\n  cache         {} (manifest {})\n  run           {} (loss curve {})\n  generated     {} (clip.a/b.bvh, clip.a/b.wav, motion.npz, timing.json, preview.png, preview.gif)\n  viewer        {}\n  evaluation    {} (reference/, seed-<k>/ in the `dyad metrics` layout)\n  results       {}\nRender a paper table from results with `dyad table experiments/tables/table3.toml`.",
         t0.elapsed().as_secs_f64(),
+        t_train,
+        t0.elapsed().as_secs_f64() - t_train,
+        data.display(),
+        cache.dir.display(),
+        cache.dir.join("manifest.csv").display(),
+        run.display(),
         run.join("loss.png").display(),
-        cache.dir.join("manifest.csv").display()
+        generated.display(),
+        view.display(),
+        eval_dir.display(),
+        eval.results_path.display(),
     );
     Ok(())
 }
