@@ -80,6 +80,13 @@ fn json(path: &Path) -> serde_json::Value {
     serde_json::from_slice(&std::fs::read(path).unwrap()).unwrap()
 }
 
+/// A results file without its timing (Inf.Time changes from run to run).
+fn strip_time(mut v: serde_json::Value) -> serde_json::Value {
+    v["metrics"].as_object_mut().unwrap().remove("inf_time");
+    v.as_object_mut().unwrap().remove("inference_time");
+    v
+}
+
 #[test]
 fn eval_writes_results_resumes_and_metrics_reproduces_it() {
     let dir = tempfile::tempdir().unwrap();
@@ -129,7 +136,11 @@ fn eval_writes_results_resumes_and_metrics_reproduces_it() {
     let log = eval(&run, &cache, &out, &["-R", "2"]);
     assert!(log.contains("0 generated, 2 done earlier"), "{log}");
     assert_eq!(std::fs::read(&bvh).unwrap(), before);
-    assert_eq!(json(&out.join("results.json")), r);
+    // The same results (the timing up to JSON float rounding of the per-clip records).
+    assert_eq!(
+        strip_time(json(&out.join("results.json"))),
+        strip_time(r.clone())
+    );
     // A clip without its result file is generated again, and only that one.
     std::fs::remove_file(out.join("seed-1").join(format!("{name}.result.json"))).unwrap();
     let log = eval(&run, &cache, &out, &["-R", "2"]);
