@@ -9,7 +9,10 @@
 //! clip samples (any rig dyad can retarget, resampled to 30 fps) and lists what it could not
 //! read or pair. [`results`] is the results file of one evaluated system (mean and 95 % CI over
 //! seeds plus per-clip values) that `dyad eval` writes and [`table`] renders into the paper's
-//! tables (Markdown, CSV, LaTeX).
+//! tables (Markdown, CSV, LaTeX). [`run`] is `dyad eval`: it generates a split of a prepared
+//! cache with `dyad-runtime` ([`mod@reference`] loads the ground truth and its WAVs), writes both
+//! sets in the layout below, scores them with [`files`] + [`score::score_sets`] and writes the
+//! results file.
 //!
 //! # Scoring generated motion in memory (what `dyad eval` does)
 //!
