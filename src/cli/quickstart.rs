@@ -151,19 +151,13 @@ pub fn run(args: QuickstartArgs) -> Result<()> {
         distance: 1.5,
         given_a: None,
         given_b: None,
+        mask_partner: Vec::new(),
         overwrite: true,
         no_preview: false,
+        no_view: false,
     })?;
+    // `dyad generate` writes the viewer page next to the clip.
     let view = generated.join("view.html");
-    super::view::run(super::view::ViewArgs {
-        inputs: vec![generated.clone()],
-        audio: None,
-        compare: None,
-        pair: None,
-        output: view.clone(),
-        title: Some("dyad quickstart".into()),
-        open: false,
-    })?;
 
     let eval_dir = args.output.join("eval");
     eprintln!(
