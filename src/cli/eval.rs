@@ -55,6 +55,10 @@ pub struct EvalArgs {
     pub replications: u64,
     #[arg(long, value_enum, default_value = "two-person")]
     pub task: TaskArg,
+    /// Do not write the viewer pages (`<dir>/seed-0/<clip>.view.html`: seed 0 beside the
+    /// ground truth, both with their audio).
+    #[arg(long)]
+    pub no_view: bool,
     /// Interaction task only: replace both voices by silence (approximates the paper's null
     /// speech tokens; the model has no trained null token for its own speech yet).
     #[arg(long)]
@@ -136,6 +140,34 @@ pub fn run_with_bar(options: &EvalOptions) -> Result<EvalSummary> {
     Ok(summary)
 }
 
+/// One `dyad view` page per pair of seed 0, side by side with the ground truth.
+fn write_views(summary: &EvalSummary) -> Result<()> {
+    let Some(seed0) = summary.seed_dirs.first() else {
+        return Ok(());
+    };
+    let names = dyad_view::pair_names(seed0).unwrap_or_default();
+    for name in &names {
+        let generated = dyad_view::load_folder(seed0, Some(name), "generated (seed 0)")?;
+        let mut pairs = vec![generated.pair];
+        if let Ok(gt) = dyad_view::load_folder(&summary.reference_dir, Some(name), "ground truth") {
+            pairs.push(gt.pair);
+        }
+        let input = dyad_view::ViewInput {
+            title: format!("{name}: dyad eval"),
+            pairs,
+        };
+        dyad_view::write_view(&input, &seed0.join(format!("{name}.view.html")))?;
+    }
+    if !names.is_empty() {
+        eprintln!(
+            "viewer pages: {} ({} pair(s), generated beside the ground truth)",
+            seed0.join("<clip>.view.html").display(),
+            names.len()
+        );
+    }
+    Ok(())
+}
+
 pub fn run(args: EvalArgs) -> Result<()> {
     dyad_model::allocator::keep_freed_memory();
     if args.no_audio && args.task != TaskArg::Interaction {
@@ -175,6 +207,9 @@ pub fn run(args: EvalArgs) -> Result<()> {
         summary.reference_dir.display(),
         options.output.join("seed-<k>").display()
     );
+    if !args.no_view {
+        write_views(&summary)?;
+    }
     if let Some(t) = &summary.results.inference_time {
         eprintln!(
             "Inf.Time {:.1} ms per 100 two-person frames ({}, {})",

@@ -61,10 +61,10 @@ pub fn run(args: MetricsArgs) -> Result<()> {
             );
         }
     }
-    if let Some(s) = args.scale {
-        if !(s.is_finite() && s > 0.0) {
-            bail!("--scale must be a positive number of metres per file unit, got {s}");
-        }
+    if let Some(s) = args.scale
+        && !(s.is_finite() && s > 0.0)
+    {
+        bail!("--scale must be a positive number of metres per file unit, got {s}");
     }
     let map = match args.map.as_deref() {
         Some(name) => Some(match JointMap::builtin(name) {

@@ -143,7 +143,7 @@ mod tests {
             yaw: 0.7,
         };
         let row = rest_row(&rig, at);
-        let p = &positions(&rig, &[row.clone()])[0];
+        let p = &positions(&rig, std::slice::from_ref(&row))[0];
         let lowest = p.iter().map(|v| v.y).fold(f64::INFINITY, f64::min);
         assert!(lowest.abs() < 1e-6, "{lowest}");
         assert_eq!(root_xz(&row), (1.0, -2.0));

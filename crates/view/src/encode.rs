@@ -139,7 +139,7 @@ pub fn base64(bytes: &[u8]) -> String {
 /// Inverse of [`base64`]; `None` on a character outside the alphabet or a bad length.
 pub fn unbase64(text: &str) -> Option<Vec<u8>> {
     let t = text.trim().as_bytes();
-    if t.len() % 4 != 0 {
+    if !t.len().is_multiple_of(4) {
         return None;
     }
     let val = |c: u8| B64.iter().position(|&x| x == c).map(|p| p as u32);

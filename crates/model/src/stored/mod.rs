@@ -251,7 +251,7 @@ pub fn numbered_checkpoints(run_dir: &Path) -> Vec<(u64, PathBuf)> {
                 .map(|step| (step, e.path()))
         })
         .collect();
-    found.sort_by(|a, b| b.0.cmp(&a.0));
+    found.sort_by_key(|entry| std::cmp::Reverse(entry.0));
     found
 }
 
