@@ -156,6 +156,19 @@ fn eval_writes_results_resumes_and_metrics_reproduces_it() {
         without_time(&r)
     );
 
+    // A viewer page per pair of seed 0 (generated beside the ground truth).
+    let pages = std::fs::read_dir(out.join("seed-0"))
+        .unwrap()
+        .filter(|e| {
+            e.as_ref()
+                .unwrap()
+                .file_name()
+                .to_string_lossy()
+                .ends_with(".view.html")
+        })
+        .count();
+    assert!(pages >= 1, "dyad eval writes seed-0/<clip>.view.html");
+
     // `dyad metrics` on the written files gives seed 0's numbers.
     let m = out.join("m0.json");
     ok(dyad()
