@@ -14,8 +14,8 @@ use clap::{Args, ValueEnum};
 use dyad_data::layout::{MOTION_DIM, SPEECH_DIM, TRAJ_DIM};
 use dyad_model::stored::CheckpointChoice;
 use dyad_model::{
-    DiffusionConfig, MotionConditions, MotionDenoiserConfig, TrajectoryModelConfig,
-    TransformerConfig,
+    DiffusionConfig, MotionConditions, MotionDenoiser, MotionDenoiserConfig, TrajectoryModel,
+    TrajectoryModelConfig, TransformerConfig,
 };
 use dyad_runtime::latency::quantile;
 use dyad_runtime::{
@@ -78,38 +78,19 @@ fn transformer(size: Size) -> (TransformerConfig, TransformerConfig) {
     }
 }
 
-fn steps(args: &BenchArgs, device: &Device) -> Result<(MotionStep, TrajectoryStep, String)> {
-    let diffusion = DiffusionConfig {
-        steps: args.steps,
-        ..DiffusionConfig::default()
-    }
-    .init()?;
+/// The models to time: a trained one (`--model`) or random weights of `--size`.
+fn models(args: &BenchArgs, device: &Device) -> Result<(MotionDenoiser, TrajectoryModel, String)> {
     if let Some(path) = &args.model {
         let rt = Runtime::open(path, CheckpointChoice::Best)?;
         let motion = rt
             .models
             .motion
-            .clone()
             .context("the model has no motion denoiser")?;
         let trajectory = rt
             .models
             .trajectory
-            .clone()
             .context("the model has no trajectory model")?;
-        return Ok((
-            MotionStep {
-                model: motion,
-                diffusion: diffusion.clone(),
-                gamma: args.gamma,
-                device: device.clone(),
-            },
-            TrajectoryStep {
-                model: trajectory,
-                diffusion,
-                device: device.clone(),
-            },
-            format!("model {}", path.display()),
-        ));
+        return Ok((motion, trajectory, format!("model {}", path.display())));
     }
     let (m, t) = transformer(args.size);
     let motion = MotionDenoiserConfig {
@@ -124,6 +105,21 @@ fn steps(args: &BenchArgs, device: &Device) -> Result<(MotionStep, TrajectorySte
         ..TrajectoryModelConfig::default()
     }
     .init(device)?;
+    let what = format!(
+        "random weights, size {:?}, {} path",
+        args.size,
+        if args.cached { "cached" } else { "full" }
+    );
+    Ok((motion, trajectory, what.to_lowercase()))
+}
+
+fn steps(args: &BenchArgs, device: &Device) -> Result<(MotionStep, TrajectoryStep, String)> {
+    let diffusion = DiffusionConfig {
+        steps: args.steps,
+        ..DiffusionConfig::default()
+    }
+    .init()?;
+    let (motion, trajectory, what) = models(args, device)?;
     Ok((
         MotionStep {
             model: motion,
@@ -136,13 +132,20 @@ fn steps(args: &BenchArgs, device: &Device) -> Result<(MotionStep, TrajectorySte
             diffusion,
             device: device.clone(),
         },
-        format!(
-            "random weights, size {:?}, {} path",
-            args.size,
-            if args.cached { "cached" } else { "full" }
-        )
-        .to_lowercase(),
+        what,
     ))
+}
+
+/// Milliseconds of each of `windows` calls of `run`, after one untimed warm-up call.
+fn time_windows(windows: usize, mut run: impl FnMut() -> Result<()>) -> Result<Vec<f64>> {
+    run()?;
+    (0..windows)
+        .map(|_| {
+            let t0 = Instant::now();
+            run()?;
+            Ok(t0.elapsed().as_secs_f64() * 1e3)
+        })
+        .collect()
 }
 
 fn bench(args: &BenchArgs) -> Result<serde_json::Value> {
@@ -165,9 +168,7 @@ fn bench(args: &BenchArgs) -> Result<serde_json::Value> {
         partner_masked: None,
     };
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(0);
-    let mut denoiser_ms = Vec::new();
-    for i in 0..=args.windows {
-        let t0 = Instant::now();
+    let denoiser_ms = time_windows(args.windows, || {
         let mut predictor = motion.model.predictor(&conditions, args.gamma)?;
         let x = motion
             .diffusion
@@ -175,10 +176,8 @@ fn bench(args: &BenchArgs) -> Result<serde_json::Value> {
                 predictor.predict(x_t, t)
             })?;
         let _ = x.into_data();
-        if i > 0 {
-            denoiser_ms.push(t0.elapsed().as_secs_f64() * 1e3);
-        }
-    }
+        Ok(())
+    })?;
 
     // The whole two-person step on silence-like speech.
     let config = LoopConfig::default();
@@ -197,14 +196,10 @@ fn bench(args: &BenchArgs) -> Result<serde_json::Value> {
         2.0,
     )?;
     let speech = vec![0.0f32; f * SPEECH_DIM];
-    let mut step_ms = Vec::new();
-    for i in 0..=args.windows {
-        let t0 = Instant::now();
+    let step_ms = time_windows(args.windows, || {
         generator.step([&speech, &speech], play)?;
-        if i > 0 {
-            step_ms.push(t0.elapsed().as_secs_f64() * 1e3);
-        }
-    }
+        Ok(())
+    })?;
     let median_step = quantile(&step_ms, 0.5);
     let median_den = quantile(&denoiser_ms, 0.5);
     let window_flops = match motion_path {

@@ -21,6 +21,7 @@
 
 use std::time::Instant;
 
+use dyad_data::dataset::source::splitmix_finalise;
 use dyad_data::layout::{SPEECH_DIM, TRAJ_DIM};
 use dyad_data::skeleton::Skeleton;
 use rand::SeedableRng;
@@ -106,12 +107,10 @@ pub struct Generator {
 
 fn window_rng(seed: u64, window: u64, stream: u64) -> ChaCha8Rng {
     // SplitMix64 of (seed, stream, window): well-spread, independent per window.
-    let mut z = seed
+    let z = seed
         ^ stream.wrapping_mul(0xD1B5_4A32_D192_ED03)
         ^ window.wrapping_mul(0x9E37_79B9_7F4A_7C15);
-    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-    ChaCha8Rng::seed_from_u64(z ^ (z >> 31))
+    ChaCha8Rng::seed_from_u64(splitmix_finalise(z))
 }
 
 impl Generator {

@@ -42,9 +42,10 @@ impl Voice {
         })
     }
 
-    /// Whether the audio is silent (peak at or below -100 dBFS).
+    /// Whether the audio is silent (peak at or below -100 dBFS, as the WAV reader defines it).
     pub fn is_silent(&self) -> bool {
-        self.pcm.samples.iter().all(|s| s.abs() <= 1e-5)
+        let peak = dyad_data::audio::wav::SILENCE_PEAK;
+        self.pcm.samples.iter().all(|s| s.abs() <= peak)
     }
 }
 

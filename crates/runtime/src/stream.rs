@@ -17,15 +17,6 @@ use dyad_data::layout::SPEECH_DIM;
 use crate::error::RuntimeError;
 use crate::generator::Generator;
 
-/// One speech row (`[29]`) from a feature row: mel, rhythm, token index (-1 without tokens).
-pub fn speech_row(row: &FeatureRow) -> [f32; SPEECH_DIM] {
-    let mut out = [0.0; SPEECH_DIM];
-    out[..row.mel.len()].copy_from_slice(&row.mel);
-    out[SPEECH_DIM - 2] = row.rhythm;
-    out[SPEECH_DIM - 1] = row.token.map_or(-1.0, |t| t as f32);
-    out
-}
-
 /// The speech row of silence for a feature config and token source: the middle row of one
 /// second of zeros.
 pub fn silence_row(
@@ -39,7 +30,7 @@ pub fn silence_row(
     let mid = rows.get(rows.len() / 2).ok_or_else(|| {
         RuntimeError::Input("the feature extractor produced no rows for silence".into())
     })?;
-    Ok(speech_row(mid))
+    Ok(mid.speech_row())
 }
 
 /// Seconds of audio the extractor needs past a frame's centre before the frame is final,
@@ -85,7 +76,7 @@ impl Voice {
 
     fn collect(&mut self) {
         while let Some(row) = self.extractor.pop() {
-            self.rows.extend_from_slice(&speech_row(&row));
+            self.rows.extend_from_slice(&row.speech_row());
         }
     }
 

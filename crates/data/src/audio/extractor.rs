@@ -64,6 +64,18 @@ pub struct FeatureRow {
     pub token: Option<u32>,
 }
 
+impl FeatureRow {
+    /// The row in the model's speech layout (`crate::layout`, `[29]`): mel, rhythm, token
+    /// index (-1 without a token source). Prepare and the runtime both build their rows here.
+    pub fn speech_row(&self) -> [f32; crate::layout::SPEECH_DIM] {
+        let mut out = [0.0; crate::layout::SPEECH_DIM];
+        out[crate::layout::MEL].copy_from_slice(&self.mel);
+        out[crate::layout::RHYTHM] = self.rhythm;
+        out[crate::layout::TOKEN] = self.token.map_or(-1.0, |t| t as f32);
+        out
+    }
+}
+
 /// Per-frame measurements shared by the offline and streaming forms.
 #[derive(Debug, Clone)]
 pub(crate) struct FrameStats {

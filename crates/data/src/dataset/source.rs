@@ -140,7 +140,7 @@ pub(crate) fn has_ext(p: &Path, ext: &str) -> bool {
 }
 
 /// SplitMix64's output mixing (Steele et al. 2014): spreads any 64-bit key over all bits.
-pub(crate) fn splitmix_finalise(mut z: u64) -> u64 {
+pub fn splitmix_finalise(mut z: u64) -> u64 {
     z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
     z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
     z ^ (z >> 31)

@@ -75,9 +75,7 @@ pub(crate) fn person_rows(
         clip_features(&files.wav, &config.features, codebook).map_err(|e| e.to_string())?;
     let mut speech = Vec::with_capacity(features.rows.len() * SPEECH_DIM);
     for row in &features.rows {
-        speech.extend_from_slice(&row.mel);
-        speech.push(row.rhythm);
-        speech.push(row.token.map_or(-1.0, |t| t as f32));
+        speech.extend_from_slice(&row.speech_row());
     }
     Ok(PersonRows {
         motion: motion_rows,
