@@ -1,10 +1,18 @@
 //! Round trips through checkpoints and bundles, and the refusals that name the difference.
 
+use std::collections::BTreeMap;
+
 use super::*;
 use crate::backbone::TransformerConfig;
+use crate::denoiser::MotionDenoiserConfig;
+use crate::diffusion::DiffusionConfig;
 use crate::noise::constant_timestep;
+use crate::trajectory::TrajectoryModelConfig;
 use crate::{MotionConditions, TrajectoryConditions};
 use burn::tensor::Tensor;
+use dyad_data::audio::extractor::FeatureConfig;
+use dyad_data::layout::{MOTION_DIM, SPEECH_DIM, TRAJ_DIM};
+use dyad_data::skeleton::Skeleton;
 
 fn tiny_motion() -> MotionDenoiserConfig {
     MotionDenoiserConfig {
