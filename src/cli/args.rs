@@ -10,6 +10,15 @@ pub fn positive_f64(text: &str) -> Result<f64, String> {
     }
 }
 
+/// A finite number in [0, 1] (blending weights).
+pub fn unit_interval(text: &str) -> Result<f32, String> {
+    match text.parse::<f32>() {
+        Ok(v) if (0.0..=1.0).contains(&v) => Ok(v),
+        Ok(v) => Err(format!("must be between 0 and 1, got {v}")),
+        Err(e) => Err(format!("`{text}` is not a number: {e}")),
+    }
+}
+
 /// A whole number of at least one (device and job counts).
 pub fn at_least_one(text: &str) -> Result<usize, String> {
     match text.parse::<usize>() {
@@ -28,6 +37,10 @@ mod tests {
         assert_eq!(positive_f64("29.97"), Ok(29.97));
         for bad in ["0", "-1", "inf", "NaN", "fast"] {
             assert!(positive_f64(bad).is_err(), "{bad}");
+        }
+        assert_eq!(unit_interval("1"), Ok(1.0));
+        for bad in ["1.5", "-0.1", "NaN", "half"] {
+            assert!(unit_interval(bad).is_err(), "{bad}");
         }
         assert_eq!(at_least_one("3"), Ok(3));
         assert!(at_least_one("0").is_err() && at_least_one("-2").is_err());

@@ -63,6 +63,10 @@ pub struct EvalArgs {
     /// speech tokens; the model has no trained null token for its own speech yet).
     #[arg(long)]
     pub no_audio: bool,
+    /// Trajectory blending weight of the input path, 0..=1 (1 = no blending: the paper's
+    /// "w/o blending" ablation of Table 5).
+    #[arg(long, default_value_t = dyad_runtime::GenerationOptions::default().alpha, value_parser = super::args::unit_interval)]
+    pub alpha: f32,
     /// Output folder (results.json, reference/, seed-<k>/).
     #[arg(short, long)]
     pub output: PathBuf,
@@ -188,6 +192,7 @@ pub fn run(args: EvalArgs) -> Result<()> {
             TaskArg::Interaction => EvalTask::Interaction,
         },
         audio: !args.no_audio,
+        alpha: args.alpha,
         output: args.output,
     };
     let started = std::time::Instant::now();

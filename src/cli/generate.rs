@@ -53,7 +53,7 @@ pub struct GenerateArgs {
     #[arg(long)]
     pub gamma: Option<f32>,
     /// Trajectory blending weight of the input path (1 = input alone, "w/o blending").
-    #[arg(long, default_value_t = 0.5)]
+    #[arg(long, default_value_t = dyad_runtime::GenerationOptions::default().alpha, value_parser = super::args::unit_interval)]
     pub alpha: f32,
     /// Frames played per window (of the 45 generated).
     #[arg(long, default_value_t = 15)]

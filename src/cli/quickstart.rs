@@ -174,6 +174,7 @@ pub fn run(args: QuickstartArgs) -> Result<()> {
         replications: args.replications,
         task: dyad_eval::run::EvalTask::TwoPerson,
         audio: true,
+        alpha: dyad_runtime::GenerationOptions::default().alpha,
         output: eval_dir.clone(),
     })?;
     println!(

@@ -86,6 +86,9 @@ pub struct EvalOptions {
     pub task: EvalTask,
     /// Interaction only: whether the model hears the speech (false = silence for both).
     pub audio: bool,
+    /// Trajectory blending weight of the input path (SPEC 6; 1 = the paper's "w/o blending"
+    /// row of Table 5). [`GenerationOptions`]' default, 0.5, is what every other row uses.
+    pub alpha: f32,
     pub output: PathBuf,
 }
 
@@ -120,7 +123,15 @@ pub struct UnitResult {
     /// Backend and threads the runtime reported.
     pub backend: String,
     pub threads: usize,
+    /// The trajectory blending weight it was generated with (files written before the key
+    /// existed were generated with the default).
+    #[serde(default = "default_alpha")]
+    pub alpha: f32,
     pub scores: ClipScores,
+}
+
+fn default_alpha() -> f32 {
+    GenerationOptions::default().alpha
 }
 
 /// What [`evaluate`] did.
@@ -264,6 +275,7 @@ fn run_unit(
         },
         start: Start::Rest(clip.placements(&rig)),
         given,
+        alpha: options.alpha,
         ..GenerationOptions::default()
     };
     let generated = generate(
@@ -298,6 +310,7 @@ fn run_unit(
                 * 1e3,
             backend: generated.latency.backend.clone(),
             threads: generated.latency.threads,
+            alpha: options.alpha,
             scores: scores.clips.into_iter().next().ok_or_else(|| {
                 EvalError::Data(format!("clip {} could not be scored", unit.name))
             })?,
@@ -361,10 +374,12 @@ pub fn evaluate(
         .iter()
         .map(|k| options.output.join(format!("seed-{k}")))
         .collect();
+    // A unit generated with other settings is not done: it is generated again.
     let done = |dir: &Path, name: &str| {
         pair_exists(dir, name)
             .then(|| read_unit(&result_path(dir, name)))
             .flatten()
+            .filter(|r| r.alpha == options.alpha)
     };
     let to_generate = seed_dirs
         .iter()

@@ -166,6 +166,49 @@ fn renders_bold_best_arrows_ci_gt_and_a_separate_paper_block() {
 }
 
 #[test]
+fn a_row_of_several_runs_shows_the_mean_and_ci_over_the_runs_means() {
+    let tmp = tempfile::tempdir().unwrap();
+    // Three training runs of one config; FPD means 10, 12, 17 (each over 2 generation seeds).
+    for (k, fpd) in [10.0, 12.0, 17.0].into_iter().enumerate() {
+        let dir = tmp.path().join(format!("full/seed-{k}"));
+        std::fs::create_dir_all(&dir).unwrap();
+        results("full", fpd, 0.5, 100.0 + k as f64, Some((0.0, 0.9, 0.0)))
+            .write(&dir.join("results.json"))
+            .unwrap();
+    }
+    let def = r#"
+title = "Pooled"
+[[groups]]
+metrics = ["fpd", "fdd"]
+[[rows]]
+label = "Full"
+results = ["full/seed-0/results.json", "full/seed-1/results.json", "full/seed-2/results.json"]
+[[rows]]
+label = "GT"
+results = ["full/seed-0/results.json", "full/seed-1/results.json"]
+ground_truth = true
+"#;
+    let table = load(TableDef::parse(def, Path::new("t.toml")).unwrap(), tmp.path()).unwrap();
+    let fpd = table.rows[0].cells[0].unwrap();
+    // Mean 13, sample sd sqrt(13), t(0.975, 2) = 4.303 (the table in results.rs; scipy says
+    // 4.30265): CI = 4.303 * sqrt(13) / sqrt(3).
+    assert!((fpd.mean - 13.0).abs() < 1e-12, "{fpd:?}");
+    assert!((fpd.ci95 - 4.303 * 13f64.sqrt() / 3f64.sqrt()).abs() < 1e-9, "{fpd:?}");
+    assert_eq!((table.rows[0].seeds, table.rows[0].sources.len()), (6, 3));
+    let gt = table.rows[1].cells[0].unwrap();
+    assert_eq!((gt.mean, gt.ci95), (0.0, 0.0));
+    let md = render::markdown(&table);
+    assert!(md.contains("Full 3 runs x 2 seeds"), "{md}");
+    assert!(md.contains("over the runs' means"), "{md}");
+    let csv = render::csv(&table);
+    assert!(csv.contains("full/seed-0/results.json;"), "{csv}");
+    // An empty list is refused with the row named.
+    let empty = "title = \"t\"\n[[groups]]\nmetrics = [\"fpd\"]\n[[rows]]\nlabel = \"X\"\nresults = []\n";
+    let err = TableDef::parse(empty, Path::new("t.toml")).unwrap_err().to_string();
+    assert!(err.contains("row `X` names no results file"), "{err}");
+}
+
+#[test]
 fn a_missing_results_file_names_the_row_and_the_path() {
     let tmp = tempfile::tempdir().unwrap();
     write_results(tmp.path());
@@ -226,6 +269,19 @@ fn definitions_reject_unknown_keys_metrics_and_stray_paper_values() {
 fn every_shipped_table_definition_parses_with_the_papers_layout() {
     let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../experiments/tables");
     let read = |name: &str| TableDef::read(&dir.join(name)).unwrap();
+    // Every definition in the folder parses (the synthetic-benchmark ones included), and the
+    // synthetic Table 5 keeps the paper's rows in the paper's order.
+    for entry in std::fs::read_dir(&dir).unwrap() {
+        let path = entry.unwrap().path();
+        if path.extension().is_some_and(|e| e == "toml") {
+            TableDef::read(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+        }
+    }
+    let s5 = read("synth_table5.toml");
+    assert_eq!(
+        s5.rows.iter().map(|r| r.label.as_str()).collect::<Vec<_>>(),
+        ["w/o ref.Mot.", "w/o traj.", "w/o SCT", "w/o blending", "Full", "GT"]
+    );
     let labels = |d: &TableDef| d.rows.iter().map(|r| r.label.clone()).collect::<Vec<_>>();
     let t2 = read("table2.toml");
     assert_eq!(

@@ -28,6 +28,11 @@
 //! values = { fpd = 47.74, ba = 0.63, div = 14.80 }
 //! ```
 //!
+//! A row may name several results files, one per training run of the same config (e.g. one per
+//! training seed): `results = ["runs/a/seed-0/results.json", "runs/a/seed-1/results.json"]`.
+//! Its cell is then the mean over the runs of each run's mean over its generation seeds, and
+//! the CI is over the runs' means (so the spread between trained models is what it shows).
+//!
 //! Relative `results` paths resolve against the results root (`dyad table --results-root`,
 //! by default the current directory). Unknown keys and unknown metric names are errors that
 //! name the key.
@@ -54,11 +59,27 @@ pub struct Group {
 #[serde(deny_unknown_fields)]
 pub struct RowDef {
     pub label: String,
-    /// The results file of `dyad eval` this row reads.
-    pub results: PathBuf,
+    /// The results file(s) of `dyad eval` this row reads: one path, or a list of runs of the
+    /// same config (see the module docs).
+    #[serde(deserialize_with = "one_or_many")]
+    pub results: Vec<PathBuf>,
     /// Read the file's ground-truth block instead of the system's numbers.
     #[serde(default)]
     pub ground_truth: bool,
+}
+
+/// `results = "a.json"` or `results = ["a.json", "b.json"]`.
+fn one_or_many<'de, D: serde::Deserializer<'de>>(d: D) -> Result<Vec<PathBuf>, D::Error> {
+    #[derive(Deserialize)]
+    #[serde(untagged)]
+    enum OneOrMany {
+        One(PathBuf),
+        Many(Vec<PathBuf>),
+    }
+    Ok(match OneOrMany::deserialize(d)? {
+        OneOrMany::One(p) => vec![p],
+        OneOrMany::Many(v) => v,
+    })
 }
 
 /// One quoted row of the paper.
@@ -145,6 +166,12 @@ impl TableDef {
         }
         if self.rows.is_empty() {
             return Err(bad("rows", "name at least one row".into()));
+        }
+        if let Some(r) = self.rows.iter().find(|r| r.results.is_empty()) {
+            return Err(bad(
+                "rows.results",
+                format!("row `{}` names no results file", r.label),
+            ));
         }
         if let Some(p) = &self.paper {
             for r in &p.rows {

@@ -15,7 +15,7 @@ pub use definition::{Group, PaperBlock, PaperRow, RowDef, TableDef};
 
 use crate::metric::Metric;
 use crate::metrics::inference_time::InferenceTime;
-use crate::results::{ResultsError, SystemResults};
+use crate::results::{MetricSummary, ResultsError, SystemResults};
 
 /// Why a table could not be made.
 #[derive(Debug, thiserror::Error)]
@@ -66,9 +66,9 @@ pub struct Row {
     pub ground_truth: bool,
     /// One per column; `None` where the results file lacks the metric.
     pub cells: Vec<Option<Cell>>,
-    /// The results file read.
-    pub source: PathBuf,
-    /// Seeds behind the numbers.
+    /// The results files read (several: one per training run, see [`definition`]).
+    pub sources: Vec<PathBuf>,
+    /// Generation seeds behind the numbers, summed over the runs.
     pub seeds: usize,
     pub inference_time: Option<InferenceTime>,
 }
@@ -108,58 +108,74 @@ impl Table {
     }
 }
 
-/// Reads every row's results file (relative paths against `root`).
+/// Reads every row's results files (relative paths against `root`).
 pub fn load(def: TableDef, root: &Path) -> Result<Table, TableError> {
     let columns = def.columns();
     let mut cache: BTreeMap<PathBuf, SystemResults> = BTreeMap::new();
     let mut rows = Vec::new();
     for r in &def.rows {
-        let path = if r.results.is_absolute() {
-            r.results.clone()
-        } else {
-            root.join(&r.results)
-        };
-        if !path.is_file() {
-            return Err(TableError::MissingResults {
-                row: r.label.clone(),
-                path,
+        let mut runs = Vec::with_capacity(r.results.len());
+        for results in &r.results {
+            let path = if results.is_absolute() {
+                results.clone()
+            } else {
+                root.join(results)
+            };
+            if !path.is_file() {
+                return Err(TableError::MissingResults {
+                    row: r.label.clone(),
+                    path,
+                });
+            }
+            if !cache.contains_key(&path) {
+                let res = SystemResults::read(&path).map_err(|source| TableError::Results {
+                    row: r.label.clone(),
+                    source,
+                })?;
+                cache.insert(path.clone(), res);
+            }
+            runs.push(path);
+        }
+        let mut blocks = Vec::with_capacity(runs.len());
+        for path in &runs {
+            let res = &cache[path];
+            blocks.push(if r.ground_truth {
+                let gt = res
+                    .ground_truth
+                    .as_ref()
+                    .ok_or_else(|| TableError::NoGroundTruth {
+                        row: r.label.clone(),
+                        path: path.clone(),
+                    })?;
+                (&gt.metrics, 1, None)
+            } else {
+                (&res.metrics, res.seeds.len(), res.inference_time.clone())
             });
         }
-        if !cache.contains_key(&path) {
-            let res = SystemResults::read(&path).map_err(|source| TableError::Results {
-                row: r.label.clone(),
-                source,
-            })?;
-            cache.insert(path.clone(), res);
-        }
-        let res = &cache[&path];
-        let (metrics, seeds, timing) = if r.ground_truth {
-            let gt = res
-                .ground_truth
-                .as_ref()
-                .ok_or_else(|| TableError::NoGroundTruth {
-                    row: r.label.clone(),
-                    path: path.clone(),
-                })?;
-            (&gt.metrics, 1, None)
-        } else {
-            (&res.metrics, res.seeds.len(), res.inference_time.clone())
+        let cell = |m: &Metric| -> Option<Cell> {
+            if let [(metrics, _, _)] = blocks.as_slice() {
+                return metrics.get(m).map(|s| Cell {
+                    mean: s.mean,
+                    ci95: s.ci95,
+                });
+            }
+            // Several runs: the CI is over the runs' means (module docs of `definition`).
+            let means: Option<Vec<f64>> = blocks
+                .iter()
+                .map(|(metrics, _, _)| metrics.get(m).map(|s| s.mean))
+                .collect();
+            MetricSummary::from_values(means?).map(|s| Cell {
+                mean: s.mean,
+                ci95: s.ci95,
+            })
         };
         rows.push(Row {
             label: r.label.clone(),
             ground_truth: r.ground_truth,
-            cells: columns
-                .iter()
-                .map(|m| {
-                    metrics.get(m).map(|s| Cell {
-                        mean: s.mean,
-                        ci95: s.ci95,
-                    })
-                })
-                .collect(),
-            source: path,
-            seeds,
-            inference_time: timing,
+            cells: columns.iter().map(cell).collect(),
+            seeds: blocks.iter().map(|b| b.1).sum(),
+            inference_time: blocks[0].2.clone(),
+            sources: runs,
         });
     }
     Ok(Table { def, columns, rows })

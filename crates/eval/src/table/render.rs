@@ -66,12 +66,21 @@ fn legend(table: &Table) -> String {
     let seeds: Vec<String> = table
         .rows
         .iter()
-        .map(|r| format!("{} {}", r.label, r.seeds))
+        .map(|r| match r.sources.len() {
+            1 => format!("{} {}", r.label, r.seeds),
+            runs => format!("{} {runs} runs x {} seeds", r.label, r.seeds / runs),
+        })
         .collect();
+    let pooled = table.rows.iter().any(|r| r.sources.len() > 1);
     let _ = writeln!(
         s,
-        "Mean ± 95 % CI over generation seeds (seeds per row: {}); best value among non-GT rows \
+        "Mean ± 95 % CI over generation seeds{} (seeds per row: {}); best value among non-GT rows \
          in bold; ↓ lower is better, ↑ higher is better.",
+        if pooled {
+            "; rows of several training runs: over the runs' means"
+        } else {
+            ""
+        },
         seeds.join(", ")
     );
     let timed = table.columns.contains(&Metric::InfTime);
@@ -156,7 +165,8 @@ pub fn csv(table: &Table) -> String {
                 None => s.push_str(",,"),
             }
         }
-        let _ = writeln!(s, ",{}", csv_field(&r.source.display().to_string()));
+        let sources: Vec<String> = r.sources.iter().map(|p| p.display().to_string()).collect();
+        let _ = writeln!(s, ",{}", csv_field(&sources.join(";")));
     }
     s
 }
