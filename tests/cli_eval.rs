@@ -196,6 +196,16 @@ fn eval_writes_results_resumes_and_metrics_reproduces_it() {
         );
     }
 
+    // `--alpha 1` (Table 5's "w/o blending"): clips made with the default alpha are not reused,
+    // and the motion differs.
+    let seed0 = out.join("seed-0").join(format!("{name}.a.bvh"));
+    let before = std::fs::read(&seed0).unwrap();
+    let log = eval(&run, &cache, &out, &["-R", "1", "--alpha", "1"]);
+    assert!(log.contains("1 generated, 0 done earlier"), "{log}");
+    assert_ne!(std::fs::read(&seed0).unwrap(), before, "alpha reaches the generator");
+    let log = eval(&run, &cache, &out, &["-R", "1", "--alpha", "1"]);
+    assert!(log.contains("0 generated, 1 done earlier"), "{log}");
+
     // Interaction: both directions of each clip, the partner given.
     let inter = dir.path().join("interaction");
     eval(
