@@ -202,7 +202,11 @@ fn eval_writes_results_resumes_and_metrics_reproduces_it() {
     let before = std::fs::read(&seed0).unwrap();
     let log = eval(&run, &cache, &out, &["-R", "1", "--alpha", "1"]);
     assert!(log.contains("1 generated, 0 done earlier"), "{log}");
-    assert_ne!(std::fs::read(&seed0).unwrap(), before, "alpha reaches the generator");
+    assert_ne!(
+        std::fs::read(&seed0).unwrap(),
+        before,
+        "alpha reaches the generator"
+    );
     let log = eval(&run, &cache, &out, &["-R", "1", "--alpha", "1"]);
     assert!(log.contains("0 generated, 1 done earlier"), "{log}");
 
@@ -247,6 +251,67 @@ fn eval_writes_results_resumes_and_metrics_reproduces_it() {
             "frame {f}: the given partner differs by {worst}"
         );
     }
+
+    // Single (Table 2): the BEAT-layout clips, the speaker alone in the single-person layout,
+    // and `dyad metrics` on it reproduces the numbers.
+    let single = dir.path().join("single");
+    let out = dyad()
+        .args(["eval", "--model"])
+        .arg(&run)
+        .arg("--data")
+        .arg(&cache)
+        .args([
+            "-R",
+            "1",
+            "--task",
+            "single",
+            "--split",
+            "train",
+            "--no-view",
+            "-o",
+        ])
+        .arg(&single)
+        .output()
+        .unwrap();
+    ok(out.clone());
+    let table = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        table.contains("| Foot.Slid. ↓ |\n"),
+        "Table 2's columns: {table}"
+    );
+    let r = json(&single.join("results.json"));
+    assert_eq!(r["task"], "single");
+    let clips = r["clips"].as_array().unwrap();
+    assert!(!clips.is_empty());
+    for c in clips {
+        let name = c["name"].as_str().unwrap();
+        assert_eq!(c["persons"], 1, "{c}");
+        for f in [format!("{name}.bvh"), format!("{name}.wav")] {
+            assert!(single.join("seed-0").join(&f).is_file(), "{f}");
+            assert!(single.join("reference").join(&f).is_file(), "{f}");
+        }
+        assert!(!single.join("seed-0").join(format!("{name}.a.bvh")).exists());
+    }
+    let m = single.join("m.json");
+    ok(dyad()
+        .arg("metrics")
+        .arg("--reference")
+        .arg(single.join("reference"))
+        .arg("--generated")
+        .arg(single.join("seed-0"))
+        .arg("-o")
+        .arg(&m)
+        .output()
+        .unwrap());
+    let scores = &json(&m)["scores"]["metrics"];
+    for key in ["fpd", "ba", "foot_slid"] {
+        let (ours, theirs) = (
+            r["metrics"][key]["values"][0].as_f64().unwrap(),
+            scores[key].as_f64().unwrap(),
+        );
+        assert!((ours - theirs).abs() <= 1e-9 * ours.abs().max(1.0), "{key}");
+    }
+    assert!(r["metrics"].get("fdd").is_none(), "no pairs, no FDD: {r}");
 
     // --no-audio outside the interaction task is one clear error.
     let out = dyad()

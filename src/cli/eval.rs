@@ -1,5 +1,5 @@
 //! `dyad eval --model <bundle|run|checkpoint> --data <cache> [--split test] [--replications R]
-//! [--task two-person|interaction] [--no-audio] -o <dir>`: generates the split as the paper
+//! [--task two-person|interaction|single] [--no-audio] [--alpha A] -o <dir>`: generates the split as the paper
 //! evaluates (T-pose start at each person's ground-truth first-frame placement, trajectories
 //! from the trajectory model on audio only), scores it and writes `<dir>/results.json` (mean
 //! and 95 % CI over R seeds, per-clip values, the GT row, Inf.Time) for `dyad table`.
@@ -15,7 +15,7 @@ use anyhow::{Context, Result, bail};
 use clap::{Args, ValueEnum};
 use dyad_data::dataset::Split;
 use dyad_eval::Metric;
-use dyad_eval::results::SystemResults;
+use dyad_eval::results::{SystemResults, Task};
 use dyad_eval::run::{EvalOptions, EvalProgress, EvalSummary, EvalTask, evaluate};
 use dyad_model::stored::CheckpointChoice;
 use indicatif::{ProgressBar, ProgressStyle};
@@ -27,6 +27,8 @@ pub enum TaskArg {
     TwoPerson,
     /// One person generated with the partner's ground truth given, both directions (Table 4).
     Interaction,
+    /// Single-person clips (BEAT layout), the speaker from its own speech (Table 2).
+    Single,
 }
 
 /// Which split (`--split`).
@@ -83,24 +85,42 @@ pub const TABLE_METRICS: [Metric; 7] = [
     Metric::InteractionDiv,
 ];
 
-/// A Markdown table of `label` (the system) and GT, mean +- 95 % CI per metric.
+/// The columns of the paper's table for a task: Table 3's for two persons, Table 2's for
+/// single persons (Inf.Time is printed below the table), Table 4's for the interaction task.
+fn task_metrics(task: Task) -> &'static [Metric] {
+    match task {
+        Task::TwoPerson => &TABLE_METRICS,
+        Task::Single => &[Metric::Fpd, Metric::Ba, Metric::Div, Metric::FootSlid],
+        Task::Interaction => &[
+            Metric::Fpd,
+            Metric::Div,
+            Metric::FootSlid,
+            Metric::Fdd,
+            Metric::InteractionDiv,
+        ],
+    }
+}
+
+/// A Markdown table of `label` (the system) and GT, mean +- 95 % CI per metric, with the
+/// columns of the paper's table for the results' task.
 pub fn two_row_table(results: &SystemResults, label: &str) -> String {
+    let metrics = task_metrics(results.task);
     let cell = |summary: Option<&dyad_eval::results::MetricSummary>, m: Metric| match summary {
         Some(s) => format!("{:.*} ± {:.*}", m.decimals(), s.mean, m.decimals(), s.ci95),
         None => "-".into(),
     };
     let mut out = String::from("| |");
-    for m in TABLE_METRICS {
+    for &m in metrics {
         out.push_str(&format!(" {} {} |", m.label(), m.direction().arrow()));
     }
     out.push_str("\n|---|");
-    out.push_str(&"---|".repeat(TABLE_METRICS.len()));
+    out.push_str(&"---|".repeat(metrics.len()));
     out.push_str(&format!("\n| {label} |"));
-    for m in TABLE_METRICS {
+    for &m in metrics {
         out.push_str(&format!(" {} |", cell(results.metrics.get(&m), m)));
     }
     out.push_str("\n| GT |");
-    for m in TABLE_METRICS {
+    for &m in metrics {
         let gt = results
             .ground_truth
             .as_ref()
@@ -190,6 +210,7 @@ pub fn run(args: EvalArgs) -> Result<()> {
         task: match args.task {
             TaskArg::TwoPerson => EvalTask::TwoPerson,
             TaskArg::Interaction => EvalTask::Interaction,
+            TaskArg::Single => EvalTask::Single,
         },
         audio: !args.no_audio,
         alpha: args.alpha,
@@ -216,8 +237,13 @@ pub fn run(args: EvalArgs) -> Result<()> {
         write_views(&summary)?;
     }
     if let Some(t) = &summary.results.inference_time {
+        let frames = match summary.results.task {
+            Task::TwoPerson => "two-person frames",
+            // One person generated per window (the other given).
+            Task::Single | Task::Interaction => "frames of one generated person",
+        };
         eprintln!(
-            "Inf.Time {:.1} ms per 100 two-person frames ({}, {})",
+            "Inf.Time {:.1} ms per 100 {frames} ({}, {})",
             t.ms_per_100_frames, t.backend, t.device
         );
     }

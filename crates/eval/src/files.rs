@@ -253,6 +253,20 @@ pub fn load_pair(
     Ok(pair_clip(name, a, b))
 }
 
+/// Reads the one single-person clip `<dir>/<name>.{bvh,wav}` exactly as [`load_dir`] reads it.
+pub fn load_single(
+    dir: &Path,
+    name: &str,
+    options: &LoadOptions,
+    rig: &Skeleton,
+) -> Result<ClipSample, Problem> {
+    let file = |ext: &str| dir.join(format!("{name}.{ext}"));
+    Ok(ClipSample {
+        name: name.to_string(),
+        persons: vec![load_person(&file("bvh"), &file("wav"), options, rig)?],
+    })
+}
+
 /// A two-person clip, both persons cut to the shorter length.
 fn pair_clip(name: &str, a: PersonSample, b: PersonSample) -> ClipSample {
     let n = a.positions.frames().min(b.positions.frames());

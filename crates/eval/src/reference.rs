@@ -1,5 +1,6 @@
-//! The ground truth `dyad eval` scores against: the two-person clips of one split of a
-//! prepared cache, with each person's motion rows and the source WAV it was prepared from.
+//! The ground truth `dyad eval` scores against: the two-person clips (or, for `--task single`,
+//! the single-person clips) of one split of a prepared cache, with each person's motion rows
+//! and the source WAV it was prepared from.
 //!
 //! Data flow: [`load_split`] opens the cache (checked against its sources,
 //! [`open_verified`]), loads the clips of the split, keeps the two-person ones, and finds each
@@ -55,6 +56,39 @@ impl GtClip {
 /// The two-person clips of `split` in the cache at `data`, in cache order, and the motion
 /// frame rate the cache was prepared at.
 pub fn load_split(data: &Path, split: Split) -> Result<(Vec<GtClip>, f64), EvalError> {
+    let (clips, fps) = load_clips(data, split, 2)?;
+    if clips.is_empty() {
+        return Err(EvalError::Data(format!(
+            "{} has no two-person clips in the {} split; evaluate a two-person dataset",
+            data.display(),
+            split.as_str()
+        )));
+    }
+    Ok((clips, fps))
+}
+
+/// The single-person clips (BEAT layout) of `split` for the paper's Table 2 task. Each comes
+/// as a [`GtClip`] whose person A is the speaker; person B is a stand-in the generator needs
+/// but never shows the speaker: a T-pose `STAND_IN_DISTANCE` metres in front of it, silent
+/// (`dyad eval --task single` masks the speaker's partner groups, so B changes nothing).
+pub fn load_singles(data: &Path, split: Split) -> Result<(Vec<GtClip>, f64), EvalError> {
+    let (clips, fps) = load_clips(data, split, 1)?;
+    if clips.is_empty() {
+        return Err(EvalError::Data(format!(
+            "{} has no single-person clips in the {} split; `--task single` evaluates BEAT-layout \
+             data (`dyad prepare beat`, or the BEAT part of `dyad prepare synth`)",
+            data.display(),
+            split.as_str()
+        )));
+    }
+    Ok((clips, fps))
+}
+
+/// How far in front of a single speaker its stand-in partner stands (metres).
+pub const STAND_IN_DISTANCE: f64 = 1.5;
+
+/// The clips of `split` with `persons` persons (1 or 2), with their WAVs.
+fn load_clips(data: &Path, split: Split, persons: usize) -> Result<(Vec<GtClip>, f64), EvalError> {
     let cache = open_verified(data).map_err(|e| EvalError::Data(e.to_string()))?;
     let config: PrepareConfig = serde_json::from_value(cache.header.config.clone())
         .map_err(|e| EvalError::Data(format!("{}: {e}", data.join("cache.json").display())))?;
@@ -69,40 +103,59 @@ pub fn load_split(data: &Path, split: Split) -> Result<(Vec<GtClip>, f64), EvalE
     let clips = cache
         .load_clips(Some(split))
         .map_err(|e| EvalError::Data(e.to_string()))?;
+    let rig = Skeleton::mixamo();
     let mut out = Vec::new();
-    for clip in clips.into_iter().filter(|c| c.persons.len() == 2) {
+    for clip in clips.into_iter().filter(|c| c.persons.len() == persons) {
         let files = wavs
             .get(&clip.name)
-            .filter(|w| w.len() == 2)
+            .filter(|w| w.len() == persons)
             .ok_or_else(|| {
                 EvalError::Data(format!(
-                    "clip {} of {} has no two WAV files under {}; re-run `dyad prepare`",
+                    "clip {} of {} has no {persons} WAV file(s) under {}; re-run `dyad prepare`",
                     clip.name,
                     data.display(),
                     root.display()
                 ))
             })?;
-        let rows = std::array::from_fn(|i| {
+        let track = |i: usize| -> Vec<Vec<f32>> {
             clip.persons[i]
                 .motion
                 .chunks_exact(MOTION_DIM)
                 .map(<[f32]>::to_vec)
                 .collect()
-        });
+        };
+        let (rows, wavs) = if persons == 2 {
+            ([track(0), track(1)], [files[0].clone(), files[1].clone()])
+        } else {
+            let speaker = track(0);
+            let stand_in = stand_in(&rig, &speaker[0]);
+            (
+                [speaker, vec![stand_in]],
+                [files[0].clone(), files[0].clone()],
+            )
+        };
         out.push(GtClip {
             name: clip.name.clone(),
             rows,
-            wavs: [files[0].clone(), files[1].clone()],
+            wavs,
         });
     }
-    if out.is_empty() {
-        return Err(EvalError::Data(format!(
-            "{} has no two-person clips in the {} split; evaluate a two-person dataset",
-            data.display(),
-            split.as_str()
-        )));
-    }
     Ok((out, config.fps))
+}
+
+/// A T-pose `STAND_IN_DISTANCE` in front of the speaker's first frame, facing it.
+fn stand_in(rig: &Skeleton, first: &[f32]) -> Vec<f32> {
+    let (x, z) = root_xz(first);
+    let yaw = row_yaw(&root_path(rig, std::slice::from_ref(&first.to_vec()))[0]);
+    let d = STAND_IN_DISTANCE;
+    dyad_runtime::rows::rest_row(
+        rig,
+        Placement {
+            x: x + d * yaw.sin(),
+            z: z + d * yaw.cos(),
+            yaw: yaw + std::f64::consts::PI,
+        },
+    )
 }
 
 /// The speech of `wav` at 16 kHz, cut or padded with silence to `frames` motion frames.
@@ -146,6 +199,31 @@ pub fn write_pair(
     Ok(())
 }
 
+/// Writes `<dir>/<name>.{bvh,wav}`: a single-person clip in the `dyad metrics` layout.
+pub fn write_single(
+    dir: &Path,
+    name: &str,
+    rows: &[Vec<f32>],
+    wav: &Path,
+    fps: f64,
+) -> Result<(), EvalError> {
+    std::fs::create_dir_all(dir).map_err(|source| EvalError::Write {
+        path: dir.to_path_buf(),
+        source,
+    })?;
+    let audio = audio_16k(wav, rows.len(), fps)?;
+    dyad_runtime::output::write_bvh(&dir.join(format!("{name}.bvh")), rows, fps)?;
+    dyad_runtime::output::write_wav(&dir.join(format!("{name}.wav")), &audio)?;
+    Ok(())
+}
+
+/// Whether both files of the single-person clip `name` exist in `dir`.
+pub fn single_exists(dir: &Path, name: &str) -> bool {
+    ["bvh", "wav"]
+        .iter()
+        .all(|s| dir.join(format!("{name}.{s}")).is_file())
+}
+
 /// Whether all four files of the two-person clip `name` exist in `dir`.
 pub fn pair_exists(dir: &Path, name: &str) -> bool {
     ["a.bvh", "b.bvh", "a.wav", "b.wav"]
@@ -153,8 +231,21 @@ pub fn pair_exists(dir: &Path, name: &str) -> bool {
         .all(|s| dir.join(format!("{name}.{s}")).is_file())
 }
 
-/// Writes the reference clip `name` (the ground truth of `clip`) unless it exists.
-pub fn write_reference(dir: &Path, name: &str, clip: &GtClip, fps: f64) -> Result<(), EvalError> {
+/// Writes the reference clip `name` (the ground truth of `clip`; only the speaker of a
+/// single-person clip) unless it exists.
+pub fn write_reference(
+    dir: &Path,
+    name: &str,
+    clip: &GtClip,
+    fps: f64,
+    single: bool,
+) -> Result<(), EvalError> {
+    if single {
+        if single_exists(dir, name) {
+            return Ok(());
+        }
+        return write_single(dir, name, &clip.rows[0], &clip.wavs[0], fps);
+    }
     if pair_exists(dir, name) {
         return Ok(());
     }

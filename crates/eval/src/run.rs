@@ -17,6 +17,13 @@
 //!    `dyad metrics`) and `<out>/seed-<k>/<unit>.result.json` records its scores and timing. A
 //!    unit whose four files and result file exist is not generated again (resumable).
 //!
+//!
+//! Single (`EvalTask::Single`, Table 2): the single-person clips of the split; the speaker is
+//! person A, generated from its own speech with its partner groups masked, standing at its
+//! first-frame placement; the generator's person B is a silent T-pose stand-in it never sees.
+//! Files are `<unit>.{bvh,wav}` (the single-person layout of `dyad metrics`), so `dyad
+//! metrics` on a seed directory reproduces every number.
+//!
 //! Finally each seed directory is read with [`crate::files::load_dir`] and scored against the
 //! reference directory with [`score_sets`] — exactly what `dyad metrics --reference
 //! <out>/reference --generated <out>/seed-<k>` computes — and the R [`Scores`] plus the GT row
@@ -36,11 +43,14 @@ use dyad_model::stored::CheckpointChoice;
 use dyad_runtime::{GenerationOptions, Runtime, Start, TrajectorySource, Voice, generate};
 use serde::{Deserialize, Serialize};
 
-use crate::files::{LoadOptions, load_dir, load_pair};
+use crate::files::{LoadOptions, load_dir, load_pair, load_single};
 use crate::metric::Metric;
 use crate::metrics::inference_time::InferenceTime;
 use crate::positions::ClipSample;
-use crate::reference::{GtClip, load_split, pair_exists, write_pair, write_reference};
+use crate::reference::{
+    GtClip, load_singles, load_split, pair_exists, single_exists, write_pair, write_reference,
+    write_single,
+};
 use crate::results::{ResultsError, SystemResults, Task};
 use crate::score::{ClipScores, ScoreConfig, Scores, score_sets};
 
@@ -70,6 +80,11 @@ pub enum EvalTask {
     TwoPerson,
     /// One person generated, the partner's ground truth given, both directions (Table 4).
     Interaction,
+    /// Single-person clips (BEAT layout; paper Table 2): the speaker generated from its own
+    /// speech, its partner groups masked (null tokens), standing at its ground-truth
+    /// first-frame placement (the trajectory model is a two-person model and BEAT speakers
+    /// stand); the stand-in partner the generator needs is a silent T-pose it never sees.
+    Single,
 }
 
 /// Everything `dyad eval` takes.
@@ -162,6 +177,12 @@ fn units(clips: &[GtClip], task: EvalTask) -> Vec<Unit<'_>> {
                 clip,
                 generated: None,
             }],
+            // The speaker is person A; its stand-in partner is given (see `EvalTask::Single`).
+            EvalTask::Single => vec![Unit {
+                name: clip.name.clone(),
+                clip,
+                generated: Some(0),
+            }],
             EvalTask::Interaction => (0..2)
                 .map(|g| Unit {
                     name: format!("{}-gen-{}", clip.name, ["a", "b"][g]),
@@ -209,7 +230,8 @@ fn score_task(
 ) -> Scores {
     let config = ScoreConfig::default();
     let pair_scores = score_sets(rig, reference, generated, &config);
-    if task == EvalTask::TwoPerson {
+    // Single-person files hold only the speaker: every metric reads it alone.
+    if task != EvalTask::Interaction {
         return pair_scores;
     }
     let own = |clips: &[ClipSample]| -> Vec<ClipSample> {
@@ -259,23 +281,37 @@ fn run_unit(
     let (reference, out) = dirs;
     let rig = Skeleton::mixamo();
     let clip = unit.clip;
+    let single = options.task == EvalTask::Single;
     let mut voices = [Voice::read(&clip.wavs[0])?, Voice::read(&clip.wavs[1])?];
     if unit.generated.is_some() && !options.audio {
         voices = [silent(&voices[0]), silent(&voices[1])];
+    }
+    if single {
+        voices[1] = silent(&voices[0]);
     }
     let mut given: [Option<Vec<Vec<f32>>>; 2] = [None, None];
     if let Some(g) = unit.generated {
         given[1 - g] = Some(clip.rows[1 - g].clone());
     }
-    let generation = GenerationOptions {
-        seed,
-        trajectory: TrajectorySource::Model {
+    let trajectory = if single {
+        // Both stand where they start (module docs of `EvalTask::Single`).
+        TrajectorySource::Target {
+            target: [None, None],
+            speed: 1.0,
+        }
+    } else {
+        TrajectorySource::Model {
             activity: None,
             target: [None, None],
-        },
+        }
+    };
+    let generation = GenerationOptions {
+        seed,
+        trajectory,
         start: Start::Rest(clip.placements(&rig)),
         given,
         alpha: options.alpha,
+        partner_masked: [single, false],
         ..GenerationOptions::default()
     };
     let generated = generate(
@@ -284,15 +320,20 @@ fn run_unit(
         &generation,
         &mut |d, t| progress(EvalProgress::Frames { done: d, total: t }),
     )?;
-    write_pair(
-        out,
-        &unit.name,
-        [&generated.frames[0], &generated.frames[1]],
-        [&clip.wavs[0], &clip.wavs[1]],
-        fps,
-    )?;
+    if single {
+        write_single(out, &unit.name, &generated.frames[0], &clip.wavs[0], fps)?;
+    } else {
+        write_pair(
+            out,
+            &unit.name,
+            [&generated.frames[0], &generated.frames[1]],
+            [&clip.wavs[0], &clip.wavs[1]],
+            fps,
+        )?;
+    }
     let load = |dir: &Path| {
-        load_pair(dir, &unit.name, &LoadOptions::default(), &rig).map_err(|p| {
+        let read = if single { load_single } else { load_pair };
+        read(dir, &unit.name, &LoadOptions::default(), &rig).map_err(|p| {
             EvalError::Data(format!("reading back {}: {}", p.path.display(), p.reason))
         })
     };
@@ -361,13 +402,18 @@ pub fn evaluate(
         ));
     }
     let rig = Skeleton::mixamo();
-    let (clips, fps) = load_split(&options.data, options.split)?;
+    let single = options.task == EvalTask::Single;
+    let (clips, fps) = if single {
+        load_singles(&options.data, options.split)?
+    } else {
+        load_split(&options.data, options.split)?
+    };
     let runtime = Runtime::open(&options.model, options.checkpoint)?;
     let units = units(&clips, options.task);
     let names: Vec<String> = units.iter().map(|u| u.name.clone()).collect();
     let reference = options.output.join("reference");
     for u in &units {
-        write_reference(&reference, &u.name, u.clip, fps)?;
+        write_reference(&reference, &u.name, u.clip, fps, single)?;
     }
     let seeds: Vec<u64> = (0..options.replications).collect();
     let seed_dirs: Vec<PathBuf> = seeds
@@ -376,7 +422,8 @@ pub fn evaluate(
         .collect();
     // A unit generated with other settings is not done: it is generated again.
     let done = |dir: &Path, name: &str| {
-        pair_exists(dir, name)
+        let exists = if single { single_exists } else { pair_exists };
+        exists(dir, name)
             .then(|| read_unit(&result_path(dir, name)))
             .flatten()
             .filter(|r| r.alpha == options.alpha)
@@ -454,6 +501,7 @@ pub fn evaluate(
     let task = match options.task {
         EvalTask::TwoPerson => Task::TwoPerson,
         EvalTask::Interaction => Task::Interaction,
+        EvalTask::Single => Task::Single,
     };
     let results = SystemResults::from_replications(
         system,

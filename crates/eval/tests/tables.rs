@@ -188,12 +188,19 @@ label = "GT"
 results = ["full/seed-0/results.json", "full/seed-1/results.json"]
 ground_truth = true
 "#;
-    let table = load(TableDef::parse(def, Path::new("t.toml")).unwrap(), tmp.path()).unwrap();
+    let table = load(
+        TableDef::parse(def, Path::new("t.toml")).unwrap(),
+        tmp.path(),
+    )
+    .unwrap();
     let fpd = table.rows[0].cells[0].unwrap();
     // Mean 13, sample sd sqrt(13), t(0.975, 2) = 4.303 (the table in results.rs; scipy says
     // 4.30265): CI = 4.303 * sqrt(13) / sqrt(3).
     assert!((fpd.mean - 13.0).abs() < 1e-12, "{fpd:?}");
-    assert!((fpd.ci95 - 4.303 * 13f64.sqrt() / 3f64.sqrt()).abs() < 1e-9, "{fpd:?}");
+    assert!(
+        (fpd.ci95 - 4.303 * 13f64.sqrt() / 3f64.sqrt()).abs() < 1e-9,
+        "{fpd:?}"
+    );
     assert_eq!((table.rows[0].seeds, table.rows[0].sources.len()), (6, 3));
     let gt = table.rows[1].cells[0].unwrap();
     assert_eq!((gt.mean, gt.ci95), (0.0, 0.0));
@@ -203,8 +210,11 @@ ground_truth = true
     let csv = render::csv(&table);
     assert!(csv.contains("full/seed-0/results.json;"), "{csv}");
     // An empty list is refused with the row named.
-    let empty = "title = \"t\"\n[[groups]]\nmetrics = [\"fpd\"]\n[[rows]]\nlabel = \"X\"\nresults = []\n";
-    let err = TableDef::parse(empty, Path::new("t.toml")).unwrap_err().to_string();
+    let empty =
+        "title = \"t\"\n[[groups]]\nmetrics = [\"fpd\"]\n[[rows]]\nlabel = \"X\"\nresults = []\n";
+    let err = TableDef::parse(empty, Path::new("t.toml"))
+        .unwrap_err()
+        .to_string();
     assert!(err.contains("row `X` names no results file"), "{err}");
 }
 
@@ -280,7 +290,14 @@ fn every_shipped_table_definition_parses_with_the_papers_layout() {
     let s5 = read("synth_table5.toml");
     assert_eq!(
         s5.rows.iter().map(|r| r.label.as_str()).collect::<Vec<_>>(),
-        ["w/o ref.Mot.", "w/o traj.", "w/o SCT", "w/o blending", "Full", "GT"]
+        [
+            "w/o ref.Mot.",
+            "w/o traj.",
+            "w/o SCT",
+            "w/o blending",
+            "Full",
+            "GT"
+        ]
     );
     let labels = |d: &TableDef| d.rows.iter().map(|r| r.label.clone()).collect::<Vec<_>>();
     let t2 = read("table2.toml");
