@@ -84,7 +84,7 @@ pub fn run(args: SweepArgs) -> Result<()> {
             args.jobs,
             std::env::current_dir().context("reading the working directory")?,
         );
-        sweep::slurm::write_slurm(&sweep, &opts, build, script)?;
+        sweep::write_slurm(&sweep, &opts, build, script)?;
         eprintln!(
             "wrote {} (submit with `sbatch {}`); manifest in {}",
             script.display(),

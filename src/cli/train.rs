@@ -11,7 +11,7 @@ use anyhow::{Context, Result, bail};
 use clap::Args;
 use dyad_train::config::{self, ConfigSource};
 use dyad_train::{
-    Backend, Observer, RunMode, StepReport, TrainOptions, TrainSummary, run_dir, train,
+    Backend, Observer, RunMode, StepReport, TrainOptions, TrainSummary, holds_run, train,
 };
 use indicatif::{ProgressBar, ProgressStyle};
 
@@ -169,10 +169,10 @@ pub fn run(args: TrainArgs) -> Result<()> {
     let mode = match (args.resume, args.overwrite, args.auto_resume) {
         (true, _, _) => RunMode::Resume,
         (_, true, _) => RunMode::Overwrite,
-        (_, _, true) if run_dir::holds_run(&dir) => RunMode::Resume,
+        (_, _, true) if holds_run(&dir) => RunMode::Resume,
         _ => RunMode::New,
     };
-    if mode == RunMode::New && run_dir::holds_run(&dir) {
+    if mode == RunMode::New && holds_run(&dir) {
         bail!(
             "run folder {} already exists; pass --resume to continue it or --overwrite to replace it",
             dir.display()

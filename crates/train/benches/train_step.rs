@@ -8,10 +8,8 @@ use dyad_data::dataset::{Normalisation, WindowItem};
 use dyad_data::layout::{MOTION_DIM, SPEECH_DIM, TRAJ_DIM};
 use dyad_data::skeleton::Skeleton;
 use dyad_model::{MotionLoss, TransformerConfig};
-use dyad_train::ExperimentConfig;
-use dyad_train::objective::{Draws, motion_objective};
 use dyad_train::seeding::{Stream, stream_rng};
-use dyad_train::trained::Trained;
+use dyad_train::{Draws, ExperimentConfig, Trained, motion_objective};
 use rand::{RngExt, SeedableRng};
 
 fn items(n: usize, p: usize, f: usize) -> Vec<WindowItem> {

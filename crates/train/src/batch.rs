@@ -66,11 +66,6 @@ impl MotionBatch {
     pub fn len(&self) -> usize {
         self.future.dims()[0]
     }
-
-    /// Whether the batch is empty (never, for batches built by [`MotionBatch::new`]).
-    pub fn is_empty(&self) -> bool {
-        self.len() == 0
-    }
 }
 
 /// The trajectory model's batch: both persons (self = A, partner = B).

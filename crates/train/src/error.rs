@@ -4,10 +4,14 @@
 use std::path::PathBuf;
 
 /// A config that cannot be read or is not valid.
-#[derive(Debug, thiserror::Error, PartialEq)]
+#[derive(Debug, thiserror::Error)]
 pub enum ConfigError {
-    #[error("cannot read config {path}: {message}")]
-    Read { path: PathBuf, message: String },
+    #[error("cannot read config {path}: {source}")]
+    Read {
+        path: PathBuf,
+        #[source]
+        source: std::io::Error,
+    },
     #[error("config {file}: {message}")]
     Parse { file: String, message: String },
     #[error("config {file}: key `{key}`: {message}")]
@@ -69,11 +73,13 @@ pub enum TrainError {
         cause: Option<Cause>,
     },
     #[error(
-        "cannot write the checkpoint of step {step}: {message}. The last complete checkpoint is {last_good}; free space or make the folder writable, then run again with --auto-resume"
+        "cannot write the checkpoint of step {step}: {cause}. The last complete checkpoint is {last_good}; free space or make the folder writable, then run again with --auto-resume"
     )]
     CheckpointWrite {
         step: u64,
-        message: String,
+        /// What failed (creating the folder, a module's record, a file, the marker).
+        #[source]
+        cause: Box<TrainError>,
         last_good: String,
     },
     #[error(

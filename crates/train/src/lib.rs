@@ -1,19 +1,34 @@
 //! # dyad-train — experiment configs, the training loop, checkpoints, logging, sweeps (SPEC 5)
 //!
-//! Main types: [`ExperimentConfig`] (typed TOML, `extends` + `--set`, every error names its
-//! key), [`train`] with [`TrainOptions`] (the loop), [`checkpoint`] (atomic checkpoints with a
-//! completion marker), [`logging::ScalarLog`] (TensorBoard + JSONL + `loss.png`) and [`sweep`]
-//! (grids of runs, local workers or a Slurm array).
-//!
 //! Data flow of a run:
 //!
 //! ```text
-//! experiments/*.toml --config::load--> ExperimentConfig --data::load--> TrainingData
+//! experiments/*.toml --config::load--> ExperimentConfig --training_data::load--> TrainingData
 //!   (prepared caches of `dyad prepare`, weighted MixedDataset + held-out ValidationSets)
 //! per step s: items s*B..s*B+B -> objective (MotionDenoiser / TrajectoryModel, draws keyed by
 //!   (seed, stream, s)) -> backward per device shard -> global-norm clip -> AdamW (step_multi
-//!   with several devices) -> EMA -> report (ScalarLog), validation, checkpoints in <run>/
+//!   with several devices) -> EMA -> Observer (StepReport) and log_values -> logging::ScalarLog;
+//!   validation (EMA weights) -> best/ and loss.png; run_models -> checkpoints/ in <run>/
 //! ```
+//!
+//! ## Public surface
+//! - Training: [`train`] with [`TrainOptions`] (run folder, [`RunMode`], [`Backend`], stop
+//!   flag) returns a [`TrainSummary`]; progress goes to an [`Observer`] ([`StepReport`] per
+//!   step; [`Silent`] ignores it); [`holds_run`] says whether a folder holds a run. Errors:
+//!   [`TrainError`], [`ConfigError`] (each keeps the error behind it as its `source`).
+//! - [`config`]: [`ExperimentConfig`] and its sections, `config::load` / `config::load_str`
+//!   (typed TOML, `extends` + `--set`, every error names its key), [`ModelKind`].
+//! - [`checkpoint`]: reading a run's checkpoints (`latest`, `Checkpoint::open`, the
+//!   `state.json` types); writing them stays inside the loop.
+//! - [`logging`]: the run's logs read back (`read_jsonl`, `read_scalars`) and the loss plot.
+//! - [`seeding`]: the random streams keyed by (seed, stream, index) that make runs repeatable.
+//! - [`sweep`]: grids of runs, local workers or a Slurm array.
+//! - One training step, for benchmarks: [`Trained`] (weights, EMA, AdamW and its step) with
+//!   [`StepStats`], [`Draws`] and the objectives [`motion_objective`] and
+//!   [`trajectory_objective`] ([`Objective`]).
+//!
+//! Everything else (the data mix, batches, validation, gradient clipping, the EMA, the
+//! schedule, the run folder's files) is internal.
 //!
 //! ```no_run
 //! use dyad_train::{Silent, TrainOptions, config, train};
@@ -24,28 +39,32 @@
 //! # Ok::<(), dyad_train::TrainError>(())
 //! ```
 
-pub mod backend;
-pub mod batch;
+mod backend;
+mod batch;
 pub mod checkpoint;
 pub mod config;
-pub mod data;
-pub mod ema;
-pub mod error;
-pub mod grads;
+mod ema;
+mod error;
+mod grads;
+mod log_values;
 pub mod logging;
-pub mod objective;
-pub mod report;
-pub mod run_dir;
-pub mod schedule;
+mod objective;
+mod observer;
+mod optimizer_step;
+mod run_dir;
+mod run_models;
+mod schedule;
 pub mod seeding;
 pub mod sweep;
-pub mod trained;
-pub mod trainer;
-pub mod validation;
+mod trainer;
+mod training_data;
+mod validation;
 
 pub use backend::Backend;
 pub use config::{ExperimentConfig, ModelKind};
-pub use error::{ConfigError, TrainError};
-pub use report::{Observer, Silent, StepReport};
-pub use run_dir::RunMode;
+pub use error::{Cause, ConfigError, TrainError};
+pub use objective::{Draws, Objective, motion_objective, trajectory_objective};
+pub use observer::{Observer, Silent, StepReport};
+pub use optimizer_step::{StepStats, Trained};
+pub use run_dir::{RunMode, holds_run};
 pub use trainer::{TrainOptions, TrainSummary, train};

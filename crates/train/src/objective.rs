@@ -188,7 +188,7 @@ pub fn motion_objective(
 ///
 /// # Panics
 /// If an item has no real partner: the trainer hands this only two-person windows
-/// ([`crate::data::paired`]); a single-person window would teach G_traj pairs that stand on one
+/// ([`crate::training_data::paired`]); a single-person window would teach G_traj pairs that stand on one
 /// spot with identical speech.
 ///
 /// # Shapes
@@ -203,7 +203,7 @@ pub fn trajectory_objective(
 ) -> Result<Objective, ModelError> {
     assert!(
         items[range.clone()].iter().all(|i| i.has_partner),
-        "the trajectory objective is given two-person windows only (data::paired)"
+        "the trajectory objective is given two-person windows only (training_data::paired)"
     );
     let batch = TrajectoryBatch::new(&items[range.clone()], device);
     let b = batch.future.dims()[0];
@@ -264,7 +264,7 @@ mod tests {
         single.has_partner = false;
         let items = vec![crate::batch::tests::item(2, 3, 1.0), single];
         // What the trainer does: only the pairs go through.
-        let pairs = crate::data::paired(&items);
+        let pairs = crate::training_data::paired(&items);
         assert_eq!(pairs.len(), 1);
         let (mut a, mut b) = (ChaCha8Rng::seed_from_u64(1), ChaCha8Rng::seed_from_u64(2));
         let draws = Draws::draw(2, Draws::trajectory_values(3), 2, 8, 0.5, &mut a, &mut b);

@@ -2,8 +2,16 @@
 //! checkpoints.
 //!
 //! In: a validated [`ExperimentConfig`], where it came from, and [`TrainOptions`] (run folder,
-//! new/resume/overwrite, backend, a stop flag for Ctrl-C). Out: a run folder (see
-//! [`crate::run_dir`]) and a [`TrainSummary`].
+//! new/resume/overwrite, backend, a stop flag for Ctrl-C). Out: a run folder (config, logs,
+//! `loss.png`, checkpoints, `best/`) and a [`TrainSummary`].
+//!
+//! [`train`] runs these steps in order:
+//! 1. [`Run::prepare`]: devices, data, the loss and the diffusion schedule (nothing written);
+//! 2. [`Models::init`] from the seed, then the run folder's lock;
+//! 3. [`Run::open`]: resume from the newest complete checkpoint, or create the run folder;
+//! 4. per step, [`Run::step`] (one optimiser step of every trained model) and
+//!    [`Run::after_step`] (the log, validation and checkpoint cadence);
+//! 5. [`Run::finish`]: the checkpoint of an interrupted run, the logs closed, the last plot.
 //!
 //! Order of work per step `s` (0-based; logs and checkpoints count completed steps `s + 1`):
 //! items `s*B .. s*B+B` of the data sequence; learning rate `lr_at(s)`; for each trained model
@@ -12,32 +20,33 @@
 //! function of the seed, the step and the weights, which is why a resumed run ends with the
 //! same weights as an uninterrupted one.
 
-use std::path::PathBuf;
+use std::ops::Range;
+use std::path::{Path, PathBuf};
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Instant;
 
 use burn::module::Module;
 use burn::tensor::Device;
+use dyad_data::dataset::WindowItem;
 use dyad_data::skeleton::Skeleton;
-use dyad_model::stored::{
-    CODEBOOK, FeatureLayout, InferenceManifest, MANIFEST, MANIFEST_FORMAT, rig_description,
-};
-use dyad_model::{Diffusion, MotionDenoiser, MotionLoss, TrajectoryModel};
+use dyad_model::{Diffusion, ModelError, MotionLoss};
 
 use crate::backend::Backend;
-use crate::checkpoint::{self, Architecture, Best, Checkpoint, CheckpointState, CheckpointWriter};
-use crate::config::{ConfigSource, ExperimentConfig, ModelKind};
-use crate::data::{self, DataForInference, TrainingData, ValidationSet, paired};
+use crate::checkpoint::{self, Architecture, Best, CheckpointState, CheckpointWriter};
+use crate::config::{ConfigSource, ExperimentConfig};
 use crate::error::TrainError;
-use crate::logging::{PALETTE, ScalarLog, Series, plot_losses, read_jsonl};
-use crate::objective::{Draws, motion_objective, trajectory_objective};
-use crate::report::{Accumulator, Observer, StepReport, memory_mb, validation_values};
+use crate::log_values::{Accumulator, memory_mb};
+use crate::logging::{ScalarLog, plot_run};
+use crate::objective::{Draws, Objective, motion_objective, trajectory_objective};
+use crate::observer::{Observer, StepReport};
+use crate::optimizer_step::{StepStats, Trained};
 use crate::run_dir::{self, RunMode, config_hash};
+use crate::run_models::{Models, architecture, last_good_text};
 use crate::schedule::lr_at;
-use crate::seeding::{Stream, backend_seed, init_seeded, stream_rng};
-use crate::trained::Trained;
-use crate::validation::{ValidationReport, validate, validation_device};
+use crate::seeding::{Stream, backend_seed, stream_rng};
+use crate::training_data::{self, TrainingData, paired};
+use crate::validation::Validator;
 
 /// How to run.
 #[derive(Debug, Clone)]
@@ -80,264 +89,6 @@ pub struct TrainSummary {
     pub peak_rss_mb: Option<f64>,
 }
 
-struct Models {
-    motion: Option<Trained<MotionDenoiser>>,
-    trajectory: Option<Trained<TrajectoryModel>>,
-}
-
-/// The architecture a config asks for (compared with a checkpoint's on resume).
-pub fn architecture(config: &ExperimentConfig) -> Architecture {
-    Architecture {
-        motion: config.trains(ModelKind::Motion).then(|| config.motion()),
-        trajectory: config
-            .trains(ModelKind::Trajectory)
-            .then(|| config.trajectory_model()),
-        diffusion_steps: config.diffusion.steps,
-    }
-}
-
-fn init_models(config: &ExperimentConfig, device: &Device) -> Result<Models, TrainError> {
-    let seed = config.experiment.seed;
-    let motion = if config.trains(ModelKind::Motion) {
-        let m = init_seeded(device, backend_seed(seed, Stream::Init, 0), || {
-            config.motion().init(device)
-        })?;
-        Some(Trained::new(m, &config.train))
-    } else {
-        None
-    };
-    let trajectory = if config.trains(ModelKind::Trajectory) {
-        let m = init_seeded(device, backend_seed(seed, Stream::Init, 1), || {
-            config.trajectory_model().init(device)
-        })?;
-        Some(Trained::new(m, &config.train))
-    } else {
-        None
-    };
-    Ok(Models { motion, trajectory })
-}
-
-fn load_trained<M: Module + Clone>(
-    ck: &Checkpoint,
-    name: &str,
-    t: Trained<M>,
-) -> Result<Trained<M>, TrainError> {
-    let model = ck.module(name, t.model)?;
-    let ema = ck.module(&format!("{name}_ema"), t.ema)?;
-    let optim = ck.optimizer(&format!("{name}_optim"), t.optim)?;
-    Ok(Trained { model, ema, optim })
-}
-
-fn write_trained<M: Module + Clone>(
-    w: &mut CheckpointWriter,
-    name: &str,
-    t: &Trained<M>,
-) -> Result<(), TrainError> {
-    w.module(name, &t.model)?;
-    w.module(&format!("{name}_ema"), &t.ema)?;
-    w.optimizer(&format!("{name}_optim"), &t.optim)
-}
-
-/// The inference manifest of a checkpoint at `step` (what `dyad generate` and `dyad export`
-/// read; [`dyad_model::stored`]).
-fn inference_manifest(
-    config: &ExperimentConfig,
-    data: &DataForInference,
-    step: u64,
-) -> InferenceManifest {
-    let arch = architecture(config);
-    InferenceManifest {
-        format: MANIFEST_FORMAT,
-        experiment: config.experiment.name.clone(),
-        step,
-        motion: arch.motion,
-        trajectory: arch.trajectory,
-        diffusion: config.diffusion.clone(),
-        guidance: config.inference.guidance,
-        features: data.features.clone(),
-        fps: data.fps,
-        layout: FeatureLayout::current(),
-        rig: rig_description(&Skeleton::mixamo()),
-        codebook: data.codebook.is_some(),
-        activity_mean: data.activity_mean,
-        config_hash: config_hash(config),
-        source_revision: run_dir::SOURCE_REVISION.to_string(),
-        dyad_version: env!("CARGO_PKG_VERSION").to_string(),
-    }
-}
-
-/// Writes one checkpoint; a failed write (disk full, read-only folder) is one error that says
-/// which checkpoint stays usable (the writer removes its temporary folder).
-fn write_models(
-    w: Result<CheckpointWriter, TrainError>,
-    models: &Models,
-    state: &CheckpointState,
-    inference: (&ExperimentConfig, &DataForInference),
-    last_good: &std::path::Path,
-) -> Result<PathBuf, TrainError> {
-    let write = || {
-        let mut w = w?;
-        if let Some(m) = &models.motion {
-            write_trained(&mut w, "motion", m)?;
-        }
-        if let Some(t) = &models.trajectory {
-            write_trained(&mut w, "trajectory", t)?;
-        }
-        let (config, data) = inference;
-        let manifest = inference_manifest(config, data, state.step);
-        w.file(
-            MANIFEST,
-            &serde_json::to_vec_pretty(&manifest).expect("the manifest serialises"),
-        )?;
-        if let Some(book) = &data.codebook {
-            w.file(CODEBOOK, book)?;
-        }
-        w.finish(state)
-    };
-    write().map_err(|e| TrainError::CheckpointWrite {
-        step: state.step,
-        message: e.to_string(),
-        last_good: if last_good.as_os_str().is_empty() {
-            "none (no checkpoint written yet)".into()
-        } else {
-            format!("{} (it loads)", last_good.display())
-        },
-    })
-}
-
-struct Validator<'a> {
-    config: &'a ExperimentConfig,
-    data: &'a TrainingData,
-    /// The validation windows with a real second person (the trajectory model's).
-    pairs: Vec<ValidationSet>,
-    diffusion: &'a Diffusion,
-    loss: &'a MotionLoss,
-    device: Device,
-}
-
-impl Validator<'_> {
-    /// Validation of the EMA weights of every trained model: the values to log and the score
-    /// (sum of the models' totals) for the best checkpoint.
-    fn run(&self, models: &Models) -> Result<(Vec<(String, f64)>, f64), TrainError> {
-        let (c, d) = (self.config, &self.device);
-        let (batch, seed, steps) = (c.train.batch_size, c.experiment.seed, c.diffusion.steps);
-        let future = c.data.window.future;
-        let mut values = Vec::new();
-        let mut score = 0.0;
-        if let Some(m) = &models.motion {
-            let r: ValidationReport = validate(
-                &m.ema,
-                &self.data.validation,
-                batch,
-                seed,
-                steps,
-                0,
-                |model, items, offset, rng| {
-                    let draws = Draws::validation(
-                        items.len(),
-                        Draws::motion_values(future),
-                        1,
-                        steps,
-                        offset,
-                        rng,
-                    );
-                    Ok(motion_objective(
-                        model,
-                        self.diffusion,
-                        self.loss,
-                        items,
-                        &draws,
-                        0..items.len(),
-                        d,
-                    )?)
-                },
-            )?;
-            score += r.total;
-            values.extend(validation_values("motion", &r));
-        }
-        if let Some(t) = &models.trajectory {
-            let r = validate(
-                &t.ema,
-                &self.pairs,
-                batch,
-                seed,
-                steps,
-                1,
-                |model, items, offset, rng| {
-                    let draws = Draws::validation(
-                        items.len(),
-                        Draws::trajectory_values(future),
-                        2,
-                        steps,
-                        offset,
-                        rng,
-                    );
-                    Ok(trajectory_objective(
-                        model,
-                        self.diffusion,
-                        items,
-                        &draws,
-                        0..items.len(),
-                        d,
-                    )?)
-                },
-            )?;
-            score += r.total;
-            values.extend(validation_values("trajectory", &r));
-        }
-        values.push(("total".into(), score));
-        Ok((values, score))
-    }
-}
-
-fn plot(run_dir: &std::path::Path, name: &str) -> Result<(), TrainError> {
-    let records = read_jsonl(&run_dir.join("log.jsonl"))?;
-    let series = [
-        Series::from_records(
-            "train: motion",
-            PALETTE[0],
-            &records,
-            "train",
-            "motion/loss",
-        ),
-        Series::from_records(
-            "valid: motion (EMA)",
-            PALETTE[1],
-            &records,
-            "valid",
-            "motion/total",
-        ),
-        Series::from_records(
-            "train: trajectory",
-            PALETTE[2],
-            &records,
-            "train",
-            "trajectory/loss",
-        ),
-        Series::from_records(
-            "valid: trajectory (EMA)",
-            PALETTE[3],
-            &records,
-            "valid",
-            "trajectory/total",
-        ),
-    ];
-    let series: Vec<Series> = series
-        .into_iter()
-        .filter(|s| !s.points.is_empty())
-        .collect();
-    plot_losses(
-        &run_dir.join("loss.png"),
-        &series,
-        &format!("{name}: training and validation loss"),
-    )?;
-    Ok(())
-}
-
-fn as_refs(values: &[(String, f64)]) -> Vec<(&str, f64)> {
-    values.iter().map(|(k, v)| (k.as_str(), *v)).collect()
-}
-
 /// Trains per `config` into `options.run_dir`.
 pub fn train(
     config: &ExperimentConfig,
@@ -346,313 +97,491 @@ pub fn train(
     observer: &mut dyn Observer,
 ) -> Result<TrainSummary, TrainError> {
     config.validate()?;
-    let run = &options.run_dir;
-    if options.mode == RunMode::Resume && !run.join("config.toml").is_file() {
-        return Err(TrainError::NoCheckpoint {
-            path: run.clone(),
-            reason: "no run here (no config.toml); start it without --resume".into(),
-        });
-    }
-    let devices = options.backend.devices(config.train.devices)?;
-    let device = devices[0].clone();
-    let data = data::load(config)?;
-    let seed = config.experiment.seed;
-    let (batch, max_steps) = (config.train.batch_size, config.train.max_steps);
-
-    let mut models = init_models(config, &device)?;
-    let mut best: Option<Best> = None;
-    let mut start = 0;
-    let mut last_checkpoint = PathBuf::new();
+    let run = Run::prepare(config, options)?;
+    let models = Models::init(config, &run.devices[0])?;
     // One writer per run folder from here, before anything is written, to the end of the run
     // (released by the OS if the process is killed). A run that cannot start writes nothing.
-    let _lock = dyad_data::lock::FolderLock::acquire(run, "dyad train")?;
-    match options.mode {
-        RunMode::Resume => {
-            let (found, skipped) = checkpoint::latest(run);
-            for s in skipped {
-                observer.message(&format!("skipping an unusable checkpoint: {s}"));
-            }
-            match found {
-                Some(ck) => {
-                    if let Some(diff) = ck.state.architecture.difference(&architecture(config)) {
-                        return Err(TrainError::Architecture {
-                            path: ck.dir.clone(),
-                            reason: diff,
-                        });
-                    }
-                    models.motion = models
-                        .motion
-                        .map(|m| load_trained(&ck, "motion", m))
-                        .transpose()?;
-                    models.trajectory = models
-                        .trajectory
-                        .map(|t| load_trained(&ck, "trajectory", t))
-                        .transpose()?;
-                    start = ck.state.step;
-                    best = ck.state.best;
-                    let now = data::position(start * batch as u64, data.epoch_len);
-                    if now != (ck.state.data_epoch, ck.state.data_index) {
-                        observer.message(&format!(
-                            "note: the data position differs from the checkpoint's (epoch {}, item {} then; epoch {}, item {} now): the data or the batch size changed, so this run will not match an uninterrupted one",
-                            ck.state.data_epoch, ck.state.data_index, now.0, now.1
-                        ));
-                    }
-                    last_checkpoint = ck.dir.clone();
-                    if let Some(p) = run_dir::note_resumed_config(run, start, config)? {
-                        observer.message(&format!("the config differs from the run's config.toml; the new one is kept as {}", p.display()));
-                    }
-                    observer.message(&format!(
-                        "resuming from {} (step {start})",
-                        ck.dir.display()
-                    ));
-                }
-                None => observer
-                    .message("no complete checkpoint yet: starting this run again from step 0"),
-            }
-        }
-        mode => run_dir::create(run, mode, config, source, options.backend.as_str())?,
-    }
-    let mut log = ScalarLog::create(run, (options.mode == RunMode::Resume).then_some(start))?;
+    let _lock = dyad_data::lock::FolderLock::acquire(&options.run_dir, "dyad train")?;
+    let (mut models, mut progress) = run.open(source, models, observer)?;
+    let resume_from = (options.mode == RunMode::Resume).then_some(progress.start);
+    let mut log = ScalarLog::create(&options.run_dir, resume_from)?;
     for note in log.notes() {
         observer.message(&format!("warning: {note}"));
     }
-
-    let skeleton = Skeleton::mixamo();
-    let loss = MotionLoss::from_skeleton(config.loss.clone(), &skeleton)?;
-    let diffusion = config.diffusion.init()?;
-    let validator = Validator {
+    let validator = Validator::new(
         config,
-        data: &data,
-        pairs: data
-            .validation
-            .iter()
-            .map(|v| ValidationSet {
-                name: v.name.clone(),
-                items: paired(&v.items),
-            })
-            .filter(|v| !v.items.is_empty())
-            .collect(),
-        diffusion: &diffusion,
-        loss: &loss,
-        device: validation_device(&device),
-    };
-    let hash = config_hash(config);
-    let arch = architecture(config);
-    let state_at = |done: u64, best: Option<Best>| {
-        CheckpointState::new(
-            done,
-            seed,
-            data::position(done * batch as u64, data.epoch_len),
-            best,
-            hash.clone(),
-            arch.clone(),
-        )
-    };
-
-    let mut lines = vec![format!(
-        "data: {} training windows per epoch from {} source(s); validation: {} windows",
-        data.epoch_len,
-        data.sources.len(),
-        data.validation.iter().map(|v| v.items.len()).sum::<usize>()
-    )];
-    if let Some(m) = &models.motion {
-        lines.push(m.model.summary());
-    }
-    if let Some(t) = &models.trajectory {
-        lines.push(t.model.summary());
-    }
-    lines.push(format!(
-        "backend {} x{} device(s), batch {batch}, {max_steps} steps",
-        options.backend.as_str(),
-        devices.len()
-    ));
-    observer.started(start, max_steps, &lines);
-
-    let (f, steps_n) = (config.data.window.future, config.diffusion.steps);
-    let t = &config.train;
-    let mut acc = Accumulator::default();
-    let mut validations = Vec::new();
-    let (mut windows, mut seconds) = (0usize, 0.0f64);
+        &run.data,
+        &run.diffusion,
+        &run.loss,
+        &run.devices[0],
+    );
+    let max_steps = config.train.max_steps;
+    observer.started(progress.start, max_steps, &run.describe(&models));
     let mut interrupted = false;
-    let mut done = start;
-    let last_good = |p: &PathBuf| {
-        if p.as_os_str().is_empty() {
-            "none (no checkpoint written yet)".to_string()
-        } else {
-            p.display().to_string()
-        }
-    };
-    while done < max_steps {
+    while progress.done < max_steps {
         if options.stop.load(Ordering::SeqCst) {
             interrupted = true;
             break;
         }
-        let step = done;
+        run.step(&mut models, &mut progress, observer)?;
+        run.after_step(&models, &validator, &mut progress, &mut log, observer)?;
+    }
+    run.finish(&models, progress, log, interrupted, observer)
+}
+
+/// What every step of one run reads.
+struct Run<'a> {
+    config: &'a ExperimentConfig,
+    options: &'a TrainOptions,
+    devices: Vec<Device>,
+    data: TrainingData,
+    diffusion: Diffusion,
+    loss: MotionLoss,
+    /// The config's hash and architecture, recorded in every checkpoint's state.
+    hash: String,
+    arch: Architecture,
+}
+
+/// Where the loop stands: what a resume restores and what the summary reports.
+struct Progress {
+    /// The step the run (re)started at.
+    start: u64,
+    /// Steps completed.
+    done: u64,
+    best: Option<Best>,
+    /// The newest checkpoint written or resumed from (empty: none yet).
+    last_checkpoint: PathBuf,
+    validations: Vec<(u64, f64)>,
+    /// Training windows and seconds spent on steps (the summary's throughput).
+    windows: usize,
+    seconds: f64,
+    /// Means since the last `train` log line.
+    acc: Accumulator,
+}
+
+impl Progress {
+    fn at(start: u64) -> Self {
+        Progress {
+            start,
+            done: start,
+            best: None,
+            last_checkpoint: PathBuf::new(),
+            validations: Vec::new(),
+            windows: 0,
+            seconds: 0.0,
+            acc: Accumulator::default(),
+        }
+    }
+}
+
+/// One step's results per model, as the report and the accumulator want them.
+#[derive(Default)]
+struct StepOutcome {
+    models: Vec<(&'static str, StepStats)>,
+    /// Diffusion step per sample.
+    t_of: Vec<(&'static str, Vec<i64>)>,
+    /// Source index per sample.
+    source_of: Vec<(&'static str, Vec<usize>)>,
+}
+
+/// How one trained model takes part in a step.
+struct ModelPart<'i> {
+    name: &'static str,
+    /// 0 motion, 1 trajectory: the draws of step `s` are keyed by `2s + index`.
+    index: u64,
+    /// Noise values per sample.
+    values: usize,
+    /// Mask flags per sample (the partner; the two targets).
+    masks: usize,
+    mask_probability: f64,
+    items: &'i [WindowItem],
+}
+
+impl<'a> Run<'a> {
+    /// Everything the loop reads that does not depend on the run folder; writes nothing.
+    fn prepare(
+        config: &'a ExperimentConfig,
+        options: &'a TrainOptions,
+    ) -> Result<Self, TrainError> {
+        let run = &options.run_dir;
+        if options.mode == RunMode::Resume && !run.join("config.toml").is_file() {
+            return Err(TrainError::NoCheckpoint {
+                path: run.clone(),
+                reason: "no run here (no config.toml); start it without --resume".into(),
+            });
+        }
+        let devices = options.backend.devices(config.train.devices)?;
+        let data = training_data::load(config)?;
+        let loss = MotionLoss::from_skeleton(config.loss.clone(), &Skeleton::mixamo())?;
+        let diffusion = config.diffusion.init()?;
+        Ok(Run {
+            config,
+            options,
+            devices,
+            data,
+            diffusion,
+            loss,
+            hash: config_hash(config),
+            arch: architecture(config),
+        })
+    }
+
+    /// Resumes from the run folder's newest complete checkpoint (`--resume`), or creates the
+    /// run folder; the models come back with the checkpoint's weights when there is one.
+    fn open(
+        &self,
+        source: &ConfigSource,
+        models: Models,
+        observer: &mut dyn Observer,
+    ) -> Result<(Models, Progress), TrainError> {
+        let (config, run) = (self.config, &self.options.run_dir);
+        if self.options.mode != RunMode::Resume {
+            let backend = self.options.backend.as_str();
+            run_dir::create(run, self.options.mode, config, source, backend)?;
+            return Ok((models, Progress::at(0)));
+        }
+        let (found, skipped) = checkpoint::latest(run);
+        for s in skipped {
+            observer.message(&format!("skipping an unusable checkpoint: {s}"));
+        }
+        let Some(ck) = found else {
+            observer.message("no complete checkpoint yet: starting this run again from step 0");
+            return Ok((models, Progress::at(0)));
+        };
+        if let Some(diff) = ck.state.architecture.difference(&self.arch) {
+            return Err(TrainError::Architecture {
+                path: ck.dir.clone(),
+                reason: diff,
+            });
+        }
+        let models = models.load(&ck)?;
+        let start = ck.state.step;
+        let mut progress = Progress::at(start);
+        progress.best = ck.state.best;
+        let batch = config.train.batch_size as u64;
+        let now = training_data::position(start * batch, self.data.epoch_len);
+        if now != (ck.state.data_epoch, ck.state.data_index) {
+            observer.message(&format!(
+                "note: the data position differs from the checkpoint's (epoch {}, item {} then; epoch {}, item {} now): the data or the batch size changed, so this run will not match an uninterrupted one",
+                ck.state.data_epoch, ck.state.data_index, now.0, now.1
+            ));
+        }
+        progress.last_checkpoint = ck.dir.clone();
+        if let Some(p) = run_dir::note_resumed_config(run, start, config)? {
+            observer.message(&format!(
+                "the config differs from the run's config.toml; the new one is kept as {}",
+                p.display()
+            ));
+        }
+        observer.message(&format!(
+            "resuming from {} (step {start})",
+            ck.dir.display()
+        ));
+        Ok((models, progress))
+    }
+
+    /// The lines [`Observer::started`] shows: data, models, devices.
+    fn describe(&self, models: &Models) -> Vec<String> {
+        let data = &self.data;
+        let t = &self.config.train;
+        let mut lines = vec![format!(
+            "data: {} training windows per epoch from {} source(s); validation: {} windows",
+            data.epoch_len,
+            data.sources.len(),
+            data.validation.iter().map(|v| v.items.len()).sum::<usize>()
+        )];
+        lines.extend(models.summaries());
+        lines.push(format!(
+            "backend {} x{} device(s), batch {}, {} steps",
+            self.options.backend.as_str(),
+            self.devices.len(),
+            t.batch_size,
+            t.max_steps
+        ));
+        lines
+    }
+
+    /// One optimiser step of every trained model on the next batch.
+    fn step(
+        &self,
+        models: &mut Models,
+        progress: &mut Progress,
+        observer: &mut dyn Observer,
+    ) -> Result<(), TrainError> {
+        let t = &self.config.train;
+        let step = progress.done;
         let began = Instant::now();
-        let items = data.batch(step, batch);
+        let items = self.data.batch(step, t.batch_size);
         let data_seconds = began.elapsed().as_secs_f64();
         let lr = lr_at(step, t);
-        let mut report = StepReport {
+        let outcome = self
+            .step_models(models, step, lr, &items)
+            .map_err(|e| reported(e, &progress.last_checkpoint))?;
+        let report = StepReport {
             step: step + 1,
-            max_steps,
+            max_steps: t.max_steps,
             lr,
-            models: Vec::new(),
-            seconds: 0.0,
+            models: outcome.models,
+            seconds: began.elapsed().as_secs_f64(),
             data_seconds,
-            batch,
+            batch: t.batch_size,
         };
-        let mut t_of = Vec::new();
-        let mut source_of = Vec::new();
-        let fail = |e: TrainError| match e {
-            TrainError::NonFinite {
-                step, what, value, ..
-            } => TrainError::NonFinite {
-                step: step + 1,
-                what,
-                value,
-                last_good: last_good(&last_checkpoint),
-            },
-            other => other,
-        };
-        if let Some(m) = models.motion.as_mut() {
-            let k = 2 * step;
-            let draws = Draws::draw(
-                batch,
-                Draws::motion_values(f),
-                1,
-                steps_n,
-                t.partner_mask_probability,
-                &mut stream_rng(seed, Stream::Noise, k),
-                &mut stream_rng(seed, Stream::Mask, k),
-            );
-            let stats = m
-                .step(
-                    step,
-                    batch,
-                    &devices,
-                    lr,
-                    t,
-                    "motion",
-                    |shard| backend_seed(seed, Stream::Dropout, k * 64 + shard as u64),
-                    |model, range, dev| {
-                        Ok(motion_objective(
-                            model, &diffusion, &loss, &items, &draws, range, dev,
-                        )?)
-                    },
-                )
-                .map_err(fail)?;
-            t_of.push(("motion", draws.steps.clone()));
-            source_of.push(("motion", items.iter().map(|i| i.source).collect()));
-            report.models.push(("motion", stats));
-        }
-        let pairs = paired(&items);
-        if let Some(tr) = models.trajectory.as_mut().filter(|_| !pairs.is_empty()) {
-            let (items, batch) = (&pairs, pairs.len());
-            let k = 2 * step + 1;
-            let p = config.trajectory.target_mask_probability;
-            let draws = Draws::draw(
-                batch,
-                Draws::trajectory_values(f),
-                2,
-                steps_n,
-                p,
-                &mut stream_rng(seed, Stream::Noise, k),
-                &mut stream_rng(seed, Stream::Mask, k),
-            );
-            let stats = tr
-                .step(
-                    step,
-                    batch,
-                    &devices,
-                    lr,
-                    t,
-                    "trajectory",
-                    |shard| backend_seed(seed, Stream::Dropout, k * 64 + shard as u64),
-                    |model, range, dev| {
-                        Ok(trajectory_objective(
-                            model, &diffusion, items, &draws, range, dev,
-                        )?)
-                    },
-                )
-                .map_err(fail)?;
-            t_of.push(("trajectory", draws.steps.clone()));
-            source_of.push(("trajectory", items.iter().map(|i| i.source).collect()));
-            report.models.push(("trajectory", stats));
-        }
-        done = step + 1;
-        report.seconds = began.elapsed().as_secs_f64();
-        windows += batch;
-        seconds += report.seconds;
-        acc.push(&report, &source_of, &data.sources, &t_of);
+        progress.done = step + 1;
+        progress.windows += t.batch_size;
+        progress.seconds += report.seconds;
+        let sources = &self.data.sources;
+        progress
+            .acc
+            .push(&report, &outcome.source_of, sources, &outcome.t_of);
         observer.step(&report);
+        Ok(())
+    }
 
-        if done % t.log_every == 0 || done == max_steps {
-            log.record(done, "train", &as_refs(&acc.take()))?;
-        }
-        if done % t.validate_every == 0 || done == max_steps {
-            let (values, score) = validator.run(&models)?;
-            log.record(done, "valid", &as_refs(&values))?;
-            validations.push((done, score));
-            let is_best = score.is_finite() && best.is_none_or(|b| score < b.loss);
-            if is_best {
-                best = Some(Best {
-                    step: done,
-                    loss: score,
-                });
-                write_models(
-                    CheckpointWriter::best(run),
-                    &models,
-                    &state_at(done, best),
-                    (config, &data.inference),
-                    &last_checkpoint,
-                )?;
-            }
-            observer.validated(done, score, is_best);
-            log.flush()?;
-            plot(run, &config.experiment.name)?;
-        }
-        if done % t.checkpoint_every == 0 || done == max_steps {
-            last_checkpoint = write_models(
-                CheckpointWriter::numbered(run, done),
-                &models,
-                &state_at(done, best),
-                (config, &data.inference),
-                &last_checkpoint,
+    /// The motion denoiser on every item, the trajectory model on the two-person ones.
+    fn step_models(
+        &self,
+        models: &mut Models,
+        step: u64,
+        lr: f64,
+        items: &[WindowItem],
+    ) -> Result<StepOutcome, TrainError> {
+        let config = self.config;
+        let future = config.data.window.future;
+        let (diffusion, loss) = (&self.diffusion, &self.loss);
+        let mut out = StepOutcome::default();
+        if let Some(m) = models.motion.as_mut() {
+            let part = ModelPart {
+                name: "motion",
+                index: 0,
+                values: Draws::motion_values(future),
+                masks: 1,
+                mask_probability: config.train.partner_mask_probability,
+                items,
+            };
+            self.step_model(
+                m,
+                &part,
+                step,
+                lr,
+                &mut out,
+                |m, items, draws, range, dev| {
+                    motion_objective(m, diffusion, loss, items, draws, range, dev)
+                },
             )?;
-            checkpoint::prune(run, t.keep_checkpoints)?;
-            observer.message(&format!("checkpoint {}", last_checkpoint.display()));
         }
+        let pairs = paired(items);
+        if let Some(t) = models.trajectory.as_mut().filter(|_| !pairs.is_empty()) {
+            let part = ModelPart {
+                name: "trajectory",
+                index: 1,
+                values: Draws::trajectory_values(future),
+                masks: 2,
+                mask_probability: config.trajectory.target_mask_probability,
+                items: &pairs,
+            };
+            self.step_model(
+                t,
+                &part,
+                step,
+                lr,
+                &mut out,
+                |m, items, draws, range, dev| {
+                    trajectory_objective(m, diffusion, items, draws, range, dev)
+                },
+            )?;
+        }
+        Ok(out)
     }
-    if interrupted && done > start && !last_checkpoint.ends_with(checkpoint::step_name(done)) {
-        last_checkpoint = write_models(
-            CheckpointWriter::numbered(run, done),
-            &models,
-            &state_at(done, best),
-            (config, &data.inference),
-            &last_checkpoint,
+
+    /// One model's part of step `step`: its draws, its data-parallel optimiser step, and what
+    /// the report and the accumulator keep of it.
+    fn step_model<M: Module + Clone>(
+        &self,
+        trained: &mut Trained<M>,
+        part: &ModelPart<'_>,
+        step: u64,
+        lr: f64,
+        out: &mut StepOutcome,
+        objective: impl Fn(
+            &M,
+            &[WindowItem],
+            &Draws,
+            Range<usize>,
+            &Device,
+        ) -> Result<Objective, ModelError>,
+    ) -> Result<(), TrainError> {
+        let config = self.config;
+        let seed = config.experiment.seed;
+        let k = 2 * step + part.index;
+        let batch = part.items.len();
+        let draws = Draws::draw(
+            batch,
+            part.values,
+            part.masks,
+            config.diffusion.steps,
+            part.mask_probability,
+            &mut stream_rng(seed, Stream::Noise, k),
+            &mut stream_rng(seed, Stream::Mask, k),
+        );
+        let stats = trained.step(
+            step,
+            batch,
+            &self.devices,
+            lr,
+            &config.train,
+            part.name,
+            |shard| backend_seed(seed, Stream::Dropout, k * 64 + shard as u64),
+            |model, range, dev| Ok(objective(model, part.items, &draws, range, dev)?),
         )?;
-        checkpoint::prune(run, t.keep_checkpoints)?;
-        observer.message(&format!(
-            "stopped at step {done}; checkpoint {}",
-            last_checkpoint.display()
-        ));
+        out.t_of.push((part.name, draws.steps));
+        let sources = part.items.iter().map(|i| i.source).collect();
+        out.source_of.push((part.name, sources));
+        out.models.push((part.name, stats));
+        Ok(())
     }
-    log.finish()?;
-    if done > start {
-        plot(run, &config.experiment.name)?;
+
+    /// The cadence after step `progress.done`: the `train` log line, validation (with the
+    /// best checkpoint and the plot), the numbered checkpoint; each also after the last step.
+    fn after_step(
+        &self,
+        models: &Models,
+        validator: &Validator<'_>,
+        progress: &mut Progress,
+        log: &mut ScalarLog,
+        observer: &mut dyn Observer,
+    ) -> Result<(), TrainError> {
+        let (t, done) = (&self.config.train, progress.done);
+        let due = |every: u64| done % every == 0 || done == t.max_steps;
+        if due(t.log_every) {
+            log.record(done, "train", &as_refs(&progress.acc.take()))?;
+        }
+        if due(t.validate_every) {
+            self.validate(models, validator, progress, log, observer)?;
+        }
+        if due(t.checkpoint_every) {
+            self.checkpoint(models, progress)?;
+            let path = progress.last_checkpoint.display();
+            observer.message(&format!("checkpoint {path}"));
+        }
+        Ok(())
     }
-    Ok(TrainSummary {
-        start_step: start,
-        end_step: done,
-        interrupted,
-        best,
-        validations,
-        last_checkpoint,
-        windows_per_second: if seconds > 0.0 {
-            windows as f64 / seconds
-        } else {
-            0.0
+
+    /// Validates the EMA weights, logs the values, writes `best/` when the score improved and
+    /// redraws the plot.
+    fn validate(
+        &self,
+        models: &Models,
+        validator: &Validator<'_>,
+        progress: &mut Progress,
+        log: &mut ScalarLog,
+        observer: &mut dyn Observer,
+    ) -> Result<(), TrainError> {
+        let done = progress.done;
+        let (values, score) = validator.run(models)?;
+        log.record(done, "valid", &as_refs(&values))?;
+        progress.validations.push((done, score));
+        let is_best = score.is_finite() && progress.best.is_none_or(|b| score < b.loss);
+        if is_best {
+            progress.best = Some(Best {
+                step: done,
+                loss: score,
+            });
+            models.write(
+                CheckpointWriter::best(&self.options.run_dir),
+                &self.state_at(done, progress.best),
+                (self.config, &self.data.inference),
+                &progress.last_checkpoint,
+            )?;
+        }
+        observer.validated(done, score, is_best);
+        log.flush()?;
+        plot_run(&self.options.run_dir, &self.config.experiment.name)?;
+        Ok(())
+    }
+
+    /// Writes the numbered checkpoint of `progress.done` and prunes the old ones.
+    fn checkpoint(&self, models: &Models, progress: &mut Progress) -> Result<(), TrainError> {
+        let (run, done) = (&self.options.run_dir, progress.done);
+        progress.last_checkpoint = models.write(
+            CheckpointWriter::numbered(run, done),
+            &self.state_at(done, progress.best),
+            (self.config, &self.data.inference),
+            &progress.last_checkpoint,
+        )?;
+        checkpoint::prune(run, self.config.train.keep_checkpoints)?;
+        Ok(())
+    }
+
+    /// A checkpoint's state after `done` steps.
+    fn state_at(&self, done: u64, best: Option<Best>) -> CheckpointState {
+        let batch = self.config.train.batch_size as u64;
+        CheckpointState::new(
+            done,
+            self.config.experiment.seed,
+            training_data::position(done * batch, self.data.epoch_len),
+            best,
+            self.hash.clone(),
+            self.arch.clone(),
+        )
+    }
+
+    /// The checkpoint of a run stopped between two checkpoints, the logs closed, the plot.
+    fn finish(
+        &self,
+        models: &Models,
+        mut progress: Progress,
+        log: ScalarLog,
+        interrupted: bool,
+        observer: &mut dyn Observer,
+    ) -> Result<TrainSummary, TrainError> {
+        let (start, done) = (progress.start, progress.done);
+        let saved = progress
+            .last_checkpoint
+            .ends_with(checkpoint::step_name(done));
+        if interrupted && done > start && !saved {
+            self.checkpoint(models, &mut progress)?;
+            observer.message(&format!(
+                "stopped at step {done}; checkpoint {}",
+                progress.last_checkpoint.display()
+            ));
+        }
+        log.finish()?;
+        if done > start {
+            plot_run(&self.options.run_dir, &self.config.experiment.name)?;
+        }
+        Ok(TrainSummary {
+            start_step: start,
+            end_step: done,
+            interrupted,
+            best: progress.best,
+            validations: progress.validations,
+            last_checkpoint: progress.last_checkpoint,
+            windows_per_second: if progress.seconds > 0.0 {
+                progress.windows as f64 / progress.seconds
+            } else {
+                0.0
+            },
+            peak_rss_mb: memory_mb().1,
+        })
+    }
+}
+
+/// A step's error as the user reads it: a non-finite loss or gradient names the 1-based step
+/// and the checkpoint that stays usable.
+fn reported(e: TrainError, last_checkpoint: &Path) -> TrainError {
+    match e {
+        TrainError::NonFinite {
+            step, what, value, ..
+        } => TrainError::NonFinite {
+            step: step + 1,
+            what,
+            value,
+            last_good: last_good_text(last_checkpoint),
         },
-        peak_rss_mb: memory_mb().1,
-    })
+        other => other,
+    }
+}
+
+fn as_refs(values: &[(String, f64)]) -> Vec<(&str, f64)> {
+    values.iter().map(|(k, v)| (k.as_str(), *v)).collect()
 }

@@ -6,15 +6,23 @@
 //! all windows, and the per-diffusion-step prediction MSE. Window `i` of a source is always
 //! evaluated at step `i % N` with the same noise (stream `Validation`, keyed by source and
 //! chunk), so successive validations differ only by the weights.
+//!
+//! [`Validator`] applies this to a run's EMA weights: the motion denoiser on every validation
+//! window, the trajectory model on those with a real second person; out come the values the
+//! run logs (`motion/...`, `trajectory/...`, `total`) and the score that picks `best/`.
 
 use burn::tensor::Device;
 use dyad_data::dataset::WindowItem;
+use dyad_model::{Diffusion, ModelError, MotionLoss};
 use rand_chacha::ChaCha8Rng;
 
-use crate::data::ValidationSet;
+use crate::config::ExperimentConfig;
 use crate::error::TrainError;
-use crate::objective::Objective;
+use crate::log_values::validation_values;
+use crate::objective::{Draws, Objective, motion_objective, trajectory_objective};
+use crate::run_models::Models;
 use crate::seeding::{Stream, stream_rng};
+use crate::training_data::{TrainingData, ValidationSet, paired};
 
 /// One source's validation loss.
 #[derive(Debug, Clone, PartialEq)]
@@ -108,4 +116,122 @@ pub fn validate<M>(
 /// The device models are validated on: the training device without autodiff.
 pub fn validation_device(device: &Device) -> Device {
     device.clone().inner()
+}
+
+/// The validation of a run's models (their EMA weights) on the run's held-out windows.
+pub(crate) struct Validator<'a> {
+    config: &'a ExperimentConfig,
+    /// Every validation window, per source (the motion denoiser's).
+    sets: &'a [ValidationSet],
+    /// The validation windows with a real second person (the trajectory model's).
+    pairs: Vec<ValidationSet>,
+    diffusion: &'a Diffusion,
+    loss: &'a MotionLoss,
+    device: Device,
+}
+
+impl<'a> Validator<'a> {
+    /// Validation of `data`'s held-out windows on `device` without autodiff.
+    pub fn new(
+        config: &'a ExperimentConfig,
+        data: &'a TrainingData,
+        diffusion: &'a Diffusion,
+        loss: &'a MotionLoss,
+        device: &Device,
+    ) -> Self {
+        let pairs = data
+            .validation
+            .iter()
+            .map(|v| ValidationSet {
+                name: v.name.clone(),
+                items: paired(&v.items),
+            })
+            .filter(|v| !v.items.is_empty())
+            .collect();
+        Validator {
+            config,
+            sets: &data.validation,
+            pairs,
+            diffusion,
+            loss,
+            device: validation_device(device),
+        }
+    }
+
+    /// Validation of the EMA weights of every trained model: the values to log and the score
+    /// (sum of the models' totals) for the best checkpoint.
+    pub fn run(&self, models: &Models) -> Result<(Vec<(String, f64)>, f64), TrainError> {
+        let future = self.config.data.window.future;
+        let mut values = Vec::new();
+        let mut score = 0.0;
+        if let Some(m) = &models.motion {
+            let values_per_sample = Draws::motion_values(future);
+            let r = self.one(
+                &m.ema,
+                self.sets,
+                0,
+                values_per_sample,
+                1,
+                |m, items, draws| {
+                    let all = 0..items.len();
+                    motion_objective(
+                        m,
+                        self.diffusion,
+                        self.loss,
+                        items,
+                        draws,
+                        all,
+                        &self.device,
+                    )
+                },
+            )?;
+            score += r.total;
+            values.extend(validation_values("motion", &r));
+        }
+        if let Some(t) = &models.trajectory {
+            let values_per_sample = Draws::trajectory_values(future);
+            let r = self.one(
+                &t.ema,
+                &self.pairs,
+                1,
+                values_per_sample,
+                2,
+                |m, items, draws| {
+                    let all = 0..items.len();
+                    trajectory_objective(m, self.diffusion, items, draws, all, &self.device)
+                },
+            )?;
+            score += r.total;
+            values.extend(validation_values("trajectory", &r));
+        }
+        values.push(("total".into(), score));
+        Ok((values, score))
+    }
+
+    /// One model (`salt` 0 motion, 1 trajectory) on `sets`, with fixed draws of `values`
+    /// noise values and `masks` (unmasked) mask flags per sample.
+    fn one<M>(
+        &self,
+        model: &M,
+        sets: &[ValidationSet],
+        salt: u64,
+        values: usize,
+        masks: usize,
+        objective: impl Fn(&M, &[WindowItem], &Draws) -> Result<Objective, ModelError>,
+    ) -> Result<ValidationReport, TrainError> {
+        let c = self.config;
+        let (batch, seed, steps) = (c.train.batch_size, c.experiment.seed, c.diffusion.steps);
+        validate(
+            model,
+            sets,
+            batch,
+            seed,
+            steps,
+            salt,
+            |model, items, offset, rng| {
+                let draws = Draws::validation(items.len(), values, masks, steps, offset, rng);
+                Ok(objective(model, items, &draws)?)
+            },
+        )
+    }
 }

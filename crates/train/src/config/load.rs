@@ -102,7 +102,7 @@ fn read_layered(
 ) -> Result<Table, ConfigError> {
     let canonical = path.canonicalize().map_err(|e| ConfigError::Read {
         path: path.to_path_buf(),
-        message: e.to_string(),
+        source: e,
     })?;
     if visiting.contains(&canonical) {
         return Err(ConfigError::Cycle {
@@ -112,7 +112,7 @@ fn read_layered(
     visiting.push(canonical);
     let text = std::fs::read_to_string(path).map_err(|e| ConfigError::Read {
         path: path.to_path_buf(),
-        message: e.to_string(),
+        source: e,
     })?;
     let mut table: Table = text.parse().map_err(|e: toml::de::Error| {
         let at = e

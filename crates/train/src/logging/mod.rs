@@ -9,14 +9,14 @@
 //! - `tensorboard/` ([`TENSORBOARD_DIR`]): tensorboard-rs event files with one scalar per
 //!   value, tagged `"<kind>/<name>"`. TensorBoard stores `f32`; non-finite values (also finite
 //!   `f64` beyond the `f32` range) are left out there.
-//! - `loss.png` ([`PLOT_FILE`]), drawn with plotters by [`plot::plot_losses`] from [`Series`]
+//! - `loss.png` ([`PLOT_FILE`]), drawn with plotters by [`plot_losses`] ([`plot_run`] for a run folder) from [`Series`]
 //!   (see [`Series::from_records`] to build them from `log.jsonl`).
 //!
 //! Resuming at step `k` ([`ScalarLog::create`] with `resume_from = Some(k)`) makes both logs
 //! read as if the run had never stopped: lines and events with a step greater than `k` (logged
 //! after the checkpoint the run resumes from) are removed, each file rewritten atomically, and
-//! new entries are appended. [`events::read_scalars`] reads the TensorBoard files back (tests
-//! and `dyad` checks use it); [`jsonl::read_jsonl`] reads the JSONL log.
+//! new entries are appended. [`read_scalars`] reads the TensorBoard files back (tests
+//! and `dyad` checks use it); [`read_jsonl`] reads the JSONL log.
 //!
 //! Files: `scalar_log.rs` is the facade over the two sinks, `jsonl.rs` and `tensorboard.rs`
 //! (tensorboard-rs and its quirks). `events.rs` reads event files back through `tfrecord.rs`
@@ -25,24 +25,23 @@
 
 mod axis;
 mod event_proto;
-pub mod events;
-pub mod jsonl;
-pub mod plot;
+mod events;
+mod jsonl;
+mod plot;
 mod scalar_log;
-pub mod series;
-pub mod tensorboard;
-pub mod tfrecord;
+mod series;
+mod tensorboard;
+mod tfrecord;
 
 use std::path::{Path, PathBuf};
 
 use dyad_data::atomic::{WriteOptions, write_atomic_with};
 
 pub use events::{ScalarEvent, read_scalars};
-pub use jsonl::{JsonlWriter, read_jsonl};
-pub use plot::plot_losses;
+pub use jsonl::read_jsonl;
+pub use plot::{plot_losses, plot_run, render_svg};
 pub use scalar_log::ScalarLog;
 pub use series::{PALETTE, Series};
-pub use tensorboard::TensorBoardSink;
 
 /// File name of the JSONL log inside the run folder.
 pub const JSONL_FILE: &str = "log.jsonl";

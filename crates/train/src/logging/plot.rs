@@ -21,8 +21,8 @@ use plotters::style::text_anchor::{HPos, Pos, VPos};
 use plotters::style::{FontStyle, register_font};
 
 use super::axis::{format_step, log_ticks, step_ticks};
-use super::series::{Series, decimate, loggable};
-use super::{LogError, write_atomic};
+use super::series::{PALETTE, Series, decimate, loggable};
+use super::{JSONL_FILE, LogError, PLOT_FILE, read_jsonl, write_atomic};
 
 /// Width of the plot in pixels.
 pub const WIDTH: u32 = 900;
@@ -42,6 +42,28 @@ const TEXT: RGBColor = RGBColor(30, 30, 30);
 const MUTED: RGBColor = RGBColor(110, 110, 110);
 const GRID: RGBColor = RGBColor(222, 222, 222);
 const MINOR_GRID: RGBColor = RGBColor(240, 240, 240);
+
+/// The curves of a run's plot: legend entry, record kind and value name in `log.jsonl`.
+const RUN_CURVES: [(&str, &str, &str); 4] = [
+    ("train: motion", "train", "motion/loss"),
+    ("valid: motion (EMA)", "valid", "motion/total"),
+    ("train: trajectory", "train", "trajectory/loss"),
+    ("valid: trajectory (EMA)", "valid", "trajectory/total"),
+];
+
+/// Redraws `<run_dir>/loss.png` from `<run_dir>/log.jsonl`: the training loss and the EMA
+/// validation total of each trained model (a model the run does not train has no curve).
+pub fn plot_run(run_dir: &Path, experiment: &str) -> Result<(), LogError> {
+    let records = read_jsonl(&run_dir.join(JSONL_FILE))?;
+    let series: Vec<Series> = RUN_CURVES
+        .iter()
+        .zip(PALETTE)
+        .map(|(&(name, kind, key), color)| Series::from_records(name, color, &records, kind, key))
+        .filter(|s| !s.points.is_empty())
+        .collect();
+    let title = format!("{experiment}: training and validation loss");
+    plot_losses(&run_dir.join(PLOT_FILE), &series, &title)
+}
 
 /// Draws `series` under `title` and writes the PNG to `path` atomically.
 pub fn plot_losses(path: &Path, series: &[Series], title: &str) -> Result<(), LogError> {

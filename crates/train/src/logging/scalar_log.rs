@@ -6,9 +6,9 @@
 
 use std::path::Path;
 
-use super::{
-    JSONL_FILE, JsonlWriter, LogError, TENSORBOARD_DIR, TensorBoardSink, events, io_error,
-};
+use super::jsonl::JsonlWriter;
+use super::tensorboard::TensorBoardSink;
+use super::{JSONL_FILE, LogError, TENSORBOARD_DIR, events, io_error};
 
 /// The trainer's scalar log: one call writes the JSONL log and TensorBoard.
 ///

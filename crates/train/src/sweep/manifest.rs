@@ -181,6 +181,7 @@ impl Manifest {
         let manifest: Self = serde_json::from_str(&text).map_err(|e| SweepError::Manifest {
             path: path.clone(),
             message: e.to_string(),
+            cause: Some(e),
         })?;
         if manifest.format != MANIFEST_FORMAT {
             return Err(SweepError::Manifest {
@@ -189,6 +190,7 @@ impl Manifest {
                     "format {} where {MANIFEST_FORMAT} is expected",
                     manifest.format
                 ),
+                cause: None,
             });
         }
         Ok(Some(manifest))

@@ -68,20 +68,21 @@
 //! launch to named runs (the others keep their status, or are `skipped` if they never ran).
 //! A Slurm script starts every run as [`Launch::New`] and does not update the manifest.
 
-pub mod manifest;
-pub mod plan;
-pub mod runner;
-pub mod shell;
-pub mod slurm;
-pub mod spec;
-pub mod values;
+mod manifest;
+mod plan;
+mod runner;
+mod shell;
+mod slurm;
+mod spec;
+mod values;
 
 use std::path::PathBuf;
 
 pub use manifest::{Manifest, ManifestEntry, RunStatus};
 pub use plan::{Launch, RunOptions, SkipReason, dry_run};
 pub use runner::{Progress, ProgressEvent, RunFailure, SweepOutcome, run};
-pub use slurm::{SlurmOptions, SlurmSection};
+pub use shell::ShellError;
+pub use slurm::{SlurmOptions, SlurmSection, slurm_script, write_slurm};
 pub use spec::{GridAxis, RunSpec, Sweep, SweepRun, SweepSpec};
 
 /// Everything that can go wrong in a sweep; each message names the file, key or run involved.
@@ -158,6 +159,9 @@ pub enum SweepError {
         path: PathBuf,
         /// What is wrong.
         message: String,
+        /// The JSON error behind `message`, when the file is not the manifest's JSON.
+        #[source]
+        cause: Option<serde_json::Error>,
     },
     /// Options from the command line that cannot work (`--jobs 0`, an unknown `--only` run).
     #[error("{0}")]
@@ -165,6 +169,14 @@ pub enum SweepError {
     /// A Slurm script cannot express this sweep (non-UTF-8 argument, unquotable path).
     #[error("cannot write a Slurm script: {0}")]
     Slurm(String),
+    /// A run's command cannot be written as a line of the Slurm script.
+    #[error("cannot write a Slurm script: run `{run}`: {source}")]
+    SlurmCommand {
+        /// The run's name.
+        run: String,
+        /// Why its command has no shell form.
+        source: shell::ShellError,
+    },
     /// Another process runs a sweep in the same folder.
     #[error(transparent)]
     Lock(#[from] dyad_data::lock::LockError),

@@ -113,8 +113,11 @@ pub fn slurm_script(
     }
     s += "case \"${SLURM_ARRAY_TASK_ID:-}\" in\n";
     for (i, run) in sweep.runs.iter().enumerate() {
-        let line = command_line(&build(run, Launch::New))
-            .map_err(|e| SweepError::Slurm(format!("run `{}`: {e}", run.name)))?;
+        let line =
+            command_line(&build(run, Launch::New)).map_err(|source| SweepError::SlurmCommand {
+                run: run.name.clone(),
+                source,
+            })?;
         let banner = quote(&format!("{}: task {i} = run {}", opts.job_name, run.name));
         s += &format!("  {i})\n    echo {banner} >&2\n    exec {line}\n    ;;\n");
     }

@@ -35,8 +35,6 @@ pub struct TrainingData {
     pub train: MixedDataset,
     /// Source names by source index (`WindowItem::source`).
     pub sources: Vec<String>,
-    /// Training windows per source (before mixing).
-    pub source_windows: Vec<usize>,
     /// Validation sets (sources without held-out clips have none).
     pub validation: Vec<ValidationSet>,
     /// Items per epoch.
@@ -224,7 +222,6 @@ pub fn load(config: &ExperimentConfig) -> Result<TrainingData, TrainError> {
         inference,
         train: MixedDataset::new(mixed, epoch_len, seed),
         sources: config.data.sources.iter().map(|s| s.name.clone()).collect(),
-        source_windows,
         validation,
         epoch_len,
     })

@@ -1,8 +1,7 @@
-//! What the loop reports: per-step results ([`StepReport`]), their running means between two
-//! log lines ([`Accumulator`]), validation records, process memory, and the [`Observer`]
-//! through which the binary shows progress.
+//! The values the loop logs: running means of the step reports between two log lines
+//! ([`Accumulator`]), validation records, process memory.
 //!
-//! In: [`StepStats`] of each trained model with the batch's items (source and diffusion step of
+//! In: [`StepReport`]s (the [`crate::optimizer_step::StepStats`] of each trained model) with the batch's items (source and diffusion step of
 //! each sample). Out: named values for [`crate::logging::ScalarLog::record`]:
 //! `motion/loss`, `motion/<term>`, `motion/grad_norm`, `motion/source/<name>` and
 //! `motion/t<k>` (per-sample prediction MSE by source and by diffusion step), the same for
@@ -11,49 +10,8 @@
 
 use std::collections::BTreeMap;
 
-use crate::trained::StepStats;
+use crate::observer::StepReport;
 use crate::validation::ValidationReport;
-
-/// One finished step.
-#[derive(Debug, Clone)]
-pub struct StepReport {
-    /// Steps completed (1-based: the first step reports 1).
-    pub step: u64,
-    pub max_steps: u64,
-    pub lr: f64,
-    /// Per trained model ("motion", "trajectory").
-    pub models: Vec<(&'static str, StepStats)>,
-    /// Seconds the step took.
-    pub seconds: f64,
-    /// Of which reading the batch's windows.
-    pub data_seconds: f64,
-    pub batch: usize,
-}
-
-impl StepReport {
-    /// The sum of the models' weighted totals (what the progress bar shows).
-    pub fn loss(&self) -> f64 {
-        self.models.iter().map(|(_, s)| s.total).sum()
-    }
-}
-
-/// Receives progress from the loop; every method has a no-op default.
-pub trait Observer {
-    /// Once, before the first step: the step the run starts at, the last step, and lines
-    /// describing the run (models, data, devices).
-    fn started(&mut self, _start: u64, _max_steps: u64, _lines: &[String]) {}
-    /// After every step.
-    fn step(&mut self, _report: &StepReport) {}
-    /// After every validation: the total (EMA weights) and whether it is the best so far.
-    fn validated(&mut self, _step: u64, _total: f64, _best: bool) {}
-    /// Anything else worth a line (checkpoints written, notes on resume).
-    fn message(&mut self, _text: &str) {}
-}
-
-/// An observer that ignores everything (tests, sweeps' children print their own logs).
-pub struct Silent;
-
-impl Observer for Silent {}
 
 /// Running sums between two log lines.
 #[derive(Debug, Default)]
@@ -167,6 +125,7 @@ pub fn memory_mb() -> (Option<f64>, Option<f64>) {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::optimizer_step::StepStats;
 
     #[test]
     fn accumulator_means_group_by_source_and_step() {
