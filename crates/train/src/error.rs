@@ -26,6 +26,13 @@ pub enum ConfigError {
         value: String,
         reason: String,
     },
+    /// A model section the model crate refuses for a reason other than one key's value.
+    #[error("invalid config value `{section}` = : {source}")]
+    Model {
+        section: String,
+        #[source]
+        source: dyad_model::ModelError,
+    },
     #[error("override `--set {raw}`: {reason}")]
     Override { raw: String, reason: String },
     #[error("config {path} extends itself (a cycle of `extends`)")]

@@ -48,6 +48,7 @@ mod error;
 mod grads;
 mod log_values;
 pub mod logging;
+mod model_steps;
 mod objective;
 mod observer;
 mod optimizer_step;

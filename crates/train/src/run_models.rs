@@ -19,7 +19,7 @@ use dyad_data::skeleton::Skeleton;
 use dyad_model::stored::{
     CODEBOOK, FeatureLayout, InferenceManifest, MANIFEST, MANIFEST_FORMAT, rig_description,
 };
-use dyad_model::{MotionDenoiser, TrajectoryModel};
+use dyad_model::{ModelError, MotionDenoiser, TrajectoryModel};
 
 use crate::checkpoint::{Architecture, Checkpoint, CheckpointState, CheckpointWriter};
 use crate::config::{ExperimentConfig, ModelKind};
@@ -59,24 +59,14 @@ impl Models {
     /// Fresh weights: model `i` (0 motion, 1 trajectory) under the backend seed of
     /// `(seed, Init, i)`, the EMA equal to them, a new AdamW.
     pub fn init(config: &ExperimentConfig, device: &Device) -> Result<Models, TrainError> {
-        let seed = config.experiment.seed;
-        let motion = if config.trains(ModelKind::Motion) {
-            let m = init_seeded(device, backend_seed(seed, Stream::Init, 0), || {
+        Ok(Models {
+            motion: init_trained(config, device, ModelKind::Motion, 0, || {
                 config.motion().init(device)
-            })?;
-            Some(Trained::new(m, &config.train))
-        } else {
-            None
-        };
-        let trajectory = if config.trains(ModelKind::Trajectory) {
-            let m = init_seeded(device, backend_seed(seed, Stream::Init, 1), || {
+            })?,
+            trajectory: init_trained(config, device, ModelKind::Trajectory, 1, || {
                 config.trajectory_model().init(device)
-            })?;
-            Some(Trained::new(m, &config.train))
-        } else {
-            None
-        };
-        Ok(Models { motion, trajectory })
+            })?,
+        })
     }
 
     /// The weights, EMA and optimiser state of every trained model from `ck`.
@@ -138,6 +128,23 @@ impl Models {
             cause: Box::new(e),
         })
     }
+}
+
+/// Model `index` of `kind` built under the backend seed of `(seed, Init, index)`; `None` when
+/// the config does not train it.
+fn init_trained<M: Module + Clone>(
+    config: &ExperimentConfig,
+    device: &Device,
+    kind: ModelKind,
+    index: u64,
+    build: impl FnOnce() -> Result<M, ModelError>,
+) -> Result<Option<Trained<M>>, TrainError> {
+    if !config.trains(kind) {
+        return Ok(None);
+    }
+    let seed = backend_seed(config.experiment.seed, Stream::Init, index);
+    let model = init_seeded(device, seed, build)?;
+    Ok(Some(Trained::new(model, &config.train)))
 }
 
 fn load_trained<M: Module + Clone>(

@@ -9,7 +9,7 @@
 //! 1. [`Run::prepare`]: devices, data, the loss and the diffusion schedule (nothing written);
 //! 2. [`Models::init`] from the seed, then the run folder's lock;
 //! 3. [`Run::open`]: resume from the newest complete checkpoint, or create the run folder;
-//! 4. per step, [`Run::step`] (one optimiser step of every trained model) and
+//! 4. per step, [`Run::step`] (one optimiser step of every trained model, [`Stepper`]) and
 //!    [`Run::after_step`] (the log, validation and checkpoint cadence);
 //! 5. [`Run::finish`]: the checkpoint of an interrupted run, the logs closed, the last plot.
 //!
@@ -20,17 +20,14 @@
 //! function of the seed, the step and the weights, which is why a resumed run ends with the
 //! same weights as an uninterrupted one.
 
-use std::ops::Range;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Instant;
 
-use burn::module::Module;
 use burn::tensor::Device;
-use dyad_data::dataset::WindowItem;
 use dyad_data::skeleton::Skeleton;
-use dyad_model::{Diffusion, ModelError, MotionLoss};
+use dyad_model::{Diffusion, MotionLoss};
 
 use crate::backend::Backend;
 use crate::checkpoint::{self, Architecture, Best, CheckpointState, CheckpointWriter};
@@ -38,14 +35,12 @@ use crate::config::{ConfigSource, ExperimentConfig};
 use crate::error::TrainError;
 use crate::log_values::{Accumulator, memory_mb};
 use crate::logging::{ScalarLog, plot_run};
-use crate::objective::{Draws, Objective, motion_objective, trajectory_objective};
+use crate::model_steps::Stepper;
 use crate::observer::{Observer, StepReport};
-use crate::optimizer_step::{StepStats, Trained};
 use crate::run_dir::{self, RunMode, config_hash};
 use crate::run_models::{Models, architecture, last_good_text};
 use crate::schedule::lr_at;
-use crate::seeding::{Stream, backend_seed, stream_rng};
-use crate::training_data::{self, TrainingData, paired};
+use crate::training_data::{self, TrainingData};
 use crate::validation::Validator;
 
 /// How to run.
@@ -174,29 +169,6 @@ impl Progress {
     }
 }
 
-/// One step's results per model, as the report and the accumulator want them.
-#[derive(Default)]
-struct StepOutcome {
-    models: Vec<(&'static str, StepStats)>,
-    /// Diffusion step per sample.
-    t_of: Vec<(&'static str, Vec<i64>)>,
-    /// Source index per sample.
-    source_of: Vec<(&'static str, Vec<usize>)>,
-}
-
-/// How one trained model takes part in a step.
-struct ModelPart<'i> {
-    name: &'static str,
-    /// 0 motion, 1 trajectory: the draws of step `s` are keyed by `2s + index`.
-    index: u64,
-    /// Noise values per sample.
-    values: usize,
-    /// Mask flags per sample (the partner; the two targets).
-    masks: usize,
-    mask_probability: f64,
-    items: &'i [WindowItem],
-}
-
 impl<'a> Run<'a> {
     /// Everything the loop reads that does not depend on the run folder; writes nothing.
     fn prepare(
@@ -314,8 +286,14 @@ impl<'a> Run<'a> {
         let items = self.data.batch(step, t.batch_size);
         let data_seconds = began.elapsed().as_secs_f64();
         let lr = lr_at(step, t);
-        let outcome = self
-            .step_models(models, step, lr, &items)
+        let stepper = Stepper {
+            config: self.config,
+            devices: &self.devices,
+            diffusion: &self.diffusion,
+            loss: &self.loss,
+        };
+        let outcome = stepper
+            .run(models, step, lr, &items)
             .map_err(|e| reported(e, &progress.last_checkpoint))?;
         let report = StepReport {
             step: step + 1,
@@ -337,109 +315,6 @@ impl<'a> Run<'a> {
         Ok(())
     }
 
-    /// The motion denoiser on every item, the trajectory model on the two-person ones.
-    fn step_models(
-        &self,
-        models: &mut Models,
-        step: u64,
-        lr: f64,
-        items: &[WindowItem],
-    ) -> Result<StepOutcome, TrainError> {
-        let config = self.config;
-        let future = config.data.window.future;
-        let (diffusion, loss) = (&self.diffusion, &self.loss);
-        let mut out = StepOutcome::default();
-        if let Some(m) = models.motion.as_mut() {
-            let part = ModelPart {
-                name: "motion",
-                index: 0,
-                values: Draws::motion_values(future),
-                masks: 1,
-                mask_probability: config.train.partner_mask_probability,
-                items,
-            };
-            self.step_model(
-                m,
-                &part,
-                step,
-                lr,
-                &mut out,
-                |m, items, draws, range, dev| {
-                    motion_objective(m, diffusion, loss, items, draws, range, dev)
-                },
-            )?;
-        }
-        let pairs = paired(items);
-        if let Some(t) = models.trajectory.as_mut().filter(|_| !pairs.is_empty()) {
-            let part = ModelPart {
-                name: "trajectory",
-                index: 1,
-                values: Draws::trajectory_values(future),
-                masks: 2,
-                mask_probability: config.trajectory.target_mask_probability,
-                items: &pairs,
-            };
-            self.step_model(
-                t,
-                &part,
-                step,
-                lr,
-                &mut out,
-                |m, items, draws, range, dev| {
-                    trajectory_objective(m, diffusion, items, draws, range, dev)
-                },
-            )?;
-        }
-        Ok(out)
-    }
-
-    /// One model's part of step `step`: its draws, its data-parallel optimiser step, and what
-    /// the report and the accumulator keep of it.
-    fn step_model<M: Module + Clone>(
-        &self,
-        trained: &mut Trained<M>,
-        part: &ModelPart<'_>,
-        step: u64,
-        lr: f64,
-        out: &mut StepOutcome,
-        objective: impl Fn(
-            &M,
-            &[WindowItem],
-            &Draws,
-            Range<usize>,
-            &Device,
-        ) -> Result<Objective, ModelError>,
-    ) -> Result<(), TrainError> {
-        let config = self.config;
-        let seed = config.experiment.seed;
-        let k = 2 * step + part.index;
-        let batch = part.items.len();
-        let draws = Draws::draw(
-            batch,
-            part.values,
-            part.masks,
-            config.diffusion.steps,
-            part.mask_probability,
-            &mut stream_rng(seed, Stream::Noise, k),
-            &mut stream_rng(seed, Stream::Mask, k),
-        );
-        let stats = trained.step(
-            step,
-            batch,
-            &self.devices,
-            lr,
-            &config.train,
-            part.name,
-            |shard| backend_seed(seed, Stream::Dropout, k * 64 + shard as u64),
-            |model, range, dev| Ok(objective(model, part.items, &draws, range, dev)?),
-        )?;
-        out.t_of.push((part.name, draws.steps));
-        let sources = part.items.iter().map(|i| i.source).collect();
-        out.source_of.push((part.name, sources));
-        out.models.push((part.name, stats));
-        Ok(())
-    }
-
     /// The cadence after step `progress.done`: the `train` log line, validation (with the
     /// best checkpoint and the plot), the numbered checkpoint; each also after the last step.
     fn after_step(
@@ -456,7 +331,10 @@ impl<'a> Run<'a> {
             log.record(done, "train", &as_refs(&progress.acc.take()))?;
         }
         if due(t.validate_every) {
-            self.validate(models, validator, progress, log, observer)?;
+            let (score, is_best) = self.validate(models, validator, progress, log)?;
+            observer.validated(done, score, is_best);
+            log.flush()?;
+            plot_run(&self.options.run_dir, &self.config.experiment.name)?;
         }
         if due(t.checkpoint_every) {
             self.checkpoint(models, progress)?;
@@ -466,16 +344,15 @@ impl<'a> Run<'a> {
         Ok(())
     }
 
-    /// Validates the EMA weights, logs the values, writes `best/` when the score improved and
-    /// redraws the plot.
+    /// Validates the EMA weights, logs the values and writes `best/` when the score improved:
+    /// the score and whether it is the best so far.
     fn validate(
         &self,
         models: &Models,
         validator: &Validator<'_>,
         progress: &mut Progress,
         log: &mut ScalarLog,
-        observer: &mut dyn Observer,
-    ) -> Result<(), TrainError> {
+    ) -> Result<(f64, bool), TrainError> {
         let done = progress.done;
         let (values, score) = validator.run(models)?;
         log.record(done, "valid", &as_refs(&values))?;
@@ -493,10 +370,7 @@ impl<'a> Run<'a> {
                 &progress.last_checkpoint,
             )?;
         }
-        observer.validated(done, score, is_best);
-        log.flush()?;
-        plot_run(&self.options.run_dir, &self.config.experiment.name)?;
-        Ok(())
+        Ok((score, is_best))
     }
 
     /// Writes the numbered checkpoint of `progress.done` and prunes the old ones.

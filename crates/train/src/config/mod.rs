@@ -540,10 +540,9 @@ fn model_key(section: &str, err: dyad_model::ModelError) -> ConfigError {
                 reason,
             }
         }
-        other => ConfigError::Invalid {
-            key: section.to_string(),
-            value: String::new(),
-            reason: other.to_string(),
+        source => ConfigError::Model {
+            section: section.to_string(),
+            source,
         },
     }
 }
