@@ -61,7 +61,7 @@ fn sync_dir(path: &Path) {
 }
 
 /// Writes one checkpoint folder.
-pub struct CheckpointWriter {
+pub(crate) struct CheckpointWriter {
     tmp: PathBuf,
     target: PathBuf,
     files: BTreeMap<String, u64>,
@@ -221,7 +221,7 @@ pub fn latest(run_dir: &Path) -> (Option<Checkpoint>, Vec<String>) {
 
 /// Deletes all but the newest `keep` complete checkpoints, and leftover `.tmp-*` folders
 /// (unfinished writes and deletions).
-pub fn prune(run_dir: &Path, keep: usize) -> Result<(), TrainError> {
+pub(crate) fn prune(run_dir: &Path, keep: usize) -> Result<(), TrainError> {
     let dir = run_dir.join(CHECKPOINTS);
     for entry in std::fs::read_dir(&dir).into_iter().flatten().flatten() {
         if entry.file_name().to_string_lossy().starts_with(".tmp-") {

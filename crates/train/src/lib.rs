@@ -1,14 +1,17 @@
 //! # dyad-train — experiment configs, the training loop, checkpoints, logging, sweeps (SPEC 5)
 //!
-//! Data flow of a run:
+//! Data flow of a run (internal modules in brackets):
 //!
 //! ```text
-//! experiments/*.toml --config::load--> ExperimentConfig --training_data::load--> TrainingData
-//!   (prepared caches of `dyad prepare`, weighted MixedDataset + held-out ValidationSets)
-//! per step s: items s*B..s*B+B -> objective (MotionDenoiser / TrajectoryModel, draws keyed by
-//!   (seed, stream, s)) -> backward per device shard -> global-norm clip -> AdamW (step_multi
-//!   with several devices) -> EMA -> Observer (StepReport) and log_values -> logging::ScalarLog;
-//!   validation (EMA weights) -> best/ and loss.png; run_models -> checkpoints/ in <run>/
+//! experiments/*.toml --config::load--> ExperimentConfig
+//!   --[training_data]--> TrainingData: weighted MixedDataset over the prepared caches of
+//!                        `dyad prepare` + held-out ValidationSets
+//! train [trainer], per step s:
+//!   items s*B..s*B+B --[model_steps]--> draws keyed by (seed, stream, 2s + model), objective
+//!     --[optimizer_step]--> backward per device shard, global-norm clip, AdamW, EMA
+//!   --> Observer::step(StepReport) [observer]; means --[log_values]--> logging::ScalarLog
+//!   every validate_every: [validation] on the EMA weights -> log, best/ [run_models], loss.png
+//!   every checkpoint_every: [run_models] -> <run>/checkpoints/step-N/ (atomic, COMPLETE marker)
 //! ```
 //!
 //! ## Public surface

@@ -52,9 +52,14 @@ impl fmt::Display for RunStatus {
     }
 }
 
+/// A manifest status that is none of [`RunStatus`]'s forms.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error("unknown run status `{0}` (pending|running|done|failed(N)|skipped)")]
+pub struct UnknownRunStatus(pub String);
+
 impl FromStr for RunStatus {
-    type Err = String;
-    fn from_str(s: &str) -> Result<Self, String> {
+    type Err = UnknownRunStatus;
+    fn from_str(s: &str) -> Result<Self, UnknownRunStatus> {
         Ok(match s {
             "pending" => Self::Pending,
             "running" => Self::Running,
@@ -65,11 +70,7 @@ impl FromStr for RunStatus {
                 let code = s.strip_prefix("failed(").and_then(|r| r.strip_suffix(')'));
                 match code.and_then(|c| c.parse().ok()) {
                     Some(code) => Self::Failed(Some(code)),
-                    None => {
-                        return Err(format!(
-                            "unknown run status `{s}` (pending|running|done|failed(N)|skipped)"
-                        ));
-                    }
+                    None => return Err(UnknownRunStatus(s.to_owned())),
                 }
             }
         })

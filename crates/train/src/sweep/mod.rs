@@ -78,7 +78,7 @@ mod values;
 
 use std::path::PathBuf;
 
-pub use manifest::{Manifest, ManifestEntry, RunStatus};
+pub use manifest::{Manifest, ManifestEntry, RunStatus, UnknownRunStatus};
 pub use plan::{Launch, RunOptions, SkipReason, dry_run};
 pub use runner::{Progress, ProgressEvent, RunFailure, SweepOutcome, run};
 pub use shell::ShellError;
