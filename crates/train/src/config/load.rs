@@ -276,6 +276,19 @@ mod tests {
     }
 
     #[test]
+    fn an_unreadable_config_keeps_the_io_error_as_its_source() {
+        let dir = tempfile::tempdir().unwrap();
+        let err = load(&dir.path().join("missing.toml"), &[]).unwrap_err();
+        let io = std::error::Error::source(&err).and_then(|e| e.downcast_ref::<std::io::Error>());
+        assert_eq!(
+            io.map(std::io::Error::kind),
+            Some(std::io::ErrorKind::NotFound),
+            "{err:?}"
+        );
+        assert!(err.to_string().starts_with("cannot read config "), "{err}");
+    }
+
+    #[test]
     fn extends_cycles_are_refused() {
         let dir = tempfile::tempdir().unwrap();
         write(dir.path(), "a.toml", "extends = \"b.toml\"\n");

@@ -347,7 +347,14 @@ mod tests {
     fn broken_or_foreign_manifests_are_refused_with_the_path() {
         let tmp = tempfile::tempdir().expect("temp dir");
         std::fs::write(tmp.path().join(MANIFEST_JSON), "{ not json").expect("write");
-        let err = Manifest::read(tmp.path()).expect_err("broken").to_string();
+        let err = Manifest::read(tmp.path()).expect_err("broken");
+        let json =
+            std::error::Error::source(&err).and_then(|e| e.downcast_ref::<serde_json::Error>());
+        assert!(
+            json.is_some_and(|e| e.is_syntax()),
+            "the JSON error is the source: {err:?}"
+        );
+        let err = err.to_string();
         assert!(
             err.contains("manifest.json") && err.contains("move it away"),
             "{err}"

@@ -4,6 +4,7 @@ use std::path::{Path, PathBuf};
 use std::process::Command;
 
 use super::*;
+use crate::sweep::ShellError;
 use crate::sweep::manifest::RunStatus;
 
 /// Runs with names, configs and overrides that need quoting.
@@ -243,6 +244,16 @@ fn what_sbatch_cannot_read_is_refused_with_the_reason() {
         ..sweep()
     };
     assert!(slurm_script(&empty, &options(Path::new("/w")), build).is_err());
+    let err = slurm_script(&sweep(), &options(Path::new("/w")), |_, _| {
+        Command::new("a=b")
+    })
+    .expect_err("program with =");
+    let shell = std::error::Error::source(&err).and_then(|e| e.downcast_ref::<ShellError>());
+    assert!(
+        matches!(shell, Some(ShellError::ProgramWithEquals { .. })),
+        "the shell error is the source: {err:?}"
+    );
+    assert!(err.to_string().contains("run `full`"), "{err}");
 }
 
 #[test]
