@@ -4,10 +4,14 @@
 use std::path::PathBuf;
 
 /// A config that cannot be read or is not valid.
-#[derive(Debug, thiserror::Error, PartialEq)]
+#[derive(Debug, thiserror::Error)]
 pub enum ConfigError {
-    #[error("cannot read config {path}: {message}")]
-    Read { path: PathBuf, message: String },
+    #[error("cannot read config {path}: {source}")]
+    Read {
+        path: PathBuf,
+        #[source]
+        source: std::io::Error,
+    },
     #[error("config {file}: {message}")]
     Parse { file: String, message: String },
     #[error("config {file}: key `{key}`: {message}")]
@@ -21,6 +25,13 @@ pub enum ConfigError {
         key: String,
         value: String,
         reason: String,
+    },
+    /// A model section the model crate refuses for a reason other than one key's value.
+    #[error("invalid config value `{section}` = : {source}")]
+    Model {
+        section: String,
+        #[source]
+        source: dyad_model::ModelError,
     },
     #[error("override `--set {raw}`: {reason}")]
     Override { raw: String, reason: String },
@@ -69,11 +80,13 @@ pub enum TrainError {
         cause: Option<Cause>,
     },
     #[error(
-        "cannot write the checkpoint of step {step}: {message}. The last complete checkpoint is {last_good}; free space or make the folder writable, then run again with --auto-resume"
+        "cannot write the checkpoint of step {step}: {cause}. The last complete checkpoint is {last_good}; free space or make the folder writable, then run again with --auto-resume"
     )]
     CheckpointWrite {
         step: u64,
-        message: String,
+        /// What failed (creating the folder, a module's record, a file, the marker).
+        #[source]
+        cause: Box<TrainError>,
         last_good: String,
     },
     #[error(

@@ -102,7 +102,7 @@ fn read_layered(
 ) -> Result<Table, ConfigError> {
     let canonical = path.canonicalize().map_err(|e| ConfigError::Read {
         path: path.to_path_buf(),
-        message: e.to_string(),
+        source: e,
     })?;
     if visiting.contains(&canonical) {
         return Err(ConfigError::Cycle {
@@ -112,7 +112,7 @@ fn read_layered(
     visiting.push(canonical);
     let text = std::fs::read_to_string(path).map_err(|e| ConfigError::Read {
         path: path.to_path_buf(),
-        message: e.to_string(),
+        source: e,
     })?;
     let mut table: Table = text.parse().map_err(|e: toml::de::Error| {
         let at = e
@@ -273,6 +273,19 @@ mod tests {
         );
         assert_eq!(source.files.len(), 2);
         assert!(source.files[0].ends_with("base.toml"));
+    }
+
+    #[test]
+    fn an_unreadable_config_keeps_the_io_error_as_its_source() {
+        let dir = tempfile::tempdir().unwrap();
+        let err = load(&dir.path().join("missing.toml"), &[]).unwrap_err();
+        let io = std::error::Error::source(&err).and_then(|e| e.downcast_ref::<std::io::Error>());
+        assert_eq!(
+            io.map(std::io::Error::kind),
+            Some(std::io::ErrorKind::NotFound),
+            "{err:?}"
+        );
+        assert!(err.to_string().starts_with("cannot read config "), "{err}");
     }
 
     #[test]

@@ -52,9 +52,14 @@ impl fmt::Display for RunStatus {
     }
 }
 
+/// A manifest status that is none of [`RunStatus`]'s forms.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error("unknown run status `{0}` (pending|running|done|failed(N)|skipped)")]
+pub struct UnknownRunStatus(pub String);
+
 impl FromStr for RunStatus {
-    type Err = String;
-    fn from_str(s: &str) -> Result<Self, String> {
+    type Err = UnknownRunStatus;
+    fn from_str(s: &str) -> Result<Self, UnknownRunStatus> {
         Ok(match s {
             "pending" => Self::Pending,
             "running" => Self::Running,
@@ -65,11 +70,7 @@ impl FromStr for RunStatus {
                 let code = s.strip_prefix("failed(").and_then(|r| r.strip_suffix(')'));
                 match code.and_then(|c| c.parse().ok()) {
                     Some(code) => Self::Failed(Some(code)),
-                    None => {
-                        return Err(format!(
-                            "unknown run status `{s}` (pending|running|done|failed(N)|skipped)"
-                        ));
-                    }
+                    None => return Err(UnknownRunStatus(s.to_owned())),
                 }
             }
         })
@@ -181,6 +182,7 @@ impl Manifest {
         let manifest: Self = serde_json::from_str(&text).map_err(|e| SweepError::Manifest {
             path: path.clone(),
             message: e.to_string(),
+            cause: Some(e),
         })?;
         if manifest.format != MANIFEST_FORMAT {
             return Err(SweepError::Manifest {
@@ -189,6 +191,7 @@ impl Manifest {
                     "format {} where {MANIFEST_FORMAT} is expected",
                     manifest.format
                 ),
+                cause: None,
             });
         }
         Ok(Some(manifest))
@@ -344,7 +347,14 @@ mod tests {
     fn broken_or_foreign_manifests_are_refused_with_the_path() {
         let tmp = tempfile::tempdir().expect("temp dir");
         std::fs::write(tmp.path().join(MANIFEST_JSON), "{ not json").expect("write");
-        let err = Manifest::read(tmp.path()).expect_err("broken").to_string();
+        let err = Manifest::read(tmp.path()).expect_err("broken");
+        let json =
+            std::error::Error::source(&err).and_then(|e| e.downcast_ref::<serde_json::Error>());
+        assert!(
+            json.is_some_and(|e| e.is_syntax()),
+            "the JSON error is the source: {err:?}"
+        );
+        let err = err.to_string();
         assert!(
             err.contains("manifest.json") && err.contains("move it away"),
             "{err}"
