@@ -2,7 +2,7 @@
 //! cached path and prints ONE JSON line, the counterpart of `../shared/bench/torch_denoiser.py`
 //! for `tools/bench_vs_torch.sh` (criterion's report is for people; this is for the table).
 //!
-//! `window_timing [paper|camdm] [runs] [cached]` — `paper` is d_model 512 / ff 1024, `camdm` d_model 256 /
+//! `window_timing [paper|camdm] [runs] [cached|full]` — `paper` is d_model 512 / ff 1024, `camdm` d_model 256 /
 //! ff 1024 (the anchor's two sizes). Threads: set `RAYON_NUM_THREADS`. Every timed block also
 //! reports `other_cpu_frac`, the share of the machine's CPU that other processes used while it
 //! ran (from `/proc/stat` minus this process), as the anchor does: above 0.05 the numbers are
@@ -91,8 +91,8 @@ fn main() {
     let runs: usize = args
         .next()
         .map_or(10, |r| r.parse().expect("runs: a number"));
-    // Optional third argument: `cached` times only the cached window (for profiling).
-    let only_cached = args.next().as_deref() == Some("cached");
+    // Optional third argument: `cached` or `full` times only that window (for profiling).
+    let only = args.next();
     let d_model = match size.as_str() {
         "paper" => 512,
         "camdm" => 256,
@@ -146,13 +146,25 @@ fn main() {
             .unwrap();
         sync(x);
     };
-    if only_cached {
-        let cached_window = time(runs, 2, cached_flops, || window(&cached));
-        println!(
-            "{}",
-            json!({ "bench": "dyad_window", "size": size, "window_cached": cached_window })
-        );
-        return;
+    match only.as_deref() {
+        Some("cached") => {
+            let cached_window = time(runs, 2, cached_flops, || window(&cached));
+            println!(
+                "{}",
+                json!({ "bench": "dyad_window", "size": size, "window_cached": cached_window })
+            );
+            return;
+        }
+        Some("full") => {
+            let full_window = time(runs, 2, 8.0 * forward_flops, || window(&full));
+            println!(
+                "{}",
+                json!({ "bench": "dyad_window", "size": size, "window": full_window })
+            );
+            return;
+        }
+        Some(other) => panic!("mode {other:?}: use cached or full"),
+        None => {}
     }
     let forward = time(runs, 2, forward_flops, || {
         sync(full.forward(x_t.clone(), t.clone(), &doubled).unwrap());

@@ -1,0 +1,48 @@
+//! A vectorisable `exp` for f32 (Cephes' `expf`): `x = n ln2 + r` with `|r| <= ln2 / 2`, a
+//! degree-5 polynomial for `e^r`, and `2^n` built from the exponent bits. Branch-free, so the
+//! loops that call it vectorise. Relative error below 2e-7 on `[-87, 88]`; inputs below -87
+//! (including `-inf`, a masked score) give exactly 0, above 88 they saturate at `e^88`.
+
+/// `e^x` (see the module docs for range and accuracy).
+#[inline(always)]
+pub fn exp(x: f32) -> f32 {
+    const LOG2E: f32 = std::f32::consts::LOG2_E;
+    // ln 2 split in two so that n * C1 is exact for |n| < 2^9 (Cody-Waite).
+    const C1: f32 = 0.693_359_4;
+    const C2: f32 = -2.121_944_4e-4;
+    let xc = x.clamp(-87.0, 88.0);
+    let n = (xc * LOG2E + 0.5).floor();
+    let r = xc - n * C1 - n * C2;
+    let mut p = 1.987_569_1e-4_f32;
+    p = p * r + 1.398_199_9e-3;
+    p = p * r + 8.333_452e-3;
+    p = p * r + 4.166_579_6e-2;
+    p = p * r + 1.666_666_5e-1;
+    p = p * r + 5.000_000_1e-1;
+    let y = p * r * r + r + 1.0;
+    // 2^n for n in [-126, 127]: the biased exponent in the float's exponent bits.
+    let scale = f32::from_bits((((n as i32) + 127) as u32) << 23);
+    if x < -87.0 { 0.0 } else { y * scale }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn exp_matches_f64_within_2e_7_relative_and_is_zero_far_below() {
+        let mut worst = (0.0f64, 0.0f32);
+        for i in 0..175_000 {
+            let x = -87.0 + i as f32 * 1e-3;
+            let want = (x as f64).exp();
+            let rel = ((exp(x) as f64 - want) / want).abs();
+            if rel > worst.0 {
+                worst = (rel, x);
+            }
+        }
+        assert!(worst.0 < 2e-7, "worst relative error {worst:?}");
+        assert_eq!(exp(f32::NEG_INFINITY), 0.0);
+        assert_eq!(exp(-100.0), 0.0);
+        assert_eq!(exp(0.0), 1.0);
+    }
+}
