@@ -33,11 +33,7 @@ const LANES: usize = 16;
 
 /// Splits `data` (`rows` rows of `row_len`) into row blocks for rayon when it is large, and
 /// runs `f(first_row, block)` on each; small buffers run on the calling thread.
-fn for_row_blocks(
-    data: &mut [f32],
-    row_len: usize,
-    f: impl Fn(usize, &mut [f32]) + Sync + Send,
-) {
+fn for_row_blocks(data: &mut [f32], row_len: usize, f: impl Fn(usize, &mut [f32]) + Sync + Send) {
     use rayon::prelude::*;
     if row_len == 0 || data.is_empty() {
         return;

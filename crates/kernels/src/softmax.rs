@@ -54,10 +54,10 @@ fn softmax_row(row: &mut [f32], scale: f32, mask: Option<&[bool]>) {
             *l = l.max(s);
         }
     }
-    let max = chunks
-        .remainder()
-        .iter()
-        .fold(lanes.iter().fold(f32::NEG_INFINITY, |a, &b| a.max(b)), |a, &b| a.max(b));
+    let max = chunks.remainder().iter().fold(
+        lanes.iter().fold(f32::NEG_INFINITY, |a, &b| a.max(b)),
+        |a, &b| a.max(b),
+    );
     if max == f32::NEG_INFINITY {
         // Every key masked: no weight anywhere (as Flex's kernel does).
         row.fill(0.0);
@@ -129,7 +129,13 @@ mod tests {
             .map(|j| row[j] as f64 * scale as f64)
             .fold(f64::NEG_INFINITY, f64::max);
         let e: Vec<f64> = (0..row.len())
-            .map(|j| if keep(j) { (row[j] as f64 * scale as f64 - max).exp() } else { 0.0 })
+            .map(|j| {
+                if keep(j) {
+                    (row[j] as f64 * scale as f64 - max).exp()
+                } else {
+                    0.0
+                }
+            })
             .collect();
         let sum: f64 = e.iter().sum();
         e.iter().map(|v| v / sum).collect()
@@ -150,7 +156,10 @@ mod tests {
             for (r, (row, out)) in scores.chunks(nk).zip(got.chunks(nk)).enumerate() {
                 let m = mask.map(|m| &m[(r % nq) * nk..(r % nq + 1) * nk]);
                 for (g, w) in out.iter().zip(reference(row, 0.125, m)) {
-                    assert!((*g as f64 - w).abs() <= 1e-6 * w.max(1e-3), "row {r}: {g} vs {w}");
+                    assert!(
+                        (*g as f64 - w).abs() <= 1e-6 * w.max(1e-3),
+                        "row {r}: {g} vs {w}"
+                    );
                 }
             }
         }

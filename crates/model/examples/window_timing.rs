@@ -2,7 +2,7 @@
 //! cached path and prints ONE JSON line, the counterpart of `../shared/bench/torch_denoiser.py`
 //! for `tools/bench_vs_torch.sh` (criterion's report is for people; this is for the table).
 //!
-//! `window_timing [paper|camdm] [runs] [cached|full]` — `paper` is d_model 512 / ff 1024, `camdm` d_model 256 /
+//! `window_timing [paper|camdm] [runs] [cached|full|kernels]` — `paper` is d_model 512 / ff 1024, `camdm` d_model 256 /
 //! ff 1024 (the anchor's two sizes). Threads: set `RAYON_NUM_THREADS`. Every timed block also
 //! reports `other_cpu_frac`, the share of the machine's CPU that other processes used while it
 //! ran (from `/proc/stat` minus this process), as the anchor does: above 0.05 the numbers are
@@ -10,12 +10,17 @@
 //! the fairer A/B measure on a busy machine). `encoder_b4_burn` / `encoder_b4_inference` time the encoder alone on one
 //! batch-4 sequence: Burn's `TransformerEncoder` against dyad's inference encoder. The
 //! allocator is tuned as a runtime should ([`dyad_model::allocator::keep_freed_memory`]);
-//! `DYAD_SYSTEM_MALLOC=1` keeps glibc's defaults. Build: `cargo build --workspace --examples`, run
+//! `DYAD_SYSTEM_MALLOC=1` keeps glibc's defaults. Mode `kernels` is the before/after of
+//! dyad's inference kernels in one process: the batch-4 encoder and one cached step, each on
+//! `Kernels::Burn` (Burn's fused attention and GELU) and `Kernels::Dyad`, alternating run by run,
+//! with the CPU time of every thread of the process per call (`/proc/self/task/*/schedstat`,
+//! nanoseconds): on a loaded machine compare `cpu_ms`, with `RAYON_NUM_THREADS=1` the work itself. Build: `cargo build --workspace --examples`, run
 //! `target/debug/examples/window_timing`.
 
 use std::time::Instant;
 
 use burn::tensor::{Device, Tensor};
+use dyad_model::inference::Kernels;
 use dyad_model::{
     DiffusionConfig, MotionConditions, MotionDenoiserConfig, TransformerConfig, noise,
 };
@@ -76,6 +81,47 @@ fn time(runs: usize, warmup: usize, flops: f64, mut f: impl FnMut()) -> Value {
         "other_cpu_frac": (other * 1000.0).round() / 1000.0,
         "cpu_ms": own,
     })
+}
+
+/// CPU time of all threads of this process so far, in seconds (nanosecond resolution).
+fn thread_cpu_seconds() -> f64 {
+    let Ok(tasks) = std::fs::read_dir("/proc/self/task") else {
+        return f64::NAN;
+    };
+    tasks
+        .filter_map(|t| std::fs::read_to_string(t.ok()?.path().join("schedstat")).ok())
+        .filter_map(|s| s.split_whitespace().next()?.parse::<f64>().ok())
+        .sum::<f64>()
+        * 1e-9
+}
+
+/// Runs each of `variants` once per round, `runs` rounds after one warm-up round; per variant
+/// the median wall and CPU milliseconds per call.
+fn alternate(runs: usize, variants: &mut [(&str, &mut dyn FnMut())]) -> Value {
+    let mut wall = vec![Vec::new(); variants.len()];
+    let mut cpu = vec![Vec::new(); variants.len()];
+    for round in 0..=runs {
+        for (i, (_, f)) in variants.iter_mut().enumerate() {
+            let (t, c) = (Instant::now(), thread_cpu_seconds());
+            f();
+            if round > 0 {
+                wall[i].push(t.elapsed().as_secs_f64() * 1e3);
+                cpu[i].push((thread_cpu_seconds() - c) * 1e3);
+            }
+        }
+    }
+    let median = |v: &mut Vec<f64>| {
+        v.sort_by(f64::total_cmp);
+        v[v.len() / 2]
+    };
+    let mut out = serde_json::Map::new();
+    for (i, (name, _)) in variants.iter().enumerate() {
+        out.insert(
+            (*name).to_string(),
+            json!({ "median_ms": median(&mut wall[i]), "cpu_ms": median(&mut cpu[i]) }),
+        );
+    }
+    Value::Object(out)
 }
 
 fn sync(x: Tensor<3>) -> f32 {
@@ -163,7 +209,46 @@ fn main() {
             );
             return;
         }
-        Some(other) => panic!("mode {other:?}: use cached or full"),
+        Some("kernels") => {
+            let tokens = full.backbone.tokens(
+                x_t.clone(),
+                t.clone(),
+                full.condition_tokens(&doubled).unwrap(),
+                p,
+            );
+            let window_tokens = cached.condition_tokens(&doubled).unwrap();
+            let cache = cached.backbone.cache_conditions(window_tokens);
+            let backbone = &full.backbone;
+            let encoder =
+                |k: Kernels| sync(backbone.encode_inference_with(tokens.clone(), None, k));
+            let step = |k: Kernels| {
+                sync(backbone.forward_cached_with(x_t.clone(), t.clone(), &cache, p, k))
+            };
+            let result = alternate(
+                runs,
+                &mut [
+                    ("encoder_b4_burn_kernels", &mut || {
+                        encoder(Kernels::Burn);
+                    }),
+                    ("encoder_b4_dyad_kernels", &mut || {
+                        encoder(Kernels::Dyad);
+                    }),
+                    ("cached_step_b4_burn_kernels", &mut || {
+                        step(Kernels::Burn);
+                    }),
+                    ("cached_step_b4_dyad_kernels", &mut || {
+                        step(Kernels::Dyad);
+                    }),
+                ],
+            );
+            let threads = std::env::var("RAYON_NUM_THREADS").unwrap_or_else(|_| "all".into());
+            println!(
+                "{}",
+                json!({ "bench": "dyad_kernels", "size": size, "threads": threads, "ab": result })
+            );
+            return;
+        }
+        Some(other) => panic!("mode {other:?}: use cached, full or kernels"),
         None => {}
     }
     let forward = time(runs, 2, forward_flops, || {

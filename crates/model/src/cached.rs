@@ -10,8 +10,8 @@
 //! are summed in another order); `tests` below pins that.
 //!
 //! The layer arithmetic is [`crate::inference`]'s: Burn's post-norm `TransformerEncoderLayer`
-//! written out on the same parameters (so any checkpoint runs on this path unchanged), with
-//! Burn's fused attention kernel; no mask is needed here, the split into condition rows and
+//! written out on the same parameters (so any checkpoint runs on this path unchanged), on
+//! dyad's attention and GELU kernels ([`crate::fast_ops`]); no mask is needed here, the split into condition rows and
 //! step rows is the mask.
 //!
 //! Work per step at the paper size: 46 of 201 rows through every projection and feed-forward,
@@ -20,7 +20,7 @@
 use burn::tensor::{Int, Tensor};
 
 use crate::backbone::{Backbone, TransformerConfig};
-use crate::inference::{attend, finish, project, split_heads};
+use crate::inference::{Kernels, attend, finish, project, split_heads};
 
 /// Per-layer keys and values of a window's condition tokens, for [`Backbone::forward_cached`].
 #[derive(Debug, Clone)]
@@ -90,8 +90,15 @@ impl Backbone {
             let values = split_heads(layer.mha.value.forward(x.clone()), heads);
             if i + 1 < n_layers {
                 let query = split_heads(layer.mha.query.forward(x.clone()), heads);
-                let attention = attend(&layer.mha, query, keys.clone(), values.clone(), None);
-                x = finish(layer, x, attention);
+                let attention = attend(
+                    &layer.mha,
+                    query,
+                    keys.clone(),
+                    values.clone(),
+                    None,
+                    Kernels::Dyad,
+                );
+                x = finish(layer, x, attention, Kernels::Dyad);
             }
             layers.push((keys, values));
         }
@@ -114,6 +121,24 @@ impl Backbone {
         cache: &ConditionCache,
         x_start: usize,
     ) -> Tensor<3> {
+        self.forward_cached_with(x_t, t, cache, x_start, Kernels::Dyad)
+    }
+
+    /// [`Backbone::forward_cached`] on a chosen implementation of the attention core and the
+    /// activation (the benchmark compares both in one process).
+    ///
+    /// # Shapes
+    /// - x_t: `[batch, frames, d_x]`
+    /// - t: `[batch]`
+    /// - output: `[batch, frames, d_x]`
+    pub fn forward_cached_with(
+        &self,
+        x_t: Tensor<3>,
+        t: Tensor<1, Int>,
+        cache: &ConditionCache,
+        x_start: usize,
+        kernels: Kernels,
+    ) -> Tensor<3> {
         let [_, frames, _] = x_t.dims();
         let noisy = self.noisy.forward(x_t) + self.positions(x_start, frames);
         let mut x = self
@@ -123,8 +148,8 @@ impl Backbone {
             let (query, keys, values) = project(&layer.mha, &x);
             let keys = Tensor::cat(vec![cached_keys.clone(), keys], 2);
             let values = Tensor::cat(vec![cached_values.clone(), values], 2);
-            let attention = attend(&layer.mha, query, keys, values, None);
-            x = finish(layer, x, attention);
+            let attention = attend(&layer.mha, query, keys, values, None, kernels);
+            x = finish(layer, x, attention, kernels);
         }
         self.output.forward(x.narrow(1, 1, frames))
     }

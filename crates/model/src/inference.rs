@@ -1,18 +1,22 @@
 //! The backbone's encoder at inference (no autodiff device): Burn's post-norm
-//! `TransformerEncoderLayer` arithmetic written out on the same parameters, with Burn's fused
-//! attention kernel (`burn::tensor::module::attention`: on Flex one pass of scores, softmax and
-//! weighted sum per head, no materialised score tensor between ops) in place of
-//! `MultiHeadAttention`'s chain of matmul, scale, mask fill, softmax and matmul.
+//! `TransformerEncoderLayer` arithmetic written out on the same parameters, with the attention
+//! core and the feed-forward's GELU on dyad's vectorised kernels ([`crate::fast_ops`],
+//! [`Kernels::Dyad`]) in place of `MultiHeadAttention`'s chain of matmul, scale, mask fill,
+//! softmax and matmul and of Flex's scalar `erf` GELU.
 //!
 //! In: tokens `[batch, n, d_model]` and optionally the condition mask `[n, n]`. Out: encoder
 //! states `[batch, n, d_model]`, equal to [`Backbone::encode_burn`] up to float rounding (the
-//! masked scores are -inf here, -1e4 there; both weigh 0 after the softmax). Training keeps
-//! Burn's encoder: the fused kernel has no attention dropout and no backward.
+//! masked scores weigh exactly 0 here, `exp(-1e4)` there). Training keeps Burn's encoder:
+//! these kernels have no attention dropout and no backward.
 //!
-//! Each layer: `a = attention(q, k, v)` with `q, k, v` the query/key/value projections split
-//! into heads, then `x = norm_1(x + dropout(output(a)))`, `x = norm_2(x + dropout(pwff(x)))`.
+//! Each layer: `a = attention(q, k, v)` with `q, k, v` the query/key/value projections of all
+//! `batch * n` rows (one matmul each) split into heads as strided views (no copy), then
+//! `x = norm_1(x + dropout(output(a)))`, `x = norm_2(x + dropout(W2 gelu(W1 x + b1) + b2))`.
 //! The cached path ([`crate::cached`]) runs the same layer with cached condition keys/values.
+//! [`Kernels::Burn`] keeps the previous implementation (Burn's fused attention kernel and
+//! Burn's GELU) for the benchmark's before/after comparison in one process.
 
+use burn::nn::activation::Activation;
 use burn::nn::attention::MultiHeadAttention;
 use burn::nn::transformer::TransformerEncoderLayer;
 use burn::tensor::module::attention;
@@ -20,8 +24,35 @@ use burn::tensor::ops::AttentionModuleOptions;
 use burn::tensor::{Bool, Tensor};
 
 use crate::backbone::Backbone;
+use crate::fast_ops;
 
-/// `[batch, n, d]` -> `[batch, heads, n, d / heads]` (Burn's head layout).
+/// Which implementation runs the attention core and the feed-forward activation.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Kernels {
+    /// Burn's fused attention kernel (`burn::tensor::module::attention`) and Burn's GELU:
+    /// the implementation before dyad's kernels, kept as the benchmark's baseline.
+    Burn,
+    /// dyad's kernels ([`crate::fast_ops`]): the default of every inference path.
+    Dyad,
+}
+
+/// The condition mask in the two forms the kernels read (true = masked).
+#[derive(Debug, Clone)]
+pub(crate) struct Mask {
+    /// `[n_q, n_k]`, for Burn's attention kernel.
+    tensor: Tensor<2, Bool>,
+    /// The same, row-major, for dyad's softmax.
+    values: Vec<bool>,
+}
+
+impl Mask {
+    pub(crate) fn new(tensor: Tensor<2, Bool>) -> Self {
+        let values = fast_ops::mask_values(&tensor);
+        Self { tensor, values }
+    }
+}
+
+/// `[batch, n, d]` -> `[batch, heads, n, d / heads]` (Burn's head layout; a strided view).
 pub(crate) fn split_heads(x: Tensor<3>, heads: usize) -> Tensor<4> {
     let [batch, n, d] = x.dims();
     x.reshape([batch, n, heads, d / heads]).swap_dims(1, 2)
@@ -41,7 +72,7 @@ pub(crate) fn project(
 }
 
 /// Multi-head attention of `query` rows over `keys`/`values` (projected, split into heads),
-/// merged back and through the output projection. `mask` (true = masked) is `[n_q, n_k]`.
+/// merged back and through the output projection. `mask` is `[n_q, n_k]`.
 ///
 /// # Shapes
 /// - query: `[batch, heads, n_q, d_k]`; keys, values: `[batch, heads, n_k, d_k]`
@@ -51,19 +82,28 @@ pub(crate) fn attend(
     query: Tensor<4>,
     keys: Tensor<4>,
     values: Tensor<4>,
-    mask: Option<Tensor<2, Bool>>,
+    mask: Option<&Mask>,
+    kernels: Kernels,
 ) -> Tensor<3> {
     let [batch, heads, n, d_k] = query.dims();
-    // The default scale is Burn's MultiHeadAttention's 1 / sqrt(d_k).
-    let mask = mask.map(|m| m.unsqueeze_dims::<4>(&[0, 1]));
-    let context = attention(
-        query,
-        keys,
-        values,
-        mask,
-        None,
-        AttentionModuleOptions::default(),
+    assert!(
+        !mha.quiet_softmax,
+        "the inference encoder implements the plain softmax (Burn's default)"
     );
+    let context = match kernels {
+        Kernels::Dyad => {
+            fast_ops::attention(query, keys, values, mask.map(|m| m.values.as_slice()))
+        }
+        // The default scale is Burn's MultiHeadAttention's 1 / sqrt(d_k).
+        Kernels::Burn => attention(
+            query,
+            keys,
+            values,
+            mask.map(|m| m.tensor.clone().unsqueeze_dims::<4>(&[0, 1])),
+            None,
+            AttentionModuleOptions::default(),
+        ),
+    };
     let context = context.swap_dims(1, 2).reshape([batch, n, heads * d_k]);
     mha.output.forward(context)
 }
@@ -77,29 +117,56 @@ pub(crate) fn finish(
     layer: &TransformerEncoderLayer,
     x: Tensor<3>,
     attention: Tensor<3>,
+    kernels: Kernels,
 ) -> Tensor<3> {
     let x = layer.norm_1.forward(x + layer.dropout.forward(attention));
-    let ff = layer.dropout.forward(layer.pwff.forward(x.clone()));
-    layer.norm_2.forward(x + ff)
+    let pwff = &layer.pwff;
+    let ff = match (&pwff.activation, kernels) {
+        (Activation::Gelu(_), Kernels::Dyad) => {
+            let inner = pwff
+                .dropout
+                .forward(fast_ops::linear_gelu(&pwff.linear_inner, x.clone()));
+            pwff.linear_outer.forward(inner)
+        }
+        _ => pwff.forward(x.clone()),
+    };
+    layer.norm_2.forward(x + layer.dropout.forward(ff))
 }
 
 impl Backbone {
-    /// The encoder over the tokens at inference (see the module docs).
+    /// The encoder over the tokens at inference (see the module docs), on dyad's kernels.
     ///
     /// # Shapes
     /// - tokens: `[batch, n, d_model]`
     /// - mask: `[n, n]` (true = masked)
     /// - output: `[batch, n, d_model]`
     pub fn encode_inference(&self, tokens: Tensor<3>, mask: Option<Tensor<2, Bool>>) -> Tensor<3> {
+        self.encode_inference_with(tokens, mask, Kernels::Dyad)
+    }
+
+    /// [`Backbone::encode_inference`] on a chosen implementation of the attention core and
+    /// the activation (the benchmark compares both in one process).
+    ///
+    /// # Shapes
+    /// - tokens: `[batch, n, d_model]`
+    /// - mask: `[n, n]` (true = masked)
+    /// - output: `[batch, n, d_model]`
+    pub fn encode_inference_with(
+        &self,
+        tokens: Tensor<3>,
+        mask: Option<Tensor<2, Bool>>,
+        kernels: Kernels,
+    ) -> Tensor<3> {
         assert!(
             !self.encoder.norm_first,
             "the backbone builds a post-norm encoder (Backbone::new)"
         );
+        let mask = mask.map(Mask::new);
         let mut x = tokens;
         for layer in &self.encoder.layers {
             let (query, keys, values) = project(&layer.mha, &x);
-            let attention = attend(&layer.mha, query, keys, values, mask.clone());
-            x = finish(layer, x, attention);
+            let attention = attend(&layer.mha, query, keys, values, mask.as_ref(), kernels);
+            x = finish(layer, x, attention, kernels);
         }
         x
     }
@@ -133,15 +200,21 @@ mod tests {
                 .into_data()
                 .try_to_vec()
                 .unwrap();
-            let got: Vec<f32> = backbone
-                .encode_inference(tokens.clone(), mask.clone())
-                .into_data()
-                .try_to_vec()
-                .unwrap();
             let scale = want.iter().fold(0.0f32, |m, v| m.max(v.abs()));
-            let diff = want.iter().zip(&got).map(|(a, b)| (a - b).abs());
-            let diff = diff.fold(0.0f32, f32::max);
-            assert!(diff <= 1e-5 * scale, "mask {}: {diff}", mask.is_some());
+            for kernels in [Kernels::Dyad, Kernels::Burn] {
+                let got: Vec<f32> = backbone
+                    .encode_inference_with(tokens.clone(), mask.clone(), kernels)
+                    .into_data()
+                    .try_to_vec()
+                    .unwrap();
+                let diff = want.iter().zip(&got).map(|(a, b)| (a - b).abs());
+                let diff = diff.fold(0.0f32, f32::max);
+                assert!(
+                    diff <= 1e-5 * scale,
+                    "mask {}, {kernels:?}: {diff}",
+                    mask.is_some()
+                );
+            }
         }
     }
 }

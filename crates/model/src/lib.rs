@@ -16,8 +16,9 @@
 //! whose `predict` the sampler calls per step: with the `cacheable_conditions` option the
 //! condition tokens attend only to each other, and the predictor runs them through the
 //! encoder once per window ([`cached`]) and only the step and `x_t` tokens per step. Without
-//! autodiff the encoder runs as [`inference`] (Burn's layer arithmetic on Burn's fused
-//! attention kernel); training keeps Burn's `TransformerEncoder`. An inference binary should
+//! autodiff the encoder runs as [`inference`] (Burn's layer arithmetic, with the attention
+//! softmax and the GELU on the vectorised kernels of `dyad-kernels`); training keeps Burn's
+//! `TransformerEncoder`. An inference binary should
 //! call [`allocator::keep_freed_memory`] once at start (freed tensor buffers stay in the heap:
 //! about 17 % less CPU per window here).
 //!
@@ -61,6 +62,7 @@ pub mod cached;
 pub mod denoiser;
 pub mod diffusion;
 pub mod error;
+mod fast_ops;
 pub mod fk;
 pub mod guidance;
 pub mod inference;
