@@ -2,7 +2,7 @@
 # dyad's window timing next to the PyTorch / ONNX Runtime anchor, on the same machine, one
 # after the other; prints one table with the ratios (issue 11).
 #
-#   tools/bench_vs_torch.sh [runs]            (default 10 timed runs per measurement)
+#   tools/bench_vs_torch.sh [runs]            (default $RUNS or 10 timed runs per measurement)
 #
 # Environment:
 #   TORCH_PY     python with torch (+ onnxruntime for the ORT column); default
@@ -19,7 +19,7 @@
 set -euo pipefail
 
 cd "$(dirname "$0")/.."
-RUNS="${1:-10}"
+RUNS="${1:-${RUNS:-10}}"
 TORCH_PY="${TORCH_PY:-.venv-torch/bin/python}"
 ANCHOR="${ANCHOR:-../shared/bench/torch_denoiser.py}"
 THREADS="${THREADS:-2 1}"
@@ -78,8 +78,8 @@ def cell(block, label):
         noisy.append(f"{label} (other processes: {other:.0%} of the CPU)")
     return f"{block['median_ms']:.0f} ms / {block['gflops']:.0f}{mark}", block["median_ms"]
 
-print("| size | threads | PyTorch eager | ONNX Runtime | dyad full | dyad cached | full / torch | cached / torch | dyad matmul | torch matmul |")
-print("|---|---|---|---|---|---|---|---|---|---|")
+print("| size | threads | PyTorch eager | ONNX Runtime | dyad full | dyad cached | full / torch | cached / torch | cached % of ceiling | dyad matmul | torch matmul (ceiling) |")
+print("|---|---|---|---|---|---|---|---|---|---|---|")
 for d in dyad:
     t = torch.get(key(d), {})
     name = f"{d['size']} {d['threads']}t"
@@ -89,13 +89,16 @@ for d in dyad:
     cc, cm = cell(d["window_cached"], f"dyad cached {name}")
     ratio = lambda a: f"{a / tm:.2f}x" if a and tm else "-"
     peak = t.get("gemm_peak_gflops")
+    share = f"{d['window_cached']['gflops'] / peak:.0%}" if peak else "-"
     peak = f"{peak:.0f}" if peak else "-"
     print(f"| {d['size']} | {d['threads']} | {tc} | {oc} | {fc} | {cc} | {ratio(fm)} | {ratio(cm)} "
-          f"| {d['matmul_2048']['gflops']:.0f} | {peak} |")
+          f"| {share} | {d['matmul_2048']['gflops']:.0f} | {peak} |")
 print()
 print("Cells: median ms per two-person window (8 steps, guidance) / GFLOP/s on the work done;")
 print("the cached window does about a third of the full window's FLOPs. Ratios: dyad time over")
-print("PyTorch eager time (< 1: dyad faster). matmul: 2048^2 fp32 GFLOP/s (torch: best of 2048/4096).")
+print("PyTorch eager time (< 1: dyad faster; goals: full <= 1.11x, cached <= 0.33x). matmul: 2048^2")
+print("fp32 GFLOP/s (torch: best of 2048/4096, the machine's ceiling); cached % of ceiling: the cached")
+print("window's GFLOP/s on the work it does over that ceiling (goal >= 70 %).")
 if noisy:
     print()
     print("WARNING: the machine was not quiet; these blocks (marked *) are contaminated:")

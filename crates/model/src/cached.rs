@@ -5,7 +5,8 @@
 //! computes them once ([`Backbone::cache_conditions`]: the condition tokens alone through the
 //! layers, keeping each layer's keys and values) and then, per step, runs only the step token
 //! and the `x_t` tokens ([`Backbone::forward_cached`]): in every layer their queries attend to
-//! `[cached condition keys | own keys]`, and the condition rows are never recomputed. The
+//! `[cached condition keys | own keys]` (scored against each part in place, one softmax over
+//! the joined rows: the cache is never copied), and the condition rows are never recomputed. The
 //! result equals the masked full-sequence [`Backbone::forward`] up to float rounding (the keys
 //! are summed in another order); `tests` below pins that.
 //!
@@ -20,7 +21,7 @@
 use burn::tensor::{Int, Tensor};
 
 use crate::backbone::{Backbone, TransformerConfig};
-use crate::inference::{Kernels, attend, finish, project, split_heads};
+use crate::inference::{Kernels, attend, attend_with_cache, finish, project, split_heads};
 
 /// Per-layer keys and values of a window's condition tokens, for [`Backbone::forward_cached`].
 #[derive(Debug, Clone)]
@@ -146,9 +147,20 @@ impl Backbone {
             .forward(Tensor::cat(vec![self.timestep.forward(t), noisy], 1));
         for (layer, (cached_keys, cached_values)) in self.encoder.layers.iter().zip(&cache.layers) {
             let (query, keys, values) = project(&layer.mha, &x);
-            let keys = Tensor::cat(vec![cached_keys.clone(), keys], 2);
-            let values = Tensor::cat(vec![cached_values.clone(), values], 2);
-            let attention = attend(&layer.mha, query, keys, values, None, kernels);
+            let attention = match kernels {
+                Kernels::Dyad => attend_with_cache(
+                    &layer.mha,
+                    query,
+                    (cached_keys, cached_values),
+                    keys,
+                    values,
+                ),
+                Kernels::Burn => {
+                    let keys = Tensor::cat(vec![cached_keys.clone(), keys], 2);
+                    let values = Tensor::cat(vec![cached_values.clone(), values], 2);
+                    attend(&layer.mha, query, keys, values, None, kernels)
+                }
+            };
             x = finish(layer, x, attention, kernels);
         }
         self.output.forward(x.narrow(1, 1, frames))

@@ -79,6 +79,45 @@ pub(crate) fn attention(
     from_vec(weights, [batch, heads, n_q, n_k], &device).matmul(values)
 }
 
+/// [`attention`] over the keys/values `[cached | own]` without concatenating them: the scores
+/// against each part are joined row by row (`n_q x (n_c + n_k)` values, a few percent of the
+/// keys' and values' size), one softmax runs over the joined rows, and the weighted sum is
+/// the sum of the two parts' products. The cached path's per-step attention: the cached
+/// condition keys/values are read in place, never copied.
+///
+/// # Shapes
+/// - query: `[batch, heads, n_q, d_k]`
+/// - cached_keys, cached_values: `[batch, heads, n_c, d_k]`; keys, values: `[batch, heads, n_k, d_k]`
+/// - output: `[batch, heads, n_q, d_k]`
+pub(crate) fn attention_with_cache(
+    query: Tensor<4>,
+    (cached_keys, cached_values): (&Tensor<4>, &Tensor<4>),
+    keys: Tensor<4>,
+    values: Tensor<4>,
+) -> Tensor<4> {
+    let [batch, heads, n_q, d_k] = query.dims();
+    let (n_c, n_k) = (cached_keys.dims()[2], keys.dims()[2]);
+    let device = query.device();
+    let cached_scores = into_vec(query.clone().matmul(cached_keys.clone().swap_dims(2, 3)));
+    let own_scores = into_vec(query.matmul(keys.swap_dims(2, 3)));
+    let n = n_c + n_k;
+    let mut weights = Vec::with_capacity(batch * heads * n_q * n);
+    for (c, s) in cached_scores
+        .chunks_exact(n_c)
+        .zip(own_scores.chunks_exact(n_k))
+    {
+        weights.extend_from_slice(c);
+        weights.extend_from_slice(s);
+    }
+    dyad_kernels::softmax_rows(&mut weights, n, 1.0 / (d_k as f32).sqrt(), None);
+    let weights: Tensor<4> = from_vec(weights, [batch, heads, n_q, n], &device);
+    weights
+        .clone()
+        .narrow(3, 0, n_c)
+        .matmul(cached_values.clone())
+        + weights.narrow(3, n_c, n_k).matmul(values)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -154,5 +193,11 @@ mod tests {
             let (diff, scale) = max_diff(want, got);
             assert!(diff <= 1e-6 * scale, "masked {masked}: {diff} of {scale}");
         }
+        // Split keys: the first 5 as the cache, the other 8 as the step's own.
+        let part = |x: &Tensor<4>, start, len| x.clone().narrow(2, start, len);
+        let (kc, vc) = (part(&k, 0, 5), part(&v, 0, 5));
+        let got = attention_with_cache(q.clone(), (&kc, &vc), part(&k, 5, 8), part(&v, 5, 8));
+        let (diff, scale) = max_diff(attention(q, k, v, None), got);
+        assert!(diff <= 1e-6 * scale, "with cache: {diff} of {scale}");
     }
 }

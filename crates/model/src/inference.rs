@@ -108,6 +108,30 @@ pub(crate) fn attend(
     mha.output.forward(context)
 }
 
+/// [`attend`] of the step rows over `[cached | own]` keys and values without concatenating
+/// them (dyad's kernels; [`fast_ops::attention_with_cache`]).
+///
+/// # Shapes
+/// - query: `[batch, heads, n_q, d_k]`; keys, values: `[batch, heads, n_k, d_k]`
+/// - cached keys, values: `[batch, heads, n_c, d_k]`
+/// - output: `[batch, n_q, d_model]`
+pub(crate) fn attend_with_cache(
+    mha: &MultiHeadAttention,
+    query: Tensor<4>,
+    cached: (&Tensor<4>, &Tensor<4>),
+    keys: Tensor<4>,
+    values: Tensor<4>,
+) -> Tensor<3> {
+    let [batch, heads, n, d_k] = query.dims();
+    assert!(
+        !mha.quiet_softmax,
+        "the inference encoder implements the plain softmax (Burn's default)"
+    );
+    let context = fast_ops::attention_with_cache(query, cached, keys, values);
+    mha.output
+        .forward(context.swap_dims(1, 2).reshape([batch, n, heads * d_k]))
+}
+
 /// The rest of a post-norm layer after attention: residual, norm, feed-forward, residual, norm.
 ///
 /// # Shapes
