@@ -72,9 +72,16 @@ fn softmax_row(row: &mut [f32], scale: f32, mask: Option<&[bool]>) {
         }
     }
     let mut sum: f32 = sums.iter().sum();
-    for s in chunks.into_remainder() {
-        *s = exp(*s - max);
-        sum += *s;
+    let rest = chunks.into_remainder();
+    if !rest.is_empty() {
+        // The tail as one more (vectorised) chunk, padded with -inf: exp gives exactly 0.
+        let mut tail = [f32::NEG_INFINITY; LANES];
+        tail[..rest.len()].copy_from_slice(rest);
+        for t in tail.iter_mut() {
+            *t = exp(*t - max);
+        }
+        rest.copy_from_slice(&tail[..rest.len()]);
+        sum += tail.iter().sum::<f32>();
     }
     let inv = 1.0 / sum;
     for s in row.iter_mut() {

@@ -5,7 +5,7 @@
 //! before this file, plus the contiguous copies the fused kernel makes of every head-split
 //! `q`, `k`, `v`. Here a tensor's `f32` buffer is taken out of Burn (`into_data`: no copy for
 //! a freshly computed, unshared tensor), a vectorised kernel runs over it in place, and the
-//! buffer goes back into a tensor. The matmuls stay Burn's (Flex's gemm, which reads strided
+//! buffer goes back into a tensor (no copy either). The matmuls stay Burn's (Flex's gemm, which reads strided
 //! views, so the head split and the `K^T` cost no copy).
 //!
 //! - [`linear_gelu`]: `gelu(x W + b)`, the matmul on all rows at once (`[batch * n, d]`), the
@@ -16,18 +16,34 @@
 //! Both equal Burn's ops up to float rounding; `tests` pins that on random inputs.
 
 use burn::nn::Linear;
-use burn::tensor::{Bool, Device, Tensor, TensorData};
+use burn::tensor::{Bool, Tensor};
 
-/// The tensor's values, row-major (no copy when the tensor is contiguous and unshared).
-fn into_vec<const D: usize>(x: Tensor<D>) -> Vec<f32> {
-    x.into_data()
-        .try_into_vec::<f32>()
+/// Runs `kernel` over the tensor's values (row-major) in place and returns the tensor. No copy
+/// for a freshly computed, unshared contiguous tensor: its buffer moves out of Burn and back
+/// (a `Vec` round trip would copy twice, to and from Burn's buffer alignment).
+fn in_place<const D: usize>(x: Tensor<D>, kernel: impl FnOnce(&mut [f32])) -> Tensor<D> {
+    let device = x.device();
+    let mut data = x.into_data();
+    kernel(
+        data.as_mut_slice::<f32>()
+            .expect("the inference encoder runs in f32"),
+    );
+    Tensor::from_data(data, &device)
+}
+
+/// The tensor's values (a copy).
+fn values<const D: usize>(x: &Tensor<D>) -> Vec<f32> {
+    x.to_data()
+        .try_to_vec::<f32>()
         .expect("the inference encoder runs in f32")
 }
 
-/// A tensor of `dims` over `values` (no copy).
-fn from_vec<const D: usize>(values: Vec<f32>, dims: [usize; D], device: &Device) -> Tensor<D> {
-    Tensor::from_data(TensorData::new(values, dims), device)
+/// The tensor's values, moved out (no copy for an unshared tensor whose buffer has `f32`'s
+/// alignment; otherwise one copy).
+fn values_of<const D: usize>(x: Tensor<D>) -> Vec<f32> {
+    x.into_data()
+        .try_into_vec::<f32>()
+        .expect("the inference encoder runs in f32")
 }
 
 /// A condition mask `[n_q, n_k]` (true = masked) as the flat row-major slice the softmax
@@ -45,16 +61,17 @@ pub(crate) fn mask_values(mask: &Tensor<2, Bool>) -> Vec<bool> {
 /// - output: `[batch, n, d_out]`
 pub(crate) fn linear_gelu(linear: &Linear, x: Tensor<3>) -> Tensor<3> {
     let [batch, n, d_in] = x.dims();
-    let device = x.device();
     let weight = linear.weight.val();
     let d_out = weight.dims()[1];
-    // A fresh, unshared matmul output: its buffer leaves Burn without a copy.
-    let mut values = into_vec(x.reshape([batch * n, d_in]).matmul(weight));
-    match &linear.bias {
-        Some(bias) => dyad_kernels::bias_gelu_rows(&mut values, &into_vec(bias.val())),
-        None => dyad_kernels::gelu(&mut values),
-    }
-    from_vec(values, [batch, n, d_out], &device)
+    let bias = linear.bias.as_ref().map(|b| values(&b.val()));
+    let y = in_place(
+        x.reshape([batch * n, d_in]).matmul(weight),
+        |y| match &bias {
+            Some(bias) => dyad_kernels::bias_gelu_rows(y, bias),
+            None => dyad_kernels::gelu(y),
+        },
+    );
+    y.reshape([batch, n, d_out])
 }
 
 /// Scaled dot-product attention, scale `1 / sqrt(d_k)` (Burn's `MultiHeadAttention`'s);
@@ -70,13 +87,13 @@ pub(crate) fn attention(
     values: Tensor<4>,
     mask: Option<&[bool]>,
 ) -> Tensor<4> {
-    let [batch, heads, n_q, d_k] = query.dims();
+    let d_k = query.dims()[3];
     let n_k = keys.dims()[2];
-    let device = query.device();
-    let mut weights = into_vec(query.matmul(keys.swap_dims(2, 3)));
     let scale = 1.0 / (d_k as f32).sqrt();
-    dyad_kernels::softmax_rows(&mut weights, n_k, scale, mask);
-    from_vec(weights, [batch, heads, n_q, n_k], &device).matmul(values)
+    let weights = in_place(query.matmul(keys.swap_dims(2, 3)), |s| {
+        dyad_kernels::softmax_rows(s, n_k, scale, mask)
+    });
+    weights.matmul(values)
 }
 
 /// [`attention`] over the keys/values `[cached | own]` without concatenating them: the scores
@@ -97,20 +114,22 @@ pub(crate) fn attention_with_cache(
 ) -> Tensor<4> {
     let [batch, heads, n_q, d_k] = query.dims();
     let (n_c, n_k) = (cached_keys.dims()[2], keys.dims()[2]);
-    let device = query.device();
-    let cached_scores = into_vec(query.clone().matmul(cached_keys.clone().swap_dims(2, 3)));
-    let own_scores = into_vec(query.matmul(keys.swap_dims(2, 3)));
+    let cached_scores = query.clone().matmul(cached_keys.clone().swap_dims(2, 3));
+    let own_scores = values_of(query.matmul(keys.swap_dims(2, 3)));
     let n = n_c + n_k;
-    let mut weights = Vec::with_capacity(batch * heads * n_q * n);
-    for (c, s) in cached_scores
-        .chunks_exact(n_c)
-        .zip(own_scores.chunks_exact(n_k))
-    {
-        weights.extend_from_slice(c);
-        weights.extend_from_slice(s);
-    }
-    dyad_kernels::softmax_rows(&mut weights, n, 1.0 / (d_k as f32).sqrt(), None);
-    let weights: Tensor<4> = from_vec(weights, [batch, heads, n_q, n], &device);
+    // The joined rows go into a buffer Burn allocated (its alignment: no copy on the way back).
+    let joined = Tensor::<4>::empty([batch, heads, n_q, n], &cached_scores.device());
+    let cached_scores = values_of(cached_scores);
+    let weights = in_place(joined, |w| {
+        let parts = cached_scores
+            .chunks_exact(n_c)
+            .zip(own_scores.chunks_exact(n_k));
+        for (row, (c, s)) in w.chunks_exact_mut(n).zip(parts) {
+            row[..n_c].copy_from_slice(c);
+            row[n_c..].copy_from_slice(s);
+        }
+        dyad_kernels::softmax_rows(w, n, 1.0 / (d_k as f32).sqrt(), None);
+    });
     weights
         .clone()
         .narrow(3, 0, n_c)
@@ -123,8 +142,8 @@ mod tests {
     use super::*;
     use crate::noise;
     use burn::nn::LinearConfig;
-    use burn::tensor::Device;
     use burn::tensor::activation::{gelu, softmax};
+    use burn::tensor::{Device, TensorData};
     use rand::SeedableRng;
     use rand_chacha::ChaCha8Rng;
 
