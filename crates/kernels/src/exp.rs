@@ -10,8 +10,15 @@ pub fn exp(x: f32) -> f32 {
     // ln 2 split in two so that n * C1 is exact for |n| < 2^9 (Cody-Waite).
     const C1: f32 = 0.693_359_4;
     const C2: f32 = -2.121_944_4e-4;
-    let xc = x.clamp(-87.0, 88.0);
-    let n = (xc * LOG2E + 0.5).floor();
+    // Clamp written as selects (vectorises; `f32::clamp` carries NaN handling).
+    let xc = if x < -87.0 { -87.0 } else { x };
+    let xc = if xc > 88.0 { 88.0 } else { xc };
+    // n = round(x log2 e) by the magic-number trick: adding 1.5 * 2^23 rounds to an integer
+    // and leaves it in the low mantissa bits (no float-to-int conversion, which Rust
+    // saturates and the vectoriser then gives up on).
+    const MAGIC: f32 = 12_582_912.0;
+    let t = xc * LOG2E + MAGIC;
+    let n = t - MAGIC;
     let r = xc - n * C1 - n * C2;
     let mut p = 1.987_569_1e-4_f32;
     p = p * r + 1.398_199_9e-3;
@@ -20,8 +27,8 @@ pub fn exp(x: f32) -> f32 {
     p = p * r + 1.666_666_5e-1;
     p = p * r + 5.000_000_1e-1;
     let y = p * r * r + r + 1.0;
-    // 2^n for n in [-126, 127]: the biased exponent in the float's exponent bits.
-    let scale = f32::from_bits((((n as i32) + 127) as u32) << 23);
+    // 2^n for n in [-126, 127]: n + 127 in the float's exponent bits (n is t's low bits).
+    let scale = f32::from_bits(t.to_bits().wrapping_sub(MAGIC.to_bits() - 127) << 23);
     if x < -87.0 { 0.0 } else { y * scale }
 }
 

@@ -51,13 +51,15 @@ fn softmax_row(row: &mut [f32], scale: f32, mask: Option<&[bool]>) {
     let mut chunks = row.chunks_exact(LANES);
     for chunk in &mut chunks {
         for (l, &s) in lanes.iter_mut().zip(chunk) {
-            *l = l.max(s);
+            // A select, not `f32::max` (whose NaN rule keeps the loop scalar).
+            *l = if s > *l { s } else { *l };
         }
     }
-    let max = chunks.remainder().iter().fold(
-        lanes.iter().fold(f32::NEG_INFINITY, |a, &b| a.max(b)),
-        |a, &b| a.max(b),
-    );
+    let pick = |a: f32, &b: &f32| if b > a { b } else { a };
+    let max = chunks
+        .remainder()
+        .iter()
+        .fold(lanes.iter().fold(f32::NEG_INFINITY, pick), pick);
     if max == f32::NEG_INFINITY {
         // Every key masked: no weight anywhere (as Flex's kernel does).
         row.fill(0.0);
