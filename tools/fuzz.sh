@@ -26,9 +26,10 @@ targets=(
   "cache_clip fuzz_parsers"
   "experiment_config fuzz_configs"
   "sweep_file fuzz_configs"
+  "bundle fuzz_bundle"
 )
 wanted=("$@")
-cargo test --workspace --no-run --test fuzz_parsers --test fuzz_configs >/dev/null
+cargo test --workspace --no-run --test fuzz_parsers --test fuzz_configs --test fuzz_bundle >/dev/null
 status=0
 for t in "${targets[@]}"; do
   read -r name binary <<<"$t"

@@ -148,7 +148,14 @@ impl InferenceManifest {
 
     /// Reads and checks a manifest file.
     pub fn read(path: &Path) -> Result<Self, StoreError> {
-        let text = std::fs::read_to_string(path).map_err(io("read", path))?;
+        let bytes = std::fs::read(path).map_err(io("read", path))?;
+        let text = String::from_utf8(bytes).map_err(|e| StoreError::Invalid {
+            path: path.to_path_buf(),
+            reason: format!(
+                "not UTF-8 text (a bad byte at offset {}); is this a bundle manifest?",
+                e.utf8_error().valid_up_to()
+            ),
+        })?;
         let de = &mut serde_json::Deserializer::from_str(&text);
         let manifest: InferenceManifest =
             serde_path_to_error::deserialize(de).map_err(|e| StoreError::Mismatch {

@@ -63,6 +63,9 @@ pub enum StoreError {
     Mismatch { path: PathBuf, difference: String },
     #[error("{path}: {reason}")]
     NotFound { path: PathBuf, reason: String },
+    /// The codebook file of a bundle or checkpoint (its message names the file).
+    #[error(transparent)]
+    Codebook(Box<dyad_data::audio::AudioError>),
     #[error("cannot {action} {path}: {source}")]
     Io {
         action: &'static str,
@@ -197,7 +200,7 @@ pub fn load(
     };
     let codebook = if manifest.codebook {
         let path = dir.join(CODEBOOK);
-        Some(Codebook::load(&path).map_err(|e| invalid(&path, e))?)
+        Some(Codebook::load(&path).map_err(|e| StoreError::Codebook(Box::new(e)))?)
     } else {
         None
     };
@@ -236,17 +239,22 @@ fn read_weights<M: Module>(
                 });
             }
             let mut module = module;
-            let mut store = SafetensorsStore::from_file(&path);
+            // Partial and unvalidated, so that the result lists what did not fit and the
+            // refusal below names the first difference on one line (the store's own error is
+            // a multi-line table); any difference refuses the whole bundle.
+            let mut store = SafetensorsStore::from_file(&path)
+                .validate(false)
+                .allow_partial(true);
             let result = module
                 .load_from(&mut store)
                 .map_err(|e| StoreError::Mismatch {
                     path: path.clone(),
-                    difference: e.to_string(),
+                    difference: one_line(&e.to_string()),
                 })?;
             let first = result
                 .errors
                 .first()
-                .map(|e| format!("{e:?}"))
+                .map(|e| one_line(&e.to_string()))
                 .or_else(|| {
                     result
                         .missing
@@ -265,6 +273,16 @@ fn read_weights<M: Module>(
             }
         }
     }
+}
+
+/// `text` on one line: its non-empty lines trimmed and joined with `; ` (error messages of
+/// other crates that span several lines).
+fn one_line(text: &str) -> String {
+    text.lines()
+        .map(str::trim)
+        .filter(|l| !l.is_empty())
+        .collect::<Vec<_>>()
+        .join("; ")
 }
 
 /// Writes `models` as a bundle into `out` (a new folder; an existing bundle there is
@@ -327,7 +345,8 @@ fn write_bundle(models: &TrainedModels, dir: &Path) -> Result<(), StoreError> {
     }
     if let Some(book) = &models.codebook {
         let path = dir.join(CODEBOOK);
-        book.save(&path).map_err(|e| invalid(&path, e))?;
+        book.save(&path)
+            .map_err(|e| StoreError::Codebook(Box::new(e)))?;
     }
     let path = dir.join(BUNDLE_MANIFEST);
     let json = serde_json::to_vec_pretty(&models.manifest).expect("the manifest serialises");
