@@ -1,10 +1,13 @@
 //! One writer per folder, full disks, read-only folders and torn logs, end to end:
-//! - a second `dyad train` on a run folder, or `dyad sweep` on a sweep folder, is refused
-//!   with a message naming the first process; once that process is killed (SIGKILL) the
-//!   folder's run resumes at once;
+//! - a second `dyad train` on a run folder, `dyad sweep` on a sweep folder, or `dyad prepare`
+//!   on a cache folder is refused with a message naming the first process; once that process
+//!   is killed (SIGKILL) the folder's run resumes (or the prepare re-runs) at once;
 //! - a checkpoint write that fails (an injected ENOSPC / EROFS in the write path) stops the
 //!   run with one error line naming the checkpoint that stays loadable, and leaves no
 //!   half-written checkpoint; the run then resumes;
+//! - a log append that fails (`log.jsonl` or TensorBoard, injected ENOSPC / EROFS) stops the
+//!   run with one error line naming the checkpoint that loads; the resume drops the torn
+//!   line it left and finishes;
 //! - a torn last line of `log.jsonl` is dropped with a warning on resume.
 
 mod kill_common;
@@ -127,6 +130,69 @@ fn a_second_sweep_on_a_sweep_folder_is_refused_naming_the_first() {
     );
 }
 
+#[test]
+fn a_second_prepare_on_a_cache_folder_is_refused_and_a_killed_holder_reruns() {
+    let dir = tempfile::tempdir().unwrap();
+    let data = dir.path().join("synth");
+    // A set big enough that the first prepare is still writing clips for seconds.
+    run_ok(
+        dyad()
+            .args(["synth", "--pairs", "8", "--seconds", "30", "-o"])
+            .arg(&data),
+    );
+    let cache = dir.path().join("cache");
+    let prepare = || {
+        let mut c = dyad();
+        c.args(["prepare", "synth"])
+            .arg(&data)
+            .arg("-o")
+            .arg(&cache);
+        c
+    };
+    let mut first = prepare()
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    let t = Instant::now();
+    // The first clip file: the lock is held and the cache is half-written.
+    while std::fs::read_dir(cache.join("clips")).map_or(true, |mut d| d.next().is_none()) {
+        assert!(
+            first.try_wait().unwrap().is_none(),
+            "the first prepare ended before writing a clip"
+        );
+        assert!(t.elapsed() < Duration::from_secs(120), "no clip appeared");
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    let out = prepare().output().unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        first.try_wait().unwrap().is_none(),
+        "the first prepare ended before the second tried; make the set bigger"
+    );
+    assert!(!out.status.success(), "{err}");
+    let lines = error_lines(&err);
+    assert_eq!(lines.len(), 1, "{err}");
+    assert!(
+        lines[0].contains(&format!(
+            "{} is in use by another dyad process",
+            cache.display()
+        )) && lines[0].contains(&format!("pid {}: dyad prepare", first.id())),
+        "{err}"
+    );
+    first.kill().unwrap();
+    first.wait().unwrap();
+    assert_eq!(
+        check_cache(&cache),
+        None,
+        "a killed prepare leaves no header"
+    );
+    // The killed holder's lock is gone with it: a re-run prepares the cache.
+    run_ok(&mut prepare());
+    let clips = check_cache(&cache).expect("the re-run wrote a cache");
+    assert!(clips >= 8, "{clips} clips");
+}
+
 /// A tiny run of `steps` steps, one checkpoint per step.
 fn short_args(cache: &Path, run: &Path, steps: u64) -> Vec<String> {
     let mut args = tiny_args(cache, run);
@@ -193,6 +259,88 @@ fn a_failed_checkpoint_write_keeps_the_previous_one_and_the_run_resumes() {
         let err = run_ok(dyad().args(&resume));
         assert!(err.contains("step-00000002 (step 2)"), "{spec}: {err}");
         assert_eq!(check_checkpoints(&run, spec), 4);
+    }
+}
+
+#[test]
+fn a_failed_log_append_is_one_error_and_the_previous_checkpoint_loads() {
+    let dir = tempfile::tempdir().unwrap();
+    let cache = cache(dir.path());
+    // One train line (and one `train/lr` scalar) per step: the 3rd is step 3's.
+    for (i, (spec, os_error, file, torn)) in [
+        (
+            "log.mid-append@log.jsonl:3:enospc",
+            "No space left on device",
+            "log.jsonl",
+            true,
+        ),
+        (
+            "log.tensorboard-append@train/lr:3:enospc",
+            "No space left on device",
+            "tensorboard",
+            false,
+        ),
+        (
+            "log.append@log.jsonl:3:erofs",
+            "Read-only file system",
+            "log.jsonl",
+            false,
+        ),
+    ]
+    .into_iter()
+    .enumerate()
+    {
+        let run = dir.path().join(format!("run{i}"));
+        let mut args = short_args(&cache, &run, 4);
+        args.extend(["--set".into(), "train.log_every=1".into()]);
+        let out = dyad()
+            .args(&args)
+            .env("DYAD_FAILPOINT", spec)
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(!out.status.success(), "{spec}: {err}");
+        let lines = error_lines(&err);
+        assert_eq!(lines.len(), 1, "{spec}: {err}");
+        let previous = run.join("checkpoints/step-00000002");
+        assert!(
+            lines[0].contains("cannot write the logs at step 3")
+                && lines[0].contains(&run.join(file).display().to_string())
+                && lines[0].contains(os_error)
+                && lines[0].contains(&format!("{} (it loads)", previous.display())),
+            "{spec}: {err}"
+        );
+        assert!(
+            err.trim_end().lines().last() == lines.last().copied(),
+            "{spec}: the error is not the last line:\n{err}"
+        );
+        // The checkpoint the message names loads as a model.
+        assert_eq!(check_checkpoints(&run, spec), 2);
+        dyad_model::stored::load(
+            &run,
+            dyad_model::stored::CheckpointChoice::Latest,
+            &burn::tensor::Device::flex(),
+        )
+        .unwrap_or_else(|e| panic!("{spec}: {e}"));
+        let log = std::fs::read(run.join("log.jsonl")).unwrap();
+        assert_eq!(!log.ends_with(b"\n"), torn, "{spec}: torn last line");
+        let mut resume = args.clone();
+        resume.push("--auto-resume".into());
+        let err = run_ok(dyad().args(&resume));
+        assert!(err.contains("step-00000002 (step 2)"), "{spec}: {err}");
+        assert_eq!(
+            err.contains("dropped a torn last line"),
+            torn,
+            "{spec}: {err}"
+        );
+        assert_eq!(check_checkpoints(&run, spec), 4);
+        let steps: Vec<u64> = dyad_train::logging::read_jsonl(&run.join("log.jsonl"))
+            .unwrap()
+            .iter()
+            .filter(|r| r["kind"] == "train")
+            .map(|r| r["step"].as_u64().unwrap())
+            .collect();
+        assert_eq!(steps, [1, 2, 3, 4], "{spec}");
     }
 }
 

@@ -4,6 +4,9 @@
 //! checkpoint is lost, the final weights equal an uninterrupted run (`--deterministic`), a
 //! half-written cache is never opened as valid.
 //!
+//! The log appends (`log.jsonl`, TensorBoard) have failpoints of their own: a kill there leaves a
+//! torn last line that the resume drops with a warning.
+//!
 //! `DYAD_KILLS` sets the kills per command (default 3, what CI runs); `DYAD_KILL_SEED` the
 //! seed of the kill schedule. Each test prints what it did to stderr (`--nocapture`).
 
@@ -109,6 +112,127 @@ fn train_killed_anywhere_resumes_to_the_uninterrupted_weights() {
     }
     eprintln!(
         "train: {random} random kills + {points} failpoint kills, all recovered to the uninterrupted weights"
+    );
+}
+
+/// Log failpoints, each aborting the process in an append, with how many matching hits a run
+/// may pass before it fires (at most about one step's worth, so that the run cannot finish
+/// first): half a `log.jsonl` line written (the torn last line a kill leaves), a TensorBoard
+/// scalar in flight, a `log.jsonl` line not begun.
+const LOG_POINTS: [(&str, usize); 3] = [
+    ("log.mid-append@log.jsonl", 2),
+    ("log.tensorboard-append@train/lr", 2),
+    ("log.append@log.jsonl", 2),
+];
+
+#[test]
+fn train_killed_in_a_log_append_drops_the_torn_line_and_resumes_to_the_uninterrupted_weights() {
+    let kills = kills();
+    let mut rng = Rng::new(seed() ^ 4);
+    let dir = tempfile::tempdir().unwrap();
+    let cache = cache(dir.path());
+    let steps = 4 + 2 * kills as u64;
+    let extra = [
+        "--deterministic".to_string(),
+        "--set".into(),
+        "train.checkpoint_every=1".into(),
+        "--set".into(),
+        format!("train.max_steps={steps}"),
+        "--set".into(),
+        format!("train.validate_every={}", steps / 2),
+        "--set".into(),
+        "train.log_every=1".into(),
+    ];
+    let straight = dir.path().join("straight");
+    let mut args = tiny_args(&cache, &straight);
+    args.extend(extra.iter().cloned());
+    run_ok(dyad().args(&args));
+
+    let run = dir.path().join("killed");
+    let log = run.join("log.jsonl");
+    let mut args = tiny_args(&cache, &run);
+    args.extend(extra.iter().cloned());
+    args.push("--auto-resume".into());
+    let warning = |err: &str| {
+        err.contains(&format!("warning: {}, line ", log.display()))
+            && err.contains("dropped a torn last line")
+    };
+    let (mut newest, mut torn) = (0u64, 0);
+    let mut left_torn = false;
+    for i in 0..kills {
+        let (point, range) = LOG_POINTS[i % LOG_POINTS.len()];
+        let count = 1 + rng.below(range);
+        let how = format!("failpoint {point}:{count}");
+        let out = dyad()
+            .args(&args)
+            .env("DYAD_FAILPOINT", format!("{point}:{count}"))
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(
+            !out.status.success(),
+            "kill {i} ({how}): the run finished before it was killed; make it longer"
+        );
+        assert!(
+            err.contains(&format!("failpoint {}", point.split('@').next().unwrap())),
+            "kill {i} ({how}): the failpoint was not reached:\n{err}"
+        );
+        if left_torn {
+            assert!(
+                warning(&err),
+                "kill {i} ({how}): the torn line of the kill before was not reported:\n{err}"
+            );
+        }
+        left_torn = point.starts_with("log.mid-append");
+        if left_torn {
+            let bytes = std::fs::read(&log).unwrap();
+            assert!(
+                !bytes.ends_with(b"\n"),
+                "kill {i} ({how}): log.jsonl should end in a torn line"
+            );
+            torn += 1;
+        }
+        let found = check_checkpoints(&run, &format!("kill {i} ({how})"));
+        assert!(
+            found >= newest,
+            "kill {i} ({how}): the newest complete checkpoint went back from step {newest} to {found}"
+        );
+        newest = found;
+        eprintln!("train log kill {i}: {how}; newest complete checkpoint: step {found}");
+    }
+    let err = run_ok(dyad().args(&args));
+    if left_torn {
+        assert!(warning(&err), "the last torn line was not reported:\n{err}");
+    }
+    check_checkpoints(&run, "after the last resume");
+    let (a, b) = (losses(&straight), losses(&run));
+    assert_eq!(
+        a.len() as u64,
+        steps + 2,
+        "a train line per step, two validations"
+    );
+    assert_eq!(
+        a, b,
+        "the resumed run's losses differ from the uninterrupted run's"
+    );
+    // The TensorBoard curve has no step twice and the uninterrupted run's values (a kill can
+    // lose events still queued in tensorboard-rs's writer thread; it flushes at validations).
+    let curve = |r: &Path| -> Vec<(i64, f32)> {
+        dyad_train::logging::read_scalars(&r.join("tensorboard"))
+            .unwrap()
+            .into_iter()
+            .filter(|e| e.tag == "train/motion/loss")
+            .map(|e| (e.step, e.value))
+            .collect()
+    };
+    let want: std::collections::BTreeMap<i64, f32> = curve(&straight).into_iter().collect();
+    let mut seen = std::collections::BTreeSet::new();
+    for (step, value) in curve(&run) {
+        assert!(seen.insert(step), "TensorBoard step {step} twice");
+        assert_eq!(want.get(&step), Some(&value), "TensorBoard step {step}");
+    }
+    eprintln!(
+        "train: {kills} log failpoint kills ({torn} torn lines dropped on resume), all recovered to the uninterrupted losses"
     );
 }
 

@@ -28,7 +28,7 @@ use std::sync::{Mutex, OnceLock};
 pub const ENV: &str = "DYAD_FAILPOINT";
 
 /// Every failpoint, with where it is.
-pub const POINTS: [(&str, &str); 6] = [
+pub const POINTS: [(&str, &str); 9] = [
     (
         "atomic.write",
         "dyad_data::atomic::write_atomic, before the temporary file is created",
@@ -52,6 +52,18 @@ pub const POINTS: [(&str, &str); 6] = [
     (
         "checkpoint.before-rename",
         "a complete checkpoint folder not yet renamed into place",
+    ),
+    (
+        "log.append",
+        "an append to a log file (`log.jsonl`), before any byte of the line is written",
+    ),
+    (
+        "log.mid-append",
+        "an append to a log file, half of the line written (a torn last line)",
+    ),
+    (
+        "log.tensorboard-append",
+        "a TensorBoard scalar, before it is handed to the event writer (path: folder/tag)",
     ),
 ];
 
@@ -196,6 +208,12 @@ pub fn hit(name: &str, path: &Path) -> std::io::Result<()> {
         }
         Some(Action::Error(code)) => Err(std::io::Error::from_raw_os_error(code)),
     }
+}
+
+/// Whether any failpoint could fire here (this thread's [`with`] or `DYAD_FAILPOINT`): lets a
+/// write path that is one system call in normal runs split itself only under test.
+pub fn enabled() -> bool {
+    LOCAL.with(|l| l.borrow().is_some()) || global().is_some()
 }
 
 /// Runs `f` with `spec` as this thread's failpoints (instead of `DYAD_FAILPOINT`).

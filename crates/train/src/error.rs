@@ -89,6 +89,16 @@ pub enum TrainError {
     Backend { name: String, reason: String },
     #[error("logging: {0}")]
     Log(#[from] crate::logging::LogError),
+    /// A log write failed during training (disk full, read-only folder).
+    #[error(
+        "cannot write the logs at step {step}: {source}. The last complete checkpoint is {last_good}; free space or make the folder writable, then run again with --auto-resume"
+    )]
+    LogWrite {
+        step: u64,
+        #[source]
+        source: crate::logging::LogError,
+        last_good: String,
+    },
     /// Another process trains in the same run folder.
     #[error(transparent)]
     Lock(#[from] dyad_data::lock::LockError),

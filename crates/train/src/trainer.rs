@@ -30,7 +30,7 @@ use crate::checkpoint::{self, Architecture, Best, Checkpoint, CheckpointState, C
 use crate::config::{ConfigSource, ExperimentConfig, ModelKind};
 use crate::data::{self, DataForInference, TrainingData, ValidationSet, paired};
 use crate::error::TrainError;
-use crate::logging::{PALETTE, ScalarLog, Series, plot_losses, read_jsonl};
+use crate::logging::{LogError, PALETTE, ScalarLog, Series, plot_losses, read_jsonl};
 use crate::objective::{Draws, motion_objective, trajectory_objective};
 use crate::report::{Accumulator, Observer, StepReport, memory_mb, validation_values};
 use crate::run_dir::{self, RunMode, config_hash};
@@ -168,6 +168,23 @@ fn inference_manifest(
 
 /// Writes one checkpoint; a failed write (disk full, read-only folder) is one error that says
 /// which checkpoint stays usable (the writer removes its temporary folder).
+/// A failed log write (disk full, read-only folder) at `step`, naming the checkpoint to resume
+/// from (`last`, empty when there is none yet); other log errors stay [`TrainError::Log`].
+fn log_failed(step: u64, last: &std::path::Path) -> impl FnOnce(LogError) -> TrainError + '_ {
+    move |e| match e {
+        LogError::Io { .. } | LogError::TensorBoard { .. } => TrainError::LogWrite {
+            step,
+            source: e,
+            last_good: if last.as_os_str().is_empty() {
+                "none (no checkpoint written yet)".to_string()
+            } else {
+                format!("{} (it loads)", last.display())
+            },
+        },
+        other => TrainError::Log(other),
+    }
+}
+
 fn write_models(
     w: Result<CheckpointWriter, TrainError>,
     models: &Models,
@@ -587,11 +604,13 @@ pub fn train(
         observer.step(&report);
 
         if done % t.log_every == 0 || done == max_steps {
-            log.record(done, "train", &as_refs(&acc.take()))?;
+            log.record(done, "train", &as_refs(&acc.take()))
+                .map_err(log_failed(done, &last_checkpoint))?;
         }
         if done % t.validate_every == 0 || done == max_steps {
             let (values, score) = validator.run(&models)?;
-            log.record(done, "valid", &as_refs(&values))?;
+            log.record(done, "valid", &as_refs(&values))
+                .map_err(log_failed(done, &last_checkpoint))?;
             validations.push((done, score));
             let is_best = score.is_finite() && best.is_none_or(|b| score < b.loss);
             if is_best {
@@ -608,7 +627,7 @@ pub fn train(
                 )?;
             }
             observer.validated(done, score, is_best);
-            log.flush()?;
+            log.flush().map_err(log_failed(done, &last_checkpoint))?;
             plot(run, &config.experiment.name)?;
         }
         if done % t.checkpoint_every == 0 || done == max_steps {

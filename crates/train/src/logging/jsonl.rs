@@ -19,6 +19,7 @@ use std::fs::{File, OpenOptions};
 use std::io::Write;
 use std::path::{Path, PathBuf};
 
+use dyad_data::failpoint;
 use serde_json::{Map, Value};
 
 use super::{LogError, io_error, unix_seconds, write_atomic};
@@ -82,11 +83,25 @@ impl JsonlWriter {
     }
 
     /// Writes one line (see the module docs), stamped with the current time.
+    ///
+    /// Failpoints `log.append` (before the line) and `log.mid-append` (half of it written:
+    /// the torn line a kill or a full disk leaves) let tests stop it; only then is the line
+    /// written in two parts.
     pub fn write(&mut self, step: u64, kind: &str, values: &[(&str, f64)]) -> Result<(), LogError> {
         let line = format_line(step, kind, unix_seconds(), values)?;
-        self.file
-            .write_all(line.as_bytes())
-            .map_err(io_error("append to", &self.path))
+        let bytes = line.as_bytes();
+        let (file, path) = (&mut self.file, self.path.as_path());
+        let mut append = || {
+            if !failpoint::enabled() {
+                return file.write_all(bytes);
+            }
+            failpoint::hit("log.append", path)?;
+            let half = bytes.len() / 2;
+            file.write_all(&bytes[..half])?;
+            failpoint::hit("log.mid-append", path)?;
+            file.write_all(&bytes[half..])
+        };
+        append().map_err(io_error("append to", path))
     }
 
     /// The log's path.

@@ -25,6 +25,7 @@ use std::panic::{AssertUnwindSafe, catch_unwind};
 use std::path::{Path, PathBuf};
 use std::time::{Duration, SystemTime, UNIX_EPOCH};
 
+use dyad_data::failpoint;
 use tensorboard_rs::summary_writer::SummaryWriter;
 
 use super::event_proto::Event;
@@ -69,7 +70,17 @@ impl TensorBoardSink {
     /// Adds the scalar `tag` at `step`; non-finite values (after narrowing to `f32`) are
     /// skipped. Steps above `usize::MAX` are skipped on 32-bit targets; the caller checks the
     /// `i64` range TensorBoard stores.
+    ///
+    /// Failpoint `log.tensorboard-append` (path: the folder joined with the tag, so that
+    /// `log.tensorboard-append@train/lr:3` is the third `train/lr`) stops it before the scalar is
+    /// handed to the writer thread: an abort there is a kill with events in flight, an
+    /// injected error is [`LogError::Io`] (a real full disk is a tensorboard-rs panic,
+    /// [`LogError::TensorBoard`]).
     pub fn scalar(&mut self, tag: &str, step: u64, value: f64) -> Result<(), LogError> {
+        if failpoint::enabled() {
+            failpoint::hit("log.tensorboard-append", &self.dir.join(tag))
+                .map_err(io_error("append to", &self.dir))?;
+        }
         let narrowed = value as f32;
         let (Some(writer), true, Ok(step)) = (
             self.writer.as_mut(),

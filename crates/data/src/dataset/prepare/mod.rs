@@ -6,6 +6,8 @@
 //! load, resample to 30 fps, retarget onto the 65-joint rig, contacts, trajectory, speech
 //! features -> trim each clip's streams to their common length (noted in the report) ->
 //! write clip files, the manifest (CSV + Parquet), `report.txt`, and `cache.json` last.
+//! The output folder is locked for the run ([`crate::lock`], `dyad.lock` in it): a second
+//! prepare on it is refused, naming the first.
 //!
 //! A clip whose files cannot be read is skipped with the reason in the report; nothing is
 //! dropped silently. [`open_verified`] re-scans the sources named in a cache's header and
@@ -25,6 +27,7 @@ use crate::atomic::write_atomic;
 use crate::audio::codebook::Codebook;
 use crate::audio::extractor::FeatureConfig;
 use crate::audio::kmeans::KMeansConfig;
+use crate::lock::FolderLock;
 use crate::skeleton::Skeleton;
 use std::path::{Path, PathBuf};
 
@@ -80,6 +83,9 @@ pub enum PrepareError {
     },
     #[error("the prepare config is invalid: {0}")]
     Config(String),
+    /// Another process prepares into the same cache folder.
+    #[error(transparent)]
+    Lock(#[from] crate::lock::LockError),
 }
 
 /// Progress of a run, for a progress bar.
@@ -228,6 +234,9 @@ pub fn prepare(
     let root = std::path::absolute(root).unwrap_or_else(|_| root.to_path_buf());
     let scanned = scan(kind, &root, config.split_seed)?;
     let fp = fingerprint(&root, &scanned, config)?;
+    // One writer per cache folder (an OS lock, gone with the process however it ends): a
+    // second prepare would otherwise see no header and write clips under the first one.
+    let _lock = FolderLock::acquire(out, "dyad prepare")?;
     if !force && let Ok(existing) = Cache::open(out, Some(fp)) {
         return Ok(PrepareSummary {
             dir: out.to_path_buf(),
