@@ -192,6 +192,24 @@ const CASES: &[Case] = &[
         },
     },
     Case {
+        what: "a cache folder in use by another `dyad prepare`",
+        make: |d| {
+            let data = d.join("synth");
+            let made = dyad().args(["synth", "-o"]).arg(&data).output().unwrap();
+            assert!(made.status.success(), "dyad synth failed");
+            std::mem::forget(dyad_data::lock::FolderLock::acquire(
+                &d.join("cache"),
+                "dyad prepare",
+            ));
+            let mut c = dyad();
+            c.args(["prepare", "synth"])
+                .arg(&data)
+                .arg("-o")
+                .arg(d.join("cache"));
+            c
+        },
+    },
+    Case {
         what: "a bad `DYAD_FAILPOINT` (tests only)",
         make: |d| {
             let mut c = train_tiny(d, "train.lr=1e-3");
@@ -216,7 +234,7 @@ fn message(dir: &Path, stderr: &str) -> String {
     m.replace('|', "\\|")
 }
 
-const HEAD: &str = "# What dyad says when an input is wrong\n\nEach row is a bad input a user can cause and the one line `dyad` prints for it (`<tmp>`\nstands for the folder involved). The table is checked by `tests/errors_doc.rs`: after a\nmessage changes, regenerate it with `DYAD_BLESS=1 cargo test --workspace --test errors_doc`.\n\nWrite failures (disk full, read-only folder) name the file and the OS error and, for a\ncheckpoint, the last complete checkpoint, which stays loadable: `error: cannot write the\ncheckpoint of step 3: <run>/checkpoints/.tmp-step-00000003/motion.bpk: No space left on\ndevice (os error 28). The last complete checkpoint is <run>/checkpoints/step-00000002 (it\nloads); free space or make the folder writable, then run again with --auto-resume`\n(`tests/cli_failures.rs`). A torn last line of `log.jsonl`, what a killed run leaves, is\ndropped on resume with `warning: <run>/log.jsonl, line N: dropped a torn last line (what a\nkilled process leaves); the run resumes from the lines before it`.\n\n| Bad input | Message |\n|---|---|\n";
+const HEAD: &str = "# What dyad says when an input is wrong\n\nEach row is a bad input a user can cause and the one line `dyad` prints for it (`<tmp>`\nstands for the folder involved). The table is checked by `tests/errors_doc.rs`: after a\nmessage changes, regenerate it with `DYAD_BLESS=1 cargo test --workspace --test errors_doc`.\n\nWrite failures (disk full, read-only folder) name the file and the OS error and, for a\ncheckpoint, the last complete checkpoint, which stays loadable: `error: cannot write the\ncheckpoint of step 3: <run>/checkpoints/.tmp-step-00000003/motion.bpk: No space left on\ndevice (os error 28). The last complete checkpoint is <run>/checkpoints/step-00000002 (it\nloads); free space or make the folder writable, then run again with --auto-resume`\n(`tests/cli_failures.rs`); a failed log write the same way: `error: cannot write the logs at\nstep 3: cannot append to <run>/log.jsonl: No space left on device (os error 28). The last\ncomplete checkpoint is <run>/checkpoints/step-00000002 (it loads); ...`. A torn last line\nof `log.jsonl`, what a killed run leaves, is dropped on resume with `warning:\n<run>/log.jsonl, line N: dropped a torn last line (what a killed process leaves); the run\nresumes from the lines before it`.\n\n| Bad input | Message |\n|---|---|\n";
 
 #[test]
 fn the_bad_input_table_matches_what_dyad_prints() {
