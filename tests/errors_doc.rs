@@ -192,6 +192,35 @@ const CASES: &[Case] = &[
         },
     },
     Case {
+        what: "a bundle whose `bundle.json` is not text",
+        make: |d| {
+            write(d, "bundle/bundle.json", b"\xff\xfe{}");
+            let wav = d.join("a.wav");
+            let spec = hound::WavSpec {
+                channels: 1,
+                sample_rate: 16000,
+                bits_per_sample: 16,
+                sample_format: hound::SampleFormat::Int,
+            };
+            let mut w = hound::WavWriter::create(&wav, spec).unwrap();
+            for i in 0..8000 {
+                w.write_sample(((i % 50) * 100) as i16).unwrap();
+            }
+            w.finalize().unwrap();
+            let mut c = dyad();
+            c.arg("generate")
+                .arg("--model")
+                .arg(d.join("bundle"))
+                .arg("--a")
+                .arg(&wav)
+                .arg("--b")
+                .arg(&wav)
+                .arg("-o")
+                .arg(d.join("out"));
+            c
+        },
+    },
+    Case {
         what: "a cache folder in use by another `dyad prepare`",
         make: |d| {
             let data = d.join("synth");
