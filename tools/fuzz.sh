@@ -6,6 +6,7 @@
 #
 #   tools/fuzz.sh                      # all targets, 1,000,000 inputs each
 #   DYAD_FUZZ_CASES=100000 tools/fuzz.sh bvh wav
+#   DYAD_FUZZ_SECONDS=1200 DYAD_FUZZ_PROGRESS=20000 tools/fuzz.sh bundle   # at most 20 min
 #
 # Any panic fails the target (its input is saved under target/tmp/fuzz-crashes/; copy it to
 # crates/<crate>/tests/fuzz_cases/<target>/ as a regression case once fixed); a hang or a huge

@@ -13,7 +13,9 @@
 //!   later mutations start past the first check.
 //! - `DYAD_FUZZ_CASES` (default: the CI count given by the caller), `DYAD_FUZZ_SEED`,
 //!   `DYAD_FUZZ_TARGET` (run only that target), `DYAD_FUZZ_TIME_LIMIT_MS` (per input, default
-//!   2000), `DYAD_FUZZ_ALLOC_LIMIT_MB` (largest single allocation, default 1024).
+//!   2000), `DYAD_FUZZ_ALLOC_LIMIT_MB` (largest single allocation, default 1024),
+//!   `DYAD_FUZZ_SECONDS` (stop after this long even if fewer inputs ran; the report says how
+//!   many did), `DYAD_FUZZ_PROGRESS` (print a progress line every this many inputs).
 //! - Regression inputs: every file in `tests/fuzz_cases/<name>/` of the calling crate runs
 //!   first; a panicking input is saved under `$CARGO_TARGET_TMPDIR/fuzz-crashes/`.
 //!
@@ -394,7 +396,21 @@ pub fn fuzz(
     LIMIT.store(alloc_limit, Ordering::SeqCst);
     let t0 = Instant::now();
     let total = cases + n_regressions + seeds.len() as u64;
+    let budget = env_u64("DYAD_FUZZ_SECONDS").map(Duration::from_secs);
+    let progress = env_u64("DYAD_FUZZ_PROGRESS").filter(|&n| n > 0);
     for i in 0..total {
+        if budget.is_some_and(|b| t0.elapsed() > b) {
+            eprintln!("fuzz {name}: stopped after DYAD_FUZZ_SECONDS");
+            break;
+        }
+        if progress.is_some_and(|n| i > 0 && i % n == 0) {
+            eprintln!(
+                "fuzz {name}: {i} inputs in {:.0} s, {} error kinds, {} panics",
+                t0.elapsed().as_secs_f64(),
+                report.errors.len(),
+                report.panics.len()
+            );
+        }
         let input = if let Some(r) = regressions.pop() {
             r
         } else if (i as usize) < n_regressions as usize + seeds.len() {
