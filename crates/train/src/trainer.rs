@@ -166,8 +166,6 @@ fn inference_manifest(
     }
 }
 
-/// Writes one checkpoint; a failed write (disk full, read-only folder) is one error that says
-/// which checkpoint stays usable (the writer removes its temporary folder).
 /// A failed log write (disk full, read-only folder) at `step`, naming the checkpoint to resume
 /// from (`last`, empty when there is none yet); other log errors stay [`TrainError::Log`].
 fn log_failed(step: u64, last: &std::path::Path) -> impl FnOnce(LogError) -> TrainError + '_ {
@@ -185,6 +183,8 @@ fn log_failed(step: u64, last: &std::path::Path) -> impl FnOnce(LogError) -> Tra
     }
 }
 
+/// Writes one checkpoint; a failed write (disk full, read-only folder) is one error that says
+/// which checkpoint stays usable (the writer removes its temporary folder).
 fn write_models(
     w: Result<CheckpointWriter, TrainError>,
     models: &Models,
