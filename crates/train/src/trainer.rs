@@ -34,7 +34,7 @@ use crate::checkpoint::{self, Architecture, Best, CheckpointState, CheckpointWri
 use crate::config::{ConfigSource, ExperimentConfig};
 use crate::error::TrainError;
 use crate::log_values::{Accumulator, memory_mb};
-use crate::logging::{ScalarLog, plot_run};
+use crate::logging::{LogError, ScalarLog, plot_run};
 use crate::model_steps::Stepper;
 use crate::observer::{Observer, StepReport};
 use crate::run_dir::{self, RunMode, config_hash};
@@ -328,12 +328,14 @@ impl<'a> Run<'a> {
         let (t, done) = (&self.config.train, progress.done);
         let due = |every: u64| done % every == 0 || done == t.max_steps;
         if due(t.log_every) {
-            log.record(done, "train", &as_refs(&progress.acc.take()))?;
+            log.record(done, "train", &as_refs(&progress.acc.take()))
+                .map_err(log_failed(done, &progress.last_checkpoint))?;
         }
         if due(t.validate_every) {
             let (score, is_best) = self.validate(models, validator, progress, log)?;
             observer.validated(done, score, is_best);
-            log.flush()?;
+            log.flush()
+                .map_err(log_failed(done, &progress.last_checkpoint))?;
             plot_run(&self.options.run_dir, &self.config.experiment.name)?;
         }
         if due(t.checkpoint_every) {
@@ -355,7 +357,8 @@ impl<'a> Run<'a> {
     ) -> Result<(f64, bool), TrainError> {
         let done = progress.done;
         let (values, score) = validator.run(models)?;
-        log.record(done, "valid", &as_refs(&values))?;
+        log.record(done, "valid", &as_refs(&values))
+            .map_err(log_failed(done, &progress.last_checkpoint))?;
         progress.validations.push((done, score));
         let is_best = score.is_finite() && progress.best.is_none_or(|b| score < b.loss);
         if is_best {
@@ -453,6 +456,23 @@ fn reported(e: TrainError, last_checkpoint: &Path) -> TrainError {
             last_good: last_good_text(last_checkpoint),
         },
         other => other,
+    }
+}
+
+/// A failed log write (disk full, read-only folder) at `step`, naming the checkpoint to resume
+/// from (`last`, empty when there is none yet); other log errors stay [`TrainError::Log`].
+fn log_failed(step: u64, last: &Path) -> impl FnOnce(LogError) -> TrainError + '_ {
+    move |e| match e {
+        LogError::Io { .. } | LogError::TensorBoard { .. } => TrainError::LogWrite {
+            step,
+            source: e,
+            last_good: if last.as_os_str().is_empty() {
+                last_good_text(last)
+            } else {
+                format!("{} (it loads)", last.display())
+            },
+        },
+        other => TrainError::Log(other),
     }
 }
 
