@@ -2,7 +2,8 @@
 # The synthetic benchmark behind experiments/tables/synth_*.toml: makes the synthetic set,
 # trains every config of experiments/synth/ for the given training seeds, and evaluates each
 # run as the paper does (Tables 3-5: two-person task; Table 4: the interaction task with and
-# without audio; "w/o blending": the Full runs evaluated with alpha = 1). Everything is
+# without audio; Table 2: the single-person task on the BEAT-layout clips; "w/o blending": the
+# Full runs evaluated with alpha = 1). Everything is
 # resumable: a finished run or evaluation is skipped, an interrupted one continues.
 #
 #   tools/synth_benchmark.sh [config...]      (default: full cached wo_ref_mot wo_traj wo_sct)
@@ -14,7 +15,7 @@
 #   DYAD     the dyad binary, default target/debug/dyad (built by `cargo build`)
 # Outputs: out/bench/{synth,cache}, runs/synth/<config>/seed-<s>/ (run folders) and
 # runs/eval/synth/<config>/seed-<s>/<task>/results.json; then
-#   dyad table experiments/tables/synth_table5.toml  (and synth_table4, synth_cached)
+#   dyad table experiments/tables/synth_table5.toml  (and synth_table2, synth_table4, synth_cached)
 set -euo pipefail
 cd "$(dirname "$0")/.."
 SEEDS="${SEEDS:-0 1 2}"
@@ -46,6 +47,8 @@ one() {
             -o "$ev/interaction_audio" >>"$log" 2>&1
         "$DYAD" eval --model "$run" --data out/bench/cache -R "$R" --no-view --task interaction \
             --no-audio -o "$ev/interaction_no_audio" >>"$log" 2>&1
+        "$DYAD" eval --model "$run" --data out/bench/cache -R "$R" --no-view --task single \
+            -o "$ev/single" >>"$log" 2>&1
     fi
     echo "done $config seed $seed ($(date +%H:%M:%S))"
 }
