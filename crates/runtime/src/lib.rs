@@ -47,4 +47,4 @@ pub use rows::Placement;
 pub use session::{GenerationOptions, Runtime};
 pub use step::{MotionStep, MotionStepInput, TrajectoryStep, TrajectoryStepInput};
 pub use stream::TwoPersonStream;
-pub use trajectory::{KeyedPath, TrajectorySource, read_trajectory_file};
+pub use trajectory::{KeyedPath, TrajectoryFileError, TrajectorySource, read_trajectory_file};

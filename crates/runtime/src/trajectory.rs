@@ -67,37 +67,46 @@ impl KeyedPath {
     }
 }
 
+/// Why a trajectory file's text was refused: the 1-based line (none when the whole file is
+/// at fault) and what is wrong there.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error("{}{reason}", line.map(|n| format!("line {n}: ")).unwrap_or_default())]
+pub struct TrajectoryFileError {
+    pub line: Option<usize>,
+    pub reason: String,
+}
+
 /// Reads a trajectory file (see the module docs): both persons' keyed paths.
 pub fn read_trajectory_file(path: &Path) -> Result<[KeyedPath; 2], RuntimeError> {
     let text = std::fs::read_to_string(path).map_err(|e| RuntimeError::File {
         path: path.to_path_buf(),
         reason: format!("cannot read the trajectory file: {e}"),
     })?;
-    parse_trajectory(&text).map_err(|reason| RuntimeError::File {
+    parse_trajectory(&text).map_err(|e| RuntimeError::File {
         path: path.to_path_buf(),
-        reason,
+        reason: e.to_string(),
     })
 }
 
 /// Parses the trajectory file format; errors name the line.
-pub fn parse_trajectory(text: &str) -> Result<[KeyedPath; 2], String> {
+pub fn parse_trajectory(text: &str) -> Result<[KeyedPath; 2], TrajectoryFileError> {
     let mut persons: [Vec<Key>; 2] = [Vec::new(), Vec::new()];
     for (n, line) in text.lines().enumerate() {
         let line = line.trim();
         if line.is_empty() || line.starts_with('#') || line.starts_with("time") {
             continue;
         }
-        let bad = |what: &str| {
-            format!(
-                "line {}: {what}; expected `time,person,x,z,facing` (seconds, a|b, metres, metres, degrees)",
-                n + 1
-            )
+        let bad = |what: &str| TrajectoryFileError {
+            line: Some(n + 1),
+            reason: format!(
+                "{what}; expected `time,person,x,z,facing` (seconds, a|b, metres, metres, degrees)"
+            ),
         };
         let fields: Vec<&str> = line.split(',').map(str::trim).collect();
         if fields.len() != 5 {
             return Err(bad(&format!("{} fields", fields.len())));
         }
-        let num = |i: usize, name: &str| -> Result<f64, String> {
+        let num = |i: usize, name: &str| -> Result<f64, TrajectoryFileError> {
             fields[i]
                 .parse::<f64>()
                 .ok()
@@ -122,7 +131,10 @@ pub fn parse_trajectory(text: &str) -> Result<[KeyedPath; 2], String> {
     }
     for (i, keys) in persons.iter_mut().enumerate() {
         if keys.is_empty() {
-            return Err(format!("no key for person {}", ["a", "b"][i]));
+            return Err(TrajectoryFileError {
+                line: None,
+                reason: format!("no key for person {}", ["a", "b"][i]),
+            });
         }
         keys.sort_by(|a, b| a.time.total_cmp(&b.time));
     }
@@ -203,14 +215,19 @@ mod tests {
     #[test]
     fn bad_files_name_the_line() {
         let err = parse_trajectory("0,a,0,0,0\n1,c,0,0,0\n").unwrap_err();
-        assert!(err.starts_with("line 2: person `c`"), "{err}");
-        let err = parse_trajectory("0,a,0,nan,0\n").unwrap_err();
+        assert_eq!(err.line, Some(2));
+        assert!(err.to_string().starts_with("line 2: person `c`"), "{err}");
+        let err = parse_trajectory("0,a,0,nan,0\n").unwrap_err().to_string();
         assert!(err.contains("line 1") && err.contains("z"), "{err}");
         let err = parse_trajectory("0,a,0,0,0\n").unwrap_err();
-        assert_eq!(err, "no key for person b");
+        assert_eq!(
+            (err.line, err.to_string()),
+            (None, "no key for person b".into())
+        );
         assert!(
             parse_trajectory("0,a,0,0\n")
                 .unwrap_err()
+                .to_string()
                 .contains("4 fields")
         );
     }
