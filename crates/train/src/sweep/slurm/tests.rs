@@ -244,8 +244,11 @@ fn what_sbatch_cannot_read_is_refused_with_the_reason() {
         ..sweep()
     };
     assert!(slurm_script(&empty, &options(Path::new("/w")), build).is_err());
+    // With a variable set the line starts `env`, which would read `a=b` as another variable.
     let err = slurm_script(&sweep(), &options(Path::new("/w")), |_, _| {
-        Command::new("a=b")
+        let mut cmd = Command::new("a=b");
+        cmd.env("K", "V");
+        cmd
     })
     .expect_err("program with =");
     let shell = std::error::Error::source(&err).and_then(|e| e.downcast_ref::<ShellError>());
