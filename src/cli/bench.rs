@@ -166,6 +166,7 @@ fn bench(args: &BenchArgs) -> Result<serde_json::Value> {
         partner_motion: Tensor::zeros([2, p, MOTION_DIM], &device),
         partner_speech: Tensor::zeros([2, f, SPEECH_DIM], &device),
         partner_masked: None,
+        speech_masked: None,
     };
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(0);
     let denoiser_ms = time_windows(args.windows, || {

@@ -59,8 +59,10 @@ pub struct EvalArgs {
     /// ground truth, both with their audio).
     #[arg(long)]
     pub no_view: bool,
-    /// Interaction task only: replace both voices by silence (approximates the paper's null
-    /// speech tokens; the model has no trained null token for its own speech yet).
+    /// Interaction task only: switch the audio off. A model with an own-speech null token
+    /// (trained with train.speech_mask_probability > 0) gets both speech groups replaced by
+    /// its null tokens; an older model gets both voices replaced by silence (an approximation;
+    /// eval prints which). The trajectory model hears silence either way.
     #[arg(long)]
     pub no_audio: bool,
     /// Output folder (results.json, reference/, seed-<k>/).
@@ -209,6 +211,9 @@ pub fn run(args: EvalArgs) -> Result<()> {
     );
     if !args.no_view {
         write_views(&summary)?;
+    }
+    if let Some(off) = summary.audio_off {
+        eprintln!("{}", off.describe());
     }
     if let Some(t) = &summary.results.inference_time {
         eprintln!(

@@ -181,6 +181,7 @@ pub fn run(args: GenerateArgs) -> Result<()> {
             args.mask_partner.iter().any(|p| p == "a"),
             args.mask_partner.iter().any(|p| p == "b"),
         ],
+        speech_masked: [false, false],
     };
     let bar = ProgressBar::new(0).with_style(
         ProgressStyle::with_template("{bar:40} {pos}/{len} frames  {per_sec}  eta {eta}")

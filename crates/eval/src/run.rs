@@ -7,9 +7,13 @@
 //!    position and facing ([`GtClip::placements`], `Start::Rest`); trajectories from the
 //!    trajectory model on audio only (targets masked, activity = the training mean); the
 //!    clip's two WAVs as the voices. Interaction: the partner's ground-truth rows are given
-//!    (`GenerationOptions::given`); without audio both voices are replaced by silence of the
-//!    same length (this approximates the paper's null speech tokens; a trained null token for
-//!    the own speech group is future work).
+//!    (`GenerationOptions::given`). Without audio ([`AudioOff`]): a motion model with an
+//!    own-speech null token (trained with `train.speech_mask_probability > 0`) gets both speech
+//!    groups replaced by their null tokens (`GenerationOptions::speech_masked`, the paper's
+//!    null speech tokens), so no voice reaches it; a model without one (every checkpoint
+//!    before issue 12) gets both voices replaced by silence of the same length, an
+//!    approximation. In both cases the trajectory model, which has no speech null token,
+//!    hears silence.
 //! 2. the generated pair is written in the `dyad metrics` layout to `<out>/seed-<k>/<unit>.
 //!    {a,b}.{bvh,wav}` (each person with the speech that belongs to it, at 16 kHz), the ground
 //!    truth to `<out>/reference/<unit>.{a,b}.{bvh,wav}`;
@@ -133,6 +137,32 @@ pub struct EvalSummary {
     /// Units generated now / found done.
     pub generated: usize,
     pub reused: usize,
+    /// Interaction without audio: how the audio was switched off; `None` with audio.
+    pub audio_off: Option<AudioOff>,
+}
+
+/// How `--no-audio` switches the speech off for the model at hand (module docs).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum AudioOff {
+    /// Both speech groups replaced by their learned null tokens (the trajectory model hears
+    /// silence).
+    NullTokens,
+    /// The model has no own-speech null token: both voices replaced by silence.
+    Silence,
+}
+
+impl AudioOff {
+    /// One line for the console.
+    pub fn describe(self) -> &'static str {
+        match self {
+            AudioOff::NullTokens => {
+                "audio off: both speech groups replaced by the model's null tokens (the trajectory model hears silence)"
+            }
+            AudioOff::Silence => {
+                "audio off: the model has no null token for its own speech (trained with train.speech_mask_probability = 0), so both voices are replaced by silence, an approximation of the paper's null speech tokens"
+            }
+        }
+    }
 }
 
 /// One evaluation unit: a clip and, for the interaction task, the generated person.
@@ -256,8 +286,16 @@ fn run_unit(
     if let Some(g) = unit.generated {
         given[1 - g] = Some(clip.rows[1 - g].clone());
     }
+    let mask_speech = unit.generated.is_some()
+        && !options.audio
+        && runtime
+            .models
+            .motion
+            .as_ref()
+            .is_some_and(|m| m.has_speech_null());
     let generation = GenerationOptions {
         seed,
+        speech_masked: [mask_speech; 2],
         trajectory: TrajectorySource::Model {
             activity: None,
             target: [None, None],
@@ -458,6 +496,18 @@ pub fn evaluate(
         seed_dirs,
         generated,
         reused,
+        audio_off: (options.task == EvalTask::Interaction && !options.audio).then(|| {
+            if runtime
+                .models
+                .motion
+                .as_ref()
+                .is_some_and(|m| m.has_speech_null())
+            {
+                AudioOff::NullTokens
+            } else {
+                AudioOff::Silence
+            }
+        }),
     })
 }
 

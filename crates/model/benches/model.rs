@@ -66,6 +66,7 @@ fn conditions(config: &MotionDenoiserConfig, batch: usize, device: &Device) -> M
         partner_motion: noise::gaussian(&mut rng, [batch, p, 395], device),
         partner_speech: noise::gaussian(&mut rng, [batch, f, 29], device),
         partner_masked: None,
+        speech_masked: None,
     }
 }
 

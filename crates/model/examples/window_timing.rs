@@ -125,6 +125,7 @@ fn main() {
         partner_motion: noise::gaussian(&mut rng, [2, p, 395], &device),
         partner_speech: noise::gaussian(&mut rng, [2, f, 29], &device),
         partner_masked: None,
+        speech_masked: None,
     };
     let forward_flops = 4.0 * config.flops_per_sample();
     let n_conditions = config.tokens_per_sample() - 1 - f;

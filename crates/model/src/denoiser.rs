@@ -3,8 +3,22 @@
 //! In: the noisy future of one person `x_t` `[batch, F, 395]`, step indices `[batch]`, and a
 //! [`MotionConditions`]: own past motion `[batch, P, 395]`, own future trajectory
 //! `[batch, F, 8]`, own future speech `[batch, F, 29]`, partner past motion `[batch, P, 395]`,
-//! partner future speech `[batch, F, 29]`, and an optional per-sample partner mask `[batch]`.
-//! Out: the x0 prediction `[batch, F, 395]`.
+//! partner future speech `[batch, F, 29]`, optional per-sample partner and speech masks
+//! `[batch]`. Out: the x0 prediction `[batch, F, 395]`.
+//!
+//! **Feature space.** The conditions are always given as raw features. A model built with
+//! [`MotionDenoiserConfig::standardise`] (training statistics, [`dyad_data::dataset::stats`])
+//! standardises its motion and speech conditions itself, and its diffusion runs on
+//! standardised motion: `x_t` and the x0 prediction are `(x - mean) / std`. Callers map the
+//! clean target in with [`MotionDenoiser::to_model_space`] before noising and the sampled x0
+//! out with [`MotionDenoiser::from_model_space`] before FK, losses or output; both are the
+//! identity for a raw model. The trajectory condition stays raw (the trajectory model is not
+//! standardised).
+//!
+//! **Masks.** The partner mask replaces both partner groups by their null tokens (CFG). The
+//! speech mask ("audio off", [`MotionDenoiserConfig::speech_null`]) replaces both speech
+//! groups, the own by its own null token and the partner's by the partner speech null token,
+//! so the partner's motion can stay while no voice reaches the model.
 //!
 //! Every condition group is tokenized separately (own Linear, own learned group embedding,
 //! sinusoidal position by frame time: past frame `i` at `i`, future frame `k` at `P + k`, so
@@ -21,7 +35,10 @@ use serde::{Deserialize, Serialize};
 
 use crate::backbone::{Backbone, TransformerConfig};
 use crate::error::{ModelError, check_shape, ensure};
-use crate::tokens::{NullableTokenGroup, TokenGroup};
+use crate::tokens::{NullableTokenGroup, TokenGroup, null_token, with_null};
+use burn::module::Param;
+use burn::tensor::TensorData;
+use dyad_data::dataset::FeatureStats;
 use dyad_data::layout::{MOTION_DIM, SPEECH_DIM, TRAJ_DIM};
 
 /// How the condition groups become tokens.
@@ -61,6 +78,13 @@ pub struct MotionDenoiserConfig {
     /// step and `x_t` tokens per diffusion step ([`MotionDenoiser::predictor`]). Off by
     /// default until its quality is shown; checkpoints without the key load with it off.
     pub cacheable_conditions: bool,
+    /// Training statistics the model standardises motion and speech with (module docs);
+    /// `None`: raw features (every checkpoint before issue 12).
+    pub standardise: Option<FeatureStats>,
+    /// A learned null token for the own speech group, trained by speech masking
+    /// (`train.speech_mask_probability`); false in checkpoints before issue 12, which then
+    /// have no way to switch the audio off but silence.
+    pub speech_null: bool,
 }
 
 impl Default for MotionDenoiserConfig {
@@ -75,6 +99,8 @@ impl Default for MotionDenoiserConfig {
             condition_tokens: ConditionTokens::Separate,
             token_vocab: 1024,
             cacheable_conditions: false,
+            standardise: None,
+            speech_null: false,
         }
     }
 }
@@ -100,7 +126,15 @@ impl MotionDenoiserConfig {
             "future_frames",
             self.future_frames,
             "must be > 0",
-        )
+        )?;
+        if let Some(stats) = &self.standardise {
+            stats.validate().map_err(|e| ModelError::Config {
+                key: "standardise",
+                value: "the stored statistics".into(),
+                reason: e.to_string(),
+            })?;
+        }
+        Ok(())
     }
 
     /// Builds the denoiser (parameters drawn from the device's seeded RNG).
@@ -121,6 +155,7 @@ impl MotionDenoiserConfig {
             partner_speech: self
                 .partner_speech
                 .then(|| NullableTokenGroup::with_tokens(SPEECH_DIM, self.token_vocab, d, device)),
+            speech_null: self.speech_null.then(|| null_token(d, device)),
             config: self.clone(),
         })
     }
@@ -182,6 +217,10 @@ pub struct MotionConditions {
     /// Per-sample partner mask `[batch]`: true replaces both partner groups by their null
     /// tokens. `None` keeps every partner. Drawn by the caller (SPEC 4.3).
     pub partner_masked: Option<Tensor<1, Bool>>,
+    /// Per-sample speech mask `[batch]`: true replaces both speech groups by their null tokens
+    /// (audio off). Needs a model with [`MotionDenoiserConfig::speech_null`]. `None` keeps
+    /// every voice.
+    pub speech_masked: Option<Tensor<1, Bool>>,
 }
 
 impl MotionConditions {
@@ -215,6 +254,19 @@ impl MotionConditions {
         if let Some(mask) = &self.partner_masked {
             check_shape("partner_masked", &mask.dims(), &[b])?;
         }
+        if let Some(mask) = &self.speech_masked {
+            check_shape("speech_masked", &mask.dims(), &[b])?;
+            if !config.speech_null {
+                return Err(ModelError::Config {
+                    key: "speech_null",
+                    value: "false".into(),
+                    reason: "the model has no null token for its own speech (trained before \
+                             speech masking, or with train.speech_mask_probability = 0): a speech \
+                             mask cannot be applied; feed silence instead"
+                        .into(),
+                });
+            }
+        }
         Ok(())
     }
 
@@ -224,6 +276,32 @@ impl MotionConditions {
             .as_ref()
             .map(|m| m.clone().float().unsqueeze_dims(&[1, 2]))
     }
+
+    /// The speech mask as `[batch, 1, 1]` floats (1 = masked), if any.
+    fn speech_mask(&self) -> Option<Tensor<3>> {
+        self.speech_masked
+            .as_ref()
+            .map(|m| m.clone().float().unsqueeze_dims(&[1, 2]))
+    }
+
+    /// The partner speech group's mask: partner masked or speech masked, if either is given.
+    fn partner_speech_mask(&self) -> Option<Tensor<3>> {
+        match (self.null_mask(), self.speech_mask()) {
+            (Some(p), Some(s)) => Some((p + s).clamp_max(1.0)),
+            (p, s) => p.or(s),
+        }
+    }
+}
+
+/// `[1, 1, width]` tensor of `values` on `device`.
+fn row_tensor(values: &[f32], device: &Device) -> Tensor<3> {
+    Tensor::from_data(TensorData::new(values.to_vec(), [1, 1, values.len()]), device)
+}
+
+/// `(x - mean) / std` along the last axis.
+fn standardised(x: Tensor<3>, mean: &[f32], std: &[f32]) -> Tensor<3> {
+    let device = x.device();
+    (x - row_tensor(mean, &device)) / row_tensor(std, &device)
 }
 
 /// G_m: predicts the clean future motion of one person (x0) from `x_t` and the conditions.
@@ -241,13 +319,63 @@ pub struct MotionDenoiser {
     pub partner_motion: Option<NullableTokenGroup>,
     /// Partner future speech `s_ref` with its null token (absent without partner speech).
     pub partner_speech: Option<NullableTokenGroup>,
+    /// The own speech group's null token `[d_model]` (absent without `speech_null`).
+    pub speech_null: Option<Param<Tensor<1>>>,
     /// The config it was built from.
     #[module(skip)]
     pub config: MotionDenoiserConfig,
 }
 
 impl MotionDenoiser {
-    /// Predicts x0.
+    /// True when the own speech group has a null token, so the audio can be switched off by
+    /// [`MotionConditions::speech_masked`].
+    pub fn has_speech_null(&self) -> bool {
+        self.speech_null.is_some()
+    }
+
+    /// True when the model works on standardised features (module docs).
+    pub fn is_standardised(&self) -> bool {
+        self.config.standardise.is_some()
+    }
+
+    /// Raw motion -> the model's diffusion space (standardised, or unchanged for a raw model).
+    ///
+    /// # Shapes
+    /// - motion, output: `[batch, frames, 395]`
+    pub fn to_model_space(&self, motion: Tensor<3>) -> Tensor<3> {
+        match &self.config.standardise {
+            None => motion,
+            Some(s) => standardised(motion, &s.motion_mean, &s.motion_std),
+        }
+    }
+
+    /// The model's diffusion space -> raw motion (the inverse of [`Self::to_model_space`]).
+    ///
+    /// # Shapes
+    /// - motion, output: `[batch, frames, 395]`
+    pub fn from_model_space(&self, motion: Tensor<3>) -> Tensor<3> {
+        match &self.config.standardise {
+            None => motion,
+            Some(s) => {
+                let device = motion.device();
+                motion * row_tensor(&s.motion_std, &device) + row_tensor(&s.motion_mean, &device)
+            }
+        }
+    }
+
+    /// Raw speech rows -> what the speech groups read (standardised; the token column stays an
+    /// index).
+    ///
+    /// # Shapes
+    /// - speech, output: `[batch, frames, 29]`
+    fn speech_in(&self, speech: Tensor<3>) -> Tensor<3> {
+        match &self.config.standardise {
+            None => speech,
+            Some(s) => standardised(speech, &s.speech_mean, &s.speech_std),
+        }
+    }
+
+    /// Predicts x0 (in the model's diffusion space, module docs).
     ///
     /// # Shapes
     /// - x_t: `[batch, F, 395]`
@@ -313,19 +441,31 @@ impl MotionDenoiser {
         let (p, f) = (config.past_frames, config.future_frames);
 
         let mask = conditions.null_mask();
+        let speech_mask = conditions.speech_mask();
+        let partner_speech_mask = conditions.partner_speech_mask();
         let c = conditions.clone();
-        let own_past = self.past_motion.forward(c.past_motion);
+        let own_past = self
+            .past_motion
+            .forward(self.to_model_space(c.past_motion));
         let partner_past = self
             .partner_motion
             .as_ref()
-            .map(|g| g.forward(c.partner_motion, mask.as_ref()));
+            .map(|g| g.forward(self.to_model_space(c.partner_motion), mask.as_ref()));
         let mut future = vec![];
         if let Some(g) = &self.trajectory {
             future.push(g.forward(c.trajectory));
         }
-        future.push(self.speech.forward(c.speech));
+        let speech = self.speech.project(self.speech_in(c.speech));
+        let speech = match (&self.speech_null, &speech_mask) {
+            (Some(null), Some(m)) => with_null(speech, null, m),
+            _ => speech,
+        };
+        future.push(speech + self.speech.embedding());
         if let Some(g) = &self.partner_speech {
-            future.push(g.forward(c.partner_speech, mask.as_ref()));
+            future.push(g.forward(
+                self.speech_in(c.partner_speech),
+                partner_speech_mask.as_ref(),
+            ));
         }
 
         let (past_pos, future_pos) = (self.backbone.positions(0, p), self.backbone.positions(p, f));

@@ -16,11 +16,13 @@ use crate::error::ModelError;
 impl MotionConditions {
     /// The doubled batch `[self; self with both partner groups masked]` for guidance.
     ///
-    /// The first half keeps `self`'s own partner mask (none: every partner kept).
+    /// The first half keeps `self`'s own partner mask (none: every partner kept); both halves
+    /// keep `self`'s speech mask.
     pub fn with_unconditional(&self) -> Self {
         let b = self.batch();
         let device = self.past_motion.device();
         let twice = |x: &Tensor<3>| Tensor::cat(vec![x.clone(), x.clone()], 0);
+        let twice_bool = |x: &Tensor<1, Bool>| Tensor::cat(vec![x.clone(), x.clone()], 0);
         let conditional = self
             .partner_masked
             .clone()
@@ -33,6 +35,7 @@ impl MotionConditions {
             partner_motion: twice(&self.partner_motion),
             partner_speech: twice(&self.partner_speech),
             partner_masked: Some(Tensor::cat(vec![conditional, unconditional], 0)),
+            speech_masked: self.speech_masked.as_ref().map(|m| twice_bool(m)),
         }
     }
 }

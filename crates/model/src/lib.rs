@@ -49,6 +49,7 @@
 //!     partner_motion: Tensor::zeros([2, 2, 395], &device),
 //!     partner_speech: Tensor::zeros([2, 3, 29], &device),
 //!     partner_masked: None,
+//!     speech_masked: None,
 //! };
 //! let x_t = Tensor::zeros([2, 3, 395], &device);
 //! let x0 = model.forward(x_t, noise::constant_timestep(7, 2, &device), &conditions).unwrap();

@@ -5,7 +5,8 @@
 //! weight is 0: the term, and the FK it would need, is not computed) and the weighted total
 //! `L = L_samp + 0.2 L_pos + 0.5 L_vel + L_smo + L_foot` (paper sec. 3.2 "Training Loss").
 //!
-//! - `samp`: MSE over all features.
+//! - `samp`: MSE over all features (of a standardised model: over its standardised features,
+//!   [`MotionLoss::forward_in_space`]; every other term is on raw features).
 //! - `pos`: MSE of FK world joint positions.
 //! - `vel`: MSE of frame-to-frame joint position differences.
 //! - `smo`: MSE between the positions of the first generated frame and of the last past frame.
@@ -183,7 +184,40 @@ impl MotionLoss {
         target: Tensor<3>,
         past: Tensor<3>,
     ) -> Result<LossTerms, ModelError> {
+        self.forward_in_space(
+            prediction.clone(),
+            target.clone(),
+            prediction,
+            target,
+            past,
+        )
+    }
+
+    /// As [`Self::forward`], with `samp` measured on the model's diffusion space (the
+    /// standardised features of a standardised model) and every FK term on raw features.
+    ///
+    /// # Shapes
+    /// - space_prediction, space_target, prediction, target: `[batch, F, 395]`
+    /// - past: `[batch, P, 395]` (raw)
+    pub fn forward_in_space(
+        &self,
+        space_prediction: Tensor<3>,
+        space_target: Tensor<3>,
+        prediction: Tensor<3>,
+        target: Tensor<3>,
+        past: Tensor<3>,
+    ) -> Result<LossTerms, ModelError> {
         let [b, f, _] = target.dims();
+        check_shape(
+            "space_prediction",
+            &space_prediction.dims(),
+            &[Some(b), Some(f), Some(MOTION_DIM)],
+        )?;
+        check_shape(
+            "space_target",
+            &space_target.dims(),
+            &[Some(b), Some(f), Some(MOTION_DIM)],
+        )?;
         check_shape(
             "target",
             &target.dims(),
@@ -222,7 +256,7 @@ impl MotionLoss {
             )
         };
 
-        let samp = on(w.samp).then(|| mse(prediction, target.clone()));
+        let samp = on(w.samp).then(|| mse(space_prediction, space_target));
         let pos = on(w.pos).then(|| {
             let (p, t) = both();
             mse(p, t)

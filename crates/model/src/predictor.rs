@@ -32,6 +32,7 @@
 //!     partner_motion: Tensor::zeros([2, 2, 395], &device),
 //!     partner_speech: Tensor::zeros([2, 3, 29], &device),
 //!     partner_masked: None,
+//!     speech_masked: None,
 //! };
 //! let diffusion = DiffusionConfig::default().init().unwrap();
 //! let mut predictor = model.predictor(&conditions, 2.0).unwrap();

@@ -57,7 +57,7 @@ impl TokenGroup {
     }
 
     /// Projects the group's features without the group embedding.
-    fn project(&self, x: Tensor<3>) -> Tensor<3> {
+    pub(crate) fn project(&self, x: Tensor<3>) -> Tensor<3> {
         match &self.tokens {
             None => self.projection.forward(x),
             Some(table) => {
@@ -77,7 +77,7 @@ impl TokenGroup {
     }
 
     /// `[1, 1, d_model]` view of the group embedding, for broadcasting.
-    fn embedding(&self) -> Tensor<3> {
+    pub(crate) fn embedding(&self) -> Tensor<3> {
         self.embedding.val().unsqueeze_dims(&[0, 1])
     }
 
@@ -118,7 +118,7 @@ impl NullableTokenGroup {
     fn wrap(group: TokenGroup, d_model: usize, device: &Device) -> Self {
         Self {
             group,
-            null: EMBEDDING_INIT.init([d_model], device),
+            null: null_token(d_model, device),
         }
     }
 
@@ -133,14 +133,26 @@ impl NullableTokenGroup {
         let projected = self.group.project(x);
         let content = match null_mask {
             None => projected,
-            Some(mask) => {
-                let keep = mask.clone().neg().add_scalar(1.0);
-                let null = self.null.val().unsqueeze_dims::<3>(&[0, 1]);
-                projected * keep + null * mask.clone()
-            }
+            Some(mask) => with_null(projected, &self.null, mask),
         };
         content + self.group.embedding()
     }
+}
+
+/// A new learned null token `[d_model]` (N(0, 0.02), as the groups' embeddings).
+pub fn null_token(d_model: usize, device: &Device) -> Param<Tensor<1>> {
+    EMBEDDING_INIT.init([d_model], device)
+}
+
+/// `projected` with the samples whose `mask` is 1 replaced by `null` on every frame (their
+/// features do not reach the output at all: `x * 0` is exactly 0).
+///
+/// # Shapes
+/// - projected: `[batch, frames, d_model]`; mask: `[batch, 1, 1]`; output as `projected`
+pub fn with_null(projected: Tensor<3>, null: &Param<Tensor<1>>, mask: &Tensor<3>) -> Tensor<3> {
+    let keep = mask.clone().neg().add_scalar(1.0);
+    let null = null.val().unsqueeze_dims::<3>(&[0, 1]);
+    projected * keep + null * mask.clone()
 }
 
 /// The diffusion-step token: sinusoid -> Linear -> SiLU -> Linear (MDM's `TimestepEmbedder`,

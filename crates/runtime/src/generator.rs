@@ -68,6 +68,8 @@ pub struct LoopConfig {
     pub seed: u64,
     /// Force a person's partner to the null tokens (no reaction to the other).
     pub partner_masked: [bool; 2],
+    /// Replace a person's two speech groups by their null tokens (audio off).
+    pub speech_masked: [bool; 2],
     /// Motion frame rate (30).
     pub fps: f64,
 }
@@ -80,6 +82,7 @@ impl Default for LoopConfig {
             alpha: 0.5,
             seed: 0,
             partner_masked: [false, false],
+            speech_masked: [false, false],
             fps: 30.0,
         }
     }
@@ -326,6 +329,7 @@ impl Generator {
                 trajectory: [&blended[0], &blended[1]],
                 generate,
                 partner_masked: self.config.partner_masked,
+                speech_masked: self.config.speech_masked,
             },
             &mut rngs,
         )?;

@@ -32,6 +32,10 @@ pub struct GenerationOptions {
     pub given: [Option<Vec<Vec<f32>>>; 2],
     /// Per person: force its partner groups to the null tokens.
     pub partner_masked: [bool; 2],
+    /// Per person: replace both its speech groups by their null tokens (audio off), so no
+    /// voice reaches its motion model; only for a model with an own-speech null token
+    /// (`MotionDenoiser::has_speech_null`). The trajectory model still hears the voices.
+    pub speech_masked: [bool; 2],
 }
 
 impl Default for GenerationOptions {
@@ -50,6 +54,7 @@ impl Default for GenerationOptions {
             start: Start::default(),
             given: [None, None],
             partner_masked: [false, false],
+            speech_masked: [false, false],
         }
     }
 }
@@ -113,6 +118,11 @@ impl Runtime {
             gamma,
             device: self.device.clone(),
         };
+        if options.speech_masked.iter().any(|&s| s) && !motion.model.has_speech_null() {
+            return Err(RuntimeError::Input(
+                "the motion model has no null token for its own speech (trained with train.speech_mask_probability = 0, or before it existed): the audio cannot be masked; feed silence instead".into(),
+            ));
+        }
         let trajectory = m.trajectory.clone().map(|model| TrajectoryStep {
             model,
             diffusion,
@@ -127,6 +137,7 @@ impl Runtime {
             alpha: options.alpha,
             seed: options.seed,
             partner_masked: options.partner_masked,
+            speech_masked: options.speech_masked,
             fps: m.manifest.fps,
         };
         Generator::new(

@@ -8,7 +8,8 @@
 //! validation does), the partner expressed in that frame; each person's `m_ref` is the
 //! partner's same P played frames, so neither sees the other's output of this window. The
 //! generated persons go through the denoiser as one batch per diffusion step (doubled for
-//! guidance when gamma != 1), DDPM ancestral sampling over the configured steps, then the
+//! guidance when gamma != 1), DDPM ancestral sampling over the configured steps in the model's
+//! diffusion space, then the sample is de-standardised (a standardised model), the
 //! normalisation is inverted and the 6D re-orthonormalised.
 //!
 //! [`TrajectoryStep::run`]: G_traj once per window for both persons jointly: its past is both
@@ -41,6 +42,9 @@ pub struct MotionStepInput<'a> {
     pub generate: [bool; 2],
     /// Force a person's partner groups to their null tokens (no reaction to the partner).
     pub partner_masked: [bool; 2],
+    /// Replace both speech groups of a person by their null tokens (audio off); needs a model
+    /// with an own-speech null token ([`MotionDenoiser::has_speech_null`]).
+    pub speech_masked: [bool; 2],
 }
 
 /// The motion denoiser with its diffusion process and guidance scale.
@@ -140,6 +144,7 @@ impl MotionStep {
         }
         let d = &self.device;
         let masked: Vec<bool> = persons.iter().map(|&i| input.partner_masked[i]).collect();
+        let speech_masked: Vec<bool> = persons.iter().map(|&i| input.speech_masked[i]).collect();
         let conditions = MotionConditions {
             past_motion: tensor(past, [b, p, MOTION_DIM], d),
             trajectory: tensor(trajectory, [b, f, TRAJ_DIM], d),
@@ -150,6 +155,10 @@ impl MotionStep {
                 .iter()
                 .any(|&m| m)
                 .then(|| Tensor::<1, Bool>::from_data(TensorData::new(masked, [b]), d)),
+            speech_masked: speech_masked
+                .iter()
+                .any(|&m| m)
+                .then(|| Tensor::<1, Bool>::from_data(TensorData::new(speech_masked, [b]), d)),
         };
         let noise = |rngs: &mut [_; 2]| {
             Tensor::cat(
@@ -173,7 +182,8 @@ impl MotionStep {
             };
             x = self.diffusion.p_step(x, x0, t, z);
         }
-        let x0 = x;
+        // Back from the model's diffusion space (standardised features) to raw features.
+        let x0 = self.model.from_model_space(x);
         let values: Vec<f32> = x0
             .into_data()
             .try_to_vec::<f32>()

@@ -10,11 +10,12 @@
 //! `(epoch, index)`, `index < epoch_len`, so the position is a function of the step and a
 //! resumed run reads exactly the items an uninterrupted one reads.
 
+use std::path::PathBuf;
 use std::sync::Arc;
 
 use dyad_data::audio::extractor::FeatureConfig;
 use dyad_data::dataset::prepare::{PrepareConfig, open_verified};
-use dyad_data::dataset::{ClipData, MixedDataset, Split, WindowDataset, WindowItem};
+use dyad_data::dataset::{ClipData, FeatureStats, MixedDataset, Split, WindowDataset, WindowItem};
 
 use crate::config::{ClipFilter, ExperimentConfig, SourceConfig};
 use crate::error::{Cause, TrainError};
@@ -56,6 +57,9 @@ pub struct DataForInference {
     pub codebook: Option<Vec<u8>>,
     /// Mean activity level of the two-person training windows (0 when there are none).
     pub activity_mean: f32,
+    /// With `model.standardise`: the feature statistics of the sources' caches, pooled over
+    /// the distinct caches by frame count ([`FeatureStats::pooled`]); `None` otherwise.
+    pub stats: Option<FeatureStats>,
 }
 
 /// Windows sampled (evenly spaced) per source for the mean activity level.
@@ -125,6 +129,7 @@ pub fn load(config: &ExperimentConfig) -> Result<TrainingData, TrainError> {
     let mut source_windows = Vec::new();
     let mut inference: Option<DataForInference> = None;
     let (mut activity_sum, mut activity_count) = (0.0, 0);
+    let mut stats: Vec<(PathBuf, FeatureStats)> = Vec::new();
     for (index, source) in config.data.sources.iter().enumerate() {
         if !source.path.join("cache.json").is_file() {
             return Err(source_error(
@@ -133,6 +138,18 @@ pub fn load(config: &ExperimentConfig) -> Result<TrainingData, TrainError> {
             ));
         }
         let cache = open_verified(&source.path).map_err(|e| source_cause(source, e))?;
+        if config.model.standardise {
+            let Some(s) = &cache.header.stats else {
+                return Err(source_error(
+                    source,
+                    "model.standardise is on but this cache has no feature statistics (it was prepared by a dyad before they were added); re-run `dyad prepare` for it, or set model.standardise = false",
+                ));
+            };
+            let dir = std::fs::canonicalize(&cache.dir).unwrap_or_else(|_| cache.dir.clone());
+            if !stats.iter().any(|(d, _)| *d == dir) {
+                stats.push((dir, s.clone()));
+            }
+        }
         let load = |split| {
             cache
                 .load_clips(Some(split))
@@ -175,6 +192,7 @@ pub fn load(config: &ExperimentConfig) -> Result<TrainingData, TrainError> {
                         source_error(source, format!("cannot read {}: {e}", book.display()))
                     })?,
                 activity_mean: 0.0,
+                stats: None,
             });
         }
         mixed.push((train, source.weight));
@@ -217,6 +235,16 @@ pub fn load(config: &ExperimentConfig) -> Result<TrainingData, TrainError> {
         n => n,
     };
     let mut inference = inference.expect("validated: at least one source, each loaded above");
+    if config.model.standardise {
+        let parts: Vec<&FeatureStats> = stats.iter().map(|(_, s)| s).collect();
+        let pooled = FeatureStats::pooled(&parts).map_err(|e| TrainError::Data {
+            source_name: config.data.sources[0].name.clone(),
+            path: config.data.sources[0].path.clone(),
+            message: format!("the caches' feature statistics cannot be used: {e}; re-run `dyad prepare`"),
+            cause: None,
+        })?;
+        inference.stats = Some(pooled);
+    }
     if activity_count > 0 {
         inference.activity_mean = (activity_sum / activity_count as f64) as f32;
     }

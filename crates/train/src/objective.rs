@@ -42,6 +42,10 @@ pub struct Draws {
     pub noise: Vec<f32>,
     /// `masks` per sample: true = replaced by the null token.
     pub masked: Vec<bool>,
+    /// Motion model only, one per sample: true = both speech groups replaced by their null
+    /// tokens (audio off). Empty when speech masking is off (no draws are made, so the other
+    /// draws are those of a run without it).
+    pub speech_masked: Vec<bool>,
 }
 
 impl Draws {
@@ -66,7 +70,20 @@ impl Draws {
             steps: t,
             noise,
             masked,
+            speech_masked: Vec::new(),
         }
+    }
+
+    /// Adds the speech masks (probability `p_speech` per sample, from `mask_rng` after the
+    /// other masks); nothing is drawn when `p_speech` is 0.
+    pub fn with_speech_masks(mut self, p_speech: f64, mask_rng: &mut impl Rng) -> Draws {
+        if p_speech > 0.0 {
+            let batch = self.steps.len();
+            self.speech_masked = (0..batch)
+                .map(|_| mask_rng.random_bool(p_speech))
+                .collect();
+        }
+        self
     }
 
     /// Fixed draws for validation: step `(offset + i) % steps` for sample i, seeded noise,
@@ -83,6 +100,7 @@ impl Draws {
             steps: (0..batch).map(|i| ((offset + i) % steps) as i64).collect(),
             noise: noise::standard_normal(rng, batch * values),
             masked: vec![false; batch * masks],
+            speech_masked: Vec::new(),
         }
     }
 
@@ -139,8 +157,9 @@ fn per_sample_mse(pred: Tensor<3>, target: Tensor<3>) -> Tensor<1> {
         .reshape([b])
 }
 
-/// The motion denoiser's loss on `items[range]`: noise x0 to x_t at the drawn steps, predict
-/// x0 with the partner masked where drawn, and weigh the named terms.
+/// The motion denoiser's loss on `items[range]`: map x0 into the model's space, noise it to
+/// x_t at the drawn steps, predict x0 with the partner (and the speech) masked where drawn,
+/// and weigh the named terms (L_samp in the model's space, the FK terms on raw features).
 ///
 /// # Shapes
 /// - the items' future `[F, 395]`, past `[P, 395]`; the draws for the whole batch
@@ -155,13 +174,11 @@ pub fn motion_objective(
 ) -> Result<Objective, ModelError> {
     let batch = MotionBatch::new(&items[range.clone()], device);
     let b = batch.len();
-    let (x_t, t) = noised(
-        diffusion,
-        batch.future.clone(),
-        draws,
-        range.clone(),
-        device,
-    );
+    // The diffusion runs in the model's space (standardised features of a standardised model).
+    let target = model.to_model_space(batch.future.clone());
+    let (x_t, t) = noised(diffusion, target.clone(), draws, range.clone(), device);
+    let speech_masked = (!draws.speech_masked.is_empty())
+        .then(|| bool_tensor(&draws.speech_masked[range.clone()], [b], device));
     let conditions = MotionConditions {
         past_motion: batch.past.clone(),
         trajectory: batch.trajectory,
@@ -169,10 +186,12 @@ pub fn motion_objective(
         partner_motion: batch.partner_past,
         partner_speech: batch.partner_speech,
         partner_masked: Some(bool_tensor(&draws.masked[range], [b], device)),
+        speech_masked,
     };
     let x0 = model.forward(x_t, t, &conditions)?;
-    let per_sample = per_sample_mse(x0.clone(), batch.future.clone());
-    let terms = loss.forward(x0, batch.future, batch.past)?;
+    let per_sample = per_sample_mse(x0.clone(), target.clone());
+    let raw = model.from_model_space(x0.clone());
+    let terms = loss.forward_in_space(x0, target, raw, batch.future, batch.past)?;
     Ok(Objective {
         total: terms.total,
         terms: terms

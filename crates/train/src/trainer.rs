@@ -23,7 +23,7 @@ use dyad_data::skeleton::Skeleton;
 use dyad_model::stored::{
     CODEBOOK, FeatureLayout, InferenceManifest, MANIFEST, MANIFEST_FORMAT, rig_description,
 };
-use dyad_model::{Diffusion, MotionDenoiser, MotionLoss, TrajectoryModel};
+use dyad_model::{Diffusion, MotionDenoiser, MotionDenoiserConfig, MotionLoss, TrajectoryModel};
 
 use crate::backend::Backend;
 use crate::checkpoint::{self, Architecture, Best, Checkpoint, CheckpointState, CheckpointWriter};
@@ -85,10 +85,21 @@ struct Models {
     trajectory: Option<Trained<TrajectoryModel>>,
 }
 
-/// The architecture a config asks for (compared with a checkpoint's on resume).
-pub fn architecture(config: &ExperimentConfig) -> Architecture {
+/// The motion denoiser a config asks for, with the data's feature statistics when the config
+/// standardises.
+fn motion_config(config: &ExperimentConfig, data: &DataForInference) -> MotionDenoiserConfig {
+    MotionDenoiserConfig {
+        standardise: data.stats.clone(),
+        ..config.motion()
+    }
+}
+
+/// The architecture a config asks for on `data` (compared with a checkpoint's on resume).
+pub fn architecture(config: &ExperimentConfig, data: &DataForInference) -> Architecture {
     Architecture {
-        motion: config.trains(ModelKind::Motion).then(|| config.motion()),
+        motion: config
+            .trains(ModelKind::Motion)
+            .then(|| motion_config(config, data)),
         trajectory: config
             .trains(ModelKind::Trajectory)
             .then(|| config.trajectory_model()),
@@ -96,11 +107,15 @@ pub fn architecture(config: &ExperimentConfig) -> Architecture {
     }
 }
 
-fn init_models(config: &ExperimentConfig, device: &Device) -> Result<Models, TrainError> {
+fn init_models(
+    config: &ExperimentConfig,
+    data: &DataForInference,
+    device: &Device,
+) -> Result<Models, TrainError> {
     let seed = config.experiment.seed;
     let motion = if config.trains(ModelKind::Motion) {
         let m = init_seeded(device, backend_seed(seed, Stream::Init, 0), || {
-            config.motion().init(device)
+            motion_config(config, data).init(device)
         })?;
         Some(Trained::new(m, &config.train))
     } else {
@@ -145,7 +160,7 @@ fn inference_manifest(
     data: &DataForInference,
     step: u64,
 ) -> InferenceManifest {
-    let arch = architecture(config);
+    let arch = architecture(config, data);
     InferenceManifest {
         format: MANIFEST_FORMAT,
         experiment: config.experiment.name.clone(),
@@ -359,7 +374,7 @@ pub fn train(
     let seed = config.experiment.seed;
     let (batch, max_steps) = (config.train.batch_size, config.train.max_steps);
 
-    let mut models = init_models(config, &device)?;
+    let mut models = init_models(config, &data.inference, &device)?;
     let mut best: Option<Best> = None;
     let mut start = 0;
     let mut last_checkpoint = PathBuf::new();
@@ -374,7 +389,7 @@ pub fn train(
             }
             match found {
                 Some(ck) => {
-                    if let Some(diff) = ck.state.architecture.difference(&architecture(config)) {
+                    if let Some(diff) = ck.state.architecture.difference(&architecture(config, &data.inference)) {
                         return Err(TrainError::Architecture {
                             path: ck.dir.clone(),
                             reason: diff,
@@ -437,7 +452,7 @@ pub fn train(
         device: validation_device(&device),
     };
     let hash = config_hash(config);
-    let arch = architecture(config);
+    let arch = architecture(config, &data.inference);
     let state_at = |done: u64, best: Option<Best>| {
         CheckpointState::new(
             done,
@@ -516,6 +531,7 @@ pub fn train(
         };
         if let Some(m) = models.motion.as_mut() {
             let k = 2 * step;
+            let mut mask_rng = stream_rng(seed, Stream::Mask, k);
             let draws = Draws::draw(
                 batch,
                 Draws::motion_values(f),
@@ -523,8 +539,9 @@ pub fn train(
                 steps_n,
                 t.partner_mask_probability,
                 &mut stream_rng(seed, Stream::Noise, k),
-                &mut stream_rng(seed, Stream::Mask, k),
-            );
+                &mut mask_rng,
+            )
+            .with_speech_masks(t.speech_mask_probability, &mut mask_rng);
             let stats = m
                 .step(
                     step,

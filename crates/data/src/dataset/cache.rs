@@ -1,7 +1,8 @@
 //! The prepared-data cache (SPEC 3.3): a folder written by `dyad prepare`.
 //!
 //! ```text
-//! <cache>/cache.json        header: format version, fingerprint, config, clip list (written last)
+//! <cache>/cache.json        header: format version, fingerprint, config, clip list, feature
+//!                           statistics of the training clips (written last)
 //! <cache>/clips/<clip>.bin  per clip: persons x (motion, speech, trajectory) rows, f32 LE
 //! <cache>/manifest.csv|.parquet, <cache>/report.txt, optional <cache>/codebook.bin
 //! ```
@@ -13,6 +14,7 @@
 
 use super::clip::{ClipData, PersonTrack, Split};
 use super::source::DatasetKind;
+use super::stats::FeatureStats;
 use crate::atomic::write_atomic;
 use crate::hash::Fnv1a;
 use crate::layout::{MOTION_DIM, SPEECH_DIM, TRAJ_DIM};
@@ -87,6 +89,11 @@ pub struct CacheHeader {
     /// The preprocessing config as JSON (part of the fingerprint).
     pub config: serde_json::Value,
     pub clips: Vec<ClipEntry>,
+    /// Per-feature mean and std of the training clips ([`super::stats`]), for models trained
+    /// with `model.standardise`. Absent in caches of a dyad before issue 12: they still open,
+    /// and only a standardised training refuses them.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub stats: Option<FeatureStats>,
 }
 
 /// A fingerprint: [`Fnv1a`] over parts, each followed by a `0xff` separator (stable across platforms and
@@ -332,6 +339,7 @@ mod tests {
             root: "r".into(),
             config: serde_json::json!({}),
             clips: vec![entry],
+            stats: None,
         }
     }
 

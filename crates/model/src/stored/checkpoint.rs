@@ -28,11 +28,31 @@ impl Architecture {
                 self.diffusion_steps, other.diffusion_steps
             ));
         }
+        let stats = |a: &Option<MotionDenoiserConfig>| a.as_ref().map(|m| m.standardise.clone());
+        let without_stats = |a: &Option<MotionDenoiserConfig>| {
+            a.as_ref().map(|m| MotionDenoiserConfig {
+                standardise: None,
+                ..m.clone()
+            })
+        };
+        let (mine, theirs) = (stats(&self.motion), stats(&other.motion));
+        if mine != theirs {
+            let describe = |s: &Option<Option<dyad_data::dataset::FeatureStats>>| match s {
+                Some(Some(s)) => format!("standardised ({} training frames)", s.frames),
+                Some(None) => "raw features".into(),
+                None => "no motion denoiser".into(),
+            };
+            return Some(format!(
+                "the motion denoiser's feature statistics differ: checkpoint {}, config and data {} (model.standardise changed, or the cache was prepared again)",
+                describe(&mine),
+                describe(&theirs)
+            ));
+        }
         for (name, a, b) in [
             (
                 "model (motion denoiser)",
-                show(&self.motion),
-                show(&other.motion),
+                show(&without_stats(&self.motion)),
+                show(&without_stats(&other.motion)),
             ),
             (
                 "trajectory",

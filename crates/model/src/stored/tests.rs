@@ -130,6 +130,7 @@ fn motion_out(m: &MotionDenoiser, device: &Device) -> Vec<f32> {
         partner_motion: ramp([1, p, MOTION_DIM]),
         partner_speech: ramp([1, f, SPEECH_DIM]),
         partner_masked: None,
+        speech_masked: None,
     };
     m.forward(
         ramp([1, f, MOTION_DIM]),

@@ -46,6 +46,7 @@ pub fn random_conditions(
         partner_motion: noise::gaussian(rng, [batch, p, 395], device),
         partner_speech: noise::gaussian(rng, [batch, f, 29], device),
         partner_masked: None,
+        speech_masked: None,
     }
 }
 

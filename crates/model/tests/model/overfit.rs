@@ -66,6 +66,7 @@ fn repeat(c: &MotionConditions, n: usize) -> MotionConditions {
         partner_motion: rep(&c.partner_motion),
         partner_speech: rep(&c.partner_speech),
         partner_masked: None,
+        speech_masked: None,
     }
 }
 

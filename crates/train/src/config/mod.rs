@@ -150,6 +150,9 @@ pub struct MotionModelSection {
     pub token_vocab: usize,
     /// Condition tokens attend only to condition tokens (SPEC 4.1 "Option"; cached inference).
     pub cacheable_conditions: bool,
+    /// Standardise motion and speech features by the training statistics of the caches
+    /// (`dyad prepare` stores them; `dyad_data::dataset::stats`); false: raw features.
+    pub standardise: bool,
 }
 
 impl Default for MotionModelSection {
@@ -163,6 +166,7 @@ impl Default for MotionModelSection {
             condition_tokens: d.condition_tokens,
             token_vocab: d.token_vocab,
             cacheable_conditions: d.cacheable_conditions,
+            standardise: d.standardise.is_some(),
         }
     }
 }
@@ -222,6 +226,11 @@ pub struct TrainConfig {
     pub ema_decay: f64,
     /// Probability per sample that both partner groups are replaced by null tokens (SPEC 4.3).
     pub partner_mask_probability: f64,
+    /// Probability per sample that both speech groups (own and partner) are replaced by null
+    /// tokens ("audio off"). Above 0 the motion denoiser gets a null token for its own speech
+    /// (`dyad eval --task interaction --no-audio` then switches the audio off with it);
+    /// 0 = no own-speech null token, the architecture of checkpoints before issue 12.
+    pub speech_mask_probability: f64,
     /// Validation loss every this many steps (and at the end).
     pub validate_every: u64,
     /// A checkpoint every this many steps (and at the end, and on Ctrl-C).
@@ -249,6 +258,7 @@ impl Default for TrainConfig {
             grad_clip: 1.0,
             ema_decay: 0.999,
             partner_mask_probability: 0.15,
+            speech_mask_probability: 0.0,
             validate_every: 1000,
             checkpoint_every: 5000,
             keep_checkpoints: 3,
@@ -315,7 +325,8 @@ fn probability(key: &str, p: f64) -> Result<(), ConfigError> {
 }
 
 impl ExperimentConfig {
-    /// The motion denoiser's config (P and F from `data.window`).
+    /// The motion denoiser's config (P and F from `data.window`), without the feature
+    /// statistics of `model.standardise` (the trainer adds those of the caches).
     pub fn motion(&self) -> MotionDenoiserConfig {
         let m = &self.model;
         MotionDenoiserConfig {
@@ -328,6 +339,9 @@ impl ExperimentConfig {
             condition_tokens: m.condition_tokens,
             token_vocab: m.token_vocab,
             cacheable_conditions: m.cacheable_conditions,
+            // The statistics come from the data: the trainer fills them in.
+            standardise: None,
+            speech_null: self.train.speech_mask_probability > 0.0,
         }
     }
 
@@ -490,6 +504,7 @@ impl ExperimentConfig {
             "must be in [0, 1) (0 = off)",
         )?;
         probability("train.partner_mask_probability", t.partner_mask_probability)?;
+        probability("train.speech_mask_probability", t.speech_mask_probability)?;
         check(
             t.validate_every > 0,
             "train.validate_every",

@@ -5,7 +5,9 @@
 //! tokenizer on the training split and save it as `codebook.bin` -> per clip and person:
 //! load, resample to 30 fps, retarget onto the 65-joint rig, contacts, trajectory, speech
 //! features -> trim each clip's streams to their common length (noted in the report) ->
-//! write clip files, the manifest (CSV + Parquet), `report.txt`, and `cache.json` last.
+//! write clip files, the manifest (CSV + Parquet), `report.txt`, and `cache.json` last, with
+//! the training clips' per-feature mean and std ([`crate::dataset::stats`]) accumulated as the
+//! clips are written.
 //!
 //! A clip whose files cannot be read is skipped with the reason in the report; nothing is
 //! dropped silently. [`open_verified`] re-scans the sources named in a cache's header and
@@ -23,6 +25,7 @@ use super::source::{ClipSource, DatasetKind, Scan, ScanError, Skipped};
 use super::{scan_beat, scan_interact};
 use crate::atomic::write_atomic;
 use crate::audio::codebook::Codebook;
+use crate::dataset::stats::StatsAccumulator;
 use crate::audio::extractor::FeatureConfig;
 use crate::audio::kmeans::KMeansConfig;
 use crate::skeleton::Skeleton;
@@ -228,7 +231,11 @@ pub fn prepare(
     let root = std::path::absolute(root).unwrap_or_else(|_| root.to_path_buf());
     let scanned = scan(kind, &root, config.split_seed)?;
     let fp = fingerprint(&root, &scanned, config)?;
-    if !force && let Ok(existing) = Cache::open(out, Some(fp)) {
+    // A cache of a dyad before issue 12 has no feature statistics: rebuilt, not up to date.
+    if !force
+        && let Ok(existing) = Cache::open(out, Some(fp))
+        && existing.header.stats.is_some()
+    {
         return Ok(PrepareSummary {
             dir: out.to_path_buf(),
             clips: Vec::new(),
@@ -291,6 +298,7 @@ pub fn prepare(
     let rig = Skeleton::mixamo();
     let mut entries = Vec::new();
     let mut rows = Vec::new();
+    let mut stats = StatsAccumulator::default();
     let total = sources.len();
     for (index, source) in sources.iter().enumerate() {
         progress(Progress::Clip {
@@ -301,6 +309,7 @@ pub fn prepare(
         match prepare_clip(source, config, codebook.as_ref(), &rig) {
             Ok((clip, notes)) => {
                 let file = write_clip(out, &clip)?;
+                stats.add(&clip);
                 let frames = clip.frames();
                 rows.push(ManifestRow {
                     clip: clip.name.clone(),
@@ -365,6 +374,8 @@ pub fn prepare(
             root: root.display().to_string(),
             config: serde_json::to_value(config).expect("the config serialises"),
             clips: entries,
+            // None only when no clip is in the training split (an evaluation-only cache).
+            stats: stats.finish().ok(),
         },
     )?;
     Ok(PrepareSummary {
