@@ -1,7 +1,8 @@
 //! The runtime's promises on random tiny models (fast; one CPU thread so that Flex sums in a
 //! fixed order): streaming equals offline bit for bit, masking the partner removes every
 //! reaction to it, the partner's audio changes a person's motion, a person's window never sees
-//! the partner's output of the same window, and a given partner is followed.
+//! the partner's output of the same window, a given partner is followed, and with the speech
+//! null tokens (of a standardised model) no audio reaches the motion at all.
 
 use burn::tensor::Device;
 use dyad_data::audio::extractor::FeatureConfig;
@@ -26,6 +27,11 @@ fn one_thread<T: Send>(f: impl FnOnce() -> T + Send) -> T {
 }
 
 fn tiny_runtime() -> Runtime {
+    tiny_runtime_with(MotionDenoiserConfig::default())
+}
+
+/// A random tiny runtime whose motion denoiser is `base` at a tiny size.
+fn tiny_runtime_with(base: MotionDenoiserConfig) -> Runtime {
     let device = Device::flex();
     let t = |d| TransformerConfig {
         d_model: d,
@@ -37,7 +43,7 @@ fn tiny_runtime() -> Runtime {
     let motion = MotionDenoiserConfig {
         transformer: t(32),
         token_vocab: 16,
-        ..Default::default()
+        ..base
     };
     let trajectory = TrajectoryModelConfig {
         transformer: t(16),
@@ -327,4 +333,79 @@ fn bad_options_are_refused_with_a_clear_line() {
             .to_string()
             .contains("both persons are given")
     );
+}
+
+/// Statistics as `dyad prepare` would store them, from a made-up training clip with motion
+/// around a T-pose-like mean and log-mel-like speech.
+fn made_up_stats() -> dyad_data::dataset::FeatureStats {
+    let frames = 40;
+    let motion = (0..frames * MOTION_DIM)
+        .map(|i| ((i * 37) % 101) as f32 / 101.0 * 0.2 + if i % 6 == 0 { 0.9 } else { 0.0 })
+        .collect();
+    let speech = (0..frames * SPEECH_DIM)
+        .map(|i| -8.0 + ((i * 13) % 29) as f32 * 0.3)
+        .collect();
+    let clip = dyad_data::dataset::ClipData {
+        name: "train".into(),
+        split: dyad_data::dataset::Split::Train,
+        persons: vec![dyad_data::dataset::PersonTrack {
+            motion,
+            speech,
+            trajectory: vec![0.0; frames * TRAJ_DIM],
+        }],
+    };
+    dyad_data::dataset::FeatureStats::from_clips(&[clip]).unwrap()
+}
+
+#[test]
+fn with_the_speech_null_tokens_the_motion_does_not_depend_on_the_audio_at_all() {
+    let runtime = tiny_runtime_with(MotionDenoiserConfig {
+        standardise: Some(made_up_stats()),
+        speech_null: true,
+        ..Default::default()
+    });
+    let (a1, b1) = (
+        voice(2.0, 16_000, 180.0, 0.0),
+        voice(2.0, 16_000, 230.0, 1.0),
+    );
+    let (a2, b2) = (
+        voice(2.0, 16_000, 120.0, 2.0),
+        voice(2.0, 44_100, 300.0, 0.5),
+    );
+    // Trajectories fixed: the trajectory model hears the voices and has no speech null token.
+    let heard = GenerationOptions {
+        seed: 3,
+        trajectory: TrajectorySource::Target {
+            target: [None, None],
+            speed: 1.0,
+        },
+        ..GenerationOptions::default()
+    };
+    let with_1 = frames(&runtime, &a1, &b1, &heard);
+    let with_2 = frames(&runtime, &a1, &b2, &heard);
+    assert_ne!(with_1[0], with_2[0], "heard, B's voice changes A");
+    let muted = GenerationOptions {
+        speech_masked: [true, true],
+        ..heard.clone()
+    };
+    let m1 = frames(&runtime, &a1, &b1, &muted);
+    let m2 = frames(&runtime, &a2, &b2, &muted);
+    assert_eq!(m1, m2, "with both speech groups null, two different pairs of voices give identical frames");
+    assert!(m1.iter().flatten().flatten().all(|v| v.is_finite()));
+    assert_ne!(m1[0], with_1[0], "the null tokens are not the heard voices");
+}
+
+#[test]
+fn a_speech_mask_on_a_model_without_its_null_token_is_one_clear_error() {
+    let runtime = tiny_runtime();
+    let options = GenerationOptions {
+        speech_masked: [true, false],
+        ..GenerationOptions::default()
+    };
+    let a = voice(1.0, 16_000, 180.0, 0.0);
+    let err = match generate(&runtime, [&a, &a], &options, &mut |_, _| {}) {
+        Ok(_) => panic!("a speech mask without a null token was accepted"),
+        Err(e) => e.to_string(),
+    };
+    assert!(err.contains("no null token for its own speech"), "{err}");
 }

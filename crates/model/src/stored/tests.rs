@@ -266,3 +266,72 @@ fn incomplete_checkpoints_and_missing_paths_are_explained() {
     );
     assert!("bestest".parse::<CheckpointChoice>().is_err());
 }
+
+/// Statistics as `dyad prepare` stores them, from a made-up training clip.
+fn made_up_stats() -> dyad_data::dataset::FeatureStats {
+    let frames = 20;
+    let clip = dyad_data::dataset::ClipData {
+        name: "train".into(),
+        split: dyad_data::dataset::Split::Train,
+        persons: vec![dyad_data::dataset::PersonTrack {
+            motion: (0..frames * MOTION_DIM)
+                .map(|i| ((i * 7) % 23) as f32 * 0.05)
+                .collect(),
+            speech: (0..frames * SPEECH_DIM)
+                .map(|i| -9.0 + ((i * 5) % 11) as f32)
+                .collect(),
+            trajectory: vec![0.0; frames * TRAJ_DIM],
+        }],
+    };
+    dyad_data::dataset::FeatureStats::from_clips(&[clip]).unwrap()
+}
+
+#[test]
+fn statistics_and_the_speech_null_token_survive_export_and_old_manifests_still_load() {
+    let device = Device::flex();
+    let tmp = tempfile::tempdir().unwrap();
+    let ck = tmp.path().join("ck");
+    let motion = MotionDenoiserConfig {
+        standardise: Some(made_up_stats()),
+        speech_null: true,
+        ..tiny_motion()
+    };
+    let models = write_checkpoint(&ck, &manifest(motion.clone()), &device);
+    let want = motion_out(models.motion.as_ref().unwrap(), &device);
+    let bundle = tmp.path().join("bundle");
+    export(&models, &bundle, false).unwrap();
+    let loaded = load(&bundle, CheckpointChoice::Best, &device).unwrap();
+    let m = loaded.motion.as_ref().unwrap();
+    assert_eq!(m.config.standardise, motion.standardise, "the statistics");
+    assert!(m.has_speech_null() && m.is_standardised());
+    assert_eq!(motion_out(m, &device), want, "the same model, null token included");
+
+    // Statistics that do not fit the layout: one line naming the field.
+    let path = bundle.join(BUNDLE_MANIFEST);
+    let mut broken = serde_json::to_value(&loaded.manifest).unwrap();
+    broken["motion"]["standardise"]["motion_std"]
+        .as_array_mut()
+        .unwrap()
+        .pop();
+    std::fs::write(&path, serde_json::to_vec(&broken).unwrap()).unwrap();
+    let err = load(&bundle, CheckpointChoice::Best, &device)
+        .unwrap_err()
+        .to_string();
+    assert!(err.contains("motion_std has 394 columns"), "{err}");
+    assert_eq!(err.lines().count(), 1, "{err}");
+
+    // A manifest of a dyad before issue 12 (neither key) loads as a raw model without the
+    // own-speech null token.
+    let old_ck = tmp.path().join("old");
+    let old = write_checkpoint(&old_ck, &manifest(tiny_motion()), &device);
+    let old_bundle = tmp.path().join("old-bundle");
+    export(&old, &old_bundle, false).unwrap();
+    let old_path = old_bundle.join(BUNDLE_MANIFEST);
+    let mut value = serde_json::to_value(&old.manifest).unwrap();
+    let fields = value["motion"].as_object_mut().unwrap();
+    assert!(fields.remove("standardise").is_some() && fields.remove("speech_null").is_some());
+    std::fs::write(&old_path, serde_json::to_vec(&value).unwrap()).unwrap();
+    let loaded = load(&old_bundle, CheckpointChoice::Best, &device).unwrap();
+    let m = loaded.motion.as_ref().unwrap();
+    assert!(!m.has_speech_null() && !m.is_standardised());
+}

@@ -1,7 +1,8 @@
 //! Integration tests of dyad-model on Flex (one test binary; each module guards one claim of
 //! issue 5: shapes and ablations, partner masking and guidance, gradients and losses, the
 //! overfitting run, the trajectory model, and tensor FK against the CPU FK of dyad-data; and one
-//! of issue 11: the cached inference path of cacheable conditions).
+//! of issue 11: the cached inference path of cacheable conditions; and issue 12: standardised
+//! models and the own-speech null token).
 
 mod cached;
 mod config;
@@ -9,6 +10,7 @@ mod denoiser;
 mod fk_cpu;
 mod losses;
 mod overfit;
+mod standardise;
 mod trajectory;
 
 use burn::tensor::{Bool, Device, Tensor, TensorData};
