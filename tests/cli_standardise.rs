@@ -26,7 +26,10 @@ fn ok(out: Output) -> String {
 
 fn failed(out: Output) -> String {
     let err = String::from_utf8_lossy(&out.stderr).into_owned();
-    assert!(!out.status.success(), "expected a failure, got success: {err}");
+    assert!(
+        !out.status.success(),
+        "expected a failure, got success: {err}"
+    );
     err
 }
 
@@ -61,8 +64,18 @@ fn train(cache: &Path, run: &Path, extra: &[&str]) -> Output {
         .arg(repo().join("experiments/tiny.toml"))
         .args(["--set", &format!("data.sources.0.path={p}")])
         .args(["--set", &format!("data.sources.1.path={p}")])
-        .args(["--set", "train.max_steps=12", "--set", "train.warmup_steps=2"])
-        .args(["--set", "train.validate_every=12", "--set", "train.checkpoint_every=6"])
+        .args([
+            "--set",
+            "train.max_steps=12",
+            "--set",
+            "train.warmup_steps=2",
+        ])
+        .args([
+            "--set",
+            "train.validate_every=12",
+            "--set",
+            "train.checkpoint_every=6",
+        ])
         .arg("--run-dir")
         .arg(run);
     for e in extra {
@@ -79,7 +92,10 @@ fn a_standardised_model_with_speech_null_tokens_generates_exports_and_mutes() {
     ok(train(
         &cache,
         &run,
-        &["model.standardise=true", "train.speech_mask_probability=0.3"],
+        &[
+            "model.standardise=true",
+            "train.speech_mask_probability=0.3",
+        ],
     ));
 
     // The checkpoint carries the cache's statistics and the null token.
@@ -102,9 +118,9 @@ fn a_standardised_model_with_speech_null_tokens_generates_exports_and_mutes() {
         .args(["generate", "--model"])
         .arg(&run)
         .arg("--a")
-        .arg(&a)
+        .arg(a)
         .arg("--b")
-        .arg(&b)
+        .arg(b)
         .args(["--no-preview", "--no-view", "-o"])
         .arg(&generated)
         .output()
@@ -122,8 +138,7 @@ fn a_standardised_model_with_speech_null_tokens_generates_exports_and_mutes() {
     // of a frame; the last frame is generated, the first is the start pose).
     let last: Vec<f64> = motion
         .lines()
-        .filter(|l| !l.trim().is_empty())
-        .last()
+        .rfind(|l| !l.trim().is_empty())
         .unwrap()
         .split_whitespace()
         .map(|v| v.parse().unwrap())
@@ -139,7 +154,10 @@ fn a_standardised_model_with_speech_null_tokens_generates_exports_and_mutes() {
         .arg(&bundle)
         .output()
         .unwrap());
-    assert_eq!(json(&bundle.join("bundle.json"))["motion"]["standardise"], stats);
+    assert_eq!(
+        json(&bundle.join("bundle.json"))["motion"]["standardise"],
+        stats
+    );
 
     // eval --no-audio switches the audio off with the null tokens.
     let err = ok(dyad()
@@ -147,7 +165,14 @@ fn a_standardised_model_with_speech_null_tokens_generates_exports_and_mutes() {
         .arg(&bundle)
         .arg("--data")
         .arg(&cache)
-        .args(["-R", "1", "--task", "interaction", "--no-audio", "--no-view"])
+        .args([
+            "-R",
+            "1",
+            "--task",
+            "interaction",
+            "--no-audio",
+            "--no-view",
+        ])
         .arg("-o")
         .arg(dir.path().join("eval"))
         .output()
@@ -160,7 +185,12 @@ fn a_standardised_model_with_speech_null_tokens_generates_exports_and_mutes() {
             .env("BURN_DEVICE", "flex")
             .args(["train", "--resume", "--run-dir"])
             .arg(&run)
-            .args(["--set", "model.standardise=false", "--set", "train.max_steps=18"])
+            .args([
+                "--set",
+                "model.standardise=false",
+                "--set",
+                "train.max_steps=18",
+            ])
             .output()
             .unwrap(),
     );
@@ -180,7 +210,11 @@ fn a_cache_without_statistics_is_refused_only_when_standardising() {
     header.as_object_mut().unwrap().remove("stats");
     std::fs::write(&header_path, serde_json::to_vec_pretty(&header).unwrap()).unwrap();
 
-    let err = failed(train(&cache, &dir.path().join("a"), &["model.standardise=true"]));
+    let err = failed(train(
+        &cache,
+        &dir.path().join("a"),
+        &["model.standardise=true"],
+    ));
     let line = err
         .lines()
         .find(|l| l.contains("no feature statistics"))
@@ -200,7 +234,14 @@ fn a_cache_without_statistics_is_refused_only_when_standardising() {
         .arg(&raw)
         .arg("--data")
         .arg(&cache)
-        .args(["-R", "1", "--task", "interaction", "--no-audio", "--no-view"])
+        .args([
+            "-R",
+            "1",
+            "--task",
+            "interaction",
+            "--no-audio",
+            "--no-view",
+        ])
         .arg("-o")
         .arg(dir.path().join("eval"))
         .output()

@@ -295,7 +295,10 @@ impl MotionConditions {
 
 /// `[1, 1, width]` tensor of `values` on `device`.
 fn row_tensor(values: &[f32], device: &Device) -> Tensor<3> {
-    Tensor::from_data(TensorData::new(values.to_vec(), [1, 1, values.len()]), device)
+    Tensor::from_data(
+        TensorData::new(values.to_vec(), [1, 1, values.len()]),
+        device,
+    )
 }
 
 /// `(x - mean) / std` along the last axis.
@@ -444,9 +447,7 @@ impl MotionDenoiser {
         let speech_mask = conditions.speech_mask();
         let partner_speech_mask = conditions.partner_speech_mask();
         let c = conditions.clone();
-        let own_past = self
-            .past_motion
-            .forward(self.to_model_space(c.past_motion));
+        let own_past = self.past_motion.forward(self.to_model_space(c.past_motion));
         let partner_past = self
             .partner_motion
             .as_ref()

@@ -35,7 +35,7 @@ impl MotionConditions {
             partner_motion: twice(&self.partner_motion),
             partner_speech: twice(&self.partner_speech),
             partner_masked: Some(Tensor::cat(vec![conditional, unconditional], 0)),
-            speech_masked: self.speech_masked.as_ref().map(|m| twice_bool(m)),
+            speech_masked: self.speech_masked.as_ref().map(twice_bool),
         }
     }
 }

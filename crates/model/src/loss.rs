@@ -184,13 +184,7 @@ impl MotionLoss {
         target: Tensor<3>,
         past: Tensor<3>,
     ) -> Result<LossTerms, ModelError> {
-        self.forward_in_space(
-            prediction.clone(),
-            target.clone(),
-            prediction,
-            target,
-            past,
-        )
+        self.forward_in_space(prediction.clone(), target.clone(), prediction, target, past)
     }
 
     /// As [`Self::forward`], with `samp` measured on the model's diffusion space (the

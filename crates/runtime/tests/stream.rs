@@ -390,7 +390,10 @@ fn with_the_speech_null_tokens_the_motion_does_not_depend_on_the_audio_at_all() 
     };
     let m1 = frames(&runtime, &a1, &b1, &muted);
     let m2 = frames(&runtime, &a2, &b2, &muted);
-    assert_eq!(m1, m2, "with both speech groups null, two different pairs of voices give identical frames");
+    assert_eq!(
+        m1, m2,
+        "with both speech groups null, two different pairs of voices give identical frames"
+    );
     assert!(m1.iter().flatten().flatten().all(|v| v.is_finite()));
     assert_ne!(m1[0], with_1[0], "the null tokens are not the heard voices");
 }

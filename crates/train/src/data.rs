@@ -240,7 +240,9 @@ pub fn load(config: &ExperimentConfig) -> Result<TrainingData, TrainError> {
         let pooled = FeatureStats::pooled(&parts).map_err(|e| TrainError::Data {
             source_name: config.data.sources[0].name.clone(),
             path: config.data.sources[0].path.clone(),
-            message: format!("the caches' feature statistics cannot be used: {e}; re-run `dyad prepare`"),
+            message: format!(
+                "the caches' feature statistics cannot be used: {e}; re-run `dyad prepare`"
+            ),
             cause: None,
         })?;
         inference.stats = Some(pooled);

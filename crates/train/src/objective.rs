@@ -79,9 +79,7 @@ impl Draws {
     pub fn with_speech_masks(mut self, p_speech: f64, mask_rng: &mut impl Rng) -> Draws {
         if p_speech > 0.0 {
             let batch = self.steps.len();
-            self.speech_masked = (0..batch)
-                .map(|_| mask_rng.random_bool(p_speech))
-                .collect();
+            self.speech_masked = (0..batch).map(|_| mask_rng.random_bool(p_speech)).collect();
         }
         self
     }

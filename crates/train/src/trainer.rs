@@ -389,7 +389,11 @@ pub fn train(
             }
             match found {
                 Some(ck) => {
-                    if let Some(diff) = ck.state.architecture.difference(&architecture(config, &data.inference)) {
+                    if let Some(diff) = ck
+                        .state
+                        .architecture
+                        .difference(&architecture(config, &data.inference))
+                    {
                         return Err(TrainError::Architecture {
                             path: ck.dir.clone(),
                             reason: diff,

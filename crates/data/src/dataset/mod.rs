@@ -22,6 +22,6 @@ pub use beat::scan_beat;
 pub use clip::{ClipData, PersonTrack, Split};
 pub use interact::scan_interact;
 pub use normalise::{Normalisation, NormalisationMode};
-pub use stats::{FeatureStats, StatsError};
 pub use source::{ClipSource, DatasetKind, PersonFiles, Scan, ScanError, Skipped};
+pub use stats::{FeatureStats, StatsError};
 pub use window::{MixedDataset, WindowConfig, WindowDataset, WindowItem};

@@ -49,7 +49,9 @@ pub enum StatsError {
         found: usize,
         expected: usize,
     },
-    #[error("feature statistics: {field} column {column} is {value} (a std must be >= {STD_FLOOR}, every value finite)")]
+    #[error(
+        "feature statistics: {field} column {column} is {value} (a std must be >= {STD_FLOOR}, every value finite)"
+    )]
     Value {
         field: &'static str,
         column: usize,
@@ -319,8 +321,15 @@ mod tests {
         for k in [0, 5, ROOT.start, ROOT.start + 2] {
             assert_eq!((stats.motion_mean[k], stats.motion_std[k]), (0.0, 1.0));
         }
-        assert_ne!(stats.motion_mean[ROOT.start + 1], 0.0, "root height is standardised");
-        assert_eq!((stats.speech_mean[TOKEN], stats.speech_std[TOKEN]), (0.0, 1.0));
+        assert_ne!(
+            stats.motion_mean[ROOT.start + 1],
+            0.0,
+            "root height is standardised"
+        );
+        assert_eq!(
+            (stats.speech_mean[TOKEN], stats.speech_std[TOKEN]),
+            (0.0, 1.0)
+        );
         assert!(matches!(
             FeatureStats::from_clips(&[clip(Split::Test, 3, 1)]),
             Err(StatsError::Empty)
@@ -357,7 +366,10 @@ mod tests {
             .collect();
         let mean = column.iter().sum::<f64>() / column.len() as f64;
         let var = column.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / column.len() as f64;
-        assert!(mean.abs() < 1e-5 && (var.sqrt() - 1.0).abs() < 1e-5, "{mean} {var}");
+        assert!(
+            mean.abs() < 1e-5 && (var.sqrt() - 1.0).abs() < 1e-5,
+            "{mean} {var}"
+        );
     }
 
     #[test]
@@ -372,7 +384,10 @@ mod tests {
         assert_eq!(pooled.frames, whole.frames);
         for k in 0..MOTION_DIM {
             assert!((pooled.motion_mean[k] - whole.motion_mean[k]).abs() < 1e-5);
-            assert!((pooled.motion_std[k] - whole.motion_std[k]).abs() < 1e-4, "{k}");
+            assert!(
+                (pooled.motion_std[k] - whole.motion_std[k]).abs() < 1e-4,
+                "{k}"
+            );
         }
     }
 
@@ -384,6 +399,12 @@ mod tests {
         assert!(err.contains("speech_std has 28 columns"), "{err}");
         stats.speech_std.push(1.0);
         stats.version = 7;
-        assert!(stats.validate().unwrap_err().to_string().contains("version 7"));
+        assert!(
+            stats
+                .validate()
+                .unwrap_err()
+                .to_string()
+                .contains("version 7")
+        );
     }
 }

@@ -304,7 +304,11 @@ fn statistics_and_the_speech_null_token_survive_export_and_old_manifests_still_l
     let m = loaded.motion.as_ref().unwrap();
     assert_eq!(m.config.standardise, motion.standardise, "the statistics");
     assert!(m.has_speech_null() && m.is_standardised());
-    assert_eq!(motion_out(m, &device), want, "the same model, null token included");
+    assert_eq!(
+        motion_out(m, &device),
+        want,
+        "the same model, null token included"
+    );
 
     // Statistics that do not fit the layout: one line naming the field.
     let path = bundle.join(BUNDLE_MANIFEST);

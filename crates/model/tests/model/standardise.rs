@@ -81,14 +81,22 @@ fn the_speech_mask_removes_both_voices_and_keeps_the_partners_motion() {
     b.partner_speech = noise::gaussian(&mut rng, [2, 4, 29], &device).add_scalar(-3.0);
     let other_voices = values(model.forward(x_t.clone(), t.clone(), &b).unwrap());
     let n = 4 * 395;
-    assert_eq!(muted[..n], other_voices[..n], "sample 0 hears neither voice");
+    assert_eq!(
+        muted[..n],
+        other_voices[..n],
+        "sample 0 hears neither voice"
+    );
     assert_ne!(muted[n..], other_voices[n..], "sample 1 still hears both");
     assert_eq!(muted[n..], heard[n..], "the mask is per sample");
     assert_ne!(muted[..n], heard[..n]);
     let mut c = b.clone();
     c.partner_motion = noise::gaussian(&mut rng, [2, 3, 395], &device);
     let other_partner = values(model.forward(x_t, t, &c).unwrap());
-    assert_ne!(other_partner[..n], muted[..n], "the partner's motion still counts");
+    assert_ne!(
+        other_partner[..n],
+        muted[..n],
+        "the partner's motion still counts"
+    );
 }
 
 #[test]

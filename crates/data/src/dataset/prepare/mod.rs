@@ -25,9 +25,9 @@ use super::source::{ClipSource, DatasetKind, Scan, ScanError, Skipped};
 use super::{scan_beat, scan_interact};
 use crate::atomic::write_atomic;
 use crate::audio::codebook::Codebook;
-use crate::dataset::stats::StatsAccumulator;
 use crate::audio::extractor::FeatureConfig;
 use crate::audio::kmeans::KMeansConfig;
+use crate::dataset::stats::StatsAccumulator;
 use crate::skeleton::Skeleton;
 use std::path::{Path, PathBuf};
 
