@@ -51,6 +51,8 @@ struct ModelPart<'i> {
     /// Mask flags per sample (the partner; the two targets).
     masks: usize,
     mask_probability: f64,
+    /// Probability of masking both speech groups (the own-speech null token; motion only).
+    speech_mask_probability: f64,
     items: &'i [WindowItem],
 }
 
@@ -63,6 +65,7 @@ impl<'i> ModelPart<'i> {
             values: Draws::motion_values(config.data.window.future),
             masks: 1,
             mask_probability: config.train.partner_mask_probability,
+            speech_mask_probability: config.train.speech_mask_probability,
             items,
         }
     }
@@ -76,6 +79,7 @@ impl<'i> ModelPart<'i> {
             values: Draws::trajectory_values(config.data.window.future),
             masks: 2,
             mask_probability: config.trajectory.target_mask_probability,
+            speech_mask_probability: 0.0,
             items: pairs,
         }
     }
@@ -130,6 +134,7 @@ impl Stepper<'_> {
         let seed = config.experiment.seed;
         let k = 2 * step + part.index;
         let batch = part.items.len();
+        let mut mask_rng = stream_rng(seed, Stream::Mask, k);
         let draws = Draws::draw(
             batch,
             part.values,
@@ -137,8 +142,9 @@ impl Stepper<'_> {
             config.diffusion.steps,
             part.mask_probability,
             &mut stream_rng(seed, Stream::Noise, k),
-            &mut stream_rng(seed, Stream::Mask, k),
-        );
+            &mut mask_rng,
+        )
+        .with_speech_masks(part.speech_mask_probability, &mut mask_rng);
         let stats = trained.step(
             step,
             batch,

@@ -19,7 +19,7 @@ use dyad_data::skeleton::Skeleton;
 use dyad_model::stored::{
     CODEBOOK, FeatureLayout, InferenceManifest, MANIFEST, MANIFEST_FORMAT, rig_description,
 };
-use dyad_model::{ModelError, MotionDenoiser, TrajectoryModel};
+use dyad_model::{ModelError, MotionDenoiser, MotionDenoiserConfig, TrajectoryModel};
 
 use crate::checkpoint::{Architecture, Checkpoint, CheckpointState, CheckpointWriter};
 use crate::config::{ExperimentConfig, ModelKind};
@@ -35,10 +35,21 @@ pub(crate) struct Models {
     pub trajectory: Option<Trained<TrajectoryModel>>,
 }
 
-/// The architecture a config asks for (compared with a checkpoint's on resume).
-pub(crate) fn architecture(config: &ExperimentConfig) -> Architecture {
+/// The motion denoiser a config asks for, with the data's feature statistics when the config
+/// standardises.
+fn motion_config(config: &ExperimentConfig, data: &DataForInference) -> MotionDenoiserConfig {
+    MotionDenoiserConfig {
+        standardise: data.stats.clone(),
+        ..config.motion()
+    }
+}
+
+/// The architecture a config asks for on `data` (compared with a checkpoint's on resume).
+pub(crate) fn architecture(config: &ExperimentConfig, data: &DataForInference) -> Architecture {
     Architecture {
-        motion: config.trains(ModelKind::Motion).then(|| config.motion()),
+        motion: config
+            .trains(ModelKind::Motion)
+            .then(|| motion_config(config, data)),
         trajectory: config
             .trains(ModelKind::Trajectory)
             .then(|| config.trajectory_model()),
@@ -58,10 +69,14 @@ pub(crate) fn last_good_text(last_good: &Path) -> String {
 impl Models {
     /// Fresh weights: model `i` (0 motion, 1 trajectory) under the backend seed of
     /// `(seed, Init, i)`, the EMA equal to them, a new AdamW.
-    pub fn init(config: &ExperimentConfig, device: &Device) -> Result<Models, TrainError> {
+    pub fn init(
+        config: &ExperimentConfig,
+        data: &DataForInference,
+        device: &Device,
+    ) -> Result<Models, TrainError> {
         Ok(Models {
             motion: init_trained(config, device, ModelKind::Motion, 0, || {
-                config.motion().init(device)
+                motion_config(config, data).init(device)
             })?,
             trajectory: init_trained(config, device, ModelKind::Trajectory, 1, || {
                 config.trajectory_model().init(device)
@@ -175,7 +190,7 @@ fn inference_manifest(
     data: &DataForInference,
     step: u64,
 ) -> InferenceManifest {
-    let arch = architecture(config);
+    let arch = architecture(config, data);
     InferenceManifest {
         format: MANIFEST_FORMAT,
         experiment: config.experiment.name.clone(),

@@ -93,7 +93,7 @@ pub fn train(
 ) -> Result<TrainSummary, TrainError> {
     config.validate()?;
     let run = Run::prepare(config, options)?;
-    let models = Models::init(config, &run.devices[0])?;
+    let models = Models::init(config, &run.data.inference, &run.devices[0])?;
     // One writer per run folder from here, before anything is written, to the end of the run
     // (released by the OS if the process is killed). A run that cannot start writes nothing.
     let _lock = dyad_data::lock::FolderLock::acquire(&options.run_dir, "dyad train")?;
@@ -194,7 +194,7 @@ impl<'a> Run<'a> {
             diffusion,
             loss,
             hash: config_hash(config),
-            arch: architecture(config),
+            arch: architecture(config, &data.inference),
         })
     }
 

@@ -14,6 +14,7 @@ pub mod manifest;
 pub mod normalise;
 pub mod prepare;
 pub mod source;
+pub mod stats;
 pub mod trajectory;
 pub mod window;
 
@@ -22,4 +23,5 @@ pub use clip::{ClipData, PersonTrack, Split};
 pub use interact::scan_interact;
 pub use normalise::{Normalisation, NormalisationMode};
 pub use source::{ClipSource, DatasetKind, PersonFiles, Scan, ScanError, Skipped};
+pub use stats::{FeatureStats, StatsError};
 pub use window::{MixedDataset, WindowConfig, WindowDataset, WindowItem};

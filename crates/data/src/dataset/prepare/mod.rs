@@ -5,9 +5,10 @@
 //! tokenizer on the training split and save it as `codebook.bin` -> per clip and person:
 //! load, resample to 30 fps, retarget onto the 65-joint rig, contacts, trajectory, speech
 //! features -> trim each clip's streams to their common length (noted in the report) ->
-//! write clip files, the manifest (CSV + Parquet), `report.txt`, and `cache.json` last.
-//! The output folder is locked for the run ([`crate::lock`], `dyad.lock` in it): a second
-//! prepare on it is refused, naming the first.
+//! write clip files, the manifest (CSV + Parquet), `report.txt`, and `cache.json` last, with
+//! the training clips' per-feature mean and std ([`crate::dataset::stats`]) accumulated as the
+//! clips are written. The output folder is locked for the run ([`crate::lock`], `dyad.lock` in
+//! it): a second prepare on it is refused, naming the first.
 //!
 //! A clip whose files cannot be read is skipped with the reason in the report; nothing is
 //! dropped silently. [`open_verified`] re-scans the sources named in a cache's header and
@@ -27,6 +28,7 @@ use crate::atomic::write_atomic;
 use crate::audio::codebook::Codebook;
 use crate::audio::extractor::FeatureConfig;
 use crate::audio::kmeans::KMeansConfig;
+use crate::dataset::stats::StatsAccumulator;
 use crate::lock::FolderLock;
 use crate::skeleton::Skeleton;
 use std::path::{Path, PathBuf};
@@ -237,7 +239,11 @@ pub fn prepare(
     // One writer per cache folder (an OS lock, gone with the process however it ends): a
     // second prepare would otherwise see no header and write clips under the first one.
     let _lock = FolderLock::acquire(out, "dyad prepare")?;
-    if !force && let Ok(existing) = Cache::open(out, Some(fp)) {
+    // A cache of a dyad before issue 12 has no feature statistics: rebuilt, not up to date.
+    if !force
+        && let Ok(existing) = Cache::open(out, Some(fp))
+        && existing.header.stats.is_some()
+    {
         return Ok(PrepareSummary {
             dir: out.to_path_buf(),
             clips: Vec::new(),
@@ -300,6 +306,7 @@ pub fn prepare(
     let rig = Skeleton::mixamo();
     let mut entries = Vec::new();
     let mut rows = Vec::new();
+    let mut stats = StatsAccumulator::default();
     let total = sources.len();
     for (index, source) in sources.iter().enumerate() {
         progress(Progress::Clip {
@@ -310,6 +317,7 @@ pub fn prepare(
         match prepare_clip(source, config, codebook.as_ref(), &rig) {
             Ok((clip, notes)) => {
                 let file = write_clip(out, &clip)?;
+                stats.add(&clip);
                 let frames = clip.frames();
                 rows.push(ManifestRow {
                     clip: clip.name.clone(),
@@ -374,6 +382,8 @@ pub fn prepare(
             root: root.display().to_string(),
             config: serde_json::to_value(config).expect("the config serialises"),
             clips: entries,
+            // None only when no clip is in the training split (an evaluation-only cache).
+            stats: stats.finish().ok(),
         },
     )?;
     Ok(PrepareSummary {
