@@ -186,6 +186,7 @@ impl<'a> Run<'a> {
         let data = training_data::load(config)?;
         let loss = MotionLoss::from_skeleton(config.loss.clone(), &Skeleton::mixamo())?;
         let diffusion = config.diffusion.init()?;
+        let arch = architecture(config, &data.inference);
         Ok(Run {
             config,
             options,
@@ -194,7 +195,7 @@ impl<'a> Run<'a> {
             diffusion,
             loss,
             hash: config_hash(config),
-            arch: architecture(config, &data.inference),
+            arch,
         })
     }
 
