@@ -19,7 +19,8 @@
 //! - `X` + a digit: that file (0-3 in the order above) missing.
 //!
 //! Any other first byte picks one of the seven by its value. The file is restored after each
-//! input. Labels are the error's variant and message with the bundle's folder cut out.
+//! input. Labels are the error's variant and message with the bundle's folder and the words
+//! "does not fit this dyad" cut out and the manifest key folded.
 
 #[path = "../../data/tests/fuzz_support/mod.rs"]
 mod fuzz_support;
@@ -144,6 +145,21 @@ impl std::fmt::Display for Named {
     }
 }
 
+/// The manifest key a refusal names (`` bundle.json: `motion.transformer.d_model`: ``) folded
+/// to `<key>`: mutated keys would otherwise make every input a label of its own (and flood
+/// the corpus).
+fn fold_key(message: &str) -> String {
+    const AT: &str = ": `";
+    let Some(start) = message.find(AT) else {
+        return message.to_string();
+    };
+    let key = start + AT.len() - 1;
+    match message[key + 1..].find("`: ") {
+        Some(end) => format!("{}<key>{}", &message[..key], &message[key + 1 + end + 1..]),
+        None => message.to_string(),
+    }
+}
+
 #[test]
 fn fuzz_bundle() {
     let device = Device::flex();
@@ -241,11 +257,16 @@ fn fuzz_bundle() {
                 Ok(())
             }
             Err(e) => {
-                let message = e.to_string().replace(&root, "<bundle>");
+                let message = e.to_string();
                 assert_eq!(message.lines().count(), 1, "a multi-line error: {message}");
+                // Labels keep 60 characters: the reason, not the path and the boilerplate.
+                let short = message
+                    .replace(&format!("{root}/"), "")
+                    .replace(&root, "<bundle>")
+                    .replace("does not fit this dyad: ", "");
                 Err(label(&Named {
                     debug: format!("{e:?}"),
-                    message,
+                    message: fold_key(&short),
                 }))
             }
         }
