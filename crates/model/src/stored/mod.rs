@@ -176,6 +176,28 @@ pub fn load(
         });
     }
     let manifest = InferenceManifest::read(&manifest_path)?;
+    if let Some(c) = &manifest.motion {
+        fits_weights(
+            &manifest_path,
+            &dir,
+            "motion",
+            kind,
+            &c.transformer,
+            (c.past_frames, c.future_frames),
+            c.token_vocab,
+        )?;
+    }
+    if let Some(c) = &manifest.trajectory {
+        fits_weights(
+            &manifest_path,
+            &dir,
+            "trajectory",
+            kind,
+            &c.transformer,
+            (c.past_frames, c.future_frames),
+            c.token_vocab,
+        )?;
+    }
     let motion = match &manifest.motion {
         Some(config) => Some(read_weights(
             config
@@ -212,6 +234,64 @@ pub fn load(
         dir,
         kind,
     })
+}
+
+/// Most frame positions times `d_model` a manifest may ask for (the backbone's sinusoid
+/// table, a constant built before any weight is read): 2^26 values, 256 MiB of `f32`.
+const MAX_POSITION_VALUES: u128 = 1 << 26;
+
+/// Refuses, before a model is built, a manifest whose architecture cannot be the weights file
+/// beside it: its transformer layers (attention 4 d^2, feed-forward 2 d d_ff) and token table
+/// (vocab d) need more parameters than the file holds at 2 bytes each (the narrowest float a
+/// store writes), or its frame positions ask for a table beyond [`MAX_POSITION_VALUES`]. A
+/// hostile or damaged manifest would otherwise allocate what it claims (2^31 frames: 64 GiB).
+fn fits_weights(
+    manifest: &Path,
+    dir: &Path,
+    name: &str,
+    kind: StoredKind,
+    t: &crate::backbone::TransformerConfig,
+    (past, future): (usize, usize),
+    vocab: usize,
+) -> Result<(), StoreError> {
+    let refuse = |difference: String| StoreError::Mismatch {
+        path: manifest.to_path_buf(),
+        difference,
+    };
+    let (d, ff, layers) = (t.d_model as u128, t.d_ff as u128, t.n_layers as u128);
+    let frames = past as u128 + future as u128;
+    if frames.saturating_mul(d) > MAX_POSITION_VALUES {
+        return Err(refuse(format!(
+            "{name}: {past} past + {future} future frames at d_model {d} is beyond any model dyad trains ({} frame-position values, at most {MAX_POSITION_VALUES})",
+            frames.saturating_mul(d)
+        )));
+    }
+    let weights = weights_path(dir, name, kind);
+    let Ok(meta) = std::fs::metadata(&weights) else {
+        // A missing file is reported where the weights are read.
+        return Ok(());
+    };
+    let params = layers
+        .saturating_mul(
+            d.saturating_mul(d).saturating_mul(4) + d.saturating_mul(ff).saturating_mul(2),
+        )
+        .saturating_add((vocab as u128).saturating_mul(d));
+    if params.saturating_mul(2) > u128::from(meta.len()) {
+        return Err(refuse(format!(
+            "{name}: {} layers of d_model {d} and d_ff {ff} need at least {params} parameters, more than {} holds ({} bytes)",
+            t.n_layers,
+            weights.display(),
+            meta.len()
+        )));
+    }
+    Ok(())
+}
+
+fn weights_path(dir: &Path, name: &str, kind: StoredKind) -> PathBuf {
+    match kind {
+        StoredKind::Checkpoint => dir.join(format!("{name}_ema.bpk")),
+        StoredKind::Bundle => dir.join(format!("{name}.safetensors")),
+    }
 }
 
 fn read_weights<M: Module>(
