@@ -260,10 +260,15 @@ fn fuzz_bundle() {
                 let message = e.to_string();
                 assert_eq!(message.lines().count(), 1, "a multi-line error: {message}");
                 // Labels keep 60 characters: the reason, not the path and the boilerplate.
-                let short = message
+                let mut short = message
                     .replace(&format!("{root}/"), "")
                     .replace(&root, "<bundle>")
                     .replace("does not fit this dyad: ", "");
+                // serde quotes a mistyped string value, escapes and all: one kind.
+                const STRING: &str = "invalid type: string";
+                if let Some(i) = short.find(STRING) {
+                    short.truncate(i + STRING.len());
+                }
                 Err(label(&Named {
                     debug: format!("{e:?}"),
                     message: fold_key(&short),
