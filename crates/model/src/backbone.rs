@@ -202,7 +202,7 @@ impl Backbone {
         if device.is_autodiff() {
             self.encode_burn(tokens, mask)
         } else {
-            // Inference: the same layers with Burn's fused attention kernel (crate::inference).
+            // Inference: the same layers on dyad's attention and GELU kernels (crate::inference).
             self.encode_inference(tokens, mask)
         }
     }
