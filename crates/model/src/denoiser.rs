@@ -21,6 +21,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::backbone::{Backbone, TransformerConfig};
 use crate::error::{ModelError, check_shape, ensure};
+use crate::sequence::MotionArchitecture;
 use crate::tokens::{NullableTokenGroup, TokenGroup};
 use dyad_data::layout::{MOTION_DIM, SPEECH_DIM, TRAJ_DIM};
 
@@ -61,6 +62,16 @@ pub struct MotionDenoiserConfig {
     /// step and `x_t` tokens per diffusion step ([`MotionDenoiser::predictor`]). Off by
     /// default until its quality is shown; checkpoints without the key load with it off.
     pub cacheable_conditions: bool,
+    /// Auto-regressive windows (the paper's model, the default; checkpoints without the key
+    /// load as it) or a sequence-level baseline (LDA-single / LDA-dual, [`crate::sequence`]).
+    pub architecture: MotionArchitecture,
+    /// Sequence architectures: a token attends only to tokens within this many frames of its
+    /// own frame (local attention, the same neighbourhood at every position of any length).
+    pub attention_radius: usize,
+    /// Sequence architectures: in training every window's frame positions start at a random
+    /// offset in `0..position_offsets`, so that the sinusoidal positions of a whole clip up to
+    /// this many frames long are all seen in training (randomised positional encodings).
+    pub position_offsets: usize,
 }
 
 impl Default for MotionDenoiserConfig {
@@ -75,6 +86,9 @@ impl Default for MotionDenoiserConfig {
             condition_tokens: ConditionTokens::Separate,
             token_vocab: 1024,
             cacheable_conditions: false,
+            architecture: MotionArchitecture::Autoregressive,
+            attention_radius: 30,
+            position_offsets: 9000,
         }
     }
 }
@@ -100,7 +114,8 @@ impl MotionDenoiserConfig {
             "future_frames",
             self.future_frames,
             "must be > 0",
-        )
+        )?;
+        self.validate_sequence()
     }
 
     /// Builds the denoiser (parameters drawn from the device's seeded RNG).
@@ -108,9 +123,11 @@ impl MotionDenoiserConfig {
         self.validate()?;
         let d = self.transformer.d_model;
         let frames = self.past_frames + self.future_frames;
+        let sequence = self.architecture.is_sequence();
+        let d_x = MOTION_DIM * self.architecture.persons();
         Ok(MotionDenoiser {
-            backbone: Backbone::new(&self.transformer, MOTION_DIM, frames, device),
-            past_motion: TokenGroup::new(MOTION_DIM, d, device),
+            backbone: Backbone::new(&self.transformer, d_x, frames, device),
+            past_motion: (!sequence).then(|| TokenGroup::new(MOTION_DIM, d, device)),
             speech: TokenGroup::with_tokens(SPEECH_DIM, self.token_vocab, d, device),
             trajectory: self
                 .trajectory
@@ -128,6 +145,10 @@ impl MotionDenoiserConfig {
     /// Tokens in one sample's sequence (step token, conditions, `x_t`).
     pub fn tokens_per_sample(&self) -> usize {
         let (p, f) = (self.past_frames, self.future_frames);
+        if self.architecture.is_sequence() {
+            // Step token, own speech, partner speech (LDA-dual), x_t; F frames per window.
+            return 1 + (2 + usize::from(self.partner_speech)) * f;
+        }
         match self.condition_tokens {
             ConditionTokens::Merged => 1 + p + f + f,
             ConditionTokens::Separate => {
@@ -147,7 +168,11 @@ impl MotionDenoiserConfig {
             self.future_frames as f64,
             self.transformer.d_model as f64,
         );
-        let mut inputs = p * MOTION_DIM as f64 + f * SPEECH_DIM as f64 + f * MOTION_DIM as f64;
+        let persons = self.architecture.persons() as f64;
+        let own_past = if self.architecture.is_sequence() { 0.0 } else { p };
+        let mut inputs = own_past * MOTION_DIM as f64
+            + f * SPEECH_DIM as f64
+            + persons * f * MOTION_DIM as f64;
         if self.partner_motion {
             inputs += p * MOTION_DIM as f64;
         }
@@ -160,7 +185,7 @@ impl MotionDenoiserConfig {
         let encoder = self.transformer.flops_per_sample(
             self.tokens_per_sample(),
             self.future_frames,
-            MOTION_DIM,
+            MOTION_DIM * self.architecture.persons(),
         );
         encoder + 2.0 * inputs * d
     }
@@ -231,8 +256,8 @@ impl MotionConditions {
 pub struct MotionDenoiser {
     /// Step token, `x_t` tokens, encoder and readout.
     pub backbone: Backbone,
-    /// Own past motion `m`.
-    pub past_motion: TokenGroup,
+    /// Own past motion `m` (absent in the sequence architectures, which have no past).
+    pub past_motion: Option<TokenGroup>,
     /// Own future speech `s`.
     pub speech: TokenGroup,
     /// Own future trajectory `p` (absent in "w/o traj").
@@ -291,6 +316,7 @@ impl MotionDenoiser {
         t: &Tensor<1, Int>,
         conditions: &MotionConditions,
     ) -> Result<(Vec<Tensor<3>>, usize), ModelError> {
+        self.ensure_autoregressive()?;
         let tokens = self.condition_tokens(conditions)?;
         let b = Some(conditions.batch());
         let f = Some(self.config.future_frames);
@@ -309,12 +335,17 @@ impl MotionDenoiser {
         conditions: &MotionConditions,
     ) -> Result<Vec<Tensor<3>>, ModelError> {
         let config = &self.config;
+        self.ensure_autoregressive()?;
         conditions.validate(config)?;
         let (p, f) = (config.past_frames, config.future_frames);
 
         let mask = conditions.null_mask();
         let c = conditions.clone();
-        let own_past = self.past_motion.forward(c.past_motion);
+        let own_past = self
+            .past_motion
+            .as_ref()
+            .expect("auto-regressive denoisers have the own past group")
+            .forward(c.past_motion);
         let partner_past = self
             .partner_motion
             .as_ref()

@@ -15,7 +15,9 @@
 //! [`GuidedPredictor`] ([`MotionDenoiser::predictor`]; [`TrajectoryPredictor`] for G_traj)
 //! whose `predict` the sampler calls per step: with the `cacheable_conditions` option the
 //! condition tokens attend only to each other, and the predictor runs them through the
-//! encoder once per window ([`cached`]) and only the step and `x_t` tokens per step. Without
+//! encoder once per window ([`cached`]) and only the step and `x_t` tokens per step.
+//! Sequence-level baselines (LDA-single, LDA-dual; `model.architecture`) denoise whole
+//! sequences with [`MotionDenoiser::forward_sequence`] ([`sequence`]). Without
 //! autodiff the encoder runs as [`inference`] (Burn's layer arithmetic on Burn's fused
 //! attention kernel); training keeps Burn's `TransformerEncoder`. An inference binary should
 //! call [`allocator::keep_freed_memory`] once at start (freed tensor buffers stay in the heap:
@@ -67,6 +69,7 @@ pub mod inference;
 pub mod loss;
 pub mod noise;
 pub mod predictor;
+pub mod sequence;
 pub mod sinusoid;
 pub mod stored;
 pub mod tokens;
@@ -80,6 +83,7 @@ pub use error::ModelError;
 pub use fk::ForwardKinematics;
 pub use loss::{LossTerm, LossTerms, LossWeights, MotionLoss};
 pub use predictor::{GuidedPredictor, InferencePath, TrajectoryPredictor};
+pub use sequence::{MotionArchitecture, SequenceConditions};
 pub use trajectory::{
     TrajectoryConditions, TrajectoryLoss, TrajectoryModel, TrajectoryModelConfig, trajectory_loss,
 };

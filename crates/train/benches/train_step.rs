@@ -26,6 +26,7 @@ fn items(n: usize, p: usize, f: usize) -> Vec<WindowItem> {
             future: v(f * MOTION_DIM),
             past: v(p * MOTION_DIM),
             partner_past: v(p * MOTION_DIM),
+            partner_future: v(f * MOTION_DIM),
             speech: v(f * SPEECH_DIM)
                 .into_iter()
                 .enumerate()

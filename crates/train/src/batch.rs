@@ -141,6 +141,7 @@ pub(crate) mod tests {
             future: vec![tag; f * MOTION_DIM],
             past: vec![tag + 1.0; p * MOTION_DIM],
             partner_past: vec![tag + 2.0; p * MOTION_DIM],
+            partner_future: vec![tag + 6.0; f * MOTION_DIM],
             speech: vec![tag + 3.0; f * SPEECH_DIM],
             partner_speech: vec![tag + 4.0; f * SPEECH_DIM],
             trajectory: vec![tag + 5.0; f * TRAJ_DIM],

@@ -38,6 +38,7 @@ pub mod report;
 pub mod run_dir;
 pub mod schedule;
 pub mod seeding;
+pub mod sequence_objective;
 pub mod sweep;
 pub mod trained;
 pub mod trainer;

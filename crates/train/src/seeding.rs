@@ -32,6 +32,8 @@ pub enum Stream {
     Validation,
     /// The training data order.
     Data,
+    /// Random frame-position offsets of sequence-level models' training windows.
+    Position,
 }
 
 impl Stream {

@@ -81,6 +81,8 @@ pub struct WindowItem {
     pub past: Vec<f32>,
     /// Partner's past motion: `[P, 395]`.
     pub partner_past: Vec<f32>,
+    /// Partner's future motion: `[F, 395]` (the second person of LDA-dual's target).
+    pub partner_future: Vec<f32>,
     /// Self's future speech: `[F, 29]`.
     pub speech: Vec<f32>,
     /// Partner's future speech: `[F, 29]`.
@@ -255,6 +257,7 @@ impl WindowDataset {
         let mut past = slice(me, MOTION_DIM, 0, p, motion);
         let mut future = slice(me, MOTION_DIM, p, f, motion);
         let mut partner_past = slice(other, MOTION_DIM, 0, p, motion);
+        let mut partner_future = slice(other, MOTION_DIM, p, f, motion);
         let mut tr_me = slice(me, TRAJ_DIM, 0, p + f, traj);
         let mut tr_other = slice(other, TRAJ_DIM, 0, p + f, traj);
 
@@ -272,14 +275,19 @@ impl WindowDataset {
                 }
             }
         };
-        for rows in [&mut past, &mut future, &mut partner_past] {
+        for rows in [&mut past, &mut future, &mut partner_past, &mut partner_future] {
             norm.apply_motion(rows);
         }
         for rows in [&mut tr_me, &mut tr_other] {
             norm.apply_trajectory(rows);
         }
         if mirror {
-            for rows in [&mut past, &mut future, &mut partner_past] {
+            for rows in [
+                &mut past,
+                &mut future,
+                &mut partner_past,
+                &mut partner_future,
+            ] {
                 let mirrored: Vec<f32> = rows
                     .chunks_exact(MOTION_DIM)
                     .flat_map(|r| mirror_motion_row(r, &self.mirror_map))
@@ -333,6 +341,7 @@ impl WindowDataset {
             future,
             past,
             partner_past,
+            partner_future,
             speech: slice(me, SPEECH_DIM, p, f, speech),
             partner_speech: slice(other, SPEECH_DIM, p, f, speech),
             contacts,
@@ -489,6 +498,7 @@ mod tests {
             assert_eq!(it.future.len(), 45 * MOTION_DIM);
             assert_eq!(it.past.len(), 10 * MOTION_DIM);
             assert_eq!(it.partner_past.len(), 10 * MOTION_DIM);
+            assert_eq!(it.partner_future.len(), 45 * MOTION_DIM);
             assert_eq!(it.speech.len(), 45 * SPEECH_DIM);
             assert_eq!(it.partner_speech.len(), 45 * SPEECH_DIM);
             assert_eq!(it.trajectory.len(), 45 * TRAJ_DIM);

@@ -14,8 +14,8 @@ use std::path::PathBuf;
 
 use dyad_data::dataset::WindowConfig;
 use dyad_model::{
-    ConditionTokens, DiffusionConfig, LossWeights, MotionDenoiserConfig, TrajectoryModelConfig,
-    TransformerConfig,
+    ConditionTokens, DiffusionConfig, LossWeights, MotionArchitecture, MotionDenoiserConfig,
+    TrajectoryModelConfig, TransformerConfig,
 };
 use serde::{Deserialize, Serialize};
 
@@ -150,6 +150,13 @@ pub struct MotionModelSection {
     pub token_vocab: usize,
     /// Condition tokens attend only to condition tokens (SPEC 4.1 "Option"; cached inference).
     pub cacheable_conditions: bool,
+    /// `autoregressive` (the paper's model) or a sequence-level baseline: `sequence_single`
+    /// (LDA-single), `sequence_dual` (LDA-dual); see `dyad_model::sequence`.
+    pub architecture: MotionArchitecture,
+    /// Sequence architectures: local attention radius in frames.
+    pub attention_radius: usize,
+    /// Sequence architectures: random position offsets in training, `0..this` frames.
+    pub position_offsets: usize,
 }
 
 impl Default for MotionModelSection {
@@ -163,6 +170,9 @@ impl Default for MotionModelSection {
             condition_tokens: d.condition_tokens,
             token_vocab: d.token_vocab,
             cacheable_conditions: d.cacheable_conditions,
+            architecture: d.architecture,
+            attention_radius: d.attention_radius,
+            position_offsets: d.position_offsets,
         }
     }
 }
@@ -328,6 +338,9 @@ impl ExperimentConfig {
             condition_tokens: m.condition_tokens,
             token_vocab: m.token_vocab,
             cacheable_conditions: m.cacheable_conditions,
+            architecture: m.architecture,
+            attention_radius: m.attention_radius,
+            position_offsets: m.position_offsets,
         }
     }
 
@@ -420,6 +433,17 @@ impl ExperimentConfig {
         self.motion()
             .validate()
             .map_err(|err| model_key("model", err))?;
+        if self.model.architecture == MotionArchitecture::SequenceDual {
+            // LDA-dual learns both persons together: a single-person clip has no second one.
+            for (i, s) in d.sources.iter().enumerate() {
+                check(
+                    s.clips == ClipFilter::Pairs,
+                    &format!("data.sources[{i}].clips"),
+                    format!("{:?}", s.clips).to_lowercase(),
+                    "must be \"pairs\" for model.architecture = \"sequence_dual\" (both persons are generated together)",
+                )?;
+            }
+        }
         self.trajectory_model()
             .validate()
             .map_err(|err| model_key("trajectory", err))?;
