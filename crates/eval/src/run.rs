@@ -17,6 +17,11 @@
 //!    `dyad metrics`) and `<out>/seed-<k>/<unit>.result.json` records its scores and timing. A
 //!    unit whose four files and result file exist is not generated again (resumable).
 //!
+//! The sequence-level baselines (LDA-single, LDA-dual: `model.architecture` in the
+//! checkpoint's manifest) replace step 1 by one diffusion over each clip's frames from the
+//! clip's speech only ([`dyad_runtime::generate_sequence`]), placed at the same ground-truth
+//! first-frame positions and facings; steps 2 and 3 are the same.
+//!
 //! Finally each seed directory is read with [`crate::files::load_dir`] and scored against the
 //! reference directory with [`score_sets`] — exactly what `dyad metrics --reference
 //! <out>/reference --generated <out>/seed-<k>` computes — and the R [`Scores`] plus the GT row
@@ -33,7 +38,9 @@ use std::path::{Path, PathBuf};
 use dyad_data::dataset::Split;
 use dyad_data::skeleton::Skeleton;
 use dyad_model::stored::CheckpointChoice;
-use dyad_runtime::{GenerationOptions, Runtime, Start, TrajectorySource, Voice, generate};
+use dyad_runtime::{
+    GenerationOptions, Runtime, Start, TrajectorySource, Voice, generate, generate_sequence,
+};
 use serde::{Deserialize, Serialize};
 
 use crate::files::{LoadOptions, load_dir, load_pair};
@@ -235,6 +242,17 @@ fn score_task(
     quality
 }
 
+/// Whether the model is a sequence-level baseline (LDA-single / LDA-dual), which generates
+/// whole clips instead of running the auto-regressive runtime (dispatch on the architecture
+/// stored in the checkpoint's manifest).
+fn is_sequence(runtime: &Runtime) -> bool {
+    runtime
+        .models
+        .motion
+        .as_ref()
+        .is_some_and(|m| m.config.architecture.is_sequence())
+}
+
 /// Generates, writes and scores one unit.
 fn run_unit(
     runtime: &Runtime,
@@ -256,22 +274,30 @@ fn run_unit(
     if let Some(g) = unit.generated {
         given[1 - g] = Some(clip.rows[1 - g].clone());
     }
-    let generation = GenerationOptions {
-        seed,
+    let mut frames = |d, t| progress(EvalProgress::Frames { done: d, total: t });
+    let generated = if is_sequence(runtime) {
+        // The LDA baselines: each clip in one diffusion over all its frames, placed at the
+        // ground truth's first-frame positions and facings (dyad_runtime::sequence).
+        generate_sequence(
+            runtime,
+            [&voices[0], &voices[1]],
+            clip.placements(&rig),
+            seed,
+            &mut frames,
+        )?
+    } else {
+        let generation = GenerationOptions {
+            seed,
         trajectory: TrajectorySource::Model {
             activity: None,
             target: [None, None],
         },
-        start: Start::Rest(clip.placements(&rig)),
-        given,
-        ..GenerationOptions::default()
+            start: Start::Rest(clip.placements(&rig)),
+            given,
+            ..GenerationOptions::default()
+        };
+        generate(runtime, [&voices[0], &voices[1]], &generation, &mut frames)?
     };
-    let generated = generate(
-        runtime,
-        [&voices[0], &voices[1]],
-        &generation,
-        &mut |d, t| progress(EvalProgress::Frames { done: d, total: t }),
-    )?;
     write_pair(
         out,
         &unit.name,
@@ -350,6 +376,12 @@ pub fn evaluate(
     let rig = Skeleton::mixamo();
     let (clips, fps) = load_split(&options.data, options.split)?;
     let runtime = Runtime::open(&options.model, options.checkpoint)?;
+    if is_sequence(&runtime) && options.task == EvalTask::Interaction {
+        return Err(EvalError::Input(format!(
+            "{} is a sequence-level baseline: it cannot be given the partner's motion, so it has no interaction task (use --task two-person)",
+            options.model.display()
+        )));
+    }
     let units = units(&clips, options.task);
     let names: Vec<String> = units.iter().map(|u| u.name.clone()).collect();
     let reference = options.output.join("reference");

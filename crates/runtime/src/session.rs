@@ -97,6 +97,13 @@ impl Runtime {
     /// A generator at frame 0.
     pub fn generator(&self, options: &GenerationOptions) -> Result<Generator, RuntimeError> {
         let m = &self.models;
+        if let Some(motion) = m.motion.as_ref().filter(|d| d.config.architecture.is_sequence()) {
+            return Err(RuntimeError::Input(format!(
+                "{} is a sequence-level baseline (model.architecture = \"{}\"): it generates whole clips in one diffusion (dyad eval, dyad_runtime::generate_sequence), not windows",
+                m.dir.display(),
+                motion.config.architecture.as_str()
+            )));
+        }
         let diffusion = m.manifest.diffusion.init()?;
         let gamma = self.gamma(options);
         if !(gamma.is_finite() && gamma >= 0.0) {

@@ -77,3 +77,50 @@ fn paper_tiny_and_every_ablation_load() {
     assert_eq!(no_beat.data.sources.len(), 1);
     assert_eq!(no_beat.train, paper.train);
 }
+
+#[test]
+fn the_lda_baselines_load_as_sequence_models_and_dual_insists_on_pairs() {
+    use dyad_model::MotionArchitecture;
+    use dyad_train::ModelKind;
+    let baseline = |name: &str, set: &[String]| {
+        load(
+            &experiments().join("baselines").join(format!("{name}.toml")),
+            set,
+        )
+    };
+    for (name, architecture) in [
+        ("lda_single", MotionArchitecture::SequenceSingle),
+        ("lda_dual", MotionArchitecture::SequenceDual),
+        ("lda_single_tiny", MotionArchitecture::SequenceSingle),
+        ("lda_dual_tiny", MotionArchitecture::SequenceDual),
+    ] {
+        let (c, _) = baseline(name, &[]).unwrap();
+        c.validate().unwrap();
+        assert_eq!(c.experiment.name, name);
+        assert_eq!(c.motion().architecture, architecture, "{name}");
+        assert_eq!(c.experiment.models, vec![ModelKind::Motion], "{name}");
+        assert!(!c.model.trajectory && !c.model.partner_motion, "{name}");
+        assert_eq!(
+            c.model.partner_speech,
+            architecture == MotionArchitecture::SequenceDual
+        );
+        assert_eq!(c.loss.smo, 0.0, "{name}: no past frame to be smooth with");
+    }
+    let (dual, _) = baseline("lda_dual", &[]).unwrap();
+    assert_eq!(dual.model.transformer.d_model, 512, "the paper-size network");
+    let (tiny, _) = baseline("lda_dual_tiny", &[]).unwrap();
+    assert_eq!(tiny.model.transformer.d_model, 64, "the tiny network");
+    let err = baseline("lda_dual", &["data.sources.0.clips=all".into()])
+        .and_then(|(c, _)| c.validate().map(|_| c))
+        .unwrap_err()
+        .to_string();
+    assert!(
+        err.contains("data.sources[0].clips") && err.contains("pairs"),
+        "{err}"
+    );
+    let err = baseline("lda_single", &["model.trajectory=true".into()])
+        .and_then(|(c, _)| c.validate().map(|_| c))
+        .unwrap_err()
+        .to_string();
+    assert!(err.contains("model.trajectory"), "{err}");
+}

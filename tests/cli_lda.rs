@@ -1,0 +1,211 @@
+//! The LDA baselines end to end (SPEC 7): `dyad train` trains the sequence-level configs
+//! (`experiments/baselines/lda_{single,dual}_tiny.toml`) a few steps on a tiny synthetic set;
+//! `dyad eval --task two-person` dispatches on the architecture in the checkpoint and writes,
+//! for every test clip, both persons over the whole clip's length in the `dyad metrics`
+//! layout; the interaction task is refused; LDA-single's person A does not change when B's
+//! audio changes, LDA-dual's does.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+use dyad_model::MotionArchitecture;
+use dyad_model::stored::CheckpointChoice;
+use dyad_runtime::{Placement, Runtime, Voice, generate_sequence};
+
+fn dyad() -> Command {
+    let mut c = Command::new(env!("CARGO_BIN_EXE_dyad"));
+    c.env("BURN_DEVICE", "flex");
+    c
+}
+
+fn repo() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+}
+
+fn ok(out: Output) -> String {
+    let err = String::from_utf8_lossy(&out.stderr).into_owned();
+    assert!(out.status.success(), "{err}");
+    err
+}
+
+/// A tiny synthetic set: 5 conversations and 2 BEAT clips of 16 s.
+fn tiny_data(dir: &Path) -> (PathBuf, PathBuf) {
+    let (data, cache) = (dir.join("synth"), dir.join("cache"));
+    ok(dyad()
+        .args(["synth", "--pairs", "5", "--seconds", "16"])
+        .args(["--beat-clips", "2", "--beat-seconds", "16", "-o"])
+        .arg(&data)
+        .output()
+        .unwrap());
+    ok(dyad()
+        .args(["prepare", "synth"])
+        .arg(&data)
+        .arg("-o")
+        .arg(&cache)
+        .output()
+        .unwrap());
+    (data, cache)
+}
+
+/// Trains `experiments/baselines/<config>.toml` for 6 steps on `cache` into `run`.
+fn train(config: &str, cache: &Path, run: &Path) {
+    let p = format!("{:?}", cache.display().to_string());
+    let mut c = dyad();
+    c.arg("train")
+        .arg(repo().join(format!("experiments/baselines/{config}.toml")))
+        .args(["--set", &format!("data.sources.0.path={p}")]);
+    if config.starts_with("lda_single") {
+        c.args(["--set", &format!("data.sources.1.path={p}")]);
+    }
+    ok(c.args(["--set", "train.max_steps=6", "--set", "train.warmup_steps=1"])
+        .args(["--set", "train.validate_every=6", "--set", "train.checkpoint_every=6"])
+        .arg("--run-dir")
+        .arg(run)
+        .output()
+        .unwrap());
+}
+
+/// The frame count a BVH file declares.
+fn bvh_frames(path: &Path) -> usize {
+    let text = std::fs::read_to_string(path).unwrap();
+    text.lines()
+        .find_map(|l| l.strip_prefix("Frames:"))
+        .unwrap_or_else(|| panic!("{}: no Frames line", path.display()))
+        .trim()
+        .parse()
+        .unwrap()
+}
+
+fn wavs(dir: &Path) -> Vec<PathBuf> {
+    let mut found = Vec::new();
+    let mut stack = vec![dir.to_path_buf()];
+    while let Some(d) = stack.pop() {
+        for e in std::fs::read_dir(&d).unwrap().flatten() {
+            let p = e.path();
+            if p.is_dir() {
+                stack.push(p);
+            } else if p.extension().is_some_and(|x| x == "wav") {
+                found.push(p);
+            }
+        }
+    }
+    found.sort();
+    found
+}
+
+/// Largest absolute difference between two motions' rows.
+fn max_difference(x: &[Vec<f32>], y: &[Vec<f32>]) -> f32 {
+    assert_eq!(x.len(), y.len());
+    x.iter()
+        .flatten()
+        .zip(y.iter().flatten())
+        .map(|(a, b)| (a - b).abs())
+        .fold(0.0, f32::max)
+}
+
+/// Person A's frames generated from `voices` with seed 3 (both persons over the whole clip).
+fn person_a(runtime: &Runtime, voices: [&Voice; 2]) -> Vec<Vec<f32>> {
+    let start = Placement::facing_pair(1.5);
+    let g = generate_sequence(runtime, voices, start, 3, &mut |_, _| {}).unwrap();
+    assert_eq!(g.frames[0].len(), g.frames[1].len());
+    g.frames[0].clone()
+}
+
+#[test]
+fn lda_baselines_train_evaluate_over_whole_clips_and_hear_what_they_should() {
+    let dir = tempfile::tempdir().unwrap();
+    let (data, cache) = tiny_data(dir.path());
+    let voices = wavs(&data);
+    assert!(voices.len() >= 2, "{voices:?}");
+    let a = Voice::read(&voices[0]).unwrap();
+    let b = Voice::read(&voices[1]).unwrap();
+    // B's voice played backwards: the same length, other speech.
+    let mut reversed = b.clone();
+    reversed.pcm.samples.reverse();
+
+    for (config, architecture) in [
+        ("lda_single_tiny", MotionArchitecture::SequenceSingle),
+        ("lda_dual_tiny", MotionArchitecture::SequenceDual),
+    ] {
+        let run = dir.path().join(config);
+        train(config, &cache, &run);
+        let out = dir.path().join(format!("eval-{config}"));
+        let err = ok(dyad()
+            .args(["eval", "--model"])
+            .arg(&run)
+            .arg("--data")
+            .arg(&cache)
+            .args(["--replications", "1", "--task", "two-person", "-o"])
+            .arg(&out)
+            .output()
+            .unwrap());
+        let results: serde_json::Value =
+            serde_json::from_slice(&std::fs::read(out.join("results.json")).unwrap())
+                .unwrap_or_else(|e| panic!("{config}: {e}\n{err}"));
+        assert!(results.to_string().contains("fpd"), "{results}");
+        let mut clips = 0;
+        for e in std::fs::read_dir(out.join("reference")).unwrap().flatten() {
+            let name = e.file_name().to_string_lossy().into_owned();
+            let Some(clip) = name.strip_suffix(".a.bvh") else {
+                continue;
+            };
+            let want = bvh_frames(&e.path());
+            for person in ["a", "b"] {
+                let generated = out.join("seed-0").join(format!("{clip}.{person}.bvh"));
+                // The whole clip: as the auto-regressive runtime, one frame per speech row of
+                // the audio, which for a clip of a whole number of frames is one row more
+                // (rows are centred at 0 s and at the end).
+                let frames = bvh_frames(&generated);
+                assert!(
+                    frames == want || frames == want + 1,
+                    "{config}: {clip}.{person} has {frames} frames, the clip {want}"
+                );
+                assert!(out.join("seed-0").join(format!("{clip}.{person}.wav")).is_file());
+            }
+            clips += 1;
+        }
+        assert!(clips > 0, "{config}: no test clip was evaluated");
+
+        // The interaction task needs the partner's motion as an input: refused in one line.
+        let refused = dyad()
+            .args(["eval", "--model"])
+            .arg(&run)
+            .arg("--data")
+            .arg(&cache)
+            .args(["--replications", "1", "--task", "interaction", "-o"])
+            .arg(dir.path().join("refused"))
+            .output()
+            .unwrap();
+        assert!(!refused.status.success());
+        let message = String::from_utf8_lossy(&refused.stderr);
+        assert!(message.contains("sequence-level baseline"), "{message}");
+
+        let runtime = Runtime::open(&run, CheckpointChoice::Latest).unwrap();
+        let motion = runtime.models.motion.as_ref().unwrap();
+        assert_eq!(motion.config.architecture, architecture);
+        let base = person_a(&runtime, [&a, &b]);
+        let difference = max_difference(&base, &person_a(&runtime, [&a, &reversed]));
+        match architecture {
+            MotionArchitecture::SequenceSingle => assert!(
+                difference < 1e-5,
+                "LDA-single's A must not hear B: {difference}"
+            ),
+            _ => assert!(
+                difference > 1e-3,
+                "LDA-dual's A must depend on B's speech: {difference}"
+            ),
+        }
+        // Both hear their own speech: A's voice reversed changes A.
+        let mut a_reversed = a.clone();
+        a_reversed.pcm.samples.reverse();
+        let own = max_difference(&base, &person_a(&runtime, [&a_reversed, &b]));
+        assert!(own > 1e-3, "{config}: A must hear its own speech: {own}");
+        // The auto-regressive runtime refuses a sequence model clearly.
+        let refused = runtime
+            .generator(&dyad_runtime::GenerationOptions::default())
+            .err()
+            .expect("a sequence model has no window generator")
+            .to_string();
+        assert!(refused.contains("sequence-level baseline"), "{refused}");
+    }
+}
