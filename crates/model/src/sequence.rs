@@ -474,6 +474,53 @@ mod tests {
         );
     }
 
+    /// `MotionDenoiser::past_motion` became an `Option` for the sequence architectures; a
+    /// checkpoint written while it was a plain group must still load (an `Option` adds no
+    /// segment to the parameter paths).
+    #[test]
+    fn a_group_saved_plain_loads_into_its_optional_field() {
+        use crate::tokens::TokenGroup;
+        use burn::module::Module;
+        #[derive(Module, Debug)]
+        struct Plain {
+            past_motion: TokenGroup,
+        }
+        #[derive(Module, Debug)]
+        struct Optional {
+            past_motion: Option<TokenGroup>,
+        }
+        let device = Device::flex();
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("old.bpk");
+        let plain = Plain {
+            past_motion: TokenGroup::new(5, 4, &device),
+        };
+        let want: Vec<f32> = plain
+            .past_motion
+            .projection
+            .weight
+            .val()
+            .into_data()
+            .try_to_vec()
+            .unwrap();
+        plain.save_file(&path).unwrap();
+        let loaded = Optional {
+            past_motion: Some(TokenGroup::new(5, 4, &device)),
+        }
+        .try_load_file(&path)
+        .unwrap();
+        let got: Vec<f32> = loaded
+            .past_motion
+            .unwrap()
+            .projection
+            .weight
+            .val()
+            .into_data()
+            .try_to_vec()
+            .unwrap();
+        assert_eq!(got, want);
+    }
+
     #[test]
     fn window_forward_is_refused_for_sequence_models() {
         let device = Device::flex();

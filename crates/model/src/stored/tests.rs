@@ -265,3 +265,85 @@ fn incomplete_checkpoints_and_missing_paths_are_explained() {
     );
     assert!("bestest".parse::<CheckpointChoice>().is_err());
 }
+
+/// The motion architecture travels in the manifest (`motion.architecture`): a sequence-level
+/// baseline comes back as one through checkpoints and bundles, a manifest written before the
+/// key existed loads as the auto-regressive model, and a value this code does not know is
+/// refused naming the key (as code older than the key refuses the key itself: every config
+/// struct denies unknown fields).
+#[test]
+fn the_architecture_key_round_trips_defaults_to_autoregressive_and_is_checked() {
+    use crate::sequence::{MotionArchitecture, SequenceConditions};
+    let device = Device::flex();
+    let tmp = tempfile::tempdir().unwrap();
+
+    let dual = MotionDenoiserConfig {
+        partner_motion: false,
+        trajectory: false,
+        architecture: MotionArchitecture::SequenceDual,
+        attention_radius: 2,
+        ..tiny_motion()
+    };
+    let ck = tmp.path().join("dual");
+    let models = write_checkpoint(&ck, &manifest(dual), &device);
+    let bundle = tmp.path().join("dual-bundle");
+    export(&models, &bundle, false).unwrap();
+    let run = |m: &MotionDenoiser| -> Vec<f32> {
+        let conditions = SequenceConditions {
+            speech: Tensor::ones([1, 6, SPEECH_DIM], &device),
+            partner_speech: Some(Tensor::zeros([1, 6, SPEECH_DIM], &device)),
+            partner_masked: None,
+            offsets: vec![],
+        };
+        let x = Tensor::ones([1, 6, 2 * MOTION_DIM], &device);
+        m.forward_sequence(x, constant_timestep(3, 1, &device), &conditions)
+            .unwrap()
+            .into_data()
+            .try_to_vec()
+            .unwrap()
+    };
+    let want = run(models.motion.as_ref().unwrap());
+    for path in [&ck, &bundle] {
+        let loaded = load(path, CheckpointChoice::Best, &device).unwrap();
+        let motion = loaded.motion.unwrap();
+        assert_eq!(motion.config.architecture, MotionArchitecture::SequenceDual);
+        assert_eq!(run(&motion), want, "{}", path.display());
+    }
+
+    // A manifest of a dyad before the key: the keys absent, the model auto-regressive.
+    let old = tmp.path().join("old");
+    let models = write_checkpoint(&old, &manifest(tiny_motion()), &device);
+    let mut value = serde_json::to_value(&models.manifest).unwrap();
+    for key in ["architecture", "attention_radius", "position_offsets"] {
+        assert!(value["motion"].as_object_mut().unwrap().remove(key).is_some());
+    }
+    let path = old.join(MANIFEST);
+    std::fs::write(&path, serde_json::to_vec(&value).unwrap()).unwrap();
+    // The marker lists the manifest's size.
+    let mut files: BTreeMap<String, u64> =
+        serde_json::from_slice(&std::fs::read(old.join(MARKER)).unwrap()).unwrap();
+    files.insert(MANIFEST.into(), std::fs::metadata(&path).unwrap().len());
+    std::fs::write(old.join(MARKER), serde_json::to_vec(&files).unwrap()).unwrap();
+    let loaded = load(&old, CheckpointChoice::Best, &device).unwrap();
+    let motion = loaded.motion.unwrap();
+    assert_eq!(motion.config.architecture, MotionArchitecture::Autoregressive);
+    assert!(motion.past_motion.is_some());
+    assert_eq!(
+        motion_out(&motion, &device),
+        motion_out(models.motion.as_ref().unwrap(), &device)
+    );
+
+    // An architecture this code does not know.
+    value["motion"]["architecture"] = serde_json::json!("sequence_triple");
+    std::fs::write(&path, serde_json::to_vec(&value).unwrap()).unwrap();
+    files.insert(MANIFEST.into(), std::fs::metadata(&path).unwrap().len());
+    std::fs::write(old.join(MARKER), serde_json::to_vec(&files).unwrap()).unwrap();
+    let err = load(&old, CheckpointChoice::Best, &device)
+        .unwrap_err()
+        .to_string();
+    assert!(
+        err.contains("motion.architecture") && err.contains("sequence_triple"),
+        "{err}"
+    );
+    assert_eq!(err.lines().count(), 1, "{err}");
+}
