@@ -57,12 +57,22 @@ fn train(config: &str, cache: &Path, run: &Path) {
     if config.starts_with("lda_single") {
         c.args(["--set", &format!("data.sources.1.path={p}")]);
     }
-    ok(c.args(["--set", "train.max_steps=6", "--set", "train.warmup_steps=1"])
-        .args(["--set", "train.validate_every=6", "--set", "train.checkpoint_every=6"])
-        .arg("--run-dir")
-        .arg(run)
-        .output()
-        .unwrap());
+    ok(c.args([
+        "--set",
+        "train.max_steps=6",
+        "--set",
+        "train.warmup_steps=1",
+    ])
+    .args([
+        "--set",
+        "train.validate_every=6",
+        "--set",
+        "train.checkpoint_every=6",
+    ])
+    .arg("--run-dir")
+    .arg(run)
+    .output()
+    .unwrap());
 }
 
 /// The frame count a BVH file declares.
@@ -160,7 +170,11 @@ fn lda_baselines_train_evaluate_over_whole_clips_and_hear_what_they_should() {
                     frames == want || frames == want + 1,
                     "{config}: {clip}.{person} has {frames} frames, the clip {want}"
                 );
-                assert!(out.join("seed-0").join(format!("{clip}.{person}.wav")).is_file());
+                assert!(
+                    out.join("seed-0")
+                        .join(format!("{clip}.{person}.wav"))
+                        .is_file()
+                );
             }
             clips += 1;
         }

@@ -288,10 +288,10 @@ fn run_unit(
     } else {
         let generation = GenerationOptions {
             seed,
-        trajectory: TrajectorySource::Model {
-            activity: None,
-            target: [None, None],
-        },
+            trajectory: TrajectorySource::Model {
+                activity: None,
+                target: [None, None],
+            },
             start: Start::Rest(clip.placements(&rig)),
             given,
             ..GenerationOptions::default()

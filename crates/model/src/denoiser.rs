@@ -169,10 +169,13 @@ impl MotionDenoiserConfig {
             self.transformer.d_model as f64,
         );
         let persons = self.architecture.persons() as f64;
-        let own_past = if self.architecture.is_sequence() { 0.0 } else { p };
-        let mut inputs = own_past * MOTION_DIM as f64
-            + f * SPEECH_DIM as f64
-            + persons * f * MOTION_DIM as f64;
+        let own_past = if self.architecture.is_sequence() {
+            0.0
+        } else {
+            p
+        };
+        let mut inputs =
+            own_past * MOTION_DIM as f64 + f * SPEECH_DIM as f64 + persons * f * MOTION_DIM as f64;
         if self.partner_motion {
             inputs += p * MOTION_DIM as f64;
         }

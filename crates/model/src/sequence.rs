@@ -239,7 +239,12 @@ impl MotionDenoiser {
         let [b, frames, _] = x_t.dims();
         let d_x = MOTION_DIM * a.persons();
         check_shape("x_t", &x_t.dims(), &[Some(b), None, Some(d_x)])?;
-        ensure(frames > 0, "frames", frames, "a sequence needs at least one frame")?;
+        ensure(
+            frames > 0,
+            "frames",
+            frames,
+            "a sequence needs at least one frame",
+        )?;
         check_shape("t", &t.dims(), &[Some(b)])?;
         let speech_shape = [Some(b), Some(frames), Some(SPEECH_DIM)];
         check_shape("speech", &conditions.speech.dims(), &speech_shape)?;

@@ -87,7 +87,10 @@ pub fn place(rows: &mut [Vec<f32>], from: Placement, to: Placement) {
 
 /// `[1, frames, 29]` from flattened rows.
 fn speech_tensor(rows: &[f32], frames: usize, device: &burn::tensor::Device) -> Tensor<3> {
-    Tensor::from_data(TensorData::new(rows.to_vec(), [1, frames, SPEECH_DIM]), device)
+    Tensor::from_data(
+        TensorData::new(rows.to_vec(), [1, frames, SPEECH_DIM]),
+        device,
+    )
 }
 
 /// Rows `[frames][width]` of a `[1, frames, width]` tensor, each 395-wide part made canonical.
@@ -96,11 +99,7 @@ fn rows_of(x: Tensor<3>) -> Vec<Vec<f32>> {
     let values: Vec<f32> = x.into_data().try_to_vec().expect("f32 samples");
     values
         .chunks_exact(width)
-        .map(|r| {
-            r.chunks_exact(MOTION_DIM)
-                .flat_map(canonical_row)
-                .collect()
-        })
+        .map(|r| r.chunks_exact(MOTION_DIM).flat_map(canonical_row).collect())
         .collect()
 }
 
@@ -144,7 +143,11 @@ pub fn generate_sequence(
             notes.push(format!("{}: the audio is silent", voice.name));
         }
     }
-    let total = speech.iter().map(|r| r.len() / SPEECH_DIM).max().unwrap_or(0);
+    let total = speech
+        .iter()
+        .map(|r| r.len() / SPEECH_DIM)
+        .max()
+        .unwrap_or(0);
     if total == 0 {
         return Err(RuntimeError::Input(
             "the audio is shorter than one motion frame".into(),
@@ -258,7 +261,10 @@ mod tests {
         assert!((got_from.yaw - from.yaw).abs() < 1e-4, "{got_from:?}");
         place(&mut rows, got_from, to);
         let got = placement_of(&skeleton, &rows[0]);
-        assert!((got.x - to.x).abs() < 1e-5 && (got.z - to.z).abs() < 1e-5, "{got:?}");
+        assert!(
+            (got.x - to.x).abs() < 1e-5 && (got.z - to.z).abs() < 1e-5,
+            "{got:?}"
+        );
         assert!((got.yaw - to.yaw).abs() < 1e-4, "{got:?}");
         // The step forward is still along the (new) facing.
         let (x1, z1) = root_xz(&rows[1]);

@@ -97,7 +97,11 @@ impl Runtime {
     /// A generator at frame 0.
     pub fn generator(&self, options: &GenerationOptions) -> Result<Generator, RuntimeError> {
         let m = &self.models;
-        if let Some(motion) = m.motion.as_ref().filter(|d| d.config.architecture.is_sequence()) {
+        if let Some(motion) = m
+            .motion
+            .as_ref()
+            .filter(|d| d.config.architecture.is_sequence())
+        {
             return Err(RuntimeError::Input(format!(
                 "{} is a sequence-level baseline (model.architecture = \"{}\"): it generates whole clips in one diffusion (dyad eval, dyad_runtime::generate_sequence), not windows",
                 m.dir.display(),

@@ -275,7 +275,12 @@ impl WindowDataset {
                 }
             }
         };
-        for rows in [&mut past, &mut future, &mut partner_past, &mut partner_future] {
+        for rows in [
+            &mut past,
+            &mut future,
+            &mut partner_past,
+            &mut partner_future,
+        ] {
             norm.apply_motion(rows);
         }
         for rows in [&mut tr_me, &mut tr_other] {

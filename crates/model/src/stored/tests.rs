@@ -315,7 +315,13 @@ fn the_architecture_key_round_trips_defaults_to_autoregressive_and_is_checked() 
     let models = write_checkpoint(&old, &manifest(tiny_motion()), &device);
     let mut value = serde_json::to_value(&models.manifest).unwrap();
     for key in ["architecture", "attention_radius", "position_offsets"] {
-        assert!(value["motion"].as_object_mut().unwrap().remove(key).is_some());
+        assert!(
+            value["motion"]
+                .as_object_mut()
+                .unwrap()
+                .remove(key)
+                .is_some()
+        );
     }
     let path = old.join(MANIFEST);
     std::fs::write(&path, serde_json::to_vec(&value).unwrap()).unwrap();
@@ -326,7 +332,10 @@ fn the_architecture_key_round_trips_defaults_to_autoregressive_and_is_checked() 
     std::fs::write(old.join(MARKER), serde_json::to_vec(&files).unwrap()).unwrap();
     let loaded = load(&old, CheckpointChoice::Best, &device).unwrap();
     let motion = loaded.motion.unwrap();
-    assert_eq!(motion.config.architecture, MotionArchitecture::Autoregressive);
+    assert_eq!(
+        motion.config.architecture,
+        MotionArchitecture::Autoregressive
+    );
     assert!(motion.past_motion.is_some());
     assert_eq!(
         motion_out(&motion, &device),

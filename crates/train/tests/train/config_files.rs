@@ -107,7 +107,10 @@ fn the_lda_baselines_load_as_sequence_models_and_dual_insists_on_pairs() {
         assert_eq!(c.loss.smo, 0.0, "{name}: no past frame to be smooth with");
     }
     let (dual, _) = baseline("lda_dual", &[]).unwrap();
-    assert_eq!(dual.model.transformer.d_model, 512, "the paper-size network");
+    assert_eq!(
+        dual.model.transformer.d_model, 512,
+        "the paper-size network"
+    );
     let (tiny, _) = baseline("lda_dual_tiny", &[]).unwrap();
     assert_eq!(tiny.model.transformer.d_model, 64, "the tiny network");
     let err = baseline("lda_dual", &["data.sources.0.clips=all".into()])
