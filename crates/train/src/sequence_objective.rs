@@ -13,10 +13,52 @@ use std::ops::Range;
 use burn::tensor::{Bool, Device, Int, Tensor, TensorData};
 use dyad_data::dataset::WindowItem;
 use dyad_data::layout::{MOTION_DIM, SPEECH_DIM};
-use dyad_model::{Diffusion, ModelError, MotionDenoiser, MotionLoss, SequenceConditions};
+use dyad_model::{
+    Diffusion, ModelError, MotionDenoiser, MotionDenoiserConfig, MotionLoss, SequenceConditions,
+};
 use rand::{Rng, RngExt};
 
-use crate::objective::{Draws, Objective};
+use crate::objective::{Draws, Objective, motion_objective};
+
+/// Noise values per sample of the motion model of `config` over `future` frames: the window
+/// model's `F x 395`, a sequence model's `F x 395 x persons`.
+pub fn denoiser_values(config: &MotionDenoiserConfig, future: usize) -> usize {
+    if config.architecture.is_sequence() {
+        sequence_values(future, config.architecture.persons())
+    } else {
+        Draws::motion_values(future)
+    }
+}
+
+/// The motion model's objective for its architecture: [`motion_objective`] for the
+/// auto-regressive window model, [`sequence_objective`] for the LDA baselines (`offsets` per
+/// sample of the whole batch; empty = all 0, as in validation and generation).
+#[allow(clippy::too_many_arguments)]
+pub fn denoiser_objective(
+    model: &MotionDenoiser,
+    diffusion: &Diffusion,
+    loss: &MotionLoss,
+    items: &[WindowItem],
+    draws: &Draws,
+    offsets: &[usize],
+    range: Range<usize>,
+    device: &Device,
+) -> Result<Objective, ModelError> {
+    if !model.config.architecture.is_sequence() {
+        return motion_objective(model, diffusion, loss, items, draws, range, device);
+    }
+    let zeros = vec![0; items.len()];
+    let offsets = if offsets.is_empty() { &zeros } else { offsets };
+    sequence_objective(
+        model,
+        diffusion,
+        loss,
+        items,
+        (draws, offsets),
+        range,
+        device,
+    )
+}
 
 /// Noise values per sample of a sequence model over `frames` frames of `persons` persons.
 pub fn sequence_values(frames: usize, persons: usize) -> usize {

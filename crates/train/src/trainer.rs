@@ -31,12 +31,12 @@ use crate::config::{ConfigSource, ExperimentConfig, ModelKind};
 use crate::data::{self, DataForInference, TrainingData, ValidationSet, paired};
 use crate::error::TrainError;
 use crate::logging::{PALETTE, ScalarLog, Series, plot_losses, read_jsonl};
-use crate::objective::{Draws, motion_objective, trajectory_objective};
+use crate::objective::{Draws, trajectory_objective};
 use crate::report::{Accumulator, Observer, StepReport, memory_mb, validation_values};
 use crate::run_dir::{self, RunMode, config_hash};
 use crate::schedule::lr_at;
 use crate::seeding::{Stream, backend_seed, init_seeded, stream_rng};
-use crate::sequence_objective::{draw_offsets, sequence_objective, sequence_values};
+use crate::sequence_objective::{denoiser_objective, denoiser_values, draw_offsets};
 use crate::trained::Trained;
 use crate::validation::{ValidationReport, validate, validation_device};
 
@@ -234,36 +234,15 @@ impl Validator<'_> {
                 steps,
                 0,
                 |model, items, offset, rng| {
-                    let architecture = model.config.architecture;
-                    if architecture.is_sequence() {
-                        let values = sequence_values(future, architecture.persons());
-                        let draws = Draws::validation(items.len(), values, 1, steps, offset, rng);
-                        // Validation windows keep their positions at 0, as in generation.
-                        let offsets = vec![0; items.len()];
-                        return Ok(sequence_objective(
-                            model,
-                            self.diffusion,
-                            self.loss,
-                            items,
-                            (&draws, &offsets),
-                            0..items.len(),
-                            d,
-                        )?);
-                    }
-                    let draws = Draws::validation(
-                        items.len(),
-                        Draws::motion_values(future),
-                        1,
-                        steps,
-                        offset,
-                        rng,
-                    );
-                    Ok(motion_objective(
+                    let values = denoiser_values(&model.config, future);
+                    let draws = Draws::validation(items.len(), values, 1, steps, offset, rng);
+                    Ok(denoiser_objective(
                         model,
                         self.diffusion,
                         self.loss,
                         items,
                         &draws,
+                        &[],
                         0..items.len(),
                         d,
                     )?)
@@ -534,13 +513,8 @@ pub fn train(
         if let Some(m) = models.motion.as_mut() {
             let k = 2 * step;
             let motion = config.motion();
-            let sequence = motion.architecture.is_sequence();
-            let values = if sequence {
-                sequence_values(f, motion.architecture.persons())
-            } else {
-                Draws::motion_values(f)
-            };
-            let offsets = if sequence {
+            let values = denoiser_values(&motion, f);
+            let offsets = if motion.architecture.is_sequence() {
                 let rng = &mut stream_rng(seed, Stream::Position, k);
                 draw_offsets(batch, motion.position_offsets, rng)
             } else {
@@ -565,12 +539,9 @@ pub fn train(
                     "motion",
                     |shard| backend_seed(seed, Stream::Dropout, k * 64 + shard as u64),
                     |model, range, dev| {
-                        Ok(if sequence {
-                            let draws = (&draws, offsets.as_slice());
-                            sequence_objective(model, &diffusion, &loss, &items, draws, range, dev)?
-                        } else {
-                            motion_objective(model, &diffusion, &loss, &items, &draws, range, dev)?
-                        })
+                        Ok(denoiser_objective(
+                            model, &diffusion, &loss, &items, &draws, &offsets, range, dev,
+                        )?)
                     },
                 )
                 .map_err(fail)?;
