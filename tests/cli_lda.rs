@@ -2,7 +2,7 @@
 //! (`experiments/baselines/lda_{single,dual}_tiny.toml`) a few steps on a tiny synthetic set;
 //! `dyad eval --task two-person` dispatches on the architecture in the checkpoint and writes,
 //! for every test clip, both persons over the whole clip's length in the `dyad metrics`
-//! layout; the interaction task is refused; LDA-single's person A does not change when B's
+//! layout, which `dyad metrics` scores to the same numbers; the interaction task is refused; LDA-single's person A does not change when B's
 //! audio changes, LDA-dual's does.
 
 use std::path::{Path, PathBuf};
@@ -179,6 +179,35 @@ fn lda_baselines_train_evaluate_over_whole_clips_and_hear_what_they_should() {
             clips += 1;
         }
         assert!(clips > 0, "{config}: no test clip was evaluated");
+
+        // `dyad metrics` on the written files gives seed 0's numbers.
+        let m = out.join("m0.json");
+        ok(dyad()
+            .arg("metrics")
+            .arg("--reference")
+            .arg(out.join("reference"))
+            .arg("--generated")
+            .arg(out.join("seed-0"))
+            .arg("-o")
+            .arg(&m)
+            .output()
+            .unwrap());
+        let scored: serde_json::Value =
+            serde_json::from_slice(&std::fs::read(&m).unwrap()).unwrap();
+        let scores = &scored["scores"]["metrics"];
+        for (key, summary) in results["metrics"].as_object().unwrap() {
+            if key == "inf_time" {
+                continue;
+            }
+            let eval = summary["values"][0].as_f64().unwrap();
+            let metrics = scores[key]
+                .as_f64()
+                .unwrap_or_else(|| panic!("{key}: {scores}"));
+            assert!(
+                (eval - metrics).abs() <= 1e-9 * eval.abs().max(1.0),
+                "{config} {key}: eval {eval} vs metrics {metrics}"
+            );
+        }
 
         // The interaction task needs the partner's motion as an input: refused in one line.
         let refused = dyad()
