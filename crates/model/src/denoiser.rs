@@ -39,6 +39,7 @@ use crate::tokens::{NullableTokenGroup, TokenGroup, null_token, with_null};
 use burn::module::Param;
 use burn::tensor::TensorData;
 use dyad_data::dataset::FeatureStats;
+use crate::sequence::MotionArchitecture;
 use dyad_data::layout::{MOTION_DIM, SPEECH_DIM, TRAJ_DIM};
 
 /// How the condition groups become tokens.
@@ -85,6 +86,16 @@ pub struct MotionDenoiserConfig {
     /// (`train.speech_mask_probability`); false in checkpoints before issue 12, which then
     /// have no way to switch the audio off but silence.
     pub speech_null: bool,
+    /// Auto-regressive windows (the paper's model, the default; checkpoints without the key
+    /// load as it) or a sequence-level baseline (LDA-single / LDA-dual, [`crate::sequence`]).
+    pub architecture: MotionArchitecture,
+    /// Sequence architectures: a token attends only to tokens within this many frames of its
+    /// own frame (local attention, the same neighbourhood at every position of any length).
+    pub attention_radius: usize,
+    /// Sequence architectures: in training every window's frame positions start at a random
+    /// offset in `0..position_offsets`, so that the sinusoidal positions of a whole clip up to
+    /// this many frames long are all seen in training (randomised positional encodings).
+    pub position_offsets: usize,
 }
 
 impl Default for MotionDenoiserConfig {
@@ -101,6 +112,9 @@ impl Default for MotionDenoiserConfig {
             cacheable_conditions: false,
             standardise: None,
             speech_null: false,
+            architecture: MotionArchitecture::Autoregressive,
+            attention_radius: 30,
+            position_offsets: 9000,
         }
     }
 }
@@ -134,7 +148,7 @@ impl MotionDenoiserConfig {
                 reason: e.to_string(),
             })?;
         }
-        Ok(())
+        self.validate_sequence()
     }
 
     /// Builds the denoiser (parameters drawn from the device's seeded RNG).
@@ -142,9 +156,11 @@ impl MotionDenoiserConfig {
         self.validate()?;
         let d = self.transformer.d_model;
         let frames = self.past_frames + self.future_frames;
+        let sequence = self.architecture.is_sequence();
+        let d_x = MOTION_DIM * self.architecture.persons();
         Ok(MotionDenoiser {
-            backbone: Backbone::new(&self.transformer, MOTION_DIM, frames, device),
-            past_motion: TokenGroup::new(MOTION_DIM, d, device),
+            backbone: Backbone::new(&self.transformer, d_x, frames, device),
+            past_motion: (!sequence).then(|| TokenGroup::new(MOTION_DIM, d, device)),
             speech: TokenGroup::with_tokens(SPEECH_DIM, self.token_vocab, d, device),
             trajectory: self
                 .trajectory
@@ -163,6 +179,10 @@ impl MotionDenoiserConfig {
     /// Tokens in one sample's sequence (step token, conditions, `x_t`).
     pub fn tokens_per_sample(&self) -> usize {
         let (p, f) = (self.past_frames, self.future_frames);
+        if self.architecture.is_sequence() {
+            // Step token, own speech, partner speech (LDA-dual), x_t; F frames per window.
+            return 1 + (2 + usize::from(self.partner_speech)) * f;
+        }
         match self.condition_tokens {
             ConditionTokens::Merged => 1 + p + f + f,
             ConditionTokens::Separate => {
@@ -182,7 +202,14 @@ impl MotionDenoiserConfig {
             self.future_frames as f64,
             self.transformer.d_model as f64,
         );
-        let mut inputs = p * MOTION_DIM as f64 + f * SPEECH_DIM as f64 + f * MOTION_DIM as f64;
+        let persons = self.architecture.persons() as f64;
+        let own_past = if self.architecture.is_sequence() {
+            0.0
+        } else {
+            p
+        };
+        let mut inputs =
+            own_past * MOTION_DIM as f64 + f * SPEECH_DIM as f64 + persons * f * MOTION_DIM as f64;
         if self.partner_motion {
             inputs += p * MOTION_DIM as f64;
         }
@@ -195,7 +222,7 @@ impl MotionDenoiserConfig {
         let encoder = self.transformer.flops_per_sample(
             self.tokens_per_sample(),
             self.future_frames,
-            MOTION_DIM,
+            MOTION_DIM * self.architecture.persons(),
         );
         encoder + 2.0 * inputs * d
     }
@@ -312,8 +339,8 @@ fn standardised(x: Tensor<3>, mean: &[f32], std: &[f32]) -> Tensor<3> {
 pub struct MotionDenoiser {
     /// Step token, `x_t` tokens, encoder and readout.
     pub backbone: Backbone,
-    /// Own past motion `m`.
-    pub past_motion: TokenGroup,
+    /// Own past motion `m` (absent in the sequence architectures, which have no past).
+    pub past_motion: Option<TokenGroup>,
     /// Own future speech `s`.
     pub speech: TokenGroup,
     /// Own future trajectory `p` (absent in "w/o traj").
@@ -422,6 +449,7 @@ impl MotionDenoiser {
         t: &Tensor<1, Int>,
         conditions: &MotionConditions,
     ) -> Result<(Vec<Tensor<3>>, usize), ModelError> {
+        self.ensure_autoregressive()?;
         let tokens = self.condition_tokens(conditions)?;
         let b = Some(conditions.batch());
         let f = Some(self.config.future_frames);
@@ -440,6 +468,7 @@ impl MotionDenoiser {
         conditions: &MotionConditions,
     ) -> Result<Vec<Tensor<3>>, ModelError> {
         let config = &self.config;
+        self.ensure_autoregressive()?;
         conditions.validate(config)?;
         let (p, f) = (config.past_frames, config.future_frames);
 
@@ -447,7 +476,11 @@ impl MotionDenoiser {
         let speech_mask = conditions.speech_mask();
         let partner_speech_mask = conditions.partner_speech_mask();
         let c = conditions.clone();
-        let own_past = self.past_motion.forward(self.to_model_space(c.past_motion));
+        let own_past = self
+            .past_motion
+            .as_ref()
+            .expect("auto-regressive denoisers have the own past group")
+            .forward(self.to_model_space(c.past_motion));
         let partner_past = self
             .partner_motion
             .as_ref()

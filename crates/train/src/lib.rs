@@ -59,6 +59,7 @@ mod run_dir;
 mod run_models;
 mod schedule;
 pub mod seeding;
+pub mod sequence_objective;
 pub mod sweep;
 mod trainer;
 mod training_data;

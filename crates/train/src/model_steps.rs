@@ -17,7 +17,8 @@ use dyad_model::{Diffusion, ModelError, MotionLoss};
 
 use crate::config::ExperimentConfig;
 use crate::error::TrainError;
-use crate::objective::{Draws, Objective, motion_objective, trajectory_objective};
+use crate::objective::{Draws, Objective, trajectory_objective};
+use crate::sequence_objective::{denoiser_objective, denoiser_values, draw_offsets};
 use crate::optimizer_step::{StepStats, Trained};
 use crate::run_models::Models;
 use crate::seeding::{Stream, backend_seed, stream_rng};
@@ -62,7 +63,7 @@ impl<'i> ModelPart<'i> {
         ModelPart {
             name: "motion",
             index: 0,
-            values: Draws::motion_values(config.data.window.future),
+            values: denoiser_values(&config.motion(), config.data.window.future),
             masks: 1,
             mask_probability: config.train.partner_mask_probability,
             speech_mask_probability: config.train.speech_mask_probability,
@@ -100,8 +101,16 @@ impl Stepper<'_> {
         let at = (step, lr);
         if let Some(m) = models.motion.as_mut() {
             let part = ModelPart::motion(config, items);
+            // The sequence baselines' random position offsets (empty for the window model).
+            let motion = &m.model.config;
+            let offsets = if motion.architecture.is_sequence() {
+                let rng = &mut stream_rng(config.experiment.seed, Stream::Position, 2 * step);
+                draw_offsets(items.len(), motion.position_offsets, rng)
+            } else {
+                Vec::new()
+            };
             self.step_model(m, &part, at, &mut out, |m, items, draws, range, dev| {
-                motion_objective(m, diffusion, loss, items, draws, range, dev)
+                denoiser_objective(m, diffusion, loss, items, draws, &offsets, range, dev)
             })?;
         }
         let pairs = paired(items);

@@ -19,9 +19,10 @@ use rand_chacha::ChaCha8Rng;
 use crate::config::ExperimentConfig;
 use crate::error::TrainError;
 use crate::log_values::validation_values;
-use crate::objective::{Draws, Objective, motion_objective, trajectory_objective};
+use crate::objective::{Draws, Objective, trajectory_objective};
 use crate::run_models::Models;
 use crate::seeding::{Stream, stream_rng};
+use crate::sequence_objective::{denoiser_objective, denoiser_values};
 use crate::training_data::{TrainingData, ValidationSet, paired};
 
 /// One source's validation loss.
@@ -165,7 +166,7 @@ impl<'a> Validator<'a> {
         let mut values = Vec::new();
         let mut score = 0.0;
         if let Some(m) = &models.motion {
-            let values_per_sample = Draws::motion_values(future);
+            let values_per_sample = denoiser_values(&m.ema.config, future);
             let r = self.one(
                 &m.ema,
                 self.sets,
@@ -174,12 +175,14 @@ impl<'a> Validator<'a> {
                 1,
                 |m, items, draws| {
                     let all = 0..items.len();
-                    motion_objective(
+                    // Sequence baselines validate at position offset 0, as they generate.
+                    denoiser_objective(
                         m,
                         self.diffusion,
                         self.loss,
                         items,
                         draws,
+                        &[],
                         all,
                         &self.device,
                     )

@@ -14,8 +14,8 @@ use std::path::PathBuf;
 
 use dyad_data::dataset::WindowConfig;
 use dyad_model::{
-    ConditionTokens, DiffusionConfig, LossWeights, MotionDenoiserConfig, TrajectoryModelConfig,
-    TransformerConfig,
+    ConditionTokens, DiffusionConfig, LossWeights, MotionArchitecture, MotionDenoiserConfig,
+    TrajectoryModelConfig, TransformerConfig,
 };
 use serde::{Deserialize, Serialize};
 
@@ -153,6 +153,13 @@ pub struct MotionModelSection {
     /// Standardise motion and speech features by the training statistics of the caches
     /// (`dyad prepare` stores them; `dyad_data::dataset::stats`); false: raw features.
     pub standardise: bool,
+    /// `autoregressive` (the paper's model) or a sequence-level baseline: `sequence_single`
+    /// (LDA-single), `sequence_dual` (LDA-dual); see `dyad_model::sequence`.
+    pub architecture: MotionArchitecture,
+    /// Sequence architectures: local attention radius in frames.
+    pub attention_radius: usize,
+    /// Sequence architectures: random position offsets in training, `0..this` frames.
+    pub position_offsets: usize,
 }
 
 impl Default for MotionModelSection {
@@ -167,6 +174,9 @@ impl Default for MotionModelSection {
             token_vocab: d.token_vocab,
             cacheable_conditions: d.cacheable_conditions,
             standardise: d.standardise.is_some(),
+            architecture: d.architecture,
+            attention_radius: d.attention_radius,
+            position_offsets: d.position_offsets,
         }
     }
 }
@@ -342,6 +352,9 @@ impl ExperimentConfig {
             // The statistics come from the data: the trainer fills them in.
             standardise: None,
             speech_null: self.train.speech_mask_probability > 0.0,
+            architecture: m.architecture,
+            attention_radius: m.attention_radius,
+            position_offsets: m.position_offsets,
         }
     }
 
@@ -434,6 +447,17 @@ impl ExperimentConfig {
         self.motion()
             .validate()
             .map_err(|err| model_key("model", err))?;
+        if self.model.architecture == MotionArchitecture::SequenceDual {
+            // LDA-dual learns both persons together: a single-person clip has no second one.
+            for (i, s) in d.sources.iter().enumerate() {
+                check(
+                    s.clips == ClipFilter::Pairs,
+                    &format!("data.sources[{i}].clips"),
+                    format!("{:?}", s.clips).to_lowercase(),
+                    "must be \"pairs\" for model.architecture = \"sequence_dual\" (both persons are generated together)",
+                )?;
+            }
+        }
         self.trajectory_model()
             .validate()
             .map_err(|err| model_key("trajectory", err))?;
