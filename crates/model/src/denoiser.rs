@@ -35,11 +35,11 @@ use serde::{Deserialize, Serialize};
 
 use crate::backbone::{Backbone, TransformerConfig};
 use crate::error::{ModelError, check_shape, ensure};
+use crate::sequence::MotionArchitecture;
 use crate::tokens::{NullableTokenGroup, TokenGroup, null_token, with_null};
 use burn::module::Param;
 use burn::tensor::TensorData;
 use dyad_data::dataset::FeatureStats;
-use crate::sequence::MotionArchitecture;
 use dyad_data::layout::{MOTION_DIM, SPEECH_DIM, TRAJ_DIM};
 
 /// How the condition groups become tokens.

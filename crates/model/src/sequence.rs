@@ -126,6 +126,20 @@ impl MotionDenoiserConfig {
             "merged",
             &why("\"separate\""),
         )?;
+        // Standardisation and the own-speech null token act in the window forward only; the
+        // sequence forward reads raw features and has no speech masking.
+        ensure(
+            self.standardise.is_none(),
+            "standardise",
+            true,
+            &why("off (the sequence baselines run on raw features)"),
+        )?;
+        ensure(
+            !self.speech_null,
+            "speech_null",
+            self.speech_null,
+            &why("false (set train.speech_mask_probability = 0)"),
+        )?;
         ensure(
             self.attention_radius > 0,
             "attention_radius",
@@ -539,6 +553,7 @@ mod tests {
             partner_motion: Tensor::zeros([1, 1, MOTION_DIM], &device),
             partner_speech: Tensor::zeros([1, 8, SPEECH_DIM], &device),
             partner_masked: None,
+            speech_masked: None,
         };
         let err = model
             .forward(

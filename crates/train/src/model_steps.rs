@@ -18,10 +18,10 @@ use dyad_model::{Diffusion, ModelError, MotionLoss};
 use crate::config::ExperimentConfig;
 use crate::error::TrainError;
 use crate::objective::{Draws, Objective, trajectory_objective};
-use crate::sequence_objective::{denoiser_objective, denoiser_values, draw_offsets};
 use crate::optimizer_step::{StepStats, Trained};
 use crate::run_models::Models;
 use crate::seeding::{Stream, backend_seed, stream_rng};
+use crate::sequence_objective::{denoiser_objective, denoiser_values, draw_offsets};
 use crate::training_data::paired;
 
 /// What a step reads besides the items: the config, the devices, the objectives' parts.

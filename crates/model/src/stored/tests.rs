@@ -338,6 +338,7 @@ fn statistics_and_the_speech_null_token_survive_export_and_old_manifests_still_l
     let loaded = load(&old_bundle, CheckpointChoice::Best, &device).unwrap();
     let m = loaded.motion.as_ref().unwrap();
     assert!(!m.has_speech_null() && !m.is_standardised());
+}
 
 /// The motion architecture travels in the manifest (`motion.architecture`): a sequence-level
 /// baseline comes back as one through checkpoints and bundles, a manifest written before the
