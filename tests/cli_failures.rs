@@ -134,10 +134,11 @@ fn a_second_sweep_on_a_sweep_folder_is_refused_naming_the_first() {
 fn a_second_prepare_on_a_cache_folder_is_refused_and_a_killed_holder_reruns() {
     let dir = tempfile::tempdir().unwrap();
     let data = dir.path().join("synth");
-    // A set big enough that the first prepare is still writing clips for seconds.
+    // A small set: the first prepare stops at its second clip file (a `stall` failpoint) and
+    // holds the lock there until it is killed, so the test does not race its speed.
     run_ok(
         dyad()
-            .args(["synth", "--pairs", "8", "--seconds", "30", "-o"])
+            .args(["synth", "--pairs", "4", "--seconds", "16", "-o"])
             .arg(&data),
     );
     let cache = dir.path().join("cache");
@@ -150,6 +151,7 @@ fn a_second_prepare_on_a_cache_folder_is_refused_and_a_killed_holder_reruns() {
         c
     };
     let mut first = prepare()
+        .env("DYAD_FAILPOINT", "atomic.write@clips/:2:stall")
         .stdout(Stdio::null())
         .stderr(Stdio::null())
         .spawn()
@@ -168,7 +170,7 @@ fn a_second_prepare_on_a_cache_folder_is_refused_and_a_killed_holder_reruns() {
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(
         first.try_wait().unwrap().is_none(),
-        "the first prepare ended before the second tried; make the set bigger"
+        "the first prepare ended before the second tried; it should stall at its second clip"
     );
     assert!(!out.status.success(), "{err}");
     let lines = error_lines(&err);
@@ -190,7 +192,7 @@ fn a_second_prepare_on_a_cache_folder_is_refused_and_a_killed_holder_reruns() {
     // The killed holder's lock is gone with it: a re-run prepares the cache.
     run_ok(&mut prepare());
     let clips = check_cache(&cache).expect("the re-run wrote a cache");
-    assert!(clips >= 8, "{clips} clips");
+    assert!(clips >= 4, "{clips} clips");
 }
 
 /// A tiny run of `steps` steps, one checkpoint per step.

@@ -13,7 +13,9 @@
 //!   action then keeps firing on every later hit (a full disk stays full).
 //! - `ACTION`: `abort` (default: `std::process::abort`, no destructor, no flush: what a kill
 //!   leaves), `enospc` (no space left on device), `eacces` (permission denied), `erofs`
-//!   (read-only file system).
+//!   (read-only file system), `stall` (the process stops there, holding whatever it holds,
+//!   until it is killed; after [`STALL_LIMIT`] it aborts, so a forgotten one cannot linger).
+//!   A test uses `stall` to catch a process at a known point without racing its speed.
 //!
 //! Example: `DYAD_FAILPOINT=checkpoint.before-marker:3 dyad train ...` dies while writing its
 //! third checkpoint, after every weight file is written and before the completion marker.
@@ -67,11 +69,16 @@ pub const POINTS: [(&str, &str); 9] = [
     ),
 ];
 
+/// How long a `stall` failpoint waits to be killed before it aborts.
+pub const STALL_LIMIT: std::time::Duration = std::time::Duration::from_secs(600);
+
 /// What a matching entry does.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Action {
     Abort,
     Error(i32),
+    /// Wait to be killed (see the module docs).
+    Stall,
 }
 
 /// One parsed entry of `DYAD_FAILPOINT`.
@@ -111,6 +118,7 @@ pub fn parse(spec: &str) -> Result<Vec<Entry>, String> {
                 "enospc" => Action::Error(28),
                 "eacces" => Action::Error(13),
                 "erofs" => Action::Error(30),
+                "stall" => Action::Stall,
                 n => match n.parse::<u64>() {
                     Ok(c) if c >= 1 => {
                         entry.count = c;
@@ -118,7 +126,7 @@ pub fn parse(spec: &str) -> Result<Vec<Entry>, String> {
                     }
                     _ => {
                         return Err(format!(
-                            "{ENV}: `{part}` in `{raw}` is neither a count >= 1 nor abort|enospc|eacces|erofs"
+                            "{ENV}: `{part}` in `{raw}` is neither a count >= 1 nor abort|enospc|eacces|erofs|stall"
                         ));
                     }
                 },
@@ -144,7 +152,7 @@ impl State {
             let n = self.hits.entry(i).or_insert(0);
             *n += 1;
             let fires = match e.action {
-                Action::Abort => *n == e.count,
+                Action::Abort | Action::Stall => *n == e.count,
                 Action::Error(_) => *n >= e.count,
             };
             if fires {
@@ -207,6 +215,15 @@ pub fn hit(name: &str, path: &Path) -> std::io::Result<()> {
             std::process::abort()
         }
         Some(Action::Error(code)) => Err(std::io::Error::from_raw_os_error(code)),
+        Some(Action::Stall) => {
+            eprintln!(
+                "failpoint {name} ({}): stalling until killed",
+                path.display()
+            );
+            std::thread::sleep(STALL_LIMIT);
+            eprintln!("failpoint {name}: nobody killed this process; aborting");
+            std::process::abort()
+        }
     }
 }
 
