@@ -90,8 +90,17 @@ pub struct Entry {
     pub action: Action,
 }
 
+/// A `DYAD_FAILPOINT` value that cannot be used: the entry and what is wrong with it (the
+/// reason names the entry too).
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error("{ENV}: {reason}")]
+pub struct SpecError {
+    pub entry: String,
+    pub reason: String,
+}
+
 /// Parses a `DYAD_FAILPOINT` value; the error names the bad entry.
-pub fn parse(spec: &str) -> Result<Vec<Entry>, String> {
+pub fn parse(spec: &str) -> Result<Vec<Entry>, SpecError> {
     let mut out = Vec::new();
     for raw in spec.split(',').map(str::trim).filter(|s| !s.is_empty()) {
         let mut parts = raw.split(':');
@@ -101,10 +110,13 @@ pub fn parse(spec: &str) -> Result<Vec<Entry>, String> {
             None => (head, None),
         };
         if !POINTS.iter().any(|(p, _)| *p == name) {
-            return Err(format!(
-                "{ENV}: unknown failpoint `{name}` in `{raw}` (known: {})",
-                POINTS.map(|p| p.0).join(", ")
-            ));
+            return Err(SpecError {
+                entry: raw.to_string(),
+                reason: format!(
+                    "unknown failpoint `{name}` in `{raw}` (known: {})",
+                    POINTS.map(|p| p.0).join(", ")
+                ),
+            });
         }
         let mut entry = Entry {
             name: name.to_string(),
@@ -125,9 +137,12 @@ pub fn parse(spec: &str) -> Result<Vec<Entry>, String> {
                         continue;
                     }
                     _ => {
-                        return Err(format!(
-                            "{ENV}: `{part}` in `{raw}` is neither a count >= 1 nor abort|enospc|eacces|erofs|stall"
-                        ));
+                        return Err(SpecError {
+                            entry: raw.to_string(),
+                            reason: format!(
+                                "`{part}` in `{raw}` is neither a count >= 1 nor abort|enospc|eacces|erofs|stall"
+                            ),
+                        });
                     }
                 },
             };
@@ -193,7 +208,7 @@ fn global() -> Option<&'static Mutex<State>> {
 }
 
 /// Checks `DYAD_FAILPOINT` (call at start-up, so that a typo is an error before any work).
-pub fn check_env() -> Result<(), String> {
+pub fn check_env() -> Result<(), SpecError> {
     match std::env::var(ENV) {
         Ok(spec) => parse(&spec).map(|_| ()),
         Err(_) => Ok(()),
@@ -263,8 +278,18 @@ mod tests {
         assert_eq!(e[0].filter.as_deref(), Some("clips/"));
         assert_eq!((e[0].count, e[0].action), (2, Action::Abort));
         assert_eq!((e[1].count, e[1].action), (1, Action::Error(28)));
-        assert!(parse("atomic.nope").unwrap_err().contains("atomic.nope"));
-        assert!(parse("atomic.write:0").unwrap_err().contains("`0`"));
+        let err = parse("atomic.nope").unwrap_err();
+        assert_eq!(err.entry, "atomic.nope");
+        assert!(
+            err.to_string().contains("unknown failpoint `atomic.nope`"),
+            "{err}"
+        );
+        assert!(
+            parse("atomic.write:0")
+                .unwrap_err()
+                .to_string()
+                .contains("`0`")
+        );
     }
 
     #[test]

@@ -182,20 +182,35 @@ pub fn write_pair(
     wavs: [&Path; 2],
     fps: f64,
 ) -> Result<(), EvalError> {
+    let frames = rows[0].len().min(rows[1].len());
+    for (i, tag) in ["a", "b"].into_iter().enumerate() {
+        write_person(
+            dir,
+            &format!("{name}.{tag}"),
+            &rows[i][..frames],
+            wavs[i],
+            fps,
+        )?;
+    }
+    Ok(())
+}
+
+/// Writes `<dir>/<stem>.bvh` from `rows` and `<dir>/<stem>.wav` from `wav`'s speech at 16 kHz,
+/// cut or padded to the motion's length.
+fn write_person(
+    dir: &Path,
+    stem: &str,
+    rows: &[Vec<f32>],
+    wav: &Path,
+    fps: f64,
+) -> Result<(), EvalError> {
     std::fs::create_dir_all(dir).map_err(|source| EvalError::Write {
         path: dir.to_path_buf(),
         source,
     })?;
-    let frames = rows[0].len().min(rows[1].len());
-    for (i, tag) in ["a", "b"].into_iter().enumerate() {
-        let audio = audio_16k(wavs[i], frames, fps)?;
-        dyad_runtime::output::write_bvh(
-            &dir.join(format!("{name}.{tag}.bvh")),
-            &rows[i][..frames],
-            fps,
-        )?;
-        dyad_runtime::output::write_wav(&dir.join(format!("{name}.{tag}.wav")), &audio)?;
-    }
+    let audio = audio_16k(wav, rows.len(), fps)?;
+    dyad_runtime::output::write_bvh(&dir.join(format!("{stem}.bvh")), rows, fps)?;
+    dyad_runtime::output::write_wav(&dir.join(format!("{stem}.wav")), &audio)?;
     Ok(())
 }
 
@@ -207,14 +222,7 @@ pub fn write_single(
     wav: &Path,
     fps: f64,
 ) -> Result<(), EvalError> {
-    std::fs::create_dir_all(dir).map_err(|source| EvalError::Write {
-        path: dir.to_path_buf(),
-        source,
-    })?;
-    let audio = audio_16k(wav, rows.len(), fps)?;
-    dyad_runtime::output::write_bvh(&dir.join(format!("{name}.bvh")), rows, fps)?;
-    dyad_runtime::output::write_wav(&dir.join(format!("{name}.wav")), &audio)?;
-    Ok(())
+    write_person(dir, name, rows, wav, fps)
 }
 
 /// Whether both files of the single-person clip `name` exist in `dir`.

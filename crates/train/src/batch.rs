@@ -10,7 +10,7 @@ use dyad_data::dataset::WindowItem;
 use dyad_data::layout::{MOTION_DIM, SPEECH_DIM, TRAJ_DIM, TRAJ_POS};
 
 /// Stacks one field of every item into `[batch, rows, width]`.
-fn stack(
+pub(crate) fn stack(
     items: &[WindowItem],
     rows: usize,
     width: usize,

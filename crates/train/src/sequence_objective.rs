@@ -18,6 +18,7 @@ use dyad_model::{
 };
 use rand::{Rng, RngExt};
 
+use crate::batch::stack;
 use crate::objective::{Draws, Objective, motion_objective};
 
 /// Noise values per sample of the motion model of `config` over `future` frames: the window
@@ -70,21 +71,6 @@ pub fn draw_offsets(batch: usize, max_offset: usize, rng: &mut impl Rng) -> Vec<
     (0..batch)
         .map(|_| rng.random_range(0..max_offset.max(1)))
         .collect()
-}
-
-/// Stacks one field of every item into `[batch, rows, width]`.
-fn stack(
-    items: &[WindowItem],
-    rows: usize,
-    width: usize,
-    field: impl Fn(&WindowItem) -> &[f32],
-    device: &Device,
-) -> Tensor<3> {
-    let values: Vec<f32> = items
-        .iter()
-        .flat_map(|i| field(i).iter().copied())
-        .collect();
-    tensor(values, [items.len(), rows, width], device)
 }
 
 fn tensor(values: Vec<f32>, shape: [usize; 3], device: &Device) -> Tensor<3> {
