@@ -160,10 +160,11 @@ impl InferenceManifest {
         let manifest: InferenceManifest =
             serde_path_to_error::deserialize(de).map_err(|e| StoreError::Mismatch {
                 path: path.to_path_buf(),
-                difference: match e.path().to_string().as_str() {
+                // One line even when a key or value holds line breaks (found by fuzzing).
+                difference: super::one_line(&match e.path().to_string().as_str() {
                     "." => e.inner().to_string(),
                     key => format!("`{key}`: {}", e.inner()),
-                },
+                }),
             })?;
         if let Some(difference) = manifest.difference() {
             return Err(StoreError::Mismatch {
