@@ -1,0 +1,195 @@
+use super::super::clip::{PersonTrack, Split};
+use super::*;
+use crate::layout::encode_motion_frame;
+use crate::rotation::{Quat, Vec3};
+
+/// A person walking along +X from `x0` at `speed` m/frame, facing +Z.
+fn person(frames: usize, x0: f64, z: f64, speed: f64, tag: f32) -> PersonTrack {
+    let mut motion = vec![0.0; frames * MOTION_DIM];
+    let mut trajectory = Vec::new();
+    for t in 0..frames {
+        let x = x0 + speed * t as f64;
+        encode_motion_frame(
+            &vec![Quat::IDENTITY; 65],
+            Vec3::new(x, 1.0, z),
+            [1.0, 0.0],
+            &mut motion[t * MOTION_DIM..(t + 1) * MOTION_DIM],
+        );
+        trajectory.extend(super::super::trajectory::trajectory_row(x, z, 0.0));
+    }
+    PersonTrack {
+        motion,
+        speech: vec![tag; frames * SPEECH_DIM],
+        trajectory,
+    }
+}
+
+fn clips() -> Arc<Vec<ClipData>> {
+    Arc::new(vec![
+        ClipData {
+            name: "pair".into(),
+            split: Split::Train,
+            persons: vec![
+                person(100, 0.0, 0.0, 0.01, 1.0),
+                person(100, 3.0, 1.0, 0.0, 2.0),
+            ],
+        },
+        ClipData {
+            name: "solo".into(),
+            split: Split::Train,
+            persons: vec![person(60, 5.0, 5.0, 0.0, 3.0)],
+        },
+        ClipData {
+            name: "short".into(),
+            split: Split::Train,
+            persons: vec![person(30, 0.0, 0.0, 0.0, 4.0)],
+        },
+    ])
+}
+
+#[test]
+fn index_covers_every_full_window_with_the_stride() {
+    let ds = WindowDataset::new(
+        clips(),
+        WindowConfig {
+            stride: 10,
+            ..Default::default()
+        },
+        0,
+        7,
+    );
+    // 100 frames: starts 0..=45 step 10 -> 5; 60 frames: 0..=5 -> 1; 30 frames: none.
+    assert_eq!(ds.len(), 6);
+    assert!(ds.windows().iter().all(|w| w.clip < 2));
+    assert!(ds.get(6).is_none());
+}
+
+#[test]
+fn items_have_the_model_shapes_and_normalised_roots() {
+    let cfg = WindowConfig {
+        yaw_augmentation: true,
+        ..Default::default()
+    };
+    let ds = WindowDataset::new(clips(), cfg, 3, 7);
+    for i in 0..ds.len() {
+        let it = ds.get(i).unwrap();
+        assert_eq!(it.future.len(), 45 * MOTION_DIM);
+        assert_eq!(it.past.len(), 10 * MOTION_DIM);
+        assert_eq!(it.partner_past.len(), 10 * MOTION_DIM);
+        assert_eq!(it.partner_future.len(), 45 * MOTION_DIM);
+        assert_eq!(it.speech.len(), 45 * SPEECH_DIM);
+        assert_eq!(it.partner_speech.len(), 45 * SPEECH_DIM);
+        assert_eq!(it.trajectory.len(), 45 * TRAJ_DIM);
+        assert_eq!(it.pair_trajectory_past.len(), 10 * 2 * TRAJ_DIM);
+        assert_eq!(it.pair_trajectory_future.len(), 45 * 2 * TRAJ_DIM);
+        assert_eq!(it.contacts.len(), 45 * 2);
+        assert_eq!(it.source, 3);
+        assert!((0.0..=10.0).contains(&it.activity));
+        // One of the two persons' last past root is at the origin.
+        let last = |rows: &[f32]| {
+            (
+                rows[9 * MOTION_DIM + ROOT.start],
+                rows[9 * MOTION_DIM + ROOT.start + 2],
+            )
+        };
+        let (a, b) = (last(&it.past), last(&it.partner_past));
+        assert!(
+            a.0.hypot(a.1) < 1e-5 || b.0.hypot(b.1) < 1e-5,
+            "{a:?} {b:?}"
+        );
+        if it.has_partner {
+            // The pair's distance is the clip's, whatever the normalisation and yaw.
+            let d = (a.0 - b.0).hypot(a.1 - b.1);
+            let clip = &ds.clips()[it.clip];
+            let (pa, pb) = (
+                clip.persons[0].motion_row(it.start + 9),
+                clip.persons[1].motion_row(it.start + 9),
+            );
+            let want =
+                (pa[ROOT.start] - pb[ROOT.start]).hypot(pa[ROOT.start + 2] - pb[ROOT.start + 2]);
+            assert!((d - want).abs() < 1e-4);
+        } else {
+            assert_eq!(
+                it.past, it.partner_past,
+                "single-person clips use the speaker as partner"
+            );
+            assert_eq!(it.speech, it.partner_speech);
+        }
+    }
+}
+
+#[test]
+fn items_are_deterministic_per_epoch_and_vary_across_epochs() {
+    let ds = WindowDataset::new(clips(), WindowConfig::default(), 0, 7);
+    let a = ds.get_in_epoch(1, 0).unwrap();
+    assert_eq!(a, ds.get_in_epoch(1, 0).unwrap());
+    let differs = (1..20).any(|e| ds.get_in_epoch(1, e).unwrap() != a);
+    assert!(differs);
+    let other_seed = WindowDataset::new(clips(), WindowConfig::default(), 0, 8);
+    assert!(
+        (0..5).any(|e| other_seed.get_in_epoch(1, e).unwrap() != ds.get_in_epoch(1, e).unwrap())
+    );
+}
+
+#[test]
+fn self_is_drawn_from_both_persons_and_the_primary_alternates() {
+    let ds = WindowDataset::new(
+        clips(),
+        WindowConfig {
+            yaw_augmentation: false,
+            ..Default::default()
+        },
+        0,
+        1,
+    );
+    let (mut selves, mut primaries_other) = (std::collections::HashSet::new(), 0);
+    for e in 0..64 {
+        let it = ds.get_in_epoch(0, e).unwrap();
+        selves.insert(it.speech[0] as i32);
+        let last = &it.past[9 * MOTION_DIM + ROOT.start..];
+        if last[0].hypot(last[2]) > 1e-3 {
+            primaries_other += 1;
+        }
+    }
+    assert_eq!(selves.len(), 2);
+    assert!((16..48).contains(&primaries_other), "{primaries_other}");
+    let fixed = WindowDataset::new(
+        clips(),
+        WindowConfig {
+            normalisation: NormalisationMode::SelfPrimary,
+            ..Default::default()
+        },
+        0,
+        1,
+    );
+    for e in 0..16 {
+        let it = fixed.get_in_epoch(0, e).unwrap();
+        let last = &it.past[9 * MOTION_DIM + ROOT.start..];
+        assert!(last[0].hypot(last[2]) < 1e-5);
+    }
+}
+
+#[test]
+fn activity_follows_walking_speed() {
+    let cfg = WindowConfig {
+        yaw_augmentation: false,
+        normalisation: NormalisationMode::SelfPrimary,
+        ..Default::default()
+    };
+    let ds = WindowDataset::new(clips(), cfg, 0, 1);
+    let it = ds.get(0).unwrap();
+    // One person walks 0.3 m/s, the other stands: mean 0.15 m/s -> 1.0.
+    assert!((it.activity - 1.0).abs() < 0.05, "{}", it.activity);
+}
+
+#[test]
+fn mixing_follows_the_weights_and_tags_sources() {
+    let a = WindowDataset::new(clips(), WindowConfig::default(), 0, 1);
+    let b = WindowDataset::new(clips(), WindowConfig::default(), 1, 2);
+    let mixed = MixedDataset::new(vec![(a, 0.3), (b, 0.7)], 2000, 5);
+    let ones = (0..2000)
+        .filter(|&i| mixed.get(i).unwrap().source == 1)
+        .count();
+    assert!((1250..1550).contains(&ones), "{ones}");
+    assert!(mixed.get(2000).is_none());
+}
