@@ -340,19 +340,39 @@ fn a_minute_of_two_person_motion_stays_plausible_and_seams_are_hidden() {
             "person {person}: root height {lo}..{hi}"
         );
         // Feet within 5 cm of the floor where the generated contact says so.
-        let (mut contact_frames, mut worst) = (0usize, 0.0f64);
-        for (row, frame) in r.iter().zip(p) {
+        let mut in_contact: Vec<f64> = Vec::new();
+        for (t, (row, frame)) in r.iter().zip(p).enumerate() {
             for (side, &toe) in feet.iter().enumerate() {
                 if row[MOTION_DIM - 2 + side] > 0.5 {
-                    contact_frames += 1;
-                    worst = worst.max(frame[toe].y);
+                    in_contact.push(frame[toe].y);
+                    if frame[toe].y > 0.05 && std::env::var("DYAD_TEST_VERBOSE").is_ok() {
+                        eprintln!(
+                            "  high toe in contact: frame {t} (mod 15: {}) side {side} {:.3} m, contact {:.2}, root y {:.3}",
+                            t % 15,
+                            frame[toe].y,
+                            row[MOTION_DIM - 2 + side],
+                            row[ROOT.start + 1]
+                        );
+                    }
                 }
             }
         }
+        in_contact.sort_by(f64::total_cmp);
+        let worst = in_contact.last().copied().unwrap_or(0.0);
+        let quantile = |q: f64| {
+            in_contact
+                .get(((in_contact.len() as f64 * q) as usize).min(in_contact.len().max(1) - 1))
+                .copied()
+                .unwrap_or(0.0)
+        };
+        let above = in_contact.iter().filter(|&&y| y > 0.05).count();
         report.push(format!(
-            "person {person}: max speed {max_speed:.2} m/s, root {lo:.2}..{hi:.2} m, contact share {:.2}, max toe height in contact {worst:.3} m",
-            contact_frames as f64 / (2 * r.len()) as f64
+            "person {person}: max speed {max_speed:.2} m/s, root {lo:.2}..{hi:.2} m, contact share {:.3} of foot-frames, toe height in contact p50 {:.3} / p99 {:.3} / max {worst:.3} m, {above} foot-frames above 5 cm",
+            in_contact.len() as f64 / (2 * r.len()) as f64,
+            quantile(0.5),
+            quantile(0.99),
         ));
+        eprintln!("{}", report.last().unwrap());
         assert!(worst <= 0.05, "{}", report.last().unwrap());
     }
     let root = |r: &Vec<f32>| (f64::from(r[ROOT.start]), f64::from(r[ROOT.start + 2]));

@@ -129,7 +129,7 @@ fn clip_scores(
         &mut m,
         &mut ignored,
         Metric::FootSlid,
-        slid.map(SlidingSum::mean),
+        slid.and_then(SlidingSum::mean),
     );
     if let Some(r) = reference {
         let rs: Vec<&PersonSample> = r.persons.iter().collect();
@@ -193,7 +193,7 @@ pub fn score_sets(
     let slid = gen_pos.iter().try_fold(SlidingSum::default(), |acc, p| {
         sliding_sum(skeleton, p).map(|x| acc + x)
     });
-    record(m, s, Metric::FootSlid, slid.map(SlidingSum::mean));
+    record(m, s, Metric::FootSlid, slid.and_then(SlidingSum::mean));
     if gen_pairs.is_empty() || ref_pairs.is_empty() {
         let why = "no two-person clips in the generated or the reference set".to_string();
         s.insert(Metric::Fdd, why.clone());

@@ -69,6 +69,18 @@ fn a_static_pose_has_no_foot_sliding_and_no_dynamics() {
 }
 
 #[test]
+fn feet_that_never_touch_the_floor_leave_foot_sliding_unmeasured_not_zero() {
+    let (rig, _) = rest();
+    // The rest pose lifted 1 m: no foot joint is below 3 cm in any frame.
+    let floating = moved(30, |_| Vec3::new(0.0, 1.0, 0.0));
+    let err = foot_sliding(&rig, &[&floating]).unwrap_err().to_string();
+    assert!(
+        err.starts_with("Foot.Slid: needs at least 1 foot-joint frames in contact"),
+        "{err}"
+    );
+}
+
+#[test]
 fn a_known_sliding_speed_is_measured_and_lifted_feet_are_ignored() {
     let (rig, rest) = rest();
     let feet: Vec<usize> = FOOT_JOINTS

@@ -8,9 +8,9 @@
 use dyad_data::dataset::trajectory::{TRAJECTORY_SIGMA, trajectory, trajectory_row};
 use dyad_data::fk::forward_kinematics;
 use dyad_data::layout::{
-    CONTACT, JOINTS, MOTION_DIM, ROOT, TRAJ_DIM, decode_motion_frame, encode_motion_frame,
+    CONTACT, MOTION_DIM, ROOT, TRAJ_DIM, decode_motion_frame, encode_motion_frame,
 };
-use dyad_data::rotation::{Quat, Vec3};
+use dyad_data::rotation::Vec3;
 use dyad_data::skeleton::Skeleton;
 
 /// Where a person stands and faces at the start: floor position (x, z) in metres and facing
@@ -42,14 +42,10 @@ impl Placement {
 }
 
 /// The rig's T-pose (every local rotation the identity) standing at `at`, as a motion row
-/// with both feet in contact.
+/// with both feet in contact: the start the trainer's rest-start augmentation shows too
+/// ([`dyad_data::dataset::rest_start`]).
 pub fn rest_row(skeleton: &Skeleton, at: Placement) -> Vec<f32> {
-    let mut rotations = vec![Quat::IDENTITY; JOINTS];
-    rotations[0] = Quat::from_axis_angle(Vec3::Y, at.yaw);
-    let root = Vec3::new(at.x, skeleton.offset(0).y, at.z);
-    let mut row = vec![0.0; MOTION_DIM];
-    encode_motion_frame(&rotations, root, [1.0, 1.0], &mut row);
-    row
+    dyad_data::dataset::rest_start::rest_row(skeleton.offset(0).y, at.x, at.z, at.yaw)
 }
 
 /// The row with its 6D columns re-orthonormalised (decoded by Gram-Schmidt and encoded again),

@@ -13,6 +13,7 @@ pub mod interact;
 pub mod manifest;
 pub mod normalise;
 pub mod prepare;
+pub mod rest_start;
 pub mod source;
 pub mod stats;
 pub mod trajectory;

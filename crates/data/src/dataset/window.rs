@@ -15,6 +15,7 @@ use super::clip::ClipData;
 use super::normalise::{
     Normalisation, NormalisationMode, mirror_motion_row, mirror_trajectory_row,
 };
+use super::rest_start;
 use crate::layout::{MOTION_DIM, ROOT, SPEECH_DIM, TRAJ_DIM};
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -39,6 +40,16 @@ pub struct WindowConfig {
     pub yaw_augmentation: bool,
     /// Probability of mirroring an item (swap left/right).
     pub mirror_probability: f64,
+    /// Probability of starting an item from the runtime's T-pose start: both persons' past
+    /// replaced by the T-pose standing where their real past ends ([`super::rest_start`]), so
+    /// that the first generated window leaves the T-pose as later windows continue motion.
+    /// 0 (the default) never does; no random draw is made then, so items stay as before.
+    #[serde(skip_serializing_if = "is_zero")]
+    pub rest_start_probability: f64,
+}
+
+fn is_zero(p: &f64) -> bool {
+    *p == 0.0
 }
 
 impl Default for WindowConfig {
@@ -50,6 +61,7 @@ impl Default for WindowConfig {
             normalisation: NormalisationMode::Alternant,
             yaw_augmentation: true,
             mirror_probability: 0.0,
+            rest_start_probability: 0.0,
         }
     }
 }
@@ -67,6 +79,7 @@ impl WindowConfig {
             normalisation: NormalisationMode::SelfPrimary,
             yaw_augmentation: false,
             mirror_probability: 0.0,
+            rest_start_probability: 0.0,
             ..self.clone()
         }
     }
@@ -124,6 +137,8 @@ pub struct WindowDataset {
     seed: u64,
     epoch: AtomicU64,
     mirror_map: Vec<usize>,
+    /// The rig's root offset: the T-pose's root height for the rest start.
+    rest_height: f64,
 }
 
 fn mix(mut h: u64, v: u64) -> u64 {
@@ -163,7 +178,8 @@ impl WindowDataset {
                 })
             })
             .collect();
-        let mirror_map = crate::skeleton::Skeleton::mixamo().mirror_map();
+        let rig = crate::skeleton::Skeleton::mixamo();
+        let (mirror_map, rest_height) = (rig.mirror_map(), rig.offset(0).y);
         WindowDataset {
             clips,
             index,
@@ -172,6 +188,7 @@ impl WindowDataset {
             seed,
             epoch: AtomicU64::new(0),
             mirror_map,
+            rest_height,
         }
     }
 
@@ -235,6 +252,8 @@ impl WindowDataset {
         };
         let mirror =
             c.mirror_probability > 0.0 && rng.random_bool(c.mirror_probability.clamp(0.0, 1.0));
+        let rest_start = c.rest_start_probability > 0.0
+            && rng.random_bool(c.rest_start_probability.clamp(0.0, 1.0));
 
         let s = w.start;
         let slice = |person: usize,
@@ -260,6 +279,10 @@ impl WindowDataset {
         let mut partner_future = slice(other, MOTION_DIM, p, f, motion);
         let mut tr_me = slice(me, TRAJ_DIM, 0, p + f, traj);
         let mut tr_other = slice(other, TRAJ_DIM, 0, p + f, traj);
+        if rest_start {
+            rest_start::replace_past(self.rest_height, &mut past, &mut tr_me, p);
+            rest_start::replace_past(self.rest_height, &mut partner_past, &mut tr_other, p);
+        }
 
         let norm = match c.normalisation {
             NormalisationMode::None => Normalisation {

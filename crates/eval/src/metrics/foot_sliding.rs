@@ -21,12 +21,19 @@ pub struct SlidingSum {
 }
 
 impl SlidingSum {
-    /// Mean displacement per contact pair, 0 without contacts (nothing slid).
-    pub fn mean(self) -> f64 {
+    /// Mean displacement per contact pair. Without a single contact pair there is nothing to
+    /// measure (feet that never touch the floor do not "slide 0"): an error, so that scoring
+    /// lists Foot.Slid as skipped instead of reporting a perfect value.
+    pub fn mean(self) -> Result<f64, MetricError> {
         if self.contacts == 0 {
-            0.0
+            Err(MetricError::TooFew {
+                metric: "Foot.Slid",
+                what: "foot-joint frames in contact (below 0.03 m in two consecutive frames)",
+                need: 1,
+                got: 0,
+            })
         } else {
-            self.displacement / self.contacts as f64
+            Ok(self.displacement / self.contacts as f64)
         }
     }
 }
@@ -64,7 +71,8 @@ pub fn sliding_sum(skeleton: &Skeleton, clip: &JointPositions) -> Result<Sliding
 /// **Foot.Slid** (paper sec. 4): the mean horizontal displacement per frame of the foot joints
 /// (LeftFoot, RightFoot, LeftToeBase, RightToeBase), pooled over every (joint, frame) pair of
 /// every person of every clip where the joint is in contact (height above the floor < 0.03 m
-/// in both consecutive frames, [`sliding_sum`]). 0 when no foot is ever in contact.
+/// in both consecutive frames, [`sliding_sum`]). An error ([`MetricError::TooFew`]) when no
+/// foot joint is ever in contact: there is nothing to measure, and 0 would read as perfect.
 ///
 /// Unit: m/frame. Direction: lower is better.
 pub fn foot_sliding(skeleton: &Skeleton, clips: &[&JointPositions]) -> Result<f64, MetricError> {
@@ -73,5 +81,5 @@ pub fn foot_sliding(skeleton: &Skeleton, clips: &[&JointPositions]) -> Result<f6
     for c in clips {
         total = total + sliding_sum(skeleton, c)?;
     }
-    Ok(total.mean())
+    total.mean()
 }

@@ -193,3 +193,48 @@ fn mixing_follows_the_weights_and_tags_sources() {
     assert!((1250..1550).contains(&ones), "{ones}");
     assert!(mixed.get(2000).is_none());
 }
+
+#[test]
+fn the_rest_start_replaces_both_pasts_by_the_t_pose_and_keeps_everything_else() {
+    let plain = WindowConfig {
+        yaw_augmentation: false,
+        ..Default::default()
+    };
+    let rest = WindowConfig {
+        rest_start_probability: 1.0,
+        ..plain.clone()
+    };
+    let (a, b) = (
+        WindowDataset::new(clips(), plain, 0, 7),
+        WindowDataset::new(clips(), rest, 0, 7),
+    );
+    let root_height = crate::skeleton::Skeleton::mixamo().offset(0).y as f32;
+    for i in 0..a.len() {
+        let (x, y) = (a.get(i).unwrap(), b.get(i).unwrap());
+        // The target, the speech and the future trajectories are the plain item's.
+        assert_eq!(x.future, y.future);
+        assert_eq!(x.partner_future, y.partner_future);
+        assert_eq!(x.speech, y.speech);
+        assert_eq!(x.pair_trajectory_future, y.pair_trajectory_future);
+        assert_eq!(x.normalisation, y.normalisation);
+        for (real, start) in [(&x.past, &y.past), (&x.partner_past, &y.partner_past)] {
+            let rows: Vec<&[f32]> = start.chunks_exact(MOTION_DIM).collect();
+            assert!(rows.iter().all(|r| r == &rows[0]), "the start stands still");
+            let last = &real[9 * MOTION_DIM..];
+            assert_eq!(rows[0][ROOT.start], last[ROOT.start]);
+            assert_eq!(rows[0][ROOT.start + 1], root_height);
+            assert_eq!(rows[0][ROOT.start + 2], last[ROOT.start + 2]);
+            assert_eq!(&rows[0][MOTION_DIM - 2..], &[1.0, 1.0]);
+        }
+        let path: Vec<&[f32]> = y.pair_trajectory_past.chunks_exact(2 * TRAJ_DIM).collect();
+        assert!(
+            path.iter().all(|r| r == &path[0]),
+            "the start's path stands still"
+        );
+        assert_eq!(
+            path[0],
+            &x.pair_trajectory_past[9 * 2 * TRAJ_DIM..],
+            "held where the real path ends"
+        );
+    }
+}
