@@ -110,6 +110,13 @@ fn eval_writes_results_resumes_and_metrics_reproduces_it() {
         "interaction_div",
     ] {
         let m = &r["metrics"][key];
+        if key == "foot_slid" && m.is_null() {
+            // A tiny model's feet may never touch the floor: then the metric is skipped, with
+            // the reason, never reported as a perfect 0.
+            let why = r["skipped"][key].as_str().unwrap_or_else(|| panic!("{r}"));
+            assert!(why.contains("in contact"), "{why}");
+            continue;
+        }
         let values = m["values"]
             .as_array()
             .unwrap_or_else(|| panic!("{key}: {r}"));
@@ -305,6 +312,10 @@ fn eval_writes_results_resumes_and_metrics_reproduces_it() {
         .unwrap());
     let scores = &json(&m)["scores"]["metrics"];
     for key in ["fpd", "ba", "foot_slid"] {
+        if key == "foot_slid" && r["metrics"][key].is_null() {
+            assert!(scores[key].is_null(), "skipped by eval, so by metrics too");
+            continue;
+        }
         let (ours, theirs) = (
             r["metrics"][key]["values"][0].as_f64().unwrap(),
             scores[key].as_f64().unwrap(),

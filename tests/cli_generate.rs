@@ -286,7 +286,9 @@ fn a_minute_of_two_person_motion_stays_plausible_and_seams_are_hidden() {
         .collect();
     assert!((rows[0].len() as f64 - 1800.0 * minutes as f64).abs() <= 1.0);
     let pos: Vec<_> = rows.iter().map(|r| positions(r)).collect();
-    let mut report = Vec::new();
+    // Every check is measured and reported before any fails, so that one run of the long
+    // version gives the whole picture.
+    let (mut report, mut failures) = (Vec::new(), Vec::<String>::new());
     for (person, (r, p)) in rows.iter().zip(&pos).enumerate() {
         assert!(
             r.iter().flatten().all(|v| v.is_finite()),
@@ -327,18 +329,16 @@ fn a_minute_of_two_person_motion_stays_plausible_and_seams_are_hidden() {
             speeds[speeds.len() * 99 / 100],
             speeds[speeds.len() * 999 / 1000]
         );
-        assert!(
-            max_speed <= 8.0,
-            "person {person}: joint speed {max_speed} m/s"
-        );
+        if max_speed > 8.0 {
+            failures.push(format!("person {person}: joint speed {max_speed} m/s"));
+        }
         let heights: Vec<f64> = r.iter().map(|row| f64::from(row[ROOT.start + 1])).collect();
         let (lo, hi) = heights
             .iter()
             .fold((f64::INFINITY, 0.0f64), |(l, h), &y| (l.min(y), h.max(y)));
-        assert!(
-            lo >= 0.6 && hi <= 1.2,
-            "person {person}: root height {lo}..{hi}"
-        );
+        if !(lo >= 0.6 && hi <= 1.2) {
+            failures.push(format!("person {person}: root height {lo}..{hi}"));
+        }
         // Feet within 5 cm of the floor where the generated contact says so.
         let mut in_contact: Vec<f64> = Vec::new();
         for (t, (row, frame)) in r.iter().zip(p).enumerate() {
@@ -373,7 +373,9 @@ fn a_minute_of_two_person_motion_stays_plausible_and_seams_are_hidden() {
             quantile(0.99),
         ));
         eprintln!("{}", report.last().unwrap());
-        assert!(worst <= 0.05, "{}", report.last().unwrap());
+        if worst > 0.05 {
+            failures.push(report.last().unwrap().clone());
+        }
     }
     let root = |r: &Vec<f32>| (f64::from(r[ROOT.start]), f64::from(r[ROOT.start + 2]));
     let distances: Vec<f64> = rows[0]
@@ -395,7 +397,11 @@ fn a_minute_of_two_person_motion_stays_plausible_and_seams_are_hidden() {
         "roots {near:.3}..{far:.3} m apart; {outside} of {} frames outside 0.3..6 m",
         distances.len()
     );
-    assert_eq!(outside, 0, "the roots come {near} m close / {far} m apart");
+    if outside > 0 {
+        failures.push(format!(
+            "the roots come {near} m close / {far} m apart ({outside} frames outside 0.3..6 m)"
+        ));
+    }
     // Seams: the transitions into frames 15, 30, ... (a new window's first played frame).
     let jumps = speed_jumps(&pos[0]);
     let (mut seam, mut inside) = (Vec::new(), Vec::new());
@@ -413,12 +419,14 @@ fn a_minute_of_two_person_motion_stays_plausible_and_seams_are_hidden() {
         p95(&seam),
         p95(&inside)
     );
-    assert!(
-        blend == "0" || p95(&seam) <= 1.5 * p95(&inside),
-        "seam jumps p95 {} vs inside {}",
-        p95(&seam),
-        p95(&inside)
-    );
+    if blend != "0" && p95(&seam) > 1.5 * p95(&inside) {
+        failures.push(format!(
+            "seam jumps p95 {} vs inside {}",
+            p95(&seam),
+            p95(&inside)
+        ));
+    }
+    assert!(failures.is_empty(), "{}", failures.join("\n"));
 }
 
 #[test]

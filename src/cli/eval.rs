@@ -235,6 +235,9 @@ pub fn run(args: EvalArgs) -> Result<()> {
         summary.reference_dir.display(),
         options.output.join("seed-<k>").display()
     );
+    for (metric, why) in &summary.results.skipped {
+        eprintln!("{metric} not computed: {why}");
+    }
     if !args.no_view {
         write_views(&summary)?;
     }

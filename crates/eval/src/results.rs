@@ -129,6 +129,10 @@ pub struct SystemResults {
     pub clips: Vec<ClipResult>,
     pub ground_truth: Option<GroundTruth>,
     pub inference_time: Option<InferenceTime>,
+    /// Metrics that some seed could not compute, with the reason (e.g. Foot.Slid when no foot
+    /// ever touched the floor); a metric skipped by every seed is absent from `metrics`.
+    #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
+    pub skipped: BTreeMap<Metric, String>,
 }
 
 /// Why a results file could not be used.
@@ -193,6 +197,27 @@ fn summarise(
     out
 }
 
+/// Per metric skipped by any seed: the reason, and which seeds when not all of them.
+fn skipped(replications: &[&Scores]) -> BTreeMap<Metric, String> {
+    let mut out = BTreeMap::new();
+    // Inf.Time is timed by the generator, never computed from motion: not a skip.
+    for m in Metric::ALL.into_iter().filter(|&m| m != Metric::InfTime) {
+        let by: Vec<&String> = replications
+            .iter()
+            .filter_map(|s| s.skipped.get(&m))
+            .collect();
+        if let Some(why) = by.first() {
+            let reason = if by.len() == replications.len() {
+                (*why).clone()
+            } else {
+                format!("{why} ({} of {} seeds)", by.len(), replications.len())
+            };
+            out.insert(m, reason);
+        }
+    }
+    out
+}
+
 impl SystemResults {
     /// Aggregates one [`Scores`] per seed (`seeds[i]` made `replications[i]`) and the
     /// ground-truth scores into a results file.
@@ -231,6 +256,7 @@ impl SystemResults {
                 clips: clip_results(0, g).collect(),
             }),
             inference_time,
+            skipped: skipped(&reps),
         })
     }
 

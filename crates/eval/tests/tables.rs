@@ -46,6 +46,7 @@ fn results(
             clips: vec![],
         }),
         inference_time: None,
+        skipped: BTreeMap::new(),
     }
 }
 
@@ -407,4 +408,47 @@ fn results_aggregate_seeds_with_ci_and_round_trip() {
         SystemResults::from_replications("x", Task::Single, "test", &[0], &reps, None, None)
             .is_err()
     );
+    assert!(r.skipped.is_empty(), "nothing skipped: {:?}", r.skipped);
+}
+
+#[test]
+fn results_name_what_a_seed_could_not_compute() {
+    let scores = |slid: Option<f64>| {
+        let mut s = Scores {
+            metrics: BTreeMap::from([(Metric::Fpd, 1.0)]),
+            skipped: BTreeMap::from([(Metric::InfTime, "timed by the generator".into())]),
+            clips: vec![],
+            generated_clips: 1,
+            reference_clips: 1,
+        };
+        match slid {
+            Some(v) => {
+                s.metrics.insert(Metric::FootSlid, v);
+            }
+            None => {
+                s.skipped.insert(Metric::FootSlid, "no contact".into());
+            }
+        }
+        s
+    };
+    let some = [scores(Some(0.01)), scores(None)];
+    let r =
+        SystemResults::from_replications("x", Task::TwoPerson, "test", &[0, 1], &some, None, None)
+            .unwrap();
+    assert_eq!(r.metrics[&Metric::FootSlid].values, [0.01]);
+    assert_eq!(
+        r.skipped,
+        BTreeMap::from([(Metric::FootSlid, "no contact (1 of 2 seeds)".to_string())]),
+        "Inf.Time is timed, not skipped"
+    );
+    let all = [scores(None), scores(None)];
+    let r =
+        SystemResults::from_replications("x", Task::TwoPerson, "test", &[0, 1], &all, None, None)
+            .unwrap();
+    assert!(!r.metrics.contains_key(&Metric::FootSlid));
+    assert_eq!(r.skipped[&Metric::FootSlid], "no contact");
+    let tmp = tempfile::tempdir().unwrap();
+    let path = tmp.path().join("results.json");
+    r.write(&path).unwrap();
+    assert_eq!(SystemResults::read(&path).unwrap(), r);
 }
