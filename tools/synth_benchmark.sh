@@ -2,11 +2,12 @@
 # The synthetic benchmark behind experiments/tables/synth_*.toml: makes the synthetic set,
 # trains every config of experiments/synth/ for the given training seeds, and evaluates each
 # run as the paper does (Tables 3-5: two-person task; Table 4: the interaction task with and
-# without audio; Table 2: the single-person task on the BEAT-layout clips; "w/o blending": the
-# Full runs evaluated with alpha = 1). Everything is
+# without audio, for full and speech_null; Table 2: the single-person task on the BEAT-layout
+# clips; "w/o blending": the Full runs evaluated with alpha = 1). Everything is
 # resumable: a finished run or evaluation is skipped, an interrupted one continues.
 #
-#   tools/synth_benchmark.sh [config...]      (default: full cached wo_ref_mot wo_traj wo_sct)
+#   tools/synth_benchmark.sh [config...]
+#     (default: full cached wo_ref_mot wo_traj wo_sct lda_single lda_dual speech_null rest_start)
 #
 # Environment:
 #   SEEDS    training seeds, default "0 1 2"
@@ -23,7 +24,7 @@ R="${R:-3}"
 JOBS="${JOBS:-2}"
 DYAD="${DYAD:-target/debug/dyad}"
 CONFIGS=("$@")
-[[ ${#CONFIGS[@]} -eq 0 ]] && CONFIGS=(full cached wo_ref_mot wo_traj wo_sct)
+[[ ${#CONFIGS[@]} -eq 0 ]] && CONFIGS=(full cached wo_ref_mot wo_traj wo_sct lda_single lda_dual speech_null rest_start)
 [[ -x "$DYAD" ]] || cargo build
 if [[ ! -f out/bench/cache/manifest.csv ]]; then
     "$DYAD" synth -o out/bench/synth --pairs 10 --seconds 30 --beat-clips 6
@@ -43,12 +44,16 @@ one() {
     if [[ "$config" == full ]]; then
         "$DYAD" eval --model "$run" --data out/bench/cache -R "$R" --no-view --alpha 1 \
             -o "$ev/wo_blending" >>"$log" 2>&1
+        "$DYAD" eval --model "$run" --data out/bench/cache -R "$R" --no-view --task single \
+            -o "$ev/single" >>"$log" 2>&1
+    fi
+    # Table 4: the partner's ground truth given, with and without audio (speech_null has the
+    # trained null tokens; full's "without audio" is silence).
+    if [[ "$config" == full || "$config" == speech_null ]]; then
         "$DYAD" eval --model "$run" --data out/bench/cache -R "$R" --no-view --task interaction \
             -o "$ev/interaction_audio" >>"$log" 2>&1
         "$DYAD" eval --model "$run" --data out/bench/cache -R "$R" --no-view --task interaction \
             --no-audio -o "$ev/interaction_no_audio" >>"$log" 2>&1
-        "$DYAD" eval --model "$run" --data out/bench/cache -R "$R" --no-view --task single \
-            -o "$ev/single" >>"$log" 2>&1
     fi
     echo "done $config seed $seed ($(date +%H:%M:%S))"
 }
