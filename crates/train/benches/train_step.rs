@@ -1,6 +1,8 @@
 //! One training step of the motion denoiser (forward, loss with FK terms, backward, global-norm
 //! clipping, AdamW, EMA) on Flex, at the tiny config's size and at the paper's size, in
-//! windows per second. `cargo bench -p dyad-train [--features x86-v4]`; synthetic windows
+//! windows per second, at batch 8 and at the paper's batch 64.
+//! `cargo bench --workspace --profile dev --bench train_step` (the test build's profile: no
+//! second build of Burn); synthetic windows
 //! (random features), so the number is the model's cost, not the data loader's.
 
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
@@ -23,6 +25,7 @@ fn items(n: usize, p: usize, f: usize) -> Vec<WindowItem> {
         .map(|_| WindowItem {
             future: v(f * MOTION_DIM),
             past: v(p * MOTION_DIM),
+            continues_from: v(MOTION_DIM),
             partner_past: v(p * MOTION_DIM),
             partner_future: v(f * MOTION_DIM),
             speech: v(f * SPEECH_DIM)
@@ -129,6 +132,8 @@ fn benches(c: &mut Criterion) {
         8,
     );
     bench_size(c, "paper", TransformerConfig::default(), 8);
+    // The paper's batch (issue 11: windows/s of a paper-size step at batch 64 on 2 cores).
+    bench_size(c, "paper", TransformerConfig::default(), 64);
 }
 
 criterion_group!(train, benches);

@@ -37,6 +37,9 @@ pub struct MotionBatch {
     pub future: Tensor<3>,
     /// Self's past motion `[batch, P, 395]`.
     pub past: Tensor<3>,
+    /// The row the first future frame continues from `[batch, 1, 395]` (`[batch, 0, 395]`
+    /// when P = 0): the smoothness loss's reference (`WindowItem::continues_from`).
+    pub continues_from: Tensor<3>,
     /// Self's future trajectory `[batch, F, 8]`.
     pub trajectory: Tensor<3>,
     /// Self's future speech `[batch, F, 29]`.
@@ -55,6 +58,7 @@ impl MotionBatch {
         MotionBatch {
             future: stack(items, f, MOTION_DIM, |i| &i.future, device),
             past: stack(items, p, MOTION_DIM, |i| &i.past, device),
+            continues_from: stack(items, p.min(1), MOTION_DIM, |i| &i.continues_from, device),
             trajectory: stack(items, f, TRAJ_DIM, |i| &i.trajectory, device),
             speech: stack(items, f, SPEECH_DIM, |i| &i.speech, device),
             partner_past: stack(items, p, MOTION_DIM, |i| &i.partner_past, device),
@@ -135,6 +139,7 @@ pub(crate) mod tests {
         WindowItem {
             future: vec![tag; f * MOTION_DIM],
             past: vec![tag + 1.0; p * MOTION_DIM],
+            continues_from: vec![tag + 1.0; p.min(1) * MOTION_DIM],
             partner_past: vec![tag + 2.0; p * MOTION_DIM],
             partner_future: vec![tag + 6.0; f * MOTION_DIM],
             speech: vec![tag + 3.0; f * SPEECH_DIM],

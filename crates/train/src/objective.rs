@@ -189,7 +189,9 @@ pub fn motion_objective(
     let x0 = model.forward(x_t, t, &conditions)?;
     let per_sample = per_sample_mse(x0.clone(), target.clone());
     let raw = model.from_model_space(x0.clone());
-    let terms = loss.forward_in_space(x0, target, raw, batch.future, batch.past)?;
+    // L_smo compares the first frame with the row it continues from: the last past row, or the
+    // real one behind a rest start's T-pose.
+    let terms = loss.forward_in_space(x0, target, raw, batch.future, batch.continues_from)?;
     Ok(Objective {
         total: terms.total,
         terms: terms

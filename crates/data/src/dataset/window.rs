@@ -92,6 +92,10 @@ pub struct WindowItem {
     pub future: Vec<f32>,
     /// Self's past motion: `[P, 395]`.
     pub past: Vec<f32>,
+    /// The motion row self's first future frame continues from, `[1, 395]` (empty when P = 0):
+    /// the last past row, or for a rest-start item the real one the T-pose replaced, so that
+    /// the smoothness loss (L_smo) never asks the first frame to stay at the T-pose.
+    pub continues_from: Vec<f32>,
     /// Partner's past motion: `[P, 395]`.
     pub partner_past: Vec<f32>,
     /// Partner's future motion: `[F, 395]` (the second person of LDA-dual's target).
@@ -279,6 +283,7 @@ impl WindowDataset {
         let mut partner_future = slice(other, MOTION_DIM, p, f, motion);
         let mut tr_me = slice(me, TRAJ_DIM, 0, p + f, traj);
         let mut tr_other = slice(other, TRAJ_DIM, 0, p + f, traj);
+        let mut continues_from = past[p.saturating_sub(1) * MOTION_DIM..].to_vec();
         if rest_start {
             rest_start::replace_past(self.rest_height, &mut past, &mut tr_me, p);
             rest_start::replace_past(self.rest_height, &mut partner_past, &mut tr_other, p);
@@ -300,6 +305,7 @@ impl WindowDataset {
         };
         for rows in [
             &mut past,
+            &mut continues_from,
             &mut future,
             &mut partner_past,
             &mut partner_future,
@@ -312,6 +318,7 @@ impl WindowDataset {
         if mirror {
             for rows in [
                 &mut past,
+                &mut continues_from,
                 &mut future,
                 &mut partner_past,
                 &mut partner_future,
@@ -368,6 +375,7 @@ impl WindowDataset {
             pair_trajectory_future: pair_rows(p, f),
             future,
             past,
+            continues_from,
             partner_past,
             partner_future,
             speech: slice(me, SPEECH_DIM, p, f, speech),

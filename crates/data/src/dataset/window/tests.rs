@@ -217,6 +217,9 @@ fn the_rest_start_replaces_both_pasts_by_the_t_pose_and_keeps_everything_else() 
         assert_eq!(x.speech, y.speech);
         assert_eq!(x.pair_trajectory_future, y.pair_trajectory_future);
         assert_eq!(x.normalisation, y.normalisation);
+        // L_smo still continues from the real last past row, not from the T-pose.
+        assert_eq!(y.continues_from, x.past[9 * MOTION_DIM..]);
+        assert_eq!(x.continues_from, x.past[9 * MOTION_DIM..]);
         for (real, start) in [(&x.past, &y.past), (&x.partner_past, &y.partner_past)] {
             let rows: Vec<&[f32]> = start.chunks_exact(MOTION_DIM).collect();
             assert!(rows.iter().all(|r| r == &rows[0]), "the start stands still");
