@@ -293,6 +293,61 @@ mod tests {
     }
 
     #[test]
+    fn the_smoothness_term_continues_from_the_items_continues_from_row() {
+        let device = Device::flex();
+        let mut cfg = crate::ExperimentConfig::default();
+        cfg.model.transformer = dyad_model::TransformerConfig {
+            d_model: 16,
+            n_heads: 2,
+            n_layers: 1,
+            d_ff: 32,
+            dropout: 0.0,
+        };
+        cfg.model.token_vocab = 8;
+        (cfg.data.window.past, cfg.data.window.future) = (2, 3);
+        let model = cfg.motion().init(&device).unwrap();
+        let diffusion = cfg.diffusion.init().unwrap();
+        let loss =
+            MotionLoss::from_skeleton(cfg.loss.clone(), &dyad_data::skeleton::Skeleton::mixamo())
+                .unwrap();
+        let rest = dyad_data::dataset::rest_start::rest_row(1.0, 0.0, 0.0, 0.0);
+        let mut item = crate::batch::tests::item(2, 3, 0.0);
+        (item.future, item.past, item.partner_past) =
+            (rest.repeat(3), rest.repeat(2), rest.repeat(2));
+        item.continues_from = rest.clone();
+        let mut moved = item.clone();
+        // The row behind a rest start: somewhere else than the (T-pose) past.
+        moved.continues_from[dyad_data::layout::ROOT.start] += 0.5;
+        let (mut a, mut b) = (ChaCha8Rng::seed_from_u64(1), ChaCha8Rng::seed_from_u64(2));
+        let draws = Draws::draw(1, Draws::motion_values(3), 1, 8, 0.0, &mut a, &mut b);
+        let terms = |it: &WindowItem| -> Vec<(&'static str, f32)> {
+            motion_objective(
+                &model,
+                &diffusion,
+                &loss,
+                std::slice::from_ref(it),
+                &draws,
+                0..1,
+                &device,
+            )
+            .unwrap()
+            .terms
+            .into_iter()
+            .map(|(n, v)| (n, v.into_scalar()))
+            .collect()
+        };
+        let (x, y) = (terms(&item), terms(&moved));
+        for ((name, u), (_, v)) in x.iter().zip(&y) {
+            if *name == "smo" {
+                assert!(v > u, "smo reads continues_from: {u} -> {v}");
+            } else {
+                assert_eq!(u, v, "{name} does not read it");
+            }
+        }
+        assert!(x.iter().any(|(n, _)| *n == "smo"));
+    }
+
+    #[test]
     fn draws_have_the_batch_shape_and_mask_rate() {
         let (mut a, mut b) = (ChaCha8Rng::seed_from_u64(1), ChaCha8Rng::seed_from_u64(2));
         let d = Draws::draw(2000, Draws::motion_values(3), 1, 8, 0.15, &mut a, &mut b);
