@@ -3,7 +3,8 @@
 //!
 //! Per window at frame `t` (the first frame not yet played):
 //! 1. each person's input path `p` for frames `t .. t+F` from the [`TrajectorySource`] (the
-//!    trajectory model runs once for both persons, its past their last P played root paths);
+//!    trajectory model runs once for both persons, its past their last P played root paths,
+//!    its origin A's last position, or the given person's when one is given);
 //! 2. blending: `alpha * p + (1 - alpha) * HFTE(own last P played root path)` ([`crate::hfte`]);
 //! 3. the [`MotionStep`]: both persons' next F frames, each conditioned on the partner's last P
 //!    played frames;
@@ -20,6 +21,15 @@
 //! the audio arrived.
 
 use std::time::Instant;
+
+/// Whose last position is the trajectory model's origin ([`TrajectoryStepInput::origin`]): the
+/// given person when exactly one is given (it anchors the window), else A.
+pub(crate) fn trajectory_origin(given: [bool; 2]) -> usize {
+    match given {
+        [false, true] => 1,
+        _ => 0,
+    }
+}
 
 use dyad_data::dataset::source::splitmix_finalise;
 use dyad_data::layout::{SPEECH_DIM, TRAJ_DIM};
@@ -260,6 +270,10 @@ impl Generator {
                         speech,
                         activity: activity.unwrap_or(self.activity_default),
                         target: *target,
+                        origin: trajectory_origin([
+                            self.given[0].is_some(),
+                            self.given[1].is_some(),
+                        ]),
                     },
                     &mut rng,
                 )
@@ -372,5 +386,18 @@ impl Generator {
         self.played += frames;
         self.window += 1;
         Ok(played)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::trajectory_origin;
+
+    #[test]
+    fn the_given_person_anchors_the_trajectory_window() {
+        // Both generated: A, as before. One given: that one, whichever it is.
+        assert_eq!(trajectory_origin([false, false]), 0);
+        assert_eq!(trajectory_origin([true, false]), 0);
+        assert_eq!(trajectory_origin([false, true]), 1);
     }
 }

@@ -221,6 +221,13 @@ pub struct TrajectoryStepInput<'a> {
     pub activity: f32,
     /// Optional target floor position (x, z) per person.
     pub target: [Option<(f64, f64)>; 2],
+    /// Whose last past position is the window's origin (0 = A, 1 = B). Training puts either
+    /// person there ("alternant" primary), so both are in distribution; at run time the person
+    /// at the origin has no anchor of its own, and a bias in its predicted path compounds
+    /// window after window. With one person given (Table 4), the generator puts the given one
+    /// there: a generated A at the origin beside a given B walked 25 m away in 30 s, with the
+    /// origin at B it stays 0.1-0.6 m beside it (the synthetic benchmark's Full model).
+    pub origin: usize,
 }
 
 /// The trajectory model with its diffusion process.
@@ -257,7 +264,13 @@ impl TrajectoryStep {
                 )));
             }
         }
-        let last = input.past[0][p - 1];
+        if input.origin > 1 {
+            return Err(RuntimeError::Input(format!(
+                "trajectory origin person {} (0 = A, 1 = B)",
+                input.origin
+            )));
+        }
+        let last = input.past[input.origin][p - 1];
         let norm = Normalisation {
             origin_x: f64::from(last[0]),
             origin_z: f64::from(last[1]),
