@@ -4,8 +4,8 @@
 //! Data flow, per evaluation unit (a clip of the split; for [`EvalTask::Interaction`] a clip
 //! and which person is generated) and per seed `0..R`:
 //! 1. start = the T-pose repeated P times at each person's ground-truth first-frame root
-//!    position and facing ([`GtClip::placements`], `Start::Rest`); trajectories from the
-//!    trajectory model on audio only (targets masked, activity = the training mean); the
+//!    position and facing ([`crate::reference::GtClip::placements`], `Start::Rest`);
+//!    trajectories from the trajectory model on audio only (targets masked, activity = the training mean); the
 //!    clip's two WAVs as the voices. Interaction: the partner's ground-truth rows are given
 //!    (`GenerationOptions::given`). Without audio ([`AudioOff`]): a motion model with an
 //!    own-speech null token (trained with `train.speech_mask_probability > 0`) gets both speech
@@ -52,18 +52,20 @@ use dyad_model::stored::CheckpointChoice;
 use dyad_runtime::{
     GenerationOptions, Runtime, Start, TrajectorySource, Voice, generate, generate_sequence,
 };
-use serde::{Deserialize, Serialize};
 
 use crate::files::{LoadOptions, load_dir, load_pair, load_single};
 use crate::metric::Metric;
 use crate::metrics::inference_time::InferenceTime;
 use crate::positions::ClipSample;
 use crate::reference::{
-    GtClip, load_singles, load_split, pair_exists, single_exists, write_pair, write_reference,
-    write_single,
+    load_singles, load_split, pair_exists, single_exists, write_pair, write_reference, write_single,
 };
 use crate::results::{ResultsError, SystemResults, Task};
-use crate::score::{ClipScores, ScoreConfig, Scores, score_sets};
+use crate::score::{ScoreConfig, Scores, score_sets};
+
+mod unit;
+pub use unit::UnitResult;
+use unit::{Unit, generated_person, read_unit, result_path, units};
 
 /// Why an evaluation could not run.
 #[derive(Debug, thiserror::Error)]
@@ -136,30 +138,6 @@ pub enum EvalProgress<'a> {
     Scoring { what: &'a str },
 }
 
-/// `<seed-dir>/<unit>.result.json`: one generated unit's scores and timing.
-#[derive(Debug, Clone, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct UnitResult {
-    pub seed: u64,
-    pub name: String,
-    /// Frames generated (of the generated persons' clip).
-    pub frames: usize,
-    /// Compute time of all windows, milliseconds.
-    pub compute_ms: f64,
-    /// Backend and threads the runtime reported.
-    pub backend: String,
-    pub threads: usize,
-    /// The trajectory blending weight it was generated with (files written before the key
-    /// existed were generated with the default).
-    #[serde(default = "default_alpha")]
-    pub alpha: f32,
-    pub scores: ClipScores,
-}
-
-fn default_alpha() -> f32 {
-    GenerationOptions::default().alpha
-}
-
 /// What [`evaluate`] did.
 #[derive(Debug, Clone)]
 pub struct EvalSummary {
@@ -196,58 +174,6 @@ impl AudioOff {
             }
         }
     }
-}
-
-/// One evaluation unit: a clip and, for the interaction task, the generated person.
-struct Unit<'a> {
-    name: String,
-    clip: &'a GtClip,
-    generated: Option<usize>,
-}
-
-fn units(clips: &[GtClip], task: EvalTask) -> Vec<Unit<'_>> {
-    clips
-        .iter()
-        .flat_map(|clip| match task {
-            EvalTask::TwoPerson => vec![Unit {
-                name: clip.name.clone(),
-                clip,
-                generated: None,
-            }],
-            // The speaker is person A; its stand-in partner is given (see `EvalTask::Single`).
-            EvalTask::Single => vec![Unit {
-                name: clip.name.clone(),
-                clip,
-                generated: Some(0),
-            }],
-            EvalTask::Interaction => (0..2)
-                .map(|g| Unit {
-                    name: format!("{}-gen-{}", clip.name, ["a", "b"][g]),
-                    clip,
-                    generated: Some(g),
-                })
-                .collect(),
-        })
-        .collect()
-}
-
-/// The role of an interaction unit from its name (`-gen-a` / `-gen-b`).
-fn generated_person(name: &str) -> Option<usize> {
-    if name.ends_with("-gen-a") {
-        Some(0)
-    } else if name.ends_with("-gen-b") {
-        Some(1)
-    } else {
-        None
-    }
-}
-
-fn result_path(dir: &Path, name: &str) -> PathBuf {
-    dir.join(format!("{name}.result.json"))
-}
-
-fn read_unit(path: &Path) -> Option<UnitResult> {
-    serde_json::from_slice(&std::fs::read(path).ok()?).ok()
 }
 
 fn silent(voice: &Voice) -> Voice {

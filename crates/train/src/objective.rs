@@ -32,6 +32,21 @@ pub struct Objective {
     pub per_sample: Tensor<1>,
 }
 
+impl Objective {
+    /// The weighted total and the computed (non-zero-weight) terms of a motion loss.
+    pub(crate) fn from_loss(terms: dyad_model::LossTerms, per_sample: Tensor<1>) -> Objective {
+        Objective {
+            total: terms.total,
+            terms: terms
+                .terms
+                .into_iter()
+                .filter_map(|term| term.value.map(|v| (term.name, v)))
+                .collect(),
+            per_sample,
+        }
+    }
+}
+
 /// The random draws of one step for a whole batch: diffusion steps, noise, and masks (the
 /// partner per sample for the motion model, the two targets per sample for G_traj).
 #[derive(Debug, Clone)]
@@ -192,15 +207,7 @@ pub fn motion_objective(
     // L_smo compares the first frame with the row it continues from: the last past row, or the
     // real one behind a rest start's T-pose.
     let terms = loss.forward_in_space(x0, target, raw, batch.future, batch.continues_from)?;
-    Ok(Objective {
-        total: terms.total,
-        terms: terms
-            .terms
-            .into_iter()
-            .filter_map(|term| term.value.map(|v| (term.name, v)))
-            .collect(),
-        per_sample,
-    })
+    Ok(Objective::from_loss(terms, per_sample))
 }
 
 /// The trajectory model's loss on `items[range]` (both persons, MSE each).

@@ -161,15 +161,7 @@ pub fn sequence_objective(
         (prediction, x0)
     };
     let terms = loss.forward(prediction, target, past)?;
-    Ok(Objective {
-        total: terms.total,
-        terms: terms
-            .terms
-            .into_iter()
-            .filter_map(|term| term.value.map(|v| (term.name, v)))
-            .collect(),
-        per_sample,
-    })
+    Ok(Objective::from_loss(terms, per_sample))
 }
 
 #[cfg(test)]

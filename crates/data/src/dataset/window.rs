@@ -303,6 +303,7 @@ impl WindowDataset {
                 }
             }
         };
+        // Normalised, then mirrored when drawn, each row set in one pass.
         for rows in [
             &mut past,
             &mut continues_from,
@@ -311,30 +312,20 @@ impl WindowDataset {
             &mut partner_future,
         ] {
             norm.apply_motion(rows);
-        }
-        for rows in [&mut tr_me, &mut tr_other] {
-            norm.apply_trajectory(rows);
-        }
-        if mirror {
-            for rows in [
-                &mut past,
-                &mut continues_from,
-                &mut future,
-                &mut partner_past,
-                &mut partner_future,
-            ] {
-                let mirrored: Vec<f32> = rows
+            if mirror {
+                *rows = rows
                     .chunks_exact(MOTION_DIM)
                     .flat_map(|r| mirror_motion_row(r, &self.mirror_map))
                     .collect();
-                *rows = mirrored;
             }
-            for rows in [&mut tr_me, &mut tr_other] {
-                let mirrored: Vec<f32> = rows
+        }
+        for rows in [&mut tr_me, &mut tr_other] {
+            norm.apply_trajectory(rows);
+            if mirror {
+                *rows = rows
                     .chunks_exact(TRAJ_DIM)
                     .flat_map(mirror_trajectory_row)
                     .collect();
-                *rows = mirrored;
             }
         }
 

@@ -1,0 +1,87 @@
+//! Evaluation units: what one generation is (a clip, and for the interaction task the
+//! generated person), its name, and the result file that makes a run resumable.
+
+use std::path::{Path, PathBuf};
+
+use dyad_runtime::GenerationOptions;
+use serde::{Deserialize, Serialize};
+
+use super::EvalTask;
+use crate::reference::GtClip;
+use crate::score::ClipScores;
+
+/// `<seed-dir>/<unit>.result.json`: one generated unit's scores and timing.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct UnitResult {
+    pub seed: u64,
+    pub name: String,
+    /// Frames generated (of the generated persons' clip).
+    pub frames: usize,
+    /// Compute time of all windows, milliseconds.
+    pub compute_ms: f64,
+    /// Backend and threads the runtime reported.
+    pub backend: String,
+    pub threads: usize,
+    /// The trajectory blending weight it was generated with (files written before the key
+    /// existed were generated with the default).
+    #[serde(default = "default_alpha")]
+    pub alpha: f32,
+    pub scores: ClipScores,
+}
+
+fn default_alpha() -> f32 {
+    GenerationOptions::default().alpha
+}
+
+/// One evaluation unit: a clip and, for the interaction task, the generated person.
+pub(super) struct Unit<'a> {
+    pub(super) name: String,
+    pub(super) clip: &'a GtClip,
+    pub(super) generated: Option<usize>,
+}
+
+pub(super) fn units(clips: &[GtClip], task: EvalTask) -> Vec<Unit<'_>> {
+    clips
+        .iter()
+        .flat_map(|clip| match task {
+            EvalTask::TwoPerson => vec![Unit {
+                name: clip.name.clone(),
+                clip,
+                generated: None,
+            }],
+            // The speaker is person A; its stand-in partner is given (see `EvalTask::Single`).
+            EvalTask::Single => vec![Unit {
+                name: clip.name.clone(),
+                clip,
+                generated: Some(0),
+            }],
+            EvalTask::Interaction => (0..2)
+                .map(|g| Unit {
+                    name: format!("{}-gen-{}", clip.name, ["a", "b"][g]),
+                    clip,
+                    generated: Some(g),
+                })
+                .collect(),
+        })
+        .collect()
+}
+
+/// The role of an interaction unit from its name (`-gen-a` / `-gen-b`).
+pub(super) fn generated_person(name: &str) -> Option<usize> {
+    if name.ends_with("-gen-a") {
+        Some(0)
+    } else if name.ends_with("-gen-b") {
+        Some(1)
+    } else {
+        None
+    }
+}
+
+pub(super) fn result_path(dir: &Path, name: &str) -> PathBuf {
+    dir.join(format!("{name}.result.json"))
+}
+
+pub(super) fn read_unit(path: &Path) -> Option<UnitResult> {
+    serde_json::from_slice(&std::fs::read(path).ok()?).ok()
+}
