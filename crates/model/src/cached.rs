@@ -21,6 +21,7 @@
 use burn::tensor::{Int, Tensor};
 
 use crate::backbone::{Backbone, TransformerConfig};
+use crate::batch_split::{cat_batch, split_batch};
 use crate::inference::{Kernels, attend, attend_with_cache, finish, project, split_heads};
 
 /// Per-layer keys and values of a window's condition tokens, for [`Backbone::forward_cached`].
@@ -41,6 +42,23 @@ impl ConditionCache {
     /// Condition tokens per sample.
     pub fn tokens(&self) -> usize {
         self.layers.first().map_or(0, |(k, _)| k.dims()[2])
+    }
+
+    /// The caches of consecutive batch chunks as one (their keys and values joined along the
+    /// batch; no copy for a single part).
+    pub(crate) fn join(mut parts: Vec<ConditionCache>) -> ConditionCache {
+        if parts.len() == 1 {
+            return parts.remove(0);
+        }
+        let batch = parts.iter().map(|p| p.batch).sum();
+        let n_layers = parts.first().map_or(0, |p| p.layers.len());
+        let layers = (0..n_layers)
+            .map(|i| {
+                let (keys, values) = parts.iter().map(|p| p.layers[i].clone()).unzip();
+                (cat_batch(keys), cat_batch(values))
+            })
+            .collect();
+        ConditionCache { layers, batch }
     }
 }
 
@@ -81,29 +99,38 @@ impl Backbone {
             !self.encoder.norm_first,
             "the backbone builds a post-norm encoder (Backbone::new)"
         );
-        let mut x = self.dropout.forward(Tensor::cat(conditions, 1));
-        let batch = x.dims()[0];
+        let tokens = self.dropout.forward(Tensor::cat(conditions, 1));
+        let batch = tokens.dims()[0];
         let n_layers = self.encoder.layers.len();
-        let mut layers = Vec::with_capacity(n_layers);
-        for (i, layer) in self.encoder.layers.iter().enumerate() {
-            let heads = layer.mha.n_heads;
-            let keys = split_heads(layer.mha.key.forward(x.clone()), heads);
-            let values = split_heads(layer.mha.value.forward(x.clone()), heads);
-            if i + 1 < n_layers {
-                let query = split_heads(layer.mha.query.forward(x.clone()), heads);
-                let attention = attend(
-                    &layer.mha,
-                    query,
-                    keys.clone(),
-                    values.clone(),
-                    None,
-                    Kernels::Dyad,
-                );
-                x = finish(layer, x, attention, Kernels::Dyad);
+        // One chunk of the batch per thread, each serially on its own core (crate::batch_split).
+        let chunks = split_batch(&tokens.device(), batch, |start, len| {
+            let mut x = tokens.clone().narrow(0, start, len);
+            let mut layers = Vec::with_capacity(n_layers);
+            for (i, layer) in self.encoder.layers.iter().enumerate() {
+                let heads = layer.mha.n_heads;
+                let keys = split_heads(layer.mha.key.forward(x.clone()), heads);
+                let values = split_heads(layer.mha.value.forward(x.clone()), heads);
+                if i + 1 < n_layers {
+                    let query = split_heads(layer.mha.query.forward(x.clone()), heads);
+                    let attention = attend(
+                        &layer.mha,
+                        query,
+                        keys.clone(),
+                        values.clone(),
+                        None,
+                        Kernels::Dyad,
+                    );
+                    x = finish(layer, x, attention, Kernels::Dyad);
+                }
+                layers.push((keys, values));
             }
-            layers.push((keys, values));
-        }
-        ConditionCache { layers, batch }
+            layers
+        });
+        let parts = chunks.into_iter().map(|layers| ConditionCache {
+            batch: layers.first().map_or(0, |(k, _)| k.dims()[0]),
+            layers,
+        });
+        ConditionCache::join(parts.collect())
     }
 
     /// Predicts x0 from `x_t` and the step against a [`ConditionCache`]; equals
@@ -140,30 +167,39 @@ impl Backbone {
         x_start: usize,
         kernels: Kernels,
     ) -> Tensor<3> {
-        let [_, frames, _] = x_t.dims();
+        let [batch, frames, _] = x_t.dims();
         let noisy = self.noisy.forward(x_t) + self.positions(x_start, frames);
-        let mut x = self
+        let tokens = self
             .dropout
             .forward(Tensor::cat(vec![self.timestep.forward(t), noisy], 1));
-        for (layer, (cached_keys, cached_values)) in self.encoder.layers.iter().zip(&cache.layers) {
-            let (query, keys, values) = project(&layer.mha, &x);
-            let attention = match kernels {
-                Kernels::Dyad => attend_with_cache(
-                    &layer.mha,
-                    query,
-                    (cached_keys, cached_values),
-                    keys,
-                    values,
-                ),
-                Kernels::Burn => {
-                    let keys = Tensor::cat(vec![cached_keys.clone(), keys], 2);
-                    let values = Tensor::cat(vec![cached_values.clone(), values], 2);
-                    attend(&layer.mha, query, keys, values, None, kernels)
-                }
-            };
-            x = finish(layer, x, attention, kernels);
-        }
-        self.output.forward(x.narrow(1, 1, frames))
+        // One chunk of the batch per thread, each serially on its own core (crate::batch_split).
+        let chunks = split_batch(&tokens.device(), batch, |start, len| {
+            let mut x = tokens.clone().narrow(0, start, len);
+            for (layer, (cached_keys, cached_values)) in
+                self.encoder.layers.iter().zip(&cache.layers)
+            {
+                let chunk = |cached: &Tensor<4>| cached.clone().narrow(0, start, len);
+                let (cached_keys, cached_values) = (chunk(cached_keys), chunk(cached_values));
+                let (query, keys, values) = project(&layer.mha, &x);
+                let attention = match kernels {
+                    Kernels::Dyad => attend_with_cache(
+                        &layer.mha,
+                        query,
+                        (&cached_keys, &cached_values),
+                        keys,
+                        values,
+                    ),
+                    Kernels::Burn => {
+                        let keys = Tensor::cat(vec![cached_keys, keys], 2);
+                        let values = Tensor::cat(vec![cached_values, values], 2);
+                        attend(&layer.mha, query, keys, values, None, kernels)
+                    }
+                };
+                x = finish(layer, x, attention, kernels);
+            }
+            self.output.forward(x.narrow(1, 1, frames))
+        });
+        cat_batch(chunks)
     }
 }
 

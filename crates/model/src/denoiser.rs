@@ -34,6 +34,7 @@ use burn::tensor::{Bool, Device, Int, Tensor};
 use serde::{Deserialize, Serialize};
 
 use crate::backbone::{Backbone, TransformerConfig};
+use crate::batch_split::{cat_batch, chunk_count, split_batch};
 use crate::error::{ModelError, check_shape, ensure};
 use crate::sequence::MotionArchitecture;
 use crate::tokens::{NullableTokenGroup, TokenGroup, null_token, with_null};
@@ -256,6 +257,21 @@ impl MotionConditions {
         self.past_motion.dims()[0]
     }
 
+    /// Samples `start..start + len` (views, no copy).
+    pub fn narrow_batch(&self, start: usize, len: usize) -> Self {
+        let rows = |x: &Tensor<3>| x.clone().narrow(0, start, len);
+        let mask = |x: &Tensor<1, Bool>| x.clone().narrow(0, start, len);
+        Self {
+            past_motion: rows(&self.past_motion),
+            trajectory: rows(&self.trajectory),
+            speech: rows(&self.speech),
+            partner_motion: rows(&self.partner_motion),
+            partner_speech: rows(&self.partner_speech),
+            partner_masked: self.partner_masked.as_ref().map(mask),
+            speech_masked: self.speech_masked.as_ref().map(mask),
+        }
+    }
+
     /// Checks every tensor against the config's frame counts and the feature layout.
     pub fn validate(&self, config: &MotionDenoiserConfig) -> Result<(), ModelError> {
         let b = Some(self.batch());
@@ -418,9 +434,29 @@ impl MotionDenoiser {
         t: Tensor<1, Int>,
         conditions: &MotionConditions,
     ) -> Result<Tensor<3>, ModelError> {
-        let (tokens, p) = self.checked_tokens(&x_t, &t, conditions)?;
-        let cacheable = self.config.cacheable_conditions;
-        Ok(self.backbone.forward(x_t, t, tokens, p, cacheable))
+        let batch = conditions.batch();
+        let whole = |x_t: Tensor<3>, t: Tensor<1, Int>, conditions: &MotionConditions| {
+            let (tokens, p) = self.checked_tokens(&x_t, &t, conditions)?;
+            let cacheable = self.config.cacheable_conditions;
+            Ok(self.backbone.forward(x_t, t, tokens, p, cacheable))
+        };
+        if chunk_count(&x_t.device(), batch) == 1 {
+            return whole(x_t, t, conditions);
+        }
+        // At inference on Flex, one chunk of the batch per thread: tokens, encoder and readout
+        // of each chunk serially on its own core (crate::batch_split). Checked before any
+        // tensor is cut.
+        self.ensure_autoregressive()?;
+        conditions.validate(&self.config)?;
+        self.check_sample(&x_t, &t, batch)?;
+        let chunks = split_batch(&x_t.device(), batch, |start, len| {
+            whole(
+                x_t.clone().narrow(0, start, len),
+                t.clone().narrow(0, start, len),
+                &conditions.narrow_batch(start, len),
+            )
+        });
+        Ok(cat_batch(chunks.into_iter().collect::<Result<_, _>>()?))
     }
 
     /// The encoder states of the whole sequence `[step | conditions | x_t]`
@@ -451,11 +487,20 @@ impl MotionDenoiser {
     ) -> Result<(Vec<Tensor<3>>, usize), ModelError> {
         self.ensure_autoregressive()?;
         let tokens = self.condition_tokens(conditions)?;
-        let b = Some(conditions.batch());
-        let f = Some(self.config.future_frames);
-        check_shape("x_t", &x_t.dims(), &[b, f, Some(MOTION_DIM)])?;
-        check_shape("t", &t.dims(), &[b])?;
+        self.check_sample(x_t, t, conditions.batch())?;
         Ok((tokens, self.config.past_frames))
+    }
+
+    /// Checks `x_t` `[batch, F, 395]` and `t` `[batch]`.
+    pub(crate) fn check_sample(
+        &self,
+        x_t: &Tensor<3>,
+        t: &Tensor<1, Int>,
+        batch: usize,
+    ) -> Result<(), ModelError> {
+        let (b, f) = (Some(batch), Some(self.config.future_frames));
+        check_shape("x_t", &x_t.dims(), &[b, f, Some(MOTION_DIM)])?;
+        check_shape("t", &t.dims(), &[b])
     }
 
     /// The condition tokens in sequence order `[m | m_ref | p | s | s_ref]` (or the merged

@@ -24,6 +24,7 @@ use burn::tensor::ops::AttentionModuleOptions;
 use burn::tensor::{Bool, Tensor};
 
 use crate::backbone::Backbone;
+use crate::batch_split::{cat_batch, split_batch};
 use crate::fast_ops;
 
 /// Which implementation runs the attention core and the feed-forward activation.
@@ -186,13 +187,18 @@ impl Backbone {
             "the backbone builds a post-norm encoder (Backbone::new)"
         );
         let mask = mask.map(Mask::new);
-        let mut x = tokens;
-        for layer in &self.encoder.layers {
-            let (query, keys, values) = project(&layer.mha, &x);
-            let attention = attend(&layer.mha, query, keys, values, mask.as_ref(), kernels);
-            x = finish(layer, x, attention, kernels);
-        }
-        x
+        let batch = tokens.dims()[0];
+        // One chunk of the batch per thread, each serially on its own core (crate::batch_split).
+        let chunks = split_batch(&tokens.device(), batch, |start, len| {
+            let mut x = tokens.clone().narrow(0, start, len);
+            for layer in &self.encoder.layers {
+                let (query, keys, values) = project(&layer.mha, &x);
+                let attention = attend(&layer.mha, query, keys, values, mask.as_ref(), kernels);
+                x = finish(layer, x, attention, kernels);
+            }
+            x
+        });
+        cat_batch(chunks)
     }
 }
 

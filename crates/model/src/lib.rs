@@ -61,6 +61,7 @@
 
 pub mod allocator;
 pub mod backbone;
+mod batch_split;
 pub mod cached;
 pub mod denoiser;
 pub mod diffusion;

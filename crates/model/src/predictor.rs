@@ -45,6 +45,7 @@
 
 use burn::tensor::{Int, Tensor};
 
+use crate::batch_split::split_batch;
 use crate::cached::ConditionCache;
 use crate::denoiser::{MotionConditions, MotionDenoiser};
 use crate::error::{ModelError, check_shape, ensure};
@@ -130,8 +131,17 @@ impl MotionDenoiser {
                 } else {
                     conditions.clone()
                 };
-                let tokens = self.condition_tokens(&window)?;
-                State::Cached(self.backbone.cache_conditions(tokens))
+                // Tokens and cache of each batch chunk on its own core (crate::batch_split).
+                let device = window.past_motion.device();
+                let parts = split_batch(&device, window.batch(), |start, len| {
+                    let tokens = self.condition_tokens(&window.narrow_batch(start, len))?;
+                    Ok(self.backbone.cache_conditions(tokens))
+                });
+                State::Cached(ConditionCache::join(parts.into_iter().collect::<Result<
+                    _,
+                    ModelError,
+                >>(
+                )?))
             }
         };
         Ok(GuidedPredictor {
@@ -225,8 +235,16 @@ impl TrajectoryModel {
                     "the cached inference path needs a model built (and trained) with \
                      cacheable_conditions = true",
                 )?;
-                let tokens = self.condition_tokens(conditions)?;
-                State::Cached(self.backbone.cache_conditions(tokens))
+                let device = conditions.activity.device();
+                let parts = split_batch(&device, conditions.batch(), |start, len| {
+                    let tokens = self.condition_tokens(&conditions.narrow_batch(start, len))?;
+                    Ok(self.backbone.cache_conditions(tokens))
+                });
+                State::Cached(ConditionCache::join(parts.into_iter().collect::<Result<
+                    _,
+                    ModelError,
+                >>(
+                )?))
             }
         };
         Ok(TrajectoryPredictor {

@@ -17,6 +17,7 @@ use burn::tensor::{Bool, Device, Int, Tensor, TensorData};
 use serde::{Deserialize, Serialize};
 
 use crate::backbone::{Backbone, TransformerConfig};
+use crate::batch_split::{cat_batch, chunk_count, split_batch};
 use crate::error::{ModelError, check_shape, ensure};
 use crate::tokens::{NullableTokenGroup, TokenGroup};
 use dyad_data::layout::{MEL, SPEECH_DIM, TOKEN, TRAJ_DIM};
@@ -141,6 +142,21 @@ impl TrajectoryConditions {
         self.activity.dims()[0]
     }
 
+    /// Samples `start..start + len` (views, no copy).
+    pub fn narrow_batch(&self, start: usize, len: usize) -> Self {
+        let rows = |x: &Tensor<3>| x.clone().narrow(0, start, len);
+        Self {
+            past: self.past.each_ref().map(rows),
+            speech: self.speech.each_ref().map(rows),
+            activity: self.activity.clone().narrow(0, start, len),
+            target: rows(&self.target),
+            target_masked: self
+                .target_masked
+                .as_ref()
+                .map(|m| m.clone().narrow(0, start, len)),
+        }
+    }
+
     /// Checks every tensor against the config.
     pub fn validate(&self, config: &TrajectoryModelConfig) -> Result<(), ModelError> {
         let b = Some(self.batch());
@@ -198,10 +214,28 @@ impl TrajectoryModel {
         t: Tensor<1, Int>,
         c: &TrajectoryConditions,
     ) -> Result<Tensor<3>, ModelError> {
-        let tokens = self.condition_tokens(c)?;
-        self.check_sample(&x_t, &t, c.batch())?;
-        let (p, cacheable) = (self.config.past_frames, self.config.cacheable_conditions);
-        Ok(self.backbone.forward(x_t, t, tokens, p, cacheable))
+        let batch = c.batch();
+        let whole = |x_t: Tensor<3>, t: Tensor<1, Int>, c: &TrajectoryConditions| {
+            let tokens = self.condition_tokens(c)?;
+            self.check_sample(&x_t, &t, c.batch())?;
+            let (p, cacheable) = (self.config.past_frames, self.config.cacheable_conditions);
+            Ok(self.backbone.forward(x_t, t, tokens, p, cacheable))
+        };
+        if chunk_count(&x_t.device(), batch) == 1 {
+            return whole(x_t, t, c);
+        }
+        // At inference on Flex, one chunk of the batch per thread (crate::batch_split), checked
+        // before any tensor is cut.
+        c.validate(&self.config)?;
+        self.check_sample(&x_t, &t, batch)?;
+        let chunks = split_batch(&x_t.device(), batch, |start, len| {
+            whole(
+                x_t.clone().narrow(0, start, len),
+                t.clone().narrow(0, start, len),
+                &c.narrow_batch(start, len),
+            )
+        });
+        Ok(cat_batch(chunks.into_iter().collect::<Result<_, _>>()?))
     }
 
     /// Checks `x_t` `[batch, F, 16]` and `t` `[batch]`.

@@ -4,6 +4,7 @@
 //! of issue 11: the cached inference path of cacheable conditions; and issue 12: standardised
 //! models and the own-speech null token).
 
+mod batch_split;
 mod cached;
 mod config;
 mod denoiser;
