@@ -3,7 +3,8 @@
 //! The element-wise and row-wise ops of a transformer layer that Burn Flex runs as scalar
 //! code: the exact (erf) GELU, which Flex evaluates with libm's `erff` one element at a time,
 //! and the attention softmax, whose `exp` runs the same way inside Flex's fused attention
-//! kernel. Here both are written as plain loops over 16-lane chunks that the compiler
+//! kernel; and, for training, the dropout mask that Burn draws element by element from one
+//! sequential RNG ([`dropout_mask`]: a counter-based stream, filled by all threads). Here both are written as plain loops over 16-lane chunks that the compiler
 //! vectorises; [`pulp::Arch::dispatch`] runs them compiled for the CPU's best instruction set
 //! (AVX-512, AVX2+FMA, or the x86-64 baseline: one binary, chosen at run time, no `unsafe`
 //! here). This crate is built at `opt-level = 3` even in the dev profile (the workspace
@@ -17,10 +18,12 @@
 //! [`exp`] within 2e-7 relative; so [`gelu`] (2e-6) and [`softmax_rows`] (1e-6) agree with
 //! Burn's ops far inside the 1e-5 relative the encoder tests allow.
 
+mod dropout;
 mod exp;
 mod gelu;
 mod softmax;
 
+pub use dropout::{dropout_mask, splitmix64};
 pub use exp::exp;
 pub use gelu::{bias_gelu_rows, erf, gelu, gelu_scalar};
 pub use softmax::softmax_rows;

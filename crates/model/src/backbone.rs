@@ -25,6 +25,7 @@ use burn::nn::{Dropout, DropoutConfig, Linear, LinearConfig};
 use burn::tensor::{Bool, Device, Int, Tensor, TensorData};
 use serde::{Deserialize, Serialize};
 
+use crate::dropout::dropout;
 use crate::error::{ModelError, ensure};
 use crate::sinusoid::sinusoid_table;
 use crate::tokens::{TimestepEmbedder, TokenGroup};
@@ -200,7 +201,8 @@ impl Backbone {
         let tokens = self.tokens(x_t, t, conditions, x_start);
         let mask = cacheable_conditions.then(|| condition_mask(n_conditions, frames, &device));
         if device.is_autodiff() {
-            self.encode_burn(tokens, mask)
+            // Training: Burn's layers with dropout masks drawn in parallel (crate::train_encoder).
+            self.encode_train(tokens, mask)
         } else {
             // Inference: the same layers on dyad's attention and GELU kernels (crate::inference).
             self.encode_inference(tokens, mask)
@@ -228,11 +230,11 @@ impl Backbone {
         sequence.push(self.timestep.forward(t));
         sequence.extend(conditions);
         sequence.push(noisy);
-        self.dropout.forward(Tensor::cat(sequence, 1))
+        dropout(&self.dropout, Tensor::cat(sequence, 1))
     }
 
-    /// Burn's `TransformerEncoder` over the tokens (training, and the reference the inference
-    /// path is tested against); `mask` from [`condition_mask`].
+    /// Burn's `TransformerEncoder` over the tokens (the reference the training and inference
+    /// encoders are tested against); `mask` from [`condition_mask`].
     ///
     /// # Shapes
     /// - tokens: `[batch, n, d_model]`

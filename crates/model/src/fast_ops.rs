@@ -21,7 +21,7 @@ use burn::tensor::{Bool, Tensor};
 /// Runs `kernel` over the tensor's values (row-major) in place and returns the tensor. No copy
 /// for a freshly computed, unshared contiguous tensor: its buffer moves out of Burn and back
 /// (a `Vec` round trip would copy twice, to and from Burn's buffer alignment).
-fn in_place<const D: usize>(x: Tensor<D>, kernel: impl FnOnce(&mut [f32])) -> Tensor<D> {
+pub(crate) fn in_place<const D: usize>(x: Tensor<D>, kernel: impl FnOnce(&mut [f32])) -> Tensor<D> {
     let device = x.device();
     let mut data = x.into_data();
     kernel(

@@ -65,6 +65,7 @@ mod batch_split;
 pub mod cached;
 pub mod denoiser;
 pub mod diffusion;
+mod dropout;
 pub mod error;
 mod fast_ops;
 pub mod fk;
@@ -77,6 +78,7 @@ pub mod sequence;
 pub mod sinusoid;
 pub mod stored;
 pub mod tokens;
+mod train_encoder;
 pub mod trajectory;
 
 pub use backbone::{Backbone, TransformerConfig};

@@ -1,0 +1,161 @@
+//! Inverted-dropout masks from a counter-based random stream, filled in parallel.
+//!
+//! Burn's `Dropout` draws its Bernoulli mask one element at a time from one sequential RNG
+//! on one thread: about 17 % of a paper-size training step (issue 11's profile). Here element
+//! `i` of the mask is a pure function of `(seed, i)`: draw `i` is the `(i % 2)`-th 32-bit half
+//! of `splitmix64` at counter `i / 2` (Steele, Lea and Flood, "Fast splittable pseudorandom
+//! number generators", 2014: the 64-bit finaliser of a Weyl sequence, which passes BigCrush),
+//! kept when it is below `keep * 2^32`. So the buffer can be cut anywhere: rayon threads fill
+//! blocks in any order and the mask is the same on 1 thread or 16, and a caller that draws
+//! one seed per mask from its own seeded RNG stays deterministic.
+
+use crate::for_row_blocks;
+
+/// The Weyl increment of `splitmix64` (the golden ratio in 64-bit fixed point).
+const GOLDEN: u64 = 0x9E37_79B9_7F4A_7C15;
+
+/// `splitmix64`'s output at counter `n` of the stream `seed`.
+#[inline(always)]
+pub fn splitmix64(seed: u64, n: u64) -> u64 {
+    let mut z = seed.wrapping_add(n.wrapping_add(1).wrapping_mul(GOLDEN));
+    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+    z ^ (z >> 31)
+}
+
+/// Elements per block handed to one thread (even: a pair never straddles two blocks).
+const BLOCK: usize = 1 << 14;
+
+/// The kernel body, compiled once per instruction set by [`pulp::Arch::dispatch`].
+struct Fill<'a> {
+    out: &'a mut [f32],
+    /// Index of `out[0]` in the whole mask (even).
+    first: usize,
+    seed: u64,
+    threshold: u64,
+    scale: f32,
+}
+
+impl pulp::WithSimd for Fill<'_> {
+    type Output = ();
+
+    #[inline(always)]
+    fn with_simd<S: pulp::Simd>(self, _simd: S) {
+        let (seed, threshold, scale) = (self.seed, self.threshold, self.scale);
+        let pick = |draw: u64| if draw < threshold { scale } else { 0.0 };
+        let first_pair = (self.first / 2) as u64;
+        for (j, pair) in self.out.chunks_mut(2).enumerate() {
+            let h = splitmix64(seed, first_pair + j as u64);
+            pair[0] = pick(h & 0xFFFF_FFFF);
+            if let Some(second) = pair.get_mut(1) {
+                *second = pick(h >> 32);
+            }
+        }
+    }
+}
+
+/// Fills `out` with an inverted-dropout mask: each element is `1 / keep` with probability
+/// `keep` and 0 otherwise, element `i` decided by draw `i` of the stream `seed` (module docs).
+/// Large buffers are filled by all of rayon's threads.
+///
+/// # Panics
+/// If `keep` is not in `(0, 1]`.
+pub fn dropout_mask(seed: u64, keep: f32, out: &mut [f32]) {
+    assert!(
+        keep > 0.0 && keep <= 1.0,
+        "dropout keep probability {keep} must be in (0, 1]"
+    );
+    let threshold = (f64::from(keep) * 4_294_967_296.0) as u64;
+    let scale = 1.0 / keep;
+    for_row_blocks(out, BLOCK.min(out.len().max(1)), |first_row, block| {
+        pulp::Arch::new().dispatch(Fill {
+            out: block,
+            first: first_row * BLOCK,
+            seed,
+            threshold,
+            scale,
+        })
+    });
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn mask(seed: u64, keep: f32, n: usize) -> Vec<f32> {
+        let mut out = vec![f32::NAN; n];
+        dropout_mask(seed, keep, &mut out);
+        out
+    }
+
+    #[test]
+    fn splitmix64_matches_the_reference_sequence() {
+        // The reference implementation (Vigna's splitmix64.c) seeded with 1234567 starts
+        // 6457827717110365317, 3203168211198807973, 9817491932198370423 (its published test
+        // vector): our counter form at n = 0, 1, 2 is the same sequence.
+        assert_eq!(splitmix64(1_234_567, 0), 6_457_827_717_110_365_317);
+        assert_eq!(splitmix64(1_234_567, 1), 3_203_168_211_198_807_973);
+        assert_eq!(splitmix64(1_234_567, 2), 9_817_491_932_198_370_423);
+    }
+
+    #[test]
+    fn the_mask_keeps_the_right_share_and_scales_the_kept_values() {
+        for keep in [0.8f32, 0.5, 0.1] {
+            let m = mask(7, keep, 1 << 20);
+            let kept = m.iter().filter(|&&v| v != 0.0).count() as f64 / m.len() as f64;
+            // Binomial sd at n = 2^20 is below 5e-4: 0.003 is more than 6 sd.
+            assert!((kept - f64::from(keep)).abs() < 3e-3, "keep {keep}: {kept}");
+            assert!(
+                m.iter().all(|&v| v == 0.0 || v == 1.0 / keep),
+                "keep {keep}"
+            );
+            // Inverted dropout keeps the mean at 1.
+            let mean = m.iter().map(|&v| f64::from(v)).sum::<f64>() / m.len() as f64;
+            assert!((mean - 1.0).abs() < 0.02, "keep {keep}: mean {mean}");
+        }
+        assert!(mask(3, 1.0, 1000).iter().all(|&v| v == 1.0));
+    }
+
+    #[test]
+    fn the_mask_is_a_function_of_seed_and_index_only() {
+        let n = 3 * BLOCK + 7;
+        let one_thread = rayon::ThreadPoolBuilder::new()
+            .num_threads(1)
+            .build()
+            .unwrap();
+        let many = rayon::ThreadPoolBuilder::new()
+            .num_threads(4)
+            .build()
+            .unwrap();
+        let a = one_thread.install(|| mask(11, 0.8, n));
+        let b = many.install(|| mask(11, 0.8, n));
+        assert_eq!(a, b);
+        // A prefix is the same mask's prefix, and another seed is another mask.
+        assert_eq!(mask(11, 0.8, 1001)[..], a[..1001]);
+        let c = mask(12, 0.8, n);
+        let same = a.iter().zip(&c).filter(|(x, y)| x == y).count() as f64 / n as f64;
+        // Two independent masks agree on 0.8^2 + 0.2^2 = 68 % of elements.
+        assert!((same - 0.68).abs() < 0.02, "{same}");
+    }
+
+    #[test]
+    fn neighbouring_draws_are_uncorrelated() {
+        // The two halves of a hash and consecutive hashes: P(both dropped) = 0.2^2.
+        let m = mask(5, 0.8, 1 << 20);
+        for lag in [1usize, 2, 3] {
+            let both = m
+                .iter()
+                .zip(&m[lag..])
+                .filter(|(a, b)| **a == 0.0 && **b == 0.0)
+                .count() as f64
+                / (m.len() - lag) as f64;
+            assert!((both - 0.04).abs() < 2e-3, "lag {lag}: {both}");
+        }
+    }
+
+    #[test]
+    #[should_panic(expected = "must be in (0, 1]")]
+    fn a_keep_probability_of_zero_is_refused() {
+        mask(1, 0.0, 4);
+    }
+}

@@ -1,0 +1,191 @@
+//! The backbone's encoder in training: Burn's post-norm `TransformerEncoderLayer` written out
+//! on the same parameters with Burn's ops (so autodiff runs through it unchanged), its four
+//! dropouts on [`crate::dropout`]'s parallel mask instead of Burn's sequential draw (issue
+//! 11: about 17 % of a paper-size training step).
+//!
+//! In: tokens `[batch, n, d_model]`, optionally the condition mask `[n, n]`. Out: encoder
+//! states `[batch, n, d_model]`. Each layer, exactly as Burn's: `q, k, v` projections split
+//! into heads, `scores = q k^T / sqrt(d_k)` with masked scores filled with `min_float`,
+//! softmax (or quiet softmax), dropout, `weights v`, heads merged, output projection; then
+//! `x = norm_1(x + dropout(attention))`, `x = norm_2(x + dropout(W2 dropout(act(W1 x))))`.
+//! With every dropout off it equals [`Backbone::encode_burn`] to float rounding, values and
+//! gradients (`tests`); with dropout on only the random masks differ.
+
+use burn::nn::transformer::TransformerEncoderLayer;
+use burn::tensor::activation::{quiet_softmax, softmax};
+use burn::tensor::{Bool, Tensor};
+
+use crate::backbone::Backbone;
+use crate::dropout::dropout;
+
+/// One post-norm encoder layer (see the module docs).
+///
+/// # Shapes
+/// - x: `[batch, n, d_model]`
+/// - mask: `[batch, 1, n, n]` (true = masked)
+/// - output: `[batch, n, d_model]`
+fn layer_forward(
+    layer: &TransformerEncoderLayer,
+    x: Tensor<3>,
+    mask: Option<&Tensor<4, Bool>>,
+) -> Tensor<3> {
+    let mha = &layer.mha;
+    let [batch, n, d_model] = x.dims();
+    let heads = |linear: &burn::nn::Linear| {
+        linear
+            .forward(x.clone())
+            .reshape([batch, n, mha.n_heads, mha.d_k])
+            .swap_dims(1, 2)
+    };
+    let (query, key, value) = (heads(&mha.query), heads(&mha.key), heads(&mha.value));
+    let mut scores = query
+        .matmul(key.transpose())
+        .div_scalar((mha.d_k as f32).sqrt());
+    if let Some(mask) = mask {
+        scores = scores.mask_fill(mask.clone(), mha.min_float);
+    }
+    let weights = if mha.quiet_softmax {
+        quiet_softmax(scores, 3)
+    } else {
+        softmax(scores, 3)
+    };
+    let weights = dropout(&mha.dropout, weights);
+    let context = weights
+        .matmul(value)
+        .swap_dims(1, 2)
+        .reshape([batch, n, d_model]);
+    let attention = mha.output.forward(context);
+    let x = layer.norm_1.forward(x + dropout(&layer.dropout, attention));
+
+    let pwff = &layer.pwff;
+    let inner = pwff
+        .activation
+        .forward(pwff.linear_inner.forward(x.clone()));
+    let ff = pwff.linear_outer.forward(dropout(&pwff.dropout, inner));
+    layer.norm_2.forward(x + dropout(&layer.dropout, ff))
+}
+
+impl Backbone {
+    /// The encoder over the tokens in training (see the module docs); `mask` from
+    /// [`crate::backbone::condition_mask`].
+    ///
+    /// # Shapes
+    /// - tokens: `[batch, n, d_model]`
+    /// - mask: `[n, n]` (true = masked)
+    /// - output: `[batch, n, d_model]`
+    pub fn encode_train(&self, tokens: Tensor<3>, mask: Option<Tensor<2, Bool>>) -> Tensor<3> {
+        assert!(
+            !self.encoder.norm_first,
+            "the backbone builds a post-norm encoder (Backbone::new)"
+        );
+        let [batch, n, _] = tokens.dims();
+        // Burn's layout: the [batch, n, n] attention mask broadcast over the heads.
+        let mask = mask.map(|m| {
+            m.unsqueeze_dim::<3>(0)
+                .expand([batch, n, n])
+                .reshape([batch, 1, n, n])
+        });
+        let mut x = tokens;
+        for layer in &self.encoder.layers {
+            x = layer_forward(layer, x, mask.as_ref());
+        }
+        x
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::backbone::{TransformerConfig, condition_mask};
+    use crate::noise;
+    use burn::tensor::Device;
+    use rand::SeedableRng;
+    use rand_chacha::ChaCha8Rng;
+
+    fn values<const D: usize>(x: Tensor<D>) -> Vec<f32> {
+        x.into_data().try_to_vec().unwrap()
+    }
+
+    fn assert_close(want: &[f32], got: &[f32], what: &str) {
+        let scale = want.iter().fold(0.0f32, |m, v| m.max(v.abs()));
+        let diff = want
+            .iter()
+            .zip(got)
+            .fold(0.0f32, |m, (a, b)| m.max((a - b).abs()));
+        assert!(
+            scale > 0.0 && diff <= 1e-5 * scale,
+            "{what}: {diff} of {scale}"
+        );
+    }
+
+    fn config(dropout: f64) -> TransformerConfig {
+        TransformerConfig {
+            d_model: 32,
+            n_heads: 4,
+            n_layers: 2,
+            d_ff: 48,
+            dropout,
+        }
+    }
+
+    #[test]
+    fn without_dropout_it_is_burns_encoder_in_values_and_gradients() {
+        let device = Device::flex().autodiff();
+        device.seed(4);
+        let backbone = Backbone::new(&config(0.0), 7, 20, &device);
+        let tokens = noise::gaussian(&mut ChaCha8Rng::seed_from_u64(1), [3, 15, 32], &device);
+        for mask in [None, Some(condition_mask(9, 5, &device))] {
+            let what = if mask.is_some() { "masked" } else { "unmasked" };
+            let run = |ours: bool| {
+                let x = tokens.clone().require_grad();
+                let y = if ours {
+                    backbone.encode_train(x.clone(), mask.clone())
+                } else {
+                    backbone.encode_burn(x.clone(), mask.clone())
+                };
+                // A non-uniform readout, so every output element has its own gradient.
+                let weights =
+                    noise::gaussian(&mut ChaCha8Rng::seed_from_u64(2), [3, 15, 32], &device);
+                let grads = (y.clone() * weights).sum().backward();
+                let query = backbone.encoder.layers[0].mha.query.weight.val();
+                (
+                    values(y),
+                    values(x.grad(&grads).unwrap()),
+                    values(query.grad(&grads).unwrap()),
+                )
+            };
+            let (burn, ours) = (run(false), run(true));
+            assert_close(&burn.0, &ours.0, &format!("{what} output"));
+            assert_close(&burn.1, &ours.1, &format!("{what} input gradient"));
+            assert_close(&burn.2, &ours.2, &format!("{what} query weight gradient"));
+        }
+    }
+
+    #[test]
+    fn with_dropout_it_draws_masks_in_training_only() {
+        let device = Device::flex().autodiff();
+        device.seed(5);
+        let backbone = Backbone::new(&config(0.3), 7, 20, &device);
+        let tokens = noise::gaussian(&mut ChaCha8Rng::seed_from_u64(3), [4, 15, 32], &device);
+        let (a, b) = (
+            values(backbone.encode_train(tokens.clone(), None)),
+            values(backbone.encode_train(tokens.clone(), None)),
+        );
+        assert_ne!(a, b, "every forward draws new masks");
+        let frozen = burn::module::Module::freeze(backbone.clone());
+        assert_close(
+            &values(frozen.encode_burn(tokens.clone(), None)),
+            &values(frozen.encode_train(tokens, None)),
+            "frozen",
+        );
+        // Off in inference: the same layers on the non-autodiff device equal Burn's encoder.
+        let plain = Device::flex();
+        let frozen = Backbone::new(&config(0.3), 7, 20, &plain);
+        let x = noise::gaussian(&mut ChaCha8Rng::seed_from_u64(3), [4, 15, 32], &plain);
+        assert_close(
+            &values(frozen.encode_burn(x.clone(), None)),
+            &values(frozen.encode_train(x, None)),
+            "inference",
+        );
+    }
+}
