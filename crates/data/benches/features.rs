@@ -1,5 +1,5 @@
 //! Feature extraction speed in seconds of audio per second on one core (criterion reports
-//! "elem/s"; one element is one second of audio). Run: `cargo bench -p dyad-data --bench features`.
+//! "elem/s"; one element is one second of audio). Run: `cargo bench --workspace --profile dev --bench features`.
 //!
 //! - `extract/no_tokens`: the offline pipeline on 10 s at 16 kHz, 30 fps (mel, onsets, rhythm);
 //! - `extract/codebook_k256`: the same plus MFCC + built-in tokenizer with K = 256;

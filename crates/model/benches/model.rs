@@ -14,7 +14,7 @@
 //! Criterion's throughput is set to the FLOPs of each iteration, so its "elem/s" column reads
 //! as FLOP/s (for the cached window: the FLOPs it does, not those of the full window). Flex's
 //! AVX-512 gemm kernels are compiled by default (`x86-v4`) and used where the CPU has them;
-//! NdArray runs too with `--features ndarray`. Run: `cargo bench --workspace --bench model`
+//! NdArray runs too with `--features dyad-model/ndarray`. Run: `cargo bench --workspace --profile dev --bench model`
 //! (bench profile: everything optimised). `--profile dev` reuses the test build: dependencies
 //! are optimised there too, only dyad's own crates run at opt-level 1. The machine must be
 //! quiet for numbers worth comparing; `tools/bench_vs_torch.sh` runs this next to PyTorch.

@@ -19,8 +19,10 @@
 //! Sequence-level baselines (LDA-single, LDA-dual; `model.architecture`) denoise whole
 //! sequences with [`MotionDenoiser::forward_sequence`] ([`sequence`]). Without
 //! autodiff the encoder runs as [`inference`] (Burn's layer arithmetic, with the attention
-//! softmax and the GELU on the vectorised kernels of `dyad-kernels`); training keeps Burn's
-//! `TransformerEncoder`. An inference binary should
+//! softmax and the GELU on the vectorised kernels of `dyad-kernels`), and on Flex the batch
+//! is cut into one chunk per rayon thread, each chunk's tokens, encoder and readout serially
+//! on its own core (`batch_split`); training runs Burn's layers written out with the
+//! dropout masks drawn in parallel (`train_encoder`, `dropout`). An inference binary should
 //! call [`allocator::keep_freed_memory`] once at start (freed tensor buffers stay in the heap:
 //! about 17 % less CPU per window here).
 //!
@@ -29,7 +31,7 @@
 //! binary). Off by default: `ndarray` (NdArray, deprecated upstream, kept for the one
 //! benchmark comparison SPEC 1 asks for), `wgpu`, `cuda` (GPU backends with fusion and
 //! autotune). Flex with SIMD and rayon is always compiled and is what the tests use. The
-//! benchmark (`benches/model.rs`, `cargo bench --workspace --bench model`) times one denoiser
+//! benchmark (`benches/model.rs`, `cargo bench --workspace --profile dev --bench model`) times one denoiser
 //! forward, one 8-step two-person window with guidance on the full and the cached path, and a
 //! square matmul as the backend's ceiling.
 //!
