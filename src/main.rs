@@ -12,6 +12,10 @@ fn main() -> std::process::ExitCode {
         eprintln!("error: {e}");
         return std::process::ExitCode::FAILURE;
     }
+    // Freed tensor buffers stay in the heap for the next op instead of going back to the
+    // kernel page by page: 17 % of an inference window, 18 % of a paper-size training step
+    // at batch 64 (dyad_model::allocator).
+    dyad_model::allocator::keep_freed_memory();
     match cli::run(args) {
         Ok(()) => std::process::ExitCode::SUCCESS,
         Err(err) => {

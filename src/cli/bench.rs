@@ -243,8 +243,6 @@ fn bench(args: &BenchArgs) -> Result<serde_json::Value> {
 }
 
 pub fn run(args: BenchArgs) -> Result<()> {
-    // Reuse freed tensor buffers instead of returning them to the kernel (17 % per window).
-    dyad_model::allocator::keep_freed_memory();
     let result = match args.threads {
         Some(n) => rayon::ThreadPoolBuilder::new()
             .num_threads(n)

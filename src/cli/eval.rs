@@ -195,7 +195,6 @@ fn write_views(summary: &EvalSummary) -> Result<()> {
 }
 
 pub fn run(args: EvalArgs) -> Result<()> {
-    dyad_model::allocator::keep_freed_memory();
     if args.no_audio && args.task != TaskArg::Interaction {
         bail!("--no-audio belongs to --task interaction (the two-person task always hears both)");
     }

@@ -134,8 +134,6 @@ fn given(path: &Option<PathBuf>, fps: f64) -> Result<Option<Vec<Vec<f32>>>> {
 }
 
 pub fn run(args: GenerateArgs) -> Result<()> {
-    // Reuse freed tensor buffers instead of returning them to the kernel (17 % per window).
-    dyad_model::allocator::keep_freed_memory();
     if args.name.is_empty() || args.name.contains(['/', '\\']) {
         bail!(
             "--name `{}`: use a plain file name (letters, digits, -, _)",

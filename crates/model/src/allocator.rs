@@ -1,14 +1,18 @@
-//! Keeping freed memory in the process: an allocator setting for inference loops.
+//! Keeping freed memory in the process: an allocator setting for inference and training loops.
 //!
 //! Every tensor op on Flex allocates its output; at the paper size most outputs are 0.4-3 MB,
 //! above glibc's threshold for serving an allocation with its own `mmap`. Each such buffer is
 //! returned to the kernel when dropped and faulted in page by page when the next one is
 //! allocated: about a million page faults per 8-step window, measured here, and 10-20 % of a
 //! window's CPU time (one thread: 1370 -> 1120 ms CPU per paper-size window; indicative, on a
-//! busy machine). [`keep_freed_memory`] raises glibc's mmap and trim thresholds so that freed
-//! buffers stay in the heap and are reused by the next step. The cost: the process keeps its
-//! peak heap instead of returning it (tens of MB for inference; for large training batches
-//! the peak of a step). Setting it is the binary's decision, once at start-up; the same effect
+//! busy machine). Training is hit harder: at the paper size and batch 64 the step's
+//! activations are 10-40 MB each, and a step went from 8.46 s to 6.92 s with the setting (2
+//! threads, `benches/train_step.rs` of dyad-train, the same hour; 7 % at batch 8), which is
+//! why a window cost more at batch 64 than at batch 8 before. [`keep_freed_memory`] raises
+//! glibc's mmap and trim thresholds so that freed buffers stay in the heap and are reused by
+//! the next step. The cost: the process keeps its peak heap instead of returning it (tens of
+//! MB for inference; for large training batches the peak of a step). Setting it is the
+//! binary's decision, once at start-up (`dyad` does, for every command); the same effect
 //! without code: `MALLOC_MMAP_THRESHOLD_=268435456 MALLOC_TRIM_THRESHOLD_=1073741824
 //! MALLOC_TOP_PAD_=67108864`.
 

@@ -119,6 +119,8 @@ fn bench_size(c: &mut Criterion, name: &str, transformer: TransformerConfig, bat
 }
 
 fn benches(c: &mut Criterion) {
+    // As `dyad train` runs (dyad_model::allocator).
+    dyad_model::allocator::keep_freed_memory();
     bench_size(
         c,
         "tiny",
