@@ -99,6 +99,17 @@ pub(crate) fn split_batch<T: Send>(
     })
 }
 
+/// [`split_batch`] of a fallible per-chunk computation, the results joined along the batch
+/// (the first error if any chunk failed).
+pub(crate) fn try_split_batch<E: Send>(
+    device: &Device,
+    batch: usize,
+    f: impl Fn(usize, usize) -> Result<Tensor<3>, E> + Sync,
+) -> Result<Tensor<3>, E> {
+    let parts = split_batch(device, batch, f);
+    Ok(cat_batch(parts.into_iter().collect::<Result<_, _>>()?))
+}
+
 /// The chunks' results joined along the batch (no copy when the batch was not split).
 pub(crate) fn cat_batch<const D: usize>(mut parts: Vec<Tensor<D>>) -> Tensor<D> {
     if parts.len() == 1 {

@@ -34,7 +34,7 @@ use burn::tensor::{Bool, Device, Int, Tensor};
 use serde::{Deserialize, Serialize};
 
 use crate::backbone::{Backbone, TransformerConfig};
-use crate::batch_split::{cat_batch, chunk_count, split_batch};
+use crate::batch_split::{chunk_count, try_split_batch};
 use crate::error::{ModelError, check_shape, ensure};
 use crate::sequence::MotionArchitecture;
 use crate::tokens::{NullableTokenGroup, TokenGroup, null_token, with_null};
@@ -449,14 +449,13 @@ impl MotionDenoiser {
         self.ensure_autoregressive()?;
         conditions.validate(&self.config)?;
         self.check_sample(&x_t, &t, batch)?;
-        let chunks = split_batch(&x_t.device(), batch, |start, len| {
+        try_split_batch(&x_t.device(), batch, |start, len| {
             whole(
                 x_t.clone().narrow(0, start, len),
                 t.clone().narrow(0, start, len),
                 &conditions.narrow_batch(start, len),
             )
-        });
-        Ok(cat_batch(chunks.into_iter().collect::<Result<_, _>>()?))
+        })
     }
 
     /// The encoder states of the whole sequence `[step | conditions | x_t]`

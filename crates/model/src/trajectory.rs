@@ -17,7 +17,7 @@ use burn::tensor::{Bool, Device, Int, Tensor, TensorData};
 use serde::{Deserialize, Serialize};
 
 use crate::backbone::{Backbone, TransformerConfig};
-use crate::batch_split::{cat_batch, chunk_count, split_batch};
+use crate::batch_split::{chunk_count, try_split_batch};
 use crate::error::{ModelError, check_shape, ensure};
 use crate::tokens::{NullableTokenGroup, TokenGroup};
 use dyad_data::layout::{MEL, SPEECH_DIM, TOKEN, TRAJ_DIM};
@@ -228,14 +228,13 @@ impl TrajectoryModel {
         // before any tensor is cut.
         c.validate(&self.config)?;
         self.check_sample(&x_t, &t, batch)?;
-        let chunks = split_batch(&x_t.device(), batch, |start, len| {
+        try_split_batch(&x_t.device(), batch, |start, len| {
             whole(
                 x_t.clone().narrow(0, start, len),
                 t.clone().narrow(0, start, len),
                 &c.narrow_batch(start, len),
             )
-        });
-        Ok(cat_batch(chunks.into_iter().collect::<Result<_, _>>()?))
+        })
     }
 
     /// Checks `x_t` `[batch, F, 16]` and `t` `[batch]`.
