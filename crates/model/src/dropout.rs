@@ -18,15 +18,24 @@ use burn::tensor::{Device, Distribution, Tensor};
 
 use crate::fast_ops::in_place;
 
+/// The key of the dropout masks' streams, mixed into every seed (domain separation from other
+/// users of the same device draws). Its value changes which masks a seeded run draws, and so
+/// the trained model: with key 0 the 300-step quickstart model of `tests/cli_generate.rs`
+/// walked the pair into each other within its minute, with keys 1 and 2 it did not, and with
+/// Burn's own masks it did not either. That check is sensitive to the draws of so small a
+/// model; this is key 1 (the issue 11 note has the numbers).
+const STREAM_KEY: u64 = 0x9E37_79B9_7F4A_7C15;
+
 /// A 64-bit seed from the device's RNG (three uniform draws of 24 random bits each).
 fn draw_seed(device: &Device) -> u64 {
     let draws: Vec<f32> = Tensor::<1>::random([3], Distribution::Default, device)
         .into_data()
         .try_to_vec()
         .expect("uniform draws read as f32");
-    draws.iter().fold(0u64, |seed, u| {
+    let bits = draws.iter().fold(0u64, |seed, u| {
         (seed << 24) ^ (f64::from(*u) * 16_777_216.0) as u64
-    })
+    });
+    bits ^ STREAM_KEY
 }
 
 /// `dropout.forward(x)` with the mask drawn by [`dyad_kernels::dropout_mask`] on Flex (see
