@@ -18,7 +18,7 @@
 //! Work per step at the paper size: 46 of 201 rows through every projection and feed-forward,
 //! and a 46 x 201 instead of a 201 x 201 attention — about a quarter of a full step.
 
-use burn::tensor::{Int, Tensor};
+use burn::tensor::{Device, Int, Tensor};
 
 use crate::backbone::{Backbone, TransformerConfig};
 use crate::batch_split::{cat_batch, split_batch};
@@ -131,6 +131,23 @@ impl Backbone {
             layers,
         });
         ConditionCache::join(parts.collect())
+    }
+
+    /// [`Backbone::cache_conditions`] of a batch whose condition tokens `tokens(start, len)`
+    /// makes chunk by chunk: each chunk's tokenization and cache on its own core
+    /// ([`crate::batch_split`]), the caches joined (the predictors' window set-up).
+    pub(crate) fn cache_in_chunks<E: Send>(
+        &self,
+        device: &Device,
+        batch: usize,
+        tokens: impl Fn(usize, usize) -> Result<Vec<Tensor<3>>, E> + Sync,
+    ) -> Result<ConditionCache, E> {
+        let parts = split_batch(device, batch, |start, len| {
+            Ok(self.cache_conditions(tokens(start, len)?))
+        });
+        Ok(ConditionCache::join(
+            parts.into_iter().collect::<Result<_, _>>()?,
+        ))
     }
 
     /// Predicts x0 from `x_t` and the step against a [`ConditionCache`]; equals

@@ -45,7 +45,6 @@
 
 use burn::tensor::{Int, Tensor};
 
-use crate::batch_split::split_batch;
 use crate::cached::ConditionCache;
 use crate::denoiser::{MotionConditions, MotionDenoiser};
 use crate::error::{ModelError, check_shape, ensure};
@@ -131,17 +130,11 @@ impl MotionDenoiser {
                 } else {
                     conditions.clone()
                 };
-                // Tokens and cache of each batch chunk on its own core (crate::batch_split).
-                let device = window.past_motion.device();
-                let parts = split_batch(&device, window.batch(), |start, len| {
-                    let tokens = self.condition_tokens(&window.narrow_batch(start, len))?;
-                    Ok(self.backbone.cache_conditions(tokens))
-                });
-                State::Cached(ConditionCache::join(parts.into_iter().collect::<Result<
-                    _,
-                    ModelError,
-                >>(
-                )?))
+                State::Cached(self.backbone.cache_in_chunks(
+                    &window.past_motion.device(),
+                    window.batch(),
+                    |start, len| self.condition_tokens(&window.narrow_batch(start, len)),
+                )?)
             }
         };
         Ok(GuidedPredictor {
@@ -235,16 +228,11 @@ impl TrajectoryModel {
                     "the cached inference path needs a model built (and trained) with \
                      cacheable_conditions = true",
                 )?;
-                let device = conditions.activity.device();
-                let parts = split_batch(&device, conditions.batch(), |start, len| {
-                    let tokens = self.condition_tokens(&conditions.narrow_batch(start, len))?;
-                    Ok(self.backbone.cache_conditions(tokens))
-                });
-                State::Cached(ConditionCache::join(parts.into_iter().collect::<Result<
-                    _,
-                    ModelError,
-                >>(
-                )?))
+                State::Cached(self.backbone.cache_in_chunks(
+                    &conditions.activity.device(),
+                    conditions.batch(),
+                    |start, len| self.condition_tokens(&conditions.narrow_batch(start, len)),
+                )?)
             }
         };
         Ok(TrajectoryPredictor {

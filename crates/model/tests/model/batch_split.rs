@@ -5,16 +5,15 @@
 //! on the full and on the cached path, for the motion denoiser and the trajectory model. A
 //! chunk out of order or a wrong cut would swap or corrupt samples and fail here.
 
-use burn::tensor::{Bool, Device, Tensor, TensorData};
+use burn::tensor::Device;
 use dyad_model::{
-    DiffusionConfig, InferencePath, MotionDenoiserConfig, TrajectoryConditions,
-    TrajectoryModelConfig, TransformerConfig, noise,
+    DiffusionConfig, InferencePath, MotionDenoiserConfig, TrajectoryModelConfig, TransformerConfig,
 };
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use rayon::ThreadPoolBuilder;
 
-use crate::{bools, max_abs_diff, random_conditions, values};
+use crate::{bools, max_abs_diff, random_conditions, trajectory_window_conditions, values};
 
 fn transformer() -> TransformerConfig {
     TransformerConfig {
@@ -86,27 +85,6 @@ fn a_split_batch_gives_the_whole_batchs_motion_on_both_paths() {
     }
 }
 
-fn trajectory_conditions(rng: &mut ChaCha8Rng, device: &Device) -> TrajectoryConditions {
-    let batch = 3;
-    let masked = vec![false, true, true, false, false, false];
-    TrajectoryConditions {
-        past: [
-            noise::gaussian(rng, [batch, 10, 8], device),
-            noise::gaussian(rng, [batch, 10, 8], device),
-        ],
-        speech: [
-            noise::gaussian(rng, [batch, 45, 29], device),
-            noise::gaussian(rng, [batch, 45, 29], device),
-        ],
-        activity: Tensor::from_data(TensorData::new(vec![2.0f32, 5.0, 8.0], [batch]), device),
-        target: noise::gaussian(rng, [batch, 2, 2], device),
-        target_masked: Some(Tensor::<2, Bool>::from_data(
-            TensorData::new(masked, [batch, 2]),
-            device,
-        )),
-    }
-}
-
 #[test]
 fn a_split_batch_gives_the_whole_batchs_trajectories_on_both_paths() {
     let device = Device::flex();
@@ -119,7 +97,12 @@ fn a_split_batch_gives_the_whole_batchs_trajectories_on_both_paths() {
             ..Default::default()
         };
         let model = config.init(&device).unwrap();
-        let c = trajectory_conditions(&mut ChaCha8Rng::seed_from_u64(9), &device);
+        let c = trajectory_window_conditions(
+            &mut ChaCha8Rng::seed_from_u64(9),
+            &[2.0, 5.0, 8.0],
+            &[false, true, true, false, false, false],
+            &device,
+        );
         let diffusion = DiffusionConfig::default().init().unwrap();
         let window = || {
             let mut predictor = model.predictor(&c).unwrap();

@@ -4,15 +4,15 @@
 //! numbers and their checkpoints.
 
 use burn::module::Module;
-use burn::tensor::{Device, Int, Tensor, TensorData};
+use burn::tensor::{Device, Int, Tensor};
 use dyad_model::{
     ConditionTokens, DiffusionConfig, InferencePath, MotionDenoiser, MotionDenoiserConfig,
-    TrajectoryConditions, TrajectoryModelConfig, TransformerConfig, noise,
+    TrajectoryModelConfig, TransformerConfig, noise,
 };
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 
-use crate::{bools, max_abs_diff, random_conditions, values};
+use crate::{bools, max_abs_diff, random_conditions, trajectory_window_conditions, values};
 
 /// Real frame counts (201 tokens), a narrow encoder: the token layout is the paper's.
 fn masked_config() -> MotionDenoiserConfig {
@@ -238,29 +238,6 @@ fn an_unmasked_checkpoint_loads_into_a_masked_model_and_configs_default_to_off()
     assert!(on.cacheable_conditions);
 }
 
-fn trajectory_conditions(
-    rng: &mut ChaCha8Rng,
-    batch: usize,
-    device: &Device,
-) -> TrajectoryConditions {
-    TrajectoryConditions {
-        past: [
-            noise::gaussian(rng, [batch, 10, 8], device),
-            noise::gaussian(rng, [batch, 10, 8], device),
-        ],
-        speech: [
-            noise::gaussian(rng, [batch, 45, 29], device),
-            noise::gaussian(rng, [batch, 45, 29], device),
-        ],
-        activity: Tensor::from_data(TensorData::new(vec![4.0f32; batch], [batch]), device),
-        target: noise::gaussian(rng, [batch, 2, 2], device),
-        target_masked: Some(Tensor::from_data(
-            TensorData::new(vec![false, true, true, false], [batch, 2]),
-            device,
-        )),
-    }
-}
-
 #[test]
 fn cached_trajectory_window_equals_the_masked_full_forward() {
     let device = Device::flex();
@@ -279,7 +256,8 @@ fn cached_trajectory_window_equals_the_masked_full_forward() {
     };
     let model = config.init(&device).unwrap();
     let mut rng = ChaCha8Rng::seed_from_u64(7);
-    let c = trajectory_conditions(&mut rng, 2, &device);
+    let c =
+        trajectory_window_conditions(&mut rng, &[4.0, 4.0], &[false, true, true, false], &device);
     let mut cached = model.predictor(&c).unwrap();
     assert_eq!(cached.path(), InferencePath::Cached);
     let diffusion = DiffusionConfig::default().init().unwrap();

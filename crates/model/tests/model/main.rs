@@ -15,7 +15,9 @@ mod standardise;
 mod trajectory;
 
 use burn::tensor::{Bool, Device, Tensor, TensorData};
-use dyad_model::{MotionConditions, MotionDenoiserConfig, TransformerConfig, noise};
+use dyad_model::{
+    MotionConditions, MotionDenoiserConfig, TrajectoryConditions, TransformerConfig, noise,
+};
 use rand::Rng;
 
 /// A denoiser small enough for tests that take well under a second.
@@ -50,6 +52,38 @@ pub fn random_conditions(
         partner_speech: noise::gaussian(rng, [batch, f, 29], device),
         partner_masked: None,
         speech_masked: None,
+    }
+}
+
+/// Standard normal trajectory-model conditions at the real frame counts (10 past, 45
+/// future), one sample per `activity` value; `target_masked` is `[batch, 2]` row-major.
+pub fn trajectory_window_conditions(
+    rng: &mut impl Rng,
+    activity: &[f32],
+    target_masked: &[bool],
+    device: &Device,
+) -> TrajectoryConditions {
+    let batch = activity.len();
+    assert_eq!(
+        target_masked.len(),
+        2 * batch,
+        "one target flag per person and sample"
+    );
+    TrajectoryConditions {
+        past: [
+            noise::gaussian(rng, [batch, 10, 8], device),
+            noise::gaussian(rng, [batch, 10, 8], device),
+        ],
+        speech: [
+            noise::gaussian(rng, [batch, 45, 29], device),
+            noise::gaussian(rng, [batch, 45, 29], device),
+        ],
+        activity: Tensor::from_data(TensorData::new(activity.to_vec(), [batch]), device),
+        target: noise::gaussian(rng, [batch, 2, 2], device),
+        target_masked: Some(Tensor::from_data(
+            TensorData::new(target_masked.to_vec(), [batch, 2]),
+            device,
+        )),
     }
 }
 
