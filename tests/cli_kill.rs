@@ -348,7 +348,11 @@ fn sweep_killed_anywhere_finishes_on_relaunch() {
     let mut rng = Rng::new(seed() ^ 3);
     let dir = tempfile::tempdir().unwrap();
     let cache = cache(dir.path());
-    let steps = 2 + 2 * kills;
+    // Long enough that the schedule's last failpoint (a run's second checkpoint after the
+    // relaunches) is still ahead when the trainer runs fast: with 2 + 2 * kills steps the
+    // sweep finished before it once training got faster (parallel dropout masks, the
+    // allocator setting).
+    let steps = 10 + 4 * kills;
     let sweep = write_sweep(dir.path(), &cache, steps);
     let out = dir.path().join("out/grid");
     let mut random = 0;
