@@ -33,7 +33,10 @@ fn train_killed_anywhere_resumes_to_the_uninterrupted_weights() {
     let mut rng = Rng::new(seed() ^ 1);
     let dir = tempfile::tempdir().unwrap();
     let cache = cache(dir.path());
-    let steps = 4 + 2 * kills as u64;
+    // Long enough that a random kill still lands before the end when the trainer runs fast:
+    // with 4 + 2 * kills steps a run sometimes finished before its random SIGKILL once
+    // training got faster, and the next failpoint kill found nothing left to do.
+    let steps = 10 + 4 * kills as u64;
     let extra = [
         "--deterministic".to_string(),
         "--set".into(),
@@ -131,7 +134,10 @@ fn train_killed_in_a_log_append_drops_the_torn_line_and_resumes_to_the_uninterru
     let mut rng = Rng::new(seed() ^ 4);
     let dir = tempfile::tempdir().unwrap();
     let cache = cache(dir.path());
-    let steps = 4 + 2 * kills as u64;
+    // Long enough that a random kill still lands before the end when the trainer runs fast:
+    // with 4 + 2 * kills steps a run sometimes finished before its random SIGKILL once
+    // training got faster, and the next failpoint kill found nothing left to do.
+    let steps = 10 + 4 * kills as u64;
     let extra = [
         "--deterministic".to_string(),
         "--set".into(),
