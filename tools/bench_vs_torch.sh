@@ -109,8 +109,8 @@ def ratio(values):
     m = statistics.median(values)
     return f"{m:.2f}x ({min(values):.2f}-{max(values):.2f})" if len(values) > 1 else f"{m:.2f}x"
 
-print("| size | threads | PyTorch eager | ONNX Runtime | dyad full | dyad cached | full / torch | cached / torch | cached % of ceiling | dyad matmul | torch matmul (ceiling) |")
-print("|---|---|---|---|---|---|---|---|---|---|---|")
+print("| size | threads | PyTorch eager | ONNX Runtime | dyad full | dyad cached | full / torch | cached / torch | cached % of ceiling | cached % of dyad matmul | dyad matmul | torch matmul (ceiling) |")
+print("|---|---|---|---|---|---|---|---|---|---|---|---|")
 for k in sorted(rounds, key=lambda k: (k[0] != "paper", k[0], -int(k[1]))):
     rs = list(rounds[k].values())
     torch_w = [block(r, "torch", "torch_window") for r in rs]
@@ -122,10 +122,13 @@ for k in sorted(rounds, key=lambda k: (k[0] != "paper", k[0], -int(k[1]))):
     share = med([c["gflops"] / p if c and p else None for c, p in zip(cached, peaks)])
     peak = med(peaks)
     dyad_mm = med([r["dyad"]["matmul_2048"]["gflops"] for r in rs if "dyad" in r])
+    own = [r.get("dyad", {}).get("matmul_2048", {}).get("gflops") for r in rs]
+    own_share = med([c["gflops"] / p if c and p else None for c, p in zip(cached, own)])
     print(f"| {k[0]} | {k[1]} | {cell(torch_w)} | {cell(ort_w)} | {cell(full)} | {cell(cached)} "
           f"| {ratio([over(f, t) for f, t in zip(full, torch_w)])} "
           f"| {ratio([over(c, t) for c, t in zip(cached, torch_w)])} "
-          f"| {f'{share:.0%}' if share else '-'} | {f'{dyad_mm:.0f}' if dyad_mm else '-'} "
+          f"| {f'{share:.0%}' if share else '-'} | {f'{own_share:.0%}' if own_share else '-'} "
+          f"| {f'{dyad_mm:.0f}' if dyad_mm else '-'} "
           f"| {f'{peak:.0f}' if peak else '-'} |")
 n = max(len(v) for v in rounds.values())
 print()
@@ -134,7 +137,9 @@ print("guidance) / GFLOP/s on the work done; the cached window does about a thir
 print("window's FLOPs. Ratios: dyad time over the PyTorch eager time of the same round (< 1: dyad")
 print("faster), median over rounds (range); goals: full <= 1.11x, cached <= 0.33x. matmul: 2048^2")
 print("fp32 GFLOP/s (torch: best of 2048/4096, the machine's ceiling); cached % of ceiling: the")
-print("cached window's GFLOP/s on the work it does over that round's ceiling (goal >= 70 %).")
+print("cached window's GFLOP/s on the work it does over that round's ceiling (goal >= 70 %); of")
+print("dyad matmul: the same over dyad's own 2048^2 matmul (Flex's gemm) in that round, what the")
+print("window reaches of the matmul kernel it runs on.")
 if noisy:
     print()
     print("WARNING: the machine was not quiet; these blocks are contaminated:")
