@@ -2,7 +2,7 @@
 //! cached path and prints ONE JSON line, the counterpart of `../shared/bench/torch_denoiser.py`
 //! for `tools/bench_vs_torch.sh` (criterion's report is for people; this is for the table).
 //!
-//! `window_timing [paper|camdm] [runs] [cached|full|kernels]` — `paper` is d_model 512 / ff 1024, `camdm` d_model 256 /
+//! `window_timing [paper|camdm] [runs] [cached|full|kernels|parts]` — `paper` is d_model 512 / ff 1024, `camdm` d_model 256 /
 //! ff 1024 (the anchor's two sizes). Threads: set `RAYON_NUM_THREADS`. Every timed block also
 //! reports `other_cpu_frac`, the share of the machine's CPU that other processes used while it
 //! ran (from `/proc/stat` minus this process), as the anchor does: above 0.05 the numbers are
@@ -14,7 +14,10 @@
 //! dyad's inference kernels in one process: the batch-4 encoder and one cached step, each on
 //! `Kernels::Burn` (Burn's fused attention and GELU) and `Kernels::Dyad`, alternating run by run,
 //! with the CPU time of every thread of the process per call (`/proc/self/task/*/schedstat`,
-//! nanoseconds): on a loaded machine compare `cpu_ms`, with `RAYON_NUM_THREADS=1` the work itself. Build: `cargo build --workspace --examples`, run
+//! nanoseconds): on a loaded machine compare `cpu_ms`, with `RAYON_NUM_THREADS=1` the work itself.
+//! Mode `parts` splits the cached window the same way: building the predictor (tokenizing the
+//! conditions and the condition cache), one guided `predict` (a step of both persons, both
+//! passes) and the whole window (the rest is the sampler's own arithmetic and noise). Build: `cargo build --workspace --examples`, run
 //! `target/debug/examples/window_timing`.
 
 use std::time::Instant;
@@ -249,7 +252,29 @@ fn main() {
             );
             return;
         }
-        Some(other) => panic!("mode {other:?}: use cached, full or kernels"),
+        Some("parts") => {
+            let x2 = noise::gaussian(&mut rng, [2, f, 395], &device);
+            let t2 = noise::constant_timestep(5, 2, &device);
+            let mut predictor = cached.predictor(&pair, GAMMA).unwrap();
+            let result = alternate(
+                runs,
+                &mut [
+                    ("predictor_setup", &mut || {
+                        let p = cached.predictor(&pair, GAMMA).unwrap();
+                        std::hint::black_box(p);
+                    }),
+                    ("predict_step", &mut || {
+                        sync(predictor.predict(x2.clone(), t2.clone()).unwrap());
+                    }),
+                    ("window", &mut || {
+                        window(&cached);
+                    }),
+                ],
+            );
+            println!("{}", json!({ "parts": result }));
+            return;
+        }
+        Some(other) => panic!("mode {other:?}: use cached, full, kernels or parts"),
         None => {}
     }
     let forward = time(runs, 2, forward_flops, || {
