@@ -33,10 +33,7 @@ fn train_killed_anywhere_resumes_to_the_uninterrupted_weights() {
     let mut rng = Rng::new(seed() ^ 1);
     let dir = tempfile::tempdir().unwrap();
     let cache = cache(dir.path());
-    // Long enough that a random kill still lands before the end when the trainer runs fast:
-    // with 4 + 2 * kills steps a run sometimes finished before its random SIGKILL once
-    // training got faster, and the next failpoint kill found nothing left to do.
-    let steps = 10 + 4 * kills as u64;
+    let steps = kill_steps(kills) as u64;
     let extra = [
         "--deterministic".to_string(),
         "--set".into(),
@@ -134,10 +131,7 @@ fn train_killed_in_a_log_append_drops_the_torn_line_and_resumes_to_the_uninterru
     let mut rng = Rng::new(seed() ^ 4);
     let dir = tempfile::tempdir().unwrap();
     let cache = cache(dir.path());
-    // Long enough that a random kill still lands before the end when the trainer runs fast:
-    // with 4 + 2 * kills steps a run sometimes finished before its random SIGKILL once
-    // training got faster, and the next failpoint kill found nothing left to do.
-    let steps = 10 + 4 * kills as u64;
+    let steps = kill_steps(kills) as u64;
     let extra = [
         "--deterministic".to_string(),
         "--set".into(),
@@ -354,11 +348,7 @@ fn sweep_killed_anywhere_finishes_on_relaunch() {
     let mut rng = Rng::new(seed() ^ 3);
     let dir = tempfile::tempdir().unwrap();
     let cache = cache(dir.path());
-    // Long enough that the schedule's last failpoint (a run's second checkpoint after the
-    // relaunches) is still ahead when the trainer runs fast: with 2 + 2 * kills steps the
-    // sweep finished before it once training got faster (parallel dropout masks, the
-    // allocator setting).
-    let steps = 10 + 4 * kills;
+    let steps = kill_steps(kills);
     let sweep = write_sweep(dir.path(), &cache, steps);
     let out = dir.path().join("out/grid");
     let mut random = 0;

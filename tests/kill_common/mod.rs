@@ -24,6 +24,15 @@ pub fn kills() -> usize {
         .unwrap_or(3)
 }
 
+/// Training steps of a run that is killed `kills` times: long enough that the schedule's
+/// random kills and its last failpoint (a run's second checkpoint after the relaunches) are
+/// still ahead when the trainer runs fast. With 4 + 2 * kills steps (2 + 2 * kills for the
+/// sweep) runs finished before their kills once training got faster (parallel dropout masks,
+/// the allocator setting).
+pub fn kill_steps(kills: usize) -> usize {
+    10 + 4 * kills
+}
+
 /// The schedule's seed: `DYAD_KILL_SEED` (default fixed).
 pub fn seed() -> u64 {
     std::env::var("DYAD_KILL_SEED")
