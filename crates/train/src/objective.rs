@@ -323,8 +323,11 @@ mod tests {
             (rest.repeat(3), rest.repeat(2), rest.repeat(2));
         item.continues_from = rest.clone();
         let mut moved = item.clone();
-        // The row behind a rest start: somewhere else than the (T-pose) past.
-        moved.continues_from[dyad_data::layout::ROOT.start] += 0.5;
+        // The row behind a rest start: somewhere else than the (T-pose) past, far enough that
+        // the first predicted frame is nearer the original row whatever the model's random
+        // initial weights predict (with 0.5 m a prediction more than 0.25 m along the shift
+        // made the term smaller: 8 of 20 runs of this test alone failed).
+        moved.continues_from[dyad_data::layout::ROOT.start] += 100.0;
         let (mut a, mut b) = (ChaCha8Rng::seed_from_u64(1), ChaCha8Rng::seed_from_u64(2));
         let draws = Draws::draw(1, Draws::motion_values(3), 1, 8, 0.0, &mut a, &mut b);
         let terms = |it: &WindowItem| -> Vec<(&'static str, f32)> {
