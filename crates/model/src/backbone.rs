@@ -27,6 +27,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::dropout::dropout;
 use crate::error::{ModelError, ensure};
+use crate::packed::PackCell;
 use crate::sinusoid::sinusoid_table;
 use crate::tokens::{TimestepEmbedder, TokenGroup};
 
@@ -126,6 +127,9 @@ pub struct Backbone {
     pub output: Linear,
     /// Sinusoidal frame-time positions `[frames, d_model]` (a constant, not trained).
     pub frame_positions: Tensor<2>,
+    /// The encoder's weights packed for the inference matmuls, filled on first use and
+    /// dropped whenever the weights change ([`crate::packed`]).
+    pub(crate) packed: PackCell,
 }
 
 impl Backbone {
@@ -144,6 +148,7 @@ impl Backbone {
             dropout: DropoutConfig::new(config.dropout).init(),
             output: LinearConfig::new(d, d_x).init(device),
             frame_positions: sinusoid_table(frames, d, device),
+            packed: PackCell::default(),
         }
     }
 

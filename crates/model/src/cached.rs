@@ -12,7 +12,8 @@
 //!
 //! The layer arithmetic is [`crate::inference`]'s: Burn's post-norm `TransformerEncoderLayer`
 //! written out on the same parameters (so any checkpoint runs on this path unchanged), on
-//! dyad's attention and GELU kernels ([`crate::fast_ops`]); no mask is needed here, the split into condition rows and
+//! dyad's attention and GELU kernels ([`crate::fast_ops`]) and, on Flex, the packed-weight
+//! matmuls ([`crate::packed`]; also the readout); no mask is needed here, the split into condition rows and
 //! step rows is the mask.
 //!
 //! Work per step at the paper size: 46 of 201 rows through every projection and feed-forward,
@@ -102,16 +103,16 @@ impl Backbone {
         let tokens = self.dropout.forward(Tensor::cat(conditions, 1));
         let batch = tokens.dims()[0];
         let n_layers = self.encoder.layers.len();
+        let packed = self.packed(&tokens.device());
         // One chunk of the batch per thread, each serially on its own core (crate::batch_split).
         let chunks = split_batch(&tokens.device(), batch, |start, len| {
             let mut x = tokens.clone().narrow(0, start, len);
             let mut layers = Vec::with_capacity(n_layers);
             for (i, layer) in self.encoder.layers.iter().enumerate() {
+                let p = packed.as_ref().map(|p| &p.layers[i]);
                 let heads = layer.mha.n_heads;
-                let keys = split_heads(layer.mha.key.forward(x.clone()), heads);
-                let values = split_heads(layer.mha.value.forward(x.clone()), heads);
                 if i + 1 < n_layers {
-                    let query = split_heads(layer.mha.query.forward(x.clone()), heads);
+                    let (query, keys, values) = project(&layer.mha, &x, p);
                     let attention = attend(
                         &layer.mha,
                         query,
@@ -119,10 +120,25 @@ impl Backbone {
                         values.clone(),
                         None,
                         Kernels::Dyad,
+                        p,
                     );
-                    x = finish(layer, x, attention, Kernels::Dyad);
+                    x = finish(layer, x, attention, Kernels::Dyad, p);
+                    layers.push((keys, values));
+                } else {
+                    // The last layer: only the keys and values are read.
+                    let (keys, values) = match p {
+                        Some(p) => {
+                            let mut kv = p.kv.forward_parts::<2>(x.clone(), false);
+                            let values = kv.pop().expect("two parts");
+                            (kv.pop().expect("two parts"), values)
+                        }
+                        None => (
+                            layer.mha.key.forward(x.clone()),
+                            layer.mha.value.forward(x.clone()),
+                        ),
+                    };
+                    layers.push((split_heads(keys, heads), split_heads(values, heads)));
                 }
-                layers.push((keys, values));
             }
             layers
         });
@@ -189,15 +205,17 @@ impl Backbone {
         let tokens = self
             .dropout
             .forward(Tensor::cat(vec![self.timestep.forward(t), noisy], 1));
+        let packed = self.packed_for(&tokens.device(), kernels);
         // One chunk of the batch per thread, each serially on its own core (crate::batch_split).
         let chunks = split_batch(&tokens.device(), batch, |start, len| {
             let mut x = tokens.clone().narrow(0, start, len);
-            for (layer, (cached_keys, cached_values)) in
-                self.encoder.layers.iter().zip(&cache.layers)
+            for (i, (layer, (cached_keys, cached_values))) in
+                self.encoder.layers.iter().zip(&cache.layers).enumerate()
             {
+                let p = packed.as_ref().map(|p| &p.layers[i]);
                 let chunk = |cached: &Tensor<4>| cached.clone().narrow(0, start, len);
                 let (cached_keys, cached_values) = (chunk(cached_keys), chunk(cached_values));
-                let (query, keys, values) = project(&layer.mha, &x);
+                let (query, keys, values) = project(&layer.mha, &x, p);
                 let attention = match kernels {
                     Kernels::Dyad => attend_with_cache(
                         &layer.mha,
@@ -205,16 +223,21 @@ impl Backbone {
                         (&cached_keys, &cached_values),
                         keys,
                         values,
+                        p,
                     ),
                     Kernels::Burn => {
                         let keys = Tensor::cat(vec![cached_keys, keys], 2);
                         let values = Tensor::cat(vec![cached_values, values], 2);
-                        attend(&layer.mha, query, keys, values, None, kernels)
+                        attend(&layer.mha, query, keys, values, None, kernels, None)
                     }
                 };
-                x = finish(layer, x, attention, kernels);
+                x = finish(layer, x, attention, kernels, p);
             }
-            self.output.forward(x.narrow(1, 1, frames))
+            let rows = x.narrow(1, 1, frames);
+            match &packed {
+                Some(p) => p.readout.forward(rows, false),
+                None => self.output.forward(rows),
+            }
         });
         cat_batch(chunks)
     }
@@ -282,8 +305,14 @@ mod tests {
             .unwrap();
         let diff = full.iter().zip(&cached).map(|(a, b)| (a - b).abs());
         let diff = diff.fold(0.0f32, f32::max);
+        // The reference is Burn's f32 encoder; the cached path runs on the packed bf16x3
+        // matmuls where the CPU has AMX (measured 1.0e-5 of max |x0| here): issue 11's bound.
+        let bound = match crate::matmul_precision() {
+            crate::MatmulPrecision::F32 => 1e-5,
+            crate::MatmulPrecision::Bf16x3 => 1e-4,
+        };
         assert!(
-            diff <= 1e-5 * max_abs(&full),
+            diff <= bound * max_abs(&full),
             "{diff} vs {}",
             max_abs(&full)
         );

@@ -5,8 +5,9 @@
 //! before this file, plus the contiguous copies the fused kernel makes of every head-split
 //! `q`, `k`, `v`. Here a tensor's `f32` buffer is taken out of Burn (`into_data`: no copy for
 //! a freshly computed, unshared tensor), a vectorised kernel runs over it in place, and the
-//! buffer goes back into a tensor (no copy either). The matmuls stay Burn's (Flex's gemm, which reads strided
-//! views, so the head split and the `K^T` cost no copy).
+//! buffer goes back into a tensor (no copy either). The attention matmuls stay Burn's
+//! (Flex's gemm, which reads strided views, so the head split and the `K^T` cost no copy); the
+//! linear layers run on weights packed once ([`crate::packed`]) where the model has them.
 //!
 //! - [`linear_gelu`]: `gelu(x W + b)`, the matmul on all rows at once (`[batch * n, d]`), the
 //!   bias add fused into the GELU pass.

@@ -12,9 +12,13 @@
 //! Each layer: `a = attention(q, k, v)` with `q, k, v` the query/key/value projections of all
 //! `batch * n` rows (one matmul each) split into heads as strided views (no copy), then
 //! `x = norm_1(x + dropout(output(a)))`, `x = norm_2(x + dropout(W2 gelu(W1 x + b1) + b2))`.
-//! The cached path ([`crate::cached`]) runs the same layer with cached condition keys/values.
-//! [`Kernels::Burn`] keeps the previous implementation (Burn's fused attention kernel and
-//! Burn's GELU) for the benchmark's before/after comparison in one process.
+//! On Flex the linear layers (`q, k, v` fused into one matmul, the output projection, both
+//! feed-forward matrices with bias and GELU fused) run on the backbone's packed weights
+//! ([`crate::packed`], [`dyad_kernels::matmul_packed`]) instead of Flex's `gemm`, which
+//! repacks the weights on every call. The cached path ([`crate::cached`]) runs the same layer
+//! with cached condition keys/values.
+//! [`Kernels::Burn`] keeps the previous implementation (Burn's fused attention kernel, Burn's
+//! GELU and Burn's linear layers) for the benchmark's before/after comparison in one process.
 
 use burn::nn::activation::Activation;
 use burn::nn::attention::MultiHeadAttention;
@@ -26,12 +30,13 @@ use burn::tensor::{Bool, Tensor};
 use crate::backbone::Backbone;
 use crate::batch_split::{cat_batch, split_batch};
 use crate::fast_ops;
+use crate::packed::PackedLayer;
 
 /// Which implementation runs the attention core and the feed-forward activation.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Kernels {
-    /// Burn's fused attention kernel (`burn::tensor::module::attention`) and Burn's GELU:
-    /// the implementation before dyad's kernels, kept as the benchmark's baseline.
+    /// Burn's fused attention kernel (`burn::tensor::module::attention`), Burn's GELU and
+    /// Burn's linear layers: the implementation before dyad's kernels, the benchmark's baseline.
     Burn,
     /// dyad's kernels ([`crate::fast_ops`]): the default of every inference path.
     Dyad,
@@ -60,20 +65,46 @@ pub(crate) fn split_heads(x: Tensor<3>, heads: usize) -> Tensor<4> {
 }
 
 /// Query, key and value projections of `x`, split into heads: each `[batch, heads, n, d_k]`.
+/// With `packed`, one matmul on the fused `[d, 3d]` matrix.
 pub(crate) fn project(
     mha: &MultiHeadAttention,
     x: &Tensor<3>,
+    packed: Option<&PackedLayer>,
 ) -> (Tensor<4>, Tensor<4>, Tensor<4>) {
     let heads = mha.n_heads;
-    (
-        split_heads(mha.query.forward(x.clone()), heads),
-        split_heads(mha.key.forward(x.clone()), heads),
-        split_heads(mha.value.forward(x.clone()), heads),
-    )
+    match packed {
+        Some(p) => {
+            let mut qkv = p
+                .qkv
+                .forward_parts::<3>(x.clone(), false)
+                .into_iter()
+                .map(|part| split_heads(part, heads));
+            let mut next = || qkv.next().expect("three parts");
+            (next(), next(), next())
+        }
+        None => (
+            split_heads(mha.query.forward(x.clone()), heads),
+            split_heads(mha.key.forward(x.clone()), heads),
+            split_heads(mha.value.forward(x.clone()), heads),
+        ),
+    }
+}
+
+/// The attention output projection of the merged heads `[batch, n, d_model]`.
+fn output_projection(
+    mha: &MultiHeadAttention,
+    context: Tensor<3>,
+    packed: Option<&PackedLayer>,
+) -> Tensor<3> {
+    match packed {
+        Some(p) => p.output.forward(context, false),
+        None => mha.output.forward(context),
+    }
 }
 
 /// Multi-head attention of `query` rows over `keys`/`values` (projected, split into heads),
-/// merged back and through the output projection. `mask` is `[n_q, n_k]`.
+/// merged back and through the output projection. `mask` is `[n_q, n_k]`; `packed` is the
+/// layer's packed weights (the output projection on them).
 ///
 /// # Shapes
 /// - query: `[batch, heads, n_q, d_k]`; keys, values: `[batch, heads, n_k, d_k]`
@@ -85,6 +116,7 @@ pub(crate) fn attend(
     values: Tensor<4>,
     mask: Option<&Mask>,
     kernels: Kernels,
+    packed: Option<&PackedLayer>,
 ) -> Tensor<3> {
     let [batch, heads, n, d_k] = query.dims();
     assert!(
@@ -106,7 +138,7 @@ pub(crate) fn attend(
         ),
     };
     let context = context.swap_dims(1, 2).reshape([batch, n, heads * d_k]);
-    mha.output.forward(context)
+    output_projection(mha, context, packed)
 }
 
 /// [`attend`] of the step rows over `[cached | own]` keys and values without concatenating
@@ -122,6 +154,7 @@ pub(crate) fn attend_with_cache(
     cached: (&Tensor<4>, &Tensor<4>),
     keys: Tensor<4>,
     values: Tensor<4>,
+    packed: Option<&PackedLayer>,
 ) -> Tensor<3> {
     let [batch, heads, n, d_k] = query.dims();
     assert!(
@@ -129,11 +162,12 @@ pub(crate) fn attend_with_cache(
         "the inference encoder implements the plain softmax (Burn's default)"
     );
     let context = fast_ops::attention_with_cache(query, cached, keys, values);
-    mha.output
-        .forward(context.swap_dims(1, 2).reshape([batch, n, heads * d_k]))
+    let context = context.swap_dims(1, 2).reshape([batch, n, heads * d_k]);
+    output_projection(mha, context, packed)
 }
 
-/// The rest of a post-norm layer after attention: residual, norm, feed-forward, residual, norm.
+/// The rest of a post-norm layer after attention: residual, norm, feed-forward, residual, norm
+/// (the feed-forward on `packed`'s matrices when given).
 ///
 /// # Shapes
 /// - x, attention: `[batch, n, d_model]`
@@ -143,11 +177,15 @@ pub(crate) fn finish(
     x: Tensor<3>,
     attention: Tensor<3>,
     kernels: Kernels,
+    packed: Option<&PackedLayer>,
 ) -> Tensor<3> {
     let x = layer.norm_1.forward(x + layer.dropout.forward(attention));
     let pwff = &layer.pwff;
-    let ff = match (&pwff.activation, kernels) {
-        (Activation::Gelu(_), Kernels::Dyad) => {
+    let ff = match (&pwff.activation, kernels, packed) {
+        (Activation::Gelu(_), Kernels::Dyad, Some(p)) => {
+            p.outer.forward(p.inner.forward(x.clone(), true), false)
+        }
+        (Activation::Gelu(_), Kernels::Dyad, None) => {
             let inner = pwff
                 .dropout
                 .forward(fast_ops::linear_gelu(&pwff.linear_inner, x.clone()));
@@ -188,13 +226,15 @@ impl Backbone {
         );
         let mask = mask.map(Mask::new);
         let batch = tokens.dims()[0];
+        let packed = self.packed_for(&tokens.device(), kernels);
         // One chunk of the batch per thread, each serially on its own core (crate::batch_split).
         let chunks = split_batch(&tokens.device(), batch, |start, len| {
             let mut x = tokens.clone().narrow(0, start, len);
-            for layer in &self.encoder.layers {
-                let (query, keys, values) = project(&layer.mha, &x);
-                let attention = attend(&layer.mha, query, keys, values, mask.as_ref(), kernels);
-                x = finish(layer, x, attention, kernels);
+            for (i, layer) in self.encoder.layers.iter().enumerate() {
+                let p = packed.as_ref().map(|p| &p.layers[i]);
+                let (query, keys, values) = project(&layer.mha, &x, p);
+                let attention = attend(&layer.mha, query, keys, values, mask.as_ref(), kernels, p);
+                x = finish(layer, x, attention, kernels, p);
             }
             x
         });

@@ -75,6 +75,7 @@ pub mod guidance;
 pub mod inference;
 pub mod loss;
 pub mod noise;
+mod packed;
 pub mod predictor;
 pub mod sequence;
 pub mod sinusoid;
@@ -90,6 +91,7 @@ pub use diffusion::{Diffusion, DiffusionConfig};
 pub use error::ModelError;
 pub use fk::ForwardKinematics;
 pub use loss::{LossTerm, LossTerms, LossWeights, MotionLoss};
+pub use packed::{MatmulPrecision, PackCell, matmul_precision};
 pub use predictor::{GuidedPredictor, InferencePath, TrajectoryPredictor};
 pub use sequence::{MotionArchitecture, SequenceConditions};
 pub use trajectory::{
