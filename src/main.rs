@@ -12,6 +12,11 @@ fn main() -> std::process::ExitCode {
         eprintln!("error: {e}");
         return std::process::ExitCode::FAILURE;
     }
+    // And a bad DYAD_MATMUL (the inference matmuls' precision) before any model runs.
+    if let Err(e) = dyad_model::check_matmul_env() {
+        eprintln!("error: {e}");
+        return std::process::ExitCode::FAILURE;
+    }
     // Freed tensor buffers stay in the heap for the next op instead of going back to the
     // kernel page by page: 17 % of an inference window, 18 % of a paper-size training step
     // at batch 64 (dyad_model::allocator).

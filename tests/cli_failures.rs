@@ -8,7 +8,8 @@
 //! - a log append that fails (`log.jsonl` or TensorBoard, injected ENOSPC / EROFS) stops the
 //!   run with one error line naming the checkpoint that loads; the resume drops the torn
 //!   line it left and finishes;
-//! - a torn last line of `log.jsonl` is dropped with a warning on resume.
+//! - a torn last line of `log.jsonl` is dropped with a warning on resume;
+//! - an unknown `DYAD_MATMUL` is one error line before any work.
 
 mod kill_common;
 
@@ -426,4 +427,34 @@ fn a_torn_last_log_line_is_dropped_with_a_warning_on_resume() {
         .map(|r| r["step"].as_u64().unwrap())
         .collect();
     assert_eq!(steps, [1, 2, 3]);
+}
+
+#[test]
+fn an_unknown_dyad_matmul_is_one_error_before_any_work_and_f32_is_honoured() {
+    let out = dyad()
+        .args(["bench", "--size", "tiny", "--windows", "1"])
+        .env("DYAD_MATMUL", "bf16")
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success());
+    assert_eq!(error_lines(&err).len(), 1, "{err}");
+    assert!(
+        err.contains("DYAD_MATMUL=\"bf16\"") && err.contains("f32"),
+        "{err}"
+    );
+    assert!(!err.contains("panicked"), "{err}");
+    assert!(out.stdout.is_empty(), "nothing ran");
+    let out = dyad()
+        .args(["bench", "--size", "tiny", "--windows", "1"])
+        .env("DYAD_MATMUL", "f32")
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(text.contains("inference matmuls f32,"), "{text}");
 }

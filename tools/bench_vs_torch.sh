@@ -20,6 +20,10 @@
 #   ROUNDS       rounds of the whole set, default 3
 #   PROFILE      cargo profile for dyad, default dev (reuses the test build: dependencies are
 #                fully optimised there; only dyad's own glue runs at opt-level 1)
+#   MATMULS      dyad's inference matmuls to run, default "default f32": the process default
+#                (bf16x3 on the AMX tile unit where the CPU has it, else f32) and DYAD_MATMUL=f32
+#                (Flex's f32 gemm). One table row per size, threads and matmul; the anchor is
+#                always f32 (PyTorch eager, MKL).
 #
 # Run it on a quiet machine: PyTorch's 2-thread mode slows 3-40x when another process is
 # busy, and so does Flex's. Every timed block reports the CPU share other processes used while
@@ -34,6 +38,7 @@ THREADS="${THREADS:-2 1}"
 SIZES="${SIZES:-paper camdm}"
 PROFILE="${PROFILE:-dev}"
 ROUNDS="${ROUNDS:-3}"
+MATMULS="${MATMULS:-default f32}"
 
 if [[ ! -x "$TORCH_PY" ]]; then
     echo "error: no python with torch at $TORCH_PY: set TORCH_PY or follow ../shared/bench/README.md" >&2
@@ -60,9 +65,14 @@ trap 'rm -rf "$OUT"' EXIT
 for round in $(seq 1 "$ROUNDS"); do
     for size in $SIZES; do
         for threads in $THREADS; do
-            echo "[round $round/$ROUNDS] [dyad] $size, $threads thread(s)" >&2
-            RAYON_NUM_THREADS="$threads" "$DYAD" "$size" "$RUNS" \
-                | sed "s/^{/{\"round\": $round, /" >>"$OUT/dyad.jsonl"
+            for matmul in $MATMULS; do
+                echo "[round $round/$ROUNDS] [dyad, matmul $matmul] $size, $threads thread(s)" >&2
+                if [[ "$matmul" == default ]]; then
+                    env -u DYAD_MATMUL RAYON_NUM_THREADS="$threads" "$DYAD" "$size" "$RUNS"
+                else
+                    DYAD_MATMUL="$matmul" RAYON_NUM_THREADS="$threads" "$DYAD" "$size" "$RUNS"
+                fi | sed "s/^{/{\"round\": $round, /" >>"$OUT/dyad.jsonl"
+            done
             echo "[round $round/$ROUNDS] [anchor] $size, $threads thread(s)" >&2
             OMP_NUM_THREADS="$threads" "$TORCH_PY" "$ANCHOR" --size "$size" --threads "$threads" \
                 --runs "$RUNS" --gemm $ONNX | sed "s/^{/{\"round\": $round, /" >>"$OUT/torch.jsonl"
@@ -78,9 +88,14 @@ dyad = [json.loads(l) for l in open(sys.argv[1]) if l.strip()]
 torch = [json.loads(l) for l in open(sys.argv[2]) if l.strip()]
 key = lambda r: (r["size"], str(r["threads"]))
 rounds = {}
-for side, rows in (("dyad", dyad), ("torch", torch)):
-    for r in rows:
-        rounds.setdefault(key(r), {}).setdefault(r["round"], {})[side] = r
+# One row per (size, threads, dyad's matmul); every row of a round shares that round's anchor.
+for r in dyad:
+    k = key(r) + (r.get("matmul", "f32"),)
+    rounds.setdefault(k, {}).setdefault(r["round"], {})["dyad"] = r
+for r in torch:
+    for k in rounds:
+        if k[:2] == key(r):
+            rounds[k].setdefault(r["round"], {})["torch"] = r
 noisy = []
 
 def block(r, side, name):
@@ -109,9 +124,9 @@ def ratio(values):
     m = statistics.median(values)
     return f"{m:.2f}x ({min(values):.2f}-{max(values):.2f})" if len(values) > 1 else f"{m:.2f}x"
 
-print("| size | threads | PyTorch eager | ONNX Runtime | dyad full | dyad cached | full / torch | cached / torch | cached % of ceiling | cached % of dyad matmul | dyad matmul | torch matmul (ceiling) |")
-print("|---|---|---|---|---|---|---|---|---|---|---|---|")
-for k in sorted(rounds, key=lambda k: (k[0] != "paper", k[0], -int(k[1]))):
+print("| size | threads | dyad matmul | PyTorch eager | ONNX Runtime | dyad full | dyad cached | full / torch | cached / torch | cached % of ceiling | cached % of dyad matmul | dyad matmul GFLOP/s | torch matmul (ceiling) |")
+print("|---|---|---|---|---|---|---|---|---|---|---|---|---|")
+for k in sorted(rounds, key=lambda k: (k[0] != "paper", k[0], -int(k[1]), k[2] == "f32")):
     rs = list(rounds[k].values())
     torch_w = [block(r, "torch", "torch_window") for r in rs]
     ort_w = [block(r, "torch", "ort_window") for r in rs]
@@ -121,10 +136,12 @@ for k in sorted(rounds, key=lambda k: (k[0] != "paper", k[0], -int(k[1]))):
     peaks = [r.get("torch", {}).get("gemm_peak_gflops") for r in rs]
     share = med([c["gflops"] / p if c and p else None for c, p in zip(cached, peaks)])
     peak = med(peaks)
-    dyad_mm = med([r["dyad"]["matmul_2048"]["gflops"] for r in rs if "dyad" in r])
-    own = [r.get("dyad", {}).get("matmul_2048", {}).get("gflops") for r in rs]
+    # dyad's own 2048^2 matmul on the kernel its window runs on (the AMX one for bf16x3).
+    mm = lambda d: (d.get("matmul_2048_packed") or d.get("matmul_2048") or {}).get("gflops")
+    own = [mm(r.get("dyad", {})) for r in rs]
+    dyad_mm = med(own)
     own_share = med([c["gflops"] / p if c and p else None for c, p in zip(cached, own)])
-    print(f"| {k[0]} | {k[1]} | {cell(torch_w)} | {cell(ort_w)} | {cell(full)} | {cell(cached)} "
+    print(f"| {k[0]} | {k[1]} | {k[2]} | {cell(torch_w)} | {cell(ort_w)} | {cell(full)} | {cell(cached)} "
           f"| {ratio([over(f, t) for f, t in zip(full, torch_w)])} "
           f"| {ratio([over(c, t) for c, t in zip(cached, torch_w)])} "
           f"| {f'{share:.0%}' if share else '-'} | {f'{own_share:.0%}' if own_share else '-'} "
@@ -138,8 +155,11 @@ print("window's FLOPs. Ratios: dyad time over the PyTorch eager time of the same
 print("faster), median over rounds (range); goals: full <= 1.11x, cached <= 0.33x. matmul: 2048^2")
 print("fp32 GFLOP/s (torch: best of 2048/4096, the machine's ceiling); cached % of ceiling: the")
 print("cached window's GFLOP/s on the work it does over that round's ceiling (goal >= 70 %); of")
-print("dyad matmul: the same over dyad's own 2048^2 matmul (Flex's gemm) in that round, what the")
-print("window reaches of the matmul kernel it runs on.")
+print("dyad matmul: the same over dyad's own 2048^2 matmul in that round, on the kernel its window")
+print("runs on (Flex's gemm for f32, the AMX kernel for bf16x3). dyad matmul f32: Flex's gemm;")
+print("bf16x3-amx: three bf16 products on the AMX tile unit (about 16 mantissa bits, within 5e-6 of")
+print("an f64 product's term scale; crates/kernels/src/matmul.rs), dyad's default where the CPU has")
+print("AMX. The anchor is f32 (MKL) in every row.")
 if noisy:
     print()
     print("WARNING: the machine was not quiet; these blocks are contaminated:")

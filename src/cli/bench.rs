@@ -4,7 +4,9 @@
 //! PyTorch anchor `shared/bench/torch_denoiser.py` times) and of the whole two-person step
 //! (trajectory model, blending, denoiser, decoding, dead blending), the generated frames per
 //! second and the real-time factor for two persons. Random weights unless `--model` is given
-//! (timing only).
+//! (timing only). The inference matmuls are bf16x3 on the AMX tile unit where the CPU has it
+//! (`DYAD_MATMUL=f32` times Flex's f32 gemm instead; `dyad_model::matmul_precision`), printed
+//! with the backend.
 
 use std::time::Instant;
 
@@ -221,6 +223,7 @@ fn bench(args: &BenchArgs) -> Result<serde_json::Value> {
         "path": format!("{:?}", motion_path).to_lowercase(),
         "model": summary,
         "backend": "flex (CPU)",
+        "matmul": dyad_model::matmul_precision().name(),
         "threads": rayon::current_num_threads(),
         "diffusion_steps": args.steps,
         "gamma": args.gamma,
@@ -263,8 +266,9 @@ pub fn run(args: BenchArgs) -> Result<()> {
         result["model"].as_str().unwrap_or("")
     );
     println!(
-        "backend {}, {} threads, {} diffusion steps, gamma {} (batch {}), {} windows",
+        "backend {}, inference matmuls {}, {} threads, {} diffusion steps, gamma {} (batch {}), {} windows",
         result["backend"].as_str().unwrap_or(""),
+        result["matmul"].as_str().unwrap_or(""),
         result["threads"],
         result["diffusion_steps"],
         result["gamma"],

@@ -271,7 +271,10 @@ fn main() {
                     }),
                 ],
             );
-            println!("{}", json!({ "parts": result }));
+            println!(
+                "{}",
+                json!({ "matmul": dyad_model::matmul_precision().name(), "parts": result })
+            );
             return;
         }
         Some(other) => panic!("mode {other:?}: use cached, full, kernels or parts"),
@@ -306,6 +309,17 @@ fn main() {
         let c = a.clone().matmul(b.clone());
         c.narrow(0, 0, 1).narrow(1, 0, 1).into_scalar::<f32>();
     });
+    // The same product on the AMX bf16x3 kernel the inference paths use where the CPU has it.
+    let precision = dyad_model::matmul_precision();
+    let matmul_packed = (precision == dyad_model::MatmulPrecision::Bf16x3).then(|| {
+        let values = |x: &Tensor<2>| x.to_data().try_to_vec::<f32>().expect("f32");
+        let (a, b) = (values(&a), values(&b));
+        let packed = dyad_kernels::PackedMatrix::pack(&b, n, n);
+        let mut c = vec![0.0f32; n * n];
+        time(runs, 2, 2.0 * (n as f64).powi(3), || {
+            dyad_kernels::matmul_packed(&a, &packed, None, false, &mut c);
+        })
+    });
     let threads = std::env::var("RAYON_NUM_THREADS").unwrap_or_else(|_| "all".into());
     println!(
         "{}",
@@ -315,6 +329,7 @@ fn main() {
             "d_model": d_model,
             "threads": threads,
             "allocator_tuned": tuned,
+            "matmul": precision.name(),
             "flops_forward_b4": forward_flops,
             "flops_window": 8.0 * forward_flops,
             "flops_window_cached": cached_flops,
@@ -324,6 +339,7 @@ fn main() {
             "window": full_window,
             "window_cached": cached_window,
             "matmul_2048": matmul,
+            "matmul_2048_packed": matmul_packed,
         })
     );
 }

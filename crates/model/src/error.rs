@@ -5,7 +5,7 @@
 //! the runtime, the CLI) can print one clear line.
 
 /// Everything that can go wrong when building or calling a model of this crate.
-#[derive(Debug, thiserror::Error, PartialEq)]
+#[derive(Debug, Clone, thiserror::Error, PartialEq)]
 pub enum ModelError {
     /// A config value is out of its valid range.
     #[error("invalid model config `{key}` = {value}: {reason}")]
@@ -26,6 +26,16 @@ pub enum ModelError {
         actual: Vec<usize>,
         /// The expected shape, written out with its symbols, e.g. `[batch=4, 10, 395]`.
         expected: String,
+    },
+    /// An environment variable the model reads holds a value it does not know.
+    #[error("environment variable {name}={value:?}: {expected}")]
+    Environment {
+        /// The variable, e.g. `DYAD_MATMUL`.
+        name: &'static str,
+        /// What it holds.
+        value: String,
+        /// The values it accepts and what they mean.
+        expected: &'static str,
     },
 }
 

@@ -91,7 +91,7 @@ pub use diffusion::{Diffusion, DiffusionConfig};
 pub use error::ModelError;
 pub use fk::ForwardKinematics;
 pub use loss::{LossTerm, LossTerms, LossWeights, MotionLoss};
-pub use packed::{MatmulPrecision, PackCell, matmul_precision};
+pub use packed::{MatmulPrecision, PackCell, check_matmul_env, matmul_precision};
 pub use predictor::{GuidedPredictor, InferencePath, TrajectoryPredictor};
 pub use sequence::{MotionArchitecture, SequenceConditions};
 pub use trajectory::{

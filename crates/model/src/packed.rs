@@ -36,6 +36,7 @@ use burn::tensor::{Device, Tensor, TensorData};
 use dyad_kernels::{PackedMatrix, matmul_packed_parts};
 
 use crate::backbone::Backbone;
+use crate::error::ModelError;
 use crate::inference::Kernels;
 
 /// A linear layer's weight, packed, and its bias.
@@ -239,26 +240,46 @@ fn bf16x3_enabled() -> bool {
 /// AMX, unless the environment sets `DYAD_MATMUL=f32`.
 ///
 /// # Panics
-/// If `DYAD_MATMUL` holds anything else than `f32` or `bf16x3` (a typo must not silently
-/// pick one).
+/// If `DYAD_MATMUL` holds anything else than `f32` or `bf16x3` (a typo must not silently pick
+/// one); a program checks that up front with [`check_matmul_env`] (`dyad` does).
 pub fn matmul_precision() -> MatmulPrecision {
-    static PRECISION: OnceLock<MatmulPrecision> = OnceLock::new();
-    *PRECISION.get_or_init(|| match std::env::var("DYAD_MATMUL").as_deref() {
-        Ok("f32") => MatmulPrecision::F32,
-        Ok("bf16x3") | Err(std::env::VarError::NotPresent) => {
-            if dyad_kernels::amx_available() {
-                MatmulPrecision::Bf16x3
-            } else {
-                MatmulPrecision::F32
+    match check_matmul_env() {
+        Ok(precision) => precision,
+        Err(e) => panic!("{e}"),
+    }
+}
+
+/// [`matmul_precision`], or the error naming `DYAD_MATMUL`'s unknown value. Read once per
+/// process.
+pub fn check_matmul_env() -> Result<MatmulPrecision, ModelError> {
+    static PRECISION: OnceLock<Result<MatmulPrecision, ModelError>> = OnceLock::new();
+    PRECISION
+        .get_or_init(|| {
+            let value = match std::env::var_os("DYAD_MATMUL") {
+                None => return Ok(default_precision()),
+                Some(value) => value,
+            };
+            match value.to_str() {
+                Some("f32") => Ok(MatmulPrecision::F32),
+                Some("bf16x3") => Ok(default_precision()),
+                _ => Err(ModelError::Environment {
+                    name: "DYAD_MATMUL",
+                    value: value.to_string_lossy().into_owned(),
+                    expected: "use f32 (Flex's f32 gemm) or bf16x3 (three bf16 products on the AMX \
+                               tile unit, the default where the CPU has it), or unset it",
+                }),
             }
-        }
-        Ok(other) => panic!(
-            "DYAD_MATMUL={other:?}: use f32 (Flex's gemm) or bf16x3 (AMX, the default where the CPU has it)"
-        ),
-        Err(std::env::VarError::NotUnicode(v)) => {
-            panic!("DYAD_MATMUL={v:?}: use f32 or bf16x3")
-        }
-    })
+        })
+        .clone()
+}
+
+/// bf16x3 where the CPU has AMX, else f32 (`DYAD_MATMUL=bf16x3` cannot conjure the unit).
+fn default_precision() -> MatmulPrecision {
+    if dyad_kernels::amx_available() {
+        MatmulPrecision::Bf16x3
+    } else {
+        MatmulPrecision::F32
+    }
 }
 
 impl Backbone {
