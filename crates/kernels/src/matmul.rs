@@ -49,7 +49,10 @@ const ALIGN: usize = 64;
 #[inline(always)]
 fn bf16_bits(v: f32) -> u16 {
     let bits = v.to_bits();
-    ((bits + 0x7fff + ((bits >> 16) & 1)) >> 16) as u16
+    // Wrapping: no overflow check in the dev profile's loop (it kept the split from
+    // vectorising); finite values never wrap, NaN stays NaN and the largest values round to
+    // infinity, as round-to-nearest-even does.
+    (bits.wrapping_add(0x7fff + ((bits >> 16) & 1)) >> 16) as u16
 }
 
 /// The value of bf16 bits.
@@ -272,15 +275,12 @@ fn run(x: &[f32], w: &PackedMatrix, bias: Option<&[f32]>, gelu: bool, parts: &mu
     let depth = 2 * k_pad;
     SCRATCH.with_borrow_mut(|(lhs, product)| {
         lhs.resize(m_pad * depth, 0);
-        for (row, dst) in x.chunks_exact(k).zip(lhs.chunks_exact_mut(depth)) {
-            let (hi, lo) = dst.split_at_mut(k_pad);
-            for ((&v, h), l) in row.iter().zip(&mut *hi).zip(&mut *lo) {
-                (*h, *l) = split(v);
-            }
-            // The inner padding (k to k_pad) is zero in both parts.
-            hi[k..].fill(0);
-            lo[k..].fill(0);
-        }
+        pulp::Arch::new().dispatch(Split {
+            x,
+            lhs: &mut lhs[..rows * depth],
+            k,
+            k_pad,
+        });
         // Padding rows: zero (the buffer holds an earlier call's values).
         lhs[rows * depth..].fill(0);
         product.resize(m_pad * n_pad, 0.0);
@@ -288,30 +288,98 @@ fn run(x: &[f32], w: &PackedMatrix, bias: Option<&[f32]>, gelu: bool, parts: &mu
         let width = n / parts.len();
         for (p, part) in parts.iter_mut().enumerate() {
             let columns = p * width..(p + 1) * width;
-            let rows_out = part
-                .chunks_exact_mut(width)
-                .zip(product.chunks_exact(n_pad));
-            match bias.map(|b| &b[columns.clone()]) {
-                Some(b) if !gelu => {
-                    for (dst, src) in rows_out {
-                        for ((d, s), b) in dst.iter_mut().zip(&src[columns.clone()]).zip(b) {
-                            *d = s + b;
-                        }
-                    }
-                }
-                _ => {
-                    for (dst, src) in rows_out {
-                        dst.copy_from_slice(&src[columns.clone()]);
-                    }
-                }
-            }
-            match (bias.map(|b| &b[columns]), gelu) {
+            let bias = bias.map(|b| &b[columns.clone()]);
+            pulp::Arch::new().dispatch(Store {
+                product,
+                n_pad,
+                columns: columns.clone(),
+                bias: bias.filter(|_| !gelu),
+                out: part,
+            });
+            match (bias, gelu) {
                 (Some(b), true) => bias_gelu_rows(part, b),
                 (None, true) => crate::gelu::gelu(part),
                 _ => {}
             }
         }
     });
+}
+
+/// `[x_hi | x_lo]` of every row of `x`, the inner padding zero (compiled per instruction set
+/// by [`pulp::Arch::dispatch`]: the split vectorises).
+struct Split<'a> {
+    x: &'a [f32],
+    lhs: &'a mut [u16],
+    k: usize,
+    k_pad: usize,
+}
+
+impl pulp::WithSimd for Split<'_> {
+    type Output = ();
+
+    #[inline(always)]
+    fn with_simd<S: pulp::Simd>(self, _simd: S) {
+        let (k, k_pad) = (self.k, self.k_pad);
+        for (row, dst) in self
+            .x
+            .chunks_exact(k)
+            .zip(self.lhs.chunks_exact_mut(2 * k_pad))
+        {
+            let (hi, lo) = dst.split_at_mut(k_pad);
+            // Fixed blocks of 16 vectorise (iterator chains over both outputs stayed scalar).
+            let whole = k / 16 * 16;
+            for ((h, l), v) in hi[..whole]
+                .chunks_exact_mut(16)
+                .zip(lo[..whole].chunks_exact_mut(16))
+                .zip(row.chunks_exact(16))
+            {
+                let (h, l, v): (&mut [u16; 16], &mut [u16; 16], &[f32; 16]) = (
+                    h.try_into().expect("16"),
+                    l.try_into().expect("16"),
+                    v.try_into().expect("16"),
+                );
+                for i in 0..16 {
+                    (h[i], l[i]) = split(v[i]);
+                }
+            }
+            for i in whole..k {
+                (hi[i], lo[i]) = split(row[i]);
+            }
+            hi[k..].fill(0);
+            lo[k..].fill(0);
+        }
+    }
+}
+
+/// The valid rows and `columns` of the padded product into `out`, plus `bias` when given
+/// (compiled per instruction set by [`pulp::Arch::dispatch`]).
+struct Store<'a, 'b> {
+    product: &'a [f32],
+    n_pad: usize,
+    columns: std::ops::Range<usize>,
+    bias: Option<&'a [f32]>,
+    out: &'a mut &'b mut [f32],
+}
+
+impl pulp::WithSimd for Store<'_, '_> {
+    type Output = ();
+
+    #[inline(always)]
+    fn with_simd<S: pulp::Simd>(self, _simd: S) {
+        let width = self.columns.len();
+        let rows = self.out.chunks_exact_mut(width);
+        for (dst, src) in rows.zip(self.product.chunks_exact(self.n_pad)) {
+            let src = &src[self.columns.clone()];
+            match self.bias {
+                Some(b) => {
+                    for ((d, s), b) in dst.iter_mut().zip(src).zip(b) {
+                        *d = s + b;
+                    }
+                }
+                None => dst.copy_from_slice(src),
+            }
+        }
+    }
 }
 
 /// The tile unit: enabling it and the blocked product.
@@ -415,17 +483,55 @@ mod tiles {
         assert!(product.len() >= m_pad * n_pad);
         configure();
         let lhs_stride = depth * 2;
+        // Rows in chunks whose converted input stays in a core's L2 cache (about 512 KB of
+        // it) while every column block passes over them: without the chunks a long call (804
+        // rows of the full path on one thread) re-read 1.7 MB of input from L3 per column block
+        // and ran 3x slower than two threads on half the rows each.
+        let blocks = (CHUNK_BYTES / (BLOCK * lhs_stride)).max(1);
+        for first in (0..m_pad / BLOCK).step_by(blocks) {
+            let rows = first..(first + blocks).min(m_pad / BLOCK);
+            for block_column in 0..n_pad / BLOCK {
+                // SAFETY: the asserts above hold the sizes `product_rows` reads and writes
+                // within; `rows` and `block_column` stay inside `m_pad` and `n_pad` by these
+                // loops.
+                unsafe {
+                    product_rows(lhs, rhs, product, rows.clone(), block_column, k_pad, n_pad);
+                }
+            }
+        }
+    }
+
+    /// Input bytes per row chunk of [`product`] (about a quarter of a core's L2 cache here).
+    const CHUNK_BYTES: usize = 512 * 1024;
+
+    /// One column block of [`product`] over the row blocks `rows`.
+    ///
+    /// # Safety
+    /// `lhs`, `rhs` and `product` hold at least what [`product`] asserts for `m_pad`,
+    /// `k_pad` and `n_pad`; `rows` lie below `m_pad / 32` and `block_column` below
+    /// `n_pad / 32`; the tile unit is enabled and configured on this thread.
+    unsafe fn product_rows(
+        lhs: &[u16],
+        rhs: &[u16],
+        product: &mut [f32],
+        rows: std::ops::Range<usize>,
+        block_column: usize,
+        k_pad: usize,
+        n_pad: usize,
+    ) {
+        let depth = 2 * k_pad;
+        let lhs_stride = depth * 2;
         let out_stride = n_pad * 4;
         // A panel: 16 columns of W_hi then of W_lo, `depth / 2` pair rows of 64 bytes.
         let panel = depth * 16;
         // From a panel's W_hi rows to its W_lo rows, and from x_hi to x_lo, in bytes.
         let (low_rhs, low_lhs) = (k_pad * 32, k_pad * 2);
-        for block_column in 0..n_pad / BLOCK {
+        {
             let right = &rhs[2 * block_column * panel..];
-            for block_row in 0..m_pad / BLOCK {
+            for block_row in rows {
                 let left = &lhs[block_row * BLOCK * depth..];
                 let out = &mut product[block_row * BLOCK * n_pad + block_column * BLOCK..];
-                // SAFETY: the asserts above keep every tile access inside the slices: the
+                // SAFETY: the caller's sizes (see # Safety) keep every tile access inside the slices: the
                 // left tiles read rows `block_row * 32 ..+ 32` of `lhs` (`depth` values each,
                 // 32 per load, both halves), the right tiles panels `2 block_column` and `+ 1`
                 // (`depth * 16` values each); the stores write rows `..+ 32`, columns
@@ -622,6 +728,34 @@ mod tests {
             .fold(0.0, f64::max);
         assert!(worst < 2e-5, "{worst}");
         assert!(worst > 1e-9, "{worst}");
+    }
+
+    #[test]
+    fn a_long_call_on_one_thread_runs_in_row_chunks_and_matches() {
+        // 600 rows of k = 512 on one thread: three chunks of 256 rows in `tiles::product`.
+        if !amx_available() {
+            eprintln!("skipped: no AMX on this CPU");
+            return;
+        }
+        let (rows, k, n) = (600, 512, 64);
+        let (x, w) = (values(rows * k, 14), values(k * n, 15));
+        let packed = PackedMatrix::pack(&w, k, n);
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(1)
+            .build()
+            .unwrap();
+        let mut got = vec![f32::NAN; rows * n];
+        pool.install(|| matmul_packed(&x, &packed, None, false, &mut got));
+        let want = reference(&x, &w, &vec![0.0; n], k, n);
+        let scale = scale(&x, &w, k, n);
+        for i in 0..rows * n {
+            let error = (got[i] as f64 - want[i]).abs() / scale[i];
+            assert!(error <= 2e-5, "at {i}: {} vs {}", got[i], want[i]);
+        }
+        // And the rows split over threads give the same bits.
+        let mut split = vec![f32::NAN; rows * n];
+        matmul_packed(&x, &packed, None, false, &mut split);
+        assert_eq!(got, split);
     }
 
     #[test]

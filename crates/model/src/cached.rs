@@ -12,8 +12,8 @@
 //!
 //! The layer arithmetic is [`crate::inference`]'s: Burn's post-norm `TransformerEncoderLayer`
 //! written out on the same parameters (so any checkpoint runs on this path unchanged), on
-//! dyad's attention and GELU kernels ([`crate::fast_ops`]) and, on Flex, the packed-weight
-//! matmuls ([`crate::packed`]; also the readout); no mask is needed here, the split into condition rows and
+//! dyad's attention and GELU kernels ([`crate::fast_ops`]) and, on Flex with AMX, the
+//! packed-weight bf16x3 matmuls ([`crate::packed`]; also the readout); no mask is needed here, the split into condition rows and
 //! step rows is the mask.
 //!
 //! Work per step at the paper size: 46 of 201 rows through every projection and feed-forward,

@@ -12,10 +12,11 @@
 //! Each layer: `a = attention(q, k, v)` with `q, k, v` the query/key/value projections of all
 //! `batch * n` rows (one matmul each) split into heads as strided views (no copy), then
 //! `x = norm_1(x + dropout(output(a)))`, `x = norm_2(x + dropout(W2 gelu(W1 x + b1) + b2))`.
-//! On Flex the linear layers (`q, k, v` fused into one matmul, the output projection, both
-//! feed-forward matrices with bias and GELU fused) run on the backbone's packed weights
-//! ([`crate::packed`], [`dyad_kernels::matmul_packed`]) instead of Flex's `gemm`, which
-//! repacks the weights on every call. The cached path ([`crate::cached`]) runs the same layer
+//! On Flex, where the CPU has AMX, the linear layers (`q, k, v` fused into one matmul, the
+//! output projection, both feed-forward matrices with bias and GELU fused) run on the
+//! backbone's packed weights in bf16x3 ([`crate::packed`], [`dyad_kernels::matmul_packed`]:
+//! about 16 mantissa bits) instead of Flex's f32 `gemm`; elsewhere, and with
+//! `DYAD_MATMUL=f32`, on Flex's gemm. The cached path ([`crate::cached`]) runs the same layer
 //! with cached condition keys/values.
 //! [`Kernels::Burn`] keeps the previous implementation (Burn's fused attention kernel, Burn's
 //! GELU and Burn's linear layers) for the benchmark's before/after comparison in one process.

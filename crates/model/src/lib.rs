@@ -19,7 +19,10 @@
 //! Sequence-level baselines (LDA-single, LDA-dual; `model.architecture`) denoise whole
 //! sequences with [`MotionDenoiser::forward_sequence`] ([`sequence`]). Without
 //! autodiff the encoder runs as [`inference`] (Burn's layer arithmetic, with the attention
-//! softmax and the GELU on the vectorised kernels of `dyad-kernels`), and on Flex the batch
+//! softmax and the GELU on the vectorised kernels of `dyad-kernels`; where the CPU has AMX,
+//! its matmuls on weights packed once per model in bf16x3, three bf16 tile products of about
+//! 16 mantissa bits: `packed`, [`matmul_precision`], `DYAD_MATMUL=f32` to keep Flex's f32
+//! gemm), and on Flex the batch
 //! is cut into one chunk per rayon thread, each chunk's tokens, encoder and readout serially
 //! on its own core (`batch_split`); training runs Burn's layers written out with the
 //! dropout masks drawn in parallel (`train_encoder`, `dropout`). An inference binary should
