@@ -5,13 +5,14 @@
 //! and the attention softmax, whose `exp` runs the same way inside Flex's fused attention
 //! kernel; and, for training, the dropout mask that Burn draws element by element from one
 //! sequential RNG ([`dropout_mask`]: a counter-based stream, filled by all threads). Here they
-//! are written as plain loops over 16-lane chunks that the compiler vectorises. And the
-//! inference matmuls: [`matmul_packed`] multiplies by a weight matrix packed once
-//! ([`PackedMatrix`]) instead of repacked on every call as a general GEMM does, written with
-//! pulp's explicit SIMD types (a register tile of fused multiply-adds). [`pulp::Arch::dispatch`]
-//! runs every kernel compiled for the CPU's best instruction set (AVX-512, AVX2+FMA, or the
-//! x86-64 baseline: one binary, chosen at run time; no `unsafe` outside the AMX tile code). This crate is built at `opt-level = 3` even in the dev profile (the workspace
-//! `Cargo.toml`): the loop vectoriser does not run at opt-level 1.
+//! are written as plain loops over 16-lane chunks that the compiler vectorises;
+//! [`pulp::Arch::dispatch`] runs each compiled for the CPU's best instruction set (AVX-512,
+//! AVX2+FMA, or the x86-64 baseline: one binary, chosen at run time). And the inference
+//! matmuls on the AMX tile unit where the CPU has one ([`amx_available`]): [`matmul_packed`]
+//! multiplies by a weight matrix packed once ([`PackedMatrix`]) in bf16x3, three bf16 tile
+//! products that keep about 16 mantissa bits (the tile instructions are inline assembly, the
+//! one `unsafe` of this crate). This crate is built at `opt-level = 3` even in the dev
+//! profile (the workspace `Cargo.toml`): the loop vectoriser does not run at opt-level 1.
 //!
 //! Data flow: `dyad-model`'s inference encoder takes a tensor's `f32` buffer out of Burn
 //! (`into_data`, zero-copy for a freshly computed tensor), runs a kernel in place and wraps
@@ -19,8 +20,8 @@
 //!
 //! Accuracy (pinned by the tests against `f64` references): [`erf`] within 5e-7 absolute,
 //! [`exp`] within 2e-7 relative; so [`gelu`] (2e-6) and [`softmax_rows`] (1e-6) agree with
-//! Burn's ops far inside the 1e-5 relative the encoder tests allow; [`matmul_packed`] sums in
-//! `f32` in order over `k`, within `1e-5 sqrt(k)` relative of an `f64` product.
+//! Burn's ops far inside the 1e-5 relative the encoder tests allow; [`matmul_packed`] is
+//! within 5e-6 of an `f64` product's term scale (`sum |x| |w|`; an `f32` gemm: about 1e-7).
 
 mod dropout;
 mod exp;

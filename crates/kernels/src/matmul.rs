@@ -3,14 +3,16 @@
 //!
 //! On an x86 CPU with AMX (Intel Sapphire Rapids and later) one `tdpbf16ps` multiplies a
 //! `16 x 32` by a `32 x 16` bf16 tile into `16 x 16` `f32` sums: measured here about 890
-//! GFLOP/s on one core, against about 150 for Flex's AVX-512 `f32` gemm. bf16 alone keeps 8
+//! GFLOP/s on one core with its four tile loads per four products, 2.9 TFLOP/s from loaded
+//! tiles, against about 150 GFLOP/s for Flex's AVX-512 `f32` gemm. bf16 alone keeps 8
 //! mantissa bits, too few for the model. Here every value is split into a high and a low bf16
 //! part, `v = hi(v) + lo(v) + r` with `|r| <= 2^-17 |v|`, and the product is the sum of the
 //! three terms that matter, `x_hi W_hi + x_lo W_hi + x_hi W_lo` (only `x_lo W_lo`, about
 //! `2^-16` of a term, is dropped; the sums are `f32`). This is the precision JAX calls
-//! `Precision.HIGH` (`bf16_3x`). Measured against an `f64` product (the tests): within about
-//! `1e-5` of the terms' scale, against about `1e-7` for an `f32` gemm; the model's outputs
-//! move by about `1e-5` of their size (`dyad-model`'s tests bound it).
+//! `Precision.HIGH` (`bf16_3x`). Measured against an `f64` product (the tests): within
+//! 1.2e-6 to 4.9e-6 of the terms' scale `sum |x| |w|` (the tests allow 2e-5), against about
+//! `1e-7` for an `f32` gemm; the model's outputs move by about `1e-5` of their size
+//! (`dyad-model`'s tests bound it).
 //!
 //! The weights are packed **once** as `[W_hi; W_lo]` (`[2 k, n]`, in the tile unit's
 //! pair-interleaved layout, [`PackedMatrix`]: as many bytes as the `f32` matrix) and every
