@@ -158,7 +158,7 @@ print("cached window's GFLOP/s on the work it does over that round's ceiling (go
 print("dyad matmul: the same over dyad's own 2048^2 matmul in that round, on the kernel its window")
 print("runs on (Flex's gemm for f32, the AMX kernel for bf16x3). dyad matmul f32: Flex's gemm;")
 print("bf16x3-amx: three bf16 products on the AMX tile unit (about 16 mantissa bits, within 5e-6 of")
-print("an f64 product's term scale; crates/kernels/src/matmul.rs), dyad's default where the CPU has")
+print("an f64 product's term scale; crates/kernels/src/matmul/), dyad's default where the CPU has")
 print("AMX. The anchor is f32 (MKL) in every row.")
 if noisy:
     print()

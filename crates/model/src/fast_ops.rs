@@ -33,7 +33,7 @@ pub(crate) fn in_place<const D: usize>(x: Tensor<D>, kernel: impl FnOnce(&mut [f
 }
 
 /// The tensor's values (a copy).
-fn values<const D: usize>(x: &Tensor<D>) -> Vec<f32> {
+pub(crate) fn values<const D: usize>(x: &Tensor<D>) -> Vec<f32> {
     x.to_data()
         .try_to_vec::<f32>()
         .expect("the inference encoder runs in f32")

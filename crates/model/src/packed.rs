@@ -37,6 +37,7 @@ use dyad_kernels::{PackedMatrix, matmul_packed_parts};
 
 use crate::backbone::Backbone;
 use crate::error::ModelError;
+use crate::fast_ops::values;
 use crate::inference::Kernels;
 
 /// A linear layer's weight, packed, and its bias.
@@ -44,13 +45,6 @@ use crate::inference::Kernels;
 pub(crate) struct PackedLinear {
     weight: PackedMatrix,
     bias: Option<Vec<f32>>,
-}
-
-/// The values of a tensor (a copy; the parameters stay where they are).
-fn values<const D: usize>(x: &Tensor<D>) -> Vec<f32> {
-    x.to_data()
-        .try_to_vec::<f32>()
-        .expect("the inference encoder runs in f32")
 }
 
 impl PackedLinear {
@@ -231,11 +225,6 @@ impl MatmulPrecision {
     }
 }
 
-/// Whether the inference paths run on the packed weights.
-fn bf16x3_enabled() -> bool {
-    matmul_precision() == MatmulPrecision::Bf16x3
-}
-
 /// The matmul of the inference paths on Flex: [`MatmulPrecision::Bf16x3`] where the CPU has
 /// AMX, unless the environment sets `DYAD_MATMUL=f32`.
 ///
@@ -286,7 +275,10 @@ impl Backbone {
     /// The packed weights for the inference paths on `device`: packed on first use; `None`
     /// off Flex or on an autodiff device (those paths keep Burn's matmuls).
     pub(crate) fn packed(&self, device: &Device) -> Option<Arc<PackedEncoder>> {
-        if device.is_autodiff() || *device != Device::flex() || !bf16x3_enabled() {
+        if device.is_autodiff()
+            || *device != Device::flex()
+            || matmul_precision() != MatmulPrecision::Bf16x3
+        {
             return None;
         }
         Some(
