@@ -8,7 +8,7 @@ use clap::Parser;
 fn main() -> std::process::ExitCode {
     let args = cli::Cli::parse();
     // A bad DYAD_FAILPOINT (a test setting) is refused before any work starts.
-    if let Err(e) = dyad_data::failpoint::check_env() {
+    if let Err(e) = dyad_fs::failpoint::check_env() {
         eprintln!("error: {e}");
         return std::process::ExitCode::FAILURE;
     }

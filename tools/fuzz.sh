@@ -21,16 +21,16 @@ targets=(
   "tokens_npy fuzz_parsers"
   "codebook fuzz_parsers"
   "joint_map fuzz_parsers"
-  "synth_config fuzz_parsers"
+  "synth_config fuzz_synth"
   "prepare_config fuzz_parsers"
   "cache_header fuzz_parsers"
   "cache_clip fuzz_parsers"
   "experiment_config fuzz_configs"
-  "sweep_file fuzz_configs"
+  "sweep_file fuzz_sweep"
   "bundle fuzz_bundle"
 )
 wanted=("$@")
-cargo test --workspace --no-run --test fuzz_parsers --test fuzz_configs --test fuzz_bundle >/dev/null
+cargo test --workspace --no-run --test fuzz_parsers --test fuzz_synth --test fuzz_configs --test fuzz_sweep --test fuzz_bundle >/dev/null
 status=0
 for t in "${targets[@]}"; do
   read -r name binary <<<"$t"

@@ -69,7 +69,7 @@ pub fn run(args: FeaturesArgs) -> anyhow::Result<()> {
     for (k, row) in features.rows.iter().enumerate() {
         write_row(&mut csv, k, args.fps, row)?;
     }
-    dyad_data::atomic::write_atomic(&args.output, &csv)
+    dyad_fs::atomic::write_atomic(&args.output, &csv)
         .with_context(|| format!("{}: cannot write the output CSV", args.output.display()))?;
 
     let tokens = match &features.token_origin {

@@ -101,7 +101,7 @@ pub fn run(args: MetricsArgs) -> Result<()> {
     print!("{}", result.summary());
     if let Some(path) = &args.output {
         let json = serde_json::to_string_pretty(&result).expect("scores serialise to JSON");
-        dyad_data::atomic::write_atomic(path, json.as_bytes())
+        dyad_fs::atomic::write_atomic(path, json.as_bytes())
             .with_context(|| format!("cannot write {}", path.display()))?;
         println!("wrote {}", path.display());
     }

@@ -11,7 +11,7 @@
 //! - `--overwrite` means one thing everywhere: replace this command's own earlier output at
 //!   `-o` instead of refusing it or reusing it (train: start the run folder again; prepare:
 //!   rebuild an up-to-date cache; sweep: run again runs the manifest lists as done). Files are
-//!   always written atomically (`dyad_data::atomic`), so a single output file is simply
+//!   always written atomically (`dyad_fs::atomic`), so a single output file is simply
 //!   replaced.
 //! - Choices are `clap::ValueEnum`s (`--help` lists them); numbers with a range are checked
 //!   by a value parser (`args.rs`, or clap's `value_parser!(u32).range(..)`).

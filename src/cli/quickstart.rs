@@ -11,7 +11,7 @@ use anyhow::{Context, Result};
 use clap::Args;
 use dyad_data::dataset::prepare::{PrepareConfig, open_verified};
 use dyad_data::dataset::{DatasetKind, Split, WindowConfig, WindowDataset};
-use dyad_data::synth::{SynthConfig, generate};
+use dyad_synth::{SynthConfig, generate};
 use std::path::PathBuf;
 use std::sync::Arc;
 use std::time::Instant;

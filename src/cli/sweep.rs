@@ -8,8 +8,8 @@ use std::process::Command;
 
 use anyhow::{Context, Result, bail};
 use clap::Args;
+use dyad_sweep::{Launch, RunOptions, SlurmOptions, SweepRun, SweepSpec};
 use dyad_train::config;
-use dyad_train::sweep::{self, Launch, RunOptions, SlurmOptions, SweepRun, SweepSpec};
 
 #[derive(Debug, Args)]
 pub struct SweepArgs {
@@ -73,7 +73,7 @@ pub fn run(args: SweepArgs) -> Result<()> {
         sweep.dir.display()
     );
     if args.dry_run {
-        for line in sweep::dry_run(&sweep, &options, build)? {
+        for line in dyad_sweep::dry_run(&sweep, &options, build)? {
             println!("{line}");
         }
         return Ok(());
@@ -84,7 +84,7 @@ pub fn run(args: SweepArgs) -> Result<()> {
             args.jobs,
             std::env::current_dir().context("reading the working directory")?,
         );
-        sweep::write_slurm(&sweep, &opts, build, script)?;
+        dyad_sweep::write_slurm(&sweep, &opts, build, script)?;
         eprintln!(
             "wrote {} (submit with `sbatch {}`); manifest in {}",
             script.display(),
@@ -93,7 +93,7 @@ pub fn run(args: SweepArgs) -> Result<()> {
         );
         return Ok(());
     }
-    let outcome = sweep::run(&sweep, &options, build, |p| eprintln!("{p}"))?;
+    let outcome = dyad_sweep::run(&sweep, &options, build, |p| eprintln!("{p}"))?;
     eprintln!(
         "{} done, {} skipped, {} failed; manifest {}",
         outcome.done,

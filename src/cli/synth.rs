@@ -1,11 +1,11 @@
 //! `dyad synth -o <dir> [--pairs N] [--seconds S] [--seed K] [--beat-clips N] [--beat-seconds S]
 //! [--config synth.toml]`: writes the synthetic dataset (SPEC 3.3) in the InterAct and BEAT
 //! layouts plus `synth_truth.json`. Flags override the config file, which overrides the
-//! defaults of `dyad_data::synth::SynthConfig`.
+//! defaults of `dyad_synth::SynthConfig`.
 
 use anyhow::{Context, Result};
 use clap::Args;
-use dyad_data::synth::{SynthConfig, generate};
+use dyad_synth::{SynthConfig, generate};
 use indicatif::{ProgressBar, ProgressStyle};
 use std::path::PathBuf;
 use std::time::Instant;

@@ -22,20 +22,13 @@
 //! assert!(world.positions[head].y > 1.4);
 //! ```
 
-pub mod atomic;
 pub mod audio;
 pub mod bvh;
 pub mod dataset;
-pub mod failpoint;
 pub mod fk;
-pub mod hash;
 pub mod layout;
-pub mod lock;
 pub mod motion;
 pub mod resample;
 pub mod retarget;
-pub mod rigs;
 pub mod rotation;
 pub mod skeleton;
-pub mod synth;
-pub mod toml_error;

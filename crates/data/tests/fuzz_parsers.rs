@@ -1,5 +1,6 @@
 //! Fuzz targets for every file format a user can hand dyad's data side: BVH, WAV, `.tokens.npy`,
-//! the tokenizer codebook, joint-map TOML, synth and prepare configs, the prepared cache's
+//! the tokenizer codebook, joint-map TOML, prepare configs (synth configs:
+//! `crates/synth/tests/fuzz_synth.rs`), the prepared cache's
 //! header and clip files. Each input must end in `Ok` or a typed error: no panic, no hang, no
 //! huge allocation (see `fuzz_support`). CI runs a small count per target; `tools/fuzz.sh`
 //! runs a million (`DYAD_FUZZ_CASES`).
@@ -17,7 +18,6 @@ use dyad_data::dataset::cache::{CacheHeader, ClipEntry, decode_clip, encode_clip
 use dyad_data::dataset::clip::{ClipData, PersonTrack, Split};
 use dyad_data::layout::{MOTION_DIM, SPEECH_DIM, TRAJ_DIM};
 use dyad_data::retarget::JointMap;
-use dyad_data::synth::SynthConfig;
 use fuzz_support::{Guard, fuzz, label};
 
 #[global_allocator]
@@ -222,21 +222,6 @@ fn fuzz_joint_map() {
     ];
     fuzz("joint_map", CI_CASES, seeds, dict, cases_dir(), |b| {
         JointMap::from_toml(text(b)?, "map.toml")
-            .map(|_| ())
-            .map_err(|e| label(&e))
-    });
-}
-
-#[test]
-fn fuzz_synth_config() {
-    let seeds = vec![
-        toml::to_string(&SynthConfig::default())
-            .unwrap()
-            .into_bytes(),
-    ];
-    let dict: &[&[u8]] = &[b" = ", b"[", b"]", b"true", b"false", b"\"", b"-1", b"1e9"];
-    fuzz("synth_config", CI_CASES, seeds, dict, cases_dir(), |b| {
-        SynthConfig::from_toml(text(b)?, "synth.toml")
             .map(|_| ())
             .map_err(|e| label(&e))
     });

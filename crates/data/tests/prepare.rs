@@ -11,7 +11,7 @@ use dyad_data::layout::{SPEECH_DIM, decode_motion_frame};
 use dyad_data::motion::Motion;
 use dyad_data::resample::resample;
 use dyad_data::skeleton::Skeleton;
-use dyad_data::synth::{SynthConfig, SynthTruth, generate};
+use dyad_synth::{SynthConfig, SynthTruth, generate};
 use std::path::Path;
 
 fn small_set(dir: &Path) -> SynthTruth {

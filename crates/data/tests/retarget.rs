@@ -4,9 +4,9 @@
 
 use dyad_data::motion::Motion;
 use dyad_data::retarget::{JointMap, retarget};
-use dyad_data::rigs;
 use dyad_data::rotation::{Euler, EulerOrder, Quat, Vec3};
 use dyad_data::skeleton::{Side, Skeleton};
+use dyad_synth::rigs;
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 

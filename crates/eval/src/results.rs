@@ -292,11 +292,9 @@ impl SystemResults {
     /// Writes the file atomically (pretty JSON).
     pub fn write(&self, path: &Path) -> Result<(), ResultsError> {
         let text = serde_json::to_string_pretty(self).expect("results serialise to JSON");
-        dyad_data::atomic::write_atomic(path, text.as_bytes()).map_err(|source| {
-            ResultsError::Write {
-                path: path.to_path_buf(),
-                source,
-            }
+        dyad_fs::atomic::write_atomic(path, text.as_bytes()).map_err(|source| ResultsError::Write {
+            path: path.to_path_buf(),
+            source,
         })
     }
 }

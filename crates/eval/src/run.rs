@@ -348,7 +348,7 @@ fn run_unit(
         };
     let path = result_path(out, &unit.name);
     let json = serde_json::to_vec_pretty(&result).expect("unit results serialise");
-    dyad_data::atomic::write_atomic(&path, &json).map_err(|source| EvalError::Write {
+    dyad_fs::atomic::write_atomic(&path, &json).map_err(|source| EvalError::Write {
         path: path.clone(),
         source,
     })?;

@@ -7,12 +7,12 @@ use std::path::Path;
 use dyad_data::bvh;
 use dyad_data::rotation::EulerOrder;
 use dyad_data::skeleton::Skeleton;
-use dyad_data::synth::SynthConfig;
-use dyad_data::synth::body::BodyRig;
-use dyad_data::synth::clip::{PersonClip, SAMPLE_RATE, conversation};
 use dyad_eval::files::{LoadOptions, load_dir};
 use dyad_eval::score::{ScoreConfig, score_sets};
 use dyad_eval::{ClipSample, Metric, PersonSample};
+use dyad_synth::SynthConfig;
+use dyad_synth::body::BodyRig;
+use dyad_synth::clip::{PersonClip, SAMPLE_RATE, conversation};
 
 fn write_wav(path: &Path, samples: &[f32]) {
     let spec = hound::WavSpec {

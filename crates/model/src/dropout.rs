@@ -20,7 +20,7 @@ use crate::fast_ops::in_place;
 
 /// The key of the dropout masks' streams, mixed into every seed (domain separation from other
 /// users of the same device draws). Its value changes which masks a seeded run draws, and so
-/// the trained model: with key 0 the 300-step quickstart model of `tests/cli_generate.rs`
+/// the trained model: with key 0 the 300-step quickstart model of `tests/cli/generate.rs`
 /// walked the pair into each other within its minute, with keys 1 and 2 it did not, and with
 /// Burn's own masks it did not either. That check is sensitive to the draws of so small a
 /// model; this is key 1 (the issue 11 note has the numbers).

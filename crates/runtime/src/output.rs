@@ -13,11 +13,11 @@
 use std::io::Write;
 use std::path::{Path, PathBuf};
 
-use dyad_data::atomic::write_atomic;
 use dyad_data::layout::{MOTION_DIM, SPEECH_DIM, decode_motion_frame};
 use dyad_data::motion::Motion;
 use dyad_data::rotation::EulerOrder;
 use dyad_data::skeleton::Skeleton;
+use dyad_fs::atomic::write_atomic;
 
 use crate::error::RuntimeError;
 use crate::offline::Generated;

@@ -27,8 +27,8 @@ use std::path::{Path, PathBuf};
 
 use burn::module::Module;
 use burn::optim::ModuleOptimizer;
-use dyad_data::atomic::write_atomic;
-use dyad_data::failpoint;
+use dyad_fs::atomic::write_atomic;
+use dyad_fs::failpoint;
 
 use crate::error::{Cause, TrainError, io};
 

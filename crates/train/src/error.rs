@@ -114,7 +114,7 @@ pub enum TrainError {
     },
     /// Another process trains in the same run folder.
     #[error(transparent)]
-    Lock(#[from] dyad_data::lock::LockError),
+    Lock(#[from] dyad_fs::lock::LockError),
 }
 
 /// The error behind a [`TrainError`] that adds context to it (what

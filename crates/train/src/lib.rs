@@ -1,4 +1,4 @@
-//! # dyad-train — experiment configs, the training loop, checkpoints, logging, sweeps (SPEC 5)
+//! # dyad-train — experiment configs, the training loop, checkpoints, logging (SPEC 5)
 //!
 //! Data flow of a run (internal modules in brackets):
 //!
@@ -25,7 +25,6 @@
 //!   `state.json` types); writing them stays inside the loop.
 //! - [`logging`]: the run's logs read back (`read_jsonl`, `read_scalars`) and the loss plot.
 //! - [`seeding`]: the random streams keyed by (seed, stream, index) that make runs repeatable.
-//! - [`sweep`]: grids of runs, local workers or a Slurm array.
 //! - One training step, for benchmarks: [`Trained`] (weights, EMA, AdamW and its step) with
 //!   [`StepStats`], [`Draws`] and the objectives [`motion_objective`] and
 //!   [`trajectory_objective`] ([`Objective`]).
@@ -60,7 +59,6 @@ mod run_models;
 mod schedule;
 pub mod seeding;
 pub mod sequence_objective;
-pub mod sweep;
 mod trainer;
 mod training_data;
 mod validation;

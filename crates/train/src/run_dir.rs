@@ -13,8 +13,8 @@
 
 use std::path::{Path, PathBuf};
 
-use dyad_data::atomic::write_atomic;
 use dyad_data::dataset::cache::Fingerprint;
+use dyad_fs::atomic::write_atomic;
 use serde::{Deserialize, Serialize};
 
 use crate::config::{ConfigSource, ExperimentConfig};

@@ -96,7 +96,7 @@ pub fn train(
     let models = Models::init(config, &run.data.inference, &run.devices[0])?;
     // One writer per run folder from here, before anything is written, to the end of the run
     // (released by the OS if the process is killed). A run that cannot start writes nothing.
-    let _lock = dyad_data::lock::FolderLock::acquire(&options.run_dir, "dyad train")?;
+    let _lock = dyad_fs::lock::FolderLock::acquire(&options.run_dir, "dyad train")?;
     let (mut models, mut progress) = run.open(source, models, observer)?;
     let resume_from = (options.mode == RunMode::Resume).then_some(progress.start);
     let mut log = ScalarLog::create(&options.run_dir, resume_from)?;

@@ -1,14 +1,14 @@
 //! Fuzz targets for the trainer's text inputs: experiment configs (TOML, after `extends` is
-//! resolved) with `--set` overrides, and sweep files. Every input ends in `Ok` or a typed
+//! resolved) with `--set` overrides (sweep files: `crates/sweep/tests/fuzz_sweep.rs`). Every
+//! input ends in `Ok` or a typed
 //! error: no panic, no hang, no huge allocation (see the data crate's `fuzz_support`).
 
 #[path = "../../data/tests/fuzz_support/mod.rs"]
 mod fuzz_support;
 
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
 use dyad_train::config;
-use dyad_train::sweep::SweepSpec;
 use fuzz_support::{Guard, fuzz, label};
 
 #[global_allocator]
@@ -71,31 +71,4 @@ fn fuzz_experiment_config() {
                 .map_err(|e| label(&e))
         },
     );
-}
-
-#[test]
-fn fuzz_sweep_file() {
-    let dir = repo().join("experiments/sweeps");
-    let seeds: Vec<Vec<u8>> = ["ablation.toml", "lr_width.toml"]
-        .iter()
-        .map(|f| std::fs::read(dir.join(f)).unwrap())
-        .collect();
-    let dict: &[&[u8]] = &[
-        b"[grid]\n",
-        b"[[runs]]\n",
-        b"name = ",
-        b"base = \"../tiny.toml\"\n",
-        b"set = [\"train.lr=1\"]\n",
-        b"\"train.lr\" = [1e-4, 5e-4]\n",
-        b"jobs = ",
-        b"[slurm]\n",
-        b"config = ",
-        b"\"a.b.c\"",
-    ];
-    let path = dir.join("fuzz.toml");
-    fuzz("sweep_file", CI_CASES, seeds, dict, &cases_dir(), |b| {
-        SweepSpec::parse(text(b)?, Path::new(&path))
-            .map(|_| ())
-            .map_err(|e| label(&e))
-    });
 }

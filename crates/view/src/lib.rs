@@ -122,7 +122,7 @@ pub fn write_view(input: &ViewInput, path: &Path) -> Result<ViewReport, ViewErro
             source,
         })?;
     }
-    dyad_data::atomic::write_atomic(path, html.as_bytes()).map_err(|source| ViewError::Io {
+    dyad_fs::atomic::write_atomic(path, html.as_bytes()).map_err(|source| ViewError::Io {
         action: "write",
         path: path.to_path_buf(),
         source,

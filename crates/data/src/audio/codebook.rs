@@ -94,7 +94,7 @@ impl Codebook {
             path: path.to_path_buf(),
             source,
         };
-        crate::atomic::write_atomic(path, text.as_bytes()).map_err(write_err)
+        dyad_fs::atomic::write_atomic(path, text.as_bytes()).map_err(write_err)
     }
 
     /// Reads and validates a codebook written by [`Codebook::save`].
@@ -114,7 +114,7 @@ impl Codebook {
             reason,
         };
         let file: CodebookFile =
-            toml::from_str(text).map_err(|e| bad(crate::toml_error::one_line(text, &e)))?;
+            toml::from_str(text).map_err(|e| bad(dyad_fs::toml_error::one_line(text, &e)))?;
         if file.format != FORMAT || file.version != VERSION {
             return Err(bad(format!(
                 "format {:?} version {}, expected {FORMAT:?} version {VERSION}",

@@ -72,7 +72,7 @@ pub fn to_string(bvh: &Bvh) -> String {
     out
 }
 
-/// Validates `bvh` and writes it to `path` atomically ([`crate::atomic::write_atomic`]:
+/// Validates `bvh` and writes it to `path` atomically ([`dyad_fs::atomic::write_atomic`]:
 /// temporary file in the same folder, sync, rename).
 pub fn write(path: &Path, bvh: &Bvh) -> Result<(), BvhError> {
     bvh.validate().map_err(|e| e.in_file(path))?;
@@ -83,7 +83,7 @@ pub fn write(path: &Path, bvh: &Bvh) -> Result<(), BvhError> {
         )));
     }
     let text = to_string(bvh);
-    crate::atomic::write_atomic(path, text.as_bytes()).map_err(|cause| BvhError::Io {
+    dyad_fs::atomic::write_atomic(path, text.as_bytes()).map_err(|cause| BvhError::Io {
         action: "write",
         path: path.to_path_buf(),
         cause,

@@ -15,9 +15,9 @@
 use super::clip::{ClipData, PersonTrack, Split};
 use super::source::DatasetKind;
 use super::stats::FeatureStats;
-use crate::atomic::write_atomic;
-use crate::hash::Fnv1a;
 use crate::layout::{MOTION_DIM, SPEECH_DIM, TRAJ_DIM};
+use dyad_fs::atomic::write_atomic;
+use dyad_fs::hash::Fnv1a;
 use std::path::{Path, PathBuf};
 
 /// Bump when the clip or header layout changes.

@@ -2,7 +2,7 @@
 //! persons, source files, frames, seconds, split and notes (trimming, skipped parts) — written
 //! as `manifest.csv` and `manifest.parquet` with polars, atomically.
 
-use crate::atomic::write_atomic;
+use dyad_fs::atomic::write_atomic;
 use polars::prelude::*;
 use std::path::Path;
 

@@ -152,7 +152,7 @@ pub fn seeded_split(names: &[String], seed: u64) -> Vec<Split> {
     let key = |n: &str| {
         // FNV-1a over the name, then a SplitMix64 finaliser over it and the seed: well spread
         // whatever the names look like.
-        let h = crate::hash::fnv1a_64(n.as_bytes());
+        let h = dyad_fs::hash::fnv1a_64(n.as_bytes());
         splitmix_finalise(h ^ seed.wrapping_mul(0x9E37_79B9_7F4A_7C15))
     };
     let mut order: Vec<usize> = (0..names.len()).collect();

@@ -197,50 +197,6 @@ pub fn guess_unit(bvh: &Bvh) -> Option<UnitGuess> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::rigs;
-    use crate::rotation::testing::random_quats;
-
-    #[test]
-    fn bvh_round_trip_keeps_the_motion_in_every_order() {
-        let beat = rigs::beat_like().scaled(0.01);
-        let n = beat.len();
-        let rots = random_quats(31, 3 * n);
-        let roots = vec![
-            Vec3::new(0.1, 1.0, -0.2),
-            Vec3::new(0.2, 1.1, -0.1),
-            Vec3::new(0.3, 0.9, 0.0),
-        ];
-        let clip = Motion::new(beat, 120.0, rots, roots).unwrap();
-        for order in EulerOrder::ALL {
-            let bvh = clip.to_bvh(order, 100.0);
-            let text = crate::bvh::to_string(&bvh);
-            let back = Motion::from_bvh(&crate::bvh::parse(&text).unwrap(), 0.01).unwrap();
-            assert_eq!(back.num_frames(), 3);
-            assert!((back.fps() - 120.0).abs() < 1e-3);
-            for f in 0..3 {
-                for (a, b) in clip.rotations(f).iter().zip(back.rotations(f)) {
-                    assert!(a.angle_to(*b) < 1e-5, "{order}");
-                }
-                assert!((clip.root(f) - back.root(f)).norm() < 1e-6);
-            }
-        }
-    }
-
-    #[test]
-    fn units_are_guessed_from_the_rest_height() {
-        let clip = Motion::rest(rigs::beat_like().scaled(0.01), 30.0, 1).unwrap();
-        assert_eq!(
-            guess_unit(&clip.to_bvh(EulerOrder::ZYX, 100.0))
-                .unwrap()
-                .unit,
-            "cm"
-        );
-        assert_eq!(
-            guess_unit(&clip.to_bvh(EulerOrder::ZYX, 1.0)).unwrap().unit,
-            "m"
-        );
-        assert!(guess_unit(&clip.to_bvh(EulerOrder::ZYX, 1e4)).is_none());
-    }
 
     #[test]
     fn position_channels_on_inner_joints_replace_offsets() {

@@ -196,7 +196,7 @@ impl JointMap {
     pub fn from_toml(text: &str, origin: &str) -> Result<JointMap, MapError> {
         let file: MapFile = toml::from_str(text).map_err(|e| MapError::Toml {
             path: origin.to_string(),
-            message: crate::toml_error::one_line(text, &e),
+            message: dyad_fs::toml_error::one_line(text, &e),
         })?;
         Ok(JointMap {
             name: file.name.unwrap_or_else(|| origin.to_string()),
@@ -336,7 +336,6 @@ impl JointMap {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::rigs;
     use crate::skeleton::Joint;
 
     #[test]
@@ -351,7 +350,7 @@ mod tests {
     }
 
     #[test]
-    fn detects_mixamo_with_and_without_namespace_and_beat() {
+    fn detects_mixamo_with_and_without_namespace() {
         let rig = Skeleton::mixamo();
         assert_eq!(JointMap::detect(&rig).unwrap().name, "mixamo");
         let prefixed: Vec<Joint> = rig
@@ -367,10 +366,6 @@ mod tests {
         assert_eq!(map.name, "mixamo");
         let idx = map.resolve(&prefixed, &rig).unwrap();
         assert!(idx.iter().enumerate().all(|(i, s)| *s == Some(i)));
-        let beat = rigs::beat_like();
-        let map = JointMap::detect(&beat).unwrap();
-        assert_eq!(map.name, "beat");
-        assert_eq!(map.pairs.len(), 65);
     }
 
     #[test]

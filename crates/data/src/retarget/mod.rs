@@ -5,7 +5,8 @@
 //! (see `solver.rs` for the method) and returns the new [`Motion`] plus a [`RetargetReport`].
 //!
 //! ```
-//! use dyad_data::{motion::Motion, retarget, rigs, skeleton::Skeleton};
+//! use dyad_data::{motion::Motion, retarget, skeleton::Skeleton};
+//! use dyad_synth::rigs; // the BEAT-like reference rig (dev-dependency)
 //! let beat = rigs::beat_like().scaled(0.01); // cm -> m
 //! let clip = Motion::rest(beat, 30.0, 4).unwrap();
 //! let map = retarget::JointMap::detect(clip.skeleton()).unwrap();

@@ -330,7 +330,7 @@ pub fn write_all(table: &Table, dir: &Path) -> Result<Vec<PathBuf>, TableError> 
     let mut written = Vec::new();
     for (file, text) in files {
         let path = dir.join(file);
-        dyad_data::atomic::write_atomic(&path, text.as_bytes()).map_err(|source| {
+        dyad_fs::atomic::write_atomic(&path, text.as_bytes()).map_err(|source| {
             TableError::Write {
                 path: path.clone(),
                 source,

@@ -430,7 +430,7 @@ fn write_bundle(models: &TrainedModels, dir: &Path) -> Result<(), StoreError> {
     }
     let path = dir.join(BUNDLE_MANIFEST);
     let json = serde_json::to_vec_pretty(&models.manifest).expect("the manifest serialises");
-    dyad_data::atomic::write_atomic(&path, &json).map_err(|e| invalid(&path, e))
+    dyad_fs::atomic::write_atomic(&path, &json).map_err(|e| invalid(&path, e))
 }
 
 mod checkpoint;

@@ -19,7 +19,7 @@
 //! Data flow: validate inputs -> [`scene::Scene`] (bones, head, side axis from the skeleton
 //! and positions) -> panels drawn into an indexed-colour [`canvas::Canvas`] (16-colour
 //! palette, bitmap [`font`]) -> PNG (indexed) or GIF (global palette, each frame only the
-//! rectangle that changed) bytes -> `dyad_data::atomic::write_atomic`.
+//! rectangle that changed) bytes -> `dyad_fs::atomic::write_atomic`.
 //!
 //! ```no_run
 //! use dyad_data::{fk::forward_kinematics_rest, skeleton::Skeleton};
@@ -187,7 +187,7 @@ pub fn render_gif(
 }
 
 fn write(path: &Path, bytes: &[u8]) -> Result<(), PreviewError> {
-    dyad_data::atomic::write_atomic(path, bytes).map_err(|source| PreviewError::Write {
+    dyad_fs::atomic::write_atomic(path, bytes).map_err(|source| PreviewError::Write {
         path: path.to_path_buf(),
         source,
     })

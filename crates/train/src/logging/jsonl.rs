@@ -19,7 +19,7 @@ use std::fs::{File, OpenOptions};
 use std::io::Write;
 use std::path::{Path, PathBuf};
 
-use dyad_data::failpoint;
+use dyad_fs::failpoint;
 use serde_json::{Map, Value};
 
 use super::{LogError, io_error, unix_seconds, write_atomic};

@@ -35,7 +35,7 @@ mod tfrecord;
 
 use std::path::{Path, PathBuf};
 
-use dyad_data::atomic::{WriteOptions, write_atomic_with};
+use dyad_fs::atomic::{WriteOptions, write_atomic_with};
 
 pub use events::{ScalarEvent, read_scalars};
 pub use jsonl::read_jsonl;
@@ -182,7 +182,7 @@ pub(crate) fn io_error(
     }
 }
 
-/// Replaces `path` with `bytes` through [`dyad_data::atomic`]: readers see the old or the new
+/// Replaces `path` with `bytes` through [`dyad_fs::atomic`]: readers see the old or the new
 /// file, never a mix. With `sync_to_disk` the data is synced before the rename (the log
 /// rewrites of a resume want that; the plot, redrawn after every validation, skips the
 /// milliseconds it costs).

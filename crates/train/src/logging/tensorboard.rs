@@ -25,7 +25,7 @@ use std::panic::{AssertUnwindSafe, catch_unwind};
 use std::path::{Path, PathBuf};
 use std::time::{Duration, SystemTime, UNIX_EPOCH};
 
-use dyad_data::failpoint;
+use dyad_fs::failpoint;
 use tensorboard_rs::summary_writer::SummaryWriter;
 
 use super::event_proto::Event;

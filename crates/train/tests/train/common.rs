@@ -9,7 +9,7 @@ use burn::module::{Module, ModuleVisitor, Param};
 use burn::tensor::Tensor;
 use dyad_data::dataset::DatasetKind;
 use dyad_data::dataset::prepare::{PrepareConfig, prepare};
-use dyad_data::synth::{SynthConfig, generate};
+use dyad_synth::{SynthConfig, generate};
 use dyad_train::ExperimentConfig;
 use dyad_train::config::{self, ConfigSource};
 

@@ -1,11 +1,11 @@
-//! Fixtures shared by the page tests: synthetic pairs from `dyad_data::synth` and a reader
+//! Fixtures shared by the page tests: synthetic pairs from `dyad_synth` and a reader
 //! that takes a page apart again (header JSON, blobs).
 
 #![allow(dead_code)]
 
-use dyad_data::synth::SynthConfig;
-use dyad_data::synth::body::BodyRig;
-use dyad_data::synth::clip::{SAMPLE_RATE, conversation};
+use dyad_synth::SynthConfig;
+use dyad_synth::body::BodyRig;
+use dyad_synth::clip::{SAMPLE_RATE, conversation};
 use dyad_view::encode::unbase64;
 use dyad_view::{Audio, PairInput, PersonInput};
 
@@ -17,7 +17,7 @@ pub fn synth_pair(seconds: f64, index: usize, label: &str) -> PairInput {
     };
     let conv = conversation(&cfg, &BodyRig::mixamo(), index, 30.0).expect("synth conversation");
     let [a, b] = conv.persons;
-    let person = |name: &str, c: dyad_data::synth::clip::PersonClip| PersonInput {
+    let person = |name: &str, c: dyad_synth::clip::PersonClip| PersonInput {
         name: name.into(),
         motion: c.motion,
         audio: Some(Audio {

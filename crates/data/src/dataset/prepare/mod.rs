@@ -7,7 +7,7 @@
 //! features -> trim each clip's streams to their common length (noted in the report) ->
 //! write clip files, the manifest (CSV + Parquet), `report.txt`, and `cache.json` last, with
 //! the training clips' per-feature mean and std ([`crate::dataset::stats`]) accumulated as the
-//! clips are written. The output folder is locked for the run ([`crate::lock`], `dyad.lock` in
+//! clips are written. The output folder is locked for the run ([`dyad_fs::lock`], `dyad.lock` in
 //! it): a second prepare on it is refused, naming the first.
 //!
 //! A clip whose files cannot be read is skipped with the reason in the report; nothing is
@@ -24,13 +24,13 @@ use super::clip::{ClipData, PersonTrack, Split};
 use super::manifest::{ManifestError, ManifestRow, write_manifest};
 use super::source::{ClipSource, DatasetKind, Scan, ScanError, Skipped};
 use super::{scan_beat, scan_interact};
-use crate::atomic::write_atomic;
 use crate::audio::codebook::Codebook;
 use crate::audio::extractor::FeatureConfig;
 use crate::audio::kmeans::KMeansConfig;
 use crate::dataset::stats::StatsAccumulator;
-use crate::lock::FolderLock;
 use crate::skeleton::Skeleton;
+use dyad_fs::atomic::write_atomic;
+use dyad_fs::lock::FolderLock;
 use std::path::{Path, PathBuf};
 
 /// Preprocessing settings; every field has the SPEC default.
@@ -87,7 +87,7 @@ pub enum PrepareError {
     Config(String),
     /// Another process prepares into the same cache folder.
     #[error(transparent)]
-    Lock(#[from] crate::lock::LockError),
+    Lock(#[from] dyad_fs::lock::LockError),
 }
 
 /// Progress of a run, for a progress bar.
