@@ -5,7 +5,11 @@
 //! is resampled to 30 fps ([`resample`]) and retargeted onto the 65-joint Mixamo rig
 //! ([`retarget`]). [`fk`] turns local rotations into world positions and rotations for
 //! contacts, trajectories and metrics. Speech enters as WAV files and becomes frame-aligned
-//! feature rows, one per motion frame ([`audio`]).
+//! feature rows, one per motion frame ([`audio`]). [`layout`] defines the per-frame feature
+//! layouts (motion 395, trajectory 8, speech 29 values) that datasets, model and runtime share.
+//! [`dataset`] turns the real layouts on disk (BEAT, InterAct, the synthetic set of
+//! `dyad-synth`) into prepared clips in a cache (`dyad prepare`) and the cache into normalised
+//! training windows: BVH + WAV -> [`motion::Motion`] + speech rows -> cache -> windows.
 //!
 //! All rotation maths lives in [`rotation`]: quaternions (wxyz), 3x3 matrices, the 6D
 //! representation (first two rows, Gram-Schmidt decode), Euler angles in any of the six orders

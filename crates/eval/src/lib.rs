@@ -12,7 +12,10 @@
 //! tables (Markdown, CSV, LaTeX). [`run`] is `dyad eval`: it generates a split of a prepared
 //! cache with `dyad-runtime` ([`mod@reference`] loads the ground truth and its WAVs), writes both
 //! sets in the layout below, scores them with [`files`] + [`score::score_sets`] and writes the
-//! results file.
+//! results file. [`directory`] is `dyad metrics` as a library call (two folders in, every score
+//! and what could not be read out); [`positions`] holds the decoded inputs
+//! ([`JointPositions`], [`PersonSample`], [`ClipSample`]), [`metric`] the [`Metric`] names and
+//! [`Direction`]s, and [`error`] the [`MetricError`] every part returns.
 //!
 //! # Scoring generated motion in memory (what `dyad eval` does)
 //!

@@ -14,6 +14,11 @@
 //! one `unsafe` of this crate). This crate is built at `opt-level = 3` even in the dev
 //! profile (the workspace `Cargo.toml`): the loop vectoriser does not run at opt-level 1.
 //!
+//! One private module per kernel, re-exported at the root: `gelu` ([`erf`], [`gelu`],
+//! [`bias_gelu_rows`]), `exp` ([`exp`]), `softmax` ([`softmax_rows`]), `dropout`
+//! ([`dropout_mask`], [`splitmix64`]) and `matmul` ([`matmul_packed`], [`PackedMatrix`],
+//! [`amx_available`]; its `packing`, `tiles` and `tests` submodules).
+//!
 //! Data flow: `dyad-model`'s inference encoder takes a tensor's `f32` buffer out of Burn
 //! (`into_data`, zero-copy for a freshly computed tensor), runs a kernel in place and wraps
 //! the buffer back into a tensor. Large buffers are split over rayon's threads by rows.

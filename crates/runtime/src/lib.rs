@@ -11,7 +11,12 @@
 //! [`MotionStep`] (each person conditioned on the partner's last played frames), then the
 //! first 15 of 45 frames played, dead-blended at the seam ([`DeadBlend`]). Timings per
 //! window feed the [`LatencyReport`]. [`generate`] is the offline form (two WAV files, the
-//! stream fed whole clips) and [`output`] writes BVH, WAV, `motion.npz` and `timing.json`.
+//! stream fed whole clips) and [`output`] writes BVH, WAV, `motion.npz` and `timing.json`;
+//! [`preview`] draws `preview.png` and `preview.gif` from the decoded joint positions. Played
+//! frames are kept as world-space motion rows ([`rows`]: the T-pose start, canonical 6D, FK).
+//! The sequence-level baselines (LDA) are not auto-regressive: [`mod@sequence`] generates a
+//! whole clip in one diffusion ([`generate_sequence`]). Every failure is a [`RuntimeError`]
+//! ([`error`]).
 //!
 //! ```no_run
 //! use dyad_runtime::{GenerationOptions, Runtime, Voice, generate};

@@ -11,6 +11,13 @@
 //!   Sweep + command builder --slurm::write_slurm-> an sbatch array script + the manifest
 //! ```
 //!
+//! Modules: `spec` (the sweep file, [`SweepSpec`], and its expansion into [`SweepRun`]s),
+//! `values` (TOML values as `--set` text and as pieces of run names), `manifest` (the
+//! [`Manifest`] of run statuses, JSON + CSV), `plan` (what a launch does with each run:
+//! [`Launch`], [`SkipReason`], [`dry_run`]), `runner` (the child processes, N at a time:
+//! [`run`]), `slurm` (the sbatch array script: [`write_slurm`]) and `shell` (POSIX quoting of
+//! the command lines that dry runs, logs and Slurm print).
+//!
 //! The command builder is the caller's (`FnMut(&SweepRun, Launch) -> Command`): the CLI makes
 //! `dyad train <config> --set <override>... --output <run_dir>`, so this module knows nothing
 //! about training (it links neither the trainer nor Burn) and its tests run fake commands.

@@ -7,7 +7,8 @@
 //! command line and tests. [`rigs`] holds the BEAT-like reference rig (a skeleton that really
 //! differs from Mixamo) that the BEAT layout and the retargeting tests use.
 //!
-//! Data flow per clip: [`script`] (who says which syllable when; turn-taking, pauses,
+//! Data flow per clip, from a [`config::SynthConfig`] ([`config`]: sizes, seed, interaction
+//! kinds; `dyad synth --config`): [`script`] (who says which syllable when; turn-taking, pauses,
 //! backchannels, listener nods) and [`scene`] (phases, root paths in a shared world frame,
 //! scripted interactions) -> [`speech`] (speech-like audio from the syllables) and
 //! [`gesture`] (beat strokes on the own onsets), [`head`] (nods, turning towards the

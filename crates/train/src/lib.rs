@@ -1,17 +1,25 @@
 //! # dyad-train — experiment configs, the training loop, checkpoints, logging (SPEC 5)
 //!
-//! Data flow of a run (internal modules in brackets):
+//! Data flow of a run (internal modules in brackets; every module of the crate is named here):
 //!
 //! ```text
-//! experiments/*.toml --config::load--> ExperimentConfig
+//! experiments/*.toml --config::load--> ExperimentConfig          [config; errors: error]
+//!   --[backend]--> the autodiff devices of `--backend flex|wgpu|cuda` x `train.devices`
+//!   --[run_dir]--> <run>/config.toml, run.json (refused if the folder holds a run, unless
+//!                  --resume / --overwrite)
 //!   --[training_data]--> TrainingData: weighted MixedDataset over the prepared caches of
 //!                        `dyad prepare` + held-out ValidationSets
 //! train [trainer], per step s:
-//!   items s*B..s*B+B --[model_steps]--> draws keyed by (seed, stream, 2s + model), objective
-//!     --[optimizer_step]--> backward per device shard, global-norm clip, AdamW, EMA
-//!   --> Observer::step(StepReport) [observer]; means --[log_values]--> logging::ScalarLog
-//!   every validate_every: [validation] on the EMA weights -> log, best/ [run_models], loss.png
-//!   every checkpoint_every: [run_models] -> <run>/checkpoints/step-N/ (atomic, COMPLETE marker)
+//!   lr = lr_at(s) [schedule]
+//!   items s*B..s*B+B --[batch]--> tensors --[model_steps]--> draws keyed by (seed, stream,
+//!     2s + model) [seeding] --> [objective] (G_m, G_traj) or [sequence_objective] (LDA)
+//!     --[optimizer_step]--> backward per device shard, global-norm clip [grads], AdamW,
+//!                           EMA [ema]
+//!   --> Observer::step(StepReport) [observer]; means --[log_values]--> [logging] (log.jsonl,
+//!       TensorBoard, loss.png)
+//!   every validate_every: [validation] on the EMA weights -> log, best/ [run_models]
+//!   every checkpoint_every: [run_models] -> [checkpoint] -> <run>/checkpoints/step-N/
+//!                           (atomic, COMPLETE marker)
 //! ```
 //!
 //! ## Public surface
@@ -25,6 +33,7 @@
 //!   `state.json` types); writing them stays inside the loop.
 //! - [`logging`]: the run's logs read back (`read_jsonl`, `read_scalars`) and the loss plot.
 //! - [`seeding`]: the random streams keyed by (seed, stream, index) that make runs repeatable.
+//! - [`sequence_objective`]: the LDA baselines' loss and its position offsets.
 //! - One training step, for benchmarks: [`Trained`] (weights, EMA, AdamW and its step) with
 //!   [`StepStats`], [`Draws`] and the objectives [`motion_objective`] and
 //!   [`trajectory_objective`] ([`Objective`]).

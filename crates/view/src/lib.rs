@@ -1,6 +1,7 @@
 //! # dyad-view — one self-contained offline HTML page per two-person motion pair
 //!
-//! Motion and speech go in as a [`ViewInput`] (one pair, or two side by side: e.g. generated
+//! Motion and speech go in as a [`ViewInput`] ([`input`]: built in code, or loaded from a
+//! `dyad generate` folder or BVH + WAV files; one pair, or two side by side: e.g. generated
 //! and ground truth); one HTML file comes out that plays both persons in 3D with their audio,
 //! with no network, no CDN and no build step. Data flow:
 //!
