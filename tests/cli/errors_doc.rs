@@ -7,7 +7,8 @@
 use std::path::Path;
 use std::process::Command;
 
-use crate::kill_common::{dyad, repo};
+use crate::common::fixtures::default_set;
+use crate::common::{dyad, repo};
 
 /// One row: what the user did, and how to make it happen in `dir`.
 struct Case {
@@ -221,9 +222,9 @@ const CASES: &[Case] = &[
     Case {
         what: "a cache folder in use by another `dyad prepare`",
         make: |d| {
+            // The shared default set, under the name the table shows.
             let data = d.join("synth");
-            let made = dyad().args(["synth", "-o"]).arg(&data).output().unwrap();
-            assert!(made.status.success(), "dyad synth failed");
+            std::os::unix::fs::symlink(&default_set().data, &data).unwrap();
             std::mem::forget(dyad_fs::lock::FolderLock::acquire(
                 &d.join("cache"),
                 "dyad prepare",

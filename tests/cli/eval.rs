@@ -1,67 +1,13 @@
-//! `dyad eval` end to end on a tiny dataset and a 20-step tiny model: the results file holds
+//! `dyad eval` end to end on the small synthetic set and its 20-step tiny model (shared
+//! fixtures): the results file holds
 //! R seeds with mean and CI, the GT row and Inf.Time; a second run generates nothing, a run
 //! after deleting one clip's result regenerates only that clip; `dyad metrics` on the written
 //! files reproduces seed 0's numbers; the interaction task scores both directions.
 
-use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+use std::path::Path;
 
-fn dyad() -> Command {
-    let mut c = Command::new(env!("CARGO_BIN_EXE_dyad"));
-    c.env("BURN_DEVICE", "flex");
-    c
-}
-
-fn repo() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-}
-
-fn ok(out: Output) -> String {
-    let err = String::from_utf8_lossy(&out.stderr).into_owned();
-    assert!(out.status.success(), "{err}");
-    err
-}
-
-/// A tiny synthetic set (5 conversations, 2 BEAT clips, 16 s each) and a 20-step tiny run.
-fn tiny_model(dir: &Path) -> (PathBuf, PathBuf) {
-    let (data, cache, run) = (dir.join("synth"), dir.join("cache"), dir.join("run"));
-    ok(dyad()
-        .args(["synth", "--pairs", "5", "--seconds", "16"])
-        .args(["--beat-clips", "2", "--beat-seconds", "16", "-o"])
-        .arg(&data)
-        .output()
-        .unwrap());
-    ok(dyad()
-        .args(["prepare", "synth"])
-        .arg(&data)
-        .arg("-o")
-        .arg(&cache)
-        .output()
-        .unwrap());
-    let p = format!("{:?}", cache.display().to_string());
-    ok(dyad()
-        .arg("train")
-        .arg(repo().join("experiments/tiny.toml"))
-        .args(["--set", &format!("data.sources.0.path={p}")])
-        .args(["--set", &format!("data.sources.1.path={p}")])
-        .args([
-            "--set",
-            "train.max_steps=20",
-            "--set",
-            "train.warmup_steps=2",
-        ])
-        .args([
-            "--set",
-            "train.validate_every=20",
-            "--set",
-            "train.checkpoint_every=20",
-        ])
-        .arg("--run-dir")
-        .arg(&run)
-        .output()
-        .unwrap());
-    (cache, run)
-}
+use crate::common::fixtures::tiny_model;
+use crate::common::{dyad, json, ok};
 
 fn eval(run: &Path, cache: &Path, out: &Path, extra: &[&str]) -> String {
     ok(dyad()
@@ -76,10 +22,6 @@ fn eval(run: &Path, cache: &Path, out: &Path, extra: &[&str]) -> String {
         .unwrap())
 }
 
-fn json(path: &Path) -> serde_json::Value {
-    serde_json::from_slice(&std::fs::read(path).unwrap()).unwrap()
-}
-
 /// A results file without its timing (Inf.Time changes from run to run).
 fn strip_time(mut v: serde_json::Value) -> serde_json::Value {
     v["metrics"].as_object_mut().unwrap().remove("inf_time");
@@ -90,9 +32,10 @@ fn strip_time(mut v: serde_json::Value) -> serde_json::Value {
 #[test]
 fn eval_writes_results_resumes_and_metrics_reproduces_it() {
     let dir = tempfile::tempdir().unwrap();
-    let (cache, run) = tiny_model(dir.path());
+    let model = tiny_model();
+    let (cache, run) = (&model.cache, &model.run);
     let out = dir.path().join("eval");
-    let log = eval(&run, &cache, &out, &["-R", "2"]);
+    let log = eval(run, cache, &out, &["-R", "2"]);
     assert!(log.contains("2 generated, 0 done earlier"), "{log}");
 
     let r = json(&out.join("results.json"));
@@ -140,7 +83,7 @@ fn eval_writes_results_resumes_and_metrics_reproduces_it() {
     // Resumable: nothing is generated again, the files stay as they were.
     let bvh = out.join("seed-1").join(format!("{name}.a.bvh"));
     let before = std::fs::read(&bvh).unwrap();
-    let log = eval(&run, &cache, &out, &["-R", "2"]);
+    let log = eval(run, cache, &out, &["-R", "2"]);
     assert!(log.contains("0 generated, 2 done earlier"), "{log}");
     assert_eq!(std::fs::read(&bvh).unwrap(), before);
     // The same results (the timing up to JSON float rounding of the per-clip records).
@@ -150,7 +93,7 @@ fn eval_writes_results_resumes_and_metrics_reproduces_it() {
     );
     // A clip without its result file is generated again, and only that one.
     std::fs::remove_file(out.join("seed-1").join(format!("{name}.result.json"))).unwrap();
-    let log = eval(&run, &cache, &out, &["-R", "2"]);
+    let log = eval(run, cache, &out, &["-R", "2"]);
     assert!(log.contains("1 generated, 1 done earlier"), "{log}");
     // Generation is deterministic per seed: the same numbers (all but the timing).
     let without_time = |v: &serde_json::Value| {
@@ -207,21 +150,21 @@ fn eval_writes_results_resumes_and_metrics_reproduces_it() {
     // and the motion differs.
     let seed0 = out.join("seed-0").join(format!("{name}.a.bvh"));
     let before = std::fs::read(&seed0).unwrap();
-    let log = eval(&run, &cache, &out, &["-R", "1", "--alpha", "1"]);
+    let log = eval(run, cache, &out, &["-R", "1", "--alpha", "1"]);
     assert!(log.contains("1 generated, 0 done earlier"), "{log}");
     assert_ne!(
         std::fs::read(&seed0).unwrap(),
         before,
         "alpha reaches the generator"
     );
-    let log = eval(&run, &cache, &out, &["-R", "1", "--alpha", "1"]);
+    let log = eval(run, cache, &out, &["-R", "1", "--alpha", "1"]);
     assert!(log.contains("0 generated, 1 done earlier"), "{log}");
 
     // Interaction: both directions of each clip, the partner given.
     let inter = dir.path().join("interaction");
     eval(
-        &run,
-        &cache,
+        run,
+        cache,
         &inter,
         &["-R", "1", "--task", "interaction", "--no-audio"],
     );
@@ -264,9 +207,9 @@ fn eval_writes_results_resumes_and_metrics_reproduces_it() {
     let single = dir.path().join("single");
     let out = dyad()
         .args(["eval", "--model"])
-        .arg(&run)
+        .arg(run)
         .arg("--data")
-        .arg(&cache)
+        .arg(cache)
         .args([
             "-R",
             "1",
@@ -327,9 +270,9 @@ fn eval_writes_results_resumes_and_metrics_reproduces_it() {
     // --no-audio outside the interaction task is one clear error.
     let out = dyad()
         .args(["eval", "--no-audio", "--model"])
-        .arg(&run)
+        .arg(run)
         .arg("--data")
-        .arg(&cache)
+        .arg(cache)
         .arg("-o")
         .arg(dir.path().join("x"))
         .output()

@@ -15,7 +15,9 @@ use std::path::Path;
 use std::process::{Child, Stdio};
 use std::time::{Duration, Instant};
 
-use crate::kill_common::*;
+use crate::common::fixtures::{default_set, synth, tiny_args};
+use crate::common::kill::{check_cache, check_checkpoints};
+use crate::common::{dyad, repo, run_ok};
 
 /// Waits until `path` exists and is not empty (a lock file with its holder written).
 fn wait_for(path: &Path, child: &mut Child) {
@@ -42,7 +44,7 @@ fn error_lines(stderr: &str) -> Vec<&str> {
 #[test]
 fn a_second_train_on_a_run_folder_is_refused_and_a_killed_holder_resumes() {
     let dir = tempfile::tempdir().unwrap();
-    let cache = cache(dir.path());
+    let cache = default_set().cache.clone();
     let run = dir.path().join("run");
     let mut args = tiny_args(&cache, &run);
     args.extend(
@@ -93,7 +95,7 @@ fn a_second_train_on_a_run_folder_is_refused_and_a_killed_holder_resumes() {
 #[test]
 fn a_second_sweep_on_a_sweep_folder_is_refused_naming_the_first() {
     let dir = tempfile::tempdir().unwrap();
-    let cache = cache(dir.path());
+    let cache = default_set().cache.clone();
     let p = format!("{:?}", cache.display().to_string());
     let sweep = dir.path().join("sweep.toml");
     std::fs::write(
@@ -135,11 +137,7 @@ fn a_second_prepare_on_a_cache_folder_is_refused_and_a_killed_holder_reruns() {
     let data = dir.path().join("synth");
     // A small set: the first prepare stops at its second clip file (a `stall` failpoint) and
     // holds the lock there until it is killed, so the test does not race its speed.
-    run_ok(
-        dyad()
-            .args(["synth", "--pairs", "4", "--seconds", "16", "-o"])
-            .arg(&data),
-    );
+    synth(&data, &["--pairs", "4", "--seconds", "16"]);
     let cache = dir.path().join("cache");
     let prepare = || {
         let mut c = dyad();
@@ -214,7 +212,7 @@ fn short_args(cache: &Path, run: &Path, steps: u64) -> Vec<String> {
 #[test]
 fn a_failed_checkpoint_write_keeps_the_previous_one_and_the_run_resumes() {
     let dir = tempfile::tempdir().unwrap();
-    let cache = cache(dir.path());
+    let cache = default_set().cache.clone();
     // Six files per checkpoint: the 13th module write is the first of checkpoint 3.
     for (i, (spec, os_error)) in [
         ("checkpoint.module:13:enospc", "No space left on device"),
@@ -266,7 +264,7 @@ fn a_failed_checkpoint_write_keeps_the_previous_one_and_the_run_resumes() {
 #[test]
 fn a_failed_log_append_is_one_error_and_the_previous_checkpoint_loads() {
     let dir = tempfile::tempdir().unwrap();
-    let cache = cache(dir.path());
+    let cache = default_set().cache.clone();
     // One train line (and one `train/lr` scalar) per step: the 3rd is step 3's.
     for (i, (spec, os_error, file, torn)) in [
         (
@@ -348,8 +346,7 @@ fn a_failed_log_append_is_one_error_and_the_previous_checkpoint_loads() {
 #[test]
 fn a_read_only_cache_folder_is_one_error_and_leaves_no_header() {
     let dir = tempfile::tempdir().unwrap();
-    let data = dir.path().join("synth");
-    run_ok(dyad().args(["synth", "-o"]).arg(&data));
+    let data = default_set().data.clone();
     let cache = dir.path().join("cache");
     let out = dyad()
         .args(["prepare", "synth"])
@@ -392,7 +389,7 @@ fn a_read_only_cache_folder_is_one_error_and_leaves_no_header() {
 #[test]
 fn a_torn_last_log_line_is_dropped_with_a_warning_on_resume() {
     let dir = tempfile::tempdir().unwrap();
-    let cache = cache(dir.path());
+    let cache = default_set().cache.clone();
     let run = dir.path().join("run");
     let mut args = short_args(&cache, &run, 2);
     args.extend(["--set".into(), "train.log_every=1".into()]);

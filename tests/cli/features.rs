@@ -2,7 +2,8 @@
 //! and one row per motion frame; bad input is one clear line and a non-zero exit.
 
 use std::path::Path;
-use std::process::Command;
+
+use crate::common::dyad;
 
 /// A 16-bit mono PCM WAV (RIFF header written by hand, so the test needs no WAV crate).
 fn write_wav(path: &Path, rate: u32, samples: &[f64]) {
@@ -35,10 +36,6 @@ fn syllables(rate: u32, seconds: f64) -> Vec<f64> {
             0.5 * env * (2.0 * std::f64::consts::PI * 180.0 * t).sin()
         })
         .collect()
-}
-
-fn dyad() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_dyad"))
 }
 
 #[test]

@@ -1,100 +1,26 @@
-//! `dyad generate`, `dyad export` and `dyad bench` end to end on a tiny model trained here
-//! (the quickstart's config on the synthetic set): the BVHs pass `dyad inspect`, a bundle
-//! generates the same frames as its run, a one-minute two-person stream stays physically
-//! plausible, dead blending hides the clip seams, and bad input is one clear line with
-//! nothing half-written.
+//! `dyad generate`, `dyad export` and `dyad bench` end to end on the quickstart's tiny model
+//! (a shared fixture: `experiments/tiny.toml` trained on the default synthetic set, one
+//! thread): the BVHs pass `dyad inspect`, a bundle generates the same frames as its run, a
+//! one-minute two-person stream stays physically plausible, dead blending hides the clip
+//! seams, and bad input is one clear line with nothing half-written.
 
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
-use std::sync::OnceLock;
+use std::process::Output;
 
 use dyad_data::layout::{MOTION_DIM, ROOT};
 use dyad_data::skeleton::{Side, Skeleton};
 
-fn dyad() -> Command {
-    let mut c = Command::new(env!("CARGO_BIN_EXE_dyad"));
-    // One thread: Flex's parallel sums then have one order, so runs repeat bit for bit.
-    c.env("BURN_DEVICE", "flex").env("RAYON_NUM_THREADS", "1");
-    c
-}
+use crate::common::fixtures::{Trained, quickstart_model};
+use crate::common::{dyad_serial, succeeded};
 
-fn run(args: &mut Command) -> Output {
-    let out = args.output().unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    out
-}
-
-struct Trained {
-    _dir: tempfile::TempDir,
-    run: PathBuf,
-    wavs: Vec<PathBuf>,
-}
-
-/// Synthesizes the default set, prepares it and trains the tiny config as `dyad quickstart`
-/// does (once per test binary).
-fn trained() -> &'static Trained {
-    static T: OnceLock<Trained> = OnceLock::new();
-    T.get_or_init(|| {
-        let dir = tempfile::tempdir().unwrap();
-        // DYAD_TEST_RUN=<run dir>,<synth dir>: measure on an existing model instead (e.g. the
-        // quickstart's `out/quickstart/runs/tiny,out/quickstart/synth`).
-        if let Ok(given) = std::env::var("DYAD_TEST_RUN") {
-            let (run, data) = given
-                .split_once(',')
-                .expect("DYAD_TEST_RUN=<run>,<synth dir>");
-            let mut wavs: Vec<PathBuf> = std::fs::read_dir(Path::new(data).join("interact/wav"))
-                .unwrap()
-                .map(|e| e.unwrap().path())
-                .filter(|p| p.extension().is_some_and(|e| e == "wav"))
-                .collect();
-            wavs.sort();
-            return Trained {
-                _dir: dir,
-                run: run.into(),
-                wavs,
-            };
-        }
-        let (data, cache, runs) = (
-            dir.path().join("synth"),
-            dir.path().join("cache"),
-            dir.path().join("run"),
-        );
-        // The quickstart's data and training (experiments/tiny.toml: 300 steps).
-        run(dyad().args(["synth", "-o"]).arg(&data));
-        run(dyad()
-            .args(["prepare", "synth"])
-            .arg(&data)
-            .arg("-o")
-            .arg(&cache));
-        let p = format!("{:?}", cache.display().to_string());
-        let repo = PathBuf::from(env!("CARGO_MANIFEST_DIR"));
-        run(dyad()
-            .arg("train")
-            .arg(repo.join("experiments/tiny.toml"))
-            .args(["--set", &format!("data.sources.0.path={p}")])
-            .args(["--set", &format!("data.sources.1.path={p}")])
-            .arg("--run-dir")
-            .arg(&runs));
-        let mut wavs: Vec<PathBuf> = std::fs::read_dir(data.join("interact").join("wav"))
-            .unwrap()
-            .map(|e| e.unwrap().path())
-            .filter(|p| p.extension().is_some_and(|e| e == "wav"))
-            .collect();
-        wavs.sort();
-        Trained {
-            _dir: dir,
-            run: runs,
-            wavs,
-        }
-    })
+/// The quickstart's model and the conversations' voices.
+fn trained() -> (&'static Trained, Vec<PathBuf>) {
+    let t = quickstart_model();
+    (t, t.wavs())
 }
 
 fn generate(model: &Path, a: &Path, b: &Path, out: &Path, extra: &[&str]) -> Output {
-    dyad()
+    dyad_serial()
         .arg("generate")
         .arg("--model")
         .arg(model)
@@ -107,15 +33,6 @@ fn generate(model: &Path, a: &Path, b: &Path, out: &Path, extra: &[&str]) -> Out
         .args(extra)
         .output()
         .unwrap()
-}
-
-fn ok(out: Output) -> Output {
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    out
 }
 
 /// Reads a `.npy` member of `motion.npz` as rows of `width`.
@@ -142,18 +59,19 @@ fn wav_seconds(path: &Path) -> f64 {
 
 #[test]
 fn generated_bvhs_pass_inspect_and_the_bundle_generates_the_same_frames() {
-    let t = trained();
+    let (t, wavs) = trained();
     let out = tempfile::tempdir().unwrap();
-    let (a, b) = (&t.wavs[0], &t.wavs[1]);
-    let stderr = ok(generate(&t.run, a, b, out.path(), &["--seed", "3"])).stderr;
+    let (a, b) = (&wavs[0], &wavs[1]);
+    let stderr = succeeded(generate(&t.run, a, b, out.path(), &["--seed", "3"])).stderr;
     let stderr = String::from_utf8_lossy(&stderr);
     assert!(stderr.contains("real-time factor"), "{stderr}");
     let seconds = wav_seconds(a).max(wav_seconds(b));
     for person in ["a", "b"] {
         let bvh = out.path().join(format!("clip.{person}.bvh"));
-        let report =
-            String::from_utf8_lossy(&ok(dyad().arg("inspect").arg(&bvh).output().unwrap()).stdout)
-                .to_string();
+        let report = String::from_utf8_lossy(
+            &succeeded(dyad_serial().arg("inspect").arg(&bvh).output().unwrap()).stdout,
+        )
+        .to_string();
         assert!(report.contains("problems: none"), "{report}");
         assert!(report.contains("joints: 65"), "{report}");
         let frames = dyad_data::bvh::read(&bvh).unwrap().num_frames as f64;
@@ -179,16 +97,18 @@ fn generated_bvhs_pass_inspect_and_the_bundle_generates_the_same_frames() {
 
     // A bundle of the run generates the same frames (same seed, one thread).
     let bundle = out.path().join("bundle");
-    ok(dyad()
-        .arg("export")
-        .arg(&t.run)
-        .arg("-o")
-        .arg(&bundle)
-        .output()
-        .unwrap());
+    succeeded(
+        dyad_serial()
+            .arg("export")
+            .arg(&t.run)
+            .arg("-o")
+            .arg(&bundle)
+            .output()
+            .unwrap(),
+    );
     assert!(bundle.join("motion.safetensors").is_file() && bundle.join("bundle.json").is_file());
     let again = out.path().join("from-bundle");
-    ok(generate(
+    succeeded(generate(
         &bundle,
         a,
         b,
@@ -257,18 +177,18 @@ fn minute(wavs: &[PathBuf], offset: usize, out: &Path, minutes: usize) -> PathBu
 
 #[test]
 fn a_minute_of_two_person_motion_stays_plausible_and_seams_are_hidden() {
-    let t = trained();
+    let (t, wavs) = trained();
     let dir = tempfile::tempdir().unwrap();
     // DYAD_TEST_MINUTES=10 for the long run of the notes; DYAD_TEST_BLEND=0 measures the seams
     // without dead blending (the seam assertion then only reports).
     let minutes: usize = std::env::var("DYAD_TEST_MINUTES").map_or(1, |m| m.parse().unwrap());
     let blend = std::env::var("DYAD_TEST_BLEND").unwrap_or_else(|_| "8".into());
     let (a, b) = (
-        minute(&t.wavs, 0, dir.path(), minutes),
-        minute(&t.wavs, 1, dir.path(), minutes),
+        minute(&wavs, 0, dir.path(), minutes),
+        minute(&wavs, 1, dir.path(), minutes),
     );
     let out = dir.path().join("long");
-    ok(generate(
+    succeeded(generate(
         &t.run,
         &a,
         &b,
@@ -431,17 +351,17 @@ fn a_minute_of_two_person_motion_stays_plausible_and_seams_are_hidden() {
 
 #[test]
 fn a_person_reacts_to_the_partners_audio_unless_the_partner_is_masked() {
-    let t = trained();
+    let (t, wavs) = trained();
     let dir = tempfile::tempdir().unwrap();
-    let a = &t.wavs[0];
+    let a = &wavs[0];
     let rows = |b: &Path, name: &str, extra: &[&str]| {
         let out = dir.path().join(name);
         let mut args = vec!["--no-preview", "--no-view"];
         args.extend_from_slice(extra);
-        ok(generate(&t.run, a, b, &out, &args));
+        succeeded(generate(&t.run, a, b, &out, &args));
         npz_rows(&out.join("motion.npz"), "a", MOTION_DIM)
     };
-    let (b1, b2) = (&t.wavs[1], &t.wavs[2]);
+    let (b1, b2) = (&wavs[1], &wavs[2]);
     let n = 300; // the first 10 s (both B voices are at least that long)
     let (x1, x2) = (rows(b1, "b1", &[]), rows(b2, "b2", &[]));
     let first_window_differs = x1[..15] != x2[..15];
@@ -459,7 +379,7 @@ fn a_person_reacts_to_the_partners_audio_unless_the_partner_is_masked() {
 
 #[test]
 fn odd_but_valid_audio_works() {
-    let t = trained();
+    let t = quickstart_model();
     let dir = tempfile::tempdir().unwrap();
     // 44.1 kHz stereo: resampled and mixed down.
     let stereo = dir.path().join("stereo.wav");
@@ -489,8 +409,9 @@ fn odd_but_valid_audio_works() {
     }
     w.finalize().unwrap();
     let out = dir.path().join("out");
-    let stderr = String::from_utf8_lossy(&ok(generate(&t.run, &stereo, &silent, &out, &[])).stderr)
-        .to_string();
+    let stderr =
+        String::from_utf8_lossy(&succeeded(generate(&t.run, &stereo, &silent, &out, &[])).stderr)
+            .to_string();
     assert!(stderr.contains("resampled from 44100 Hz"), "{stderr}");
     assert!(stderr.contains("silent"), "{stderr}");
     let rows = npz_rows(&out.join("motion.npz"), "b", MOTION_DIM);
@@ -500,20 +421,22 @@ fn odd_but_valid_audio_works() {
 
 #[test]
 fn bad_input_is_one_line_and_writes_nothing() {
-    let t = trained();
+    let (t, wavs) = trained();
     let dir = tempfile::tempdir().unwrap();
     let not_wav = dir.path().join("notes.wav");
     std::fs::write(&not_wav, "these are not samples").unwrap();
     let missing = dir.path().join("missing.wav");
     // A bundle whose architecture does not fit its weights.
     let bundle = dir.path().join("bundle");
-    ok(dyad()
-        .arg("export")
-        .arg(&t.run)
-        .arg("-o")
-        .arg(&bundle)
-        .output()
-        .unwrap());
+    succeeded(
+        dyad_serial()
+            .arg("export")
+            .arg(&t.run)
+            .arg("-o")
+            .arg(&bundle)
+            .output()
+            .unwrap(),
+    );
     let manifest = bundle.join("bundle.json");
     let mut m: serde_json::Value =
         serde_json::from_slice(&std::fs::read(&manifest).unwrap()).unwrap();
@@ -522,10 +445,10 @@ fn bad_input_is_one_line_and_writes_nothing() {
     for (model, a, needle) in [
         (&t.run, &missing, "missing.wav: no such file"),
         (&t.run, &not_wav, "notes.wav"),
-        (&bundle, &t.wavs[0], "does not fit"),
+        (&bundle, &wavs[0], "does not fit"),
     ] {
         let out = dir.path().join("out");
-        let o = generate(model, a, &t.wavs[1], &out, &[]);
+        let o = generate(model, a, &wavs[1], &out, &[]);
         assert!(!o.status.success());
         let err = String::from_utf8_lossy(&o.stderr).to_string();
         let err = err.trim();
@@ -537,10 +460,12 @@ fn bad_input_is_one_line_and_writes_nothing() {
 
 #[test]
 fn bench_times_both_paths() {
-    let out = ok(dyad()
-        .args(["bench", "--size", "tiny", "--windows", "2", "--json"])
-        .output()
-        .unwrap());
+    let out = succeeded(
+        dyad_serial()
+            .args(["bench", "--size", "tiny", "--windows", "2", "--json"])
+            .output()
+            .unwrap(),
+    );
     let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     assert!(v["denoiser"]["median_ms"].as_f64().unwrap() > 0.0);
     assert!(v["two_person_step"]["real_time_factor"].as_f64().unwrap() > 0.0);

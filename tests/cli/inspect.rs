@@ -1,7 +1,7 @@
 //! `dyad inspect` on a small generated BVH prints the summary; on a malformed file it exits
 //! non-zero with one error line naming the file and the line.
 
-use std::process::Command;
+use crate::common::dyad;
 
 const GOOD: &str = "HIERARCHY\r\nROOT mixamorig:Hips\r\n{\r\n\tOFFSET 0 90 0\r\n\
     \tCHANNELS 6 Xposition Yposition Zposition Zrotation Yrotation Xrotation\r\n\
@@ -15,11 +15,7 @@ fn inspect(text: &str, name: &str) -> (bool, String, String) {
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join(name);
     std::fs::write(&path, text).unwrap();
-    let out = Command::new(env!("CARGO_BIN_EXE_dyad"))
-        .arg("inspect")
-        .arg(&path)
-        .output()
-        .unwrap();
+    let out = dyad().arg("inspect").arg(&path).output().unwrap();
     let stdout = String::from_utf8(out.stdout).unwrap();
     let stderr = String::from_utf8(out.stderr).unwrap();
     (out.status.success(), stdout, stderr)
@@ -66,7 +62,7 @@ fn inspect_of_a_malformed_file_fails_with_file_and_line() {
 
 #[test]
 fn inspect_of_a_missing_file_fails() {
-    let out = Command::new(env!("CARGO_BIN_EXE_dyad"))
+    let out = dyad()
         .args(["inspect", "/nonexistent/none.bvh"])
         .output()
         .unwrap();

@@ -14,7 +14,9 @@ use std::path::Path;
 use std::process::{Command, Stdio};
 use std::time::Duration;
 
-use crate::kill_common::*;
+use crate::common::fixtures::{default_set, tiny_args};
+use crate::common::kill::{Rng, check_cache, check_checkpoints, kill_steps, kills, seed};
+use crate::common::{dyad, repo, run_ok};
 
 /// Train failpoints, each aborting the process at the named place.
 const TRAIN_POINTS: [&str; 5] = [
@@ -30,7 +32,7 @@ fn train_killed_anywhere_resumes_to_the_uninterrupted_weights() {
     let kills = kills();
     let mut rng = Rng::new(seed() ^ 1);
     let dir = tempfile::tempdir().unwrap();
-    let cache = cache(dir.path());
+    let cache = default_set().cache.clone();
     let steps = kill_steps(kills) as u64;
     let extra = [
         "--deterministic".to_string(),
@@ -128,7 +130,7 @@ fn train_killed_in_a_log_append_drops_the_torn_line_and_resumes_to_the_uninterru
     let kills = kills();
     let mut rng = Rng::new(seed() ^ 4);
     let dir = tempfile::tempdir().unwrap();
-    let cache = cache(dir.path());
+    let cache = default_set().cache.clone();
     let steps = kill_steps(kills) as u64;
     let extra = [
         "--deterministic".to_string(),
@@ -273,8 +275,7 @@ fn prepare_killed_anywhere_never_leaves_a_cache_that_opens_half_written() {
     let kills = kills();
     let mut rng = Rng::new(seed() ^ 2);
     let dir = tempfile::tempdir().unwrap();
-    let data = dir.path().join("synth");
-    run_ok(dyad().args(["synth", "-o"]).arg(&data));
+    let data = default_set().data.clone();
     let straight = dir.path().join("straight");
     let prepare = |out: &Path| {
         let mut c = dyad();
@@ -345,7 +346,7 @@ fn sweep_killed_anywhere_finishes_on_relaunch() {
     let kills = kills();
     let mut rng = Rng::new(seed() ^ 3);
     let dir = tempfile::tempdir().unwrap();
-    let cache = cache(dir.path());
+    let cache = default_set().cache.clone();
     let steps = kill_steps(kills);
     let sweep = write_sweep(dir.path(), &cache, steps);
     let out = dir.path().join("out/grid");

@@ -1,78 +1,39 @@
 //! The LDA baselines end to end (SPEC 7): `dyad train` trains the sequence-level configs
-//! (`experiments/baselines/lda_{single,dual}_tiny.toml`) a few steps on a tiny synthetic set;
-//! `dyad eval --task two-person` dispatches on the architecture in the checkpoint and writes,
-//! for every test clip, both persons over the whole clip's length in the `dyad metrics`
-//! layout, which `dyad metrics` scores to the same numbers; the interaction task is refused; LDA-single's person A does not change when B's
-//! audio changes, LDA-dual's does.
+//! (`experiments/baselines/lda_{single,dual}_tiny.toml`) a few steps on the small synthetic
+//! set (a shared fixture); `dyad eval --task two-person` dispatches on the architecture in the
+//! checkpoint and writes, for every test clip, both persons over the whole clip's length in
+//! the `dyad metrics` layout, which `dyad metrics` scores to the same numbers; the interaction
+//! task is refused; LDA-single's person A does not change when B's audio changes, LDA-dual's
+//! does.
 
-use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+use std::path::Path;
 
 use dyad_model::MotionArchitecture;
 use dyad_model::stored::CheckpointChoice;
 use dyad_runtime::{Placement, Runtime, Voice, generate_sequence};
 
-fn dyad() -> Command {
-    let mut c = Command::new(env!("CARGO_BIN_EXE_dyad"));
-    c.env("BURN_DEVICE", "flex");
-    c
-}
-
-fn repo() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-}
-
-fn ok(out: Output) -> String {
-    let err = String::from_utf8_lossy(&out.stderr).into_owned();
-    assert!(out.status.success(), "{err}");
-    err
-}
-
-/// A tiny synthetic set: 5 conversations and 2 BEAT clips of 16 s.
-fn tiny_data(dir: &Path) -> (PathBuf, PathBuf) {
-    let (data, cache) = (dir.join("synth"), dir.join("cache"));
-    ok(dyad()
-        .args(["synth", "--pairs", "5", "--seconds", "16"])
-        .args(["--beat-clips", "2", "--beat-seconds", "16", "-o"])
-        .arg(&data)
-        .output()
-        .unwrap());
-    ok(dyad()
-        .args(["prepare", "synth"])
-        .arg(&data)
-        .arg("-o")
-        .arg(&cache)
-        .output()
-        .unwrap());
-    (data, cache)
-}
+use crate::common::fixtures::{sets, small_set, train_args};
+use crate::common::{dyad, ok, wavs};
 
 /// Trains `experiments/baselines/<config>.toml` for 6 steps on `cache` into `run`.
 fn train(config: &str, cache: &Path, run: &Path) {
-    let p = format!("{:?}", cache.display().to_string());
-    let mut c = dyad();
-    c.arg("train")
-        .arg(repo().join(format!("experiments/baselines/{config}.toml")))
-        .args(["--set", &format!("data.sources.0.path={p}")]);
-    if config.starts_with("lda_single") {
-        c.args(["--set", &format!("data.sources.1.path={p}")]);
-    }
-    ok(c.args([
-        "--set",
-        "train.max_steps=6",
-        "--set",
-        "train.warmup_steps=1",
-    ])
-    .args([
-        "--set",
-        "train.validate_every=6",
-        "--set",
-        "train.checkpoint_every=6",
-    ])
-    .arg("--run-dir")
-    .arg(run)
-    .output()
-    .unwrap());
+    // LDA-single reads both sources of its config, LDA-dual only the pairs.
+    let sources = if config.starts_with("lda_single") {
+        2
+    } else {
+        1
+    };
+    let config = format!("experiments/baselines/{config}.toml");
+    ok(dyad()
+        .args(train_args(&config, sources, cache, run))
+        .args(sets(&[
+            "train.max_steps=6",
+            "train.warmup_steps=1",
+            "train.validate_every=6",
+            "train.checkpoint_every=6",
+        ]))
+        .output()
+        .unwrap());
 }
 
 /// The frame count a BVH file declares.
@@ -84,23 +45,6 @@ fn bvh_frames(path: &Path) -> usize {
         .trim()
         .parse()
         .unwrap()
-}
-
-fn wavs(dir: &Path) -> Vec<PathBuf> {
-    let mut found = Vec::new();
-    let mut stack = vec![dir.to_path_buf()];
-    while let Some(d) = stack.pop() {
-        for e in std::fs::read_dir(&d).unwrap().flatten() {
-            let p = e.path();
-            if p.is_dir() {
-                stack.push(p);
-            } else if p.extension().is_some_and(|x| x == "wav") {
-                found.push(p);
-            }
-        }
-    }
-    found.sort();
-    found
 }
 
 /// Largest absolute difference between two motions' rows.
@@ -124,8 +68,9 @@ fn person_a(runtime: &Runtime, voices: [&Voice; 2]) -> Vec<Vec<f32>> {
 #[test]
 fn lda_baselines_train_evaluate_over_whole_clips_and_hear_what_they_should() {
     let dir = tempfile::tempdir().unwrap();
-    let (data, cache) = tiny_data(dir.path());
-    let voices = wavs(&data);
+    let set = small_set();
+    let (data, cache) = (&set.data, &set.cache);
+    let voices = wavs(data);
     assert!(voices.len() >= 2, "{voices:?}");
     let a = Voice::read(&voices[0]).unwrap();
     let b = Voice::read(&voices[1]).unwrap();
@@ -138,13 +83,13 @@ fn lda_baselines_train_evaluate_over_whole_clips_and_hear_what_they_should() {
         ("lda_dual_tiny", MotionArchitecture::SequenceDual),
     ] {
         let run = dir.path().join(config);
-        train(config, &cache, &run);
+        train(config, cache, &run);
         let out = dir.path().join(format!("eval-{config}"));
         let err = ok(dyad()
             .args(["eval", "--model"])
             .arg(&run)
             .arg("--data")
-            .arg(&cache)
+            .arg(cache)
             .args(["--replications", "1", "--task", "two-person", "-o"])
             .arg(&out)
             .output()
@@ -214,7 +159,7 @@ fn lda_baselines_train_evaluate_over_whole_clips_and_hear_what_they_should() {
             .args(["eval", "--model"])
             .arg(&run)
             .arg("--data")
-            .arg(&cache)
+            .arg(cache)
             .args(["--replications", "1", "--task", "interaction", "-o"])
             .arg(dir.path().join("refused"))
             .output()

@@ -1,9 +1,11 @@
 //! The command line end to end: one test binary (one link of the whole workspace instead of
 //! one per file), a module per command or concern. Each test runs the built `dyad` binary
-//! (`CARGO_BIN_EXE_dyad`) on fixtures it makes in a temporary folder.
+//! (`CARGO_BIN_EXE_dyad`) through [`common::dyad`]; the synthetic sets, caches and tiny trained
+//! models they read are made once per test run and shared ([`common::fixtures`]).
 //!
 //! Run one module with a name filter: `cargo test --workspace --test cli generate::`.
 
+mod common;
 mod errors_doc;
 mod eval;
 mod failures;
@@ -11,7 +13,6 @@ mod features;
 mod generate;
 mod inspect;
 mod kill;
-mod kill_common;
 mod lda;
 mod metrics;
 mod retarget;

@@ -4,34 +4,23 @@
 //! run; a directory where nothing can be read fails with a clear line.
 
 use std::path::{Path, PathBuf};
-use std::process::Command;
 
-fn dyad(args: &[&str]) -> std::process::Output {
-    Command::new(env!("CARGO_BIN_EXE_dyad"))
-        .args(args)
-        .output()
-        .expect("the dyad binary runs")
-}
+use crate::common::{dyad_output, fixtures, repo};
 
 /// A small synthetic set: 2 conversations of 16 s and one 4 s BEAT clip.
 fn synth(dir: &Path) {
-    let out = dyad(&[
-        "synth",
-        "-o",
-        dir.to_str().unwrap(),
-        "--pairs",
-        "2",
-        "--seconds",
-        "16",
-        "--beat-clips",
-        "1",
-        "--beat-seconds",
-        "4",
-    ]);
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
+    fixtures::synth(
+        dir,
+        &[
+            "--pairs",
+            "2",
+            "--seconds",
+            "16",
+            "--beat-clips",
+            "1",
+            "--beat-seconds",
+            "4",
+        ],
     );
 }
 
@@ -96,7 +85,7 @@ fn scores_what_it_can_and_lists_the_unreadable_bvh_and_the_unpaired_wav() {
     std::fs::copy(reference.join("talk1.a.wav"), generated.join("stray.wav")).unwrap();
 
     let json = tmp.path().join("scores.json");
-    let out = dyad(&[
+    let out = dyad_output(&[
         "metrics",
         "--reference",
         reference.to_str().unwrap(),
@@ -162,7 +151,7 @@ fn fails_with_a_clear_line_when_nothing_can_be_scored() {
     std::fs::create_dir_all(&generated).unwrap();
     std::fs::write(generated.join("x.bvh"), "not a bvh").unwrap();
     std::fs::write(generated.join("x.wav"), "not a wav").unwrap();
-    let out = dyad(&[
+    let out = dyad_output(&[
         "metrics",
         "--reference",
         reference.to_str().unwrap(),
@@ -175,7 +164,7 @@ fn fails_with_a_clear_line_when_nothing_can_be_scored() {
     assert!(stderr.contains("nothing could be scored"), "{stderr}");
     assert!(stdout.contains("x.bvh: cannot read the motion"), "{stdout}");
     // A missing directory names the flag.
-    let out = dyad(&[
+    let out = dyad_output(&[
         "metrics",
         "--reference",
         "/nonexistent/r",
@@ -225,7 +214,7 @@ fn table_renders_the_shipped_table_3_from_results_files() {
     let runs = root.join("runs/eval/two_person");
     results_file(&runs.join("lda/results.json"), "lda", 3.0, false);
     results_file(&runs.join("ours/results.json"), "ours", 1.0, true);
-    let def = Path::new(env!("CARGO_MANIFEST_DIR")).join("experiments/tables/table3.toml");
+    let def = repo().join("experiments/tables/table3.toml");
     let out_dir = root.join("tables");
     let args = [
         "table",
@@ -236,7 +225,7 @@ fn table_renders_the_shipped_table_3_from_results_files() {
         out_dir.to_str().unwrap(),
     ];
     // LDA-dual has no results yet: the error names the row and the file.
-    let out = dyad(&args);
+    let out = dyad_output(&args);
     assert!(!out.status.success());
     let stderr = String::from_utf8_lossy(&out.stderr);
     assert!(
@@ -244,7 +233,7 @@ fn table_renders_the_shipped_table_3_from_results_files() {
         "{stderr}"
     );
     results_file(&runs.join("lda_dual/results.json"), "lda_dual", 2.0, false);
-    let out = dyad(&args);
+    let out = dyad_output(&args);
     let stdout = String::from_utf8_lossy(&out.stdout);
     assert!(
         out.status.success(),

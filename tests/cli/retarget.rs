@@ -7,14 +7,8 @@ use dyad_data::motion::Motion;
 use dyad_data::rotation::{Euler, EulerOrder, Vec3};
 use dyad_synth::rigs;
 use std::path::Path;
-use std::process::Command;
 
-fn dyad(args: &[&str]) -> std::process::Output {
-    Command::new(env!("CARGO_BIN_EXE_dyad"))
-        .args(args)
-        .output()
-        .expect("the dyad binary runs")
-}
+use crate::common::dyad_output;
 
 /// A 1 s, 120 fps BEAT-style clip: every joint sways on its own sinusoid.
 fn beat_clip(path: &Path) -> Motion {
@@ -40,7 +34,7 @@ fn retargets_a_beat_style_clip_to_30_fps_on_the_rig() {
     let dir = tempfile::tempdir().unwrap();
     let (src, out) = (dir.path().join("beat.bvh"), dir.path().join("out.bvh"));
     beat_clip(&src);
-    let res = dyad(&[
+    let res = dyad_output(&[
         "retarget",
         src.to_str().unwrap(),
         "-o",
@@ -73,7 +67,7 @@ fn unknown_skeleton_without_a_map_is_a_clear_error() {
     )
     .unwrap();
     // A partial rig: its height fits no unit, so the unit is asked for.
-    let res = dyad(&[
+    let res = dyad_output(&[
         "retarget",
         src.to_str().unwrap(),
         "-o",
@@ -84,7 +78,7 @@ fn unknown_skeleton_without_a_map_is_a_clear_error() {
         !res.status.success() && stderr.contains("--scale"),
         "{stderr}"
     );
-    let res = dyad(&[
+    let res = dyad_output(&[
         "retarget",
         src.to_str().unwrap(),
         "-o",
@@ -104,7 +98,7 @@ fn unknown_skeleton_without_a_map_is_a_clear_error() {
     let map = dir.path().join("map.toml");
     std::fs::write(&map, "name = \"odd\"\n[joints]\nHips = \"pelvis\"\nLeftUpLeg = \"thigh_l\"\nLeftLeg = \"calf_l\"\n").unwrap();
     let out = dir.path().join("o.bvh");
-    let res = dyad(&[
+    let res = dyad_output(&[
         "retarget",
         src.to_str().unwrap(),
         "-o",
@@ -130,7 +124,7 @@ fn bad_map_file_names_the_key() {
     beat_clip(&src);
     let map = dir.path().join("map.toml");
     std::fs::write(&map, "[joints]\nHipz = \"Hips\"\n").unwrap();
-    let res = dyad(&[
+    let res = dyad_output(&[
         "retarget",
         src.to_str().unwrap(),
         "-o",

@@ -3,94 +3,38 @@
 //! `dyad generate`, its statistics are those of the cache and survive `dyad export`, `dyad
 //! eval --task interaction --no-audio` says it uses the null tokens; a cache without
 //! statistics is refused only when the option is on, with one clear line, and so is a resume
-//! whose statistics changed.
+//! whose statistics changed. Both run on the small synthetic set (a shared fixture; the test
+//! that removes the statistics from a cache header does so on a copy).
 
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+use std::process::Output;
 
-fn dyad() -> Command {
-    let mut c = Command::new(env!("CARGO_BIN_EXE_dyad"));
-    c.env("BURN_DEVICE", "flex");
-    c
-}
-
-fn repo() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-}
-
-fn ok(out: Output) -> String {
-    let err = String::from_utf8_lossy(&out.stderr).into_owned();
-    assert!(out.status.success(), "{err}");
-    err
-}
-
-fn failed(out: Output) -> String {
-    let err = String::from_utf8_lossy(&out.stderr).into_owned();
-    assert!(
-        !out.status.success(),
-        "expected a failure, got success: {err}"
-    );
-    err
-}
-
-fn json(path: &Path) -> serde_json::Value {
-    serde_json::from_slice(&std::fs::read(path).unwrap()).unwrap()
-}
-
-/// A small synthetic set (3 conversations, 1 BEAT clip) prepared into `<dir>/cache`.
-fn cache(dir: &Path) -> (PathBuf, PathBuf) {
-    let (data, cache) = (dir.join("synth"), dir.join("cache"));
-    ok(dyad()
-        .args(["synth", "--pairs", "3", "--seconds", "16"])
-        .args(["--beat-clips", "1", "--beat-seconds", "8", "-o"])
-        .arg(&data)
-        .output()
-        .unwrap());
-    ok(dyad()
-        .args(["prepare", "synth"])
-        .arg(&data)
-        .arg("-o")
-        .arg(&cache)
-        .output()
-        .unwrap());
-    (data, cache)
-}
+use crate::common::fixtures::{copy_dir, sets, small_set, tiny_args};
+use crate::common::{dyad, failed, json, ok};
 
 /// `dyad train experiments/tiny.toml` on `cache` for 12 steps with `extra` overrides.
 fn train(cache: &Path, run: &Path, extra: &[&str]) -> Output {
-    let p = format!("{:?}", cache.display().to_string());
-    let mut c = dyad();
-    c.arg("train")
-        .arg(repo().join("experiments/tiny.toml"))
-        .args(["--set", &format!("data.sources.0.path={p}")])
-        .args(["--set", &format!("data.sources.1.path={p}")])
-        .args([
-            "--set",
+    dyad()
+        .args(tiny_args(cache, run))
+        .args(sets(&[
             "train.max_steps=12",
-            "--set",
             "train.warmup_steps=2",
-        ])
-        .args([
-            "--set",
             "train.validate_every=12",
-            "--set",
             "train.checkpoint_every=6",
-        ])
-        .arg("--run-dir")
-        .arg(run);
-    for e in extra {
-        c.args(["--set", e]);
-    }
-    c.output().unwrap()
+        ]))
+        .args(sets(extra))
+        .output()
+        .unwrap()
 }
 
 #[test]
 fn a_standardised_model_with_speech_null_tokens_generates_exports_and_mutes() {
     let dir = tempfile::tempdir().unwrap();
-    let (data, cache) = cache(dir.path());
+    let set = small_set();
+    let (data, cache) = (&set.data, &set.cache);
     let run = dir.path().join("run");
     ok(train(
-        &cache,
+        cache,
         &run,
         &[
             "model.standardise=true",
@@ -164,7 +108,7 @@ fn a_standardised_model_with_speech_null_tokens_generates_exports_and_mutes() {
         .args(["eval", "--model"])
         .arg(&bundle)
         .arg("--data")
-        .arg(&cache)
+        .arg(cache)
         .args([
             "-R",
             "1",
@@ -181,8 +125,7 @@ fn a_standardised_model_with_speech_null_tokens_generates_exports_and_mutes() {
 
     // Resuming with the option off is an architecture mismatch, named in one line.
     let err = failed(
-        Command::new(env!("CARGO_BIN_EXE_dyad"))
-            .env("BURN_DEVICE", "flex")
+        dyad()
             .args(["train", "--resume", "--run-dir"])
             .arg(&run)
             .args([
@@ -203,7 +146,9 @@ fn a_standardised_model_with_speech_null_tokens_generates_exports_and_mutes() {
 #[test]
 fn a_cache_without_statistics_is_refused_only_when_standardising() {
     let dir = tempfile::tempdir().unwrap();
-    let (_, cache) = cache(dir.path());
+    // A copy of the small set's cache: this test changes its header.
+    let cache = dir.path().join("cache");
+    copy_dir(&small_set().cache, &cache);
     // A cache of a dyad before the statistics: the same header without `stats`.
     let header_path = cache.join("cache.json");
     let mut header = json(&header_path);
@@ -251,7 +196,7 @@ fn a_cache_without_statistics_is_refused_only_when_standardising() {
     // `dyad prepare` again adds the statistics (the old cache is not up to date).
     let out = ok(dyad()
         .args(["prepare", "synth"])
-        .arg(dir.path().join("synth"))
+        .arg(&small_set().data)
         .arg("-o")
         .arg(&cache)
         .output()

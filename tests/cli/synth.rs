@@ -1,13 +1,13 @@
 //! `dyad synth` end to end: writes both layouts and the sidecar, and bad arguments give one
 //! clear line naming the key and a non-zero exit.
 
-use std::process::Command;
+use crate::common::dyad;
 
 #[test]
 fn synth_writes_both_layouts_and_rejects_bad_values() {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("set");
-    let run = Command::new(env!("CARGO_BIN_EXE_dyad"))
+    let run = dyad()
         .args([
             "synth",
             "-o",
@@ -49,7 +49,7 @@ fn synth_writes_both_layouts_and_rejects_bad_values() {
         out.join("truth/1_wayne_0_1_1.bvh").is_file() && out.join("synth_truth.json").is_file()
     );
 
-    let bad = Command::new(env!("CARGO_BIN_EXE_dyad"))
+    let bad = dyad()
         .args(["synth", "-o", out.to_str().unwrap(), "--seconds", "3"])
         .output()
         .unwrap();
@@ -61,7 +61,7 @@ fn synth_writes_both_layouts_and_rejects_bad_values() {
     );
 
     std::fs::write(dir.path().join("cfg.toml"), "pairz = 2\n").unwrap();
-    let cfg = Command::new(env!("CARGO_BIN_EXE_dyad"))
+    let cfg = dyad()
         .args([
             "synth",
             "-o",

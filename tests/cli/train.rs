@@ -3,61 +3,11 @@
 //! that `--resume` would pick but cannot load, and `--resume` then finishes the run; a sweep
 //! dry run lists its runs.
 
-use std::path::{Path, PathBuf};
-use std::process::{Command, Stdio};
+use std::process::Stdio;
 use std::time::Duration;
 
-fn dyad() -> Command {
-    let mut c = Command::new(env!("CARGO_BIN_EXE_dyad"));
-    c.env("BURN_DEVICE", "flex");
-    c
-}
-
-fn repo() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-}
-
-/// Synthesizes and prepares the default synthetic set under `dir`; returns the cache.
-fn cache(dir: &Path) -> PathBuf {
-    let data = dir.join("synth");
-    let cache = dir.join("cache");
-    assert!(
-        dyad()
-            .args(["synth", "-o"])
-            .arg(&data)
-            .output()
-            .unwrap()
-            .status
-            .success()
-    );
-    let out = dyad()
-        .args(["prepare", "synth"])
-        .arg(&data)
-        .arg("-o")
-        .arg(&cache)
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    cache
-}
-
-fn tiny_args(cache: &Path, run: &Path) -> Vec<String> {
-    let p = format!("{:?}", cache.display().to_string());
-    vec![
-        "train".into(),
-        repo().join("experiments/tiny.toml").display().to_string(),
-        "--set".into(),
-        format!("data.sources.0.path={p}"),
-        "--set".into(),
-        format!("data.sources.1.path={p}"),
-        "--run-dir".into(),
-        run.display().to_string(),
-    ]
-}
+use crate::common::fixtures::{default_set, tiny_args};
+use crate::common::{dyad, repo};
 
 #[test]
 fn config_typos_and_bad_values_are_one_line_naming_the_key() {
@@ -95,7 +45,7 @@ fn config_typos_and_bad_values_are_one_line_naming_the_key() {
 #[test]
 fn killing_during_checkpoint_writes_never_leaves_a_bad_checkpoint() {
     let dir = tempfile::tempdir().unwrap();
-    let cache = cache(dir.path());
+    let cache = default_set().cache.clone();
     let run = dir.path().join("run");
     // A checkpoint every step: the process spends much of its time writing them.
     let mut args = tiny_args(&cache, &run);
@@ -182,7 +132,7 @@ fn sweep_dry_run_lists_the_ablation_runs() {
 #[test]
 fn a_sweep_runs_its_grid_in_parallel_and_a_relaunch_skips_what_is_done() {
     let dir = tempfile::tempdir().unwrap();
-    let cache = cache(dir.path());
+    let cache = default_set().cache.clone();
     let p = format!("{:?}", cache.display().to_string());
     let sweep = dir.path().join("sweep.toml");
     let base = repo().join("experiments/tiny.toml");

@@ -4,14 +4,9 @@
 //! shorter than the motion and a missing WAV in a folder are one warning line each.
 
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+use std::process::Output;
 
-fn dyad(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_dyad"))
-        .args(args)
-        .output()
-        .expect("the dyad binary runs")
-}
+use crate::common::{dyad_output, fixtures, wavs};
 
 fn s(p: &Path) -> &str {
     p.to_str().unwrap()
@@ -21,23 +16,18 @@ fn s(p: &Path) -> &str {
 /// (bvh, wav) pairs and the BEAT wav.
 fn synth(dir: &Path) -> ([(PathBuf, PathBuf); 2], PathBuf) {
     let set = dir.join("set");
-    let res = dyad(&[
-        "synth",
-        "-o",
-        s(&set),
-        "--pairs",
-        "1",
-        "--seconds",
-        "16",
-        "--beat-clips",
-        "1",
-        "--beat-seconds",
-        "2",
-    ]);
-    assert!(
-        res.status.success(),
-        "{}",
-        String::from_utf8_lossy(&res.stderr)
+    fixtures::synth(
+        &set,
+        &[
+            "--pairs",
+            "1",
+            "--seconds",
+            "16",
+            "--beat-clips",
+            "1",
+            "--beat-seconds",
+            "2",
+        ],
     );
     let mut bvhs: Vec<PathBuf> = std::fs::read_dir(set.join("interact/bvhs"))
         .unwrap()
@@ -50,10 +40,7 @@ fn synth(dir: &Path) -> ([(PathBuf, PathBuf); 2], PathBuf) {
             .join(b.file_name().unwrap())
             .with_extension("wav")
     };
-    let beat_wav = walk(&set.join("beat"))
-        .into_iter()
-        .find(|p| p.extension().is_some_and(|e| e == "wav"))
-        .unwrap();
+    let beat_wav = wavs(&set.join("beat")).remove(0);
     (
         [
             (bvhs[0].clone(), wav(&bvhs[0])),
@@ -61,19 +48,6 @@ fn synth(dir: &Path) -> ([(PathBuf, PathBuf); 2], PathBuf) {
         ],
         beat_wav,
     )
-}
-
-fn walk(dir: &Path) -> Vec<PathBuf> {
-    let mut out = Vec::new();
-    for e in std::fs::read_dir(dir).unwrap() {
-        let p = e.unwrap().path();
-        if p.is_dir() {
-            out.extend(walk(&p));
-        } else {
-            out.push(p);
-        }
-    }
-    out
 }
 
 /// The layout `dyad generate` writes: `<name>.a.bvh`, `<name>.b.bvh`, `<name>.a.wav`, ...
@@ -105,7 +79,7 @@ fn view_writes_one_offline_page_from_folders_and_files_and_reports_bad_input() {
     generate_folder(&gen_dir, &persons, true);
     generate_folder(&gt_dir, &persons, false);
     let page = tmp.path().join("out/view.html");
-    let res = dyad(&["view", s(&gen_dir), "--compare", s(&gt_dir), "-o", s(&page)]);
+    let res = dyad_output(&["view", s(&gen_dir), "--compare", s(&gt_dir), "-o", s(&page)]);
     let err = lines(&res);
     assert!(res.status.success(), "{err:?}");
     let warnings: Vec<&String> = err.iter().filter(|l| l.starts_with("warning:")).collect();
@@ -122,7 +96,7 @@ fn view_writes_one_offline_page_from_folders_and_files_and_reports_bad_input() {
     // Two BVH files of the InterAct layout with their audio; A's audio is too short.
     let page2 = tmp.path().join("two.html");
     let (a, b) = (&persons[0], &persons[1]);
-    let res = dyad(&[
+    let res = dyad_output(&[
         "view",
         s(&a.0),
         s(&b.0),
@@ -146,7 +120,7 @@ fn view_writes_one_offline_page_from_folders_and_files_and_reports_bad_input() {
     let bad = tmp.path().join("broken.bvh");
     std::fs::write(&bad, "HIERARCHY\nROOT Hips\n{\n  OFFSET 0 0\n").unwrap();
     let page3 = tmp.path().join("never.html");
-    let res = dyad(&["view", s(&bad), s(&b.0), "-o", s(&page3)]);
+    let res = dyad_output(&["view", s(&bad), s(&b.0), "-o", s(&page3)]);
     let err = lines(&res);
     assert!(!res.status.success());
     assert_eq!(err.len(), 1, "{err:?}");
@@ -156,7 +130,7 @@ fn view_writes_one_offline_page_from_folders_and_files_and_reports_bad_input() {
     );
 
     let missing = tmp.path().join("nope.wav");
-    let res = dyad(&[
+    let res = dyad_output(&[
         "view",
         s(&a.0),
         s(&b.0),
@@ -173,7 +147,7 @@ fn view_writes_one_offline_page_from_folders_and_files_and_reports_bad_input() {
 
     let empty = tmp.path().join("empty");
     std::fs::create_dir_all(&empty).unwrap();
-    let res = dyad(&["view", s(&empty), "-o", s(&page3)]);
+    let res = dyad_output(&["view", s(&empty), "-o", s(&page3)]);
     let err = lines(&res);
     assert_eq!(err.len(), 1, "{err:?}");
     assert!(

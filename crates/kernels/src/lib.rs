@@ -17,7 +17,8 @@
 //! One private module per kernel, re-exported at the root: `gelu` ([`erf`], [`gelu`],
 //! [`bias_gelu_rows`]), `exp` ([`exp`]), `softmax` ([`softmax_rows`]), `dropout`
 //! ([`dropout_mask`], [`splitmix64`]) and `matmul` ([`matmul_packed`], [`PackedMatrix`],
-//! [`amx_available`]; its `packing`, `tiles` and `tests` submodules).
+//! [`amx_available`], and [`skip_without_amx`] for the tests of the AMX paths; its `packing`,
+//! `tiles` and `tests` submodules).
 //!
 //! Data flow: `dyad-model`'s inference encoder takes a tensor's `f32` buffer out of Burn
 //! (`into_data`, zero-copy for a freshly computed tensor), runs a kernel in place and wraps
@@ -37,7 +38,10 @@ mod softmax;
 pub use dropout::{dropout_mask, splitmix64};
 pub use exp::exp;
 pub use gelu::{bias_gelu_rows, erf, gelu, gelu_scalar};
-pub use matmul::{PackedMatrix, amx_available, matmul_packed, matmul_packed_parts};
+pub use matmul::{
+    PackedMatrix, REQUIRE_AMX_VAR, amx_available, matmul_packed, matmul_packed_parts,
+    skip_without_amx,
+};
 pub use softmax::softmax_rows;
 
 /// Rows per rayon task: below this many elements a buffer is processed on one thread.

@@ -326,15 +326,30 @@ mod tests {
         Backbone::new(&config, 5, 8, device)
     }
 
+    /// True (and says why) where the inference paths do not run bf16x3, so the test is
+    /// skipped: with `DYAD_MATMUL=f32` (a choice, `.ci/run`'s second pass), or without usable
+    /// AMX (a failure instead where `DYAD_REQUIRE_AMX` is set: [`dyad_kernels::skip_without_amx`]).
+    fn not_bf16x3() -> bool {
+        if matmul_precision() == MatmulPrecision::Bf16x3 {
+            return false;
+        }
+        if std::env::var_os("DYAD_MATMUL").is_some_and(|v| v == "f32") {
+            eprintln!("skipped: DYAD_MATMUL=f32 keeps the inference paths on Flex's f32 gemm");
+            return true;
+        }
+        dyad_kernels::skip_without_amx()
+    }
+
     #[test]
     fn packed_linears_equal_burns_linears() {
         let device = Device::flex();
         device.seed(2);
         let b = backbone(&device);
-        let Some(packed) = b.packed(&device) else {
-            eprintln!("skipped: the inference paths use Flex's f32 gemm here (no AMX)");
+        if not_bf16x3() {
+            assert!(b.packed(&device).is_none(), "packed without bf16x3");
             return;
-        };
+        }
+        let packed = b.packed(&device).expect("bf16x3 packs the weights");
         let x = Tensor::<3>::random(
             [3, 7, 16],
             burn::tensor::Distribution::Normal(0.0, 1.0),
@@ -373,9 +388,8 @@ mod tests {
     fn a_weight_change_drops_the_packed_copy_and_clones_share_it() {
         let device = Device::flex();
         let b = backbone(&device);
-        if matmul_precision() != MatmulPrecision::Bf16x3 {
+        if not_bf16x3() {
             assert!(b.packed(&device).is_none() && !b.is_packed());
-            eprintln!("skipped: the inference paths use Flex's f32 gemm here (no AMX)");
             return;
         }
         assert!(!b.is_packed());

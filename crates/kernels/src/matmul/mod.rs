@@ -73,6 +73,39 @@ pub fn amx_available() -> bool {
     *AVAILABLE.get_or_init(tiles::enable)
 }
 
+/// The variable that turns a test's "skipped: no AMX" into a failure: `.ci/run` sets
+/// `DYAD_REQUIRE_AMX=1` where `/proc/cpuinfo` lists `amx_tile`, so that a CI run on an AMX
+/// machine cannot pass with the AMX paths (the one `unsafe` code of the project) skipped.
+pub const REQUIRE_AMX_VAR: &str = "DYAD_REQUIRE_AMX";
+
+/// For the tests of the AMX paths: `true`, after saying why on stderr (named by the test
+/// thread's name, which is the test's), where this process cannot run [`matmul_packed`] (the
+/// caller then skips its test); `false` where it can.
+///
+/// # Panics
+/// Where AMX is missing but [`REQUIRE_AMX_VAR`] is set (to anything but `0`): the CPU reports
+/// the tile unit, yet this process cannot use it (the kernel refused the tile data, or the
+/// first product was wrong), so the test fails instead of skipping.
+pub fn skip_without_amx() -> bool {
+    if amx_available() {
+        return false;
+    }
+    let thread = std::thread::current();
+    let test = thread.name().unwrap_or("this test");
+    let required = std::env::var_os(REQUIRE_AMX_VAR).is_some_and(|v| v != "0");
+    assert!(
+        !required,
+        "{test}: {REQUIRE_AMX_VAR} is set (the CPU lists amx_tile) but this process cannot use \
+         AMX (no tile data permission from the kernel, or a wrong first product): the AMX \
+         paths would go untested"
+    );
+    eprintln!(
+        "{test}: skipped, no usable AMX on this CPU ({REQUIRE_AMX_VAR}=1, which .ci/run sets \
+         where /proc/cpuinfo lists amx_tile, makes this a failure)"
+    );
+    true
+}
+
 /// `out = x W + bias`, or `gelu(x W + bias)` with `gelu` (the exact erf GELU of
 /// [`crate::gelu`]); `x` `[rows, k]` and `out` `[rows, n]` row-major, `bias` `[n]`.
 ///

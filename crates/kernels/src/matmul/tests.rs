@@ -35,13 +35,10 @@ fn errors(got: &[f32], x: &[f32], w: &[f32], k: usize, n: usize) -> Vec<f64> {
         .collect()
 }
 
-/// True (and says so) where the CPU has no AMX: the test is skipped.
+/// True (and says so) where the CPU has no AMX: the test is skipped (a failure instead where
+/// `DYAD_REQUIRE_AMX` is set; [`skip_without_amx`]).
 fn no_amx() -> bool {
-    let missing = !amx_available();
-    if missing {
-        eprintln!("skipped: no AMX on this CPU");
-    }
-    missing
+    skip_without_amx()
 }
 
 fn values(count: usize, seed: usize) -> Vec<f32> {

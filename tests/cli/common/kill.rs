@@ -1,18 +1,7 @@
-//! Shared by the kill and failure tests: the `dyad` binary, tiny fixtures, a seeded schedule,
-//! and the checks that a run folder or cache left by a killed process is sound.
+//! The kill tests' schedule (how many kills, seeded moments) and the checks that a run folder
+//! or cache left by a killed process is sound (the kill and failure tests).
 
 use std::path::{Path, PathBuf};
-use std::process::Command;
-
-pub fn dyad() -> Command {
-    let mut c = Command::new(env!("CARGO_BIN_EXE_dyad"));
-    c.env("BURN_DEVICE", "flex").env_remove("DYAD_FAILPOINT");
-    c
-}
-
-pub fn repo() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-}
 
 /// Kills per command: `DYAD_KILLS` (default 3).
 pub fn kills() -> usize {
@@ -58,44 +47,6 @@ impl Rng {
     pub fn below(&mut self, n: usize) -> usize {
         (self.next() % n as u64) as usize
     }
-}
-
-/// Runs a command that must succeed; panics with its stderr otherwise.
-pub fn run_ok(cmd: &mut Command) -> String {
-    let out = cmd.output().unwrap();
-    let err = String::from_utf8_lossy(&out.stderr).into_owned();
-    assert!(out.status.success(), "{cmd:?} failed:\n{err}");
-    err
-}
-
-/// Synthesizes and prepares the default synthetic set under `dir`; returns the cache.
-pub fn cache(dir: &Path) -> PathBuf {
-    let data = dir.join("synth");
-    let cache = dir.join("cache");
-    run_ok(dyad().args(["synth", "-o"]).arg(&data));
-    run_ok(
-        dyad()
-            .args(["prepare", "synth"])
-            .arg(&data)
-            .arg("-o")
-            .arg(&cache),
-    );
-    cache
-}
-
-/// `dyad train experiments/tiny.toml` on `cache` into `run`.
-pub fn tiny_args(cache: &Path, run: &Path) -> Vec<String> {
-    let p = format!("{:?}", cache.display().to_string());
-    vec![
-        "train".into(),
-        repo().join("experiments/tiny.toml").display().to_string(),
-        "--set".into(),
-        format!("data.sources.0.path={p}"),
-        "--set".into(),
-        format!("data.sources.1.path={p}"),
-        "--run-dir".into(),
-        run.display().to_string(),
-    ]
 }
 
 /// Checks that every checkpoint folder of `run` that `--resume` could pick is complete (its
