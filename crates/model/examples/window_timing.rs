@@ -23,7 +23,7 @@
 use std::time::Instant;
 
 use burn::tensor::{Device, Tensor};
-use dyad_model::inference::Kernels;
+use dyad_model::encoder::Kernels;
 use dyad_model::{
     DiffusionConfig, MotionConditions, MotionDenoiserConfig, TransformerConfig, noise,
 };

@@ -9,7 +9,7 @@
 //! With *cacheable conditions* (SPEC 4.1 "Option", `cacheable_conditions` in the model
 //! configs) the encoder gets an attention mask: condition tokens attend only to condition
 //! tokens, never to the step token or the `x_t` tokens, so their encoder states do not depend
-//! on the diffusion step and can be computed once per window ([`crate::cached`]). The step and
+//! on the diffusion step and can be computed once per window ([`crate::encoder::cached`]). The step and
 //! `x_t` tokens still attend to every token. The mask changes no parameter: a checkpoint of
 //! either kind loads into the other, only the numbers differ.
 //!
@@ -18,9 +18,7 @@
 //! LayerNorm eps 1e-5, dropout on the positional encoding and inside every layer.
 
 use burn::module::Module;
-use burn::nn::transformer::{
-    TransformerEncoder, TransformerEncoderConfig, TransformerEncoderInput,
-};
+use burn::nn::transformer::{TransformerEncoder, TransformerEncoderConfig};
 use burn::nn::{Dropout, DropoutConfig, Linear, LinearConfig};
 use burn::tensor::{Bool, Device, Int, Tensor, TensorData};
 use serde::{Deserialize, Serialize};
@@ -119,7 +117,8 @@ pub struct Backbone {
     pub timestep: TimestepEmbedder,
     /// Tokenizer of the noisy sample (own projection and group embedding).
     pub noisy: TokenGroup,
-    /// The transformer encoder.
+    /// The transformer encoder's parameters (Burn's layers; run by the paths of
+    /// [`crate::encoder`]).
     pub encoder: TransformerEncoder,
     /// Dropout on the assembled token sequence (MDM's positional-encoding dropout).
     pub dropout: Dropout,
@@ -206,10 +205,10 @@ impl Backbone {
         let tokens = self.tokens(x_t, t, conditions, x_start);
         let mask = cacheable_conditions.then(|| condition_mask(n_conditions, frames, &device));
         if device.is_autodiff() {
-            // Training: Burn's layers with dropout masks drawn in parallel (crate::train_encoder).
+            // Training: Burn's ops with dropout masks drawn in parallel (crate::encoder::train).
             self.encode_train(tokens, mask)
         } else {
-            // Inference: the same layers on dyad's attention and GELU kernels (crate::inference).
+            // Inference: the same layers on dyad's kernels (crate::encoder::inference).
             self.encode_inference(tokens, mask)
         }
     }
@@ -236,22 +235,6 @@ impl Backbone {
         sequence.extend(conditions);
         sequence.push(noisy);
         dropout(&self.dropout, Tensor::cat(sequence, 1))
-    }
-
-    /// Burn's `TransformerEncoder` over the tokens (the reference the training and inference
-    /// encoders are tested against); `mask` from [`condition_mask`].
-    ///
-    /// # Shapes
-    /// - tokens: `[batch, n, d_model]`
-    /// - mask: `[n, n]`
-    /// - output: `[batch, n, d_model]`
-    pub fn encode_burn(&self, tokens: Tensor<3>, mask: Option<Tensor<2, Bool>>) -> Tensor<3> {
-        let [batch, n, _] = tokens.dims();
-        let mut input = TransformerEncoderInput::new(tokens);
-        if let Some(mask) = mask {
-            input = input.mask_attn(mask.unsqueeze_dim::<3>(0).expand([batch, n, n]));
-        }
-        self.encoder.forward(input)
     }
 }
 

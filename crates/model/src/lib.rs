@@ -7,27 +7,37 @@
 //! modules are built on (`Device::flex()` in tests; `.autodiff()` for training).
 //!
 //! Data flow in training (the trainer, crate `dyad-train`, owns the loop and all RNGs):
-//! `x0 [batch, F, 395]` -> [`Diffusion::q_sample`] with noise and uniform steps ([`noise`]) ->
-//! [`MotionDenoiser::forward`] with [`MotionConditions`] (partner mask drawn by the caller) ->
-//! x0 prediction -> [`MotionLoss::forward`] -> named, weighted [`LossTerms`]. In inference:
-//! [`Diffusion::sample`] around [`MotionDenoiser::forward_guided`] (classifier-free guidance,
-//! both persons and both guidance halves in one batch), or, per window, a
-//! [`GuidedPredictor`] ([`MotionDenoiser::predictor`]; [`TrajectoryPredictor`] for G_traj)
-//! whose `predict` the sampler calls per step: with the `cacheable_conditions` option the
-//! condition tokens attend only to each other, and the predictor runs them through the
-//! encoder once per window ([`cached`]) and only the step and `x_t` tokens per step.
-//! Sequence-level baselines (LDA-single, LDA-dual; `model.architecture`) denoise whole
-//! sequences with [`MotionDenoiser::forward_sequence`] ([`sequence`]). Without
-//! autodiff the encoder runs as [`inference`] (Burn's layer arithmetic, with the attention
-//! softmax and the GELU on the vectorised kernels of `dyad-kernels`; where the CPU has AMX,
-//! its matmuls on weights packed once per model in bf16x3, three bf16 tile products of about
-//! 16 mantissa bits: `packed`, [`matmul_precision`], `DYAD_MATMUL=f32` to keep Flex's f32
-//! gemm), and on Flex the batch
-//! is cut into one chunk per rayon thread, each chunk's tokens, encoder and readout serially
-//! on its own core (`batch_split`); training runs Burn's layers written out with the
-//! dropout masks drawn in parallel (`train_encoder`, `dropout`). An inference binary should
-//! call [`allocator::keep_freed_memory`] once at start (freed tensor buffers stay in the heap:
-//! about 17 % less CPU per window here).
+//! `x0 [batch, F, 395]` -> [`Diffusion::q_sample`] ([`diffusion`]) with noise and uniform
+//! steps ([`noise`]) -> [`MotionDenoiser::forward`] ([`denoiser`]) with [`MotionConditions`]
+//! (partner mask drawn by the caller) -> x0 prediction -> [`MotionLoss::forward`] ([`loss`],
+//! positions through [`fk`]) -> named, weighted [`LossTerms`]. Inside the denoiser and
+//! [`TrajectoryModel`] ([`trajectory`]): every condition group becomes tokens with its own
+//! projection and group embedding ([`tokens`]; step and frame-time positions from
+//! [`sinusoid`]), and the [`Backbone`] ([`backbone`]) runs `[step | conditions | x_t]` through
+//! the transformer encoder ([`encoder`]) and reads out the `x_t` rows. In inference:
+//! [`Diffusion::sample`] around [`MotionDenoiser::forward_guided`] (classifier-free guidance
+//! over the partner groups, [`guidance`]: both persons and both guidance halves in one
+//! batch), or, per window, a [`GuidedPredictor`] ([`predictor`]; [`TrajectoryPredictor`] for
+//! G_traj) whose `predict` the sampler calls per step. Sequence-level baselines (LDA-single,
+//! LDA-dual; `model.architecture`) denoise whole sequences with
+//! [`MotionDenoiser::forward_sequence`] ([`sequence`]).
+//!
+//! The encoder ([`encoder`]) defines the layer once and holds its execution paths side by
+//! side: training on Burn's ops with the dropout masks drawn in parallel (`encoder::train`,
+//! `dropout`); full inference on the vectorised attention and GELU kernels of `dyad-kernels`
+//! (`fast_ops`) and, where the CPU has AMX, matmuls on weights packed once per model in
+//! bf16x3, three bf16 tile products of about 16 mantissa bits (`packed`,
+//! [`matmul_precision`], `DYAD_MATMUL=f32` to keep Flex's f32 gemm; `encoder::inference`);
+//! with the `cacheable_conditions` option the condition tokens attend only to each other and
+//! the predictor runs them through the encoder once per window (`encoder::cached`) and only
+//! the step and `x_t` tokens per step; and Burn's own encoder, the reference of the tests. On
+//! Flex the inference batch is cut into one chunk per rayon thread, each chunk's tokens,
+//! encoder and readout serially on its own core (`batch_split`).
+//!
+//! Trained models on disk (checkpoints of a run, inference bundles) are read and written by
+//! [`stored`], without the trainer. Every config or shape error is a [`ModelError`]
+//! ([`error`]). An inference binary should call [`allocator::keep_freed_memory`] once at start
+//! ([`allocator`]: freed tensor buffers stay in the heap, about 17 % less CPU per window here).
 //!
 //! Cargo features: `x86-v4` is on by default (Flex's AVX-512 gemm kernels, selected at run
 //! time only on CPUs that have AVX-512; other CPUs run the AVX2/SSE kernels of the same
@@ -67,15 +77,14 @@
 pub mod allocator;
 pub mod backbone;
 mod batch_split;
-pub mod cached;
 pub mod denoiser;
 pub mod diffusion;
 mod dropout;
+pub mod encoder;
 pub mod error;
 mod fast_ops;
 pub mod fk;
 pub mod guidance;
-pub mod inference;
 pub mod loss;
 pub mod noise;
 mod packed;
@@ -84,13 +93,12 @@ pub mod sequence;
 pub mod sinusoid;
 pub mod stored;
 pub mod tokens;
-mod train_encoder;
 pub mod trajectory;
 
 pub use backbone::{Backbone, TransformerConfig};
-pub use cached::ConditionCache;
 pub use denoiser::{ConditionTokens, MotionConditions, MotionDenoiser, MotionDenoiserConfig};
 pub use diffusion::{Diffusion, DiffusionConfig};
+pub use encoder::{ConditionCache, Kernels};
 pub use error::ModelError;
 pub use fk::ForwardKinematics;
 pub use loss::{LossTerm, LossTerms, LossWeights, MotionLoss};

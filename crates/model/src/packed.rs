@@ -9,7 +9,7 @@
 //! layer's query/key/value projection (fused into one `[d, 3d]` matrix), output projection
 //! and both feed-forward matrices, and the readout, are packed the first time an inference
 //! path needs them and kept with the model ([`PackCell`]); the layer arithmetic of
-//! [`crate::inference`] then runs its matmuls on them, the biases (and the feed-forward GELU)
+//! [`crate::encoder`]'s inference paths then run their matmuls on them, the biases (and the feed-forward GELU)
 //! applied as the products are copied out.
 //!
 //! **Where it runs.** Only at inference on Flex (not on an autodiff device: training keeps
@@ -36,9 +36,9 @@ use burn::tensor::{Device, Tensor, TensorData};
 use dyad_kernels::{PackedMatrix, matmul_packed_parts};
 
 use crate::backbone::Backbone;
+use crate::encoder::Kernels;
 use crate::error::ModelError;
 use crate::fast_ops::values;
-use crate::inference::Kernels;
 
 /// A linear layer's weight, packed, and its bias.
 #[derive(Debug, Clone)]

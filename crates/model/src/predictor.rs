@@ -5,7 +5,7 @@
 //!
 //! A model with `cacheable_conditions` takes the [`InferencePath::Cached`] path: building the
 //! predictor tokenizes the conditions and runs them through the encoder once
-//! ([`crate::cached`]; for guidance the doubled batch `[conditional; unconditional]`), and every
+//! ([`crate::encoder::cached`]; for guidance the doubled batch `[conditional; unconditional]`), and every
 //! [`GuidedPredictor::predict`] runs only the step and `x_t` tokens. Any other model takes
 //! [`InferencePath::Full`], which is exactly [`MotionDenoiser::forward_guided`] (or
 //! [`TrajectoryModel::forward`]) on the stored conditions, so callers can use the predictor
@@ -45,8 +45,8 @@
 
 use burn::tensor::{Int, Tensor};
 
-use crate::cached::ConditionCache;
 use crate::denoiser::{MotionConditions, MotionDenoiser};
+use crate::encoder::ConditionCache;
 use crate::error::{ModelError, check_shape, ensure};
 use crate::guidance::guide;
 use crate::trajectory::{TrajectoryConditions, TrajectoryModel};

@@ -309,6 +309,8 @@ impl MotionDenoiser {
         let tokens = self.backbone.dropout.forward(Tensor::cat(sequence, 1));
         let mask = local_attention_mask(groups, frames, self.config.attention_radius, &device);
         let encoded = if device.is_autodiff() {
+            // Burn's own encoder, its dropout drawn by Burn (the baselines' runs were trained
+            // so; crate::encoder::train would draw other masks).
             self.backbone.encode_burn(tokens, Some(mask))
         } else {
             self.backbone.encode_inference(tokens, Some(mask))

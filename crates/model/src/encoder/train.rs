@@ -1,69 +1,22 @@
-//! The backbone's encoder in training: Burn's post-norm `TransformerEncoderLayer` written out
-//! on the same parameters with Burn's ops (so autodiff runs through it unchanged), its four
-//! dropouts on [`crate::dropout`]'s parallel mask instead of Burn's sequential draw (issue
-//! 11: about 17 % of a paper-size training step).
+//! The encoder's training path ([`super`]): the layer on Burn's ops, so autodiff runs through
+//! it unchanged, with its four dropouts (attention weights, attention output, feed-forward
+//! inner activation, feed-forward output) on [`crate::dropout`]'s parallel mask instead of
+//! Burn's sequential draw (issue 11: about 17 % of a paper-size training step).
 //!
 //! In: tokens `[batch, n, d_model]`, optionally the condition mask `[n, n]`. Out: encoder
-//! states `[batch, n, d_model]`. Each layer, exactly as Burn's: `q, k, v` projections split
-//! into heads, `scores = q k^T / sqrt(d_k)` with masked scores filled with `min_float`,
-//! softmax (or quiet softmax), dropout, `weights v`, heads merged, output projection; then
-//! `x = norm_1(x + dropout(attention))`, `x = norm_2(x + dropout(W2 dropout(act(W1 x))))`.
-//! With every dropout off it equals [`Backbone::encode_burn`] to float rounding, values and
-//! gradients (`tests`); with dropout on only the random masks differ.
+//! states `[batch, n, d_model]`. Each layer is Burn's step for step: the shared projections
+//! ([`attention::project`]), the training attention core ([`attention::attend_train`]: scores
+//! `q k^T / sqrt(d_k)`, masked scores filled with `min_float`, softmax or quiet softmax,
+//! dropout, `weights v`, heads merged, output projection), then the shared second half
+//! ([`layer::finish`] on Burn's feed-forward). With every dropout off it equals
+//! [`Backbone::encode_burn`] to float rounding, values and gradients (`tests`); with dropout on
+//! only the random masks differ.
 
-use burn::nn::transformer::TransformerEncoderLayer;
-use burn::tensor::activation::{quiet_softmax, softmax};
 use burn::tensor::{Bool, Tensor};
 
+use super::attention;
+use super::layer::{self, FeedForward};
 use crate::backbone::Backbone;
-use crate::dropout::dropout;
-
-/// One post-norm encoder layer (see the module docs).
-///
-/// # Shapes
-/// - x: `[batch, n, d_model]`
-/// - mask: `[batch, 1, n, n]` (true = masked)
-/// - output: `[batch, n, d_model]`
-fn layer_forward(
-    layer: &TransformerEncoderLayer,
-    x: Tensor<3>,
-    mask: Option<&Tensor<4, Bool>>,
-) -> Tensor<3> {
-    let mha = &layer.mha;
-    let [batch, n, d_model] = x.dims();
-    let heads = |linear: &burn::nn::Linear| {
-        linear
-            .forward(x.clone())
-            .reshape([batch, n, mha.n_heads, mha.d_k])
-            .swap_dims(1, 2)
-    };
-    let (query, key, value) = (heads(&mha.query), heads(&mha.key), heads(&mha.value));
-    let mut scores = query
-        .matmul(key.transpose())
-        .div_scalar((mha.d_k as f32).sqrt());
-    if let Some(mask) = mask {
-        scores = scores.mask_fill(mask.clone(), mha.min_float);
-    }
-    let weights = if mha.quiet_softmax {
-        quiet_softmax(scores, 3)
-    } else {
-        softmax(scores, 3)
-    };
-    let weights = dropout(&mha.dropout, weights);
-    let context = weights
-        .matmul(value)
-        .swap_dims(1, 2)
-        .reshape([batch, n, d_model]);
-    let attention = mha.output.forward(context);
-    let x = layer.norm_1.forward(x + dropout(&layer.dropout, attention));
-
-    let pwff = &layer.pwff;
-    let inner = pwff
-        .activation
-        .forward(pwff.linear_inner.forward(x.clone()));
-    let ff = pwff.linear_outer.forward(dropout(&pwff.dropout, inner));
-    layer.norm_2.forward(x + dropout(&layer.dropout, ff))
-}
 
 impl Backbone {
     /// The encoder over the tokens in training (see the module docs); `mask` from
@@ -87,7 +40,9 @@ impl Backbone {
         });
         let mut x = tokens;
         for layer in &self.encoder.layers {
-            x = layer_forward(layer, x, mask.as_ref());
+            let (query, keys, values) = attention::project(&layer.mha, &x, None);
+            let attention = attention::attend_train(&layer.mha, query, keys, values, mask.as_ref());
+            x = layer::finish(layer, x, attention, FeedForward::Burn);
         }
         x
     }

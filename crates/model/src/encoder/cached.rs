@@ -1,4 +1,5 @@
-//! The cached inference path of a backbone with cacheable conditions (SPEC 4.1 "Option").
+//! The encoder's cached inference path ([`super`]), for a backbone with cacheable conditions
+//! (SPEC 4.1 "Option").
 //!
 //! With the condition mask on, condition tokens attend only to condition tokens, so their
 //! states in every encoder layer are the same for all diffusion steps of a window. This file
@@ -10,20 +11,24 @@
 //! result equals the masked full-sequence [`Backbone::forward`] up to float rounding (the keys
 //! are summed in another order); `tests` below pins that.
 //!
-//! The layer arithmetic is [`crate::inference`]'s: Burn's post-norm `TransformerEncoderLayer`
-//! written out on the same parameters (so any checkpoint runs on this path unchanged), on
-//! dyad's attention and GELU kernels ([`crate::fast_ops`]) and, on Flex with AMX, the
-//! packed-weight bf16x3 matmuls ([`crate::packed`]; also the readout); no mask is needed here, the split into condition rows and
-//! step rows is the mask.
+//! The layer is the encoder's one definition ([`super`]), on the pieces every path shares:
+//! the projections and attention of [`super::attention`] (here [`attend_with_cache`] for the
+//! step rows) and the second half of [`layer`], on dyad's attention and GELU kernels
+//! ([`crate::fast_ops`]) and, on Flex with AMX, the packed-weight bf16x3 matmuls
+//! ([`crate::packed`]; also the readout), as on the full inference path
+//! ([`super::inference`]). No mask is needed here: the split into condition rows and step rows
+//! is the mask.
 //!
 //! Work per step at the paper size: 46 of 201 rows through every projection and feed-forward,
 //! and a 46 x 201 instead of a 201 x 201 attention — about a quarter of a full step.
 
 use burn::tensor::{Device, Int, Tensor};
 
+use super::Kernels;
+use super::attention::{attend, attend_with_cache, project, split_heads};
+use super::layer::{self, FeedForward};
 use crate::backbone::{Backbone, TransformerConfig};
 use crate::batch_split::{cat_batch, split_batch};
-use crate::inference::{Kernels, attend, attend_with_cache, finish, project, split_heads};
 
 /// Per-layer keys and values of a window's condition tokens, for [`Backbone::forward_cached`].
 #[derive(Debug, Clone)]
@@ -122,7 +127,8 @@ impl Backbone {
                         Kernels::Dyad,
                         p,
                     );
-                    x = finish(layer, x, attention, Kernels::Dyad, p);
+                    let ff = FeedForward::inference(&layer.pwff, Kernels::Dyad, p);
+                    x = layer::finish(layer, x, attention, ff);
                     layers.push((keys, values));
                 } else {
                     // The last layer: only the keys and values are read.
@@ -231,7 +237,8 @@ impl Backbone {
                         attend(&layer.mha, query, keys, values, None, kernels, None)
                     }
                 };
-                x = finish(layer, x, attention, kernels, p);
+                let ff = FeedForward::inference(&layer.pwff, kernels, p);
+                x = layer::finish(layer, x, attention, ff);
             }
             let rows = x.narrow(1, 1, frames);
             match &packed {
