@@ -76,10 +76,11 @@ pub struct EvalArgs {
     pub output: PathBuf,
 }
 
-/// The Ours-vs-GT table of the two-person benchmark (Table 3's columns).
-pub const TABLE_METRICS: [Metric; 7] = [
+/// The Ours-vs-GT table of the two-person benchmark (Table 3's columns, and BA_gain beside BA).
+pub const TABLE_METRICS: [Metric; 8] = [
     Metric::Fpd,
     Metric::Ba,
+    Metric::BaGain,
     Metric::Div,
     Metric::Dyn,
     Metric::FootSlid,
@@ -92,7 +93,13 @@ pub const TABLE_METRICS: [Metric; 7] = [
 fn task_metrics(task: Task) -> &'static [Metric] {
     match task {
         Task::TwoPerson => &TABLE_METRICS,
-        Task::Single => &[Metric::Fpd, Metric::Ba, Metric::Div, Metric::FootSlid],
+        Task::Single => &[
+            Metric::Fpd,
+            Metric::Ba,
+            Metric::BaGain,
+            Metric::Div,
+            Metric::FootSlid,
+        ],
         Task::Interaction => &[
             Metric::Fpd,
             Metric::Div,
@@ -222,6 +229,11 @@ pub fn run(args: EvalArgs) -> Result<()> {
     print!(
         "{}",
         two_row_table(&summary.results, &summary.results.system)
+    );
+    println!("\nMotion-quality battery beside the ground truth:\n");
+    print!(
+        "{}",
+        dyad_eval::report::quality_table(&summary.results, &summary.results.system)
     );
     eprintln!(
         "evaluated {} clip(s) x {} seed(s) in {:.1} s ({} generated, {} done earlier); results {}, reference {}, generated {}",

@@ -1,5 +1,6 @@
-//! `dyad metrics --reference <dir> --generated <dir> [-o out.json]`: every metric of SPEC 7
-//! for a set of BVH + WAV files against a reference set, so that any system's output is
+//! `dyad metrics --reference <dir> --generated <dir> [-o out.json]`: every metric of SPEC 7,
+//! BA's chance level and the quality battery (`docs/metrics.md`) for a set of BVH + WAV files
+//! against a reference set, so that any system's output is
 //! scored by the same code (`dyad_eval::directory`). Prints a summary, lists every file it
 //! could not read or pair, and fails only when nothing could be scored.
 
@@ -22,8 +23,12 @@ knows (Mixamo, BEAT/ZEGGS, CMU, or --map) are retargeted onto the 65-joint rig a
 to 30 fps; WAV files of any rate are resampled to 16 kHz for onset detection.
 
 Metrics (SPEC 7; arrows: which way is better): fpd ↓, ba ↑, div ↑, dyn ↑, foot_slid ↓,
-fdd ↓ and interaction_div ↑ (two-person clips only). Clips are scored as sets; a clip name
-present in both directories also gets per-clip FPD/FDD against its reference.";
+fdd ↓ and interaction_div ↑ (two-person clips only); BA's chance level ba_rand and
+ba_gain ↑; the motion-quality battery (jerk, acceleration, hand speed, speak/listen ratio,
+standing, root speed, feet; drift, velocity cosine, closeness, facing for two-person clips),
+each printed with the reference set's value and the ratio to it (≈: closest to the
+reference is better). Definitions and units: docs/metrics.md. Clips are scored as sets; a
+clip name present in both directories also gets per-clip FPD/FDD against its reference.";
 
 #[derive(Debug, Args)]
 #[command(after_long_help = LAYOUT)]

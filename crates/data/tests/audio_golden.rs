@@ -7,7 +7,7 @@ mod common;
 use common::signals::{Lcg, checksum, golden_signal, quantise, speech_like, to_f32};
 use dyad_data::audio::mel::log_mel;
 use dyad_data::audio::mfcc::{N_MFCC, delta_at, mfcc};
-use dyad_data::audio::onset::{onset_detect, onset_strength};
+use dyad_data::audio::onset::{onset_detect, onset_detect_hop, onset_strength, onset_times_hop};
 use dyad_data::audio::peaks::{PeakParams, peak_pick};
 use dyad_data::audio::rhythm::{rhythm_curve_clip, rms};
 use dyad_data::audio::stft::{Framing, copy_frame};
@@ -261,4 +261,62 @@ fn pipeline_rows_equal_librosa_once_the_running_maxima_have_settled() {
             );
         }
     });
+}
+
+/// F1 of `ours` against `theirs` (exact frame matches): `2 |both| / (|ours| + |theirs|)`.
+fn f1(ours: &[usize], theirs: &[usize]) -> f64 {
+    let both = ours.iter().filter(|f| theirs.contains(f)).count();
+    if ours.is_empty() && theirs.is_empty() {
+        return 1.0;
+    }
+    2.0 * both as f64 / (ours.len() + theirs.len()) as f64
+}
+
+#[test]
+fn f1_counts_exact_matches() {
+    assert_eq!(f1(&[1, 2, 3], &[1, 2, 3]), 1.0);
+    assert_eq!(f1(&[1, 2], &[2, 3]), 0.5);
+    assert_eq!(f1(&[], &[4]), 0.0);
+}
+
+#[test]
+fn offline_onsets_match_librosa() {
+    // What the evaluator's BA reads: librosa onset_detect at 16 kHz, hop 512 (its default),
+    // n_fft 2048 (fixture: tools/onset_golden.py). F1 >= 0.95 is the requirement (issue 22);
+    // on these clips the frames are equal.
+    let text = include_str!("fixtures/audio/onsets_golden.json");
+    let g: Value = serde_json::from_str(text).expect("the committed fixture is valid JSON");
+    assert_eq!(g["librosa"], "0.11.0");
+    let sr = g["sample_rate"].as_u64().unwrap() as u32;
+    let hop = g["hop"].as_u64().unwrap() as usize;
+    for (name, expected) in g["signals"].as_object().unwrap() {
+        let (y, sum) = golden_signal(name, sr);
+        assert_eq!(
+            sum,
+            expected["checksum"].as_u64().unwrap(),
+            "{name} rebuilt"
+        );
+        let theirs: Vec<usize> = expected["frames"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|v| v.as_u64().unwrap() as usize)
+            .collect();
+        let ours = onset_detect_hop(&y, sr, hop, 2048).unwrap();
+        let score = f1(&ours, &theirs);
+        eprintln!(
+            "{name}: {} onsets, librosa {}, F1 {score:.3}",
+            ours.len(),
+            theirs.len()
+        );
+        assert!(
+            score >= 0.95,
+            "{name}: F1 {score}: ours {ours:?}, librosa {theirs:?}"
+        );
+        assert_eq!(ours, theirs, "{name}: onset frames");
+        let times = onset_times_hop(&y, sr, hop, 2048).unwrap();
+        for (t, e) in times.iter().zip(expected["times"].as_array().unwrap()) {
+            assert!((t - e.as_f64().unwrap()).abs() < 1e-9, "{name}: {t} vs {e}");
+        }
+    }
 }

@@ -2,6 +2,7 @@
 //! [`DirectoryScores`] out (every metric, what could not be read or paired, and which clip
 //! names appear in only one of the two sets), with a readable summary.
 
+use std::collections::BTreeMap;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
@@ -28,6 +29,10 @@ pub struct DirectoryScores {
     pub only_generated: Vec<String>,
     /// Reference clips without a generated clip of the same name (part of the reference set).
     pub only_reference: Vec<String>,
+    /// BA, BA_rand, BA_gain and the quality battery of the reference set on its own
+    /// ([`crate::score::reference_values`]): what the summary's ratios divide by.
+    #[serde(default)]
+    pub reference_values: BTreeMap<Metric, f64>,
 }
 
 impl DirectoryScores {
@@ -37,7 +42,8 @@ impl DirectoryScores {
         self.scores.generated_clips > 0 && self.scores.reference_clips > 0
     }
 
-    /// A readable report: the metrics with unit and direction, then every problem.
+    /// A readable report: the metrics with unit and direction (BA's chance level and the
+    /// battery also with the reference set's value and the ratio to it), then every problem.
     pub fn summary(&self) -> String {
         let mut s = String::new();
         let sc = &self.scores;
@@ -53,9 +59,18 @@ impl DirectoryScores {
             let arrow = m.direction().arrow();
             match (sc.metrics.get(&m), sc.skipped.get(&m)) {
                 (Some(v), _) => {
+                    let reference = match self.reference_values.get(&m) {
+                        Some(r) => {
+                            let ratio = sc
+                                .ratio(m, &self.reference_values)
+                                .map_or("-".to_string(), |x| format!("{x:.2}"));
+                            format!("  (reference {r:.*}, ratio {ratio})", m.decimals() + 2)
+                        }
+                        None => String::new(),
+                    };
                     let _ = writeln!(
                         s,
-                        "  {:<16} {arrow} {:>12.*}  {}",
+                        "  {:<16} {arrow} {:>12.*}  {}{reference}",
                         m.key(),
                         m.decimals() + 2,
                         v,
@@ -118,6 +133,7 @@ pub fn score_directories(
     };
     let (rn, gn) = (names(&r.clips), names(&g.clips));
     let scores = score_sets(rig, &r.clips, &g.clips, config);
+    let reference_values = crate::score::reference_values(rig, &r.clips, config);
     Ok(DirectoryScores {
         reference_dir: reference.to_path_buf(),
         generated_dir: generated.to_path_buf(),
@@ -126,5 +142,6 @@ pub fn score_directories(
         generated_problems: g.problems,
         only_generated: gn.iter().filter(|n| !rn.contains(n)).cloned().collect(),
         only_reference: rn.iter().filter(|n| !gn.contains(n)).cloned().collect(),
+        reference_values,
     })
 }

@@ -8,8 +8,8 @@
 //! the import path of `dyad retarget` / `dyad prepare` ([`import_bvh`]: unit guessed from the
 //! rest height unless given, resampled to 30 fps with slerp, joint map detected unless given,
 //! retargeted onto the 65-joint rig) and forward kinematics; each WAV is decoded, resampled to
-//! 16 kHz and its onsets become the person's audio beats. A two-person clip whose persons
-//! differ in length is cut to the shorter.
+//! 16 kHz, its onsets become the person's audio beats and its energy the voice activity. A
+//! two-person clip whose persons differ in length is cut to the shorter.
 //!
 //! Nothing here fails on one bad file: every file that cannot be read, and every file without
 //! its partners, becomes a [`Problem`] naming the path and the reason, and the clip is left out.
@@ -273,6 +273,7 @@ fn pair_clip(name: &str, a: PersonSample, b: PersonSample) -> ClipSample {
     let cut = |p: PersonSample| PersonSample {
         positions: p.positions.slice(0, n),
         audio_beats: p.audio_beats.into_iter().filter(|&f| f < n).collect(),
+        voice: p.voice.into_iter().take(n).collect(),
     };
     ClipSample {
         name: name.to_string(),

@@ -5,11 +5,14 @@
 //! two persons — goes into [`score::score_sets`], which computes every metric of a generated set
 //! against a reference set ([`score::Scores`]). The metrics themselves are pure functions in
 //! [`metrics`], one file each, named by [`Metric`] (label, unit, [`Direction`]); the Frechet
-//! distances share [`frechet`]. [`files`] reads a directory in the `dyad metrics` layout into
+//! distances share [`frechet`]; [`metrics::beat_chance`] gives BA's chance level (BA_rand,
+//! BA_gain) and [`metrics::quality`] the motion-quality battery, each figure also as a ratio
+//! to the ground truth's (`docs/metrics.md` defines every metric with its unit). [`files`] reads a directory in the `dyad metrics` layout into
 //! clip samples (any rig dyad can retarget, resampled to 30 fps) and lists what it could not
 //! read or pair. [`results`] is the results file of one evaluated system (mean and 95 % CI over
 //! seeds plus per-clip values) that `dyad eval` writes and [`table`] renders into the paper's
-//! tables (Markdown, CSV, LaTeX). [`run`] is `dyad eval`: it generates a split of a prepared
+//! tables (Markdown, CSV, LaTeX); [`report`] prints the battery beside the ground truth.
+//! [`run`] is `dyad eval`: it generates a split of a prepared
 //! cache with `dyad-runtime` ([`mod@reference`] loads the ground truth and its WAVs), writes both
 //! sets in the layout below, scores them with [`files`] + [`score::score_sets`] and writes the
 //! results file.
@@ -59,6 +62,7 @@
 //! let person = PersonSample {
 //!     positions: JointPositions::from_frames(rig.len(), 30.0, &frames),
 //!     audio_beats: vec![10, 40, 70],
+//!     voice: vec![false; 120],
 //! };
 //! let clip = ClipSample { name: "c".into(), persons: vec![person] };
 //! let scores = score::score_sets(&rig, &[clip.clone()], &[clip], &score::ScoreConfig::default());
@@ -73,6 +77,7 @@ pub mod metric;
 pub mod metrics;
 pub mod positions;
 pub mod reference;
+pub mod report;
 pub mod results;
 pub mod run;
 pub mod score;

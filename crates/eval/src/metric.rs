@@ -1,5 +1,6 @@
 //! The metrics by name: each [`Metric`] knows its label, unit and which [`Direction`] is
-//! better, so results files, summaries and tables agree on one definition (SPEC 7).
+//! better, so results files, summaries and tables agree on one definition (SPEC 7 and the
+//! quality battery of `docs/metrics.md`).
 
 use serde::{Deserialize, Serialize};
 
@@ -9,14 +10,18 @@ use serde::{Deserialize, Serialize};
 pub enum Direction {
     Lower,
     Higher,
+    /// Closest to the ground truth is better (the quality battery: a model can be too
+    /// smooth as well as too jittery); as a ratio to the ground truth, closest to 1.
+    Target,
 }
 
 impl Direction {
-    /// The table arrow: `↓` (lower is better) or `↑`.
+    /// The table arrow: `↓` (lower is better), `↑` or `≈` (closest to the ground truth).
     pub fn arrow(self) -> &'static str {
         match self {
             Direction::Lower => "↓",
             Direction::Higher => "↑",
+            Direction::Target => "≈",
         }
     }
 
@@ -25,20 +30,24 @@ impl Direction {
         match self {
             Direction::Lower => "$\\downarrow$",
             Direction::Higher => "$\\uparrow$",
+            Direction::Target => "$\\approx$",
         }
     }
 
-    /// Whether `a` is strictly better than `b`.
-    pub fn better(self, a: f64, b: f64) -> bool {
+    /// Whether `a` is strictly better than `b`, given the target (the ground truth's value,
+    /// which only [`Direction::Target`] reads; without one nothing is better).
+    pub fn better(self, a: f64, b: f64, target: Option<f64>) -> bool {
         match self {
             Direction::Lower => a < b,
             Direction::Higher => a > b,
+            Direction::Target => target.is_some_and(|t| (a - t).abs() < (b - t).abs()),
         }
     }
 }
 
-/// The paper's metrics (sec. 4, SPEC 7). The serde names are the keys of results files and
-/// table definitions.
+/// The paper's metrics (sec. 4, SPEC 7), BA's chance level and the motion-quality battery
+/// (issue 22, [`crate::metrics::quality`]). The serde names are the keys of results files and
+/// table definitions; `docs/metrics.md` defines each with its unit.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Metric {
@@ -59,10 +68,86 @@ pub enum Metric {
     /// Inference time per 100 two-person frames
     /// ([`crate::metrics::inference_time::InferenceTime`]).
     InfTime,
+    /// BA against uniformly drawn onsets ([`crate::metrics::beat_chance`]).
+    BaRand,
+    /// BA - BA_rand ([`crate::metrics::beat_chance`]).
+    BaGain,
+    /// Median upper-body joint jerk ([`crate::metrics::quality::jitter`]).
+    JerkP50,
+    /// 95th percentile of the upper-body joint jerk.
+    JerkP95,
+    /// Median upper-body joint acceleration ([`crate::metrics::quality::jitter`]).
+    AccelP50,
+    /// 95th percentile of the upper-body joint acceleration.
+    AccelP95,
+    /// Median smoothed root-relative hand speed ([`crate::metrics::quality::gesture`]).
+    HandSpeedP50,
+    /// 95th percentile of the smoothed root-relative hand speed.
+    HandSpeedP95,
+    /// Hand speed while the own voice is active over while it is not
+    /// ([`crate::metrics::quality::gesture::speak_listen_ratio`]).
+    SpeakListen,
+    /// Fraction of person-frames standing ([`crate::metrics::quality::locomotion`]).
+    Standing,
+    /// Mean smoothed root floor speed ([`crate::metrics::quality::locomotion`]).
+    RootSpeed,
+    /// Median support-toe height ([`crate::metrics::quality::feet`]).
+    ToeHeightP50,
+    /// 95th percentile of the support-toe height.
+    ToeHeightP95,
+    /// Fraction of person-frames with a toe below -1 cm ([`crate::metrics::quality::feet`]).
+    BelowFloor,
+    /// Fraction of support-toe contact frames that skate ([`crate::metrics::quality::feet`]).
+    Skate,
+    /// The pair's midpoint drift per 10 s ([`crate::metrics::quality::pair`]).
+    Drift,
+    /// Speed-weighted cosine of the two root velocities ([`crate::metrics::quality::pair`]).
+    VelocityCosine,
+    /// Fraction of pair-frames with the roots under 0.3 m apart
+    /// ([`crate::metrics::quality::pair`]).
+    Close,
+    /// Fraction of person-frames facing the partner within 45 deg
+    /// ([`crate::metrics::quality::facing`]).
+    Facing,
+    /// Fraction of one-speaker frames on which the listener faces the speaker
+    /// ([`crate::metrics::quality::facing`]).
+    ListenerFacing,
 }
 
 impl Metric {
-    pub const ALL: [Metric; 8] = [
+    pub const ALL: [Metric; 28] = [
+        Metric::Fpd,
+        Metric::Ba,
+        Metric::Div,
+        Metric::Dyn,
+        Metric::FootSlid,
+        Metric::Fdd,
+        Metric::InteractionDiv,
+        Metric::InfTime,
+        Metric::BaRand,
+        Metric::BaGain,
+        Metric::JerkP50,
+        Metric::JerkP95,
+        Metric::AccelP50,
+        Metric::AccelP95,
+        Metric::HandSpeedP50,
+        Metric::HandSpeedP95,
+        Metric::SpeakListen,
+        Metric::Standing,
+        Metric::RootSpeed,
+        Metric::ToeHeightP50,
+        Metric::ToeHeightP95,
+        Metric::BelowFloor,
+        Metric::Skate,
+        Metric::Drift,
+        Metric::VelocityCosine,
+        Metric::Close,
+        Metric::Facing,
+        Metric::ListenerFacing,
+    ];
+
+    /// The paper's eight metrics (SPEC 7), in [`Metric::ALL`] order.
+    pub const PAPER: [Metric; 8] = [
         Metric::Fpd,
         Metric::Ba,
         Metric::Div,
@@ -84,6 +169,26 @@ impl Metric {
             Metric::Fdd => "fdd",
             Metric::InteractionDiv => "interaction_div",
             Metric::InfTime => "inf_time",
+            Metric::BaRand => "ba_rand",
+            Metric::BaGain => "ba_gain",
+            Metric::JerkP50 => "jerk_p50",
+            Metric::JerkP95 => "jerk_p95",
+            Metric::AccelP50 => "accel_p50",
+            Metric::AccelP95 => "accel_p95",
+            Metric::HandSpeedP50 => "hand_speed_p50",
+            Metric::HandSpeedP95 => "hand_speed_p95",
+            Metric::SpeakListen => "speak_listen",
+            Metric::Standing => "standing",
+            Metric::RootSpeed => "root_speed",
+            Metric::ToeHeightP50 => "toe_height_p50",
+            Metric::ToeHeightP95 => "toe_height_p95",
+            Metric::BelowFloor => "below_floor",
+            Metric::Skate => "skate",
+            Metric::Drift => "drift",
+            Metric::VelocityCosine => "velocity_cosine",
+            Metric::Close => "close",
+            Metric::Facing => "facing",
+            Metric::ListenerFacing => "listener_facing",
         }
     }
 
@@ -92,7 +197,7 @@ impl Metric {
         Metric::ALL.into_iter().find(|m| m.key() == key)
     }
 
-    /// The column label the paper uses.
+    /// The column label the paper uses (the battery's: short labels of our own).
     pub fn label(self) -> &'static str {
         match self {
             Metric::Fpd => "FPD",
@@ -103,27 +208,64 @@ impl Metric {
             Metric::Fdd => "FDD",
             Metric::InteractionDiv => "Div.",
             Metric::InfTime => "Inf.Time",
+            Metric::BaRand => "BA_rand",
+            Metric::BaGain => "BA_gain",
+            Metric::JerkP50 => "Jerk p50",
+            Metric::JerkP95 => "Jerk p95",
+            Metric::AccelP50 => "Acc. p50",
+            Metric::AccelP95 => "Acc. p95",
+            Metric::HandSpeedP50 => "Hand p50",
+            Metric::HandSpeedP95 => "Hand p95",
+            Metric::SpeakListen => "Speak/Listen",
+            Metric::Standing => "Standing",
+            Metric::RootSpeed => "Root speed",
+            Metric::ToeHeightP50 => "Toe p50",
+            Metric::ToeHeightP95 => "Toe p95",
+            Metric::BelowFloor => "Below floor",
+            Metric::Skate => "Skate",
+            Metric::Drift => "Drift",
+            Metric::VelocityCosine => "cos(vA, vB)",
+            Metric::Close => "Close",
+            Metric::Facing => "Facing",
+            Metric::ListenerFacing => "Listener facing",
         }
     }
 
     pub fn unit(self) -> &'static str {
         match self {
             Metric::Fpd => "m^2",
-            Metric::Ba => "score in [0, 1]",
+            Metric::Ba | Metric::BaRand => "score in [0, 1]",
+            Metric::BaGain => "score difference in [-1, 1]",
             Metric::Div => "m (L1 over a 60-frame window)",
             Metric::Dyn => "m per 10 s",
             Metric::FootSlid => "m/frame",
             Metric::Fdd => "(standardised units)^2",
             Metric::InteractionDiv => "m (L1 over a 60-frame window)",
             Metric::InfTime => "ms per 100 two-person frames",
+            Metric::JerkP50 | Metric::JerkP95 => "m/s^3",
+            Metric::AccelP50 | Metric::AccelP95 => "m/s^2",
+            Metric::HandSpeedP50 | Metric::HandSpeedP95 | Metric::RootSpeed => "m/s",
+            Metric::SpeakListen => "ratio of mean hand speeds",
+            Metric::Standing | Metric::BelowFloor | Metric::Skate | Metric::Close => {
+                "fraction of frames"
+            }
+            Metric::Facing | Metric::ListenerFacing => "fraction of frames",
+            Metric::ToeHeightP50 | Metric::ToeHeightP95 => "m",
+            Metric::Drift => "m per 10 s",
+            Metric::VelocityCosine => "cosine in [-1, 1]",
         }
     }
 
-    /// Which way is better; these are the paper's arrows (Tables 2-5).
+    /// Which way is better; for the paper's metrics these are the paper's arrows
+    /// (Tables 2-5), for the battery closest to the ground truth except where the ground
+    /// truth is 0 by construction (toes below the floor, skating).
     pub fn direction(self) -> Direction {
         match self {
             Metric::Fpd | Metric::FootSlid | Metric::Fdd | Metric::InfTime => Direction::Lower,
+            Metric::BelowFloor | Metric::Skate => Direction::Lower,
             Metric::Ba | Metric::Div | Metric::Dyn | Metric::InteractionDiv => Direction::Higher,
+            Metric::BaGain => Direction::Higher,
+            _ => Direction::Target,
         }
     }
 
@@ -132,8 +274,35 @@ impl Metric {
         match self {
             Metric::FootSlid => 4,
             Metric::InfTime => 1,
+            Metric::ToeHeightP50 | Metric::ToeHeightP95 => 3,
+            Metric::BelowFloor | Metric::Skate | Metric::Close => 3,
+            Metric::JerkP50 | Metric::JerkP95 | Metric::AccelP50 | Metric::AccelP95 => 1,
             _ => 2,
         }
+    }
+
+    /// The smallest ground-truth magnitude a ratio to the ground truth is taken against: a
+    /// figure whose ground truth is about 0 by construction (feet on the floor, a pair that
+    /// stays in place, no skating) has no meaningful ratio, so below its resolution — 1 mm
+    /// for toe heights, 1 cm per 10 s for drift, 0.1 % for fractions — there is none.
+    pub fn ratio_floor(self) -> f64 {
+        match self {
+            Metric::ToeHeightP50 | Metric::ToeHeightP95 => 1e-3,
+            Metric::Drift => 1e-2,
+            Metric::Standing
+            | Metric::BelowFloor
+            | Metric::Skate
+            | Metric::Close
+            | Metric::Facing
+            | Metric::ListenerFacing => 1e-3,
+            _ => 1e-9,
+        }
+    }
+
+    /// Whether the figure belongs to the quality battery (and has a ratio to the ground
+    /// truth in results files).
+    pub fn is_quality(self) -> bool {
+        crate::metrics::quality::figures().contains(&self)
     }
 }
 
@@ -163,7 +332,13 @@ mod tests {
     fn directions_follow_the_paper() {
         assert_eq!(Metric::Fpd.direction(), Direction::Lower);
         assert_eq!(Metric::Ba.direction(), Direction::Higher);
-        assert!(Direction::Lower.better(1.0, 2.0));
-        assert!(!Direction::Higher.better(1.0, 2.0));
+        assert!(Direction::Lower.better(1.0, 2.0, None));
+        assert!(!Direction::Higher.better(1.0, 2.0, None));
+        // Closest to the target: 1.9 beats 2.5 against 2; no target, no winner.
+        assert!(Direction::Target.better(1.9, 2.5, Some(2.0)));
+        assert!(!Direction::Target.better(2.5, 1.9, Some(2.0)));
+        assert!(!Direction::Target.better(1.9, 2.5, None));
+        assert_eq!(Metric::BaGain.direction(), Direction::Higher);
+        assert_eq!(Metric::JerkP50.direction(), Direction::Target);
     }
 }

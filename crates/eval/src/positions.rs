@@ -5,7 +5,8 @@
 //! motion (from files or from memory) go through one definition: a [`JointPositions`] is
 //! `frames x joints` world positions in metres (Y up, floor at y = 0) on a known
 //! [`Skeleton`] (the 65-joint rig in practice) at a frame rate (30 fps in practice). A
-//! [`PersonSample`] adds the audio beats (onset frames) of the speech that drove it; a
+//! [`PersonSample`] adds the audio beats (onset frames) and the voice activity of the speech
+//! that drove it; a
 //! [`ClipSample`] is one clip of one or two persons.
 
 use dyad_data::motion::Motion;
@@ -105,20 +106,26 @@ impl JointPositions {
 }
 
 /// One person of a clip: motion plus the audio beats (onset frames, at the motion's frame rate)
-/// of the speech that belongs to it.
+/// and the voice activity of the speech that belongs to it.
 #[derive(Debug, Clone, PartialEq)]
 pub struct PersonSample {
     pub positions: JointPositions,
-    /// Frame indices of audio onsets (SPEC 3.2 onset detection), ascending.
+    /// Frame indices of audio onsets (whole-clip librosa `onset_detect`,
+    /// [`crate::metrics::beat_align::audio_beats`]), ascending.
     pub audio_beats: Vec<usize>,
+    /// Per motion frame: whether the own voice is active
+    /// ([`crate::metrics::quality::voice::voice_activity`]). Frames past its end count as
+    /// unknown (the speak/listen figures skip them).
+    pub voice: Vec<bool>,
 }
 
 impl PersonSample {
     /// A person from a decoded clip and its speech (mono samples at any rate), as `dyad eval`
     /// has them in memory: forward kinematics for the positions, onset detection
-    /// ([`crate::metrics::beat_align::audio_beats`]) for the beats, at the clip's frame rate
-    /// (rounded to whole frames per second; metrics run at 30 fps). Files go the same way
-    /// through [`crate::files`].
+    /// ([`crate::metrics::beat_align::audio_beats`]) for the beats and the WAV energy
+    /// ([`crate::metrics::quality::voice::voice_activity`]) for the voice activity, at the
+    /// clip's frame rate (rounded to whole frames per second; metrics run at 30 fps). Files go
+    /// the same way through [`crate::files`].
     pub fn from_motion(
         motion: &Motion,
         samples: &[f32],
@@ -126,11 +133,15 @@ impl PersonSample {
     ) -> Result<PersonSample, dyad_data::audio::AudioError> {
         let positions = JointPositions::from_motion(motion);
         let fps = motion.fps().round().max(1.0) as u32;
+        let frames = positions.frames();
         let audio_beats =
-            crate::metrics::beat_align::audio_beats(samples, sample_rate, fps, positions.frames())?;
+            crate::metrics::beat_align::audio_beats(samples, sample_rate, fps, frames)?;
+        let voice =
+            crate::metrics::quality::voice::voice_activity(samples, sample_rate, fps, frames)?;
         Ok(PersonSample {
             positions,
             audio_beats,
+            voice,
         })
     }
 }

@@ -9,15 +9,20 @@
 //! timing with backend and device. Example (abridged):
 //!
 //! ```json
-//! { "format": "dyad-eval-results", "version": 1, "system": "ours", "task": "two_person",
+//! { "format": "dyad-eval-results", "version": 2, "system": "ours", "task": "two_person",
 //!   "split": "test", "seeds": [0, 1, 2],
 //!   "metrics": { "fpd": { "mean": 47.7, "ci95": 1.2, "values": [47.1, 48.9, 47.2] } },
 //!   "clips": [ { "seed": 0, "name": "c01", "persons": 2, "frames": 600,
 //!                "metrics": { "ba": 0.61 } } ],
 //!   "ground_truth": { "metrics": { "fpd": { "mean": 0.0, "ci95": 0.0, "values": [0.0] } },
 //!                     "clips": [] },
-//!   "inference_time": null }
+//!   "inference_time": null,
+//!   "ratios": { "jerk_p50": { "mean": 1.04, "ci95": 0.02, "values": [1.03, 1.06, 1.03] } } }
 //! ```
+//!
+//! `ratios` holds, for BA, BA_rand, BA_gain and each figure of the quality battery, the
+//! generated value over the ground truth's per seed (mean and CI over seeds). Version 1
+//! files (before the battery) are read as they are: they lack those keys.
 //!
 //! The 95 % CI is Student's t: `t(0.975, R - 1) * s / sqrt(R)`, `s` the sample standard
 //! deviation over seeds (0 for a single seed).
@@ -33,8 +38,11 @@ use crate::score::Scores;
 
 /// The `format` field of every results file.
 pub const RESULTS_FORMAT: &str = "dyad-eval-results";
-/// The schema version this build reads and writes.
-pub const RESULTS_VERSION: u32 = 1;
+/// The schema version this build writes. Version 2 added BA_rand, BA_gain, the quality
+/// battery and `ratios`; this build also reads version 1 files (they lack those keys).
+pub const RESULTS_VERSION: u32 = 2;
+/// The oldest schema version this build reads.
+pub const RESULTS_OLDEST_VERSION: u32 = 1;
 
 /// Student's t quantile at 0.975 for 1..=30 degrees of freedom.
 const T975: [f64; 30] = [
@@ -133,6 +141,12 @@ pub struct SystemResults {
     /// ever touched the floor); a metric skipped by every seed is absent from `metrics`.
     #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
     pub skipped: BTreeMap<Metric, String>,
+    /// Per metric of [`crate::score::ratio_metrics`] (BA, BA_rand, BA_gain and the quality
+    /// battery): the generated value over the ground truth's, mean and CI over the seeds
+    /// ([`Scores::ratio`]); absent where the ground truth's value is 0 or missing (or no
+    /// ground truth was scored), and in version-1 files.
+    #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
+    pub ratios: BTreeMap<Metric, MetricSummary>,
 }
 
 /// Why a results file could not be used.
@@ -147,7 +161,7 @@ pub enum ResultsError {
     Parse { path: PathBuf, message: String },
     #[error(
         "{path}: results format `{format}` version {version}; this build reads `{RESULTS_FORMAT}` \
-         version {RESULTS_VERSION} (re-run `dyad eval`)"
+         versions {RESULTS_OLDEST_VERSION} to {RESULTS_VERSION} (re-run `dyad eval`)"
     )]
     Version {
         path: PathBuf,
@@ -193,6 +207,28 @@ fn summarise(
                 values: vec![t.ms_per_100_frames],
             },
         );
+    }
+    out
+}
+
+/// Per metric of [`crate::score::ratio_metrics`]: the per-seed ratios to the ground truth's
+/// value; empty without a ground truth.
+fn ratios(
+    replications: &[&Scores],
+    ground_truth: Option<&Scores>,
+) -> BTreeMap<Metric, MetricSummary> {
+    let mut out = BTreeMap::new();
+    let Some(gt) = ground_truth else {
+        return out;
+    };
+    for m in crate::score::ratio_metrics() {
+        let values: Option<Vec<f64>> = replications
+            .iter()
+            .map(|s| s.ratio(m, &gt.metrics))
+            .collect();
+        if let Some(summary) = values.and_then(MetricSummary::from_values) {
+            out.insert(m, summary);
+        }
     }
     out
 }
@@ -257,6 +293,7 @@ impl SystemResults {
             }),
             inference_time,
             skipped: skipped(&reps),
+            ratios: ratios(&reps, ground_truth),
         })
     }
 
@@ -279,7 +316,8 @@ impl SystemResults {
             serde_json::from_str(text).map_err(|e| parse(e.to_string()))?;
         let format = head.get("format").and_then(|v| v.as_str()).unwrap_or("");
         let version = head.get("version").and_then(|v| v.as_u64()).unwrap_or(0);
-        if format != RESULTS_FORMAT || version != u64::from(RESULTS_VERSION) {
+        let known = u64::from(RESULTS_OLDEST_VERSION)..=u64::from(RESULTS_VERSION);
+        if format != RESULTS_FORMAT || !known.contains(&version) {
             return Err(ResultsError::Version {
                 path: path.to_path_buf(),
                 format: format.to_string(),
@@ -315,6 +353,55 @@ mod tests {
         assert!(MetricSummary::from_values(vec![]).is_none());
         assert!((t_quantile_975(60) - 2.000).abs() < 3e-3);
         assert!((t_quantile_975(120) - 1.980).abs() < 3e-3);
+    }
+
+    #[test]
+    fn version_1_files_still_load() {
+        let v1 = r#"{"format": "dyad-eval-results", "version": 1, "system": "old",
+            "task": "two_person", "split": "test", "seeds": [0],
+            "metrics": {"ba": {"mean": 0.5, "ci95": 0.0, "values": [0.5]}},
+            "clips": [{"seed": 0, "name": "c", "persons": 2, "frames": 9,
+                       "metrics": {"ba": 0.5}}],
+            "ground_truth": null, "inference_time": null}"#;
+        let r = SystemResults::parse(v1, Path::new("old.json")).unwrap();
+        assert_eq!(r.version, 1);
+        assert!(r.ratios.is_empty());
+        assert_eq!(r.metrics[&Metric::Ba].mean, 0.5);
+    }
+
+    #[test]
+    fn ratios_are_per_seed_over_the_reference() {
+        let scores = |v: f64| Scores {
+            metrics: [(Metric::JerkP50, v), (Metric::Fpd, v)].into(),
+            skipped: BTreeMap::new(),
+            clips: vec![],
+            generated_clips: 1,
+            reference_clips: 1,
+        };
+        let results = |reps: &[Scores], gt: Option<&Scores>| {
+            SystemResults::from_replications("m", Task::TwoPerson, "test", &[0, 1], reps, gt, None)
+                .unwrap()
+        };
+        let r = results(&[scores(4.0), scores(6.0)], Some(&scores(2.0)));
+        assert_eq!(r.ratios[&Metric::JerkP50].values, vec![2.0, 3.0]);
+        // Only BA and the battery have ratios (FPD is a distance to the ground truth).
+        assert!(!r.ratios.contains_key(&Metric::Fpd));
+        // A ground-truth value of 0, or no ground truth, has no ratio; nor has a toe height
+        // under 1 mm (feet on the floor: `Metric::ratio_floor`).
+        let toe = |v: f64| Scores {
+            metrics: [(Metric::ToeHeightP50, v)].into(),
+            ..scores(0.0)
+        };
+        let r = results(&[toe(0.01), toe(0.02)], Some(&toe(0.0005)));
+        assert!(r.ratios.is_empty());
+        let r = results(&[toe(0.01), toe(0.02)], Some(&toe(0.005)));
+        assert_eq!(r.ratios[&Metric::ToeHeightP50].values, vec![2.0, 4.0]);
+        assert!(
+            results(&[scores(4.0), scores(6.0)], Some(&scores(0.0)))
+                .ratios
+                .is_empty()
+        );
+        assert!(results(&[scores(4.0), scores(6.0)], None).ratios.is_empty());
     }
 
     #[test]

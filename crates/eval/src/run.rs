@@ -39,9 +39,10 @@
 //! (`score_sets(reference, reference)`) and Inf.Time (the runtime's per-window compute time)
 //! become `<out>/results.json` ([`SystemResults`]).
 //!
-//! Interaction scoring: the motion-quality metrics (FPD, BA, Div, Dyn, Foot.Slid) read only the
-//! generated person (against the same person of the reference), FDD and Interaction Div read
-//! the pair (generated person with the given partner). `dyad metrics` on a seed directory
+//! Interaction scoring: the motion-quality metrics (FPD, BA, Div, Dyn, Foot.Slid, the
+//! battery's per-person figures) read only the generated person (against the same person of
+//! the reference), FDD, Interaction Div and the battery's pair figures (drift, velocity
+//! cosine, closeness, facing) read the pair (generated person with the given partner). `dyad metrics` on a seed directory
 //! therefore reproduces the interaction task's FDD and Interaction Div, not its pooled FPD.
 
 use std::path::{Path, PathBuf};
@@ -210,7 +211,10 @@ fn score_task(
             .collect()
     };
     let mut quality = score_sets(rig, &own(reference), &own(generated), &config);
-    for m in [Metric::Fdd, Metric::InteractionDiv] {
+    let pair_metrics = [Metric::Fdd, Metric::InteractionDiv]
+        .into_iter()
+        .chain(crate::metrics::quality::PAIR_FIGURES);
+    for m in pair_metrics {
         quality.skipped.remove(&m);
         match pair_scores.metrics.get(&m) {
             Some(v) => {
@@ -223,8 +227,11 @@ fn score_task(
         }
     }
     for (q, p) in quality.clips.iter_mut().zip(&pair_scores.clips) {
-        if let Some(v) = p.metrics.get(&Metric::Fdd) {
-            q.metrics.insert(Metric::Fdd, *v);
+        for m in std::iter::once(Metric::Fdd).chain(crate::metrics::quality::PAIR_FIGURES) {
+            q.metrics.remove(&m);
+            if let Some(v) = p.metrics.get(&m) {
+                q.metrics.insert(m, *v);
+            }
         }
         q.persons = p.persons;
     }

@@ -7,14 +7,19 @@
 //!
 //! Which persons feed which metric:
 //! - FPD: all persons of all generated clips vs all persons of all reference clips;
-//! - BA, Div, Dyn, Foot.Slid: all persons of the generated clips;
+//! - BA, BA_rand, BA_gain, Div, Dyn, Foot.Slid and the battery's per-person figures
+//!   ([`crate::metrics::quality::PERSON_FIGURES`]): all persons of the generated clips;
 //! - FDD: the two-person generated clips vs the two-person reference clips;
-//! - Interaction Div: the two-person generated clips.
+//! - Interaction Div and the battery's pair figures
+//!   ([`crate::metrics::quality::PAIR_FIGURES`]): the two-person generated clips.
+//!
+//! The same BA chance level and battery of the reference set ([`reference_values`], or the
+//! ground-truth row) give every such figure a ratio to the reference's ([`Scores::ratio`]).
 //!
 //! Per clip (a generated clip and, where it has one, the reference clip of the same name):
-//! BA, Dyn and Foot.Slid of the generated clip, FPD (and FDD for pairs) against its own
-//! reference. The ground-truth row of a table is `score_sets(reference, reference)` — the
-//! same code on the reference motion.
+//! BA, BA_rand, BA_gain, Dyn, Foot.Slid and the battery of the generated clip, FPD (and FDD
+//! for pairs) against its own reference. The ground-truth row of a table is
+//! `score_sets(reference, reference)` — the same code on the reference motion.
 
 use std::collections::BTreeMap;
 
@@ -24,11 +29,13 @@ use serde::{Deserialize, Serialize};
 use crate::error::MetricError;
 use crate::metric::Metric;
 use crate::metrics::beat_align::{BeatAlignConfig, beat_align};
+use crate::metrics::beat_chance::beat_chance;
 use crate::metrics::diversity::{DiversityConfig, diversity};
 use crate::metrics::dynamics::dynamics;
 use crate::metrics::foot_sliding::{SlidingSum, sliding_sum};
 use crate::metrics::interaction::{PairRef, fdd, interaction_diversity};
 use crate::metrics::pose::fpd;
+use crate::metrics::quality::battery;
 use crate::positions::{ClipSample, JointPositions, PersonSample};
 
 /// Parameters of the metrics that have any.
@@ -68,6 +75,26 @@ impl Scores {
     pub fn value(&self, metric: Metric) -> Option<f64> {
         self.metrics.get(&metric).copied()
     }
+
+    /// This set's value over `reference`'s (the ground truth's values, e.g. of
+    /// [`reference_values`] or of `score_sets(reference, reference)`), where both exist and
+    /// the reference's magnitude is at least [`Metric::ratio_floor`] (a reference value of
+    /// about 0 has no ratio).
+    pub fn ratio(&self, metric: Metric, reference: &BTreeMap<Metric, f64>) -> Option<f64> {
+        let r = reference.get(&metric).copied()?;
+        if r.abs() < metric.ratio_floor() {
+            return None;
+        }
+        let ratio = self.value(metric)? / r;
+        ratio.is_finite().then_some(ratio)
+    }
+}
+
+/// The metrics that have a ratio to the ground truth: BA, BA_rand, BA_gain and the battery.
+pub fn ratio_metrics() -> Vec<Metric> {
+    let mut out = vec![Metric::Ba, Metric::BaRand, Metric::BaGain];
+    out.extend(crate::metrics::quality::figures());
+    out
 }
 
 fn persons(clips: &[ClipSample]) -> Vec<&PersonSample> {
@@ -84,6 +111,54 @@ fn pairs(clips: &[ClipSample]) -> Vec<PairRef<'_>> {
         .filter(|c| c.is_pair())
         .map(|c| (&c.persons[0].positions, &c.persons[1].positions))
         .collect()
+}
+
+fn person_pairs(clips: &[ClipSample]) -> Vec<(&PersonSample, &PersonSample)> {
+    clips
+        .iter()
+        .filter(|c| c.is_pair())
+        .map(|c| (&c.persons[0], &c.persons[1]))
+        .collect()
+}
+
+/// BA_rand, BA_gain and the battery of one set into `metrics` / `skipped`.
+fn record_quality(
+    metrics: &mut BTreeMap<Metric, f64>,
+    skipped: &mut BTreeMap<Metric, String>,
+    skeleton: &Skeleton,
+    clips: &[ClipSample],
+    config: &ScoreConfig,
+) {
+    let ps = persons(clips);
+    let chance = beat_chance(skeleton, &ps, &config.beat_align);
+    record(
+        metrics,
+        skipped,
+        Metric::BaRand,
+        chance.clone().map(|c| c.ba_rand),
+    );
+    record(metrics, skipped, Metric::BaGain, chance.map(|c| c.ba_gain));
+    for (m, v) in battery(skeleton, &ps, &person_pairs(clips)) {
+        record(metrics, skipped, m, v);
+    }
+}
+
+/// BA, BA_rand, BA_gain and the battery of a set on its own (the reference's values that
+/// [`Scores::ratio`] divides by), with the metrics it could compute.
+pub fn reference_values(
+    skeleton: &Skeleton,
+    reference: &[ClipSample],
+    config: &ScoreConfig,
+) -> BTreeMap<Metric, f64> {
+    let (mut m, mut ignored) = (BTreeMap::new(), BTreeMap::new());
+    record(
+        &mut m,
+        &mut ignored,
+        Metric::Ba,
+        beat_align(skeleton, &persons(reference), &config.beat_align),
+    );
+    record_quality(&mut m, &mut ignored, skeleton, reference, config);
+    m
 }
 
 fn record(
@@ -130,6 +205,13 @@ fn clip_scores(
         &mut ignored,
         Metric::FootSlid,
         slid.and_then(SlidingSum::mean),
+    );
+    record_quality(
+        &mut m,
+        &mut ignored,
+        skeleton,
+        std::slice::from_ref(clip),
+        config,
     );
     if let Some(r) = reference {
         let rs: Vec<&PersonSample> = r.persons.iter().collect();
@@ -194,6 +276,7 @@ pub fn score_sets(
         sliding_sum(skeleton, p).map(|x| acc + x)
     });
     record(m, s, Metric::FootSlid, slid.and_then(SlidingSum::mean));
+    record_quality(m, s, skeleton, generated, config);
     if gen_pairs.is_empty() || ref_pairs.is_empty() {
         let why = "no two-person clips in the generated or the reference set".to_string();
         s.insert(Metric::Fdd, why.clone());

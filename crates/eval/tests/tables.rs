@@ -47,6 +47,7 @@ fn results(
         }),
         inference_time: None,
         skipped: BTreeMap::new(),
+        ratios: BTreeMap::new(),
     }
 }
 
@@ -307,6 +308,7 @@ fn every_shipped_table_definition_parses_with_the_papers_layout() {
         [
             Metric::Fpd,
             Metric::Ba,
+            Metric::BaGain,
             Metric::Div,
             Metric::FootSlid,
             Metric::InfTime
@@ -319,6 +321,7 @@ fn every_shipped_table_definition_parses_with_the_papers_layout() {
         [
             Metric::Fpd,
             Metric::Ba,
+            Metric::BaGain,
             Metric::Div,
             Metric::Dyn,
             Metric::FootSlid,
@@ -354,6 +357,7 @@ fn every_shipped_table_definition_parses_with_the_papers_layout() {
         [
             Metric::Fpd,
             Metric::Ba,
+            Metric::BaGain,
             Metric::Div,
             Metric::FootSlid,
             Metric::Fdd,
@@ -361,6 +365,20 @@ fn every_shipped_table_definition_parses_with_the_papers_layout() {
         ]
     );
     assert!(read("table5_extra.toml").paper.is_none());
+    // The battery's layout: values, then the headline figures as ratios to the ground truth.
+    let q = read("quality.toml");
+    let specs = q.column_specs();
+    assert!(
+        specs
+            .iter()
+            .any(|c| c.metric == Metric::JerkP50 && !c.ratio)
+    );
+    assert!(specs.iter().any(|c| c.metric == Metric::JerkP50 && c.ratio));
+    assert_eq!(
+        read("quality_quickstart.toml").column_specs(),
+        specs,
+        "one layout for the benchmark and the quickstart"
+    );
     // The paper's Full row of Table 5 is its Ours row of Table 3.
     let full = &t5.paper.as_ref().unwrap().rows[4].values;
     let ours = &t3.paper.as_ref().unwrap().rows[4].values;
@@ -451,4 +469,73 @@ fn results_name_what_a_seed_could_not_compute() {
     let path = tmp.path().join("results.json");
     r.write(&path).unwrap();
     assert_eq!(SystemResults::read(&path).unwrap(), r);
+}
+
+#[test]
+fn battery_columns_bold_the_value_closest_to_the_ground_truth_and_ratio_groups_read_ratios() {
+    // Two systems: jerk 400 (a jittering one) and 0.6; the ground truth's is 0.8. Their
+    // ratios are in the files' `ratios` block.
+    let tmp = tempfile::tempdir().unwrap();
+    let file = |name: &str, jerk: f64, with_gt: bool| {
+        let mut r = results(name, 1.0, 0.5, 1.0, with_gt.then_some((0.0, 0.5, 0.0)));
+        r.version = 2;
+        r.metrics.insert(Metric::JerkP50, summary(jerk, 1.0));
+        r.ratios.insert(Metric::JerkP50, summary(jerk / 0.8, 0.1));
+        if let Some(g) = r.ground_truth.as_mut() {
+            g.metrics.insert(Metric::JerkP50, summary(0.8, 0.0));
+        }
+        let path = tmp.path().join(format!("{name}.json"));
+        r.write(&path).unwrap();
+        path
+    };
+    let (jitter, smooth) = (file("jitter", 400.0, true), file("smooth", 0.6, false));
+    let def = format!(
+        r#"
+title = "Quality"
+[[groups]]
+label = "Jitter"
+metrics = ["jerk_p50"]
+[[groups]]
+label = "Jitter / GT"
+metrics = ["jerk_p50"]
+ratio = true
+[[rows]]
+label = "Jitter"
+results = "{}"
+[[rows]]
+label = "Smooth"
+results = "{}"
+[[rows]]
+label = "GT"
+results = "{}"
+ground_truth = true
+"#,
+        jitter.display(),
+        smooth.display(),
+        jitter.display()
+    );
+    let table = load(
+        TableDef::parse(&def, Path::new("q.toml")).unwrap(),
+        tmp.path(),
+    )
+    .unwrap();
+    let md = render::markdown(&table);
+    // 0.6 is closer to 0.8 than 400 is: bold; its ratio 0.75 is closer to 1 than 500.
+    assert!(
+        md.contains("| Jitter | 400.0 ± 1.0 | 500.00 ± 0.10 |"),
+        "{md}"
+    );
+    assert!(
+        md.contains("| Smooth | **0.6 ± 1.0** | **0.75 ± 0.10** |"),
+        "{md}"
+    );
+    assert!(md.contains("| GT | 0.8 ± 0.0 | 1.00 ± 0.00 |"), "{md}");
+    assert!(md.contains("Jerk p50 / GT ≈"), "{md}");
+    assert!(md.contains("≈ closest to the ground truth"), "{md}");
+    let csv = render::csv(&table);
+    assert!(csv.contains("jerk_p50_ratio_mean"), "{csv}");
+    // The same metric twice as a value is an error; as value and ratio it is not.
+    let twice = def.replace("ratio = true", "");
+    let err = TableDef::parse(&twice, Path::new("q.toml")).unwrap_err();
+    assert!(err.to_string().contains("appears twice"), "{err}");
 }

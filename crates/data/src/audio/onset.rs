@@ -8,14 +8,17 @@
 //! So `env[k] = flux(S_db[k - shift - 1], S_db[k - shift])` with `shift = n_fft // (2 hop)`,
 //! and `env[k] = 0` for `k <= shift`.
 //!
-//! [`onset_strength`] / [`onset_detect`] are the whole-clip librosa functions (golden-tested).
-//! The frame-aligned pipeline ([`super::extractor`]) uses the same [`flux`] kernel with a
-//! causal dB floor (see the module docs of [`super`]).
+//! [`onset_strength`] / [`onset_detect`] are the whole-clip librosa functions on a
+//! [`Framing`] (one frame per motion frame; golden-tested at integer hops);
+//! [`onset_detect_hop`] is `onset_detect` at any integer hop — librosa's own default hop of
+//! 512 samples is what the evaluator's beat alignment reads ([`onset_times_hop`]: the onset
+//! times, `units="time"`). The frame-aligned pipeline ([`super::extractor`]) uses the same
+//! [`flux`] kernel with a causal dB floor (see the module docs of [`super`]).
 
 use super::error::AudioError;
 use super::mel::MelFilterbank;
 use super::peaks::{PeakParams, onset_detect_clip};
-use super::stft::{Framing, power_spectrogram};
+use super::stft::{Framing, PowerSpectrum, copy_frame, power_spectrogram};
 
 /// librosa `power_to_db` amplitude floor.
 pub const AMIN: f64 = 1e-10;
@@ -101,6 +104,70 @@ pub fn onset_detect(
     ))
 }
 
+/// librosa's default `hop_length` (512 samples).
+pub const LIBROSA_HOP: usize = 512;
+
+/// librosa `onset.onset_strength(y=samples, sr, hop_length=hop, n_fft)` at an integer hop:
+/// frames centred on samples `k * hop` (`center=True`, zero padding), `1 + len // hop` of them.
+pub fn onset_strength_hop(
+    samples: &[f32],
+    sample_rate: u32,
+    hop: usize,
+    n_fft: usize,
+) -> Result<Vec<f64>, AudioError> {
+    if hop == 0 {
+        return Err(AudioError::InvalidConfig {
+            name: "hop",
+            value: "0".into(),
+            reason: "the hop must be at least one sample".into(),
+        });
+    }
+    let bank = onset_filterbank(sample_rate, n_fft)?;
+    let mut ps = PowerSpectrum::new(n_fft)?;
+    let (mut frame, mut power) = (vec![0.0; n_fft], vec![0.0; ps.bins()]);
+    let mel: Vec<Vec<f64>> = (0..=samples.len() / hop)
+        .map(|k| {
+            copy_frame(samples, 0, k * hop, &mut frame);
+            ps.compute(&frame, &mut power);
+            let mut m = vec![0.0; ONSET_MELS];
+            bank.apply(&power, &mut m);
+            m
+        })
+        .collect();
+    Ok(onset_strength_from_mel(&mel, n_fft / (2 * hop)))
+}
+
+/// librosa `onset.onset_detect(y=samples, sr, hop_length=hop, n_fft)` (default peak-picking
+/// windows, whole-clip scaling): the onset frame indices, ascending.
+pub fn onset_detect_hop(
+    samples: &[f32],
+    sample_rate: u32,
+    hop: usize,
+    n_fft: usize,
+) -> Result<Vec<usize>, AudioError> {
+    let env = onset_strength_hop(samples, sample_rate, hop, n_fft)?;
+    let params = PeakParams::librosa_defaults_at(f64::from(sample_rate), hop as f64);
+    Ok(onset_detect_clip(&env, params)
+        .iter()
+        .enumerate()
+        .filter_map(|(k, &on)| on.then_some(k))
+        .collect())
+}
+
+/// The same with `units="time"`: onset times in seconds, `k * hop / sr`
+/// (librosa `frames_to_time`).
+pub fn onset_times_hop(
+    samples: &[f32],
+    sample_rate: u32,
+    hop: usize,
+    n_fft: usize,
+) -> Result<Vec<f64>, AudioError> {
+    Ok(onset_detect_hop(samples, sample_rate, hop, n_fft)?
+        .into_iter()
+        .map(|k| (k * hop) as f64 / f64::from(sample_rate))
+        .collect())
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -123,5 +190,31 @@ mod tests {
         let env = onset_strength_from_mel(&mel, 1);
         assert_eq!(env.iter().filter(|&&v| v > 0.0).count(), 1);
         assert!((env[4] - 30.0).abs() < 1e-9, "{env:?}");
+    }
+
+    #[test]
+    fn an_integer_hop_framing_equals_the_framing_of_the_same_hop() {
+        // 16 kHz at 25 fps is an integer hop of 640: both forms must give the same envelope.
+        let samples: Vec<f32> = (0..16_000)
+            .map(|i| {
+                if (i / 3000) % 2 == 1 {
+                    ((i * 7) % 13) as f32 / 13.0 - 0.5
+                } else {
+                    0.0
+                }
+            })
+            .collect();
+        let framing = Framing::new(16_000, 25).unwrap();
+        let a = onset_strength(&samples, framing, 2048).unwrap();
+        let b = onset_strength_hop(&samples, 16_000, 640, 2048).unwrap();
+        assert_eq!(a, b);
+        let frames = onset_detect_hop(&samples, 16_000, 640, 2048).unwrap();
+        let flags = onset_detect(&samples, framing, 2048).unwrap();
+        let expected: Vec<usize> = (0..flags.len()).filter(|&k| flags[k]).collect();
+        assert_eq!(frames, expected);
+        assert!(!frames.is_empty());
+        let times = onset_times_hop(&samples, 16_000, 640, 2048).unwrap();
+        assert_eq!(times[0], frames[0] as f64 * 0.04);
+        assert!(onset_strength_hop(&samples, 16_000, 0, 2048).is_err());
     }
 }

@@ -30,8 +30,11 @@ impl PeakParams {
     /// `onset_detect`'s defaults for a framing with hop `sr / fps` (fractional hops use the
     /// same formulas with the fractional hop).
     pub fn librosa_defaults(framing: Framing) -> Self {
-        let sr = f64::from(framing.sample_rate);
-        let hop = framing.hop();
+        Self::librosa_defaults_at(f64::from(framing.sample_rate), framing.hop())
+    }
+
+    /// `onset_detect`'s defaults for sample rate `sr` and hop `hop` samples.
+    pub fn librosa_defaults_at(sr: f64, hop: f64) -> Self {
         let frames = |seconds: f64| py_floordiv(seconds * sr, hop).max(0.0).ceil() as usize;
         Self {
             pre_max: frames(0.03),
@@ -158,6 +161,18 @@ mod tests {
         assert_eq!(
             (p.pre_max, p.post_max, p.pre_avg, p.post_avg, p.wait),
             (0, 1, 3, 4, 0)
+        );
+        // librosa's own default hop at 16 kHz: 480 // 512 = 0, 1600 // 512 = 3.
+        let p = PeakParams::librosa_defaults_at(16000.0, 512.0);
+        assert_eq!(
+            (p.pre_max, p.post_max, p.pre_avg, p.post_avg, p.wait),
+            (0, 1, 3, 4, 0)
+        );
+        // At a 10 ms hop the windows are what their seconds say.
+        let p = PeakParams::librosa_defaults_at(16000.0, 160.0);
+        assert_eq!(
+            (p.pre_max, p.post_max, p.pre_avg, p.post_avg, p.wait),
+            (3, 1, 10, 11, 3)
         );
     }
 

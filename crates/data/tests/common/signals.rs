@@ -113,6 +113,9 @@ pub fn golden_signal(name: &str, sr: u32) -> (Vec<f32>, u64) {
     let x = match name {
         "clicks" => click_track(sr, 3.0, &[0.2, 0.55, 0.9, 1.3, 1.45, 2.0, 2.35, 2.7]),
         "speech" => speech_like(sr, 3.0, 12345),
+        // tools/onset_golden.py: 20 s, the length of a synthetic test clip.
+        "speech_20s_a" => speech_like(sr, 20.0, 4242),
+        "speech_20s_b" => speech_like(sr, 20.0, 4243),
         other => panic!("unknown golden signal {other}"),
     };
     let q = quantise(&x);

@@ -1,17 +1,19 @@
 //! Beat alignment (BA): do the speed minima of the upper body fall on the speech's onsets?
 //!
-//! Audio beats are the onsets of SPEC 3.2, detected on the whole clip by dyad-data's
-//! librosa-matching [`onset_detect`] (`onset_strength` + `onset_detect` defaults, 16 kHz,
-//! one frame per motion frame) — [`audio_beats`]. Kinematic beats per joint
+//! Audio beats are offline, whole-clip onsets as a user of librosa gets them, and as BEAT /
+//! EMAGE's BA reads them: `librosa.onset.onset_detect(y, sr=16000, hop_length=512,
+//! units="time")` (librosa's default hop and `n_fft` 2048; whole-clip dB floor and envelope
+//! scaling, librosa's peak picking), dyad-data's golden-tested [`onset_times_hop`]; each onset
+//! time goes to the nearest motion frame — [`audio_beats`]. (The models' rhythm feature reads
+//! the causal, frame-aligned onsets of the feature pipeline instead; `docs/metrics.md`.) Kinematic beats per joint
 //! ([`kinematic_beats`]) are the strict local minima of its speed within +-7 frames, as
 //! `scipy.signal.argrelmin(speed, order=7)` finds them (the first and last frame are never
 //! minima). The speech variant of BEAT / EMAGE then scores each audio beat by how close the
 //! nearest kinematic beat is.
 
 use dyad_data::audio::AudioError;
-use dyad_data::audio::onset::onset_detect;
+use dyad_data::audio::onset::{LIBROSA_HOP, onset_times_hop};
 use dyad_data::audio::resample::{PIPELINE_RATE, to_pipeline_rate};
-use dyad_data::audio::stft::Framing;
 use dyad_data::skeleton::Skeleton;
 use serde::{Deserialize, Serialize};
 
@@ -42,6 +44,10 @@ pub struct BeatAlignConfig {
     /// Half-width of the local-minimum window, frames.
     pub window: usize,
     pub average: BeatAverage,
+    /// BA_rand: how many seeded draws of uniformly placed onsets its mean is over (K).
+    pub random_draws: usize,
+    /// BA_rand: the seed of the draws (each person's draws also hash its own beats).
+    pub random_seed: u64,
 }
 
 impl Default for BeatAlignConfig {
@@ -50,12 +56,18 @@ impl Default for BeatAlignConfig {
             sigma_s: 0.3,
             window: 7,
             average: BeatAverage::AudioBeats,
+            random_draws: 20,
+            random_seed: 0,
         }
     }
 }
 
+/// Hop of the onset detection at 16 kHz: librosa's default, 512 samples (32 ms).
+pub const ONSET_HOP: usize = LIBROSA_HOP;
+
 /// Onset frames of speech `samples` (any rate; resampled to 16 kHz) at `fps` motion frames per
-/// second, limited to the first `frames` frames.
+/// second, limited to the first `frames` frames: the librosa onset times (module docs), each
+/// rounded to the nearest motion frame, duplicates merged.
 pub fn audio_beats(
     samples: &[f32],
     sample_rate: u32,
@@ -63,14 +75,14 @@ pub fn audio_beats(
     frames: usize,
 ) -> Result<Vec<usize>, AudioError> {
     let samples = to_pipeline_rate(samples, sample_rate)?;
-    let framing = Framing::new(PIPELINE_RATE, fps)?;
-    let onsets = onset_detect(&samples, framing, ONSET_N_FFT)?;
-    Ok(onsets
+    let times = onset_times_hop(&samples, PIPELINE_RATE, ONSET_HOP, ONSET_N_FFT)?;
+    let mut beats: Vec<usize> = times
         .iter()
-        .enumerate()
-        .filter(|&(f, &on)| on && f < frames)
-        .map(|(f, _)| f)
-        .collect())
+        .map(|t| (t * f64::from(fps)).round() as usize)
+        .filter(|&f| f < frames)
+        .collect();
+    beats.dedup();
+    Ok(beats)
 }
 
 /// Speed of joint `j` per frame, m/s: central differences `|p[f+1] - p[f-1]| * fps / 2`,
@@ -119,14 +131,8 @@ fn gaussian_score(from: &[usize], to: &[usize], fps: f64, sigma: f64) -> Option<
     Some(sum / from.len() as f64)
 }
 
-/// BA of one person: the mean over the 11 upper-body joints (Spine2, Neck, Head and per side
-/// Shoulder, Arm, ForeArm, Hand: [`Skeleton::upper_body`]) of the per-joint score. `None` when
-/// there is nothing to average over (no audio beat in the clip for the speech variant).
-pub fn person_beat_align(
-    skeleton: &Skeleton,
-    person: &PersonSample,
-    config: &BeatAlignConfig,
-) -> Result<Option<f64>, MetricError> {
+/// The 11 upper-body joints of BA, or an error naming how many the skeleton has.
+fn ba_joints(skeleton: &Skeleton) -> Result<Vec<usize>, MetricError> {
     let joints = skeleton.upper_body();
     if joints.len() != 11 {
         return Err(MetricError::Invalid {
@@ -137,29 +143,70 @@ pub fn person_beat_align(
             ),
         });
     }
+    Ok(joints)
+}
+
+/// The kinematic beats of each of the 11 upper-body joints of one person (what BA scores any
+/// set of audio beats against).
+pub fn person_kinematic_beats(
+    skeleton: &Skeleton,
+    person: &PersonSample,
+    config: &BeatAlignConfig,
+) -> Result<Vec<Vec<usize>>, MetricError> {
     let clip = &person.positions;
-    let fps = clip.fps();
-    let audio: Vec<usize> = person
+    Ok(ba_joints(skeleton)?
+        .into_iter()
+        .map(|j| kinematic_beats(&joint_speed(clip, j), config.window))
+        .collect())
+}
+
+/// The per-person BA of the audio beats `audio` (frames inside the clip) against per-joint
+/// kinematic beats `kinematic`: the mean over joints of the per-joint score; `None` when there
+/// is nothing to average over (no audio beat for the speech variant).
+pub fn score_beats(
+    kinematic: &[Vec<usize>],
+    audio: &[usize],
+    fps: f64,
+    config: &BeatAlignConfig,
+) -> Option<f64> {
+    let mut total = 0.0;
+    for kin in kinematic {
+        total += match config.average {
+            BeatAverage::AudioBeats => gaussian_score(audio, kin, fps, config.sigma_s)?,
+            BeatAverage::KinematicBeats => {
+                gaussian_score(kin, audio, fps, config.sigma_s).unwrap_or(0.0)
+            }
+        };
+    }
+    Some(total / kinematic.len() as f64)
+}
+
+/// The person's audio beats that fall inside its clip.
+pub fn beats_in_clip(person: &PersonSample) -> Vec<usize> {
+    let frames = person.positions.frames();
+    person
         .audio_beats
         .iter()
         .copied()
-        .filter(|&b| b < clip.frames())
-        .collect();
-    let mut total = 0.0;
-    for &j in &joints {
-        let kin = kinematic_beats(&joint_speed(clip, j), config.window);
-        let score = match config.average {
-            BeatAverage::AudioBeats => gaussian_score(&audio, &kin, fps, config.sigma_s),
-            BeatAverage::KinematicBeats => {
-                gaussian_score(&kin, &audio, fps, config.sigma_s).or(Some(0.0))
-            }
-        };
-        match score {
-            Some(s) => total += s,
-            None => return Ok(None),
-        }
-    }
-    Ok(Some(total / joints.len() as f64))
+        .filter(|&b| b < frames)
+        .collect()
+}
+
+/// BA of one person: the mean over the 11 upper-body joints (Spine2, Neck, Head and per side
+/// Shoulder, Arm, ForeArm, Hand: [`Skeleton::upper_body`]) of the per-joint score. `None` when
+/// there is nothing to average over (no audio beat in the clip for the speech variant).
+pub fn person_beat_align(
+    skeleton: &Skeleton,
+    person: &PersonSample,
+    config: &BeatAlignConfig,
+) -> Result<Option<f64>, MetricError> {
+    let kinematic = person_kinematic_beats(skeleton, person, config)?;
+    Ok(score_beats(
+        &kinematic,
+        &beats_in_clip(person),
+        person.positions.fps(),
+        config,
+    ))
 }
 
 /// **BA** (beat alignment, speech variant as in BEAT / EMAGE; SPEC 7): per person and

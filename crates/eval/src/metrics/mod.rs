@@ -5,20 +5,25 @@
 //! - [`interaction`] — the two persons' key-joint distance matrices, **FDD** and
 //!   **Interaction Div**.
 //! - [`beat_align`] — audio beats from speech and **BA**.
+//! - [`beat_chance`] — BA's chance level: **BA_rand** (random onsets) and **BA_gain**.
 //! - [`diversity`] — 60-frame windows, seeded pair sampling and **Div**.
 //! - [`dynamics`] — **Dyn**.
 //! - [`foot_sliding`] — **Foot.Slid**.
 //! - [`inference_time`] — the **Inf.Time** record (the timing itself is the runtime's).
+//! - [`quality`] — the motion-quality battery (jitter, gesture size, locomotion, the pair on
+//!   the floor, facing, feet, speaking vs listening; issue 22).
 //!
 //! Joints are found by name on the [`dyad_data::skeleton::Skeleton`], never by index.
 
 pub mod beat_align;
+pub mod beat_chance;
 pub mod diversity;
 pub mod dynamics;
 pub mod foot_sliding;
 pub mod inference_time;
 pub mod interaction;
 pub mod pose;
+pub mod quality;
 
 use dyad_data::skeleton::Skeleton;
 

@@ -23,6 +23,7 @@ fn person(rig: &Skeleton, amp: f64, phase: f64) -> PersonSample {
     PersonSample {
         positions: JointPositions::from_frames(rig.len(), 30.0, &frames),
         audio_beats: vec![10, 40, 70],
+        voice: vec![false; 120],
     }
 }
 

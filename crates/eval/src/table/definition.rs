@@ -33,6 +33,18 @@
 //! Its cell is then the mean over the runs of each run's mean over its generation seeds, and
 //! the CI is over the runs' means (so the spread between trained models is what it shows).
 //!
+//! A group with `ratio = true` shows its metrics as ratios to the ground truth (the results
+//! file's `ratios` block: the generated value over the ground truth's, mean and CI over
+//! seeds; the GT row reads 1), e.g. the quality battery's layout
+//! (`experiments/tables/quality.toml`):
+//!
+//! ```toml
+//! [[groups]]
+//! label = "Jitter / GT"
+//! metrics = ["jerk_p50", "accel_p50"]
+//! ratio = true
+//! ```
+//!
 //! Relative `results` paths resolve against the results root (`dyad table --results-root`,
 //! by default the current directory). Unknown keys and unknown metric names are errors that
 //! name the key.
@@ -52,6 +64,51 @@ pub struct Group {
     #[serde(default)]
     pub label: String,
     pub metrics: Vec<Metric>,
+    /// Show the metrics as ratios to the ground truth (see the module docs).
+    #[serde(default)]
+    pub ratio: bool,
+}
+
+/// One column: a metric, as its value or as its ratio to the ground truth.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Column {
+    pub metric: Metric,
+    pub ratio: bool,
+}
+
+impl Column {
+    /// The metric's label, with ` / GT` for a ratio.
+    pub fn label(self) -> String {
+        if self.ratio {
+            format!("{} / GT", self.metric.label())
+        } else {
+            self.metric.label().to_string()
+        }
+    }
+
+    /// Decimals shown (2 for ratios).
+    pub fn decimals(self) -> usize {
+        if self.ratio {
+            2
+        } else {
+            self.metric.decimals()
+        }
+    }
+
+    /// Which way is better: a ratio is best at 1 for the battery's figures and keeps the
+    /// metric's arrow otherwise.
+    pub fn direction(self) -> crate::metric::Direction {
+        self.metric.direction()
+    }
+
+    /// The CSV key: the metric key, with `_ratio` for a ratio.
+    pub fn key(self) -> String {
+        if self.ratio {
+            format!("{}_ratio", self.metric.key())
+        } else {
+            self.metric.key().to_string()
+        }
+    }
 }
 
 /// One row of our numbers.
@@ -141,11 +198,24 @@ impl TableDef {
         Ok(def)
     }
 
-    /// The metric columns in order.
+    /// The metric of each column, in order.
     pub fn columns(&self) -> Vec<Metric> {
         self.groups
             .iter()
             .flat_map(|g| g.metrics.iter().copied())
+            .collect()
+    }
+
+    /// The columns in order, each with whether it shows a ratio.
+    pub fn column_specs(&self) -> Vec<Column> {
+        self.groups
+            .iter()
+            .flat_map(|g| {
+                g.metrics.iter().map(|&metric| Column {
+                    metric,
+                    ratio: g.ratio,
+                })
+            })
             .collect()
     }
 
@@ -155,15 +225,20 @@ impl TableDef {
             key: key.to_string(),
             message,
         };
-        let cols = self.columns();
-        if cols.is_empty() {
+        let specs = self.column_specs();
+        if specs.is_empty() {
             return Err(bad("groups", "name at least one metric".into()));
         }
-        for (i, m) in cols.iter().enumerate() {
-            if cols[..i].contains(m) {
-                return Err(bad("groups.metrics", format!("`{m}` appears twice")));
+        for (i, c) in specs.iter().enumerate() {
+            if specs[..i].contains(c) {
+                let what = if c.ratio { " as a ratio" } else { "" };
+                return Err(bad(
+                    "groups.metrics",
+                    format!("`{}` appears twice{what}", c.metric),
+                ));
             }
         }
+        let cols = self.columns();
         if self.rows.is_empty() {
             return Err(bad("rows", "name at least one row".into()));
         }

@@ -11,7 +11,7 @@ pub mod render;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
-pub use definition::{Group, PaperBlock, PaperRow, RowDef, TableDef};
+pub use definition::{Column, Group, PaperBlock, PaperRow, RowDef, TableDef};
 
 use crate::metric::Metric;
 use crate::metrics::inference_time::InferenceTime;
@@ -77,17 +77,28 @@ pub struct Row {
 #[derive(Debug, Clone, PartialEq)]
 pub struct Table {
     pub def: TableDef,
-    pub columns: Vec<Metric>,
+    pub columns: Vec<Column>,
     pub rows: Vec<Row>,
 }
 
 impl Table {
     /// Per column, whether each row holds the best value: the best mean by the metric's
-    /// direction among non-GT rows (ties all best). `best[row][col]`.
+    /// direction among non-GT rows (ties all best); for a [`crate::Direction::Target`]
+    /// column, the mean closest to the first GT row's (closest to 1 for a ratio), none
+    /// without a GT row. `best[row][col]`.
     pub fn best(&self) -> Vec<Vec<bool>> {
         let mut best = vec![vec![false; self.columns.len()]; self.rows.len()];
-        for (c, m) in self.columns.iter().enumerate() {
-            let dir = m.direction();
+        for (c, col) in self.columns.iter().enumerate() {
+            let dir = col.direction();
+            let target = if col.ratio {
+                Some(1.0)
+            } else {
+                self.rows
+                    .iter()
+                    .find(|r| r.ground_truth)
+                    .and_then(|r| r.cells[c])
+                    .map(|cell| cell.mean)
+            };
             let candidates = self
                 .rows
                 .iter()
@@ -97,10 +108,18 @@ impl Table {
             let top = candidates
                 .clone()
                 .map(|(_, v)| v)
-                .reduce(|a, b| if dir.better(b, a) { b } else { a });
-            if let Some(top) = top {
+                .reduce(|a, b| if dir.better(b, a, target) { b } else { a });
+            // A target column without a target has no best value.
+            let decided = dir != crate::Direction::Target || target.is_some();
+            if let Some(top) = top.filter(|_| decided) {
                 for (i, v) in candidates {
-                    best[i][c] = v == top;
+                    best[i][c] = match dir {
+                        crate::Direction::Target => {
+                            let t = target.expect("decided implies a target");
+                            (v - t).abs() == (top - t).abs()
+                        }
+                        _ => v == top,
+                    };
                 }
             }
         }
@@ -108,9 +127,18 @@ impl Table {
     }
 }
 
+/// One results file's part a row reads: its metrics, its ratios (none for a GT row), its
+/// seed count and its timing.
+type Block<'a> = (
+    &'a BTreeMap<Metric, MetricSummary>,
+    Option<&'a BTreeMap<Metric, MetricSummary>>,
+    usize,
+    Option<InferenceTime>,
+);
+
 /// Reads every row's results files (relative paths against `root`).
 pub fn load(def: TableDef, root: &Path) -> Result<Table, TableError> {
-    let columns = def.columns();
+    let columns = def.column_specs();
     let mut cache: BTreeMap<PathBuf, SystemResults> = BTreeMap::new();
     let mut rows = Vec::new();
     for r in &def.rows {
@@ -136,7 +164,7 @@ pub fn load(def: TableDef, root: &Path) -> Result<Table, TableError> {
             }
             runs.push(path);
         }
-        let mut blocks = Vec::with_capacity(runs.len());
+        let mut blocks: Vec<Block<'_>> = Vec::with_capacity(runs.len());
         for path in &runs {
             let res = &cache[path];
             blocks.push(if r.ground_truth {
@@ -147,14 +175,35 @@ pub fn load(def: TableDef, root: &Path) -> Result<Table, TableError> {
                         row: r.label.clone(),
                         path: path.clone(),
                     })?;
-                (&gt.metrics, 1, None)
+                (&gt.metrics, None, 1, None)
             } else {
-                (&res.metrics, res.seeds.len(), res.inference_time.clone())
+                (
+                    &res.metrics,
+                    Some(&res.ratios),
+                    res.seeds.len(),
+                    res.inference_time.clone(),
+                )
             });
         }
-        let cell = |m: &Metric| -> Option<Cell> {
-            if let [(metrics, _, _)] = blocks.as_slice() {
-                return metrics.get(m).map(|s| Cell {
+        // The GT row's ratio is 1 wherever the ground truth has one (`Metric::ratio_floor`).
+        let unit = |m: Metric, s: &MetricSummary| {
+            (s.mean.abs() >= m.ratio_floor() && s.mean.is_finite()).then(|| MetricSummary {
+                mean: 1.0,
+                ci95: 0.0,
+                values: vec![1.0],
+            })
+        };
+        let summary =
+            |(metrics, ratios, _, _): &Block<'_>, col: &Column| -> Option<MetricSummary> {
+                match (col.ratio, ratios) {
+                    (false, _) => metrics.get(&col.metric).cloned(),
+                    (true, Some(ratios)) => ratios.get(&col.metric).cloned(),
+                    (true, None) => metrics.get(&col.metric).and_then(|s| unit(col.metric, s)),
+                }
+            };
+        let cell = |col: &Column| -> Option<Cell> {
+            if let [block] = blocks.as_slice() {
+                return summary(block, col).map(|s| Cell {
                     mean: s.mean,
                     ci95: s.ci95,
                 });
@@ -162,7 +211,7 @@ pub fn load(def: TableDef, root: &Path) -> Result<Table, TableError> {
             // Several runs: the CI is over the runs' means (module docs of `definition`).
             let means: Option<Vec<f64>> = blocks
                 .iter()
-                .map(|(metrics, _, _)| metrics.get(m).map(|s| s.mean))
+                .map(|b| summary(b, col).map(|s| s.mean))
                 .collect();
             MetricSummary::from_values(means?).map(|s| Cell {
                 mean: s.mean,
@@ -173,8 +222,8 @@ pub fn load(def: TableDef, root: &Path) -> Result<Table, TableError> {
             label: r.label.clone(),
             ground_truth: r.ground_truth,
             cells: columns.iter().map(cell).collect(),
-            seeds: blocks.iter().map(|b| b.1).sum(),
-            inference_time: blocks[0].2.clone(),
+            seeds: blocks.iter().map(|b| b.2).sum(),
+            inference_time: blocks[0].3.clone(),
             sources: runs,
         });
     }

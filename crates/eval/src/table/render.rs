@@ -7,8 +7,8 @@
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
-use super::{Cell, Table, TableError};
-use crate::metric::Metric;
+use super::{Cell, Column, Table, TableError};
+use crate::metric::Direction;
 
 /// Column labels: the metric's label and arrow; with `disambiguate`, a label that an earlier
 /// group already used (`Div.` under Motion Quality and Interaction) is prefixed with its
@@ -16,30 +16,35 @@ use crate::metric::Metric;
 pub fn column_labels(
     table: &Table,
     disambiguate: bool,
-    arrow: impl Fn(Metric) -> String,
+    text_of: impl Fn(&str) -> String,
+    arrow: impl Fn(Direction) -> String,
 ) -> Vec<String> {
-    let mut seen: Vec<&str> = Vec::new();
+    let mut seen: Vec<String> = Vec::new();
     let mut out = Vec::new();
-    for g in &table.def.groups {
-        for m in &g.metrics {
-            let label = m.label();
-            let text = if disambiguate && seen.contains(&label) && !g.label.is_empty() {
-                format!("{} {label}", g.label)
-            } else {
-                label.to_string()
-            };
-            seen.push(label);
-            out.push(format!("{text}{}", arrow(*m)));
-        }
+    for col in &table.columns {
+        let group = table
+            .def
+            .groups
+            .iter()
+            .find(|g| g.ratio == col.ratio && g.metrics.contains(&col.metric))
+            .map_or("", |g| g.label.as_str());
+        let label = col.label();
+        let text = if disambiguate && seen.contains(&label) && !group.is_empty() {
+            format!("{group} {label}")
+        } else {
+            label.clone()
+        };
+        seen.push(label);
+        out.push(format!("{}{}", text_of(&text), arrow(col.direction())));
     }
     out
 }
 
-fn number(m: Metric, v: f64) -> String {
-    format!("{:.*}", m.decimals(), v)
+fn number(c: Column, v: f64) -> String {
+    format!("{:.*}", c.decimals(), v)
 }
 
-fn cell_text(m: Metric, c: Option<Cell>, pm: &str) -> String {
+fn cell_text(m: Column, c: Option<Cell>, pm: &str) -> String {
     match c {
         Some(c) => format!("{}{pm}{}", number(m, c.mean), number(m, c.ci95)),
         None => "–".to_string(),
@@ -54,7 +59,17 @@ fn legend(table: &Table) -> String {
         .iter()
         .filter(|g| !g.label.is_empty())
         .map(|g| {
-            let names: Vec<&str> = g.metrics.iter().map(|m| m.label()).collect();
+            let names: Vec<String> = g
+                .metrics
+                .iter()
+                .map(|&metric| {
+                    Column {
+                        metric,
+                        ratio: g.ratio,
+                    }
+                    .label()
+                })
+                .collect();
             format!("{}: {}", g.label, names.join(", "))
         })
         .collect();
@@ -75,15 +90,27 @@ fn legend(table: &Table) -> String {
     let _ = writeln!(
         s,
         "Mean ± 95 % CI over generation seeds{} (seeds per row: {}); best value among non-GT rows \
-         in bold; ↓ lower is better, ↑ higher is better.",
+         in bold; ↓ lower is better, ↑ higher is better{}.",
         if pooled {
             "; rows of several training runs: over the runs' means"
         } else {
             ""
         },
-        seeds.join(", ")
+        seeds.join(", "),
+        if table
+            .columns
+            .iter()
+            .any(|c| c.direction() == Direction::Target)
+        {
+            ", ≈ closest to the ground truth (to 1 for a ratio / GT) is better"
+        } else {
+            ""
+        }
     );
-    let timed = table.columns.contains(&Metric::InfTime);
+    let timed = table
+        .columns
+        .iter()
+        .any(|c| c.metric == crate::Metric::InfTime && !c.ratio);
     for r in table.rows.iter().filter(|_| timed) {
         if let Some(t) = &r.inference_time {
             let _ = writeln!(
@@ -102,7 +129,7 @@ fn legend(table: &Table) -> String {
 /// The Markdown table, its legend and the paper block.
 pub fn markdown(table: &Table) -> String {
     let mut s = String::new();
-    let labels = column_labels(table, true, |m| format!(" {}", m.direction().arrow()));
+    let labels = column_labels(table, true, str::to_string, |d| format!(" {}", d.arrow()));
     let _ = writeln!(s, "### {}\n", table.def.title);
     let _ = writeln!(s, "| | {} |", labels.join(" | "));
     let _ = writeln!(s, "|---|{}", "---:|".repeat(labels.len()));
@@ -132,12 +159,19 @@ pub fn markdown(table: &Table) -> String {
             let cells: Vec<String> = table
                 .columns
                 .iter()
-                .map(|m| r.values.get(m).map_or("–".into(), |v| number(*m, *v)))
+                .map(|c| paper_value(r, *c).map_or("–".into(), |v| number(*c, v)))
                 .collect();
             let _ = writeln!(s, "| {} | {} |", r.label, cells.join(" | "));
         }
     }
     s
+}
+
+/// The paper's published value of a column (the paper has no ratios to the ground truth).
+fn paper_value(row: &super::PaperRow, c: Column) -> Option<f64> {
+    (!c.ratio)
+        .then(|| row.values.get(&c.metric).copied())
+        .flatten()
 }
 
 fn csv_field(s: &str) -> String {
@@ -151,8 +185,9 @@ fn csv_field(s: &str) -> String {
 /// CSV of our rows: `row,ground_truth,seeds,<metric>_mean,<metric>_ci95,...,results`.
 pub fn csv(table: &Table) -> String {
     let mut s = String::from("row,ground_truth,seeds");
-    for m in &table.columns {
-        let _ = write!(s, ",{m}_mean,{m}_ci95");
+    for c in &table.columns {
+        let k = c.key();
+        let _ = write!(s, ",{k}_mean,{k}_ci95");
     }
     s.push_str(",results\n");
     for r in &table.rows {
@@ -175,15 +210,15 @@ pub fn csv(table: &Table) -> String {
 pub fn paper_csv(table: &Table) -> Option<String> {
     let p = table.def.paper.as_ref()?;
     let mut s = String::from("row");
-    for m in &table.columns {
-        let _ = write!(s, ",{m}");
+    for c in &table.columns {
+        let _ = write!(s, ",{}", c.key());
     }
     s.push('\n');
     for r in &p.rows {
         s.push_str(&csv_field(&r.label));
-        for m in &table.columns {
+        for c in &table.columns {
             s.push(',');
-            if let Some(v) = r.values.get(m) {
+            if let Some(v) = paper_value(r, *c) {
                 let _ = write!(s, "{v}");
             }
         }
@@ -238,7 +273,7 @@ fn latex_header(table: &Table, s: &mut String) {
         let _ = writeln!(s, "   & {} \\\\ \\hline", heads.join(" & "));
     }
     let labels: Vec<String> =
-        column_labels(table, false, |m| m.direction().latex_arrow().to_string());
+        column_labels(table, false, latex_escape, |d| d.latex_arrow().to_string());
     let _ = writeln!(s, "   & {} \\\\ \\hline", labels.join(" & "));
 }
 
@@ -297,7 +332,7 @@ pub fn latex(table: &Table) -> String {
             let cells: Vec<String> = table
                 .columns
                 .iter()
-                .map(|m| r.values.get(m).map_or("--".into(), |v| number(*m, *v)))
+                .map(|c| paper_value(r, *c).map_or("--".into(), |v| number(*c, v)))
                 .collect();
             let _ = writeln!(
                 s,
