@@ -65,7 +65,9 @@ pub struct GenerateArgs {
     /// trajectory file (CSV: time,person,x,z,facing).
     #[arg(long, default_value = "auto")]
     pub trajectory: String,
-    /// Activity level 0-10 for the trajectory model (default: the training data's mean).
+    /// Activity level 0-10 of the whole conversation for the trajectory model: the pair's
+    /// mean walking speed, 10 = 1.5 m/s (default: the median of the model's training clips;
+    /// for a model trained before it was stored, their mean).
     #[arg(long, value_parser = parse_activity)]
     pub activity: Option<f32>,
     /// Target floor point of A, `x,z` metres.
@@ -209,6 +211,8 @@ pub fn run(args: GenerateArgs) -> Result<()> {
         "play": args.play,
         "blend": args.blend,
         "trajectory": args.trajectory,
+        "activity": (args.trajectory == "auto")
+            .then(|| args.activity.unwrap_or(runtime.models.manifest.default_activity())),
         "wall_seconds": started.elapsed().as_secs_f64(),
     });
     let written = dyad_runtime::output::write_generation(

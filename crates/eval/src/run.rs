@@ -5,7 +5,9 @@
 //! and which person is generated) and per seed `0..R`:
 //! 1. start = the T-pose repeated P times at each person's ground-truth first-frame root
 //!    position and facing ([`crate::reference::GtClip::placements`], `Start::Rest`);
-//!    trajectories from the trajectory model on audio only (targets masked, activity = the training mean); the
+//!    trajectories from the trajectory model on audio only (targets masked, activity = the
+//!    ground-truth clip's own level, [`dyad_runtime::rows::activity_level`], as a user who
+//!    wants that conversation would set it); the
 //!    clip's two WAVs as the voices. Interaction: the partner's ground-truth rows are given
 //!    (`GenerationOptions::given`). Without audio ([`AudioOff`]): a motion model with an
 //!    own-speech null token (trained with `train.speech_mask_probability > 0`) gets both speech
@@ -282,7 +284,11 @@ fn run_unit(
         }
     } else {
         TrajectorySource::Model {
-            activity: None,
+            activity: Some(dyad_runtime::rows::activity_level(
+                &rig,
+                &[&clip.rows[0], &clip.rows[1]],
+                fps,
+            )),
             target: [None, None],
         }
     };

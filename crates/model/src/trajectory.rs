@@ -4,13 +4,21 @@
 //! columns 0..8, B in 8..16, each (x, z, yaw 6D)), step indices `[batch]`, and a
 //! [`TrajectoryConditions`]: both past trajectories `[batch, P, 8]`, both persons' speech
 //! `[batch, F, 29]` (the rhythm column is dropped here: mel + semantic token only, as the
-//! paper does), the activity level `[batch]` in [0, 10], and target positions `[batch, 2, 2]`
-//! (person, x/z) that can be masked per person and sample. Out: x0 `[batch, F, 16]`.
+//! paper does), the activity level `[batch]` in [0, 10], target positions `[batch, 2, 2]`
+//! (person, x/z) that can be masked per person and sample, and (with
+//! [`TrajectoryModelConfig::anchor`]) each person's anchor `[batch, 1, 8]`: the path row where
+//! the conversation started, in the window frame (the supplementary's "initial body position
+//! and facing direction"). Out: x0 `[batch, F, 16]`.
 //!
 //! The same diffusion family as the motion denoiser ([`crate::backbone`]): every condition
 //! group its own projection and group embedding, framed groups with frame-time positions,
-//! global groups (activity, targets) without. Sequence:
-//! `[step | past A | past B | speech A | speech B | activity | target A | target B | x_t]`.
+//! global groups (activity, targets, anchors) without. Sequence:
+//! `[step | past A | past B | speech A | speech B | activity | target A | target B |
+//! anchor A | anchor B | x_t]` (no anchor tokens without the anchor groups).
+//!
+//! Why the anchor (issue 23): the runtime re-centres every window on a person's last
+//! position, so without it nothing in G_traj's inputs says where the pair began; with it the
+//! model sees how far and in which direction each person is from its start.
 
 use burn::module::Module;
 use burn::tensor::{Bool, Device, Int, Tensor, TensorData};
@@ -44,6 +52,10 @@ pub struct TrajectoryModelConfig {
     /// tokens attend only to condition tokens ([`TrajectoryModel::predictor`] then computes
     /// them once per window). Off by default; checkpoints without the key load with it off.
     pub cacheable_conditions: bool,
+    /// Each person's anchor (where the conversation started) as a condition group (module
+    /// docs). On by default; checkpoints without the key (before issue 23) load with it off.
+    #[serde(default)]
+    pub anchor: bool,
 }
 
 impl Default for TrajectoryModelConfig {
@@ -60,6 +72,7 @@ impl Default for TrajectoryModelConfig {
             future_frames: 45,
             token_vocab: 1024,
             cacheable_conditions: false,
+            anchor: true,
         }
     }
 }
@@ -111,13 +124,20 @@ impl TrajectoryModelConfig {
                 NullableTokenGroup::new(2, d, device),
                 NullableTokenGroup::new(2, d, device),
             ],
+            anchor: self.anchor.then(|| {
+                [
+                    TokenGroup::new(TRAJ_DIM, d, device),
+                    TokenGroup::new(TRAJ_DIM, d, device),
+                ]
+            }),
             config: self.clone(),
         })
     }
 
     /// Tokens in one sample's sequence.
     pub fn tokens_per_sample(&self) -> usize {
-        1 + 2 * self.past_frames + 2 * self.future_frames + 3 + self.future_frames
+        let anchors = if self.anchor { 2 } else { 0 };
+        1 + 2 * self.past_frames + 2 * self.future_frames + 3 + anchors + self.future_frames
     }
 }
 
@@ -134,6 +154,9 @@ pub struct TrajectoryConditions {
     pub target: Tensor<3>,
     /// `[batch, 2]`, true = that person's target is omitted (null token). `None`: all given.
     pub target_masked: Option<Tensor<2, Bool>>,
+    /// Anchors of A and B (where each person's conversation started, window frame), each
+    /// `[batch, 1, 8]`; required by a model with anchor groups, ignored by one without.
+    pub anchor: Option<[Tensor<3>; 2]>,
 }
 
 impl TrajectoryConditions {
@@ -154,6 +177,7 @@ impl TrajectoryConditions {
                 .target_masked
                 .as_ref()
                 .map(|m| m.clone().narrow(0, start, len)),
+            anchor: self.anchor.as_ref().map(|a| a.each_ref().map(rows)),
         }
     }
 
@@ -179,6 +203,25 @@ impl TrajectoryConditions {
         if let Some(mask) = &self.target_masked {
             check_shape("target_masked", &mask.dims(), &[b, Some(2)])?;
         }
+        match (&self.anchor, config.anchor) {
+            (Some(anchor), _) => {
+                for (i, a) in anchor.iter().enumerate() {
+                    check_shape(
+                        ["anchor[A]", "anchor[B]"][i],
+                        &a.dims(),
+                        &[b, Some(1), Some(TRAJ_DIM)],
+                    )?;
+                }
+            }
+            (None, true) => {
+                return Err(ModelError::Config {
+                    key: "trajectory.anchor",
+                    value: "true".into(),
+                    reason: "the model reads each person's anchor; the conditions have none".into(),
+                });
+            }
+            (None, false) => {}
+        }
         Ok(())
     }
 }
@@ -196,6 +239,8 @@ pub struct TrajectoryModel {
     pub activity: TokenGroup,
     /// Target position groups of A and B, with null tokens for omitted targets.
     pub target: [NullableTokenGroup; 2],
+    /// Anchor groups of A and B (absent in models before issue 23).
+    pub anchor: Option<[TokenGroup; 2]>,
     /// The config it was built from.
     #[module(skip)]
     pub config: TrajectoryModelConfig,
@@ -254,7 +299,8 @@ impl TrajectoryModel {
     }
 
     /// The condition tokens in sequence order
-    /// `[past A | past B | speech A | speech B | activity | target A | target B]`.
+    /// `[past A | past B | speech A | speech B | activity | target A | target B | anchor A |
+    /// anchor B]` (the anchors only in a model with anchor groups).
     ///
     /// # Shapes
     /// - output: each `[batch, n_i, d_model]`
@@ -290,7 +336,17 @@ impl TrajectoryModel {
                 .map(|m| m.clone().narrow(1, person, 1).float().reshape([b, 1, 1]));
             tokens.push(group.forward(target, mask.as_ref()));
         }
+        if let (Some(groups), Some(anchor)) = (&self.anchor, &c.anchor) {
+            for (group, a) in groups.iter().zip(anchor) {
+                tokens.push(group.forward(a.clone()));
+            }
+        }
         Ok(tokens)
+    }
+
+    /// Whether the model reads each person's anchor ([`TrajectoryModelConfig::anchor`]).
+    pub fn has_anchor(&self) -> bool {
+        self.anchor.is_some()
     }
 
     /// Parameter and token count, one line.

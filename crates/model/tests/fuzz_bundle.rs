@@ -99,6 +99,7 @@ fn write_bundle(dir: &Path, device: &Device) {
         rig: rig_description(&Skeleton::mixamo()),
         codebook: true,
         activity_mean: 2.5,
+        activity_median: Some(2.0),
         config_hash: "0123abcd".into(),
         source_revision: "fuzz".into(),
         dyad_version: "0".into(),

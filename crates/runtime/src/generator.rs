@@ -4,12 +4,24 @@
 //! Per window at frame `t` (the first frame not yet played):
 //! 1. each person's input path `p` for frames `t .. t+F` from the [`TrajectorySource`] (the
 //!    trajectory model runs once for both persons, its past their last P played root paths,
-//!    its origin A's last position, or the given person's when one is given);
-//! 2. blending: `alpha * p + (1 - alpha) * HFTE(own last P played root path)` ([`crate::hfte`]);
+//!    its origin A's last position, or the given person's when one is given, each person's
+//!    anchor the path row where its conversation started: its start);
+//! 2. blending: `P_blend = alpha * p + (1 - alpha) * HFTE(p_self)` ([`crate::hfte`]), where
+//!    `p_self` is the person's *self-predicted path*: the root path of the frames the previous
+//!    window generated for `t ..` but did not play (the supplementary's "the rest 30 frames
+//!    will be used as the control signal for the next clip generation"), extended by HFTE from
+//!    its last P points to F frames. The first window has no such frames: its `p_self` is
+//!    HFTE of the start's path. `alpha = 1` is the input path alone ("w/o blending");
 //! 3. the [`MotionStep`]: both persons' next F frames, each conditioned on the partner's last P
-//!    played frames;
+//!    played frames, each window turned so that its person faces +Z (see [`crate::step`] for
+//!    why: the drift in tandem of issue 23);
 //! 4. the first `play` frames (15 by default) are played: dead-blended at the seam
-//!    ([`DeadBlend`]) and appended to the history that the next window's past is cut from.
+//!    ([`DeadBlend`]) and appended to the history that the next window's past is cut from;
+//!    the other `F - play` are kept as the next window's `p_self`.
+//!
+//! Root paths are computed from the kept history with the data pipeline's causal smoothing
+//! ([`dyad_data::dataset::trajectory::causal_smooth`]), so the path of a played frame is the one
+//! training computes for the same frames.
 //!    The T-pose start ([`Start::Rest`]) is a condition, not played motion, so the first
 //!    window is not blended from it (the output starts with the first generated frame, as in
 //!    the paper's evaluation); given start frames ([`Start::Frames`]) were played, so the seam
@@ -45,8 +57,9 @@ use crate::rows::{Placement, canonical_row, rest_row, root_path};
 use crate::step::{MotionStep, MotionStepInput, TrajectoryStep, TrajectoryStepInput};
 use crate::trajectory::{TrajectorySource, walk_to};
 
-/// Frames of history kept per person beyond the model's past (root paths are smoothed over
-/// them, as the data pipeline smooths whole clips).
+/// Frames of history kept per person beyond the model's past: at least the reach of the causal
+/// path smoothing ([`dyad_data::dataset::trajectory::smoothing_reach`], 15 frames at the
+/// default sigma), so a played frame's path is what the data pipeline computes for it.
 const PATH_HISTORY: usize = 30;
 
 /// How the first window's past is made.
@@ -110,6 +123,13 @@ pub struct Generator {
     given: [Option<Vec<Vec<f32>>>; 2],
     /// Per person: the last `P + PATH_HISTORY` played frames (the start frames first).
     history: [Vec<Vec<f32>>; 2],
+    /// Per person: the previous window's generated frames that were not played (they cover
+    /// the frames from `played` on): the source of the self-predicted path `p_self`.
+    unplayed: [Vec<Vec<f32>>; 2],
+    /// Per person: the path row where its conversation started (its first start frame).
+    anchor: [[f32; TRAJ_DIM]; 2],
+    /// The last window's blended control paths `P_blend` (world space, `[F][8]` each).
+    control: Option<[Vec<[f32; TRAJ_DIM]>; 2]>,
     /// Frames played so far.
     played: usize,
     window: u64,
@@ -198,6 +218,8 @@ impl Generator {
                 .chain(s)
                 .collect();
         }
+        let anchor =
+            std::array::from_fn(|i| root_path(&skeleton, std::slice::from_ref(&history[i][0]))[0]);
         Ok(Generator {
             motion,
             trajectory_model,
@@ -207,6 +229,9 @@ impl Generator {
             activity_default,
             given,
             history,
+            unplayed: [Vec::new(), Vec::new()],
+            anchor,
+            control: None,
             played: 0,
             window: 0,
             blend_start,
@@ -239,6 +264,23 @@ impl Generator {
         &self.config
     }
 
+    /// The last window's blended control paths `P_blend` per person (world space, `[F][8]`),
+    /// `None` before the first window.
+    pub fn control(&self) -> Option<&[Vec<[f32; TRAJ_DIM]>; 2]> {
+        self.control.as_ref()
+    }
+
+    /// Per person: the previous window's generated frames that were not played (world space),
+    /// the next window's self-predicted path.
+    pub fn unplayed(&self) -> &[Vec<Vec<f32>>; 2] {
+        &self.unplayed
+    }
+
+    /// Per person: the path row where its conversation started (world space).
+    pub fn anchor(&self) -> &[[f32; TRAJ_DIM]; 2] {
+        &self.anchor
+    }
+
     fn past(&self, person: usize) -> &[Vec<f32>] {
         let h = &self.history[person];
         &h[h.len() - self.past_frames()..]
@@ -248,6 +290,32 @@ impl Generator {
     fn past_path(&self, person: usize) -> Vec<[f32; TRAJ_DIM]> {
         let path = root_path(&self.skeleton, &self.history[person]);
         path[path.len() - self.past_frames()..].to_vec()
+    }
+
+    /// The self-predicted path `p_self` of a person for frames `played .. played + F` (module
+    /// docs, step 2): the path of the previous window's unplayed frames (continuing the played
+    /// history, so the smoothing reads the same frames training would), extended by HFTE
+    /// from its last P points; HFTE of the played `past_path` when there are none.
+    fn self_path(&self, person: usize, past_path: &[[f32; TRAJ_DIM]]) -> Vec<[f32; TRAJ_DIM]> {
+        let (p, f) = (self.past_frames(), self.future_frames());
+        let unplayed = &self.unplayed[person];
+        if unplayed.is_empty() {
+            return hfte(past_path, f);
+        }
+        let rows: Vec<Vec<f32>> = self.history[person]
+            .iter()
+            .chain(unplayed)
+            .cloned()
+            .collect();
+        let path = root_path(&self.skeleton, &rows);
+        let own = &path[path.len() - unplayed.len()..];
+        let n = own.len().min(f);
+        let mut out = own[..n].to_vec();
+        if n < f {
+            let end = path.len() - (own.len() - n);
+            out.extend(hfte(&path[end.saturating_sub(p)..end], f - n));
+        }
+        out
     }
 
     fn input_paths(
@@ -269,6 +337,7 @@ impl Generator {
                         past: [&past_paths[0], &past_paths[1]],
                         speech,
                         activity: activity.unwrap_or(self.activity_default),
+                        anchor: self.anchor,
                         target: *target,
                         origin: trajectory_origin([
                             self.given[0].is_some(),
@@ -329,8 +398,16 @@ impl Generator {
         let past_paths = [self.past_path(0), self.past_path(1)];
         let input = self.input_paths(speech, &past_paths)?;
         let trajectory_seconds = began.elapsed().as_secs_f64();
-        let blended: [Vec<[f32; TRAJ_DIM]>; 2] =
-            std::array::from_fn(|i| blend(&input[i], &hfte(&past_paths[i], f), self.config.alpha));
+        let blended: [Vec<[f32; TRAJ_DIM]>; 2] = std::array::from_fn(|i| {
+            blend(
+                &input[i],
+                &self.self_path(i, &past_paths[i]),
+                self.config.alpha,
+            )
+        });
+        let facing = past_paths
+            .each_ref()
+            .map(|path| dyad_data::dataset::trajectory::row_yaw(&path[path.len() - 1]));
         let generate = [self.given[0].is_none(), self.given[1].is_none()];
         let mut rngs = [
             window_rng(self.config.seed, self.window, 2),
@@ -341,6 +418,7 @@ impl Generator {
                 past: [self.past(0), self.past(1)],
                 speech,
                 trajectory: [&blended[0], &blended[1]],
+                facing,
                 generate,
                 partner_masked: self.config.partner_masked,
                 speech_masked: self.config.speech_masked,
@@ -350,7 +428,10 @@ impl Generator {
         let mut played: [Vec<Vec<f32>>; 2] = [Vec::new(), Vec::new()];
         for (i, generated) in out.into_iter().enumerate() {
             let mut clip = match (generated, &self.given[i]) {
-                (Some(rows), _) => rows[..frames].to_vec(),
+                (Some(rows), _) => {
+                    self.unplayed[i] = rows[frames..].to_vec();
+                    rows[..frames].to_vec()
+                }
                 (None, Some(g)) => (self.played..self.played + frames)
                     .map(|k| canonical_row(&g[k.min(g.len() - 1)]))
                     .collect(),
@@ -374,6 +455,7 @@ impl Generator {
             }
             played[i] = clip;
         }
+        self.control = Some(blended);
         let seconds = began.elapsed().as_secs_f64();
         self.timings.push(StepTiming {
             window: self.window,

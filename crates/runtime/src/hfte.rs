@@ -2,9 +2,11 @@
 //! `P_blend = alpha * p + (1 - alpha) * HFTE(p_self)`.
 //!
 //! `p` is the input path of the window's future frames (from the trajectory model, a user
-//! file, a target or the ground truth); `p_self` is the path of the person's own last played
-//! frames (the past P frames of the window; the paper uses its last 10), extended to F future
-//! frames by HFTE, CAMDM's heuristic future trajectory extension.
+//! file, a target or the ground truth); `p_self` is the person's self-predicted path: the path
+//! of the frames the previous window generated for this window's first `F - play` frames but
+//! did not play (the supplementary's "Runtime Strategy"), extended by HFTE, CAMDM's heuristic
+//! future trajectory extension, from its last P points (the paper's last 10) to F frames; in the
+//! first window HFTE extends the start's path ([`crate::generator`]).
 //!
 //! HFTE, as SPEC 6 states it: `E[j] = 2 P[last] - P[last-1-j]` (a point reflection through the
 //! last point, which continues the current velocity and mirrors the curvature), then the second

@@ -12,6 +12,8 @@
 //! first 15 of 45 frames played, dead-blended at the seam ([`DeadBlend`]). Timings per
 //! window feed the [`LatencyReport`]. [`generate`] is the offline form (two WAV files, the
 //! stream fed whole clips) and [`output`] writes BVH, WAV, `motion.npz` and `timing.json`.
+//! [`probe`] measures the part of a window's motion that is fixed in the world (issue 23:
+//! every window is turned to its person's facing, so for any weights there is none).
 //!
 //! ```no_run
 //! use dyad_runtime::{GenerationOptions, Runtime, Voice, generate};
@@ -32,6 +34,7 @@ pub mod latency;
 pub mod offline;
 pub mod output;
 pub mod preview;
+pub mod probe;
 pub mod rows;
 pub mod sequence;
 pub mod session;
@@ -44,6 +47,7 @@ pub use error::RuntimeError;
 pub use generator::{Generator, LoopConfig, Start};
 pub use latency::{LatencyReport, StepTiming};
 pub use offline::{Generated, Voice, generate};
+pub use probe::{RotationProbe, rotation_probe};
 pub use rows::Placement;
 pub use sequence::generate_sequence;
 pub use session::{GenerationOptions, Runtime};

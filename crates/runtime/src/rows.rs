@@ -73,6 +73,19 @@ pub fn root_path(skeleton: &Skeleton, rows: &[Vec<f32>]) -> Vec<[f32; TRAJ_DIM]>
     trajectory(skeleton, &positions(skeleton, rows), TRAJECTORY_SIGMA)
 }
 
+/// The activity level ([`dyad_data::dataset::activity`]) of world-space motion rows of one or
+/// two persons at `fps`: their root paths as the data pipeline computes them, the mean path
+/// length per second on the 0-10 scale. `dyad eval` sets each clip's level from its ground
+/// truth this way.
+pub fn activity_level(skeleton: &Skeleton, persons: &[&[Vec<f32>]], fps: f64) -> f32 {
+    let paths: Vec<Vec<f32>> = persons
+        .iter()
+        .map(|rows| root_path(skeleton, rows).into_iter().flatten().collect())
+        .collect();
+    let refs: Vec<&[f32]> = paths.iter().map(Vec::as_slice).collect();
+    dyad_data::dataset::activity::clip_activity(&refs, fps)
+}
+
 /// The root's floor position (x, z) of a row.
 pub fn root_xz(row: &[f32]) -> (f64, f64) {
     (f64::from(row[ROOT.start]), f64::from(row[ROOT.start + 2]))
@@ -146,6 +159,26 @@ mod tests {
         let path = root_path(&rig, &[row.clone(), row]);
         assert!((row_yaw(&path[0]) - 0.7).abs() < 1e-5);
         assert!((f64::from(path[0][0]) - 1.0).abs() < 1e-6);
+    }
+
+    #[test]
+    fn the_activity_level_of_rows_is_the_mean_walking_speed_on_the_scale() {
+        // A walks 0.75 m/s for 61 frames (2 s), B stands: mean 0.375 m/s -> 2.5.
+        let rig = Skeleton::mixamo();
+        let rows = |speed: f64| -> Vec<Vec<f32>> {
+            (0..61)
+                .map(|t| {
+                    let at = Placement {
+                        x: speed * t as f64 / 30.0,
+                        z: 0.0,
+                        yaw: 0.0,
+                    };
+                    rest_row(&rig, at)
+                })
+                .collect()
+        };
+        let (a, b) = (rows(0.75), rows(0.0));
+        assert!((activity_level(&rig, &[&a, &b], 30.0) - 2.5).abs() < 1e-4);
     }
 
     #[test]

@@ -158,7 +158,7 @@ impl Runtime {
             config,
             options.start.clone(),
             options.given.clone(),
-            m.manifest.activity_mean,
+            m.manifest.default_activity(),
         )
     }
 

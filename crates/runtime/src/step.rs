@@ -4,18 +4,31 @@
 //! [`MotionStep::run`]: given the last P *played* frames of both persons (world space), both
 //! persons' next F speech rows and each person's future trajectory (world space), returns the
 //! next F frames of the persons it generates, in world space. Each person is normalised as
-//! its own primary (its root x/z at the last past frame moved to the origin, no yaw: as
-//! validation does), the partner expressed in that frame; each person's `m_ref` is the
-//! partner's same P played frames, so neither sees the other's output of this window. The
-//! generated persons go through the denoiser as one batch per diffusion step (doubled for
-//! guidance when gamma != 1), DDPM ancestral sampling over the configured steps in the model's
-//! diffusion space, then the sample is de-standardised (a standardised model), the
-//! normalisation is inverted and the 6D re-orthonormalised.
+//! its own primary: its root x/z at the last past frame moved to the origin and the window
+//! turned so that the person faces +Z there (the facing of its root path), as training cuts
+//! its windows (`WindowConfig::face_forward`); the partner is expressed in that frame. Each
+//! person's `m_ref` is the partner's same P played frames, so neither sees the other's output
+//! of this window. The generated persons go through the denoiser as one batch per diffusion
+//! step (doubled for guidance when gamma != 1), DDPM ancestral sampling over the configured
+//! steps in the model's diffusion space, then the sample is de-standardised (a standardised
+//! model), the normalisation is inverted and the 6D re-orthonormalised.
 //!
 //! [`TrajectoryStep::run`]: G_traj once per window for both persons jointly: its past is both
-//! persons' last P played root paths, normalised with A as the primary; an activity level;
-//! optionally a target point per person (else the target's null token). Returns both future
-//! paths in world space.
+//! persons' last P played root paths, normalised with the origin person as the primary (its
+//! last path position at the origin, facing +Z); an activity level; each person's anchor
+//! (where the conversation started) when the model reads one; optionally a target point per
+//! person (else the target's null token). Returns both future paths in world space.
+//!
+//! ## Why the window frame turns with the person (issue 23)
+//! Before issue 23 a window was moved to the origin but kept the world's yaw. Whatever part of
+//! a model's output does not turn with its inputs (a bias of the root channels, a facing the
+//! model settles on) was then the same *world* displacement and facing in every window and
+//! for both persons, who share the weights: the runtime added it up window after window and
+//! the pair walked away in tandem in one world direction, every facing settling on one world
+//! yaw. In the person's own frame the step is a function of the inputs relative to the
+//! person only, so a rotation of the whole scene rotates its output exactly, for any weights
+//! (`dyad_runtime::probe` measures it). A bias is then a motion relative to the body, which
+//! training sees and corrects, not a drift of the world.
 
 use burn::tensor::{Bool, Device, Tensor, TensorData};
 use dyad_data::dataset::Normalisation;
@@ -38,6 +51,9 @@ pub struct MotionStepInput<'a> {
     pub speech: [&'a [f32]; 2],
     /// Each person's future trajectory, `[F][8]`.
     pub trajectory: [&'a [[f32; TRAJ_DIM]]; 2],
+    /// Each person's facing (yaw about +Y, radians; 0 faces +Z) at its last past frame, from
+    /// its root path: the window is turned so that the person faces +Z there.
+    pub facing: [f64; 2],
     /// Which persons to generate (given-partner mode generates one).
     pub generate: [bool; 2],
     /// Force a person's partner groups to their null tokens (no reaction to the partner).
@@ -61,12 +77,13 @@ fn tensor(values: Vec<f32>, shape: [usize; 3], device: &Device) -> Tensor<3> {
     Tensor::from_data(TensorData::new(values, shape), device)
 }
 
-fn normalisation_of(past: &[Vec<f32>]) -> Normalisation {
+/// The window frame of a person: its last past root at the origin, facing +Z.
+fn normalisation_of(past: &[Vec<f32>], facing: f64) -> Normalisation {
     let (x, z) = root_xz(past.last().expect("P > 0 past frames"));
     Normalisation {
         origin_x: x,
         origin_z: z,
-        yaw: 0.0,
+        yaw: -facing,
     }
 }
 
@@ -122,7 +139,7 @@ impl MotionStep {
         let mut norms = Vec::with_capacity(b);
         for &me in &persons {
             let other = 1 - me;
-            let norm = normalisation_of(input.past[me]);
+            let norm = normalisation_of(input.past[me], input.facing[me]);
             for (rows, out) in [
                 (input.past[me], &mut past),
                 (input.past[other], &mut partner),
@@ -219,6 +236,9 @@ pub struct TrajectoryStepInput<'a> {
     pub speech: [&'a [f32]; 2],
     /// Activity level in [0, 10].
     pub activity: f32,
+    /// Each person's anchor, the path row where its conversation started (world space); read
+    /// by a model with an anchor group ([`TrajectoryModel::has_anchor`]).
+    pub anchor: [[f32; TRAJ_DIM]; 2],
     /// Optional target floor position (x, z) per person.
     pub target: [Option<(f64, f64)>; 2],
     /// Whose last past position is the window's origin (0 = A, 1 = B). Training puts either
@@ -271,10 +291,11 @@ impl TrajectoryStep {
             )));
         }
         let last = input.past[input.origin][p - 1];
+        // The origin person faces +Z at the window's origin (module docs).
         let norm = Normalisation {
             origin_x: f64::from(last[0]),
             origin_z: f64::from(last[1]),
-            yaw: 0.0,
+            yaw: -dyad_data::dataset::trajectory::row_yaw(&last),
         };
         let d = &self.device;
         let past = |person: usize| {
@@ -291,8 +312,16 @@ impl TrajectoryStep {
             target.extend_from_slice(&row[..2]);
             target_masked.push(t.is_none());
         }
+        let anchor = self.model.has_anchor().then(|| {
+            input.anchor.map(|row| {
+                let mut row = row;
+                norm.apply_trajectory(&mut row);
+                tensor(row.to_vec(), [1, 1, TRAJ_DIM], d)
+            })
+        });
         let conditions = TrajectoryConditions {
             past: [past(0), past(1)],
+            anchor,
             speech: [
                 tensor(input.speech[0].to_vec(), [1, f, SPEECH_DIM], d),
                 tensor(input.speech[1].to_vec(), [1, f, SPEECH_DIM], d),

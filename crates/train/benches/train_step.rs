@@ -55,6 +55,7 @@ fn items(n: usize, p: usize, f: usize) -> Vec<WindowItem> {
             pair_trajectory_future: v(f * 2 * TRAJ_DIM),
             contacts: vec![1.0; f * 2],
             activity: 1.0,
+            pair_anchor: v(2 * TRAJ_DIM),
             source: 0,
             has_partner: true,
             clip: 0,

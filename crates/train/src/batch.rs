@@ -85,6 +85,8 @@ pub struct TrajectoryBatch {
     pub activity: Tensor<1>,
     /// Target planar positions: the last future frame of each person `[batch, 2, 2]`.
     pub target: Tensor<3>,
+    /// Anchors of A and B (their clip's first path rows, window frame), each `[batch, 1, 8]`.
+    pub anchor: [Tensor<3>; 2],
 }
 
 impl TrajectoryBatch {
@@ -104,7 +106,12 @@ impl TrajectoryBatch {
             }
         }
         let activity: Vec<f32> = items.iter().map(|i| i.activity).collect();
+        let anchor = stack(items, 1, 2 * TRAJ_DIM, |i| &i.pair_anchor, device);
         TrajectoryBatch {
+            anchor: [
+                anchor.clone().narrow(2, 0, TRAJ_DIM),
+                anchor.narrow(2, TRAJ_DIM, TRAJ_DIM),
+            ],
             future: stack(
                 items,
                 f,
@@ -149,6 +156,7 @@ pub(crate) mod tests {
             pair_trajectory_future: pair_future,
             contacts: vec![0.0; f * 2],
             activity: tag,
+            pair_anchor: (0..2 * TRAJ_DIM).map(|k| tag + 100.0 + k as f32).collect(),
             source: 0,
             has_partner: true,
             clip: 0,
@@ -176,5 +184,8 @@ pub(crate) mod tests {
         // Last future row starts at 2 * 16 = 32: A's x, z = 32, 33; B's x, z = 40, 41.
         let target: Vec<f32> = b.target.into_data().iter::<f32>().collect();
         assert_eq!(target, vec![32.0, 33.0, 40.0, 41.0]);
+        let anchor_b: Vec<f32> = b.anchor[1].clone().into_data().iter::<f32>().collect();
+        assert_eq!(b.anchor[0].dims(), [1, 1, TRAJ_DIM]);
+        assert_eq!(anchor_b[0], 108.0);
     }
 }

@@ -250,6 +250,7 @@ pub fn trajectory_objective(
             [b, 2],
             device,
         )),
+        anchor: model.has_anchor().then_some(batch.anchor),
     };
     let x0 = model.forward(x_t, t, &conditions)?;
     let per_sample = per_sample_mse(x0.clone(), batch.future.clone());

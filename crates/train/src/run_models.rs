@@ -205,6 +205,7 @@ fn inference_manifest(
         rig: rig_description(&Skeleton::mixamo()),
         codebook: data.codebook.is_some(),
         activity_mean: data.activity_mean,
+        activity_median: data.activity_median,
         config_hash: config_hash(config),
         source_revision: run_dir::SOURCE_REVISION.to_string(),
         dyad_version: env!("CARGO_PKG_VERSION").to_string(),

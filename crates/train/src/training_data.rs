@@ -53,25 +53,25 @@ pub struct DataForInference {
     pub fps: f64,
     /// The built-in tokenizer's codebook file (`codebook.bin`), when the first source has one.
     pub codebook: Option<Vec<u8>>,
-    /// Mean activity level of the two-person training windows (0 when there are none).
+    /// Mean activity level of the two-person training clips (0 when there are none).
     pub activity_mean: f32,
+    /// Median activity level of the two-person training clips, the default of `dyad generate`
+    /// (`None` when there are none). Levels are per clip ([`dyad_data::dataset::activity`]).
+    pub activity_median: Option<f32>,
     /// With `model.standardise`: the feature statistics of the sources' caches, pooled over
     /// the distinct caches by frame count ([`FeatureStats::pooled`]); `None` otherwise.
     pub stats: Option<FeatureStats>,
 }
 
-/// Windows sampled (evenly spaced) per source for the mean activity level.
-const ACTIVITY_SAMPLE: usize = 2048;
-
-/// Mean activity of `windows`' two-person items (evenly spaced sample), with the count.
-fn pair_activity(windows: &WindowDataset) -> (f64, usize) {
-    let n = windows.len().min(ACTIVITY_SAMPLE);
-    (0..n)
-        .filter_map(|k| windows.get_in_epoch(k * windows.len() / n.max(1), 0))
-        .filter(|item| item.has_partner)
-        .fold((0.0, 0), |(sum, count), item| {
-            (sum + f64::from(item.activity), count + 1)
-        })
+/// The activity levels of `windows`' two-person clips (one per clip).
+fn pair_activity(windows: &WindowDataset) -> Vec<f32> {
+    windows
+        .clips()
+        .iter()
+        .zip(windows.clip_activity())
+        .filter(|(clip, _)| clip.persons.len() >= 2)
+        .map(|(_, &level)| level)
+        .collect()
 }
 
 /// The items of `items` whose partner is a real second person. The trajectory model learns
@@ -126,7 +126,7 @@ pub fn load(config: &ExperimentConfig) -> Result<TrainingData, TrainError> {
     let mut validation = Vec::new();
     let mut source_windows = Vec::new();
     let mut inference: Option<DataForInference> = None;
-    let (mut activity_sum, mut activity_count) = (0.0, 0);
+    let mut levels: Vec<f32> = Vec::new();
     let mut stats: Vec<(PathBuf, FeatureStats)> = Vec::new();
     for (index, source) in config.data.sources.iter().enumerate() {
         if !source.path.join("cache.json").is_file() {
@@ -167,9 +167,7 @@ pub fn load(config: &ExperimentConfig) -> Result<TrainingData, TrainError> {
             ));
         }
         source_windows.push(train.len());
-        let (sum, count) = pair_activity(&train);
-        activity_sum += sum;
-        activity_count += count;
+        levels.extend(pair_activity(&train));
         if inference.is_none() {
             let prepared: PrepareConfig = serde_json::from_value(cache.header.config.clone())
                 .map_err(|e| {
@@ -190,6 +188,7 @@ pub fn load(config: &ExperimentConfig) -> Result<TrainingData, TrainError> {
                         source_error(source, format!("cannot read {}: {e}", book.display()))
                     })?,
                 activity_mean: 0.0,
+                activity_median: None,
                 stats: None,
             });
         }
@@ -245,8 +244,10 @@ pub fn load(config: &ExperimentConfig) -> Result<TrainingData, TrainError> {
         })?;
         inference.stats = Some(pooled);
     }
-    if activity_count > 0 {
-        inference.activity_mean = (activity_sum / activity_count as f64) as f32;
+    if !levels.is_empty() {
+        let sum: f64 = levels.iter().map(|&l| f64::from(l)).sum();
+        inference.activity_mean = (sum / levels.len() as f64) as f32;
+        inference.activity_median = dyad_data::dataset::activity::median(&levels);
     }
     Ok(TrainingData {
         inference,

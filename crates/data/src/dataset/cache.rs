@@ -20,8 +20,9 @@ use crate::hash::Fnv1a;
 use crate::layout::{MOTION_DIM, SPEECH_DIM, TRAJ_DIM};
 use std::path::{Path, PathBuf};
 
-/// Bump when the clip or header layout changes.
-pub const CACHE_VERSION: u32 = 1;
+/// Bump when the clip or header layout, or the meaning of a stored row, changes. 2: the
+/// trajectory rows are smoothed causally ([`super::trajectory::causal_smooth`], issue 23).
+pub const CACHE_VERSION: u32 = 2;
 const MAGIC: &[u8; 8] = b"DYADCLIP";
 
 /// Why a cache cannot be used.
@@ -371,12 +372,18 @@ mod tests {
         );
         let text = std::fs::read_to_string(d.path().join("cache.json"))
             .unwrap()
-            .replace("\"format_version\": 1", "\"format_version\": 0");
+            .replace(
+                &format!("\"format_version\": {CACHE_VERSION}"),
+                "\"format_version\": 1",
+            );
         std::fs::write(d.path().join("cache.json"), text).unwrap();
-        assert!(matches!(
-            Cache::open(d.path(), None),
-            Err(CacheError::Version { found: 0, .. })
-        ));
+        // A cache of format 1 holds trajectories smoothed the old (centred) way: refused.
+        let err = Cache::open(d.path(), None).unwrap_err();
+        assert!(
+            matches!(err, CacheError::Version { found: 1, .. })
+                && err.to_string().contains("re-run `dyad prepare`"),
+            "{err}"
+        );
     }
 
     #[test]

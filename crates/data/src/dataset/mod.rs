@@ -3,8 +3,9 @@
 //! Data flow: a layout on disk (BEAT, InterAct, the synthetic set) -> prepared
 //! [`clip::ClipData`] (per person: motion, speech and trajectory rows at 30 fps on the 65-joint
 //! rig, with [`contacts`] and [`trajectory`] computed from ground truth) -> [`window`] items
-//! normalised by [`normalise`] for the models.
+//! normalised by [`normalise`] for the models, each with its clip's [`activity`] level.
 
+pub mod activity;
 pub mod beat;
 pub mod cache;
 pub mod clip;

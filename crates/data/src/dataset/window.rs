@@ -4,9 +4,16 @@
 //!
 //! Per item, from a seeded stream keyed by `(seed, epoch, index)` — never from global or
 //! thread-local state, so items are the same whichever worker asks: which person of a pair is
-//! self, which person is the normalisation primary ([`NormalisationMode`]), the yaw
+//! self, which person is the normalisation primary ([`NormalisationMode`]), the optional yaw
 //! augmentation (the same for both persons) and the optional mirror. Single-person clips use
 //! the speaker as their own partner (paper sec. 3.2.2); partner masking is the trainer's job.
+//!
+//! The window frame (issue 23): the primary's root at its last past frame is the origin and,
+//! with `face_forward` (the default), the window is turned so that the primary faces +Z there
+//! (its trajectory's facing), as the runtime turns every window it generates
+//! (`dyad_runtime::step`). Every item of a clip carries the clip's activity level
+//! ([`super::activity`]) and both persons' first-frame trajectory rows in the window frame
+//! (`pair_anchor`: where the conversation started, the trajectory model's anchor).
 //!
 //! The API mirrors Burn's `Dataset` (`get(index) -> Option<Item>`, `len()`), so the trainer's
 //! adapter is one line; this crate stays free of Burn.
@@ -16,14 +23,14 @@ use super::normalise::{
     Normalisation, NormalisationMode, mirror_motion_row, mirror_trajectory_row,
 };
 use super::rest_start;
+use super::trajectory::row_yaw;
 use crate::layout::{MOTION_DIM, ROOT, SPEECH_DIM, TRAJ_DIM};
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicU64, Ordering};
 
-/// Walking speed (m/s) that maps to activity level 10.
-pub const ACTIVITY_FULL_SPEED: f64 = 1.5;
+pub use super::activity::ACTIVITY_FULL_SPEED;
 
 /// Window shape and augmentation.
 #[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -36,7 +43,13 @@ pub struct WindowConfig {
     /// Frames between window starts.
     pub stride: usize,
     pub normalisation: NormalisationMode,
-    /// Random yaw about the origin, the same for both persons.
+    /// Turn each window so that the primary faces +Z at its last past frame (the facing of its
+    /// trajectory), as the runtime turns its windows (issue 23). Off, the window keeps the
+    /// world's orientation (before issue 23, with `yaw_augmentation` on). Ignored with
+    /// `normalisation = "none"`. Files without the key read it as on.
+    #[serde(default = "on")]
+    pub face_forward: bool,
+    /// Random yaw about the origin, the same for both persons, after `face_forward`.
     pub yaw_augmentation: bool,
     /// Probability of mirroring an item (swap left/right).
     pub mirror_probability: f64,
@@ -52,6 +65,10 @@ fn is_zero(p: &f64) -> bool {
     *p == 0.0
 }
 
+fn on() -> bool {
+    true
+}
+
 impl Default for WindowConfig {
     fn default() -> Self {
         Self {
@@ -59,7 +76,8 @@ impl Default for WindowConfig {
             future: 45,
             stride: 5,
             normalisation: NormalisationMode::Alternant,
-            yaw_augmentation: true,
+            face_forward: true,
+            yaw_augmentation: false,
             mirror_probability: 0.0,
             rest_start_probability: 0.0,
         }
@@ -112,8 +130,11 @@ pub struct WindowItem {
     pub pair_trajectory_future: Vec<f32>,
     /// Future contact labels of self, `[F, 2]` (also inside `future`).
     pub contacts: Vec<f32>,
-    /// The pair's activity level in [0, 10] over the future frames.
+    /// The clip's activity level in [0, 10] ([`super::activity::clip_activity`]).
     pub activity: f32,
+    /// Both persons' first-frame trajectory rows of the clip (where the conversation started),
+    /// self then partner, in the window frame: `[2 * 8]`.
+    pub pair_anchor: Vec<f32>,
     /// Which source (dataset) the item came from.
     pub source: usize,
     /// Whether the partner is a real second person (false: the speaker copied).
@@ -143,6 +164,8 @@ pub struct WindowDataset {
     mirror_map: Vec<usize>,
     /// The rig's root offset: the T-pose's root height for the rest start.
     rest_height: f64,
+    /// Per clip: its activity level ([`super::activity::clip_activity`]).
+    activity: Vec<f32>,
 }
 
 fn mix(mut h: u64, v: u64) -> u64 {
@@ -184,6 +207,7 @@ impl WindowDataset {
             .collect();
         let rig = crate::skeleton::Skeleton::mixamo();
         let (mirror_map, rest_height) = (rig.mirror_map(), rig.offset(0).y);
+        let activity = clips.iter().map(clip_level).collect();
         WindowDataset {
             clips,
             index,
@@ -193,7 +217,13 @@ impl WindowDataset {
             epoch: AtomicU64::new(0),
             mirror_map,
             rest_height,
+            activity,
         }
+    }
+
+    /// Per clip: its activity level, in clip order.
+    pub fn clip_activity(&self) -> &[f32] {
+        &self.activity
     }
 
     pub fn len(&self) -> usize {
@@ -295,14 +325,25 @@ impl WindowDataset {
                 ..Normalisation::IDENTITY
             },
             _ => {
-                let row = clip.persons[primary].motion_row(s + p - 1);
+                let last = (s + p).saturating_sub(1);
+                let row = clip.persons[primary].motion_row(last);
+                // Facing +Z: turn by minus the primary's facing there.
+                let facing = if c.face_forward {
+                    -row_yaw(clip.persons[primary].trajectory_row(last))
+                } else {
+                    0.0
+                };
                 Normalisation {
                     origin_x: f64::from(row[ROOT.start]),
                     origin_z: f64::from(row[ROOT.start + 2]),
-                    yaw,
+                    yaw: facing + yaw,
                 }
             }
         };
+        let mut anchor: Vec<f32> = [me, other]
+            .iter()
+            .flat_map(|&q| clip.persons[q].trajectory_row(0).to_vec())
+            .collect();
         // Normalised, then mirrored when drawn, each row set in one pass.
         for rows in [
             &mut past,
@@ -319,7 +360,7 @@ impl WindowDataset {
                     .collect();
             }
         }
-        for rows in [&mut tr_me, &mut tr_other] {
+        for rows in [&mut tr_me, &mut tr_other, &mut anchor] {
             norm.apply_trajectory(rows);
             if mirror {
                 *rows = rows
@@ -339,22 +380,6 @@ impl WindowDataset {
                 })
                 .collect()
         };
-        let path = |rows: &[f32]| -> f64 {
-            rows.chunks_exact(TRAJ_DIM)
-                .collect::<Vec<_>>()
-                .windows(2)
-                .map(|w| f64::from(w[1][0] - w[0][0]).hypot(f64::from(w[1][1] - w[0][1])))
-                .sum()
-        };
-        let fut_me = &tr_me[(p.saturating_sub(1)) * TRAJ_DIM..];
-        let fut_other = &tr_other[(p.saturating_sub(1)) * TRAJ_DIM..];
-        let seconds = f as f64 / 30.0;
-        let mean_speed = if pair {
-            (path(fut_me) + path(fut_other)) / 2.0
-        } else {
-            path(fut_me)
-        } / seconds.max(1e-9);
-        let activity = (10.0 * mean_speed / ACTIVITY_FULL_SPEED).clamp(0.0, 10.0) as f32;
         let contacts = future
             .chunks_exact(MOTION_DIM)
             .flat_map(|r| [r[MOTION_DIM - 2], r[MOTION_DIM - 1]])
@@ -372,7 +397,8 @@ impl WindowDataset {
             speech: slice(me, SPEECH_DIM, p, f, speech),
             partner_speech: slice(other, SPEECH_DIM, p, f, speech),
             contacts,
-            activity,
+            activity: self.activity[w.clip],
+            pair_anchor: anchor,
             source: self.source,
             has_partner: pair,
             clip: w.clip,
@@ -380,6 +406,16 @@ impl WindowDataset {
             normalisation: norm,
         }
     }
+}
+
+/// A clip's activity level from its persons' trajectories at the data's 30 fps.
+fn clip_level(clip: &ClipData) -> f32 {
+    let paths: Vec<&[f32]> = clip
+        .persons
+        .iter()
+        .map(|t| t.trajectory.as_slice())
+        .collect();
+    super::activity::clip_activity(&paths, 30.0)
 }
 
 /// Several window datasets mixed by weight (e.g. BEAT 0.3, InterAct++ 0.7; SPEC 3.3). Item

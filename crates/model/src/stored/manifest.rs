@@ -87,9 +87,13 @@ pub struct InferenceManifest {
     pub rig: Vec<RigJoint>,
     /// Whether `codebook.bin` (the built-in tokenizer) belongs to the models.
     pub codebook: bool,
-    /// Mean activity level of the training data's two-person windows (SPEC 4.4), the default
-    /// at inference.
+    /// Mean activity level of the training data's two-person clips (SPEC 4.4; before issue 23
+    /// the mean over two-person *windows* of each window's own future speed).
     pub activity_mean: f32,
+    /// Median activity level of the training data's two-person clips, the default at
+    /// inference ([`InferenceManifest::default_activity`]). Absent in models before issue 23.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub activity_median: Option<f32>,
     /// Hash of the resolved experiment config.
     pub config_hash: String,
     /// Source revision of the dyad that trained it.
@@ -99,6 +103,13 @@ pub struct InferenceManifest {
 }
 
 impl InferenceManifest {
+    /// The activity level generation uses when the user sets none: the training clips'
+    /// median; for a model trained before issue 23, which stored no median, its
+    /// `activity_mean` (the documented fallback, `dyad_data::dataset::activity`).
+    pub fn default_activity(&self) -> f32 {
+        self.activity_median.unwrap_or(self.activity_mean)
+    }
+
     /// The first way this manifest does not fit this code, as a sentence.
     pub fn difference(&self) -> Option<String> {
         if self.format != MANIFEST_FORMAT {

@@ -61,6 +61,7 @@ pub(crate) fn manifest(motion: MotionDenoiserConfig) -> InferenceManifest {
         rig: rig_description(&Skeleton::mixamo()),
         codebook: false,
         activity_mean: 2.5,
+        activity_median: Some(2.0),
         config_hash: "abc".into(),
         source_revision: "test".into(),
         dyad_version: "0".into(),
@@ -152,6 +153,9 @@ fn trajectory_out(m: &TrajectoryModel, device: &Device) -> Vec<f32> {
         activity: Tensor::ones([1], device),
         target: Tensor::zeros([1, 2, 2], device),
         target_masked: None,
+        anchor: m
+            .has_anchor()
+            .then(|| [z([1, 1, TRAJ_DIM]), z([1, 1, TRAJ_DIM])]),
     };
     m.forward(z([1, f, 2 * TRAJ_DIM]), constant_timestep(2, 1, device), &c)
         .unwrap()
@@ -338,6 +342,51 @@ fn statistics_and_the_speech_null_token_survive_export_and_old_manifests_still_l
     let loaded = load(&old_bundle, CheckpointChoice::Best, &device).unwrap();
     let m = loaded.motion.as_ref().unwrap();
     assert!(!m.has_speech_null() && !m.is_standardised());
+}
+
+/// A checkpoint or bundle of a dyad before issue 23 (no `activity_median`, a trajectory model
+/// without the `anchor` key and without anchor weights) still loads: its G_traj reads no
+/// anchor and its default activity falls back to the stored `activity_mean`.
+#[test]
+fn models_before_the_anchor_and_the_activity_median_still_load() {
+    let device = Device::flex();
+    let tmp = tempfile::tempdir().unwrap();
+    let mut old = manifest(tiny_motion());
+    old.trajectory = Some(TrajectoryModelConfig {
+        anchor: false,
+        ..tiny_trajectory()
+    });
+    old.activity_median = None;
+    let ck = tmp.path().join("old");
+    let models = write_checkpoint(&ck, &old, &device);
+    let bundle = tmp.path().join("old-bundle");
+    export(&models, &bundle, false).unwrap();
+    // The bundle's manifest as an old dyad wrote it (a checkpoint's is guarded by its
+    // completion marker; its manifest is read by the same reader, checked below).
+    let path = bundle.join(BUNDLE_MANIFEST);
+    let mut value: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(&path).unwrap()).unwrap();
+    assert!(
+        value.get("activity_median").is_none(),
+        "not written when absent"
+    );
+    let fields = value["trajectory"].as_object_mut().unwrap();
+    assert!(fields.remove("anchor").is_some());
+    std::fs::write(&path, serde_json::to_vec(&value).unwrap()).unwrap();
+    let loaded = load(&bundle, CheckpointChoice::Best, &device).unwrap();
+    assert!(!loaded.trajectory.as_ref().unwrap().has_anchor());
+    assert_eq!(loaded.manifest.default_activity(), 2.5, "the mean");
+    let old_json = tmp.path().join("old-inference.json");
+    std::fs::write(&old_json, serde_json::to_vec(&value).unwrap()).unwrap();
+    let read = InferenceManifest::read(&old_json).unwrap();
+    assert_eq!(
+        (read.activity_median, read.trajectory.unwrap().anchor),
+        (None, false)
+    );
+    let from_checkpoint = load(&ck, CheckpointChoice::Best, &device).unwrap();
+    assert!(!from_checkpoint.trajectory.unwrap().has_anchor());
+    // A new model stores and uses its median.
+    assert_eq!(manifest(tiny_motion()).default_activity(), 2.0);
 }
 
 /// The motion architecture travels in the manifest (`motion.architecture`): a sequence-level

@@ -84,6 +84,10 @@ pub fn trajectory_window_conditions(
             TensorData::new(target_masked.to_vec(), [batch, 2]),
             device,
         )),
+        anchor: Some([
+            noise::gaussian(rng, [batch, 1, 8], device),
+            noise::gaussian(rng, [batch, 1, 8], device),
+        ]),
     }
 }
 

@@ -23,6 +23,7 @@ fn tiny() -> TrajectoryModelConfig {
         future_frames: 5,
         token_vocab: 16,
         cacheable_conditions: false,
+        anchor: true,
     }
 }
 
@@ -39,6 +40,10 @@ fn conditions(rng: &mut impl Rng, batch: usize, device: &Device) -> TrajectoryCo
         activity: Tensor::from_data(TensorData::new(vec![2.5f32; batch], [batch]), device),
         target: noise::gaussian(rng, [batch, 2, 2], device),
         target_masked: None,
+        anchor: Some([
+            noise::gaussian(rng, [batch, 1, 8], device),
+            noise::gaussian(rng, [batch, 1, 8], device),
+        ]),
     }
 }
 
@@ -46,7 +51,8 @@ fn conditions(rng: &mut impl Rng, batch: usize, device: &Device) -> TrajectoryCo
 fn forward_shape_tokens_and_shape_errors() {
     let device = Device::flex();
     let config = tiny();
-    assert_eq!(config.tokens_per_sample(), 1 + 6 + 10 + 3 + 5);
+    // step, 2 x 3 past, 2 x 5 speech, activity + 2 targets, 2 anchors, 5 x_t.
+    assert_eq!(config.tokens_per_sample(), 1 + 6 + 10 + 3 + 2 + 5);
     let model = config.init(&device).unwrap();
     println!("{}", model.summary());
     let mut rng = ChaCha8Rng::seed_from_u64(10);
@@ -57,9 +63,51 @@ fn forward_shape_tokens_and_shape_errors() {
         model.forward(x_t.clone(), t.clone(), &c).unwrap().dims(),
         [3, 5, 16]
     );
+    let mut no_anchor = c.clone();
+    no_anchor.anchor = None;
+    let err = model
+        .forward(x_t.clone(), t.clone(), &no_anchor)
+        .unwrap_err()
+        .to_string();
+    assert!(err.contains("trajectory.anchor"), "{err}");
     c.target = Tensor::<2>::zeros([3, 2], &device).unsqueeze_dim(2);
     let err = model.forward(x_t, t, &c).unwrap_err().to_string();
     assert!(err.contains("`target`"), "{err}");
+}
+
+#[test]
+fn the_anchor_reaches_the_output_and_a_model_without_it_ignores_it() {
+    // Issue 23: the anchor (where each person's conversation started) is a condition group.
+    let device = Device::flex();
+    let model = tiny().init(&device).unwrap();
+    let mut rng = ChaCha8Rng::seed_from_u64(13);
+    let c = conditions(&mut rng, 2, &device);
+    let x_t = noise::gaussian(&mut rng, [2, 5, 16], &device);
+    let t = noise::timesteps(&mut rng, 2, 8, &device);
+    let before = values(model.forward(x_t.clone(), t.clone(), &c).unwrap());
+    let mut moved = c.clone();
+    let anchor = c.anchor.clone().unwrap();
+    moved.anchor = Some([anchor[0].clone().add_scalar(2.0), anchor[1].clone()]);
+    let after = values(model.forward(x_t.clone(), t.clone(), &moved).unwrap());
+    assert!(max_abs_diff(&before, &after) > 1e-4);
+    // A model before issue 23 (no anchor groups; old checkpoints load as it) reads none.
+    let old = TrajectoryModelConfig {
+        anchor: false,
+        ..tiny()
+    };
+    assert_eq!(old.tokens_per_sample(), 1 + 6 + 10 + 3 + 5);
+    let old = old.init(&device).unwrap();
+    assert!(!old.has_anchor());
+    let with = values(old.forward(x_t.clone(), t.clone(), &c).unwrap());
+    let mut none = c.clone();
+    none.anchor = None;
+    assert_eq!(values(old.forward(x_t, t, &none).unwrap()), with);
+    // A stored config without the key is such a model.
+    let json = serde_json::to_value(tiny()).unwrap();
+    let mut map = json.as_object().unwrap().clone();
+    map.remove("anchor");
+    let read: TrajectoryModelConfig = serde_json::from_value(map.into()).unwrap();
+    assert!(!read.anchor);
 }
 
 #[test]

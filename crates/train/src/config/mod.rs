@@ -194,6 +194,9 @@ pub struct TrajectorySection {
     /// Probability, per person and sample, that the target position is replaced by the null
     /// token in training (so targets can be omitted at inference).
     pub target_mask_probability: f64,
+    /// Each person's anchor, its path row where the clip (the conversation) starts, as a
+    /// condition group (`dyad_model::TrajectoryModelConfig::anchor`; issue 23).
+    pub anchor: bool,
 }
 
 impl Default for TrajectorySection {
@@ -204,6 +207,7 @@ impl Default for TrajectorySection {
             token_vocab: d.token_vocab,
             cacheable_conditions: d.cacheable_conditions,
             target_mask_probability: 0.5,
+            anchor: d.anchor,
         }
     }
 }
@@ -366,6 +370,7 @@ impl ExperimentConfig {
             future_frames: self.data.window.future,
             token_vocab: self.trajectory.token_vocab,
             cacheable_conditions: self.trajectory.cacheable_conditions,
+            anchor: self.trajectory.anchor,
         }
     }
 

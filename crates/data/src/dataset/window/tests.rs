@@ -241,3 +241,122 @@ fn the_rest_start_replaces_both_pasts_by_the_t_pose_and_keeps_everything_else() 
         );
     }
 }
+
+/// `clips()` turned by `yaw` about (1, -2) and moved: the same conversations in another
+/// world frame.
+fn turned_clips(yaw: f64) -> Arc<Vec<ClipData>> {
+    let turn = Normalisation {
+        origin_x: 1.0,
+        origin_z: -2.0,
+        yaw,
+    };
+    let moved = Normalisation {
+        origin_x: -4.0,
+        origin_z: 0.5,
+        yaw: 0.0,
+    };
+    Arc::new(
+        clips()
+            .iter()
+            .map(|c| {
+                let mut c = c.clone();
+                for p in &mut c.persons {
+                    turn.apply_motion(&mut p.motion);
+                    moved.invert_motion(&mut p.motion);
+                    turn.apply_trajectory(&mut p.trajectory);
+                    moved.invert_trajectory(&mut p.trajectory);
+                }
+                c
+            })
+            .collect(),
+    )
+}
+
+fn close(a: &[f32], b: &[f32], what: &str) {
+    assert_eq!(a.len(), b.len());
+    for (k, (x, y)) in a.iter().zip(b).enumerate() {
+        assert!((x - y).abs() < 1e-4, "{what}[{k}]: {x} vs {y}");
+    }
+}
+
+#[test]
+fn facing_forward_windows_do_not_depend_on_the_worlds_orientation() {
+    // Issue 23: the runtime turns each window so that its person faces +Z; training windows
+    // are cut the same way, so a conversation turned in the world gives the same items (with
+    // the world's yaw kept, before issue 23, they differed by the turn).
+    let cfg = WindowConfig::default();
+    let (a, b) = (
+        WindowDataset::new(clips(), cfg.clone(), 0, 7),
+        WindowDataset::new(turned_clips(2.1), cfg, 0, 7),
+    );
+    for i in 0..a.len() {
+        let (x, y) = (a.get(i).unwrap(), b.get(i).unwrap());
+        close(&x.past, &y.past, "past");
+        close(&x.future, &y.future, "future");
+        close(&x.partner_past, &y.partner_past, "partner_past");
+        close(&x.pair_trajectory_past, &y.pair_trajectory_past, "path");
+        close(
+            &x.pair_trajectory_future,
+            &y.pair_trajectory_future,
+            "future path",
+        );
+        close(&x.pair_anchor, &y.pair_anchor, "anchor");
+        // The primary faces +Z where its past ends.
+        let primary_past = if x.past[9 * MOTION_DIM + ROOT.start].abs() < 1e-5 {
+            &x.pair_trajectory_past[9 * 2 * TRAJ_DIM..9 * 2 * TRAJ_DIM + TRAJ_DIM]
+        } else {
+            &x.pair_trajectory_past[9 * 2 * TRAJ_DIM + TRAJ_DIM..]
+        };
+        assert!(
+            row_yaw(primary_past).abs() < 1e-5,
+            "{}",
+            row_yaw(primary_past)
+        );
+    }
+}
+
+#[test]
+fn every_window_of_a_clip_carries_the_clips_activity_and_start() {
+    // Person 0 walks 0.3 m/s for the first 40 frames of 100 and then stands; person 1 stands.
+    // The clip's level is 10 * (0.3 * 39 / 99 / 2) / 1.5 = 0.394 whichever part of the clip a
+    // window covers (before issue 23: each window's own future speed, 0 for the late windows).
+    let mut walker = person(100, 0.0, 0.0, 0.01, 1.0);
+    let stand = person(100, 3.0, 1.0, 0.0, 2.0);
+    for t in 40..100 {
+        let row = walker.motion_row(39).to_vec();
+        walker.motion[t * MOTION_DIM..(t + 1) * MOTION_DIM].copy_from_slice(&row);
+        let path = walker.trajectory_row(39).to_vec();
+        walker.trajectory[t * TRAJ_DIM..(t + 1) * TRAJ_DIM].copy_from_slice(&path);
+    }
+    let clip = ClipData {
+        name: "pair".into(),
+        split: Split::Train,
+        persons: vec![walker, stand],
+    };
+    let ds = WindowDataset::new(Arc::new(vec![clip]), WindowConfig::default(), 0, 3);
+    let want = 10.0 * (0.3 * 39.0 / 99.0 / 2.0) / 1.5;
+    assert!(
+        (ds.clip_activity()[0] - want).abs() < 1e-4,
+        "{:?}",
+        ds.clip_activity()
+    );
+    for i in 0..ds.len() {
+        let it = ds.get(i).unwrap();
+        assert_eq!(it.activity, ds.clip_activity()[0], "window {i}");
+        // The anchor is the clip's first frame of each person, in the window frame.
+        let mut start = [
+            ds.clips()[0].persons[0].trajectory_row(0).to_vec(),
+            ds.clips()[0].persons[1].trajectory_row(0).to_vec(),
+        ];
+        let me = usize::from(it.speech[0] != 1.0);
+        for row in &mut start {
+            it.normalisation.apply_trajectory(row);
+        }
+        close(&it.pair_anchor[..TRAJ_DIM], &start[me], "own anchor");
+        close(
+            &it.pair_anchor[TRAJ_DIM..],
+            &start[1 - me],
+            "partner anchor",
+        );
+    }
+}

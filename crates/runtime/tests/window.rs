@@ -1,0 +1,256 @@
+//! One runtime window's promises on random tiny models (issue 23): a window turned about the
+//! world origin turns its output with it (no world-fixed part, for any weights), the
+//! self-predicted path of the trajectory blending is the previous window's unplayed frames,
+//! the trajectory model reads where the conversation started, and the default activity is the
+//! training data's median.
+
+mod common;
+
+use common::{frames, one_thread, tiny_runtime, voice};
+use dyad_data::audio::extractor::FeatureConfig;
+use dyad_data::audio::streaming::StreamingExtractor;
+use dyad_data::audio::tokens::TokenSource;
+use dyad_data::dataset::trajectory::trajectory_row;
+use dyad_data::layout::{ROOT, SPEECH_DIM, TRAJ_DIM};
+use dyad_data::skeleton::Skeleton;
+use dyad_runtime::hfte::hfte;
+use dyad_runtime::rows::{Placement, rest_row, root_path};
+use dyad_runtime::{GenerationOptions, Runtime, Start, TrajectorySource, Voice, rotation_probe};
+
+/// The first `frames` speech rows of a voice (16 kHz), flattened.
+fn speech(voice: &Voice, frames: usize) -> Vec<f32> {
+    let mut ex =
+        StreamingExtractor::new(16_000, &FeatureConfig::default(), TokenSource::None).unwrap();
+    ex.push(&voice.pcm.samples).unwrap();
+    ex.finish();
+    let rows: Vec<f32> = std::iter::from_fn(|| ex.pop())
+        .flat_map(|r| r.speech_row())
+        .collect();
+    rows[..frames * SPEECH_DIM].to_vec()
+}
+
+/// Start frames of a person away from the origin: 12 frames stepping along its facing.
+fn start_frames(rig: &Skeleton, at: Placement) -> Vec<Vec<f32>> {
+    (0..12)
+        .map(|k| {
+            let step = 0.02 * k as f64;
+            rest_row(
+                rig,
+                Placement {
+                    x: at.x + step * at.yaw.sin(),
+                    z: at.z + step * at.yaw.cos(),
+                    ..at
+                },
+            )
+        })
+        .collect()
+}
+
+fn pair_start(rig: &Skeleton) -> [Vec<Vec<f32>>; 2] {
+    [
+        start_frames(
+            rig,
+            Placement {
+                x: 0.4,
+                z: 1.2,
+                yaw: 0.5,
+            },
+        ),
+        start_frames(
+            rig,
+            Placement {
+                x: 1.9,
+                z: 0.6,
+                yaw: -2.1,
+            },
+        ),
+    ]
+}
+
+#[test]
+fn a_window_turned_about_the_origin_turns_its_output_with_it() {
+    // The rotation probe (dyad_runtime::probe) on random weights: a random model's outputs are
+    // full of biases that do not follow its inputs. Before issue 23 each window kept the
+    // world's yaw, so they were world displacements of centimetres to metres per window, the
+    // same in every window (the drift in tandem); turned to its person's facing, the window
+    // has none, whatever the weights and the trajectory source.
+    let runtime = tiny_runtime();
+    let rig = Skeleton::mixamo();
+    let start = pair_start(&rig);
+    let (a, b) = (
+        voice(2.0, 16_000, 180.0, 0.0),
+        voice(2.0, 16_000, 230.0, 1.5),
+    );
+    let rows = [speech(&a, 45), speech(&b, 45)];
+    for trajectory in [
+        TrajectorySource::Model {
+            activity: Some(3.0),
+            target: [None, Some((1.0, 2.0))],
+        },
+        TrajectorySource::Target {
+            target: [Some((-1.0, 0.5)), None],
+            speed: 1.0,
+        },
+    ] {
+        let options = GenerationOptions {
+            seed: 4,
+            trajectory,
+            ..GenerationOptions::default()
+        };
+        let probe = one_thread(|| {
+            rotation_probe(&runtime, &options, &start, [&rows[0], &rows[1]], 12).unwrap()
+        });
+        for person in 0..2 {
+            assert!(
+                probe.world_fixed_length(person) < 1e-4,
+                "person {person}: a world-fixed part of {:?} m per window",
+                probe.world_fixed[person]
+            );
+            assert!(probe.residual[person] < 1e-4, "{probe:?}");
+        }
+        // The window does move its persons (the turning part), so the probe measured motion.
+        let g = probe.turning[0];
+        assert!(g[0].hypot(g[1]) > 1e-3, "{probe:?}");
+    }
+}
+
+#[test]
+fn the_self_predicted_path_is_the_last_windows_unplayed_frames() {
+    // alpha = 0: the control path is HFTE(p_self) alone. Window 1's p_self is the root path
+    // of the 30 frames window 0 generated but did not play (continuing the played ones),
+    // then HFTE for the last 15 (before issue 23: HFTE of the played past, the 30 frames
+    // dropped).
+    let runtime = tiny_runtime();
+    let rig = Skeleton::mixamo();
+    let place = Placement::facing_pair(1.5);
+    let (a, b) = (
+        voice(3.0, 16_000, 180.0, 0.0),
+        voice(3.0, 16_000, 230.0, 1.5),
+    );
+    let rows = [speech(&a, 60), speech(&b, 60)];
+    let window = |k: usize, person: usize| &rows[person][k * 15 * SPEECH_DIM..][..45 * SPEECH_DIM];
+    let options = GenerationOptions {
+        alpha: 0.0,
+        start: Start::Rest(place),
+        seed: 2,
+        ..GenerationOptions::default()
+    };
+    one_thread(|| {
+        let mut generator = runtime.generator(&options).unwrap();
+        let played = generator.step([window(0, 0), window(0, 1)], 15).unwrap();
+        let unplayed = generator.unplayed().clone();
+        assert_eq!(unplayed[0].len(), 30);
+        generator.step([window(1, 0), window(1, 1)], 15).unwrap();
+        let control = generator.control().unwrap();
+        for person in 0..2 {
+            // The history: the T-pose start repeated P = 10 times, then the played frames.
+            let history: Vec<Vec<f32>> = std::iter::repeat_n(rest_row(&rig, place[person]), 10)
+                .chain(played[person].iter().cloned())
+                .chain(unplayed[person].iter().cloned())
+                .collect();
+            let path = root_path(&rig, &history);
+            // 30 frames of the unplayed path, then HFTE from its last P = 10 points.
+            let mut want = path[25..].to_vec();
+            want.extend(hfte(&path[45..], 15));
+            for (k, (got, want)) in control[person].iter().zip(&want).enumerate() {
+                for c in 0..TRAJ_DIM {
+                    assert!(
+                        (got[c] - want[c]).abs() < 1e-5,
+                        "person {person} frame {k} column {c}: {} vs {}",
+                        got[c],
+                        want[c]
+                    );
+                }
+            }
+            assert_eq!(control[person].len(), 45);
+        }
+    });
+}
+
+#[test]
+fn alpha_one_is_the_input_path_alone() {
+    let runtime = tiny_runtime();
+    let (a, b) = (
+        voice(2.0, 16_000, 180.0, 0.0),
+        voice(2.0, 16_000, 230.0, 1.5),
+    );
+    let rows = [speech(&a, 60), speech(&b, 60)];
+    let paths: [Vec<[f32; TRAJ_DIM]>; 2] = std::array::from_fn(|p| {
+        (0..60)
+            .map(|k| trajectory_row(0.01 * k as f64 - 0.75 + 1.5 * p as f64, 0.3, 1.0))
+            .collect()
+    });
+    let options = GenerationOptions {
+        alpha: 1.0,
+        trajectory: TrajectorySource::Given(paths.clone()),
+        ..GenerationOptions::default()
+    };
+    one_thread(|| {
+        let mut generator = runtime.generator(&options).unwrap();
+        for k in 0..2 {
+            let w = |p: usize| &rows[p][k * 15 * SPEECH_DIM..][..45 * SPEECH_DIM];
+            generator.step([w(0), w(1)], 15).unwrap();
+            let control = generator.control().unwrap();
+            for p in 0..2 {
+                assert_eq!(control[p][..], paths[p][k * 15..k * 15 + 45], "window {k}");
+            }
+        }
+    });
+}
+
+#[test]
+fn the_trajectory_model_reads_where_the_conversation_started() {
+    // Two starts that differ only in their first frame (30 frames, so the last P frames' paths
+    // are the same: the causal smoothing reads 15 back): the anchor differs, and so does the
+    // first window (before issue 23 nothing read the start).
+    let runtime: Runtime = tiny_runtime();
+    let rig = Skeleton::mixamo();
+    let place = Placement::facing_pair(1.5);
+    let start = |first_x: f64| -> [Vec<Vec<f32>>; 2] {
+        std::array::from_fn(|p| {
+            let mut rows = vec![rest_row(&rig, place[p]); 30];
+            rows[0][ROOT.start] = first_x as f32 + place[p].x as f32;
+            rows
+        })
+    };
+    let (a, b) = (
+        voice(2.0, 16_000, 180.0, 0.0),
+        voice(2.0, 16_000, 230.0, 1.5),
+    );
+    let rows = [speech(&a, 45), speech(&b, 45)];
+    let run = |first_x: f64| {
+        let options = GenerationOptions {
+            start: Start::Frames(start(first_x)),
+            blend_frames: 0,
+            ..GenerationOptions::default()
+        };
+        one_thread(|| {
+            let mut g = runtime.generator(&options).unwrap();
+            let anchor = g.anchor()[0];
+            (g.step([&rows[0], &rows[1]], 15).unwrap(), anchor)
+        })
+    };
+    let ((near, anchor_near), (far, anchor_far)) = (run(0.0), run(2.0));
+    assert!((anchor_far[0] - anchor_near[0] - 2.0).abs() < 1e-5);
+    assert_ne!(near, far, "the anchor reaches the window");
+}
+
+#[test]
+fn without_an_activity_level_the_trajectory_model_gets_the_training_median() {
+    // The tiny model's manifest: mean 2.0, median 1.5 (before issue 23 the mean was used).
+    let runtime = tiny_runtime();
+    let (a, b) = (
+        voice(1.0, 16_000, 180.0, 0.0),
+        voice(1.0, 16_000, 230.0, 1.5),
+    );
+    let with = |activity: Option<f32>| GenerationOptions {
+        trajectory: TrajectorySource::Model {
+            activity,
+            target: [None, None],
+        },
+        ..GenerationOptions::default()
+    };
+    let default = frames(&runtime, &a, &b, &with(None));
+    assert_eq!(default, frames(&runtime, &a, &b, &with(Some(1.5))));
+    assert_ne!(default, frames(&runtime, &a, &b, &with(Some(2.0))));
+}
