@@ -19,6 +19,15 @@ pub fn unit_interval(text: &str) -> Result<f32, String> {
     }
 }
 
+/// A finite number of at least zero (the guidance gamma).
+pub fn non_negative(text: &str) -> Result<f32, String> {
+    match text.parse::<f32>() {
+        Ok(v) if v.is_finite() && v >= 0.0 => Ok(v),
+        Ok(v) => Err(format!("must be a finite number >= 0, got {v}")),
+        Err(e) => Err(format!("`{text}` is not a number: {e}")),
+    }
+}
+
 /// A whole number of at least one (device and job counts).
 pub fn at_least_one(text: &str) -> Result<usize, String> {
     match text.parse::<usize>() {
@@ -41,6 +50,11 @@ mod tests {
         assert_eq!(unit_interval("1"), Ok(1.0));
         for bad in ["1.5", "-0.1", "NaN", "half"] {
             assert!(unit_interval(bad).is_err(), "{bad}");
+        }
+        assert_eq!(non_negative("0"), Ok(0.0));
+        assert_eq!(non_negative("2.5"), Ok(2.5));
+        for bad in ["-0.5", "inf", "NaN", "strong"] {
+            assert!(non_negative(bad).is_err(), "{bad}");
         }
         assert_eq!(at_least_one("3"), Ok(3));
         assert!(at_least_one("0").is_err() && at_least_one("-2").is_err());

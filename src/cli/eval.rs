@@ -71,6 +71,10 @@ pub struct EvalArgs {
     /// "w/o blending" ablation of Table 5).
     #[arg(long, default_value_t = dyad_runtime::GenerationOptions::default().alpha, value_parser = super::args::unit_interval)]
     pub alpha: f32,
+    /// Classifier-free guidance scale over the partner (default: the model's,
+    /// `inference.guidance` of its training config).
+    #[arg(long, value_parser = super::args::non_negative)]
+    pub gamma: Option<f32>,
     /// Output folder (results.json, reference/, seed-<k>/).
     #[arg(short, long)]
     pub output: PathBuf,
@@ -215,6 +219,7 @@ pub fn run(args: EvalArgs) -> Result<()> {
         },
         audio: !args.no_audio,
         alpha: args.alpha,
+        gamma: args.gamma,
         output: args.output,
     };
     let started = std::time::Instant::now();

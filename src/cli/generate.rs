@@ -49,8 +49,9 @@ pub struct GenerateArgs {
     /// Root seed of the diffusion noise.
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
-    /// Classifier-free guidance scale over the partner (default: the model's).
-    #[arg(long)]
+    /// Classifier-free guidance scale over the partner (default: the model's,
+    /// `inference.guidance` of its training config).
+    #[arg(long, value_parser = super::args::non_negative)]
     pub gamma: Option<f32>,
     /// Trajectory blending weight of the input path (1 = input alone, "w/o blending").
     #[arg(long, default_value_t = dyad_runtime::GenerationOptions::default().alpha, value_parser = super::args::unit_interval)]

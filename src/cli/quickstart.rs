@@ -175,6 +175,7 @@ pub fn run(args: QuickstartArgs) -> Result<()> {
         task: dyad_eval::run::EvalTask::TwoPerson,
         audio: true,
         alpha: dyad_runtime::GenerationOptions::default().alpha,
+        gamma: None,
         output: eval_dir.clone(),
     })?;
     println!(

@@ -119,6 +119,8 @@ pub struct EvalOptions {
     /// Trajectory blending weight of the input path (SPEC 6; 1 = the paper's "w/o blending"
     /// row of Table 5). [`GenerationOptions`]' default, 0.5, is what every other row uses.
     pub alpha: f32,
+    /// Classifier-free guidance gamma over the partner; `None`: the model's default.
+    pub gamma: Option<f32>,
     pub output: PathBuf,
 }
 
@@ -311,6 +313,7 @@ fn run_unit(
             start: Start::Rest(clip.placements(&rig)),
             given,
             alpha: options.alpha,
+            gamma: options.gamma,
             partner_masked: [single, false],
             ..GenerationOptions::default()
         };
@@ -348,6 +351,7 @@ fn run_unit(
             backend: generated.latency.backend.clone(),
             threads: generated.latency.threads,
             alpha: options.alpha,
+            gamma: options.gamma,
             scores: scores.clips.into_iter().next().ok_or_else(|| {
                 EvalError::Data(format!("clip {} could not be scored", unit.name))
             })?,
@@ -428,7 +432,7 @@ pub fn evaluate(
         exists(dir, name)
             .then(|| read_unit(&result_path(dir, name)))
             .flatten()
-            .filter(|r| r.alpha == options.alpha)
+            .filter(|r| r.alpha == options.alpha && r.gamma == options.gamma)
     };
     let to_generate = seed_dirs
         .iter()

@@ -11,7 +11,11 @@
 //!   turning parts cancel over a full circle);
 //! - the turning part `g` is the mean of the displacements turned back by `-theta`;
 //! - the residual is the largest distance of a turned-back displacement from
-//!   `g + R(-theta) b`, what neither part explains.
+//!   `g + R(-theta) b`, what neither part explains;
+//! - the facing's world-fixed part is the mean over the angles of the unit vector of the
+//!   person's world facing at the window's end (from its hips): a facing that turns with the
+//!   inputs points all round the circle and averages to 0, a facing drawn to one world
+//!   direction does not (its length is in [0, 1]).
 //!
 //! A world-fixed part is what the runtime adds up window after window: before issue 23 every
 //! window kept the world's yaw ([`crate::step`]), so any part of a model's output that did not
@@ -25,7 +29,7 @@ use dyad_data::layout::TRAJ_DIM;
 
 use crate::error::RuntimeError;
 use crate::generator::Start;
-use crate::rows::root_xz;
+use crate::rows::{root_path, root_xz};
 use crate::session::{GenerationOptions, Runtime};
 use crate::trajectory::{Key, KeyedPath, TrajectorySource};
 
@@ -38,6 +42,8 @@ pub struct RotationProbe {
     pub turning: [[f64; 2]; 2],
     /// The largest distance of a turned-back displacement from `g + R(-theta) b`.
     pub residual: [f64; 2],
+    /// The mean world facing vector (x, z) at the window's end over the angles (module docs).
+    pub facing_world_fixed: [[f64; 2]; 2],
     /// Angles run.
     pub angles: usize,
 }
@@ -46,6 +52,12 @@ impl RotationProbe {
     /// The length of a person's world-fixed part, metres.
     pub fn world_fixed_length(&self, person: usize) -> f64 {
         let [x, z] = self.world_fixed[person];
+        x.hypot(z)
+    }
+
+    /// The length of a person's facing world-fixed part, in [0, 1].
+    pub fn facing_world_fixed_length(&self, person: usize) -> f64 {
+        let [x, z] = self.facing_world_fixed[person];
         x.hypot(z)
     }
 }
@@ -134,7 +146,9 @@ pub fn rotation_probe(
             "the rotation probe needs at least one start frame per person".into(),
         ));
     }
+    let skeleton = dyad_data::skeleton::Skeleton::mixamo();
     let mut displacement = vec![[[0.0f64; 2]; 2]; angles];
+    let mut facing = [[0.0f64; 2]; 2];
     for (k, d) in displacement.iter_mut().enumerate() {
         let yaw = std::f64::consts::TAU * k as f64 / angles as f64;
         let frames = start.each_ref().map(|rows| turn_rows(yaw, rows));
@@ -151,11 +165,16 @@ pub fn rotation_probe(
         let played = generator.step(speech, opts.play)?;
         for person in 0..2 {
             let from = root_xz(frames[person].last().expect("checked: non-empty"));
-            let to =
-                root_xz(played[person].last().ok_or_else(|| {
-                    RuntimeError::Input("the probed window played no frames".into())
-                })?);
+            let end = played[person]
+                .last()
+                .ok_or_else(|| RuntimeError::Input("the probed window played no frames".into()))?;
+            let to = root_xz(end);
             d[person] = [to.0 - from.0, to.1 - from.1];
+            let yaw = dyad_data::dataset::trajectory::row_yaw(
+                &root_path(&skeleton, std::slice::from_ref(end))[0],
+            );
+            facing[person][0] += yaw.sin() / angles as f64;
+            facing[person][1] += yaw.cos() / angles as f64;
         }
     }
     let n = angles as f64;
@@ -163,6 +182,7 @@ pub fn rotation_probe(
         world_fixed: [[0.0; 2]; 2],
         turning: [[0.0; 2]; 2],
         residual: [0.0; 2],
+        facing_world_fixed: facing,
         angles,
     };
     let back = |k: usize, v: [f64; 2]| {

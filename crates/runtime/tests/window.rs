@@ -107,6 +107,7 @@ fn a_window_turned_about_the_origin_turns_its_output_with_it() {
                 probe.world_fixed[person]
             );
             assert!(probe.residual[person] < 1e-4, "{probe:?}");
+            assert!(probe.facing_world_fixed_length(person) < 1e-4, "{probe:?}");
         }
         // The window does move its persons (the turning part), so the probe measured motion.
         let g = probe.turning[0];

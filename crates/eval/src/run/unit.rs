@@ -27,6 +27,10 @@ pub struct UnitResult {
     /// existed were generated with the default).
     #[serde(default = "default_alpha")]
     pub alpha: f32,
+    /// The guidance gamma it was generated with, when `--gamma` was given (files without the
+    /// key used the model's default).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub gamma: Option<f32>,
     pub scores: ClipScores,
 }
 
