@@ -28,6 +28,15 @@ pub fn non_negative(text: &str) -> Result<f32, String> {
     }
 }
 
+/// A finite number of metres of at least zero (0 = off: personal space, the leash).
+pub fn non_negative_metres(text: &str) -> Result<f64, String> {
+    match text.parse::<f64>() {
+        Ok(v) if v.is_finite() && v >= 0.0 => Ok(v),
+        Ok(v) => Err(format!("must be a finite number of metres >= 0, got {v}")),
+        Err(e) => Err(format!("`{text}` is not a number: {e}")),
+    }
+}
+
 /// A whole number of at least one (device and job counts).
 pub fn at_least_one(text: &str) -> Result<usize, String> {
     match text.parse::<usize>() {
@@ -56,6 +65,8 @@ mod tests {
         for bad in ["-0.5", "inf", "NaN", "strong"] {
             assert!(non_negative(bad).is_err(), "{bad}");
         }
+        assert_eq!(non_negative_metres("0.45"), Ok(0.45));
+        assert!(non_negative_metres("-1").is_err() && non_negative_metres("NaN").is_err());
         assert_eq!(at_least_one("3"), Ok(3));
         assert!(at_least_one("0").is_err() && at_least_one("-2").is_err());
     }

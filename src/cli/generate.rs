@@ -77,6 +77,15 @@ pub struct GenerateArgs {
     /// Target floor point of B, `x,z` metres.
     #[arg(long, value_parser = parse_point, allow_hyphen_values = true)]
     pub target_b: Option<(f64, f64)>,
+    /// Personal space: the persons' control paths are kept at least this many metres apart
+    /// (0 = off).
+    #[arg(long, default_value_t = dyad_runtime::GenerationOptions::default().min_distance, value_parser = super::args::non_negative_metres)]
+    pub min_distance: f64,
+    /// Leash: beyond this many metres from where the pair started, the trajectory model is
+    /// given targets back home (0 = off; only with `--trajectory auto` and both persons
+    /// generated).
+    #[arg(long, default_value_t = dyad_runtime::GenerationOptions::default().leash, value_parser = super::args::non_negative_metres)]
+    pub leash: f64,
     /// Start distance between A and B (metres; they face each other).
     #[arg(long, default_value_t = 1.5)]
     pub distance: f64,
@@ -183,6 +192,8 @@ pub fn run(args: GenerateArgs) -> Result<()> {
             args.mask_partner.iter().any(|p| p == "b"),
         ],
         speech_masked: [false, false],
+        min_distance: args.min_distance,
+        leash: args.leash,
     };
     let bar = ProgressBar::new(0).with_style(
         ProgressStyle::with_template("{bar:40} {pos}/{len} frames  {per_sec}  eta {eta}")
@@ -211,6 +222,8 @@ pub fn run(args: GenerateArgs) -> Result<()> {
         "alpha": args.alpha,
         "play": args.play,
         "blend": args.blend,
+        "min_distance": args.min_distance,
+        "leash": args.leash,
         "trajectory": args.trajectory,
         "activity": (args.trajectory == "auto")
             .then(|| args.activity.unwrap_or(runtime.models.manifest.default_activity())),

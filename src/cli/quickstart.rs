@@ -148,6 +148,8 @@ pub fn run(args: QuickstartArgs) -> Result<()> {
         activity: None,
         target_a: None,
         target_b: None,
+        min_distance: dyad_runtime::GenerationOptions::default().min_distance,
+        leash: dyad_runtime::GenerationOptions::default().leash,
         distance: 1.5,
         given_a: None,
         given_b: None,

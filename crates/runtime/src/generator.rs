@@ -12,6 +12,10 @@
 //!    will be used as the control signal for the next clip generation"), extended by HFTE from
 //!    its last P points to F frames. The first window has no such frames: its `p_self` is
 //!    HFTE of the start's path. `alpha = 1` is the input path alone ("w/o blending");
+//!    The two control paths are then kept [`LoopConfig::min_distance`] apart
+//!    ([`crate::pair::keep_apart`]); with the trajectory model, a pair that has wandered
+//!    farther than [`LoopConfig::leash`] from where it started is given targets back
+//!    ([`crate::pair::leash_targets`]);
 //! 3. the [`MotionStep`]: both persons' next F frames, each conditioned on the partner's last P
 //!    played frames, each window turned so that its person faces +Z (see [`crate::step`] for
 //!    why: the drift in tandem of issue 23);
@@ -95,7 +99,18 @@ pub struct LoopConfig {
     pub speech_masked: [bool; 2],
     /// Motion frame rate (30).
     pub fps: f64,
+    /// Personal space: the two control paths are kept at least this many metres apart
+    /// ([`crate::pair::keep_apart`]; 0 = off).
+    pub min_distance: f64,
+    /// The leash: the radius in metres about the pair's start midpoint beyond which the
+    /// trajectory model is given targets back home ([`crate::pair::leash_targets`]; 0 = off).
+    /// Only with the trajectory model and both persons generated.
+    pub leash: f64,
 }
+
+/// Walking speed (m/s) of the leash's steps home: at most this times a window's duration per
+/// window.
+pub const LEASH_SPEED: f64 = 0.5;
 
 impl Default for LoopConfig {
     fn default() -> Self {
@@ -107,6 +122,8 @@ impl Default for LoopConfig {
             partner_masked: [false, false],
             speech_masked: [false, false],
             fps: 30.0,
+            min_distance: 0.45,
+            leash: 2.0,
         }
     }
 }
@@ -168,6 +185,16 @@ impl Generator {
                 motion.future_frames(),
                 motion.future_frames()
             )));
+        }
+        for (name, value) in [
+            ("min_distance", config.min_distance),
+            ("leash", config.leash),
+        ] {
+            if !(value.is_finite() && value >= 0.0) {
+                return Err(RuntimeError::Input(format!(
+                    "{name} = {value}; it must be a finite number of metres >= 0 (0 = off)"
+                )));
+            }
         }
         if !(0.0..=1.0).contains(&config.alpha) {
             return Err(RuntimeError::Input(format!(
@@ -332,13 +359,24 @@ impl Generator {
                     .as_ref()
                     .expect("checked in Generator::new");
                 let mut rng = window_rng(self.config.seed, self.window, 1);
+                let target = if self.given.iter().any(Option::is_some) {
+                    *target
+                } else {
+                    crate::pair::leash_targets(
+                        &self.anchor,
+                        past_paths.each_ref().map(|p| p[p.len() - 1]),
+                        *target,
+                        self.config.leash,
+                        LEASH_SPEED * f as f64 / self.config.fps,
+                    )
+                };
                 model.run(
                     &TrajectoryStepInput {
                         past: [&past_paths[0], &past_paths[1]],
                         speech,
                         activity: activity.unwrap_or(self.activity_default),
                         anchor: self.anchor,
-                        target: *target,
+                        target,
                         origin: trajectory_origin([
                             self.given[0].is_some(),
                             self.given[1].is_some(),
@@ -398,13 +436,18 @@ impl Generator {
         let past_paths = [self.past_path(0), self.past_path(1)];
         let input = self.input_paths(speech, &past_paths)?;
         let trajectory_seconds = began.elapsed().as_secs_f64();
-        let blended: [Vec<[f32; TRAJ_DIM]>; 2] = std::array::from_fn(|i| {
+        let mut blended: [Vec<[f32; TRAJ_DIM]>; 2] = std::array::from_fn(|i| {
             blend(
                 &input[i],
                 &self.self_path(i, &past_paths[i]),
                 self.config.alpha,
             )
         });
+        crate::pair::keep_apart(
+            &mut blended,
+            [self.given[0].is_none(), self.given[1].is_none()],
+            self.config.min_distance,
+        );
         let facing = past_paths
             .each_ref()
             .map(|path| dyad_data::dataset::trajectory::row_yaw(&path[path.len() - 1]));

@@ -33,6 +33,7 @@ pub mod hfte;
 pub mod latency;
 pub mod offline;
 pub mod output;
+pub mod pair;
 pub mod preview;
 pub mod probe;
 pub mod rows;

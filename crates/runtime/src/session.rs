@@ -36,6 +36,10 @@ pub struct GenerationOptions {
     /// voice reaches its motion model; only for a model with an own-speech null token
     /// (`MotionDenoiser::has_speech_null`). The trajectory model still hears the voices.
     pub speech_masked: [bool; 2],
+    /// Personal space of the control paths, metres (0 = off; [`crate::pair`]).
+    pub min_distance: f64,
+    /// Leash radius about the start midpoint, metres (0 = off; [`crate::pair`]).
+    pub leash: f64,
 }
 
 impl Default for GenerationOptions {
@@ -55,6 +59,8 @@ impl Default for GenerationOptions {
             given: [None, None],
             partner_masked: [false, false],
             speech_masked: [false, false],
+            min_distance: l.min_distance,
+            leash: l.leash,
         }
     }
 }
@@ -150,6 +156,8 @@ impl Runtime {
             partner_masked: options.partner_masked,
             speech_masked: options.speech_masked,
             fps: m.manifest.fps,
+            min_distance: options.min_distance,
+            leash: options.leash,
         };
         Generator::new(
             motion,
