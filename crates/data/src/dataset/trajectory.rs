@@ -80,6 +80,31 @@ pub fn causal_smooth(values: &[Vec3], sigma: f64) -> Vec<Vec3> {
         .collect()
 }
 
+/// Centred Gaussian smoothing of a whole sequence, clamping at the edges; `sigma <= 0`
+/// copies. For offline analysis of finished clips (the evaluator's quality battery); it reads
+/// `ceil(3 sigma)` frames ahead, so trajectories, which the live runtime must compute too, use
+/// [`causal_smooth`] (module docs; before issue 23 trajectories used this one).
+pub fn gaussian_smooth(values: &[Vec3], sigma: f64) -> Vec<Vec3> {
+    if sigma <= 0.0 || values.len() < 2 {
+        return values.to_vec();
+    }
+    let radius = (3.0 * sigma).ceil() as isize;
+    let weights: Vec<f64> = (-radius..=radius)
+        .map(|k| (-(k * k) as f64 / (2.0 * sigma * sigma)).exp())
+        .collect();
+    let total: f64 = weights.iter().sum();
+    let n = values.len() as isize;
+    (0..n)
+        .map(|i| {
+            let mut acc = Vec3::ZERO;
+            for (w, k) in weights.iter().zip(-radius..=radius) {
+                acc += values[(i + k).clamp(0, n - 1) as usize] * *w;
+            }
+            acc / total
+        })
+        .collect()
+}
+
 /// The yaw angle (about +Y) that turns +Z onto the floor direction `forward`.
 pub fn yaw_of(forward: Vec3) -> f64 {
     forward.x.atan2(forward.z)
@@ -176,6 +201,22 @@ mod tests {
             .collect();
         let z = causal_smooth(&zigzag, 5.0);
         assert!(z[30].x.abs() < 0.2 && z[31].x.abs() < 0.2, "{}", z[30].x);
+    }
+
+    #[test]
+    fn centred_smoothing_keeps_lines_inside_and_damps_noise() {
+        let line: Vec<Vec3> = (0..40).map(|i| Vec3::new(i as f64, 0.0, 0.0)).collect();
+        let s = gaussian_smooth(&line, 5.0);
+        // Interior points of a straight line are unchanged by a symmetric kernel; the clamped
+        // end lags (what the causal smoothing of trajectories avoids).
+        for (i, p) in s.iter().enumerate().take(24).skip(16) {
+            assert!((p.x - i as f64).abs() < 1e-9);
+        }
+        assert!(39.0 - s[39].x > 1.9, "{}", s[39].x);
+        let zigzag: Vec<Vec3> = (0..40)
+            .map(|i| Vec3::new(if i % 2 == 0 { 1.0 } else { -1.0 }, 0.0, 0.0))
+            .collect();
+        assert!(gaussian_smooth(&zigzag, 5.0)[20].x.abs() < 1e-3);
     }
 
     #[test]

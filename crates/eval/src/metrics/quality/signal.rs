@@ -8,8 +8,9 @@
 //! - Jerk at `f` (`1 <= f <= n-3`): the third difference
 //!   `(p[f+2] - 3 p[f+1] + 3 p[f] - p[f-1]) * fps^3`; exact for a cubic.
 //! - Smoothing: [`dyad_data::dataset::trajectory::gaussian_smooth`] (weights
-//!   `exp(-k^2 / (2 sigma^2))`, `|k| <= ceil(3 sigma)`, edge frames repeated), the kernel of
-//!   the trajectory pipeline; the battery uses `sigma = 3` frames ([`SMOOTH_SIGMA`]).
+//!   `exp(-k^2 / (2 sigma^2))`, `|k| <= ceil(3 sigma)`, edge frames repeated), the centred
+//!   kernel (the trajectory pipeline's before issue 23, which now smooths causally); the
+//!   battery uses `sigma = 3` frames ([`SMOOTH_SIGMA`]).
 //! - Percentiles: linear interpolation between order statistics (`numpy.percentile`'s
 //!   default): `q` in [0, 1] reads position `q (n - 1)` of the sorted values.
 
