@@ -15,7 +15,9 @@
 //!    The two control paths are then kept [`LoopConfig::min_distance`] apart
 //!    ([`crate::pair::keep_apart`]); with the trajectory model, a pair that has wandered
 //!    farther than [`LoopConfig::leash`] from where it started is given targets back
-//!    ([`crate::pair::leash_targets`]);
+//!    ([`crate::pair::leash_targets`]) and its control paths step back
+//!    ([`crate::pair::leash_paths`]); the generated frames get a last guard
+//!    ([`crate::pair::guard_roots`]);
 //! 3. the [`MotionStep`]: both persons' next F frames, each conditioned on the partner's last P
 //!    played frames, each window turned so that its person faces +Z (see [`crate::step`] for
 //!    why: the drift in tandem of issue 23);
@@ -122,7 +124,7 @@ impl Default for LoopConfig {
             partner_masked: [false, false],
             speech_masked: [false, false],
             fps: 30.0,
-            min_distance: 0.45,
+            min_distance: 0.6,
             leash: 2.0,
         }
     }
@@ -408,6 +410,23 @@ impl Generator {
         }
     }
 
+    /// The pair's last guard ([`crate::pair::guard_roots`]) on both persons' rows of a
+    /// window (world space); a given person's rows take part unmoved.
+    fn guard(&self, rows: &mut [Vec<Vec<f32>>; 2]) {
+        let home = (
+            0.5 * f64::from(self.anchor[0][0] + self.anchor[1][0]),
+            0.5 * f64::from(self.anchor[0][1] + self.anchor[1][1]),
+        );
+        let [a, b] = rows;
+        crate::pair::guard_roots(
+            [a, b],
+            [self.given[0].is_none(), self.given[1].is_none()],
+            home,
+            self.config.min_distance,
+            self.config.leash,
+        );
+    }
+
     /// Runs one window on `speech` (each person's rows for frames `t .. t+F`, flattened
     /// `[F * 29]`) and plays `frames` of it (at most `play`). Returns the played frames of both
     /// persons, world space.
@@ -443,6 +462,17 @@ impl Generator {
                 self.config.alpha,
             )
         });
+        let leashed = matches!(self.source, TrajectorySource::Model { .. })
+            && self.given.iter().all(Option::is_none);
+        if leashed {
+            crate::pair::leash_paths(
+                &mut blended,
+                &self.anchor,
+                past_paths.each_ref().map(|p| p[p.len() - 1]),
+                self.config.leash,
+                LEASH_SPEED * f as f64 / self.config.fps,
+            );
+        }
         crate::pair::keep_apart(
             &mut blended,
             [self.given[0].is_none(), self.given[1].is_none()],
@@ -468,18 +498,26 @@ impl Generator {
             },
             &mut rngs,
         )?;
-        let mut played: [Vec<Vec<f32>>; 2] = [Vec::new(), Vec::new()];
+        // Both persons' rows of the window: generated, or the given person's own.
+        let mut rows: [Vec<Vec<f32>>; 2] = [Vec::new(), Vec::new()];
         for (i, generated) in out.into_iter().enumerate() {
-            let mut clip = match (generated, &self.given[i]) {
-                (Some(rows), _) => {
-                    self.unplayed[i] = rows[frames..].to_vec();
-                    rows[..frames].to_vec()
-                }
-                (None, Some(g)) => (self.played..self.played + frames)
+            rows[i] = match (generated, &self.given[i]) {
+                (Some(rows), _) => rows,
+                (None, Some(g)) => (self.played..self.played + f)
                     .map(|k| canonical_row(&g[k.min(g.len() - 1)]))
                     .collect(),
                 (None, None) => unreachable!("a person is either generated or given"),
             };
+        }
+        self.guard(&mut rows);
+        let mut played: [Vec<Vec<f32>>; 2] = std::array::from_fn(|i| {
+            let rest = rows[i].split_off(frames);
+            if generate[i] {
+                self.unplayed[i] = rest;
+            }
+            std::mem::take(&mut rows[i])
+        });
+        for (i, clip) in played.iter_mut().enumerate() {
             if generate[i] {
                 let h = &self.history[i];
                 let (a, b) = (&h[h.len() - 2.min(h.len())], &h[h.len() - 1]);
@@ -487,16 +525,18 @@ impl Generator {
                 // the first generated frame, as in the paper's evaluation. Given start frames
                 // were played, so the seam to them is blended.
                 if self.window > 0 || self.blend_start {
-                    self.config.dead_blend.apply([a, b], &mut clip);
+                    self.config.dead_blend.apply([a, b], clip);
                 }
             }
-            let keep = self.past_frames() + PATH_HISTORY;
-            let h = &mut self.history[i];
+        }
+        // Dead blending moved the seam's frames: the guard once more on what is played.
+        self.guard(&mut played);
+        let keep = self.past_frames() + PATH_HISTORY;
+        for (h, clip) in self.history.iter_mut().zip(&played) {
             h.extend(clip.iter().cloned());
             if h.len() > keep {
                 h.drain(..h.len() - keep);
             }
-            played[i] = clip;
         }
         self.control = Some(blended);
         let seconds = began.elapsed().as_secs_f64();

@@ -90,14 +90,17 @@ fn the_partner_mask_removes_every_reaction_and_the_partners_audio_matters() {
     let with_b2 = frames(&runtime, &a, &b2, &base);
     assert_ne!(with_b1[0], with_b2[0], "A reacts to B's audio");
 
-    // A's partner masked, trajectories fixed (the trajectory model reads both voices) and no
-    // guidance: B's audio cannot reach A.
+    // A's partner masked, trajectories fixed (the trajectory model reads both voices), no
+    // guidance and the pair constraints off (personal space and the leash move both persons'
+    // positions, outside the models: dyad_runtime::pair): B's audio cannot reach A.
     let masked = GenerationOptions {
         partner_masked: [true, false],
         trajectory: TrajectorySource::Target {
             target: [None, None],
             speed: 1.0,
         },
+        min_distance: 0.0,
+        leash: 0.0,
         ..base.clone()
     };
     let m1 = frames(&runtime, &a, &b1, &masked);
@@ -120,9 +123,13 @@ fn a_persons_window_never_sees_the_partners_output_of_that_window() {
         target: [None, None],
         speed: 1.0,
     };
+    // The pair constraints off: they move both persons' positions outside the models
+    // (dyad_runtime::pair), and this is about what the models see.
     let options = GenerationOptions {
         seed: 5,
         trajectory: fixed.clone(),
+        min_distance: 0.0,
+        leash: 0.0,
         ..GenerationOptions::default()
     };
     let free = frames(&runtime, &a, &b, &options);

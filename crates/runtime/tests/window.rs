@@ -255,3 +255,78 @@ fn without_an_activity_level_the_trajectory_model_gets_the_training_median() {
     assert_eq!(default, frames(&runtime, &a, &b, &with(Some(1.5))));
     assert_ne!(default, frames(&runtime, &a, &b, &with(Some(2.0))));
 }
+
+#[test]
+fn the_control_paths_keep_personal_space() {
+    // Both stand 0.2 m apart: their control paths are pushed to the default 0.6 m, their
+    // played roots to at least 0.33 m.
+    let runtime = tiny_runtime();
+    let rig = Skeleton::mixamo();
+    let place = Placement::facing_pair(0.2);
+    let (a, b) = (
+        voice(2.0, 16_000, 180.0, 0.0),
+        voice(2.0, 16_000, 230.0, 1.5),
+    );
+    let rows = [speech(&a, 45), speech(&b, 45)];
+    let options = GenerationOptions {
+        start: Start::Frames(place.map(|p| vec![rest_row(&rig, p)])),
+        trajectory: TrajectorySource::Target {
+            target: [None, None],
+            speed: 1.0,
+        },
+        ..GenerationOptions::default()
+    };
+    assert_eq!(options.min_distance, 0.6);
+    one_thread(|| {
+        let mut g = runtime.generator(&options).unwrap();
+        let played = g.step([&rows[0], &rows[1]], 15).unwrap();
+        for (ra, rb) in g.control().unwrap()[0].iter().zip(&g.control().unwrap()[1]) {
+            let d = f64::from(ra[0] - rb[0]).hypot(f64::from(ra[1] - rb[1]));
+            assert!(d >= 0.6 - 1e-5, "{d}");
+        }
+        // The played roots themselves: never closer than 0.55 of it (the last guard).
+        for (ra, rb) in played[0].iter().zip(&played[1]) {
+            let (a, b) = (
+                (ra[ROOT.start], ra[ROOT.start + 2]),
+                (rb[ROOT.start], rb[ROOT.start + 2]),
+            );
+            let d = f64::from(a.0 - b.0).hypot(f64::from(a.1 - b.1));
+            assert!(d >= 0.33 - 1e-5, "{d}");
+        }
+    });
+}
+
+#[test]
+fn a_pair_far_from_where_it_started_is_led_back() {
+    // The start's first frame (the anchor) 3 m behind the last ones: outside the leash's
+    // 2 m the trajectory model gets targets home and the window changes; with the leash off,
+    // or a pair inside the circle, it does not.
+    let runtime = tiny_runtime();
+    let rig = Skeleton::mixamo();
+    let place = Placement::facing_pair(1.5);
+    let start = |back: f32| -> [Vec<Vec<f32>>; 2] {
+        std::array::from_fn(|p| {
+            let mut rows = vec![rest_row(&rig, place[p]); 30];
+            rows[0][ROOT.start + 2] -= back;
+            rows
+        })
+    };
+    let (a, b) = (
+        voice(2.0, 16_000, 180.0, 0.0),
+        voice(2.0, 16_000, 230.0, 1.5),
+    );
+    let rows = [speech(&a, 45), speech(&b, 45)];
+    let run = |back: f32, leash: f64| {
+        let options = GenerationOptions {
+            start: Start::Frames(start(back)),
+            leash,
+            ..GenerationOptions::default()
+        };
+        one_thread(|| {
+            let mut g = runtime.generator(&options).unwrap();
+            g.step([&rows[0], &rows[1]], 15).unwrap()
+        })
+    };
+    assert_ne!(run(3.0, 2.0), run(3.0, 0.0), "3 m out: led back");
+    assert_eq!(run(1.0, 2.0), run(1.0, 0.0), "1 m out: left alone");
+}
