@@ -5,7 +5,9 @@
 //! and which person is generated) and per seed `0..R`:
 //! 1. start = the T-pose repeated P times at each person's ground-truth first-frame root
 //!    position and facing ([`crate::reference::GtClip::placements`], `Start::Rest`);
-//!    trajectories from the trajectory model on audio only (targets masked, activity = the training mean); the
+//!    trajectories from the trajectory model on audio only (targets masked, activity = the
+//!    ground-truth clip's own level, [`dyad_runtime::rows::activity_level`], as a user who
+//!    wants that conversation would set it); the
 //!    clip's two WAVs as the voices. Interaction: the partner's ground-truth rows are given
 //!    (`GenerationOptions::given`). Without audio ([`AudioOff`]): a motion model with an
 //!    own-speech null token (trained with `train.speech_mask_probability > 0`) gets both speech
@@ -118,6 +120,8 @@ pub struct EvalOptions {
     /// Trajectory blending weight of the input path (SPEC 6; 1 = the paper's "w/o blending"
     /// row of Table 5). [`GenerationOptions`]' default, 0.5, is what every other row uses.
     pub alpha: f32,
+    /// Classifier-free guidance gamma over the partner; `None`: the model's default.
+    pub gamma: Option<f32>,
     pub output: PathBuf,
 }
 
@@ -289,7 +293,11 @@ fn run_unit(
         }
     } else {
         TrajectorySource::Model {
-            activity: None,
+            activity: Some(dyad_runtime::rows::activity_level(
+                &rig,
+                &[&clip.rows[0], &clip.rows[1]],
+                fps,
+            )),
             target: [None, None],
         }
     };
@@ -312,6 +320,7 @@ fn run_unit(
             start: Start::Rest(clip.placements(&rig)),
             given,
             alpha: options.alpha,
+            gamma: options.gamma,
             partner_masked: [single, false],
             ..GenerationOptions::default()
         };
@@ -349,6 +358,7 @@ fn run_unit(
             backend: generated.latency.backend.clone(),
             threads: generated.latency.threads,
             alpha: options.alpha,
+            gamma: options.gamma,
             scores: scores.clips.into_iter().next().ok_or_else(|| {
                 EvalError::Data(format!("clip {} could not be scored", unit.name))
             })?,
@@ -429,7 +439,7 @@ pub fn evaluate(
         exists(dir, name)
             .then(|| read_unit(&result_path(dir, name)))
             .flatten()
-            .filter(|r| r.alpha == options.alpha)
+            .filter(|r| r.alpha == options.alpha && r.gamma == options.gamma)
     };
     let to_generate = seed_dirs
         .iter()
