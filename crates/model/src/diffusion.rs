@@ -9,7 +9,19 @@
 //!
 //! Formulas: Nichol & Dhariwal 2021, "Improved Denoising Diffusion Probabilistic Models",
 //! eq. 17 (cosine `alpha_bar`, offset s, betas capped at 0.999); Ho et al. 2020, eq. 4 (q), eq. 7
-//! (posterior mean and variance `beta_tilde`, the "fixed small" choice).
+//! (posterior mean and variance `beta_tilde`, the "fixed small" choice); Karras et al. 2022,
+//! "Elucidating the Design Space of Diffusion-Based Generative Models", eq. 5 (the `karras`
+//! schedule's noise levels, in VP form `alpha_bar = 1 / (1 + sigma^2)`).
+//!
+//! **Why the schedule and the smoothing are options** (`docs/training.md`, issue 24): the
+//! trained denoisers of the synthetic benchmark do not learn to read the content of `x_t` (the
+//! x0 error is the same at every step), but `x_t`'s noise still reaches the prediction through
+//! the `x_t` token embedding, so the final sample's per-frame jitter scales with the noise
+//! level of the last step's input. The cosine schedule with 8 steps puts that level at 0.205
+//! (per feature, on features that mostly move by less than 0.05); the `karras` schedule with
+//! `sigma_min` puts it where the config says. What remains is per-frame error of the per-frame
+//! readout: [`DiffusionConfig::x0_smoothing`] projects every x0 prediction of the sampler onto
+//! locally quadratic paths ([`FrameSmoother`]).
 
 use burn::tensor::{Device, Int, Tensor, TensorData};
 use rand::Rng;
@@ -17,6 +29,18 @@ use serde::{Deserialize, Serialize};
 
 use crate::error::{ModelError, ensure};
 use crate::noise::{constant_timestep, gaussian};
+use crate::smoothing::FrameSmoother;
+
+/// The noise levels of the steps.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum Schedule {
+    /// Nichol & Dhariwal's cosine `alpha_bar` (the paper's; SPEC 4.2).
+    #[default]
+    Cosine,
+    /// Karras et al.'s noise levels from `sigma_min` to `sigma_max` spaced by `rho`.
+    Karras,
+}
 
 /// Configuration of [`Diffusion`].
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -28,7 +52,46 @@ pub struct DiffusionConfig {
     pub cosine_offset: f64,
     /// Upper bound of every beta (Nichol & Dhariwal: 0.999).
     pub max_beta: f64,
+    /// The noise levels: `cosine` (the paper's) or `karras`.
+    #[serde(skip_serializing_if = "is_cosine")]
+    pub schedule: Schedule,
+    /// `karras`: the smallest noise level sigma (step 1, the last step's input), as a ratio of
+    /// noise to signal: `alpha_bar = 1 / (1 + sigma^2)`.
+    #[serde(skip_serializing_if = "is_default_sigma_min")]
+    pub sigma_min: f64,
+    /// `karras`: the largest noise level sigma (step N).
+    #[serde(skip_serializing_if = "is_default_sigma_max")]
+    pub sigma_max: f64,
+    /// `karras`: the spacing exponent rho (Karras et al.: 7; larger puts more steps at small noise).
+    #[serde(skip_serializing_if = "is_default_rho")]
+    pub rho: f64,
+    /// Sampling only: every x0 prediction of the sampler is replaced by its local quadratic
+    /// fit along the frames with Gaussian weights of this many frames ([`FrameSmoother`]);
+    /// 0 = off (the paper's sampler). Training is unchanged.
+    #[serde(skip_serializing_if = "is_zero")]
+    pub x0_smoothing: f64,
 }
+
+fn is_cosine(s: &Schedule) -> bool {
+    *s == Schedule::Cosine
+}
+fn is_default_sigma_min(v: &f64) -> bool {
+    *v == DEFAULT_SIGMA_MIN
+}
+fn is_default_sigma_max(v: &f64) -> bool {
+    *v == DEFAULT_SIGMA_MAX
+}
+fn is_default_rho(v: &f64) -> bool {
+    *v == DEFAULT_RHO
+}
+fn is_zero(v: &f64) -> bool {
+    *v == 0.0
+}
+
+/// Karras et al.'s defaults (their Table 1, "EDM").
+const DEFAULT_SIGMA_MIN: f64 = 0.002;
+const DEFAULT_SIGMA_MAX: f64 = 80.0;
+const DEFAULT_RHO: f64 = 7.0;
 
 impl Default for DiffusionConfig {
     fn default() -> Self {
@@ -36,6 +99,11 @@ impl Default for DiffusionConfig {
             steps: 8,
             cosine_offset: 0.008,
             max_beta: 0.999,
+            schedule: Schedule::Cosine,
+            sigma_min: DEFAULT_SIGMA_MIN,
+            sigma_max: DEFAULT_SIGMA_MAX,
+            rho: DEFAULT_RHO,
+            x0_smoothing: 0.0,
         }
     }
 }
@@ -68,7 +136,65 @@ impl DiffusionConfig {
             m,
             "must be in (0, 1)",
         )?;
+        if self.schedule == Schedule::Karras {
+            let (lo, hi) = (self.sigma_min, self.sigma_max);
+            ensure(
+                lo > 0.0 && lo.is_finite(),
+                "diffusion.sigma_min",
+                lo,
+                "must be > 0",
+            )?;
+            ensure(
+                hi > lo && hi.is_finite(),
+                "diffusion.sigma_max",
+                hi,
+                "must be larger than diffusion.sigma_min",
+            )?;
+            ensure(
+                self.rho > 0.0 && self.rho.is_finite(),
+                "diffusion.rho",
+                self.rho,
+                "must be > 0 (Karras et al. use 7)",
+            )?;
+        }
+        ensure(
+            self.x0_smoothing >= 0.0 && self.x0_smoothing <= 100.0,
+            "diffusion.x0_smoothing",
+            self.x0_smoothing,
+            "must be in 0..=100 frames (0 = off)",
+        )?;
         Ok(Diffusion::new(self.clone()))
+    }
+
+    /// `alpha_bar` of the schedule before the beta cap, one per step.
+    fn alpha_bar_uncapped(&self) -> Vec<f64> {
+        let n = self.steps;
+        match self.schedule {
+            Schedule::Cosine => {
+                let s = self.cosine_offset;
+                let f = |t: f64| {
+                    (((t / n as f64) + s) / (1.0 + s) * std::f64::consts::FRAC_PI_2)
+                        .cos()
+                        .powi(2)
+                };
+                (0..n).map(|i| f(i as f64 + 1.0) / f(0.0)).collect()
+            }
+            Schedule::Karras => {
+                let inv = 1.0 / self.rho;
+                let (lo, hi) = (self.sigma_min.powf(inv), self.sigma_max.powf(inv));
+                (0..n)
+                    .map(|i| {
+                        let frac = if n == 1 {
+                            1.0
+                        } else {
+                            i as f64 / (n - 1) as f64
+                        };
+                        let sigma = (lo + frac * (hi - lo)).powf(self.rho);
+                        1.0 / (1.0 + sigma * sigma)
+                    })
+                    .collect()
+            }
+        }
     }
 }
 
@@ -83,19 +209,18 @@ pub struct Diffusion {
     posterior_mean_coef1: Vec<f32>,
     posterior_mean_coef2: Vec<f32>,
     posterior_std: Vec<f32>,
+    smoother: Option<FrameSmoother>,
 }
 
 impl Diffusion {
     fn new(config: DiffusionConfig) -> Self {
         let n = config.steps;
-        let s = config.cosine_offset;
-        let f = |t: f64| {
-            (((t / n as f64) + s) / (1.0 + s) * std::f64::consts::FRAC_PI_2)
-                .cos()
-                .powi(2)
-        };
+        let uncapped = config.alpha_bar_uncapped();
         let betas: Vec<f64> = (0..n)
-            .map(|i| (1.0 - f(i as f64 + 1.0) / f(i as f64)).min(config.max_beta))
+            .map(|i| {
+                let prev = if i == 0 { 1.0 } else { uncapped[i - 1] };
+                (1.0 - uncapped[i] / prev).min(config.max_beta)
+            })
             .collect();
         let mut alpha_bar = Vec::with_capacity(n);
         let mut product = 1.0;
@@ -124,6 +249,7 @@ impl Diffusion {
             posterior_mean_coef1: to_f32(&coef1),
             posterior_mean_coef2: to_f32(&coef2),
             posterior_std: sqrt(&variance),
+            smoother: (config.x0_smoothing > 0.0).then(|| FrameSmoother::new(config.x0_smoothing)),
             config,
         }
     }
@@ -189,13 +315,29 @@ impl Diffusion {
     /// # Shapes
     /// - x_t, x0, noise: `[batch, frames, features]`
     /// - output: `[batch, frames, features]`
+    ///
+    /// With [`DiffusionConfig::x0_smoothing`] the x0 prediction is first smoothed along the
+    /// frames ([`Diffusion::smooth_x0`]), so the sample at t = 0 is the smoothed prediction.
     pub fn p_step(&self, x_t: Tensor<3>, x0: Tensor<3>, t: usize, noise: Tensor<3>) -> Tensor<3> {
+        let x0 = self.smooth_x0(x0);
         let mean = x0.mul_scalar(self.posterior_mean_coef1[t])
             + x_t.mul_scalar(self.posterior_mean_coef2[t]);
         if t == 0 {
             mean
         } else {
             mean + noise.mul_scalar(self.posterior_std[t])
+        }
+    }
+
+    /// The sampler's x0 projection: the local quadratic fit along the frames (dim 1) with
+    /// [`DiffusionConfig::x0_smoothing`] frames of Gaussian weight; unchanged when it is 0.
+    ///
+    /// # Shapes
+    /// - x0, output: `[batch, frames, features]`
+    pub fn smooth_x0(&self, x0: Tensor<3>) -> Tensor<3> {
+        match &self.smoother {
+            Some(s) => s.apply(x0),
+            None => x0,
         }
     }
 
@@ -268,6 +410,77 @@ mod tests {
         assert_close(d.posterior_mean_coef1(), &coef1, 1e-6, "coef1");
         assert_close(d.posterior_mean_coef2(), &coef2, 1e-6, "coef2");
         assert_eq!(d.posterior_std()[0], 0.0);
+    }
+
+    #[test]
+    fn karras_schedule_puts_the_steps_at_the_configured_noise_levels() {
+        let d = DiffusionConfig {
+            schedule: Schedule::Karras,
+            sigma_min: 0.01,
+            sigma_max: 10.0,
+            rho: 1.0,
+            steps: 4,
+            ..Default::default()
+        }
+        .init()
+        .unwrap();
+        // rho = 1: sigmas evenly spaced 0.01, 3.34, 6.67, 10; alpha_bar = 1 / (1 + sigma^2).
+        let sigmas = [0.01, 0.01 + 9.99 / 3.0, 0.01 + 2.0 * 9.99 / 3.0, 10.0];
+        let want: Vec<f64> = sigmas.iter().map(|s| 1.0 / (1.0 + s * s)).collect();
+        assert_close(d.alpha_bar(), &want, 1e-6, "alpha_bar");
+        // The betas reproduce the table (no cap reached).
+        let mut product = 1.0f64;
+        for (beta, want) in d.betas().iter().zip(&want) {
+            product *= 1.0 - f64::from(*beta);
+            assert!((product - want).abs() < 1e-6);
+        }
+        let bad = DiffusionConfig {
+            schedule: Schedule::Karras,
+            sigma_max: 0.001,
+            ..Default::default()
+        };
+        assert!(
+            bad.init()
+                .unwrap_err()
+                .to_string()
+                .contains("diffusion.sigma_max")
+        );
+    }
+
+    #[test]
+    fn x0_smoothing_is_applied_to_the_prediction_of_every_step() {
+        let device = Device::flex();
+        let smooth = DiffusionConfig {
+            x0_smoothing: 2.0,
+            ..Default::default()
+        }
+        .init()
+        .unwrap();
+        let plain = DiffusionConfig::default().init().unwrap();
+        // An oracle that returns an alternating (pure jitter) x0: the smoothed sampler's
+        // result at t = 0 is the smoothed x0, the plain one returns it as is.
+        let jitter: Vec<f32> = (0..20)
+            .map(|k| if k % 2 == 0 { 1.0 } else { -1.0 })
+            .collect();
+        let target = Tensor::<3>::from_data(TensorData::new(jitter.clone(), [1, 20, 1]), &device);
+        let oracle = |_x: Tensor<3>, _t: Tensor<1, Int>| Ok(target.clone());
+        let run = |d: &Diffusion| {
+            let mut rng = ChaCha8Rng::seed_from_u64(1);
+            d.sample([1, 20, 1], &mut rng, &device, oracle)
+                .unwrap()
+                .into_data()
+                .try_to_vec::<f32>()
+                .unwrap()
+        };
+        let (p, s) = (run(&plain), run(&smooth));
+        for (got, want) in p.iter().zip(&jitter) {
+            assert!((got - want).abs() < 1e-5);
+        }
+        let interior = s[5..15].iter().map(|v| v.abs()).fold(0.0f32, f32::max);
+        assert!(
+            interior < 0.05,
+            "alternating x0 survives smoothing: {interior}"
+        );
     }
 
     #[test]
