@@ -1,5 +1,6 @@
 #!/usr/bin/env bash
-# The synthetic benchmark behind experiments/tables/synth_*.toml: makes the synthetic set,
+# The synthetic benchmark behind experiments/tables/synth_*.toml (the recipe: experiments/synth/bench.toml,
+# docs/training.md): makes the synthetic set,
 # trains every config of experiments/synth/ for the given training seeds, and evaluates each
 # run as the paper does (Tables 3-5: two-person task; Table 4: the interaction task with and
 # without audio, for full and speech_null; Table 2: the single-person task on the BEAT-layout
@@ -10,7 +11,7 @@
 #     (default: full cached wo_ref_mot wo_traj wo_sct lda_single lda_dual speech_null rest_start)
 #
 # Environment:
-#   SEEDS    training seeds, default "0 1 2"
+#   SEEDS    training seeds, default "0 1 2 3 4" (issue 24: five, for paired comparisons)
 #   R        generation seeds per evaluation, default 3
 #   JOBS     runs trained at once, default 2
 #   DYAD     the dyad binary, default target/debug/dyad (built by `cargo build`)
@@ -19,7 +20,7 @@
 #   dyad table experiments/tables/synth_table5.toml  (and synth_table2, synth_table4, synth_cached)
 set -euo pipefail
 cd "$(dirname "$0")/.."
-SEEDS="${SEEDS:-0 1 2}"
+SEEDS="${SEEDS:-0 1 2 3 4}"
 R="${R:-3}"
 JOBS="${JOBS:-2}"
 DYAD="${DYAD:-target/debug/dyad}"
