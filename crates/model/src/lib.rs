@@ -91,13 +91,14 @@ mod packed;
 pub mod predictor;
 pub mod sequence;
 pub mod sinusoid;
+pub mod smoothing;
 pub mod stored;
 pub mod tokens;
 pub mod trajectory;
 
 pub use backbone::{Backbone, TransformerConfig};
 pub use denoiser::{ConditionTokens, MotionConditions, MotionDenoiser, MotionDenoiserConfig};
-pub use diffusion::{Diffusion, DiffusionConfig};
+pub use diffusion::{Diffusion, DiffusionConfig, Schedule};
 pub use encoder::{ConditionCache, Kernels};
 pub use error::ModelError;
 pub use fk::ForwardKinematics;
