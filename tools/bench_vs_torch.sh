@@ -3,6 +3,7 @@
 # after the other; prints one table with the ratios (issue 11).
 #
 #   tools/bench_vs_torch.sh [runs]            (default $RUNS or 10 timed runs per measurement)
+#   tools/bench_vs_torch.sh --train [runs]    training steps instead: tools/bench_vs_torch_train.sh
 #
 # The machine's speed drifts by tens of percent over minutes (the same PyTorch window measured
 # 508, 720 and 540 ms within one hour here), so one dyad block next to one anchor block is
@@ -29,6 +30,10 @@
 # busy, and so does Flex's. Every timed block reports the CPU share other processes used while
 # it ran; the table marks blocks above 5 % and the script warns. Nothing is installed here.
 set -euo pipefail
+if [[ "${1:-}" == --train ]]; then
+    shift
+    exec "$(dirname "$0")/bench_vs_torch_train.sh" "$@"
+fi
 
 cd "$(dirname "$0")/.."
 RUNS="${1:-${RUNS:-10}}"

@@ -6,7 +6,7 @@
 //! second and the real-time factor for two persons. Random weights unless `--model` is given
 //! (timing only). The inference matmuls are bf16x3 on the AMX tile unit where the CPU has it
 //! (`DYAD_MATMUL=f32` times Flex's f32 gemm instead; `dyad_model::matmul_precision`), printed
-//! with the backend.
+//! with the backend. `--train` times training steps instead (`cli/bench_train.rs`).
 
 use std::time::Instant;
 
@@ -24,6 +24,15 @@ use dyad_runtime::{
     Generator, LoopConfig, MotionStep, Runtime, Start, TrajectorySource, TrajectoryStep,
 };
 use rand::SeedableRng;
+
+/// The objective `--train` times.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum LossChoice {
+    /// dyad's own: L_samp and the FK terms (pos, vel, smo, foot).
+    Dyad,
+    /// The PyTorch anchor's (`torch_train_step.py`): MSE on x0 + 0.5 x frame-difference MSE.
+    Anchor,
+}
 
 /// Network sizes of the benchmark.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
@@ -63,9 +72,28 @@ pub struct BenchArgs {
     /// Print one JSON object instead of text.
     #[arg(long)]
     pub json: bool,
+    /// Time whole training steps instead (forward, loss, backward, clipping, AdamW, EMA) on
+    /// synthetic windows, in windows/s (`cli/bench_train.rs`).
+    #[arg(long, conflicts_with_all = ["model", "cached"])]
+    pub train: bool,
+    /// --train: the experiment config whose model and train sections to time (instead of --size).
+    #[arg(long, requires = "train", conflicts_with = "size")]
+    pub config: Option<std::path::PathBuf>,
+    /// --train: windows per step.
+    #[arg(long, default_value_t = 64, requires = "train", value_parser = clap::value_parser!(u32).range(1..))]
+    pub batch: u32,
+    /// --train: the objective.
+    #[arg(long, value_enum, default_value_t = LossChoice::Dyad, requires = "train")]
+    pub loss: LossChoice,
+    /// --train: timed steps (after the warm-up steps).
+    #[arg(long, default_value_t = 5, requires = "train", value_parser = clap::value_parser!(u32).range(1..))]
+    pub runs: u32,
+    /// --train: untimed warm-up steps.
+    #[arg(long, default_value_t = 2, requires = "train")]
+    pub warmup: u32,
 }
 
-fn transformer(size: Size) -> (TransformerConfig, TransformerConfig) {
+pub fn transformer(size: Size) -> (TransformerConfig, TransformerConfig) {
     let t = |d_model, n_heads, n_layers, d_ff| TransformerConfig {
         d_model,
         n_heads,
@@ -246,6 +274,9 @@ fn bench(args: &BenchArgs) -> Result<serde_json::Value> {
 }
 
 pub fn run(args: BenchArgs) -> Result<()> {
+    if args.train {
+        return crate::cli::bench_train::run(&args);
+    }
     let result = match args.threads {
         Some(n) => rayon::ThreadPoolBuilder::new()
             .num_threads(n)

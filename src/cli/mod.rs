@@ -21,6 +21,7 @@
 
 mod args;
 mod bench;
+mod bench_train;
 mod eval;
 mod export;
 mod features;

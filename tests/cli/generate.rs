@@ -546,3 +546,41 @@ fn bench_times_both_paths() {
     assert!(v["two_person_step"]["real_time_factor"].as_f64().unwrap() > 0.0);
     assert_eq!(v["threads"], 1);
 }
+
+#[test]
+fn bench_train_times_steps_of_both_objectives() {
+    for loss in ["dyad", "anchor"] {
+        let out = ok(dyad()
+            .args([
+                "bench", "--train", "--size", "tiny", "--batch", "3", "--loss", loss,
+            ])
+            .args(["--runs", "2", "--warmup", "1", "--json"])
+            .output()
+            .unwrap());
+        let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+        assert_eq!(v["loss"], loss);
+        assert_eq!(
+            (v["batch"].as_u64(), v["runs"].as_u64()),
+            (Some(3), Some(2))
+        );
+        let ms = v["step_ms_median"].as_f64().unwrap();
+        let rate = v["windows_per_s"].as_f64().unwrap();
+        assert!(
+            ms > 0.0 && (rate - 3.0 / (ms / 1e3)).abs() < 1e-6 * rate,
+            "{v}"
+        );
+        assert!(v["peak_rss_mib"].as_f64().unwrap() > 1.0, "{v}");
+        // Warm-up and timed steps: three finite losses.
+        let losses = v["losses"].as_array().unwrap();
+        assert_eq!(losses.len(), 3);
+        assert!(losses.iter().all(|l| l.as_f64().unwrap().is_finite()));
+    }
+    // A missing config is one error line naming it.
+    let o = dyad()
+        .args(["bench", "--train", "--config", "no/such.toml"])
+        .output()
+        .unwrap();
+    assert!(!o.status.success());
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("no/such.toml"), "{err}");
+}

@@ -27,7 +27,9 @@
 //! - [`seeding`]: the random streams keyed by (seed, stream, index) that make runs repeatable.
 //! - One training step, for benchmarks: [`Trained`] (weights, EMA, AdamW and its step) with
 //!   [`StepStats`], [`Draws`] and the objectives [`motion_objective`] and
-//!   [`trajectory_objective`] ([`Objective`]).
+//!   [`trajectory_objective`] ([`Objective`]); [`step_bench`]: a whole training step of the
+//!   motion denoiser on synthetic windows, with dyad's objective or the PyTorch anchor's
+//!   (`dyad bench --train`, `benches/train_step.rs`).
 //!
 //! Everything else (the data mix, batches, validation, gradient clipping, the EMA, the
 //! schedule, the run folder's files) is internal.
@@ -59,6 +61,7 @@ mod run_models;
 mod schedule;
 pub mod seeding;
 pub mod sequence_objective;
+pub mod step_bench;
 mod trainer;
 mod training_data;
 mod validation;
