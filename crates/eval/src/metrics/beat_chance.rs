@@ -16,7 +16,7 @@
 
 use std::collections::BTreeSet;
 
-use dyad_data::hash::Fnv1a;
+use dyad_fs::hash::Fnv1a;
 use dyad_data::skeleton::Skeleton;
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
