@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # The synthetic benchmark behind experiments/tables/synth_*.toml: makes the synthetic set,
 # trains every config of experiments/synth/ for the given training seeds, and evaluates each
-# run as the paper does (Tables 3-5: two-person task; Table 4: the interaction task with and
+# run as the paper does (Tables 3-5: two-person task, with the counterfactual probes for the
+# auto-regressive models; Table 4: the interaction task with and
 # without audio, for full and speech_null; Table 2: the single-person task on the BEAT-layout
 # clips; "w/o blending": the Full runs evaluated with alpha = 1). Everything is
 # resumable: a finished run or evaluation is skipped, an interrupted one continues.
@@ -39,7 +40,11 @@ one() {
     # A finished run resumes at its last step and stops at once.
     "$DYAD" train "experiments/synth/$config.toml" --set "experiment.seed=$seed" \
         -o "$run" --auto-resume >>"$log" 2>&1
-    "$DYAD" eval --model "$run" --data out/bench/cache -R "$R" --no-view \
+    # The counterfactual probes (docs/metrics.md) for every auto-regressive model; the LDA
+    # baselines generate whole sequences and take neither a given partner nor an activity.
+    local probes=(--probes)
+    [[ "$config" == lda_* ]] && probes=()
+    "$DYAD" eval --model "$run" --data out/bench/cache -R "$R" --no-view "${probes[@]}" \
         -o "$ev/two_person" >>"$log" 2>&1
     if [[ "$config" == full ]]; then
         "$DYAD" eval --model "$run" --data out/bench/cache -R "$R" --no-view --alpha 1 \

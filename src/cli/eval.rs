@@ -1,5 +1,5 @@
 //! `dyad eval --model <bundle|run|checkpoint> --data <cache> [--split test] [--replications R]
-//! [--task two-person|interaction|single] [--no-audio] [--alpha A] -o <dir>`: generates the split as the paper
+//! [--task two-person|interaction|single] [--no-audio] [--alpha A] [--probes] -o <dir>`: generates the split as the paper
 //! evaluates (T-pose start at each person's ground-truth first-frame placement, trajectories
 //! from the trajectory model on audio only), scores it and writes `<dir>/results.json` (mean
 //! and 95 % CI over R seeds, per-clip values, the GT row, Inf.Time) for `dyad table`.
@@ -71,6 +71,11 @@ pub struct EvalArgs {
     /// "w/o blending" ablation of Table 5).
     #[arg(long, default_value_t = dyad_runtime::GenerationOptions::default().alpha, value_parser = super::args::unit_interval)]
     pub alpha: f32,
+    /// Also run the counterfactual probes (two-person task, seed 0): own speech swapped,
+    /// partner swapped, activity at 0 and 10 (docs/metrics.md); stored as `probes` in
+    /// results.json.
+    #[arg(long)]
+    pub probes: bool,
     /// Output folder (results.json, reference/, seed-<k>/).
     #[arg(short, long)]
     pub output: PathBuf,
@@ -173,6 +178,28 @@ pub fn run_with_bar(options: &EvalOptions) -> Result<EvalSummary> {
     Ok(summary)
 }
 
+/// Runs the probes (`--probes`) with a spinner; shared with `dyad quickstart`.
+pub fn run_probes_with_bar(options: &EvalOptions) -> Result<dyad_eval::probes::ProbeResults> {
+    let bar = ProgressBar::new_spinner().with_style(
+        ProgressStyle::with_template("{spinner} probes: {msg}").expect("a valid progress template"),
+    );
+    let probe = dyad_eval::probes::ProbeOptions {
+        model: options.model.clone(),
+        checkpoint: options.checkpoint,
+        data: options.data.clone(),
+        split: options.split,
+        seed: 0,
+        alpha: options.alpha,
+    };
+    let out = dyad_eval::probes::run_probes(&probe, &mut |what| {
+        bar.set_message(what.to_string());
+        bar.tick();
+    })
+    .with_context(|| format!("probing {}", options.model.display()))?;
+    bar.finish_and_clear();
+    Ok(out)
+}
+
 /// One `dyad view` page per pair of seed 0, side by side with the ground truth.
 fn write_views(summary: &EvalSummary) -> Result<()> {
     let Some(seed0) = summary.seed_dirs.first() else {
@@ -205,6 +232,11 @@ pub fn run(args: EvalArgs) -> Result<()> {
     if args.no_audio && args.task != TaskArg::Interaction {
         bail!("--no-audio belongs to --task interaction (the two-person task always hears both)");
     }
+    if args.probes && args.task != TaskArg::TwoPerson {
+        bail!(
+            "--probes belongs to --task two-person (the probes set up their own generations of the two-person test clips)"
+        );
+    }
     let options = EvalOptions {
         model: args.model,
         checkpoint: args.checkpoint,
@@ -225,7 +257,12 @@ pub fn run(args: EvalArgs) -> Result<()> {
         output: args.output,
     };
     let started = std::time::Instant::now();
-    let summary = run_with_bar(&options)?;
+    let mut summary = run_with_bar(&options)?;
+    if args.probes {
+        let probes = run_probes_with_bar(&options)?;
+        summary.results.probes = Some(probes);
+        summary.results.write(&summary.results_path)?;
+    }
     print!(
         "{}",
         two_row_table(&summary.results, &summary.results.system)
@@ -235,6 +272,10 @@ pub fn run(args: EvalArgs) -> Result<()> {
         "{}",
         dyad_eval::report::quality_table(&summary.results, &summary.results.system)
     );
+    if let Some(p) = &summary.results.probes {
+        println!("\nCounterfactual probes:\n");
+        print!("{}", dyad_eval::report::probe_table(p));
+    }
     eprintln!(
         "evaluated {} clip(s) x {} seed(s) in {:.1} s ({} generated, {} done earlier); results {}, reference {}, generated {}",
         summary.results.clips.len() / summary.seed_dirs.len().max(1),

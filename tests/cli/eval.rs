@@ -1,7 +1,8 @@
 //! `dyad eval` end to end on a tiny dataset and a 20-step tiny model: the results file holds
 //! R seeds with mean and CI, the GT row and Inf.Time; a second run generates nothing, a run
 //! after deleting one clip's result regenerates only that clip; `dyad metrics` on the written
-//! files reproduces seed 0's numbers; the interaction task scores both directions.
+//! files reproduces seed 0's numbers; the interaction task scores both directions; `--probes`
+//! adds the counterfactual probes.
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
@@ -336,4 +337,51 @@ fn eval_writes_results_resumes_and_metrics_reproduces_it() {
         .unwrap();
     assert!(!out.status.success());
     assert!(String::from_utf8_lossy(&out.stderr).contains("--task interaction"));
+
+    // --probes: the counterfactual probes land in results.json and on the console; one test
+    // conversation gives two units (A and B generated), donors from the train split.
+    let probed = dir.path().join("probes");
+    let out = dyad()
+        .args(["eval", "-R", "1", "--no-view", "--probes", "--model"])
+        .arg(&run)
+        .arg("--data")
+        .arg(&cache)
+        .arg("-o")
+        .arg(&probed)
+        .output()
+        .unwrap();
+    ok(out.clone());
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(stdout.contains("audio sensitivity"), "{stdout}");
+    assert!(stdout.contains("Motion-quality battery"), "{stdout}");
+    let r = json(&probed.join("results.json"));
+    let p = &r["probes"];
+    assert_eq!(p["units"].as_array().unwrap().len(), 2, "{p}");
+    assert_eq!(p["donor_split"], "train");
+    assert!(p["ground_truth_difference"].as_f64().unwrap() > 0.0, "{p}");
+    for key in ["audio_sensitivity", "partner_sensitivity", "seed_spread"] {
+        assert!(p[key].as_f64().unwrap() >= 0.0, "{key}: {p}");
+    }
+    // A different seed changes a diffusion model's motion.
+    assert!(p["seed_spread"].as_f64().unwrap() > 0.0, "{p}");
+    // BA's chance level, the battery and its ratios to the ground truth are in the file.
+    for key in ["ba_gain", "jerk_p50", "hand_speed_p95", "facing", "drift"] {
+        assert!(r["metrics"][key]["mean"].is_number(), "{key}: {r}");
+    }
+    assert!(
+        r["ratios"]["jerk_p50"]["mean"].as_f64().unwrap() > 0.0,
+        "{r}"
+    );
+    // The probes belong to the two-person task.
+    let out = dyad()
+        .args(["eval", "--probes", "--task", "interaction", "--model"])
+        .arg(&run)
+        .arg("--data")
+        .arg(&cache)
+        .arg("-o")
+        .arg(dir.path().join("y"))
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    assert!(String::from_utf8_lossy(&out.stderr).contains("--task two-person"));
 }

@@ -12,6 +12,8 @@
 //! read or pair. [`results`] is the results file of one evaluated system (mean and 95 % CI over
 //! seeds plus per-clip values) that `dyad eval` writes and [`table`] renders into the paper's
 //! tables (Markdown, CSV, LaTeX); [`report`] prints the battery beside the ground truth.
+//! [`probes`] are the counterfactual probes of `dyad eval --probes` (audio sensitivity,
+//! partner sensitivity, activity response).
 //! [`run`] is `dyad eval`: it generates a split of a prepared
 //! cache with `dyad-runtime` ([`mod@reference`] loads the ground truth and its WAVs), writes both
 //! sets in the layout below, scores them with [`files`] + [`score::score_sets`] and writes the
@@ -76,6 +78,7 @@ pub mod frechet;
 pub mod metric;
 pub mod metrics;
 pub mod positions;
+pub mod probes;
 pub mod reference;
 pub mod report;
 pub mod results;

@@ -1,6 +1,7 @@
 //! Console reports of one results file beside its ground truth: the quality battery as one
-//! row per figure (what `dyad eval` prints under the paper's table), and a one-row headline
-//! of the figures a user checks first (what `dyad quickstart` ends with).
+//! row per figure (what `dyad eval` prints under the paper's table), a one-row headline of
+//! the figures a user checks first (what `dyad quickstart` ends with), and the counterfactual
+//! probes.
 
 use std::fmt::Write as _;
 
@@ -90,6 +91,66 @@ pub fn headline_table(results: &SystemResults, label: &str) -> String {
         let _ = write!(s, " {} |", cell(m, gt(results, m)));
     }
     s.push('\n');
+    s
+}
+
+fn opt(v: Option<f64>) -> String {
+    v.map_or("-".into(), |x| format!("{x:.3}"))
+}
+
+/// The probes ([`crate::probes`]) as a Markdown table: each sensitivity with the mean raw
+/// distance behind it.
+pub fn probe_table(p: &crate::probes::ProbeResults) -> String {
+    let raw = |f: fn(&crate::probes::ProbeUnit) -> f64| {
+        let n = p.units.len().max(1) as f64;
+        p.units.iter().map(f).sum::<f64>() / n
+    };
+    let mut s = String::new();
+    let _ = writeln!(
+        s,
+        "| probe (seed {}, {} unit(s), donors from {}) | motion change | relative to the GT's between-clip difference |",
+        p.seed,
+        p.units.len(),
+        p.donor_split
+    );
+    let _ = writeln!(s, "|---|---:|---:|");
+    let _ = writeln!(
+        s,
+        "| GT between clips | {:.4} m | 1 |",
+        p.ground_truth_difference
+    );
+    for (what, d, rel) in [
+        (
+            "(a) own speech swapped: audio sensitivity",
+            raw(|u| u.own_speech),
+            p.audio_sensitivity,
+        ),
+        (
+            "(b) partner swapped: partner sensitivity",
+            raw(|u| u.partner),
+            p.partner_sensitivity,
+        ),
+        (
+            "seed + 1 (the generator's own spread)",
+            raw(|u| u.seed),
+            p.seed_spread,
+        ),
+    ] {
+        let _ = writeln!(s, "| {what} | {d:.4} m | {} |", opt(rel));
+    }
+    let _ = writeln!(
+        s,
+        "| (c) activity 0 -> 10: activity response | Dyn {:.2} -> {:.2} m/10 s | {} (GT between clips: {:.2} m/10 s) |",
+        p.activity_dyn[0],
+        p.activity_dyn[1],
+        opt(p.activity_response),
+        p.ground_truth_dyn_difference
+    );
+    s.push_str(
+        "motion change: pose distance of the generated person (heading-aligned root-relative \
+         upper body, metres) to its base generation; about 0 = the model ignores the condition \
+         (docs/metrics.md)\n",
+    );
     s
 }
 

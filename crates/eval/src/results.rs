@@ -147,6 +147,9 @@ pub struct SystemResults {
     /// ground truth was scored), and in version-1 files.
     #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
     pub ratios: BTreeMap<Metric, MetricSummary>,
+    /// The counterfactual probes (`dyad eval --probes`, [`crate::probes`]); absent without.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub probes: Option<crate::probes::ProbeResults>,
 }
 
 /// Why a results file could not be used.
@@ -294,6 +297,7 @@ impl SystemResults {
             inference_time,
             skipped: skipped(&reps),
             ratios: ratios(&reps, ground_truth),
+            probes: None,
         })
     }
 

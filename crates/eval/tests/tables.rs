@@ -48,6 +48,7 @@ fn results(
         inference_time: None,
         skipped: BTreeMap::new(),
         ratios: BTreeMap::new(),
+        probes: None,
     }
 }
 
