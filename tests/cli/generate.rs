@@ -11,7 +11,7 @@ use dyad_data::layout::{MOTION_DIM, ROOT};
 use dyad_data::skeleton::{Side, Skeleton};
 
 use crate::common::fixtures::{Trained, quickstart_model};
-use crate::common::{dyad_serial, succeeded};
+use crate::common::{dyad, dyad_serial, succeeded};
 
 /// The quickstart's model and the conversations' voices.
 fn trained() -> (&'static Trained, Vec<PathBuf>) {
@@ -475,13 +475,15 @@ fn bench_times_both_paths() {
 #[test]
 fn bench_train_times_steps_of_both_objectives() {
     for loss in ["dyad", "anchor"] {
-        let out = ok(dyad()
-            .args([
-                "bench", "--train", "--size", "tiny", "--batch", "3", "--loss", loss,
-            ])
-            .args(["--runs", "2", "--warmup", "1", "--json"])
-            .output()
-            .unwrap());
+        let out = succeeded(
+            dyad()
+                .args([
+                    "bench", "--train", "--size", "tiny", "--batch", "3", "--loss", loss,
+                ])
+                .args(["--runs", "2", "--warmup", "1", "--json"])
+                .output()
+                .unwrap(),
+        );
         let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
         assert_eq!(v["loss"], loss);
         assert_eq!(

@@ -227,6 +227,13 @@ fn main() {
                 TensorData::new(vec![true; 2 * b], [b, 2]),
                 d,
             )),
+            anchor: traj.has_anchor().then(|| {
+                let pair = stack(&items, 1, 2 * TRAJ_DIM, |i| &i.pair_anchor, d);
+                [
+                    pair.clone().narrow(2, 0, TRAJ_DIM),
+                    pair.narrow(2, TRAJ_DIM, TRAJ_DIM),
+                ]
+            }),
         };
         let mut rng = ChaCha8Rng::seed_from_u64(5);
         let out = diffusion
