@@ -36,7 +36,10 @@ fn smoothstep(x: f64) -> f64 {
 
 impl DeadBlend {
     /// Blends the first `self.frames` rows of `clip` (world-space motion rows) from the
-    /// extrapolation of `previous` (the last two played rows, older first) in place.
+    /// extrapolation of `previous` (the last two played rows, older first) in place. A clip
+    /// shorter than `M` (the last window of a stream) gets the first frames of the same
+    /// schedule: its frame `i` is weighted `smoothstep(i / M)`, never the new clip's own pose at
+    /// once.
     pub fn apply(&self, previous: [&[f32]; 2], clip: &mut [Vec<f32>]) {
         let m = self.frames.min(clip.len());
         if m == 0 {
@@ -59,7 +62,7 @@ impl DeadBlend {
             let k = (i + 1) as f64;
             // Distance travelled by a velocity decaying by `decay` per frame, over k frames.
             let travelled = decay * (1.0 - decay.powf(k)) / (1.0 - decay);
-            let w = smoothstep(k / m as f64);
+            let w = smoothstep(k / self.frames as f64);
             let new = decode_motion_frame(row);
             let rotations: Vec<Quat> = last
                 .rotations
@@ -115,6 +118,22 @@ mod tests {
         }
         // Contacts are the new clip's.
         assert_eq!(decode_motion_frame(&clip[0]).contact, [0.0, 1.0]);
+    }
+
+    #[test]
+    fn a_clip_shorter_than_the_blend_follows_the_same_schedule() {
+        // The last window of a stream may play a single frame: it must start from the
+        // extrapolation as a full clip's first frame does, not jump to the new clip.
+        let (p0, p1) = (row(0.0, 0.0), row(0.02, 0.01));
+        let full: Vec<Vec<f32>> = (0..12).map(|i| row(0.5 + 0.02 * i as f64, 0.3)).collect();
+        let blend = DeadBlend::default();
+        let mut whole = full.clone();
+        blend.apply([&p0, &p1], &mut whole);
+        for n in 1..4 {
+            let mut short = full[..n].to_vec();
+            blend.apply([&p0, &p1], &mut short);
+            assert_eq!(short[..], whole[..n], "{n} frames");
+        }
     }
 
     #[test]
