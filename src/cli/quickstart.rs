@@ -4,7 +4,8 @@
 //! with `base.toml`, so the run is reproducible from there), generate a two-person clip from
 //! the test split's first pair of voices (`generate/`: BVH, WAV, previews, `view.html`),
 //! evaluate the test split as the paper does (`eval/`, R = 2 seeds) and print the Ours-vs-GT
-//! table, then a summary naming every output.
+//! table and the quality battery's headline figures beside the ground truth (BA_gain, jerk,
+//! hand speed, drift, facing), then a summary naming every output.
 
 use super::prepare::run_prepare;
 use anyhow::{Context, Result};
@@ -185,8 +186,15 @@ pub fn run(args: QuickstartArgs) -> Result<()> {
         "{}",
         super::eval::two_row_table(&eval.results, "Ours (tiny)")
     );
+    println!(
+        "\nDoes it move like the data? BA_gain (BA over random onsets), median upper-body jerk (m/s^3), p95 hand speed (m/s), the pair's drift (m per 10 s) and facing the partner, beside the ground truth (docs/metrics.md):\n"
+    );
+    print!(
+        "{}",
+        dyad_eval::report::headline_table(&eval.results, "Ours (tiny)")
+    );
     eprintln!(
-        "\ndone in {:.1} s (training and earlier steps {:.1} s, generation + evaluation {:.1} s). Outputs:\n  dataset       {}\n  cache         {} (manifest {})\n  run           {} (loss curve {})\n  generated     {} (clip.a/b.bvh, clip.a/b.wav, motion.npz, timing.json, preview.png, preview.gif)\n  viewer        {}\n  evaluation    {} (reference/, seed-<k>/ in the `dyad metrics` layout)\n  results       {}\nRender a paper table from results with `dyad table experiments/tables/table3.toml`.",
+        "\ndone in {:.1} s (training and earlier steps {:.1} s, generation + evaluation {:.1} s). Outputs:\n  dataset       {}\n  cache         {} (manifest {})\n  run           {} (loss curve {})\n  generated     {} (clip.a/b.bvh, clip.a/b.wav, motion.npz, timing.json, preview.png, preview.gif)\n  viewer        {}\n  evaluation    {} (reference/, seed-<k>/ in the `dyad metrics` layout)\n  results       {}\nRender a paper table from results with `dyad table experiments/tables/table3.toml`, the whole quality battery with `dyad table experiments/tables/quality_quickstart.toml --results-root {}`.",
         t0.elapsed().as_secs_f64(),
         t_train,
         t0.elapsed().as_secs_f64() - t_train,
@@ -199,6 +207,7 @@ pub fn run(args: QuickstartArgs) -> Result<()> {
         view.display(),
         eval_dir.display(),
         eval.results_path.display(),
+        args.output.display(),
     );
     Ok(())
 }

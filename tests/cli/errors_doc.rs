@@ -237,6 +237,25 @@ const CASES: &[Case] = &[
         },
     },
     Case {
+        what: "a synthetic set made by an older generator (before issue 22)",
+        make: |d| {
+            let data = d.join("synth");
+            let made = dyad().args(["synth", "-o"]).arg(&data).output().unwrap();
+            assert!(made.status.success(), "dyad synth failed");
+            let sidecar = data.join("synth_truth.json");
+            let mut truth: serde_json::Value =
+                serde_json::from_slice(&std::fs::read(&sidecar).unwrap()).unwrap();
+            truth.as_object_mut().unwrap().remove("generator");
+            std::fs::write(&sidecar, serde_json::to_vec(&truth).unwrap()).unwrap();
+            let mut c = dyad();
+            c.args(["prepare", "synth"])
+                .arg(&data)
+                .arg("-o")
+                .arg(d.join("cache"));
+            c
+        },
+    },
+    Case {
         what: "a bad `DYAD_FAILPOINT` (tests only)",
         make: |d| {
             let mut c = train_tiny(d, "train.lr=1e-3");

@@ -141,11 +141,12 @@ fn scores_what_it_can_and_lists_the_unreadable_bvh_and_the_unpaired_wav() {
     assert_eq!(problems.len(), 2, "{problems:?}");
     assert!(v["reference_problems"].as_array().unwrap().is_empty());
     assert_eq!(v["only_reference"], serde_json::json!(["talk2"]));
-    // Per-clip values: the single clip against itself has FPD 0.
+    // Per-clip values: the single clip against itself has FPD 0 (up to the rounding of the
+    // covariance square root, about 1e-6 m^2 on the synthetic clip).
     let clips = v["scores"]["clips"].as_array().unwrap();
     let solo = clips.iter().find(|c| c["name"] == "solo").unwrap();
     assert!(
-        solo["metrics"]["fpd"].as_f64().unwrap().abs() < 1e-6,
+        solo["metrics"]["fpd"].as_f64().unwrap().abs() < 1e-5,
         "{solo}"
     );
     assert_eq!(

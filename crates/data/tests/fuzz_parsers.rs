@@ -281,6 +281,7 @@ fn fuzz_cache_header() {
         config: serde_json::json!({"fps": 30.0, "seed": 0}),
         clips: vec![entry_of(&clip), entry_of(&tiny_clip(1, 1))],
         stats: None,
+        synth_generator: None,
     };
     let seeds = vec![serde_json::to_vec_pretty(&header).unwrap()];
     let dict: &[&[u8]] = &[

@@ -217,3 +217,74 @@ fn unreadable_clips_are_skipped_with_the_reason() {
     let report = std::fs::read_to_string(out.join("report.txt")).unwrap();
     assert!(report.contains("skipped (2)"), "{report}");
 }
+
+#[test]
+fn synthetic_data_of_an_older_generator_is_refused_not_mixed() {
+    let tmp = tempfile::tempdir().unwrap();
+    let (data, out) = (tmp.path().join("synth"), tmp.path().join("cache"));
+    let truth = small_set(&data);
+    assert_eq!(truth.generator, dyad_data::dataset::SYNTH_GENERATOR_VERSION);
+    prepare(
+        DatasetKind::Synth,
+        &data,
+        &out,
+        &config(),
+        false,
+        &mut |_| {},
+    )
+    .unwrap();
+    // The cache records the generator, and opens.
+    let header: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(out.join("cache.json")).unwrap()).unwrap();
+    assert_eq!(
+        header["synth_generator"],
+        dyad_data::dataset::SYNTH_GENERATOR_VERSION
+    );
+    open_verified(&out).unwrap();
+
+    // A cache prepared before the generator had versions (no `synth_generator`): refused
+    // with one line that says what to re-run.
+    let mut old = header.clone();
+    old.as_object_mut().unwrap().remove("synth_generator");
+    std::fs::write(out.join("cache.json"), serde_json::to_vec(&old).unwrap()).unwrap();
+    let err = open_verified(&out).unwrap_err().to_string();
+    assert!(
+        err.contains("generator version 1") && err.contains("re-run `dyad synth -o"),
+        "{err}"
+    );
+    assert!(!err.contains('\n'), "one line: {err}");
+
+    // A set whose sidecar has no generator (the generator before issue 22) is not prepared.
+    let sidecar = data.join(dyad_data::dataset::SYNTH_SIDECAR);
+    let mut side: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(&sidecar).unwrap()).unwrap();
+    side.as_object_mut().unwrap().remove("generator");
+    std::fs::write(&sidecar, serde_json::to_vec(&side).unwrap()).unwrap();
+    let err = prepare(
+        DatasetKind::Synth,
+        &data,
+        &tmp.path().join("cache2"),
+        &config(),
+        false,
+        &mut |_| {},
+    )
+    .unwrap_err();
+    assert!(matches!(err, PrepareError::SynthGenerator { .. }), "{err}");
+    assert!(err.to_string().contains("version 1"), "{err}");
+    // Without a sidecar at all, the version is unknown: refused too.
+    std::fs::remove_file(&sidecar).unwrap();
+    let err = prepare(
+        DatasetKind::Synth,
+        &data,
+        &tmp.path().join("cache3"),
+        &config(),
+        false,
+        &mut |_| {},
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(
+        err.contains("unknown (no readable synth_truth.json)"),
+        "{err}"
+    );
+}

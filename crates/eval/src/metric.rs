@@ -112,10 +112,13 @@ pub enum Metric {
     /// Fraction of one-speaker frames on which the listener faces the speaker
     /// ([`crate::metrics::quality::facing`]).
     ListenerFacing,
+    /// Fraction of turn changes on which the new listener turns towards the new speaker
+    /// ([`crate::metrics::quality::turns`]).
+    TurnResponse,
 }
 
 impl Metric {
-    pub const ALL: [Metric; 28] = [
+    pub const ALL: [Metric; 29] = [
         Metric::Fpd,
         Metric::Ba,
         Metric::Div,
@@ -144,6 +147,7 @@ impl Metric {
         Metric::Close,
         Metric::Facing,
         Metric::ListenerFacing,
+        Metric::TurnResponse,
     ];
 
     /// The paper's eight metrics (SPEC 7), in [`Metric::ALL`] order.
@@ -189,6 +193,7 @@ impl Metric {
             Metric::Close => "close",
             Metric::Facing => "facing",
             Metric::ListenerFacing => "listener_facing",
+            Metric::TurnResponse => "turn_response",
         }
     }
 
@@ -228,6 +233,7 @@ impl Metric {
             Metric::Close => "Close",
             Metric::Facing => "Facing",
             Metric::ListenerFacing => "Listener facing",
+            Metric::TurnResponse => "Turn response",
         }
     }
 
@@ -250,6 +256,7 @@ impl Metric {
                 "fraction of frames"
             }
             Metric::Facing | Metric::ListenerFacing => "fraction of frames",
+            Metric::TurnResponse => "fraction of turn changes",
             Metric::ToeHeightP50 | Metric::ToeHeightP95 => "m",
             Metric::Drift => "m per 10 s",
             Metric::VelocityCosine => "cosine in [-1, 1]",
@@ -294,7 +301,8 @@ impl Metric {
             | Metric::Skate
             | Metric::Close
             | Metric::Facing
-            | Metric::ListenerFacing => 1e-3,
+            | Metric::ListenerFacing
+            | Metric::TurnResponse => 1e-3,
             _ => 1e-9,
         }
     }

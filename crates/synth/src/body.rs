@@ -5,11 +5,14 @@
 //! world frame (metres).
 //!
 //! Per frame: the hips get the root yaw; the spine, neck and head share the look yaw
-//! (10/10/15/25/40 %) and the nod pitch (neck 40 %, head 60 %), the spine also the event lean
-//! and a slow breathing sway; FK of that gives the shoulders, hips and chest frame. Each
-//! wrist target is the gesture offset (standing) or the rest offset plus an arm swing that
-//! follows the opposite foot (walking), in the chest frame, blended towards an interaction's
-//! world target by its weight; each ankle target comes from the foot plan with the foot kept
+//! (25/25/20/10/20 %: the shoulders turn with most of the look, so a turn towards the
+//! partner shows in the upper body) and the nod pitch (the spine 45 % shared over its three
+//! joints, neck 30 %, head 40 %), the spine also the event lean and a slow breathing sway; FK
+//! of that gives the shoulders, hips and chest frame. Each wrist target is the gesture offset
+//! (the rest offset outside gestures; the speaker gestures standing and walking) plus, while
+//! walking, an arm swing that follows the opposite foot (7.5 cm at most), in the chest frame,
+//! blended towards an interaction's world target by its weight; each ankle target comes from
+//! the foot plan with the foot kept
 //! flat at its planned yaw. Two-bone IK ([`super::ik`]) solves arms and legs in world space,
 //! and `local = parent_world^-1 * world` brings them back to local rotations. The four
 //! fingers are relaxed (each of their first three joints curled 12-22 degrees towards the
@@ -130,11 +133,11 @@ pub fn animate(
         let lean = p.interactions.lean(t);
         let breath = 0.015 * (TAU * t / 4.0 + p.breath_phase).sin();
         let look = p.look[f];
-        for (j, share) in body.spine.iter().zip([0.10, 0.10, 0.15]) {
-            local[*j] = yaw(look * share) * pitch((lean + breath) / 3.0);
+        for (j, share) in body.spine.iter().zip([0.25, 0.25, 0.20]) {
+            local[*j] = yaw(look * share) * pitch((lean + breath + 0.45 * p.nods[f]) / 3.0);
         }
-        local[body.neck] = yaw(look * 0.25) * pitch(p.nods[f] * 0.4);
-        local[body.head] = yaw(look * 0.40) * pitch(p.nods[f] * 0.6);
+        local[body.neck] = yaw(look * 0.10) * pitch(p.nods[f] * 0.3);
+        local[body.head] = yaw(look * 0.20) * pitch(p.nods[f] * 0.4);
         for &(j, side) in &body.fingers {
             // Left fingers point +X: curling towards the palm (-Y) is a negative turn about Z.
             local[j] = Quat::from_axis_angle(Vec3::Z, side * p.finger_curl);
@@ -146,10 +149,9 @@ pub fn animate(
             // Arm swing: this hand forward when the opposite foot is forward.
             let other_foot = p.feet.ankle[1 - hand][f];
             let forward = hips.rotate(Vec3::Z);
-            let swing = 0.35 * (other_foot - root).dot(forward);
-            let walking = p.gestures.rest(hand) + Vec3::new(0.0, 0.0, swing.clamp(-0.15, 0.15));
-            let gesture = p.gestures.offset(hand, t);
-            let offset = walking.lerp(gesture, standing);
+            let swing = 0.5 * 0.35 * (other_foot - root).dot(forward);
+            let swing = Vec3::new(0.0, 0.0, swing.clamp(-0.075, 0.075)) * (1.0 - standing);
+            let offset = p.gestures.offset(hand, t) + swing;
             let mut target = chest.0 + chest.1.rotate(offset);
             let mut pole = chest.1.rotate(rest_pole[hand]);
             if let Some(h) = p.interactions.hand(p.scene, p.person, hand, t, chest) {

@@ -113,7 +113,7 @@ impl Clip<'_> {
             .map(|f| self.scene.pose_at(p, f as f64 / self.fps))
             .collect();
         let feet = gait::plan(&b.legs, &roots, self.fps);
-        let nods = head::nods(own, self.fps, self.frames);
+        let nods = head::nods(own, &gestures, self.fps, self.frames);
         let mut body_rng = s(domain::BODY);
         let drift = body_rng.random_range(0.0..std::f64::consts::TAU);
         let look = head::look(

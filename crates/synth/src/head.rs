@@ -4,44 +4,42 @@
 //! nod pitch (radians, positive bows the head forward: a rotation about +X takes the facing
 //! +Z towards -Y) and a look yaw relative to the hips (radians, positive turns left).
 //!
-//! * Speaker nods: a 4 degree raised-cosine pulse, 0.35 s wide, peaking 80 ms after each
-//!   stressed onset.
+//! * Speaker beats: the head and torso bob with the hands' strokes: over each stroke loop
+//!   ([`GesturePlan::stroke_phase`] `u`) a dip of `10 deg (1 - cos(2 pi smoothstep(u))) / 2`,
+//!   zero and still exactly on each stroke onset, so the upper body's speed minima fall on
+//!   the beats (and nowhere in between). [`super::body`] gives the spine a share of it too.
 //! * Listener nods: the scripted nods in the partner's pauses, two dips of 9 degrees over
 //!   0.6 s (`sin^2(2 pi u)`).
 //! * Look: towards the partner's root (clamped to +-57 degrees), fully while the partner
-//!   speaks, half while speaking oneself, 70 % otherwise; followed with a first-order lag
-//!   (time constant 0.35 s) so turns are smooth. Without a partner (BEAT clips) the gaze
-//!   drifts slowly (+-10 degrees, 7 s period).
+//!   speaks, 10 % while speaking oneself, and between turns as for whoever spoke last;
+//!   followed with a first-order lag (time constant 0.35 s) so turns are smooth. So when the
+//!   partner takes the turn, the new listener turns towards it within about a second.
+//!   Without a partner (BEAT clips) the gaze drifts slowly (+-10 degrees, 7 s period).
 
+use super::gesture::GesturePlan;
 use super::scene::Scene;
 use super::script::PersonScript;
 use std::f64::consts::{PI, TAU};
 
-const SPEAKER_NOD: f64 = 4.0 * PI / 180.0;
+const SPEAKER_BOB: f64 = 10.0 * PI / 180.0;
 const LISTENER_NOD: f64 = 9.0 * PI / 180.0;
 const MAX_LOOK: f64 = 1.0;
 const LOOK_TAU: f64 = 0.35;
 
-/// Per-frame head pitch from nods.
-pub fn nods(own: &PersonScript, fps: f64, frames: usize) -> Vec<f64> {
-    let stressed: Vec<f64> = own
-        .phrases
-        .iter()
-        .filter(|p| !p.backchannel)
-        .flat_map(|p| p.syllables.iter())
-        .filter(|s| s.stress)
-        .map(|s| s.onset + 0.08)
-        .collect();
+fn smoothstep(u: f64) -> f64 {
+    let u = u.clamp(0.0, 1.0);
+    u * u * (3.0 - 2.0 * u)
+}
+
+/// Per-frame head and torso pitch: the speaker's beat bob on the strokes of `gestures` and
+/// the listener's nods.
+pub fn nods(own: &PersonScript, gestures: &GesturePlan, fps: f64, frames: usize) -> Vec<f64> {
     (0..frames)
         .map(|f| {
             let t = f as f64 / fps;
-            let mut pitch = 0.0;
-            for &c in &stressed {
-                let x = (t - c) / 0.35;
-                if x.abs() < 0.5 {
-                    pitch += SPEAKER_NOD * 0.5 * (1.0 + (TAU * x).cos());
-                }
-            }
+            let mut pitch = gestures.stroke_phase(t).map_or(0.0, |u| {
+                SPEAKER_BOB * 0.5 * (1.0 - (TAU * smoothstep(u)).cos())
+            });
             for n in &own.listener_nods {
                 if n.contains(t) {
                     let u = (t - n.start) / n.len();
@@ -75,6 +73,8 @@ pub fn look(
 ) -> Vec<f64> {
     let alpha = 1.0 - (-1.0 / (fps * LOOK_TAU)).exp();
     let mut y = 0.0;
+    // Who spoke last: the look holds between turns and turns when the other one starts.
+    let mut last_partner = false;
     (0..frames)
         .map(|f| {
             let t = f as f64 / fps;
@@ -85,13 +85,12 @@ pub fn look(
                     let (ox, oz, _) = scene.pose_at(other, t);
                     // Bearing of the partner: 0 straight ahead (sin yaw, cos yaw), positive to the left.
                     let towards = wrap((ox - x).atan2(oz - z) - yaw).clamp(-MAX_LOOK, MAX_LOOK);
-                    let weight = if speaking(script, t) {
-                        1.0
+                    if speaking(script, t) {
+                        last_partner = true;
                     } else if speaking(own, t) {
-                        0.5
-                    } else {
-                        0.7
-                    };
+                        last_partner = false;
+                    }
+                    let weight = if last_partner { 1.0 } else { 0.1 };
                     towards * weight
                 }
             };
@@ -110,6 +109,7 @@ mod tests {
     use super::*;
     use crate::config::SynthConfig;
     use crate::script::Span;
+    use dyad_data::rotation::Vec3;
     use rand::SeedableRng;
     use rand_chacha::ChaCha8Rng;
 
@@ -142,7 +142,13 @@ mod tests {
             got.signum() == bearing.signum() && got.abs() > 0.9 * MAX_LOOK,
             "{got}"
         );
-        let pitch = nods(&listener, fps, 600);
+        let plan = GesturePlan::new(
+            &[],
+            [Vec3::ZERO; 2],
+            [Vec3::ZERO; 2],
+            &mut ChaCha8Rng::seed_from_u64(1),
+        );
+        let pitch = nods(&listener, &plan, fps, 600);
         assert!(pitch[(3.15 * fps) as usize] > 0.8 * LISTENER_NOD);
         assert_eq!(pitch[(2.0 * fps) as usize], 0.0);
     }

@@ -10,11 +10,20 @@
 //! Data flow per clip: [`script`] (who says which syllable when; turn-taking, pauses,
 //! backchannels, listener nods) and [`scene`] (phases, root paths in a shared world frame,
 //! scripted interactions) -> [`speech`] (speech-like audio from the syllables) and
-//! [`gesture`] (beat strokes on the own onsets), [`head`] (nods, turning towards the
-//! partner), [`gait`] (foot placement), [`interaction`] (hand targets meeting between the
+//! [`gesture`] (beat strokes on the own onsets, a beat every 0.27 s or more, the hands
+//! swaying open over a phrase), [`head`] (the speaker's head and torso bobbing on the
+//! strokes, listener nods, the upper body turning towards whoever speaks), [`gait`] (foot placement), [`interaction`] (hand targets meeting between the
 //! persons) -> [`body`] (two-bone [`ik`] in world space, back to local rotations on the
 //! 65-joint rig) -> [`clip`] -> [`writer`] (BVH, WAV, BEAT retargeting, split CSV) and
 //! [`truth`] (the `synth_truth.json` sidecar).
+//!
+//! Couplings you can measure (generator version 2, [`GENERATOR_VERSION`], issue 22): on the
+//! evaluator's own quality battery (`docs/metrics.md`) the ground truth of the default set's
+//! test split shows a speak/listen hand-speed ratio of about 2.5, BA_gain about 0.12, the
+//! listener facing the speaker on about 77 % of one-speaker frames and a turn response (the
+//! listener's upper body turning to a new speaker within 1 s). Every set records its version in
+//! the sidecar and every cache prepared from it in its header; data of another version is
+//! refused with one line (`dyad_data::dataset::prepare::check_synth_generator`).
 //!
 //! Determinism: every random choice comes from a ChaCha8 stream seeded with the config's
 //! seed and a stream id naming what it drives ([`stream`]); nothing iterates a hash map; the
@@ -45,6 +54,11 @@ pub mod writer;
 pub use config::{InteractionKind, SynthConfig};
 pub use truth::{BeatTruth, ConversationTruth, EventTruth, PersonTruth, SynthTruth};
 pub use writer::{BEAT_FPS, INTERACT_FPS, SIDECAR, generate};
+
+/// The generator version this crate makes, written into every sidecar
+/// ([`SynthTruth::generator`]) and checked by `dyad prepare` and every cache opening
+/// (`dyad_data::dataset::SYNTH_GENERATOR_VERSION`, the one definition).
+pub const GENERATOR_VERSION: u32 = dyad_data::dataset::SYNTH_GENERATOR_VERSION;
 
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;

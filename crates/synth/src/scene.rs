@@ -6,11 +6,11 @@
 //! interpolated with smoothstep between keys (zero velocity at every key).
 //!
 //! A conversation runs through seven phases (fractions of the clip, jittered +-10 %):
-//! stand apart at 2.4-3 m, each person angled up to 25 degrees away (0.16, a mutual wave may
+//! stand apart at 2.4-3 m, each person angled 20-40 degrees away (0.16, a mutual wave may
 //! happen here); approach to the first interaction's distance (0.10); face each other with a
-//! handshake or high-five (0.22); turn to stand side by side 0.8 m apart facing the same way
-//! (0.06); walk side by side at `walk_speed` (0.18); turn to face each other at the second
-//! interaction's distance (0.06); face each other with the second interaction (0.22). The
+//! handshake or high-five (0.24); turn to stand side by side 0.8 m apart facing the same way
+//! (0.05); walk side by side at `walk_speed` (0.14); turn to face each other at the second
+//! interaction's distance (0.05); face each other with the second interaction (0.26). The
 //! whole layout is then rotated by a random yaw and shifted by a random offset, so the world
 //! frame is shared by both persons but differs per conversation.
 
@@ -155,7 +155,7 @@ impl Scene {
             TurnToFace,
             Face,
         ];
-        let base = [0.16, 0.10, 0.22, 0.06, 0.18, 0.06, 0.22];
+        let base = [0.16, 0.10, 0.24, 0.05, 0.14, 0.05, 0.26];
         let jittered: Vec<f64> = base
             .iter()
             .map(|f| f * rng.random_range(0.9..1.1))
@@ -200,7 +200,13 @@ impl Scene {
         let start_gap = rng.random_range(2.4..3.0);
         let side_gap = 0.8;
         let walk = cfg.walk_speed * phases[4].span.len();
-        let angled = [rng.random_range(-0.45..0.45), rng.random_range(-0.45..0.45)];
+        // Each person angled 20-40 degrees to a random side: the partner is off to one side,
+        // so a listener turns its upper body towards the speaker.
+        let mut angle = || {
+            let side = if rng.random_bool(0.5) { 1.0 } else { -1.0 };
+            side * rng.random_range(0.35..0.7)
+        };
+        let angled = [angle(), angle()];
         let (d1, d2) = (distance(first), distance(second));
         // Scene-local layout for person A (index 0); B mirrors it in x with the opposite yaw.
         let layout = |p: usize| -> Vec<Key> {

@@ -16,10 +16,18 @@ use serde::{Deserialize, Serialize};
 /// Version of the sidecar's layout; bumped on any change of meaning.
 pub const TRUTH_FORMAT: u32 = 1;
 
+fn first_generator() -> u32 {
+    1
+}
+
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct SynthTruth {
     pub format: u32,
+    /// The generator version that made the set ([`crate::GENERATOR_VERSION`]); sidecars of
+    /// the generator before versions have none and read as 1.
+    #[serde(default = "first_generator")]
+    pub generator: u32,
     /// The config the set was generated with (including the seed).
     pub config: SynthConfig,
     pub conversations: Vec<ConversationTruth>,

@@ -71,7 +71,7 @@ const BEAT_NAMES: [&str; 30] = [
     "hanieh",
     "katya",
 ];
-pub const SIDECAR: &str = "synth_truth.json";
+pub const SIDECAR: &str = dyad_data::dataset::SYNTH_SIDECAR;
 
 fn io(action: &'static str, path: &Path) -> impl FnOnce(std::io::Error) -> SynthError {
     let path = path.to_path_buf();
@@ -269,6 +269,7 @@ pub fn generate(
     }
     let truth = SynthTruth {
         format: TRUTH_FORMAT,
+        generator: crate::GENERATOR_VERSION,
         config: cfg.clone(),
         conversations,
         beat,

@@ -113,7 +113,9 @@ fn speaker_wrist_speed_minima_fall_on_own_syllable_onsets() {
                     if in_event || !moving || !settled(&c.phases, t, 0.5) {
                         continue;
                     }
-                    if speed[f] < speed[f - 1] && speed[f] <= speed[f + 1] {
+                    // A beat as BA sees it: the lowest speed within +-7 frames.
+                    let (lo, hi) = (f.saturating_sub(7), (f + 7).min(n - 1));
+                    if (lo..=hi).all(|g| g == f || speed[f] < speed[g]) {
                         minima += 1;
                         near_own += (nearest(own, t) <= 2.0 / fps + 1e-9) as usize;
                         near_partner += (nearest(partner, t) <= 2.0 / fps + 1e-9) as usize;

@@ -94,6 +94,12 @@ pub struct CacheHeader {
     /// and only a standardised training refuses them.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub stats: Option<FeatureStats>,
+    /// For a synthetic set: the generator version it was made by
+    /// ([`super::SYNTH_GENERATOR_VERSION`]); absent in caches of other kinds and in caches
+    /// prepared before issue 22 (which [`super::prepare::open_verified`] refuses for a
+    /// synthetic set).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub synth_generator: Option<u32>,
 }
 
 /// A fingerprint: [`Fnv1a`] over parts, each followed by a `0xff` separator (stable across platforms and
@@ -340,6 +346,7 @@ mod tests {
             config: serde_json::json!({}),
             clips: vec![entry],
             stats: None,
+            synth_generator: None,
         }
     }
 

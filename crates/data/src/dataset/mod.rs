@@ -23,6 +23,9 @@ pub use beat::scan_beat;
 pub use clip::{ClipData, PersonTrack, Split};
 pub use interact::scan_interact;
 pub use normalise::{Normalisation, NormalisationMode};
-pub use source::{ClipSource, DatasetKind, PersonFiles, Scan, ScanError, Skipped};
+pub use source::{
+    ClipSource, DatasetKind, PersonFiles, SYNTH_GENERATOR_VERSION, SYNTH_SIDECAR, Scan, ScanError,
+    Skipped, synth_generator_of,
+};
 pub use stats::{FeatureStats, StatsError};
 pub use window::{MixedDataset, WindowConfig, WindowDataset, WindowItem};

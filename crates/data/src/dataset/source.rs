@@ -4,6 +4,32 @@
 use super::clip::Split;
 use std::path::{Path, PathBuf};
 
+/// The version of the synthetic generator (`dyad synth`, crate `dyad-synth`) this build
+/// makes and prepares. A synthetic set records it in its sidecar ([`SYNTH_SIDECAR`],
+/// `"generator"`; sets from before versions had none: version 1) and a cache prepared from
+/// one in its header (`synth_generator`), so that data of an older generator is refused with
+/// a clear error instead of being mixed with the current one. Version 2 (issue 22): larger
+/// strokes on the speech's onsets (at most one per 0.27 s), the speaker's head and torso
+/// bobbing with them, the hands swaying over a phrase, the listener's upper body turning to
+/// a new speaker.
+pub const SYNTH_GENERATOR_VERSION: u32 = 2;
+
+/// The synthetic set's sidecar file name, in its root.
+pub const SYNTH_SIDECAR: &str = "synth_truth.json";
+
+/// The generator version a synthetic set at `root` records in its sidecar: `Some(1)` for a
+/// sidecar without one, `None` without a readable sidecar.
+pub fn synth_generator_of(root: &Path) -> Option<u32> {
+    let text = std::fs::read_to_string(root.join(SYNTH_SIDECAR)).ok()?;
+    let value: serde_json::Value = serde_json::from_str(&text).ok()?;
+    Some(
+        value
+            .get("generator")
+            .and_then(serde_json::Value::as_u64)
+            .map_or(1, |v| v as u32),
+    )
+}
+
 /// The dataset layouts `dyad prepare` reads.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 #[serde(rename_all = "lowercase")]

@@ -22,7 +22,10 @@ use super::cache::{
 };
 use super::clip::{ClipData, PersonTrack, Split};
 use super::manifest::{ManifestError, ManifestRow, write_manifest};
-use super::source::{ClipSource, DatasetKind, Scan, ScanError, Skipped};
+use super::source::{
+    ClipSource, DatasetKind, SYNTH_GENERATOR_VERSION, SYNTH_SIDECAR, Scan, ScanError, Skipped,
+    synth_generator_of,
+};
 use super::{scan_beat, scan_interact};
 use crate::audio::codebook::Codebook;
 use crate::audio::extractor::FeatureConfig;
@@ -88,6 +91,31 @@ pub enum PrepareError {
     /// Another process prepares into the same cache folder.
     #[error(transparent)]
     Lock(#[from] dyad_fs::lock::LockError),
+    /// A synthetic set, or a cache of one, from another version of the generator.
+    #[error(
+        "{what} was made by synthetic generator version {found}; this build's generator is version {SYNTH_GENERATOR_VERSION} (issue 22 strengthened its couplings), so old and new synthetic data are not mixed: re-run `dyad synth -o {root}` and `dyad prepare synth {root}`"
+    )]
+    SynthGenerator {
+        what: String,
+        found: String,
+        root: PathBuf,
+    },
+}
+
+/// Refuses a synthetic set at `root` that another generator version made (module docs of
+/// [`SYNTH_GENERATOR_VERSION`]); `Ok` for the current one.
+pub fn check_synth_generator(root: &Path) -> Result<u32, PrepareError> {
+    match synth_generator_of(root) {
+        Some(SYNTH_GENERATOR_VERSION) => Ok(SYNTH_GENERATOR_VERSION),
+        found => Err(PrepareError::SynthGenerator {
+            what: format!("the synthetic set {}", root.display()),
+            found: found.map_or_else(
+                || format!("unknown (no readable {SYNTH_SIDECAR})"),
+                |v| v.to_string(),
+            ),
+            root: root.to_path_buf(),
+        }),
+    }
 }
 
 /// Progress of a run, for a progress bar.
@@ -183,6 +211,18 @@ pub fn fingerprint(root: &Path, scan: &Scan, config: &PrepareConfig) -> Result<u
 /// with its config and refuses the cache when the fingerprint differs.
 pub fn open_verified(dir: &Path) -> Result<Cache, PrepareError> {
     let cache = Cache::open(dir, None)?;
+    if cache.header.kind == DatasetKind::Synth
+        && cache.header.synth_generator != Some(SYNTH_GENERATOR_VERSION)
+    {
+        return Err(PrepareError::SynthGenerator {
+            what: format!("the cache {}", dir.display()),
+            found: cache.header.synth_generator.map_or_else(
+                || "1 (a cache without a generator version)".into(),
+                |v| v.to_string(),
+            ),
+            root: PathBuf::from(&cache.header.root),
+        });
+    }
     let config: PrepareConfig =
         serde_json::from_value(cache.header.config.clone()).map_err(|e| {
             PrepareError::Cache(CacheError::Corrupt {
@@ -235,6 +275,10 @@ pub fn prepare(
     validate(config)?;
     let root = std::path::absolute(root).unwrap_or_else(|_| root.to_path_buf());
     let scanned = scan(kind, &root, config.split_seed)?;
+    let synth_generator = match kind {
+        DatasetKind::Synth => Some(check_synth_generator(&root)?),
+        _ => None,
+    };
     let fp = fingerprint(&root, &scanned, config)?;
     // One writer per cache folder (an OS lock, gone with the process however it ends): a
     // second prepare would otherwise see no header and write clips under the first one.
@@ -384,6 +428,7 @@ pub fn prepare(
             clips: entries,
             // None only when no clip is in the training split (an evaluation-only cache).
             stats: stats.finish().ok(),
+            synth_generator,
         },
     )?;
     Ok(PrepareSummary {

@@ -16,6 +16,8 @@
 //! - [`facing`] — fraction of person-frames facing the partner within 45 deg, and of the
 //!   listener facing the speaker.
 //! - [`feet`] — support-toe height p50 / p95 (m), frames with a toe below -1 cm, skate.
+//! - [`turns`] — turn taking: the fraction of turn changes on which the new listener turns
+//!   towards the new speaker within 1 s.
 //!
 //! [`battery`] computes them all for one set of persons and pairs, as
 //! [`crate::score::score_sets`] records them under their [`Metric`] keys.
@@ -27,6 +29,7 @@ pub mod jitter;
 pub mod locomotion;
 pub mod pair;
 pub mod signal;
+pub mod turns;
 pub mod voice;
 
 #[cfg(test)]
@@ -56,12 +59,13 @@ pub const PERSON_FIGURES: [Metric; 13] = [
 ];
 
 /// The battery's figures that read a pair (two-person clips only).
-pub const PAIR_FIGURES: [Metric; 5] = [
+pub const PAIR_FIGURES: [Metric; 6] = [
     Metric::Drift,
     Metric::VelocityCosine,
     Metric::Close,
     Metric::Facing,
     Metric::ListenerFacing,
+    Metric::TurnResponse,
 ];
 
 /// Every figure of the battery (see [`battery`]).
@@ -148,6 +152,7 @@ pub fn battery(
             Metric::ListenerFacing,
             facing::listener_facing(skeleton, pairs),
         ),
+        (Metric::TurnResponse, turns::turn_response(skeleton, pairs)),
     ]);
     out
 }
