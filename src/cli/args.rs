@@ -19,6 +19,24 @@ pub fn unit_interval(text: &str) -> Result<f32, String> {
     }
 }
 
+/// A finite number of at least zero (the guidance gamma).
+pub fn non_negative(text: &str) -> Result<f32, String> {
+    match text.parse::<f32>() {
+        Ok(v) if v.is_finite() && v >= 0.0 => Ok(v),
+        Ok(v) => Err(format!("must be a finite number >= 0, got {v}")),
+        Err(e) => Err(format!("`{text}` is not a number: {e}")),
+    }
+}
+
+/// A finite number of metres of at least zero (0 = off: personal space, the leash).
+pub fn non_negative_metres(text: &str) -> Result<f64, String> {
+    match text.parse::<f64>() {
+        Ok(v) if v.is_finite() && v >= 0.0 => Ok(v),
+        Ok(v) => Err(format!("must be a finite number of metres >= 0, got {v}")),
+        Err(e) => Err(format!("`{text}` is not a number: {e}")),
+    }
+}
+
 /// A whole number of at least one (device and job counts).
 pub fn at_least_one(text: &str) -> Result<usize, String> {
     match text.parse::<usize>() {
@@ -42,6 +60,13 @@ mod tests {
         for bad in ["1.5", "-0.1", "NaN", "half"] {
             assert!(unit_interval(bad).is_err(), "{bad}");
         }
+        assert_eq!(non_negative("0"), Ok(0.0));
+        assert_eq!(non_negative("2.5"), Ok(2.5));
+        for bad in ["-0.5", "inf", "NaN", "strong"] {
+            assert!(non_negative(bad).is_err(), "{bad}");
+        }
+        assert_eq!(non_negative_metres("0.45"), Ok(0.45));
+        assert!(non_negative_metres("-1").is_err() && non_negative_metres("NaN").is_err());
         assert_eq!(at_least_one("3"), Ok(3));
         assert!(at_least_one("0").is_err() && at_least_one("-2").is_err());
     }

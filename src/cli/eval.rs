@@ -1,5 +1,5 @@
 //! `dyad eval --model <bundle|run|checkpoint> --data <cache> [--split test] [--replications R]
-//! [--task two-person|interaction|single] [--no-audio] [--alpha A] [--probes] -o <dir>`: generates the split as the paper
+//! [--task two-person|interaction|single] [--no-audio] [--alpha A] [--gamma G] [--probes] -o <dir>`: generates the split as the paper
 //! evaluates (T-pose start at each person's ground-truth first-frame placement, trajectories
 //! from the trajectory model on audio only), scores it and writes `<dir>/results.json` (mean
 //! and 95 % CI over R seeds, per-clip values, the GT row, Inf.Time) for `dyad table`.
@@ -71,6 +71,10 @@ pub struct EvalArgs {
     /// "w/o blending" ablation of Table 5).
     #[arg(long, default_value_t = dyad_runtime::GenerationOptions::default().alpha, value_parser = super::args::unit_interval)]
     pub alpha: f32,
+    /// Classifier-free guidance scale over the partner (default: the model's,
+    /// `inference.guidance` of its training config).
+    #[arg(long, value_parser = super::args::non_negative)]
+    pub gamma: Option<f32>,
     /// Also run the counterfactual probes (two-person task, seed 0): own speech swapped,
     /// partner swapped, activity at 0 and 10 (docs/metrics.md); stored as `probes` in
     /// results.json.
@@ -254,6 +258,7 @@ pub fn run(args: EvalArgs) -> Result<()> {
         },
         audio: !args.no_audio,
         alpha: args.alpha,
+        gamma: args.gamma,
         output: args.output,
     };
     let started = std::time::Instant::now();

@@ -49,8 +49,9 @@ pub struct GenerateArgs {
     /// Root seed of the diffusion noise.
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
-    /// Classifier-free guidance scale over the partner (default: the model's).
-    #[arg(long)]
+    /// Classifier-free guidance scale over the partner (default: the model's,
+    /// `inference.guidance` of its training config).
+    #[arg(long, value_parser = super::args::non_negative)]
     pub gamma: Option<f32>,
     /// Trajectory blending weight of the input path (1 = input alone, "w/o blending").
     #[arg(long, default_value_t = dyad_runtime::GenerationOptions::default().alpha, value_parser = super::args::unit_interval)]
@@ -65,7 +66,9 @@ pub struct GenerateArgs {
     /// trajectory file (CSV: time,person,x,z,facing).
     #[arg(long, default_value = "auto")]
     pub trajectory: String,
-    /// Activity level 0-10 for the trajectory model (default: the training data's mean).
+    /// Activity level 0-10 of the whole conversation for the trajectory model: the pair's
+    /// mean walking speed, 10 = 1.5 m/s (default: the median of the model's training clips;
+    /// for a model trained before it was stored, their mean).
     #[arg(long, value_parser = parse_activity)]
     pub activity: Option<f32>,
     /// Target floor point of A, `x,z` metres.
@@ -74,6 +77,15 @@ pub struct GenerateArgs {
     /// Target floor point of B, `x,z` metres.
     #[arg(long, value_parser = parse_point, allow_hyphen_values = true)]
     pub target_b: Option<(f64, f64)>,
+    /// Personal space: the persons' control paths are kept at least this many metres apart
+    /// (0 = off).
+    #[arg(long, default_value_t = dyad_runtime::GenerationOptions::default().min_distance, value_parser = super::args::non_negative_metres)]
+    pub min_distance: f64,
+    /// Leash: beyond this many metres from where the pair started, the trajectory model is
+    /// given targets back home (0 = off; only with `--trajectory auto` and both persons
+    /// generated).
+    #[arg(long, default_value_t = dyad_runtime::GenerationOptions::default().leash, value_parser = super::args::non_negative_metres)]
+    pub leash: f64,
     /// Start distance between A and B (metres; they face each other).
     #[arg(long, default_value_t = 1.5)]
     pub distance: f64,
@@ -180,6 +192,8 @@ pub fn run(args: GenerateArgs) -> Result<()> {
             args.mask_partner.iter().any(|p| p == "b"),
         ],
         speech_masked: [false, false],
+        min_distance: args.min_distance,
+        leash: args.leash,
     };
     let bar = ProgressBar::new(0).with_style(
         ProgressStyle::with_template("{bar:40} {pos}/{len} frames  {per_sec}  eta {eta}")
@@ -208,7 +222,11 @@ pub fn run(args: GenerateArgs) -> Result<()> {
         "alpha": args.alpha,
         "play": args.play,
         "blend": args.blend,
+        "min_distance": args.min_distance,
+        "leash": args.leash,
         "trajectory": args.trajectory,
+        "activity": (args.trajectory == "auto")
+            .then(|| args.activity.unwrap_or(runtime.models.manifest.default_activity())),
         "wall_seconds": started.elapsed().as_secs_f64(),
     });
     let written = dyad_runtime::output::write_generation(
