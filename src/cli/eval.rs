@@ -1,5 +1,6 @@
 //! `dyad eval --model <bundle|run|checkpoint> --data <cache> [--split test] [--replications R]
-//! [--task two-person|interaction|single] [--no-audio] [--alpha A] [--gamma G] [--probes] -o <dir>`: generates the split as the paper
+//! [--task two-person|interaction|single] [--no-audio] [--alpha A] [--gamma G]
+//! [--min-distance M] [--leash L] [--probes] -o <dir>`: generates the split as the paper
 //! evaluates (T-pose start at each person's ground-truth first-frame placement, trajectories
 //! from the trajectory model on audio only), scores it and writes `<dir>/results.json` (mean
 //! and 95 % CI over R seeds, per-clip values, the GT row, Inf.Time) for `dyad table`.
@@ -75,6 +76,14 @@ pub struct EvalArgs {
     /// `inference.guidance` of its training config).
     #[arg(long, value_parser = super::args::non_negative)]
     pub gamma: Option<f32>,
+    /// Personal space of the control paths, metres (0 = off). dyad's addition, not in the
+    /// paper: `--min-distance 0 --leash 0` evaluates the paper's runtime (docs/runtime.md).
+    #[arg(long, default_value_t = dyad_runtime::GenerationOptions::default().min_distance, value_parser = super::args::non_negative_metres)]
+    pub min_distance: f64,
+    /// Leash radius about where the pair started, metres (0 = off; dyad's addition, not in
+    /// the paper).
+    #[arg(long, default_value_t = dyad_runtime::GenerationOptions::default().leash, value_parser = super::args::non_negative_metres)]
+    pub leash: f64,
     /// Also run the counterfactual probes (two-person task, seed 0): own speech swapped,
     /// partner swapped, activity at 0 and 10 (docs/metrics.md); stored as `probes` in
     /// results.json.
@@ -259,6 +268,8 @@ pub fn run(args: EvalArgs) -> Result<()> {
         audio: !args.no_audio,
         alpha: args.alpha,
         gamma: args.gamma,
+        min_distance: args.min_distance,
+        leash: args.leash,
         output: args.output,
     };
     let started = std::time::Instant::now();

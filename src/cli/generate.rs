@@ -78,7 +78,8 @@ pub struct GenerateArgs {
     #[arg(long, value_parser = parse_point, allow_hyphen_values = true)]
     pub target_b: Option<(f64, f64)>,
     /// Personal space: the persons' control paths are kept at least this many metres apart
-    /// (0 = off).
+    /// (0 = off). The pair constraints are dyad's addition, not in the paper:
+    /// `--min-distance 0 --leash 0` runs the paper's runtime (docs/runtime.md).
     #[arg(long, default_value_t = dyad_runtime::GenerationOptions::default().min_distance, value_parser = super::args::non_negative_metres)]
     pub min_distance: f64,
     /// Leash: beyond this many metres from where the pair started, the trajectory model is

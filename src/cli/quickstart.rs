@@ -178,6 +178,8 @@ pub fn run(args: QuickstartArgs) -> Result<()> {
         audio: true,
         alpha: dyad_runtime::GenerationOptions::default().alpha,
         gamma: None,
+        min_distance: dyad_runtime::GenerationOptions::default().min_distance,
+        leash: dyad_runtime::GenerationOptions::default().leash,
         output: eval_dir.clone(),
     })?;
     println!(

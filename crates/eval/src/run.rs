@@ -122,6 +122,11 @@ pub struct EvalOptions {
     pub alpha: f32,
     /// Classifier-free guidance gamma over the partner; `None`: the model's default.
     pub gamma: Option<f32>,
+    /// Personal space of the control paths, metres (0 = off; `dyad_runtime::pair`, dyad's
+    /// addition, not in the paper). [`GenerationOptions`]' default is what `dyad eval` uses.
+    pub min_distance: f64,
+    /// Leash radius about the start midpoint, metres (0 = off; `dyad_runtime::pair`).
+    pub leash: f64,
     pub output: PathBuf,
 }
 
@@ -321,6 +326,8 @@ fn run_unit(
             given,
             alpha: options.alpha,
             gamma: options.gamma,
+            min_distance: options.min_distance,
+            leash: options.leash,
             partner_masked: [single, false],
             ..GenerationOptions::default()
         };
@@ -359,6 +366,8 @@ fn run_unit(
             threads: generated.latency.threads,
             alpha: options.alpha,
             gamma: options.gamma,
+            min_distance: options.min_distance,
+            leash: options.leash,
             scores: scores.clips.into_iter().next().ok_or_else(|| {
                 EvalError::Data(format!("clip {} could not be scored", unit.name))
             })?,
@@ -439,7 +448,12 @@ pub fn evaluate(
         exists(dir, name)
             .then(|| read_unit(&result_path(dir, name)))
             .flatten()
-            .filter(|r| r.alpha == options.alpha && r.gamma == options.gamma)
+            .filter(|r| {
+                r.alpha == options.alpha
+                    && r.gamma == options.gamma
+                    && r.min_distance == options.min_distance
+                    && r.leash == options.leash
+            })
     };
     let to_generate = seed_dirs
         .iter()

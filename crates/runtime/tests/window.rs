@@ -330,3 +330,46 @@ fn a_pair_far_from_where_it_started_is_led_back() {
     assert_ne!(run(3.0, 2.0), run(3.0, 0.0), "3 m out: led back");
     assert_eq!(run(1.0, 2.0), run(1.0, 0.0), "1 m out: left alone");
 }
+
+#[test]
+fn with_the_pair_constraints_off_alpha_one_plays_close_input_paths_as_given() {
+    // Given paths 0.2 m apart (inside the default 0.6 m personal space): with alpha = 1 and
+    // `min_distance = 0, leash = 0` (the paper's runtime) the control paths are the input
+    // paths exactly; with the defaults they are pushed apart.
+    let runtime = tiny_runtime();
+    let (a, b) = (
+        voice(2.0, 16_000, 180.0, 0.0),
+        voice(2.0, 16_000, 230.0, 1.5),
+    );
+    let rows = [speech(&a, 45), speech(&b, 45)];
+    let paths: [Vec<[f32; TRAJ_DIM]>; 2] = std::array::from_fn(|p| {
+        (0..45)
+            .map(|k| trajectory_row(0.01 * k as f64 - 0.1 + 0.2 * p as f64, 0.3, 1.0))
+            .collect()
+    });
+    let control = |min_distance: f64, leash: f64| {
+        let options = GenerationOptions {
+            alpha: 1.0,
+            trajectory: TrajectorySource::Given(paths.clone()),
+            min_distance,
+            leash,
+            ..GenerationOptions::default()
+        };
+        one_thread(|| {
+            let mut generator = runtime.generator(&options).unwrap();
+            generator.step([&rows[0], &rows[1]], 15).unwrap();
+            generator.control().unwrap().clone()
+        })
+    };
+    let off = control(0.0, 0.0);
+    for p in 0..2 {
+        assert_eq!(off[p][..], paths[p][..], "person {p}");
+    }
+    let on = control(0.6, 2.0);
+    let gap = |c: &[Vec<[f32; TRAJ_DIM]>; 2]| {
+        let (ra, rb) = (c[0][0], c[1][0]);
+        f64::from(ra[0] - rb[0]).hypot(f64::from(ra[1] - rb[1]))
+    };
+    assert!((gap(&off) - 0.2).abs() < 1e-5, "{}", gap(&off));
+    assert!(gap(&on) >= 0.6 - 1e-5, "{}", gap(&on));
+}

@@ -31,11 +31,25 @@ pub struct UnitResult {
     /// key used the model's default).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub gamma: Option<f32>,
+    /// The personal space it was generated with, metres (files without the key: the default).
+    #[serde(default = "default_min_distance")]
+    pub min_distance: f64,
+    /// The leash radius it was generated with, metres (files without the key: the default).
+    #[serde(default = "default_leash")]
+    pub leash: f64,
     pub scores: ClipScores,
 }
 
 fn default_alpha() -> f32 {
     GenerationOptions::default().alpha
+}
+
+fn default_min_distance() -> f64 {
+    GenerationOptions::default().min_distance
+}
+
+fn default_leash() -> f64 {
+    GenerationOptions::default().leash
 }
 
 /// One evaluation unit: a clip and, for the interaction task, the generated person.
