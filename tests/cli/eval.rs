@@ -2,8 +2,9 @@
 //! fixtures): the results file holds
 //! R seeds with mean and CI, the GT row and Inf.Time; a second run generates nothing, a run
 //! after deleting one clip's result regenerates only that clip; `dyad metrics` on the written
-//! files reproduces seed 0's numbers; the interaction task scores both directions; `--probes`
-//! adds the counterfactual probes.
+//! files reproduces seed 0's numbers; `--alpha`, the pair constraints (`--min-distance 0
+//! --leash 0`) and `--gamma` each generate again and are recorded; the interaction task
+//! scores both directions; `--probes` adds the counterfactual probes.
 
 use std::path::Path;
 
@@ -160,6 +161,34 @@ fn eval_writes_results_resumes_and_metrics_reproduces_it() {
     );
     let log = eval(run, cache, &out, &["-R", "1", "--alpha", "1"]);
     assert!(log.contains("0 generated, 1 done earlier"), "{log}");
+
+    // The pair constraints off (the paper's runtime) and another guidance gamma: each is a
+    // different generation, recorded in the unit's result file.
+    let unit = out.join("seed-0").join(format!("{name}.result.json"));
+    assert_eq!(json(&unit)["min_distance"], 0.6);
+    let paper = [
+        "-R",
+        "1",
+        "--alpha",
+        "1",
+        "--min-distance",
+        "0",
+        "--leash",
+        "0",
+    ];
+    let log = eval(run, cache, &out, &paper);
+    assert!(log.contains("1 generated, 0 done earlier"), "{log}");
+    let r = json(&unit);
+    assert_eq!(
+        (r["min_distance"].as_f64(), r["leash"].as_f64()),
+        (Some(0.0), Some(0.0))
+    );
+    let log = eval(run, cache, &out, &paper);
+    assert!(log.contains("0 generated, 1 done earlier"), "{log}");
+    let guided = [&paper[..], &["--gamma", "2"]].concat();
+    let log = eval(run, cache, &out, &guided);
+    assert!(log.contains("1 generated, 0 done earlier"), "{log}");
+    assert_eq!(json(&unit)["gamma"], 2.0);
 
     // Interaction: both directions of each clip, the partner given.
     let inter = dir.path().join("interaction");

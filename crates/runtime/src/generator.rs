@@ -11,9 +11,10 @@
 //!    window generated for `t ..` but did not play (the supplementary's "the rest 30 frames
 //!    will be used as the control signal for the next clip generation"), extended by HFTE from
 //!    its last P points to F frames. The first window has no such frames: its `p_self` is
-//!    HFTE of the start's path. `alpha = 1` is the input path alone ("w/o blending");
-//!    The two control paths are then kept [`LoopConfig::min_distance`] apart
-//!    ([`crate::pair::keep_apart`]); with the trajectory model, a pair that has wandered
+//!    HFTE of the start's path. `alpha = 1` is the input path alone ("w/o blending").
+//!    The pair constraints (dyad's addition, not in the paper; off with `min_distance = 0`
+//!    and `leash = 0`, docs/runtime.md) then act on the blended paths: they are kept
+//!    [`LoopConfig::min_distance`] apart ([`crate::pair::keep_apart`]); with the trajectory model, a pair that has wandered
 //!    farther than [`LoopConfig::leash`] from where it started is given targets back
 //!    ([`crate::pair::leash_targets`]) and its control paths step back
 //!    ([`crate::pair::leash_paths`]); the generated frames get a last guard
@@ -28,10 +29,11 @@
 //! Root paths are computed from the kept history with the data pipeline's causal smoothing
 //! ([`dyad_data::dataset::trajectory::causal_smooth`]), so the path of a played frame is the one
 //! training computes for the same frames.
-//!    The T-pose start ([`Start::Rest`]) is a condition, not played motion, so the first
-//!    window is not blended from it (the output starts with the first generated frame, as in
-//!    the paper's evaluation); given start frames ([`Start::Frames`]) were played, so the seam
-//!    to them is blended.
+//!
+//! The T-pose start ([`Start::Rest`]) is a condition, not played motion, so the first window
+//! is not blended from it (the output starts with the first generated frame, as in the
+//! paper's evaluation); given start frames ([`Start::Frames`]) were played, so the seam to
+//! them is blended.
 //!
 //! A person can be *given* instead of generated (the paper's Table 4): its played frames are
 //! read from its rows, the other person reacts to them. Every window draws its noise from a

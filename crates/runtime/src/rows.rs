@@ -68,7 +68,9 @@ pub fn positions(skeleton: &Skeleton, rows: &[Vec<f32>]) -> Vec<Vec<Vec3>> {
 }
 
 /// The planar root path (x, z, facing 6D) of `rows`, computed as the data pipeline computes
-/// trajectories (facing from the hips, Gaussian smoothing with sigma 5 frames).
+/// trajectories (facing from the hips, the causal local-linear smoothing with sigma 5 frames,
+/// [`dyad_data::dataset::trajectory::causal_smooth`]: a frame's value reads it and the 15
+/// before it only, so a live stream computes the value training computed).
 pub fn root_path(skeleton: &Skeleton, rows: &[Vec<f32>]) -> Vec<[f32; TRAJ_DIM]> {
     trajectory(skeleton, &positions(skeleton, rows), TRAJECTORY_SIGMA)
 }
