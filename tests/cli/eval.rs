@@ -315,9 +315,9 @@ fn eval_writes_results_resumes_and_metrics_reproduces_it() {
     let probed = dir.path().join("probes");
     let out = dyad()
         .args(["eval", "-R", "1", "--no-view", "--probes", "--model"])
-        .arg(&run)
+        .arg(run)
         .arg("--data")
-        .arg(&cache)
+        .arg(cache)
         .arg("-o")
         .arg(&probed)
         .output()
@@ -347,9 +347,9 @@ fn eval_writes_results_resumes_and_metrics_reproduces_it() {
     // The probes belong to the two-person task.
     let out = dyad()
         .args(["eval", "--probes", "--task", "interaction", "--model"])
-        .arg(&run)
+        .arg(run)
         .arg("--data")
-        .arg(&cache)
+        .arg(cache)
         .arg("-o")
         .arg(dir.path().join("y"))
         .output()
