@@ -17,7 +17,11 @@
 //! condition tokens attend only to each other, and the predictor runs them through the
 //! encoder once per window ([`cached`]) and only the step and `x_t` tokens per step.
 //! Sequence-level baselines (LDA-single, LDA-dual; `model.architecture`) denoise whole
-//! sequences with [`MotionDenoiser::forward_sequence`] ([`sequence`]). Without
+//! sequences with [`MotionDenoiser::forward_sequence`] ([`sequence`]). The diffusion's noise
+//! levels are the paper's cosine schedule or, as an option, Karras et al.'s
+//! ([`diffusion::Schedule`]); the sampler can fit every x0 prediction locally quadratic along
+//! the frames ([`smoothing`], `diffusion.x0_smoothing`), both from issue 24's investigation
+//! (`docs/training.md`). Without
 //! autodiff the encoder runs as [`inference`] (Burn's layer arithmetic, with the attention
 //! softmax and the GELU on the vectorised kernels of `dyad-kernels`; where the CPU has AMX,
 //! its matmuls on weights packed once per model in bf16x3, three bf16 tile products of about

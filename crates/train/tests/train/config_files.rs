@@ -127,3 +127,49 @@ fn the_lda_baselines_load_as_sequence_models_and_dual_insists_on_pairs() {
         .to_string();
     assert!(err.contains("model.trajectory"), "{err}");
 }
+
+#[test]
+fn the_synthetic_benchmark_recipe_is_the_full_row_and_the_ablations_one_key_from_it() {
+    use dyad_model::Schedule;
+    let synth = |name: &str| {
+        load(
+            &experiments().join("synth").join(format!("{name}.toml")),
+            &[],
+        )
+        .unwrap()
+        .0
+    };
+    let bench = synth("bench");
+    bench.validate().unwrap();
+    // The recipe of docs/training.md: standardised, Karras noise levels, x0 smoothing, 2,500 steps.
+    assert!(bench.model.standardise);
+    assert_eq!(bench.diffusion.schedule, Schedule::Karras);
+    assert_eq!(
+        (bench.diffusion.sigma_min, bench.diffusion.x0_smoothing),
+        (0.01, 2.0)
+    );
+    assert_eq!(bench.train.max_steps, 2500);
+    let full = synth("full");
+    let mut renamed = bench.clone();
+    renamed.experiment.name = "synth_full".into();
+    assert_eq!(full, renamed);
+    let wo_traj = synth("wo_traj");
+    assert!(!wo_traj.model.trajectory);
+    assert_eq!(
+        (wo_traj.diffusion, wo_traj.train),
+        (full.diffusion.clone(), full.train.clone())
+    );
+    // The LDA baselines train on the same data for the same budget.
+    for lda in ["lda_single", "lda_dual"] {
+        let c = synth(lda);
+        assert_eq!(c.train.max_steps, bench.train.max_steps, "{lda}");
+        assert_eq!(c.train.batch_size, bench.train.batch_size, "{lda}");
+        assert!(
+            c.data
+                .sources
+                .iter()
+                .all(|s| s.path == bench.data.sources[0].path),
+            "{lda}"
+        );
+    }
+}
