@@ -27,6 +27,7 @@ use burn::tensor::{Device, Int, Tensor, TensorData};
 use rand::Rng;
 use serde::{Deserialize, Serialize};
 
+use crate::band_limit::BandLimit;
 use crate::error::{ModelError, ensure};
 use crate::noise::{constant_timestep, gaussian};
 use crate::smoothing::FrameSmoother;
@@ -70,6 +71,25 @@ pub struct DiffusionConfig {
     /// 0 = off (the paper's sampler). Training is unchanged.
     #[serde(skip_serializing_if = "is_zero")]
     pub x0_smoothing: f64,
+    /// Karras et al.'s preconditioning of the output with `sigma_data = 1` (standardised
+    /// features): the network's output `F` is read as `x0 = sqrt(alpha_bar_t) x_t +
+    /// sqrt(1 - alpha_bar_t) F` (their `c_skip x + c_out F` in VP form; the x0 of
+    /// v-prediction), in training and in sampling ([`Diffusion::x0_from_output`]); false = the
+    /// paper's direct x0 output. The loss stays the paper's loss on x0 (Karras et al. weight
+    /// `F`'s error by `1 / c_out^2` instead).
+    #[serde(skip_serializing_if = "is_false")]
+    pub precondition: bool,
+    /// Every x0 estimate, in training and in sampling, projected onto the first this many
+    /// DCT-II bases along the frames ([`BandLimit`]); 0 = off (the paper's per-frame output).
+    #[serde(skip_serializing_if = "is_zero_usize")]
+    pub x0_dct_bases: usize,
+}
+
+fn is_false(v: &bool) -> bool {
+    !*v
+}
+fn is_zero_usize(v: &usize) -> bool {
+    *v == 0
 }
 
 fn is_cosine(s: &Schedule) -> bool {
@@ -104,6 +124,8 @@ impl Default for DiffusionConfig {
             sigma_max: DEFAULT_SIGMA_MAX,
             rho: DEFAULT_RHO,
             x0_smoothing: 0.0,
+            precondition: false,
+            x0_dct_bases: 0,
         }
     }
 }
@@ -163,6 +185,12 @@ impl DiffusionConfig {
             self.x0_smoothing,
             "must be in 0..=100 frames (0 = off)",
         )?;
+        ensure(
+            self.x0_dct_bases <= 10_000,
+            "diffusion.x0_dct_bases",
+            self.x0_dct_bases,
+            "must be in 0..=10000 (0 = off; a window of at most this many frames is unchanged)",
+        )?;
         Ok(Diffusion::new(self.clone()))
     }
 
@@ -210,6 +238,7 @@ pub struct Diffusion {
     posterior_mean_coef2: Vec<f32>,
     posterior_std: Vec<f32>,
     smoother: Option<FrameSmoother>,
+    band_limit: Option<BandLimit>,
 }
 
 impl Diffusion {
@@ -250,6 +279,7 @@ impl Diffusion {
             posterior_mean_coef2: to_f32(&coef2),
             posterior_std: sqrt(&variance),
             smoother: (config.x0_smoothing > 0.0).then(|| FrameSmoother::new(config.x0_smoothing)),
+            band_limit: (config.x0_dct_bases > 0).then(|| BandLimit::new(config.x0_dct_bases)),
             config,
         }
     }
@@ -309,24 +339,75 @@ impl Diffusion {
         x0 * a + noise * b
     }
 
-    /// One ancestral step from `x_t` to `x_{t-1}` given the predicted x0: the posterior mean
-    /// plus `sqrt(beta_tilde_t) * noise` (no noise at t = 0, where the mean is x0).
+    /// The x0 estimate from the network's output at per-sample steps `t`: with
+    /// [`DiffusionConfig::precondition`] `sqrt(alpha_bar_t) x_t + sqrt(1 - alpha_bar_t) output`,
+    /// otherwise the output itself; then, with [`DiffusionConfig::x0_dct_bases`], projected
+    /// onto the low DCT bases along the frames. The trainer's objectives and [`Diffusion::p_step`]
+    /// both read the network through it, so training and sampling see the same x0.
     ///
     /// # Shapes
-    /// - x_t, x0, noise: `[batch, frames, features]`
+    /// - x_t, output: `[batch, frames, features]`
+    /// - t: `[batch]`
+    /// - result: `[batch, frames, features]`
+    pub fn x0_from_output(
+        &self,
+        x_t: Tensor<3>,
+        output: Tensor<3>,
+        t: Tensor<1, Int>,
+    ) -> Tensor<3> {
+        let x0 = if self.config.precondition {
+            let skip = Self::gather(&self.sqrt_alpha_bar, t.clone());
+            let out = Self::gather(&self.sqrt_one_minus_alpha_bar, t);
+            x_t * skip + output * out
+        } else {
+            output
+        };
+        match &self.band_limit {
+            Some(p) => p.apply(x0),
+            None => x0,
+        }
+    }
+
+    /// [`Diffusion::x0_from_output`] at one step `t` for the whole batch.
+    fn x0_at(&self, x_t: Tensor<3>, output: Tensor<3>, t: usize) -> Tensor<3> {
+        let x0 = if self.config.precondition {
+            x_t.mul_scalar(self.sqrt_alpha_bar[t])
+                + output.mul_scalar(self.sqrt_one_minus_alpha_bar[t])
+        } else {
+            output
+        };
+        match &self.band_limit {
+            Some(p) => p.apply(x0),
+            None => x0,
+        }
+    }
+
+    /// One ancestral step from `x_t` to `x_{t-1}` given the network's output at step `t`
+    /// (the predicted x0 unless [`DiffusionConfig::precondition`]; read through
+    /// [`Diffusion::x0_from_output`]): the posterior mean plus `sqrt(beta_tilde_t) * noise`.
+    /// The last step (t = 0) adds no noise whatever `noise` holds: its posterior mean is x0
+    /// (`coef1 = 1`, `coef2 = 0`), so the sample is the final x0 estimate itself.
+    ///
+    /// # Shapes
+    /// - x_t, output, noise: `[batch, frames, features]`
     /// - output: `[batch, frames, features]`
     ///
-    /// With [`DiffusionConfig::x0_smoothing`] the x0 prediction is first smoothed along the
-    /// frames ([`Diffusion::smooth_x0`]), so the sample at t = 0 is the smoothed prediction.
-    pub fn p_step(&self, x_t: Tensor<3>, x0: Tensor<3>, t: usize, noise: Tensor<3>) -> Tensor<3> {
-        let x0 = self.smooth_x0(x0);
-        let mean = x0.mul_scalar(self.posterior_mean_coef1[t])
-            + x_t.mul_scalar(self.posterior_mean_coef2[t]);
+    /// With [`DiffusionConfig::x0_smoothing`] the x0 estimate is then smoothed along the
+    /// frames ([`Diffusion::smooth_x0`]), so the sample at t = 0 is the smoothed estimate.
+    pub fn p_step(
+        &self,
+        x_t: Tensor<3>,
+        output: Tensor<3>,
+        t: usize,
+        noise: Tensor<3>,
+    ) -> Tensor<3> {
+        let x0 = self.smooth_x0(self.x0_at(x_t.clone(), output, t));
         if t == 0 {
-            mean
-        } else {
-            mean + noise.mul_scalar(self.posterior_std[t])
+            return x0;
         }
+        x0.mul_scalar(self.posterior_mean_coef1[t])
+            + x_t.mul_scalar(self.posterior_mean_coef2[t])
+            + noise.mul_scalar(self.posterior_std[t])
     }
 
     /// The sampler's x0 projection: the local quadratic fit along the frames (dim 1) with
@@ -481,6 +562,146 @@ mod tests {
             interior < 0.05,
             "alternating x0 survives smoothing: {interior}"
         );
+    }
+
+    #[test]
+    fn the_last_step_returns_the_x0_estimate_and_ignores_its_noise() {
+        let device = Device::flex();
+        for config in [
+            DiffusionConfig::default(),
+            DiffusionConfig {
+                schedule: Schedule::Karras,
+                sigma_min: 0.01,
+                sigma_max: 5.0,
+                ..Default::default()
+            },
+        ] {
+            let d = config.init().unwrap();
+            let x_t = Tensor::<3>::from_data(TensorData::new(vec![5.0f32; 6], [1, 3, 2]), &device);
+            let x0 = Tensor::<3>::from_data(
+                TensorData::new(vec![0.5f32, -1.0, 2.0, 0.0, 1.5, 3.0], [1, 3, 2]),
+                &device,
+            );
+            let loud =
+                Tensor::<3>::from_data(TensorData::new(vec![100.0f32; 6], [1, 3, 2]), &device);
+            let got: Vec<f32> = d
+                .p_step(x_t.clone(), x0.clone(), 0, loud)
+                .into_data()
+                .try_to_vec()
+                .unwrap();
+            assert_eq!(got, vec![0.5f32, -1.0, 2.0, 0.0, 1.5, 3.0]);
+            // At t > 0 the noise is added with the posterior's std.
+            let quiet = Tensor::<3>::zeros([1, 3, 2], &device);
+            let loud = Tensor::<3>::from_data(TensorData::new(vec![1.0f32; 6], [1, 3, 2]), &device);
+            let a: Vec<f32> = d
+                .p_step(x_t.clone(), x0.clone(), 3, loud)
+                .into_data()
+                .try_to_vec()
+                .unwrap();
+            let b: Vec<f32> = d
+                .p_step(x_t, x0, 3, quiet)
+                .into_data()
+                .try_to_vec()
+                .unwrap();
+            let std = d.posterior_std()[3];
+            assert!(std > 0.0);
+            for (a, b) in a.iter().zip(&b) {
+                assert!((a - b - std).abs() < 1e-5, "{a} - {b} != {std}");
+            }
+        }
+    }
+
+    #[test]
+    fn preconditioning_reads_the_output_as_a_skip_from_x_t() {
+        let device = Device::flex();
+        let d = DiffusionConfig {
+            precondition: true,
+            ..Default::default()
+        }
+        .init()
+        .unwrap();
+        let plain = DiffusionConfig::default().init().unwrap();
+        let x_t = Tensor::<3>::from_data(TensorData::new(vec![2.0f32, 4.0], [2, 1, 1]), &device);
+        let out = Tensor::<3>::from_data(TensorData::new(vec![1.0f32, -1.0], [2, 1, 1]), &device);
+        let t = Tensor::<1, Int>::from_data(TensorData::new(vec![0i64, 7], [2]), &device);
+        let got: Vec<f32> = d
+            .x0_from_output(x_t.clone(), out.clone(), t.clone())
+            .into_data()
+            .try_to_vec()
+            .unwrap();
+        // Hand-computed from the tables: sqrt(ab) x_t + sqrt(1 - ab) F per sample.
+        let ab = d.alpha_bar();
+        let want = [
+            ab[0].sqrt() * 2.0 + (1.0 - ab[0]).sqrt(),
+            ab[7].sqrt() * 4.0 - (1.0 - ab[7]).sqrt(),
+        ];
+        for (g, w) in got.iter().zip(&want) {
+            assert!((g - w).abs() < 1e-5, "{g} vs {w}");
+        }
+        // Near t = 0 the estimate is almost x_t; at t = N - 1 almost the output.
+        assert!(
+            (got[0] - 2.0).abs() < 0.5 && (got[1] + 1.0).abs() < 0.05,
+            "{got:?}"
+        );
+        // The same reading in the sampler's step: at t = 0 p_step returns it.
+        let step: Vec<f32> = d
+            .p_step(
+                x_t.clone().narrow(0, 0, 1),
+                out.clone().narrow(0, 0, 1),
+                0,
+                Tensor::zeros([1, 1, 1], &device),
+            )
+            .into_data()
+            .try_to_vec()
+            .unwrap();
+        assert!((step[0] - want[0]).abs() < 1e-5);
+        // Without the option the output is x0 itself.
+        let same: Vec<f32> = plain
+            .x0_from_output(x_t, out, t)
+            .into_data()
+            .try_to_vec()
+            .unwrap();
+        assert_eq!(same, vec![1.0f32, -1.0]);
+    }
+
+    #[test]
+    fn dct_bases_band_limit_the_estimate_in_training_and_sampling() {
+        let device = Device::flex();
+        let d = DiffusionConfig {
+            x0_dct_bases: 5,
+            ..Default::default()
+        }
+        .init()
+        .unwrap();
+        let jitter: Vec<f32> = (0..20)
+            .map(|k| if k % 2 == 0 { 1.0 } else { -1.0 })
+            .collect();
+        let target = Tensor::<3>::from_data(TensorData::new(jitter, [1, 20, 1]), &device);
+        let t = Tensor::<1, Int>::zeros([1], &device);
+        let trained: Vec<f32> = d
+            .x0_from_output(Tensor::zeros([1, 20, 1], &device), target.clone(), t)
+            .into_data()
+            .try_to_vec()
+            .unwrap();
+        let oracle = |_x: Tensor<3>, _t: Tensor<1, Int>| Ok(target.clone());
+        let mut rng = ChaCha8Rng::seed_from_u64(1);
+        let sampled: Vec<f32> = d
+            .sample([1, 20, 1], &mut rng, &device, oracle)
+            .unwrap()
+            .into_data()
+            .try_to_vec()
+            .unwrap();
+        assert_eq!(trained, sampled);
+        let peak = sampled.iter().map(|v| v.abs()).fold(0.0f32, f32::max);
+        assert!(peak < 0.4, "alternating x0 survives the band limit: {peak}");
+        let err = DiffusionConfig {
+            x0_dct_bases: 20_000,
+            ..Default::default()
+        }
+        .init()
+        .unwrap_err()
+        .to_string();
+        assert!(err.contains("diffusion.x0_dct_bases"), "{err}");
     }
 
     #[test]

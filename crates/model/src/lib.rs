@@ -23,7 +23,10 @@
 //! [`MotionDenoiser::forward_sequence`] ([`sequence`]). The diffusion's noise levels are the
 //! paper's cosine schedule or, as an option, Karras et al.'s ([`diffusion::Schedule`]); the
 //! sampler can fit every x0 prediction locally quadratic along the frames ([`smoothing`],
-//! `diffusion.x0_smoothing`), both from issue 24's investigation (`docs/training.md`).
+//! `diffusion.x0_smoothing`), both from issue 24's investigation (`docs/training.md`), as are
+//! two ways of reading the network's output as x0 in training and sampling alike
+//! ([`Diffusion::x0_from_output`]): Karras et al.'s preconditioning (`diffusion.precondition`)
+//! and the band-limited output on low DCT bases ([`band_limit`], `diffusion.x0_dct_bases`).
 //!
 //! The encoder ([`encoder`]) defines the layer once and holds its execution paths side by
 //! side: training on Burn's ops with the dropout masks drawn in parallel (`encoder::train`,
@@ -79,6 +82,7 @@
 
 pub mod allocator;
 pub mod backbone;
+pub mod band_limit;
 mod batch_split;
 pub mod denoiser;
 pub mod diffusion;

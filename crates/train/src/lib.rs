@@ -65,6 +65,7 @@ mod model_steps;
 mod objective;
 mod observer;
 mod optimizer_step;
+mod root_stats;
 mod run_dir;
 mod run_models;
 mod schedule;

@@ -201,7 +201,9 @@ pub fn motion_objective(
         partner_masked: Some(bool_tensor(&draws.masked[range], [b], device)),
         speech_masked,
     };
-    let x0 = model.forward(x_t, t, &conditions)?;
+    // The network's output read as x0 as the sampler reads it (preconditioning, band limit).
+    let output = model.forward(x_t.clone(), t.clone(), &conditions)?;
+    let x0 = diffusion.x0_from_output(x_t, output, t);
     let per_sample = per_sample_mse(x0.clone(), target.clone());
     let raw = model.from_model_space(x0.clone());
     // L_smo compares the first frame with the row it continues from: the last past row, or the
@@ -252,7 +254,8 @@ pub fn trajectory_objective(
         )),
         anchor: model.has_anchor().then_some(batch.anchor),
     };
-    let x0 = model.forward(x_t, t, &conditions)?;
+    let output = model.forward(x_t.clone(), t.clone(), &conditions)?;
+    let x0 = diffusion.x0_from_output(x_t, output, t);
     let per_sample = per_sample_mse(x0.clone(), batch.future.clone());
     let l = trajectory_loss(x0, batch.future)?;
     Ok(Objective {

@@ -149,7 +149,8 @@ pub fn sequence_objective(
         partner_speech,
         offsets: offsets[range].to_vec(),
     };
-    let prediction = model.forward_sequence(x_t, t, &conditions)?;
+    let output = model.forward_sequence(x_t.clone(), t.clone(), &conditions)?;
+    let prediction = diffusion.x0_from_output(x_t, output, t);
     let per_sample = (prediction.clone().detach() - x0.clone())
         .square()
         .reshape([b as i32, -1])

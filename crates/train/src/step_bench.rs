@@ -134,7 +134,8 @@ pub fn anchor_objective(
         partner_masked: Some(Tensor::from_data(TensorData::new(masked, [b]), device)),
         speech_masked: None,
     };
-    let x0_hat = model.forward(x_t, t, &conditions)?;
+    let output = model.forward(x_t.clone(), t.clone(), &conditions)?;
+    let x0_hat = diffusion.x0_from_output(x_t, output, t);
     let per_sample = (x0_hat.clone().detach() - x0.clone())
         .square()
         .reshape([b as i32, -1])

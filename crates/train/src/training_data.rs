@@ -242,6 +242,14 @@ pub fn load(config: &ExperimentConfig) -> Result<TrainingData, TrainError> {
             ),
             cause: None,
         })?;
+        let mut pooled = pooled;
+        if config.model.standardise_root {
+            let items = crate::root_stats::sampled_windows(mixed.iter().map(|(d, _)| d));
+            crate::root_stats::standardise_root(
+                &mut pooled,
+                crate::root_stats::window_rows(&items),
+            );
+        }
         inference.stats = Some(pooled);
     }
     if !levels.is_empty() {

@@ -45,6 +45,11 @@
 //! ratio = true
 //! ```
 //!
+//! With `reference = "Full"` the other non-GT rows are compared with that row per training
+//! seed (run `i` of each row against run `i` of the reference; every non-GT row must list as
+//! many results files as the reference), and the Markdown ends with which of the paper's
+//! orderings hold, are reversed or are undecided ([`super::paired`]).
+//!
 //! Relative `results` paths resolve against the results root (`dyad table --results-root`,
 //! by default the current directory). Unknown keys and unknown metric names are errors that
 //! name the key.
@@ -172,6 +177,10 @@ pub struct TableDef {
     pub rows: Vec<RowDef>,
     #[serde(default)]
     pub paper: Option<PaperBlock>,
+    /// The label of the row every other non-GT row is compared against, per training seed
+    /// (`super::paired`: which of the paper's orderings hold); none: no comparison.
+    #[serde(default)]
+    pub reference: Option<String>,
 }
 
 impl TableDef {
@@ -247,6 +256,33 @@ impl TableDef {
                 "rows.results",
                 format!("row `{}` names no results file", r.label),
             ));
+        }
+        if let Some(label) = &self.reference {
+            let Some(reference) = self
+                .rows
+                .iter()
+                .find(|r| r.label == *label && !r.ground_truth)
+            else {
+                return Err(bad(
+                    "reference",
+                    format!("no non-GT row is labelled `{label}`"),
+                ));
+            };
+            let n = reference.results.len();
+            if let Some(r) = self
+                .rows
+                .iter()
+                .find(|r| !r.ground_truth && r.results.len() != n)
+            {
+                return Err(bad(
+                    "rows.results",
+                    format!(
+                        "row `{}` lists {} results files and the reference `{label}` {n}: the paired comparison pairs them by training seed, list the same seeds in the same order",
+                        r.label,
+                        r.results.len()
+                    ),
+                ));
+            }
         }
         if let Some(p) = &self.paper {
             for r in &p.rows {

@@ -6,6 +6,7 @@
 //! published numbers as a separate labelled block (never mixed into our rows).
 
 pub mod definition;
+pub mod paired;
 pub mod render;
 
 use std::collections::BTreeMap;
@@ -66,6 +67,9 @@ pub struct Row {
     pub ground_truth: bool,
     /// One per column; `None` where the results file lacks the metric.
     pub cells: Vec<Option<Cell>>,
+    /// Per results file (training run), in the definition's order, per column: the run's
+    /// mean (what [`paired`] pairs by training seed).
+    pub runs: Vec<Vec<Option<f64>>>,
     /// The results files read (several: one per training run, see [`definition`]).
     pub sources: Vec<PathBuf>,
     /// Generation seeds behind the numbers, summed over the runs.
@@ -218,10 +222,20 @@ pub fn load(def: TableDef, root: &Path) -> Result<Table, TableError> {
                 ci95: s.ci95,
             })
         };
+        let run_means = blocks
+            .iter()
+            .map(|b| {
+                columns
+                    .iter()
+                    .map(|col| summary(b, col).map(|s| s.mean))
+                    .collect()
+            })
+            .collect();
         rows.push(Row {
             label: r.label.clone(),
             ground_truth: r.ground_truth,
             cells: columns.iter().map(cell).collect(),
+            runs: run_means,
             seeds: blocks.iter().map(|b| b.2).sum(),
             inference_time: blocks[0].3.clone(),
             sources: runs,

@@ -164,6 +164,10 @@ pub fn markdown(table: &Table) -> String {
             let _ = writeln!(s, "| {} | {} |", r.label, cells.join(" | "));
         }
     }
+    s.push_str(&super::paired::markdown(
+        table,
+        &super::paired::compare(table),
+    ));
     s
 }
 

@@ -153,6 +153,10 @@ pub struct MotionModelSection {
     /// Standardise motion and speech features by the training statistics of the caches
     /// (`dyad prepare` stores them; `dyad_data::dataset::stats`); false: raw features.
     pub standardise: bool,
+    /// With `standardise`: the root joint's 6D and root x / z, which the caches' statistics
+    /// leave raw, are standardised too, by statistics of training windows (the trainer's
+    /// `root_stats`; issue 24, `docs/training.md`); false: they stay raw.
+    pub standardise_root: bool,
     /// `autoregressive` (the paper's model) or a sequence-level baseline: `sequence_single`
     /// (LDA-single), `sequence_dual` (LDA-dual); see `dyad_model::sequence`.
     pub architecture: MotionArchitecture,
@@ -174,6 +178,7 @@ impl Default for MotionModelSection {
             token_vocab: d.token_vocab,
             cacheable_conditions: d.cacheable_conditions,
             standardise: d.standardise.is_some(),
+            standardise_root: false,
             architecture: d.architecture,
             attention_radius: d.attention_radius,
             position_offsets: d.position_offsets,
@@ -452,6 +457,12 @@ impl ExperimentConfig {
         self.motion()
             .validate()
             .map_err(|err| model_key("model", err))?;
+        check(
+            self.model.standardise || !self.model.standardise_root,
+            "model.standardise_root",
+            true,
+            "needs model.standardise = true (it standardises the columns standardisation leaves raw)",
+        )?;
         if self.model.architecture == MotionArchitecture::SequenceDual {
             // LDA-dual learns both persons together: a single-person clip has no second one.
             for (i, s) in d.sources.iter().enumerate() {
