@@ -36,6 +36,7 @@ use serde::{Deserialize, Serialize};
 use crate::backbone::{Backbone, TransformerConfig};
 use crate::batch_split::{chunk_count, try_split_batch};
 use crate::error::{ModelError, check_shape, ensure};
+use crate::options::{DEFAULT_FUTURE_FRAMES, DEFAULT_PAST_FRAMES, MotionOptions};
 use crate::sequence::MotionArchitecture;
 use crate::tokens::{NullableTokenGroup, TokenGroup, null_token, with_null};
 use burn::module::Param;
@@ -53,70 +54,51 @@ pub enum ConditionTokens {
     Merged,
 }
 
-/// Configuration of [`MotionDenoiser`]; built by the trainer from the experiment config.
+/// Configuration of [`MotionDenoiser`], stored with every checkpoint and bundle: the
+/// experiment's [`MotionOptions`] (the fields documented there) plus what the data and the
+/// training decide; built by [`MotionOptions::config`].
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct MotionDenoiserConfig {
-    /// Encoder size.
+    /// As [`MotionOptions::transformer`].
     pub transformer: TransformerConfig,
-    /// Past frames P (SPEC 3.3: 10).
+    /// Past frames P (SPEC 3.3: 10; `data.window.past`).
     pub past_frames: usize,
-    /// Future frames F (SPEC 3.3: 45).
+    /// Future frames F (SPEC 3.3: 45; `data.window.future`).
     pub future_frames: usize,
-    /// Condition on the partner's past motion (false: ablation "w/o ref.Mot", group removed).
+    /// As [`MotionOptions::partner_motion`].
     pub partner_motion: bool,
-    /// Condition on the own future trajectory (false: ablation "w/o traj", group removed).
+    /// As [`MotionOptions::trajectory`].
     pub trajectory: bool,
-    /// Condition on the partner's future speech (false: group removed).
+    /// As [`MotionOptions::partner_speech`].
     pub partner_speech: bool,
-    /// Separate tokens per group (paper) or merged per frame ("w/o SCT").
+    /// As [`MotionOptions::condition_tokens`].
     pub condition_tokens: ConditionTokens,
-    /// Semantic token vocabulary: the speech rows' token column is looked up in a learned
-    /// table of this many entries (1024 covers SpeechTokenizer's first RVQ layer; the built-in
-    /// tokenizer's K = 256 fits).
+    /// As [`MotionOptions::token_vocab`].
     pub token_vocab: usize,
-    /// Cacheable conditions (SPEC 4.1 "Option", not in the paper): condition tokens attend
-    /// only to condition tokens, so inference computes them once per window and runs only the
-    /// step and `x_t` tokens per diffusion step ([`MotionDenoiser::predictor`]). Off by
-    /// default until its quality is shown; checkpoints without the key load with it off.
+    /// As [`MotionOptions::cacheable_conditions`] ([`MotionDenoiser::predictor`] then
+    /// computes the conditions once per window).
     pub cacheable_conditions: bool,
-    /// Training statistics the model standardises motion and speech with (module docs);
-    /// `None`: raw features (every checkpoint before issue 12).
+    /// Training statistics the model standardises motion and speech with (module docs;
+    /// [`MotionOptions::standardise`] asks for them); `None`: raw features (every checkpoint
+    /// before issue 12).
     pub standardise: Option<FeatureStats>,
     /// A learned null token for the own speech group, trained by speech masking
     /// (`train.speech_mask_probability`); false in checkpoints before issue 12, which then
     /// have no way to switch the audio off but silence.
     pub speech_null: bool,
-    /// Auto-regressive windows (the paper's model, the default; checkpoints without the key
-    /// load as it) or a sequence-level baseline (LDA-single / LDA-dual, [`crate::sequence`]).
+    /// As [`MotionOptions::architecture`] ([`crate::sequence`]).
     pub architecture: MotionArchitecture,
-    /// Sequence architectures: a token attends only to tokens within this many frames of its
-    /// own frame (local attention, the same neighbourhood at every position of any length).
+    /// As [`MotionOptions::attention_radius`].
     pub attention_radius: usize,
-    /// Sequence architectures: in training every window's frame positions start at a random
-    /// offset in `0..position_offsets`, so that the sinusoidal positions of a whole clip up to
-    /// this many frames long are all seen in training (randomised positional encodings).
+    /// As [`MotionOptions::position_offsets`].
     pub position_offsets: usize,
 }
 
 impl Default for MotionDenoiserConfig {
+    /// [`MotionOptions`]' defaults at P = 10, F = 45, raw features, no speech null token.
     fn default() -> Self {
-        Self {
-            transformer: TransformerConfig::default(),
-            past_frames: 10,
-            future_frames: 45,
-            partner_motion: true,
-            trajectory: true,
-            partner_speech: true,
-            condition_tokens: ConditionTokens::Separate,
-            token_vocab: 1024,
-            cacheable_conditions: false,
-            standardise: None,
-            speech_null: false,
-            architecture: MotionArchitecture::Autoregressive,
-            attention_radius: 30,
-            position_offsets: 9000,
-        }
+        MotionOptions::default().config(DEFAULT_PAST_FRAMES, DEFAULT_FUTURE_FRAMES, false)
     }
 }
 

@@ -34,6 +34,11 @@
 //! Flex the inference batch is cut into one chunk per rayon thread, each chunk's tokens,
 //! encoder and readout serially on its own core (`batch_split`).
 //!
+//! What an experiment chooses for each model is [`MotionOptions`] and [`TrajectoryOptions`]
+//! ([`options`]: declared, documented and defaulted once; the trainer's config takes them as
+//! they are); [`MotionOptions::config`] and [`TrajectoryOptions::config`] add the window
+//! length and what training decides.
+//!
 //! Trained models on disk (checkpoints of a run, inference bundles) are read and written by
 //! [`stored`], without the trainer. Every config or shape error is a [`ModelError`]
 //! ([`error`]). An inference binary should call [`allocator::keep_freed_memory`] once at start
@@ -87,6 +92,7 @@ pub mod fk;
 pub mod guidance;
 pub mod loss;
 pub mod noise;
+pub mod options;
 mod packed;
 pub mod predictor;
 pub mod sequence;
@@ -102,6 +108,7 @@ pub use encoder::{ConditionCache, Kernels};
 pub use error::ModelError;
 pub use fk::ForwardKinematics;
 pub use loss::{LossTerm, LossTerms, LossWeights, MotionLoss};
+pub use options::{MotionOptions, TrajectoryOptions};
 pub use packed::{MatmulPrecision, PackCell, check_matmul_env, matmul_precision};
 pub use predictor::{GuidedPredictor, InferencePath, TrajectoryPredictor};
 pub use sequence::{MotionArchitecture, SequenceConditions};

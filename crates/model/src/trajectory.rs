@@ -19,48 +19,36 @@ use serde::{Deserialize, Serialize};
 use crate::backbone::{Backbone, TransformerConfig};
 use crate::batch_split::{chunk_count, try_split_batch};
 use crate::error::{ModelError, check_shape, ensure};
+use crate::options::{DEFAULT_FUTURE_FRAMES, DEFAULT_PAST_FRAMES, TrajectoryOptions};
 use crate::tokens::{NullableTokenGroup, TokenGroup};
 use dyad_data::layout::{MEL, SPEECH_DIM, TOKEN, TRAJ_DIM};
 
 /// Upper end of the activity scale (SPEC 4.4: f in [0, 10]); the token sees f / 10.
 pub const ACTIVITY_MAX: f32 = 10.0;
 
-/// Configuration of [`TrajectoryModel`].
+/// Configuration of [`TrajectoryModel`], stored with every checkpoint and bundle: the
+/// experiment's [`TrajectoryOptions`] (the fields documented there) plus the window length;
+/// built by [`TrajectoryOptions::config`].
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct TrajectoryModelConfig {
-    /// Encoder size. The paper gives no size for G_traj; the default is the motion
-    /// denoiser's printout halved in width (d_model 256, 4 heads, ff 1024, 4 layers,
-    /// dropout 0.1): its inputs and outputs are 16-d, not 395-d.
+    /// As [`TrajectoryOptions::transformer`].
     pub transformer: TransformerConfig,
-    /// Past frames P.
+    /// Past frames P (`data.window.past`).
     pub past_frames: usize,
-    /// Future frames F.
+    /// Future frames F (`data.window.future`).
     pub future_frames: usize,
-    /// Semantic token vocabulary of the speech rows' token column (as
-    /// `MotionDenoiserConfig::token_vocab`).
+    /// As [`TrajectoryOptions::token_vocab`].
     pub token_vocab: usize,
-    /// Cacheable conditions, as `MotionDenoiserConfig::cacheable_conditions`: condition
-    /// tokens attend only to condition tokens ([`TrajectoryModel::predictor`] then computes
-    /// them once per window). Off by default; checkpoints without the key load with it off.
+    /// As [`TrajectoryOptions::cacheable_conditions`] ([`TrajectoryModel::predictor`] then
+    /// computes the conditions once per window).
     pub cacheable_conditions: bool,
 }
 
 impl Default for TrajectoryModelConfig {
+    /// [`TrajectoryOptions`]' defaults at P = 10, F = 45.
     fn default() -> Self {
-        Self {
-            transformer: TransformerConfig {
-                d_model: 256,
-                n_heads: 4,
-                n_layers: 4,
-                d_ff: 1024,
-                dropout: 0.1,
-            },
-            past_frames: 10,
-            future_frames: 45,
-            token_vocab: 1024,
-            cacheable_conditions: false,
-        }
+        TrajectoryOptions::default().config(DEFAULT_PAST_FRAMES, DEFAULT_FUTURE_FRAMES)
     }
 }
 

@@ -2,7 +2,9 @@
 //!
 //! In: TOML files layered with `extends` and `--set key=value` overrides ([`load`]). Out: a
 //! validated [`ExperimentConfig`] whose derived model configs ([`ExperimentConfig::motion`],
-//! [`ExperimentConfig::trajectory_model`]) the trainer builds the models from. Every section is
+//! [`ExperimentConfig::trajectory_model`]) the trainer builds the models from. `[model]` and
+//! `[trajectory]` are the model crate's own option types ([`MotionOptions`],
+//! [`TrajectoryOptions`]: fields, docs and defaults live there once). Every section is
 //! `deny_unknown_fields` with defaults, so a file only says what differs; `experiments/base.toml`
 //! spells out every default with a comment (a test checks it equals [`Default`]).
 //!
@@ -14,8 +16,8 @@ use std::path::PathBuf;
 
 use dyad_data::dataset::WindowConfig;
 use dyad_model::{
-    ConditionTokens, DiffusionConfig, LossWeights, MotionArchitecture, MotionDenoiserConfig,
-    TrajectoryModelConfig, TransformerConfig,
+    DiffusionConfig, LossWeights, MotionArchitecture, MotionDenoiserConfig, MotionOptions,
+    TrajectoryModelConfig, TrajectoryOptions,
 };
 use serde::{Deserialize, Serialize};
 
@@ -132,82 +134,6 @@ impl Default for DataConfig {
     }
 }
 
-/// `[model]`: the motion denoiser's architecture and ablation switches (SPEC 4.1).
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields, default)]
-pub struct MotionModelSection {
-    /// Encoder size.
-    pub transformer: TransformerConfig,
-    /// Partner past motion condition (false: "w/o ref.Mot").
-    pub partner_motion: bool,
-    /// Own trajectory condition (false: "w/o traj").
-    pub trajectory: bool,
-    /// Partner speech condition (false: "w/o partner speech").
-    pub partner_speech: bool,
-    /// `separate` (paper) or `merged` ("w/o SCT").
-    pub condition_tokens: ConditionTokens,
-    /// Semantic token vocabulary.
-    pub token_vocab: usize,
-    /// Condition tokens attend only to condition tokens (SPEC 4.1 "Option"; cached inference).
-    pub cacheable_conditions: bool,
-    /// Standardise motion and speech features by the training statistics of the caches
-    /// (`dyad prepare` stores them; `dyad_data::dataset::stats`); false: raw features.
-    pub standardise: bool,
-    /// `autoregressive` (the paper's model) or a sequence-level baseline: `sequence_single`
-    /// (LDA-single), `sequence_dual` (LDA-dual); see `dyad_model::sequence`.
-    pub architecture: MotionArchitecture,
-    /// Sequence architectures: local attention radius in frames.
-    pub attention_radius: usize,
-    /// Sequence architectures: random position offsets in training, `0..this` frames.
-    pub position_offsets: usize,
-}
-
-impl Default for MotionModelSection {
-    fn default() -> Self {
-        let d = MotionDenoiserConfig::default();
-        Self {
-            transformer: d.transformer,
-            partner_motion: d.partner_motion,
-            trajectory: d.trajectory,
-            partner_speech: d.partner_speech,
-            condition_tokens: d.condition_tokens,
-            token_vocab: d.token_vocab,
-            cacheable_conditions: d.cacheable_conditions,
-            standardise: d.standardise.is_some(),
-            architecture: d.architecture,
-            attention_radius: d.attention_radius,
-            position_offsets: d.position_offsets,
-        }
-    }
-}
-
-/// `[trajectory]`: G_traj's size and its target masking (SPEC 4.4).
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields, default)]
-pub struct TrajectorySection {
-    /// Encoder size.
-    pub transformer: TransformerConfig,
-    /// Semantic token vocabulary.
-    pub token_vocab: usize,
-    /// Condition tokens attend only to condition tokens (SPEC 4.1 "Option"; cached inference).
-    pub cacheable_conditions: bool,
-    /// Probability, per person and sample, that the target position is replaced by the null
-    /// token in training (so targets can be omitted at inference).
-    pub target_mask_probability: f64,
-}
-
-impl Default for TrajectorySection {
-    fn default() -> Self {
-        let d = TrajectoryModelConfig::default();
-        Self {
-            transformer: d.transformer,
-            token_vocab: d.token_vocab,
-            cacheable_conditions: d.cacheable_conditions,
-            target_mask_probability: 0.5,
-        }
-    }
-}
-
 /// `[train]`: the optimisation loop (SPEC 5).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -300,8 +226,12 @@ impl Default for InferenceSection {
 pub struct ExperimentConfig {
     pub experiment: ExperimentSection,
     pub data: DataConfig,
-    pub model: MotionModelSection,
-    pub trajectory: TrajectorySection,
+    /// `[model]`: the motion denoiser's architecture and ablation switches (SPEC 4.1), the
+    /// model crate's own type (its defaults and docs are there).
+    pub model: MotionOptions,
+    /// `[trajectory]`: G_traj's size and its target masking (SPEC 4.4), the model crate's own
+    /// type.
+    pub trajectory: TrajectoryOptions,
     pub diffusion: DiffusionConfig,
     pub loss: LossWeights,
     pub train: TrainConfig,
@@ -338,35 +268,16 @@ impl ExperimentConfig {
     /// The motion denoiser's config (P and F from `data.window`), without the feature
     /// statistics of `model.standardise` (the trainer adds those of the caches).
     pub fn motion(&self) -> MotionDenoiserConfig {
-        let m = &self.model;
-        MotionDenoiserConfig {
-            transformer: m.transformer.clone(),
-            past_frames: self.data.window.past,
-            future_frames: self.data.window.future,
-            partner_motion: m.partner_motion,
-            trajectory: m.trajectory,
-            partner_speech: m.partner_speech,
-            condition_tokens: m.condition_tokens,
-            token_vocab: m.token_vocab,
-            cacheable_conditions: m.cacheable_conditions,
-            // The statistics come from the data: the trainer fills them in.
-            standardise: None,
-            speech_null: self.train.speech_mask_probability > 0.0,
-            architecture: m.architecture,
-            attention_radius: m.attention_radius,
-            position_offsets: m.position_offsets,
-        }
+        let w = &self.data.window;
+        // The statistics come from the data: the trainer fills them in.
+        self.model
+            .config(w.past, w.future, self.train.speech_mask_probability > 0.0)
     }
 
     /// The trajectory model's config (P and F from `data.window`).
     pub fn trajectory_model(&self) -> TrajectoryModelConfig {
-        TrajectoryModelConfig {
-            transformer: self.trajectory.transformer.clone(),
-            past_frames: self.data.window.past,
-            future_frames: self.data.window.future,
-            token_vocab: self.trajectory.token_vocab,
-            cacheable_conditions: self.trajectory.cacheable_conditions,
-        }
+        let w = &self.data.window;
+        self.trajectory.config(w.past, w.future)
     }
 
     /// Whether the run trains `kind`.

@@ -54,7 +54,7 @@ fn paper_tiny_and_every_ablation_load() {
         ablation("wo_ref_mot"),
         expect(
             ExperimentConfig {
-                model: dyad_train::config::MotionModelSection {
+                model: dyad_model::MotionOptions {
                     partner_motion: false,
                     ..paper.model.clone()
                 },

@@ -1,0 +1,251 @@
+//! What an experiment chooses for each model: [`MotionOptions`] (`[model]` of an experiment
+//! config, SPEC 4.1) and [`TrajectoryOptions`] (`[trajectory]`, SPEC 4.4). They are the one
+//! place where those options are declared, documented and given their defaults: the trainer's
+//! config takes them as they are, and the models' configs are built from them.
+//!
+//! In: the options (typed TOML through the trainer's config) and what the data and the
+//! training decide: the window length P and F (`data.window`), the own-speech null token
+//! (trained when `train.speech_mask_probability > 0`) and, for `standardise`, the caches'
+//! feature statistics (filled in by the trainer). Out: [`MotionDenoiserConfig`] and
+//! [`TrajectoryModelConfig`], the configs stored with every checkpoint and bundle (their
+//! format is unchanged: a model's config lists every field flat, so old files load).
+//! `MotionDenoiserConfig::default()` and `TrajectoryModelConfig::default()` are these
+//! defaults at P = 10, F = 45; a test checks that every option reaches the model's config.
+
+use serde::{Deserialize, Serialize};
+
+use crate::backbone::TransformerConfig;
+use crate::denoiser::{ConditionTokens, MotionDenoiserConfig};
+use crate::sequence::MotionArchitecture;
+use crate::trajectory::TrajectoryModelConfig;
+
+/// The past frames P of the models' defaults (SPEC 3.3).
+pub const DEFAULT_PAST_FRAMES: usize = 10;
+/// The future frames F of the models' defaults (SPEC 3.3).
+pub const DEFAULT_FUTURE_FRAMES: usize = 45;
+
+/// The motion denoiser's architecture and ablation switches: `[model]` of an experiment.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct MotionOptions {
+    /// Encoder size (the paper's printout by default).
+    pub transformer: TransformerConfig,
+    /// Condition on the partner's past motion (false: ablation "w/o ref.Mot", group removed).
+    pub partner_motion: bool,
+    /// Condition on the own future trajectory (false: ablation "w/o traj", group removed).
+    pub trajectory: bool,
+    /// Condition on the partner's future speech (false: "w/o partner speech", group removed).
+    pub partner_speech: bool,
+    /// Separate tokens per group (paper) or merged per frame ("w/o SCT").
+    pub condition_tokens: ConditionTokens,
+    /// Semantic token vocabulary: the speech rows' token column is looked up in a learned
+    /// table of this many entries (1024 covers SpeechTokenizer's first RVQ layer; the built-in
+    /// tokenizer's K = 256 fits).
+    pub token_vocab: usize,
+    /// Cacheable conditions (SPEC 4.1 "Option", not in the paper): condition tokens attend
+    /// only to condition tokens, so inference computes them once per window and runs only the
+    /// step and `x_t` tokens per diffusion step. Off by default until its quality is shown;
+    /// checkpoints without the key load with it off.
+    pub cacheable_conditions: bool,
+    /// Standardise motion and speech features by the training statistics of the caches
+    /// (`dyad prepare` stores them; `dyad_data::dataset::stats`; the trainer puts them into
+    /// [`MotionDenoiserConfig::standardise`]); false: raw features.
+    pub standardise: bool,
+    /// `autoregressive` (the paper's model; checkpoints without the key load as it) or a
+    /// sequence-level baseline: `sequence_single` (LDA-single), `sequence_dual` (LDA-dual);
+    /// see [`crate::sequence`].
+    pub architecture: MotionArchitecture,
+    /// Sequence architectures: a token attends only to tokens within this many frames of its
+    /// own frame (local attention, the same neighbourhood at every position of any length).
+    pub attention_radius: usize,
+    /// Sequence architectures: in training every window's frame positions start at a random
+    /// offset in `0..position_offsets`, so that the sinusoidal positions of a whole clip up to
+    /// this many frames long are all seen in training (randomised positional encodings).
+    pub position_offsets: usize,
+}
+
+impl Default for MotionOptions {
+    fn default() -> Self {
+        Self {
+            transformer: TransformerConfig::default(),
+            partner_motion: true,
+            trajectory: true,
+            partner_speech: true,
+            condition_tokens: ConditionTokens::Separate,
+            token_vocab: 1024,
+            cacheable_conditions: false,
+            standardise: false,
+            architecture: MotionArchitecture::Autoregressive,
+            attention_radius: 30,
+            position_offsets: 9000,
+        }
+    }
+}
+
+impl MotionOptions {
+    /// The denoiser's config for windows of `past_frames` + `future_frames`, with the
+    /// own-speech null token when `speech_null`. Without the feature statistics: with
+    /// `standardise` on, the caller (the trainer) fills in the caches' statistics.
+    pub fn config(
+        &self,
+        past_frames: usize,
+        future_frames: usize,
+        speech_null: bool,
+    ) -> MotionDenoiserConfig {
+        MotionDenoiserConfig {
+            transformer: self.transformer.clone(),
+            past_frames,
+            future_frames,
+            partner_motion: self.partner_motion,
+            trajectory: self.trajectory,
+            partner_speech: self.partner_speech,
+            condition_tokens: self.condition_tokens,
+            token_vocab: self.token_vocab,
+            cacheable_conditions: self.cacheable_conditions,
+            standardise: None,
+            speech_null,
+            architecture: self.architecture,
+            attention_radius: self.attention_radius,
+            position_offsets: self.position_offsets,
+        }
+    }
+}
+
+/// The trajectory model's size and its target masking: `[trajectory]` of an experiment.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct TrajectoryOptions {
+    /// Encoder size. The paper gives no size for G_traj; the default is the motion
+    /// denoiser's printout halved in width (d_model 256, 4 heads, ff 1024, 4 layers,
+    /// dropout 0.1): its inputs and outputs are 16-d, not 395-d.
+    pub transformer: TransformerConfig,
+    /// Semantic token vocabulary of the speech rows' token column (as
+    /// [`MotionOptions::token_vocab`]).
+    pub token_vocab: usize,
+    /// Cacheable conditions, as [`MotionOptions::cacheable_conditions`]: condition tokens
+    /// attend only to condition tokens (the predictor then computes them once per window).
+    /// Off by default; checkpoints without the key load with it off.
+    pub cacheable_conditions: bool,
+    /// Training: the probability, per person and sample, that the target position is replaced
+    /// by the model's null target token (so targets can be omitted at inference). The trainer
+    /// draws these masks; the model's config does not keep it.
+    pub target_mask_probability: f64,
+}
+
+impl Default for TrajectoryOptions {
+    fn default() -> Self {
+        Self {
+            transformer: TransformerConfig {
+                d_model: 256,
+                n_heads: 4,
+                n_layers: 4,
+                d_ff: 1024,
+                dropout: 0.1,
+            },
+            token_vocab: 1024,
+            cacheable_conditions: false,
+            target_mask_probability: 0.5,
+        }
+    }
+}
+
+impl TrajectoryOptions {
+    /// The trajectory model's config for windows of `past_frames` + `future_frames`.
+    pub fn config(&self, past_frames: usize, future_frames: usize) -> TrajectoryModelConfig {
+        TrajectoryModelConfig {
+            transformer: self.transformer.clone(),
+            past_frames,
+            future_frames,
+            token_vocab: self.token_vocab,
+            cacheable_conditions: self.cacheable_conditions,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The keys and values of a serialisable value's top-level table.
+    fn fields(value: impl Serialize) -> serde_json::Map<String, serde_json::Value> {
+        match serde_json::to_value(value).expect("a config serialises") {
+            serde_json::Value::Object(map) => map,
+            other => panic!("not a table: {other}"),
+        }
+    }
+
+    #[test]
+    fn every_motion_option_reaches_the_denoiser_config() {
+        // Every option away from its default, so that a dropped or swapped field shows.
+        let options = MotionOptions {
+            transformer: TransformerConfig {
+                d_model: 48,
+                n_heads: 3,
+                n_layers: 2,
+                d_ff: 40,
+                dropout: 0.05,
+            },
+            partner_motion: false,
+            trajectory: false,
+            partner_speech: false,
+            condition_tokens: ConditionTokens::Merged,
+            token_vocab: 7,
+            cacheable_conditions: true,
+            standardise: true,
+            architecture: MotionArchitecture::SequenceDual,
+            attention_radius: 5,
+            position_offsets: 11,
+        };
+        let config = fields(options.config(3, 4, true));
+        for (key, value) in fields(&options) {
+            if key == "standardise" {
+                // The statistics come from the data; the trainer fills them in.
+                assert_eq!(config[&key], serde_json::Value::Null);
+                continue;
+            }
+            assert_eq!(config.get(&key), Some(&value), "{key}");
+        }
+        assert_eq!(
+            (&config["past_frames"], &config["future_frames"]),
+            (&3.into(), &4.into())
+        );
+        assert_eq!(config["speech_null"], true);
+    }
+
+    #[test]
+    fn every_trajectory_option_reaches_the_model_config() {
+        let options = TrajectoryOptions {
+            transformer: TransformerConfig {
+                d_model: 20,
+                n_heads: 2,
+                n_layers: 3,
+                d_ff: 30,
+                dropout: 0.0,
+            },
+            token_vocab: 9,
+            cacheable_conditions: true,
+            target_mask_probability: 0.25,
+        };
+        let config = fields(options.config(2, 6));
+        for (key, value) in fields(&options) {
+            if key == "target_mask_probability" {
+                assert!(!config.contains_key(&key), "a training option");
+                continue;
+            }
+            assert_eq!(config.get(&key), Some(&value), "{key}");
+        }
+    }
+
+    #[test]
+    fn the_model_configs_defaults_are_the_options_defaults() {
+        let (p, f) = (DEFAULT_PAST_FRAMES, DEFAULT_FUTURE_FRAMES);
+        assert_eq!(
+            MotionDenoiserConfig::default(),
+            MotionOptions::default().config(p, f, false)
+        );
+        assert_eq!(
+            TrajectoryModelConfig::default(),
+            TrajectoryOptions::default().config(p, f)
+        );
+    }
+}
