@@ -130,6 +130,10 @@ pub struct TrajectoryOptions {
     /// by the model's null target token (so targets can be omitted at inference). The trainer
     /// draws these masks; the model's config does not keep it.
     pub target_mask_probability: f64,
+    /// Each person's anchor, its path row where the clip (the conversation) starts, as a
+    /// condition group ([`TrajectoryModelConfig::anchor`]; issue 23). On by default; a stored
+    /// model config without the key (before issue 23) loads with it off.
+    pub anchor: bool,
 }
 
 impl Default for TrajectoryOptions {
@@ -145,6 +149,7 @@ impl Default for TrajectoryOptions {
             token_vocab: 1024,
             cacheable_conditions: false,
             target_mask_probability: 0.5,
+            anchor: true,
         }
     }
 }
@@ -158,6 +163,7 @@ impl TrajectoryOptions {
             future_frames,
             token_vocab: self.token_vocab,
             cacheable_conditions: self.cacheable_conditions,
+            anchor: self.anchor,
         }
     }
 }
@@ -225,6 +231,7 @@ mod tests {
             token_vocab: 9,
             cacheable_conditions: true,
             target_mask_probability: 0.25,
+            anchor: false,
         };
         let config = fields(options.config(2, 6));
         for (key, value) in fields(&options) {

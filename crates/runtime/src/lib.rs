@@ -17,6 +17,9 @@
 //! The sequence-level baselines (LDA) are not auto-regressive: [`mod@sequence`] generates a
 //! whole clip in one diffusion ([`generate_sequence`]). Every failure is a [`RuntimeError`]
 //! ([`error`]).
+//! [`probe`] measures the part of a window's motion that is fixed in the world (issue 23:
+//! every window is turned to its person's facing, so for any weights there is none);
+//! [`pair`] holds the pair constraints (personal space, the leash home; not in the paper).
 //!
 //! ```no_run
 //! use dyad_runtime::{GenerationOptions, Runtime, Voice, generate};
@@ -36,7 +39,9 @@ pub mod hfte;
 pub mod latency;
 pub mod offline;
 pub mod output;
+pub mod pair;
 pub mod preview;
+pub mod probe;
 pub mod rows;
 pub mod sequence;
 pub mod session;
@@ -49,6 +54,7 @@ pub use error::RuntimeError;
 pub use generator::{Generator, LoopConfig, Start};
 pub use latency::{LatencyReport, StepTiming};
 pub use offline::{Generated, Voice, generate};
+pub use probe::{RotationProbe, rotation_probe};
 pub use rows::Placement;
 pub use sequence::generate_sequence;
 pub use session::{GenerationOptions, Runtime};
