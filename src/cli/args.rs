@@ -1,7 +1,7 @@
 //! Value parsers shared by the commands: ranges are checked by clap while it parses, so a bad
 //! value is refused with clap's one-line error naming the flag, before any work starts.
 
-/// A finite number above zero (frame rates, scales).
+/// A finite number above zero (scales).
 pub fn positive_f64(text: &str) -> Result<f64, String> {
     match text.parse::<f64>() {
         Ok(v) if v.is_finite() && v > 0.0 => Ok(v),
@@ -46,6 +46,40 @@ pub fn at_least_one(text: &str) -> Result<usize, String> {
     }
 }
 
+/// `--threads N`: rayon's global pool with `n` threads (Burn's CPU backend and dyad's kernels
+/// run on it), set before any work starts; `None` leaves rayon's default (every core, or
+/// `RAYON_NUM_THREADS`).
+pub fn set_threads(threads: Option<usize>) -> anyhow::Result<()> {
+    use anyhow::Context;
+    if let Some(n) = threads {
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(n)
+            .build_global()
+            .with_context(|| format!("--threads {n}: rayon's thread pool is already running"))?;
+    }
+    Ok(())
+}
+
+/// Whether `path` holds an earlier output: a file, or a folder that is not empty.
+pub fn holds_output(path: &std::path::Path) -> bool {
+    match std::fs::read_dir(path) {
+        Ok(mut entries) => entries.next().is_some(),
+        Err(_) => path.exists(),
+    }
+}
+
+/// The policy's refusal (docs/cli.md rule 4): an earlier output at `path` is replaced only
+/// with `--overwrite`; checked before any work starts.
+pub fn refuse_existing(path: &std::path::Path, overwrite: bool) -> anyhow::Result<()> {
+    if !overwrite && holds_output(path) {
+        anyhow::bail!(
+            "{} exists; pass --overwrite to replace it or choose another -o/--output",
+            path.display()
+        );
+    }
+    Ok(())
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -69,5 +103,23 @@ mod tests {
         assert!(non_negative_metres("-1").is_err() && non_negative_metres("NaN").is_err());
         assert_eq!(at_least_one("3"), Ok(3));
         assert!(at_least_one("0").is_err() && at_least_one("-2").is_err());
+    }
+
+    #[test]
+    fn an_earlier_output_is_refused_without_overwrite() {
+        let tmp = tempfile::tempdir().expect("a temporary folder");
+        let file = tmp.path().join("out.csv");
+        let empty = tmp.path().join("empty");
+        std::fs::create_dir(&empty).expect("a new folder");
+        // Nothing there yet, or an empty folder: nothing to replace.
+        assert!(refuse_existing(&file, false).is_ok());
+        assert!(refuse_existing(&empty, false).is_ok());
+        std::fs::write(&file, "x").expect("a file");
+        std::fs::write(empty.join("a"), "x").expect("a file");
+        for path in [&file, &empty] {
+            let err = refuse_existing(path, false).expect_err("an earlier output");
+            assert!(err.to_string().contains("--overwrite"), "{err}");
+            assert!(refuse_existing(path, true).is_ok());
+        }
     }
 }

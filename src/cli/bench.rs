@@ -53,9 +53,12 @@ pub struct BenchArgs {
     /// Time a trained model instead (bundle, run or checkpoint folder).
     #[arg(long)]
     pub model: Option<std::path::PathBuf>,
-    /// CPU threads (default: all cores).
-    #[arg(long)]
+    /// CPU threads [default: every core, or RAYON_NUM_THREADS].
+    #[arg(long, value_parser = super::args::at_least_one)]
     pub threads: Option<usize>,
+    /// Seed of the diffusion noise the timed sampler draws.
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
     /// Diffusion steps.
     #[arg(long, default_value_t = 8)]
     pub steps: usize,
@@ -198,7 +201,7 @@ fn bench(args: &BenchArgs) -> Result<serde_json::Value> {
         partner_masked: None,
         speech_masked: None,
     };
-    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(0);
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(args.seed);
     let denoiser_ms = time_windows(args.windows, || {
         let mut predictor = motion.model.predictor(&conditions, args.gamma)?;
         let x = motion

@@ -52,8 +52,8 @@ pub struct EvalArgs {
     pub data: PathBuf,
     #[arg(long, value_enum, default_value = "test")]
     pub split: SplitArg,
-    /// Generation seeds 0..R (mean and 95 % CI over them).
-    #[arg(short = 'R', long, default_value_t = 5)]
+    /// Generation seeds 0..R (mean and 95 % CI over them; the seeds of the diffusion noise).
+    #[arg(short = 'R', long, default_value_t = 5, value_parser = clap::value_parser!(u64).range(1..))]
     pub replications: u64,
     #[arg(long, value_enum, default_value = "two-person")]
     pub task: TaskArg,
@@ -71,8 +71,8 @@ pub struct EvalArgs {
     /// "w/o blending" ablation of Table 5).
     #[arg(long, default_value_t = dyad_runtime::GenerationOptions::default().alpha, value_parser = super::args::unit_interval)]
     pub alpha: f32,
-    /// Classifier-free guidance scale over the partner (default: the model's,
-    /// `inference.guidance` of its training config).
+    /// Classifier-free guidance scale over the partner [default: the model's,
+    /// `inference.guidance` of its training config].
     #[arg(long, value_parser = super::args::non_negative)]
     pub gamma: Option<f32>,
     /// Also run the counterfactual probes (two-person task, seed 0): own speech swapped,
@@ -80,9 +80,45 @@ pub struct EvalArgs {
     /// results.json.
     #[arg(long)]
     pub probes: bool,
-    /// Output folder (results.json, reference/, seed-<k>/).
+    /// Output folder (results.json, reference/, seed-<k>/). A rerun reuses the clips whose
+    /// results exist there.
     #[arg(short, long)]
     pub output: PathBuf,
+    /// Generate and score every clip again: delete the earlier results.json, reference/ and
+    /// seed-<k>/ at the output first.
+    #[arg(long)]
+    pub overwrite: bool,
+    /// CPU threads [default: every core, or RAYON_NUM_THREADS].
+    #[arg(long, value_parser = super::args::at_least_one)]
+    pub threads: Option<usize>,
+}
+
+/// `--overwrite`: removes what an earlier `dyad eval` wrote into `dir` (and nothing else).
+fn clear_earlier(dir: &std::path::Path) -> Result<()> {
+    let Ok(entries) = std::fs::read_dir(dir) else {
+        return Ok(());
+    };
+    for entry in entries {
+        let path = entry
+            .with_context(|| format!("cannot list {}", dir.display()))?
+            .path();
+        let name = path.file_name().map(|n| n.to_string_lossy().into_owned());
+        let ours = match name.as_deref() {
+            Some("results.json") => true,
+            Some("reference") => path.is_dir(),
+            Some(n) => n.starts_with("seed-") && path.is_dir(),
+            None => false,
+        };
+        if ours {
+            let removed = if path.is_dir() {
+                std::fs::remove_dir_all(&path)
+            } else {
+                std::fs::remove_file(&path)
+            };
+            removed.with_context(|| format!("--overwrite: cannot remove {}", path.display()))?;
+        }
+    }
+    Ok(())
 }
 
 /// The Ours-vs-GT table of the two-person benchmark (Table 3's columns, and BA_gain beside BA).
@@ -129,7 +165,11 @@ pub fn two_row_table(results: &SystemResults, label: &str) -> String {
     };
     let mut out = String::from("| |");
     for &m in metrics {
-        out.push_str(&format!(" {} {} |", m.label(), m.direction().arrow()));
+        out.push_str(&format!(
+            " {} {} |",
+            m.column_label(),
+            m.direction().arrow()
+        ));
     }
     out.push_str("\n|---|");
     out.push_str(&"---|".repeat(metrics.len()));
@@ -240,6 +280,10 @@ pub fn run(args: EvalArgs) -> Result<()> {
         bail!(
             "--probes belongs to --task two-person (the probes set up their own generations of the two-person test clips)"
         );
+    }
+    super::args::set_threads(args.threads)?;
+    if args.overwrite {
+        clear_earlier(&args.output)?;
     }
     let options = EvalOptions {
         model: args.model,

@@ -1,4 +1,4 @@
-//! `dyad features <in.wav> -o <out.csv> [--fps 30] [--codebook <file>]`: the frame-aligned
+//! `dyad features <in.wav> -o <out.csv> [--fps 30] [--codebook <file>] [--overwrite]`: the frame-aligned
 //! speech features of one WAV file as CSV, one row per motion frame (SPEC 3.2).
 //!
 //! Header: `frame,time,mel_0,...,mel_26,onset_strength,onset,rhythm,token`; `time` is the
@@ -30,6 +30,9 @@ pub struct FeaturesArgs {
     /// Codebook of the built-in MFCC tokenizer (used when there is no `<in>.tokens.npy`).
     #[arg(long)]
     pub codebook: Option<PathBuf>,
+    /// Replace a file already at the output.
+    #[arg(long)]
+    pub overwrite: bool,
 }
 
 /// The CSV header line (without newline).
@@ -57,6 +60,7 @@ fn write_row(out: &mut impl Write, k: usize, fps: u32, row: &FeatureRow) -> std:
 }
 
 pub fn run(args: FeaturesArgs) -> anyhow::Result<()> {
+    super::args::refuse_existing(&args.output, args.overwrite)?;
     let codebook = args.codebook.as_deref().map(Codebook::load).transpose()?;
     let config = FeatureConfig {
         fps: args.fps,

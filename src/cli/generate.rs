@@ -6,15 +6,16 @@
 //! `motion.npz`, `timing.json`, `preview.png`, `preview.gif` and `view.html` (the offline
 //! viewer, `dyad view`). Everything is computed before
 //! the first file is written, and each file is written atomically, so a failed run leaves
-//! nothing half-written. Trajectories: `auto` (the trajectory model; `--activity`,
-//! `--target-a/--target-b` through its target input), `target` (straight walks to the
-//! targets), or a trajectory file (see `dyad_runtime::trajectory` for its format). One person
+//! nothing half-written. Trajectories (`--trajectory`): `auto` (the trajectory model;
+//! `--activity`, `--target-a/--target-b` through its target input), `target` (straight walks to
+//! the targets), or `file` with `--trajectory-file` (see `dyad_runtime::trajectory` for its
+//! format). One person
 //! can be given instead of generated (`--given-a/--given-b <bvh>`, the paper's Table 4 task).
 
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
 use anyhow::{Context, Result, bail};
-use clap::Args;
+use clap::{Args, ValueEnum};
 use dyad_data::rotation::Vec3;
 use dyad_data::skeleton::Skeleton;
 use dyad_model::stored::CheckpointChoice;
@@ -25,6 +26,17 @@ use dyad_runtime::{
     read_trajectory_file,
 };
 use indicatif::{ProgressBar, ProgressStyle};
+
+/// Where the trajectories come from (`--trajectory`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum TrajectoryArg {
+    /// The trajectory model (`--activity`, `--target-a/--target-b` through its target input).
+    Auto,
+    /// Straight walks to --target-a/--target-b.
+    Target,
+    /// A trajectory file, `--trajectory-file` (CSV: time,person,x,z,facing).
+    File,
+}
 
 #[derive(Debug, Args)]
 pub struct GenerateArgs {
@@ -49,8 +61,8 @@ pub struct GenerateArgs {
     /// Root seed of the diffusion noise.
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
-    /// Classifier-free guidance scale over the partner (default: the model's,
-    /// `inference.guidance` of its training config).
+    /// Classifier-free guidance scale over the partner [default: the model's,
+    /// `inference.guidance` of its training config].
     #[arg(long, value_parser = super::args::non_negative)]
     pub gamma: Option<f32>,
     /// Trajectory blending weight of the input path (1 = input alone, "w/o blending").
@@ -62,13 +74,15 @@ pub struct GenerateArgs {
     /// Dead-blending frames at each clip seam (0 = off).
     #[arg(long, default_value_t = 8)]
     pub blend: usize,
-    /// `auto` (trajectory model), `target` (straight walks to --target-a/--target-b) or a
-    /// trajectory file (CSV: time,person,x,z,facing).
-    #[arg(long, default_value = "auto")]
-    pub trajectory: String,
+    /// Where the trajectories come from.
+    #[arg(long, value_enum, default_value_t = TrajectoryArg::Auto)]
+    pub trajectory: TrajectoryArg,
+    /// The trajectory file of `--trajectory file` (CSV: time,person,x,z,facing).
+    #[arg(long, value_name = "CSV", required_if_eq("trajectory", "file"))]
+    pub trajectory_file: Option<PathBuf>,
     /// Activity level 0-10 of the whole conversation for the trajectory model: the pair's
-    /// mean walking speed, 10 = 1.5 m/s (default: the median of the model's training clips;
-    /// for a model trained before it was stored, their mean).
+    /// mean walking speed, 10 = 1.5 m/s [default: the median of the model's training clips;
+    /// for a model trained before it was stored, their mean].
     #[arg(long, value_parser = parse_activity)]
     pub activity: Option<f32>,
     /// Target floor point of A, `x,z` metres.
@@ -102,6 +116,9 @@ pub struct GenerateArgs {
     /// Replace earlier outputs of the same name in the output folder.
     #[arg(long)]
     pub overwrite: bool,
+    /// CPU threads [default: every core, or RAYON_NUM_THREADS].
+    #[arg(long, value_parser = super::args::at_least_one)]
+    pub threads: Option<usize>,
     /// Do not write preview.png / preview.gif.
     #[arg(long)]
     pub no_preview: bool,
@@ -146,6 +163,7 @@ fn given(path: &Option<PathBuf>, fps: f64) -> Result<Option<Vec<Vec<f32>>>> {
 }
 
 pub fn run(args: GenerateArgs) -> Result<()> {
+    super::args::set_threads(args.threads)?;
     if args.name.is_empty() || args.name.contains(['/', '\\']) {
         bail!(
             "--name `{}`: use a plain file name (letters, digits, -, _)",
@@ -167,16 +185,21 @@ pub fn run(args: GenerateArgs) -> Result<()> {
         .with_context(|| format!("cannot load the model {}", args.model.display()))?;
     let fps = runtime.models.manifest.fps;
     let targets = [args.target_a, args.target_b];
-    let trajectory = match args.trajectory.as_str() {
-        "auto" => TrajectorySource::Model {
+    let trajectory = match (args.trajectory, &args.trajectory_file) {
+        (TrajectoryArg::File, Some(file)) => TrajectorySource::File(read_trajectory_file(file)?),
+        (_, Some(file)) => bail!(
+            "--trajectory-file {} goes with --trajectory file",
+            file.display()
+        ),
+        (TrajectoryArg::Auto, None) => TrajectorySource::Model {
             activity: args.activity,
             target: targets,
         },
-        "target" => TrajectorySource::Target {
+        (TrajectoryArg::Target, None) => TrajectorySource::Target {
             target: targets,
             speed: 1.0,
         },
-        file => TrajectorySource::File(read_trajectory_file(Path::new(file))?),
+        (TrajectoryArg::File, None) => unreachable!("clap requires --trajectory-file"),
     };
     let options = GenerationOptions {
         gamma: args.gamma,
@@ -224,8 +247,13 @@ pub fn run(args: GenerateArgs) -> Result<()> {
         "blend": args.blend,
         "min_distance": args.min_distance,
         "leash": args.leash,
-        "trajectory": args.trajectory,
-        "activity": (args.trajectory == "auto")
+        // As before the value enum: `auto`, `target` or the trajectory file.
+        "trajectory": match (&args.trajectory_file, args.trajectory) {
+            (Some(file), _) => file.display().to_string(),
+            (None, TrajectoryArg::Target) => "target".into(),
+            (None, _) => "auto".into(),
+        },
+        "activity": (args.trajectory == TrajectoryArg::Auto)
             .then(|| args.activity.unwrap_or(runtime.models.manifest.default_activity())),
         "wall_seconds": started.elapsed().as_secs_f64(),
     });

@@ -42,19 +42,25 @@ pub struct MetricsArgs {
     /// Write every value, per-clip values and the problem list as JSON.
     #[arg(short, long)]
     pub output: Option<PathBuf>,
-    /// Metres per BVH file unit for every file (0.01 for cm). Default: guessed per file.
-    #[arg(long)]
+    /// Metres per BVH file unit for every file (0.01 for cm) [default: guessed per file].
+    #[arg(long, value_parser = super::args::positive_f64)]
     pub scale: Option<f64>,
     /// Joint map for every file: a TOML file or a built-in name (mixamo, beat, zeggs, cmu).
-    /// Default: detected per file.
+    /// [default: detected per file]
     #[arg(long)]
     pub map: Option<String>,
     /// Seed of the pair sampler of the diversity metrics.
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
+    /// Replace a file already at -o.
+    #[arg(long)]
+    pub overwrite: bool,
 }
 
 pub fn run(args: MetricsArgs) -> Result<()> {
+    if let Some(path) = &args.output {
+        super::args::refuse_existing(path, args.overwrite)?;
+    }
     for (flag, dir) in [
         ("--reference", &args.reference),
         ("--generated", &args.generated),
@@ -65,11 +71,6 @@ pub fn run(args: MetricsArgs) -> Result<()> {
                 dir.display()
             );
         }
-    }
-    if let Some(s) = args.scale
-        && !(s.is_finite() && s > 0.0)
-    {
-        bail!("--scale must be a positive number of metres per file unit, got {s}");
     }
     let map = match args.map.as_deref() {
         Some(name) => Some(match JointMap::builtin(name) {

@@ -1,23 +1,14 @@
 //! Subcommands. Raw arguments are parsed once by clap here and handed to each command's
 //! `run` as a typed struct.
 //!
-//! # The convention every command follows
-//! - One command, one file `cli/<cmd>.rs` with `<Cmd>Args` and `run`, registered below with
-//!   two lines (its `mod` and its `Command` variant + `run` arm).
-//! - Inputs are positional (`dyad features <in.wav>`); what the command writes is
-//!   `-o/--output <path>` (a file or a folder). A trained model is named
-//!   `--model <bundle|run|checkpoint>` (an inference bundle, a run folder, or one checkpoint
-//!   folder of a run).
-//! - `--overwrite` means one thing everywhere: replace this command's own earlier output at
-//!   `-o` instead of refusing it or reusing it (train: start the run folder again; prepare:
-//!   rebuild an up-to-date cache; sweep: run again runs the manifest lists as done). Files are
-//!   always written atomically (`dyad_fs::atomic`), so a single output file is simply
-//!   replaced.
-//! - Choices are `clap::ValueEnum`s (`--help` lists them); numbers with a range are checked
-//!   by a value parser (`args.rs`, or clap's `value_parser!(u32).range(..)`).
-//! - A default is clap's `default_value_t` (shown as `[default: ..]`); a default that comes
-//!   from a config file is an `Option` whose help ends with `[default: <where it comes from>]`.
-//! - Errors are `anyhow` with context naming the file or flag; `main` prints one line.
+//! # The policy every command follows
+//! `docs/cli.md` writes it down (inputs positional, outputs `-o/--output`, `--model` and
+//! `--config` flags, `--overwrite`, `--seed`, `--threads`, value enums, ranges checked by
+//! clap) and `tests/cli/policy.rs` checks it on every subcommand's `--help`; a new command is
+//! entered in that test's table. One command, one file `cli/<cmd>.rs` with `<Cmd>Args` and
+//! `run`, registered below with two lines (its `mod` and its `Command` variant + `run` arm);
+//! the shared value parsers, `--threads` and the `--overwrite` refusal are in `args.rs`.
+//! Errors are `anyhow` with context naming the file or flag; `main` prints one line.
 
 mod args;
 mod bench;
@@ -47,6 +38,8 @@ pub struct Cli {
     pub command: Command,
 }
 
+// One value per process, parsed once: the size of its largest variant costs nothing.
+#[allow(clippy::large_enum_variant)]
 #[derive(Debug, Subcommand)]
 pub enum Command {
     /// Print a BVH file's joints, frames, fps, duration, channel layout and problems.

@@ -1,4 +1,5 @@
-//! `dyad prepare <kind> <root> -o <cache> [--config prepare.toml] [--overwrite]`: a dataset layout
+//! `dyad prepare <kind> <root> -o <cache> [--config prepare.toml] [--seed N] [--overwrite]`:
+//! a dataset layout
 //! (beat | interact | synth) into a versioned cache with a manifest (SPEC 3.3).
 //!
 //! The config file may name the job itself (`kind`, `root`, `output`) and holds the
@@ -29,6 +30,10 @@ pub struct PrepareArgs {
     /// Rebuild the cache even when it is up to date with the dataset.
     #[arg(long, alias = "force")]
     pub overwrite: bool,
+    /// Seed of the train/val/test split of clips without a given split (`split_seed`)
+    /// [default: `settings.split_seed` of --config, else 0].
+    #[arg(long)]
+    pub seed: Option<u64>,
 }
 
 /// The job file of `--config`.
@@ -118,6 +123,10 @@ pub fn run(args: PrepareArgs) -> Result<()> {
     let Some(output) = args.output.or(job.output) else {
         bail!("say where to write the cache: `-o <cache folder>`")
     };
-    run_prepare(kind, &root, &output, &job.settings, args.overwrite)?;
+    let mut settings = job.settings;
+    if let Some(seed) = args.seed {
+        settings.split_seed = seed;
+    }
+    run_prepare(kind, &root, &output, &settings, args.overwrite)?;
     Ok(())
 }

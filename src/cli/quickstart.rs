@@ -1,4 +1,5 @@
-//! `dyad quickstart [-o out/quickstart] [--steps N] [--replications R]`: the whole chain on
+//! `dyad quickstart [-o out/quickstart] [--steps N] [--replications R] [--seed N]
+//! [--threads N] [--overwrite]`: the whole chain on
 //! data it makes itself — synthesize the two-person set, prepare it into a cache, cut training
 //! windows, train both models with `experiments/tiny.toml` (written into the output folder
 //! with `base.toml`, so the run is reproducible from there), generate a two-person clip from
@@ -28,8 +29,15 @@ pub struct QuickstartArgs {
     #[arg(long)]
     pub steps: Option<u64>,
     /// Evaluation seeds (the paper uses 5; 2 keeps the quickstart fast).
-    #[arg(short = 'R', long, default_value_t = 2)]
+    #[arg(short = 'R', long, default_value_t = 2, value_parser = clap::value_parser!(u64).range(1..))]
     pub replications: u64,
+    /// Start again in a folder that holds an earlier quickstart (it is replaced stage by
+    /// stage).
+    #[arg(long)]
+    pub overwrite: bool,
+    /// CPU threads [default: every core, or RAYON_NUM_THREADS].
+    #[arg(long, value_parser = super::args::at_least_one)]
+    pub threads: Option<usize>,
 }
 
 /// The experiment configs the quickstart trains with (the repository's own files).
@@ -37,6 +45,8 @@ const BASE_TOML: &str = include_str!("../../experiments/base.toml");
 const TINY_TOML: &str = include_str!("../../experiments/tiny.toml");
 
 pub fn run(args: QuickstartArgs) -> Result<()> {
+    super::args::refuse_existing(&args.output, args.overwrite)?;
+    super::args::set_threads(args.threads)?;
     let t0 = Instant::now();
     let (data, cache) = (args.output.join("synth"), args.output.join("cache"));
     std::fs::create_dir_all(&args.output)
@@ -144,7 +154,8 @@ pub fn run(args: QuickstartArgs) -> Result<()> {
         alpha: 0.5,
         play: 15,
         blend: 8,
-        trajectory: "auto".into(),
+        trajectory: super::generate::TrajectoryArg::Auto,
+        trajectory_file: None,
         activity: None,
         target_a: None,
         target_b: None,
@@ -157,6 +168,7 @@ pub fn run(args: QuickstartArgs) -> Result<()> {
         overwrite: true,
         no_preview: false,
         no_view: false,
+        threads: None,
     })?;
     // `dyad generate` writes the viewer page next to the clip.
     let view = generated.join("view.html");

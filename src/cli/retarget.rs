@@ -1,4 +1,5 @@
-//! `dyad retarget <in.bvh> -o <out.bvh> [--map <map.toml|mixamo|beat|cmu>] [--fps 30]`:
+//! `dyad retarget <in.bvh> -o <out.bvh> [--map <map.toml|mixamo|beat|cmu>] [--fps 30]
+//! [--overwrite]`:
 //! any BVH skeleton onto the 65-joint rig, resampled, written as BVH (cm, XYZ like Mixamo).
 
 use anyhow::{Context, Result};
@@ -16,22 +17,27 @@ pub struct RetargetArgs {
     /// Output BVH file on the 65-joint Mixamo rig.
     #[arg(short, long)]
     pub output: PathBuf,
-    /// Joint map: a TOML file, or a built-in name (mixamo, beat, zeggs, cmu). Default:
-    /// detect a built-in map from the joint names.
+    /// Joint map: a TOML file, or a built-in name (mixamo, beat, zeggs, cmu)
+    /// [default: a built-in map detected from the joint names].
     #[arg(long)]
     pub map: Option<String>,
-    /// Output frame rate.
-    #[arg(long, default_value_t = 30.0, value_parser = super::args::positive_f64)]
-    pub fps: f64,
-    /// Metres per source file unit (0.01 for cm). Default: guessed from the rest height.
-    #[arg(long)]
+    /// Output frame rate (frames per second).
+    #[arg(long, default_value_t = 30, value_parser = clap::value_parser!(u32).range(1..))]
+    pub fps: u32,
+    /// Metres per source file unit (0.01 for cm) [default: guessed from the rest
+    /// height].
+    #[arg(long, value_parser = super::args::positive_f64)]
     pub scale: Option<f64>,
     /// Euler order of the output rotation channels.
     #[arg(long, value_enum, ignore_case = true, default_value_t = EulerOrder::XYZ)]
     pub order: EulerOrder,
+    /// Replace a file already at the output.
+    #[arg(long)]
+    pub overwrite: bool,
 }
 
 pub fn run(args: RetargetArgs) -> Result<()> {
+    super::args::refuse_existing(&args.output, args.overwrite)?;
     let map = match args.map.as_deref() {
         Some(name) => Some(match JointMap::builtin(name) {
             Some(m) => m,
@@ -40,7 +46,7 @@ pub fn run(args: RetargetArgs) -> Result<()> {
         None => None,
     };
     let options = ImportOptions {
-        fps: args.fps,
+        fps: f64::from(args.fps),
         scale: args.scale,
         map,
     };

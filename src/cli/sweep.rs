@@ -1,5 +1,5 @@
 //! `dyad sweep <sweep.toml> [--jobs N] [--slurm out.sh] [--dry-run] [--overwrite] [--only a,b]
-//! [-o DIR]`: expand a base config and a grid / list of variants into named runs with a
+//! [-o DIR] [--threads N]`: expand a base config and a grid / list of variants into named runs with a
 //! manifest, check every run's config, then run them here (N at a time, each a `dyad train`
 //! child process with its own log), print the commands, or write a Slurm array script.
 
@@ -15,8 +15,8 @@ use dyad_train::config;
 pub struct SweepArgs {
     /// The sweep file (e.g. experiments/sweeps/ablation.toml).
     pub sweep: PathBuf,
-    /// Runs at the same time (local), or the array's parallelism with --slurm.
-    #[arg(long)]
+    /// Runs at the same time (local), or the array's parallelism with --slurm [default: 1].
+    #[arg(long, value_parser = super::args::at_least_one)]
     pub jobs: Option<usize>,
     /// Write a Slurm array script here instead of running.
     #[arg(long, value_name = "SCRIPT")]
@@ -31,8 +31,12 @@ pub struct SweepArgs {
     #[arg(long, value_delimiter = ',')]
     pub only: Vec<String>,
     /// Output folder [default: the sweep file's `out`, else runs/sweeps].
-    #[arg(short, long, visible_alias = "out", value_name = "DIR")]
+    #[arg(short, long, alias = "out", value_name = "DIR")]
     pub output: Option<PathBuf>,
+    /// CPU threads of each run (`dyad train --threads`) [default: every core, or
+    /// RAYON_NUM_THREADS].
+    #[arg(long, value_parser = super::args::at_least_one)]
+    pub threads: Option<usize>,
 }
 
 pub fn run(args: SweepArgs) -> Result<()> {
@@ -48,7 +52,10 @@ pub fn run(args: SweepArgs) -> Result<()> {
     let exe = std::env::current_exe().context("locating the dyad binary")?;
     let build = |run: &SweepRun, launch: Launch| {
         let mut c = Command::new(&exe);
-        c.arg("train").arg(&run.config);
+        c.arg("train").arg("--config").arg(&run.config);
+        if let Some(n) = args.threads {
+            c.arg("--threads").arg(n.to_string());
+        }
         for o in &run.overrides {
             c.arg("--set").arg(o);
         }
@@ -62,7 +69,7 @@ pub fn run(args: SweepArgs) -> Result<()> {
         c
     };
     let options = RunOptions {
-        jobs: args.jobs.unwrap_or(1).max(1),
+        jobs: args.jobs.unwrap_or(1),
         force: args.overwrite,
         only: args.only.clone(),
     };

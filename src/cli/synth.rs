@@ -1,5 +1,5 @@
 //! `dyad synth -o <dir> [--pairs N] [--seconds S] [--seed K] [--beat-clips N] [--beat-seconds S]
-//! [--config synth.toml]`: writes the synthetic dataset (SPEC 3.3) in the InterAct and BEAT
+//! [--config synth.toml] [--overwrite]`: writes the synthetic dataset (SPEC 3.3) in the InterAct and BEAT
 //! layouts plus `synth_truth.json`. Flags override the config file, which overrides the
 //! defaults of `dyad_synth::SynthConfig`.
 
@@ -12,7 +12,7 @@ use std::time::Instant;
 
 #[derive(Debug, Args)]
 pub struct SynthArgs {
-    /// Output directory (new, empty, or a previous synthetic set, which is replaced).
+    /// Output directory (new or empty; a previous synthetic set only with --overwrite).
     #[arg(short, long)]
     pub output: PathBuf,
     /// Two-person conversations (InterAct layout) [default: 4].
@@ -36,6 +36,9 @@ pub struct SynthArgs {
     /// interactions); unknown keys are errors.
     #[arg(long)]
     pub config: Option<PathBuf>,
+    /// Replace a previous synthetic set at the output.
+    #[arg(long)]
+    pub overwrite: bool,
 }
 
 pub fn run(args: SynthArgs) -> Result<()> {
@@ -63,6 +66,7 @@ pub fn run(args: SynthArgs) -> Result<()> {
         cfg.beat_seconds = v;
     }
     cfg.validate()?;
+    super::args::refuse_existing(&args.output, args.overwrite)?;
     let started = Instant::now();
     let bar = ProgressBar::new((cfg.pairs + cfg.beat_clips) as u64);
     bar.set_style(

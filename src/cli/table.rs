@@ -1,4 +1,4 @@
-//! `dyad table <table.toml> [-o <dir>] [--results-root <dir>]`: one of the paper's tables
+//! `dyad table <table.toml> [-o <dir>] [--overwrite] [--results-root <dir>]`: one of the paper's tables
 //! from results files of `dyad eval` (`dyad_eval::table`). Prints the Markdown; with `-o`
 //! also writes `<name>.md`, `<name>.csv`, `<name>.tex` (and `<name>.paper.csv` for the
 //! quoted published numbers) into the directory.
@@ -26,10 +26,21 @@ pub struct TableArgs {
     /// Directory that relative `results` paths of the definition start from.
     #[arg(long, default_value = ".")]
     pub results_root: PathBuf,
+    /// Replace the table's files already in -o.
+    #[arg(long)]
+    pub overwrite: bool,
 }
 
 pub fn run(args: TableArgs) -> Result<()> {
     let def = TableDef::read(&args.definition)?;
+    if let Some(dir) = &args.output {
+        // The names `dyad_eval::table::render::write_all` writes.
+        let name = def.name.clone().unwrap_or_else(|| "table".into());
+        for ext in ["md", "csv", "tex", "paper.csv"] {
+            let file = dir.join(format!("{name}.{ext}"));
+            super::args::refuse_existing(&file, args.overwrite)?;
+        }
+    }
     let table = load(def, &args.results_root)?;
     print!("{}", render::markdown(&table));
     match &args.output {

@@ -1,5 +1,5 @@
-//! `dyad train <config> [--set key=value]... [-o RUN_DIR] [--resume | --overwrite]
-//! [--backend flex|wgpu|cuda] [--devices N]`: one training run (SPEC 5) with a progress bar
+//! `dyad train --config <toml> [--set key=value]... [-o RUN_DIR] [--resume | --overwrite]
+//! [--seed N] [--threads N] [--backend flex|wgpu|cuda] [--devices N]`: one training run (SPEC 5) with a progress bar
 //! (steps/s, loss, ETA); Ctrl-C stops after the current step and writes a checkpoint (a
 //! second Ctrl-C aborts at once; checkpoints are atomic, so nothing half-written is left).
 
@@ -19,12 +19,16 @@ use indicatif::{ProgressBar, ProgressStyle};
 pub struct TrainArgs {
     /// Experiment config (e.g. experiments/tiny.toml). With --resume it may be left out: the
     /// run folder's config.toml is used.
+    #[arg(long, value_name = "TOML")]
     pub config: Option<PathBuf>,
+    /// The config as a positional argument: the old spelling of --config, kept working.
+    #[arg(hide = true, conflicts_with = "config", value_name = "TOML")]
+    pub config_positional: Option<PathBuf>,
     /// Override one config key, e.g. --set train.lr=1e-4 (repeatable; typed like the file).
     #[arg(long = "set", value_name = "KEY=VALUE")]
     pub overrides: Vec<String>,
     /// Run folder [default: runs/<experiment.name>].
-    #[arg(short, long, visible_alias = "run-dir", value_name = "RUN_DIR")]
+    #[arg(short, long, alias = "run-dir", value_name = "RUN_DIR")]
     pub output: Option<PathBuf>,
     /// Continue the run in the run folder from its newest complete checkpoint.
     #[arg(long, conflicts_with = "overwrite")]
@@ -45,8 +49,15 @@ pub struct TrainArgs {
     /// Bit-reproducible runs on Flex: one CPU thread. Flex sums large tensors in parallel
     /// chunks whose partial sums rayon combines in an order that depends on work stealing, so
     /// with several threads a resumed or repeated run matches only to float rounding.
-    #[arg(long)]
+    #[arg(long, conflicts_with = "threads")]
     pub deterministic: bool,
+    /// Root seed of the run (every random stream: data, noise, masks, dropout, initial
+    /// weights), as `--set experiment.seed=N` [default: experiment.seed of the config].
+    #[arg(long)]
+    pub seed: Option<u64>,
+    /// CPU threads [default: every core, or RAYON_NUM_THREADS].
+    #[arg(long, value_parser = super::args::at_least_one)]
+    pub threads: Option<usize>,
 }
 
 /// Progress bar and one line per validation and checkpoint.
@@ -104,8 +115,12 @@ impl Observer for BarObserver {
 
 /// Resolves the config: the given file with overrides, or the run folder's on resume.
 fn resolve(args: &TrainArgs) -> Result<(dyad_train::ExperimentConfig, ConfigSource, PathBuf)> {
-    let (mut cfg, source) = match &args.config {
-        Some(path) => config::load(path, &args.overrides)?,
+    let mut overrides = args.overrides.clone();
+    if let Some(seed) = args.seed {
+        overrides.push(format!("experiment.seed={seed}"));
+    }
+    let (mut cfg, source) = match args.config.as_ref().or(args.config_positional.as_ref()) {
+        Some(path) => config::load(path, &overrides)?,
         None if args.resume || args.auto_resume => {
             let dir = args
                 .output
@@ -113,16 +128,18 @@ fn resolve(args: &TrainArgs) -> Result<(dyad_train::ExperimentConfig, ConfigSour
                 .context("--resume without a config needs the run folder, -o <run folder>")?;
             let text = std::fs::read_to_string(dir.join("config.toml"))
                 .with_context(|| format!("reading {}/config.toml", dir.display()))?;
-            let cfg = config::load_str(&text, &args.overrides)?;
+            let cfg = config::load_str(&text, &overrides)?;
             (
                 cfg,
                 ConfigSource {
                     files: vec![dir.join("config.toml")],
-                    overrides: args.overrides.clone(),
+                    overrides,
                 },
             )
         }
-        None => bail!("name an experiment config, e.g. `dyad train experiments/tiny.toml`"),
+        None => {
+            bail!("name an experiment config, e.g. `dyad train --config experiments/tiny.toml`")
+        }
     };
     if let Some(n) = args.devices {
         cfg.train.devices = n;
@@ -164,6 +181,7 @@ pub fn run(args: TrainArgs) -> Result<()> {
             .build_global()
             .context("--deterministic: rayon's thread pool is already running")?;
     }
+    super::args::set_threads(args.threads)?;
     let (cfg, source, dir) = resolve(&args)?;
     let backend = args.backend;
     let mode = match (args.resume, args.overwrite, args.auto_resume) {

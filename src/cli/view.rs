@@ -1,5 +1,5 @@
 //! `dyad view <dir | a.bvh b.bvh> [--audio a.wav b.wav] [--compare <dir>] [--pair NAME]
-//! -o view.html [--open]`: one self-contained offline HTML page that plays both persons in 3D
+//! -o view.html [--overwrite] [--open]`: one self-contained offline HTML page that plays both persons in 3D
 //! with their speech (crate `dyad-view`). A folder is a `dyad generate` / `dyad eval` output
 //! folder (`<name>.a.bvh`, `<name>.b.bvh`, `<name>.a.wav`, `<name>.b.wav`); BVH files may be of
 //! any rig `dyad retarget` knows.
@@ -29,12 +29,16 @@ pub struct ViewArgs {
     /// Page title [default: from the inputs].
     #[arg(long)]
     pub title: Option<String>,
+    /// Replace a page already at the output.
+    #[arg(long)]
+    pub overwrite: bool,
     /// Open the page in the default browser afterwards.
     #[arg(long)]
     pub open: bool,
 }
 
 pub fn run(args: ViewArgs) -> Result<()> {
+    super::args::refuse_existing(&args.output, args.overwrite)?;
     let main = match args.inputs.as_slice() {
         [dir] if dir.is_dir() => {
             if args.audio.is_some() {

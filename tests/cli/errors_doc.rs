@@ -25,9 +25,9 @@ fn write(dir: &Path, name: &str, bytes: &[u8]) -> std::path::PathBuf {
 
 fn train_tiny(dir: &Path, set: &str) -> Command {
     let mut c = dyad();
-    c.arg("train")
+    c.args(["train", "--config"])
         .arg(repo().join("experiments/tiny.toml"))
-        .args(["--set", set, "--run-dir"])
+        .args(["--set", set, "-o"])
         .arg(dir.join("run"));
     c
 }
@@ -52,7 +52,7 @@ const CASES: &[Case] = &[
         make: |d| {
             let p = write(d, "bad.toml", b"[train]\nlr = = 1\n");
             let mut c = dyad();
-            c.arg("train").arg(p);
+            c.args(["train", "--config"]).arg(p);
             c
         },
     },
@@ -60,7 +60,7 @@ const CASES: &[Case] = &[
         what: "a config file that does not exist",
         make: |d| {
             let mut c = dyad();
-            c.arg("train").arg(d.join("missing.toml"));
+            c.args(["train", "--config"]).arg(d.join("missing.toml"));
             c
         },
     },

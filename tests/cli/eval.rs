@@ -286,9 +286,9 @@ fn eval_writes_results_resumes_and_metrics_reproduces_it() {
     let probed = dir.path().join("probes");
     let out = dyad()
         .args(["eval", "-R", "1", "--no-view", "--probes", "--model"])
-        .arg(&run)
+        .arg(run)
         .arg("--data")
-        .arg(&cache)
+        .arg(cache)
         .arg("-o")
         .arg(&probed)
         .output()
@@ -318,9 +318,9 @@ fn eval_writes_results_resumes_and_metrics_reproduces_it() {
     // The probes belong to the two-person task.
     let out = dyad()
         .args(["eval", "--probes", "--task", "interaction", "--model"])
-        .arg(&run)
+        .arg(run)
         .arg("--data")
-        .arg(&cache)
+        .arg(cache)
         .arg("-o")
         .arg(dir.path().join("y"))
         .output()

@@ -89,7 +89,7 @@ fn features_writes_one_row_per_motion_frame_with_the_spec_header() {
     );
 
     let out = dyad()
-        .args(["features", "--fps", "25"])
+        .args(["features", "--fps", "25", "--overwrite"])
         .arg(&wav)
         .arg("-o")
         .arg(&csv)

@@ -99,7 +99,7 @@ fn generated_bvhs_pass_inspect_and_the_bundle_generates_the_same_frames() {
     let bundle = out.path().join("bundle");
     succeeded(
         dyad_serial()
-            .arg("export")
+            .args(["export", "--model"])
             .arg(&t.run)
             .arg("-o")
             .arg(&bundle)
@@ -430,7 +430,7 @@ fn bad_input_is_one_line_and_writes_nothing() {
     let bundle = dir.path().join("bundle");
     succeeded(
         dyad_serial()
-            .arg("export")
+            .args(["export", "--model"])
             .arg(&t.run)
             .arg("-o")
             .arg(&bundle)

@@ -52,6 +52,26 @@ fn retargets_a_beat_style_clip_to_30_fps_on_the_rig() {
     assert!((back.fps() - 30.0).abs() < 1e-3);
     assert_eq!(back.joints[0].name, "Hips");
     assert_eq!(back.joints[64].name, "LeftToe_End");
+
+    // The same command again refuses to replace the file (docs/cli.md rule 4), and replaces
+    // it with --overwrite.
+    std::fs::write(&out, "earlier").unwrap();
+    let args = [
+        "retarget",
+        src.to_str().unwrap(),
+        "-o",
+        out.to_str().unwrap(),
+    ];
+    let again = dyad_output(&args);
+    let stderr = String::from_utf8_lossy(&again.stderr);
+    assert!(
+        !again.status.success() && stderr.contains("--overwrite"),
+        "{stderr}"
+    );
+    assert_eq!(std::fs::read_to_string(&out).unwrap(), "earlier");
+    let replaced = dyad_output(&[&args[..], &["--overwrite"]].concat());
+    assert!(replaced.status.success());
+    assert_eq!(bvh::read(&out).unwrap().joints.len(), 65);
 }
 
 #[test]

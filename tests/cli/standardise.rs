@@ -12,7 +12,7 @@ use std::process::Output;
 use crate::common::fixtures::{copy_dir, sets, small_set, tiny_args};
 use crate::common::{dyad, failed, json, ok};
 
-/// `dyad train experiments/tiny.toml` on `cache` for 12 steps with `extra` overrides.
+/// `dyad train --config experiments/tiny.toml` on `cache` for 12 steps with `extra` overrides.
 fn train(cache: &Path, run: &Path, extra: &[&str]) -> Output {
     dyad()
         .args(tiny_args(cache, run))
@@ -92,7 +92,7 @@ fn a_standardised_model_with_speech_null_tokens_generates_exports_and_mutes() {
     // dyad export keeps the statistics.
     let bundle = dir.path().join("bundle");
     ok(dyad()
-        .arg("export")
+        .args(["export", "--model"])
         .arg(&run)
         .arg("-o")
         .arg(&bundle)
@@ -126,7 +126,7 @@ fn a_standardised_model_with_speech_null_tokens_generates_exports_and_mutes() {
     // Resuming with the option off is an architecture mismatch, named in one line.
     let err = failed(
         dyad()
-            .args(["train", "--resume", "--run-dir"])
+            .args(["train", "--resume", "-o"])
             .arg(&run)
             .args([
                 "--set",

@@ -21,9 +21,9 @@ fn config_typos_and_bad_values_are_one_line_naming_the_key() {
     ] {
         let dir = tempfile::tempdir().unwrap();
         let out = dyad()
-            .arg("train")
+            .args(["train", "--config"])
             .arg(repo().join("experiments/tiny.toml"))
-            .args(["--set", set, "--run-dir"])
+            .args(["--set", set, "-o"])
             .arg(dir.path().join("r"))
             .output()
             .unwrap();
@@ -104,7 +104,7 @@ fn sweep_dry_run_lists_the_ablation_runs() {
             "sweep",
             "experiments/sweeps/ablation.toml",
             "--dry-run",
-            "--out",
+            "-o",
         ])
         .arg(tempfile::tempdir().unwrap().path())
         .output()

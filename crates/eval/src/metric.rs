@@ -192,6 +192,16 @@ impl Metric {
         }
     }
 
+    /// The label of a column in a table without the paper's group headings: the paper's
+    /// label, but Interaction Div's, which the paper writes "Div." under its "Interaction"
+    /// heading, is "Int. Div." (so that a flat table does not head two columns "Div.").
+    pub fn column_label(self) -> &'static str {
+        match self {
+            Metric::InteractionDiv => "Int. Div.",
+            m => m.label(),
+        }
+    }
+
     /// Parses a key (see [`Metric::key`]).
     pub fn from_key(key: &str) -> Option<Metric> {
         Metric::ALL.into_iter().find(|m| m.key() == key)
@@ -315,6 +325,20 @@ impl std::fmt::Display for Metric {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn no_two_metrics_share_a_column_label() {
+        let mut labels: Vec<&str> = Metric::ALL.iter().map(|m| m.column_label()).collect();
+        labels.sort_unstable();
+        let n = labels.len();
+        labels.dedup();
+        assert_eq!(labels.len(), n, "{labels:?}");
+        assert_eq!(
+            Metric::InteractionDiv.label(),
+            "Div.",
+            "the paper's label stays"
+        );
+    }
 
     #[test]
     fn keys_round_trip_and_match_serde() {

@@ -58,7 +58,7 @@ pub fn quality_table(results: &SystemResults, label: &str) -> String {
         let _ = writeln!(
             s,
             "| {} {} | {} | {} | {} | {} |",
-            m.label(),
+            m.column_label(),
             m.direction().arrow(),
             m.unit(),
             cell(m, own),
@@ -78,7 +78,7 @@ pub fn quality_table(results: &SystemResults, label: &str) -> String {
 pub fn headline_table(results: &SystemResults, label: &str) -> String {
     let mut s = String::from("| |");
     for m in HEADLINE {
-        let _ = write!(s, " {} {} |", m.label(), m.direction().arrow());
+        let _ = write!(s, " {} {} |", m.column_label(), m.direction().arrow());
     }
     s.push_str("\n|---|");
     s.push_str(&"---:|".repeat(HEADLINE.len()));

@@ -19,7 +19,7 @@
 //! the command lines that dry runs, logs and Slurm print).
 //!
 //! The command builder is the caller's (`FnMut(&SweepRun, Launch) -> Command`): the CLI makes
-//! `dyad train <config> --set <override>... --output <run_dir>`, so this module knows nothing
+//! `dyad train --config <config> --set <override>... --output <run_dir>`, so this module knows nothing
 //! about training (it links neither the trainer nor Burn) and its tests run fake commands.
 //!
 //! ## The sweep file

@@ -104,7 +104,7 @@ pub struct Sweep {
     pub runs: Vec<SweepRun>,
 }
 
-/// One training run of a sweep: `dyad train <config> --set <overrides>... --output <run_dir>`.
+/// One training run of a sweep: `dyad train --config <config> --set <overrides>... --output <run_dir>`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct SweepRun {
     /// Unique, folder-safe name.

@@ -30,7 +30,7 @@ pub struct Set {
 
 /// A tiny trained model and the set it was trained on.
 pub struct Trained {
-    /// The run folder (`dyad train --run-dir`).
+    /// The run folder (`dyad train -o`).
     pub run: PathBuf,
     /// The synthetic set's folder.
     pub data: PathBuf,
@@ -90,15 +90,19 @@ pub fn make_set(dir: &Path, flags: &[&str]) -> Set {
     set
 }
 
-/// `train <config> --set data.sources.<i>.path=<cache>` for the config's first `sources` data
-/// sources, `--run-dir <run>`: the arguments of `dyad train` on a test cache.
+/// `train --config <config> --set data.sources.<i>.path=<cache>` for the config's first `sources` data
+/// sources, `-o <run>`: the arguments of `dyad train` on a test cache.
 pub fn train_args(config: &str, sources: usize, cache: &Path, run: &Path) -> Vec<String> {
     let p = format!("{:?}", cache.display().to_string());
-    let mut args = vec!["train".into(), repo().join(config).display().to_string()];
+    let mut args = vec![
+        "train".into(),
+        "--config".into(),
+        repo().join(config).display().to_string(),
+    ];
     for i in 0..sources {
         args.extend(["--set".into(), format!("data.sources.{i}.path={p}")]);
     }
-    args.extend(["--run-dir".into(), run.display().to_string()]);
+    args.extend(["-o".into(), run.display().to_string()]);
     args
 }
 
