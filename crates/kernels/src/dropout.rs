@@ -26,14 +26,65 @@ pub fn splitmix64(seed: u64, n: u64) -> u64 {
 /// Elements per block handed to one thread (even: a pair never straddles two blocks).
 const BLOCK: usize = 1 << 14;
 
-/// The kernel body, compiled once per instruction set by [`pulp::Arch::dispatch`].
-struct Fill<'a> {
-    out: &'a mut [f32],
-    /// Index of `out[0]` in the whole mask (even).
-    first: usize,
+/// The inverted-dropout factors of one mask: element `i` is `1 / keep` when draw `i` of the
+/// stream `seed` keeps it and 0 otherwise (module docs), the values [`dropout_mask`] writes.
+/// For kernels that apply a mask while they compute (the training encoder's fused ops): the
+/// factors of any stretch of the mask come from [`DropoutStream::fill`] without the mask ever
+/// being stored.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct DropoutStream {
     seed: u64,
     threshold: u64,
     scale: f32,
+}
+
+impl DropoutStream {
+    /// The mask of stream `seed` keeping each element with probability `keep`.
+    ///
+    /// # Panics
+    /// If `keep` is not in `(0, 1]`.
+    pub fn new(seed: u64, keep: f32) -> DropoutStream {
+        assert!(
+            keep > 0.0 && keep <= 1.0,
+            "dropout keep probability {keep} must be in (0, 1]"
+        );
+        DropoutStream {
+            seed,
+            threshold: (f64::from(keep) * 4_294_967_296.0) as u64,
+            scale: 1.0 / keep,
+        }
+    }
+
+    /// Writes the factors of elements `first..first + out.len()` into `out`.
+    #[inline(always)]
+    pub fn fill(&self, first: usize, out: &mut [f32]) {
+        let (seed, threshold, scale) = (self.seed, self.threshold, self.scale);
+        let pick = |draw: u64| if draw < threshold { scale } else { 0.0 };
+        // An odd start takes the high half of its pair alone.
+        let (head, out) = if first % 2 == 1 && !out.is_empty() {
+            let (h, rest) = out.split_at_mut(1);
+            h[0] = pick(splitmix64(seed, (first / 2) as u64) >> 32);
+            (1, rest)
+        } else {
+            (0, out)
+        };
+        let first_pair = (first + head) / 2;
+        for (j, pair) in out.chunks_mut(2).enumerate() {
+            let h = splitmix64(seed, (first_pair + j) as u64);
+            pair[0] = pick(h & 0xFFFF_FFFF);
+            if let Some(second) = pair.get_mut(1) {
+                *second = pick(h >> 32);
+            }
+        }
+    }
+}
+
+/// The kernel body, compiled once per instruction set by [`pulp::Arch::dispatch`].
+struct Fill<'a> {
+    out: &'a mut [f32],
+    /// Index of `out[0]` in the whole mask.
+    first: usize,
+    stream: DropoutStream,
 }
 
 impl pulp::WithSimd for Fill<'_> {
@@ -41,16 +92,7 @@ impl pulp::WithSimd for Fill<'_> {
 
     #[inline(always)]
     fn with_simd<S: pulp::Simd>(self, _simd: S) {
-        let (seed, threshold, scale) = (self.seed, self.threshold, self.scale);
-        let pick = |draw: u64| if draw < threshold { scale } else { 0.0 };
-        let first_pair = (self.first / 2) as u64;
-        for (j, pair) in self.out.chunks_mut(2).enumerate() {
-            let h = splitmix64(seed, first_pair + j as u64);
-            pair[0] = pick(h & 0xFFFF_FFFF);
-            if let Some(second) = pair.get_mut(1) {
-                *second = pick(h >> 32);
-            }
-        }
+        self.stream.fill(self.first, self.out);
     }
 }
 
@@ -61,19 +103,12 @@ impl pulp::WithSimd for Fill<'_> {
 /// # Panics
 /// If `keep` is not in `(0, 1]`.
 pub fn dropout_mask(seed: u64, keep: f32, out: &mut [f32]) {
-    assert!(
-        keep > 0.0 && keep <= 1.0,
-        "dropout keep probability {keep} must be in (0, 1]"
-    );
-    let threshold = (f64::from(keep) * 4_294_967_296.0) as u64;
-    let scale = 1.0 / keep;
+    let stream = DropoutStream::new(seed, keep);
     for_row_blocks(out, BLOCK.min(out.len().max(1)), |first_row, block| {
         pulp::Arch::new().dispatch(Fill {
             out: block,
             first: first_row * BLOCK,
-            seed,
-            threshold,
-            scale,
+            stream,
         })
     });
 }
@@ -136,6 +171,17 @@ mod tests {
         let same = a.iter().zip(&c).filter(|(x, y)| x == y).count() as f64 / n as f64;
         // Two independent masks agree on 0.8^2 + 0.2^2 = 68 % of elements.
         assert!((same - 0.68).abs() < 0.02, "{same}");
+    }
+
+    #[test]
+    fn the_stream_fills_any_stretch_of_the_mask() {
+        let whole = mask(9, 0.7, 1000);
+        let stream = DropoutStream::new(9, 0.7);
+        for (first, len) in [(0, 1000), (1, 10), (7, 1), (500, 333), (999, 1), (4, 0)] {
+            let mut part = vec![f32::NAN; len];
+            stream.fill(first, &mut part);
+            assert_eq!(part[..], whole[first..first + len], "{first}+{len}");
+        }
     }
 
     #[test]

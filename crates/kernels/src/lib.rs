@@ -26,14 +26,16 @@
 mod dropout;
 mod exp;
 mod gelu;
+mod layer_norm;
 mod matmul;
 mod softmax;
 
-pub use dropout::{dropout_mask, splitmix64};
+pub use dropout::{DropoutStream, dropout_mask, splitmix64};
 pub use exp::exp;
-pub use gelu::{bias_gelu_rows, erf, gelu, gelu_scalar};
+pub use gelu::{bias_gelu_rows, erf, gelu, gelu_backward, gelu_dropout_forward, gelu_scalar};
+pub use layer_norm::{NormGrads, Residual, layer_norm_backward, layer_norm_forward};
 pub use matmul::{PackedMatrix, amx_available, matmul_packed, matmul_packed_parts};
-pub use softmax::softmax_rows;
+pub use softmax::{softmax_backward_rows, softmax_dropout_rows, softmax_rows};
 
 /// Rows per rayon task: below this many elements a buffer is processed on one thread.
 const PARALLEL_ELEMENTS: usize = 1 << 15;

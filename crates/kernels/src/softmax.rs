@@ -1,8 +1,15 @@
 //! Row softmax of attention scores, `softmax(scale * s)` with masked entries at weight 0:
 //! Burn's `softmax(scale * QK^T)` with the mask applied as `-inf` before it (what Flex's fused
 //! attention kernel does), on [`crate::exp`] and 16-lane partial max/sum, so it vectorises.
+//!
+//! For training, [`softmax_dropout_rows`] also writes the weights after the attention dropout
+//! (`w = y * m`, `m` the mask's factors from its stream, never stored) next to the softmax
+//! `y` the backward needs, and [`softmax_backward_rows`] gives the scores' gradient
+//! `ds = scale * y * (dy - sum_row(dy * y))` with `dy = m * dw`, one pass per row.
 
-use crate::{LANES, exp, for_row_blocks};
+use rayon::prelude::*;
+
+use crate::{DropoutStream, LANES, exp, for_row_blocks};
 
 /// The kernel body for a block of rows, compiled per instruction set by pulp.
 struct Softmax<'a> {
@@ -127,6 +134,175 @@ pub fn softmax_rows(scores: &mut [f32], row_len: usize, scale: f32, mask: Option
     });
 }
 
+/// Rows per block of the training kernels.
+const TRAIN_ROWS: usize = 64;
+
+/// Checks the shapes shared by the training kernels.
+fn check(what: &str, len: usize, other: usize, row_len: usize) {
+    assert!(
+        row_len > 0 && len.is_multiple_of(row_len) && len == other,
+        "{what}: buffers of {len} and {other} values are not equal rows of {row_len}"
+    );
+}
+
+/// The training forward's body for a block of rows, compiled per instruction set by pulp.
+struct ForwardDropout<'a> {
+    rows: &'a mut [f32],
+    dropped: &'a mut [f32],
+    row_len: usize,
+    first_row: usize,
+    scale: f32,
+    mask: Option<&'a [bool]>,
+    dropout: DropoutStream,
+}
+
+impl pulp::WithSimd for ForwardDropout<'_> {
+    type Output = ();
+
+    #[inline(always)]
+    fn with_simd<S: pulp::Simd>(self, _simd: S) {
+        let n = self.row_len;
+        let mask_rows = self.mask.map_or(1, |m| m.len() / n);
+        let rows = self
+            .rows
+            .chunks_exact_mut(n)
+            .zip(self.dropped.chunks_exact_mut(n));
+        for (i, (row, dropped)) in rows.enumerate() {
+            let r = self.first_row + i;
+            let mask = self
+                .mask
+                .map(|m| &m[(r % mask_rows) * n..(r % mask_rows + 1) * n]);
+            softmax_row(row, self.scale, mask);
+            self.dropout.fill(r * n, dropped);
+            for (w, &y) in dropped.iter_mut().zip(row.iter()) {
+                *w *= y;
+            }
+        }
+    }
+}
+
+/// The attention softmax in training: `scores` becomes `y = softmax(scale * scores)` in place
+/// (masked as [`softmax_rows`]) and `dropped` gets `y * m`, `m` the factors of `dropout`'s
+/// mask at the same element index.
+///
+/// # Panics
+/// As [`softmax_rows`], or if `dropped` is not as long as `scores`.
+pub fn softmax_dropout_rows(
+    scores: &mut [f32],
+    row_len: usize,
+    scale: f32,
+    mask: Option<&[bool]>,
+    dropout: DropoutStream,
+    dropped: &mut [f32],
+) {
+    check("softmax_dropout_rows", scores.len(), dropped.len(), row_len);
+    if let Some(m) = mask {
+        assert!(
+            !m.is_empty()
+                && m.len().is_multiple_of(row_len)
+                && (scores.len() / row_len).is_multiple_of(m.len() / row_len),
+            "softmax_dropout_rows: mask of {} is not rows of {row_len} dividing the rows",
+            m.len()
+        );
+    }
+    let block = TRAIN_ROWS * row_len;
+    scores
+        .par_chunks_mut(block)
+        .zip(dropped.par_chunks_mut(block))
+        .enumerate()
+        .for_each(|(b, (rows, dropped))| {
+            pulp::Arch::new().dispatch(ForwardDropout {
+                rows,
+                dropped,
+                row_len,
+                first_row: b * TRAIN_ROWS,
+                scale,
+                mask,
+                dropout,
+            })
+        });
+}
+
+/// The training backward's body for a block of rows, compiled per instruction set by pulp.
+struct Backward<'a> {
+    y: &'a [f32],
+    dw: &'a [f32],
+    ds: &'a mut [f32],
+    row_len: usize,
+    first_row: usize,
+    scale: f32,
+    dropout: Option<DropoutStream>,
+}
+
+impl pulp::WithSimd for Backward<'_> {
+    type Output = ();
+
+    #[inline(always)]
+    fn with_simd<S: pulp::Simd>(self, _simd: S) {
+        let n = self.row_len;
+        let rows = self.ds.chunks_exact_mut(n).zip(self.y.chunks_exact(n));
+        for (i, ((ds, y), dw)) in rows.zip(self.dw.chunks_exact(n)).enumerate() {
+            // dy = m * dw, kept in ds until the row's sum is known.
+            match &self.dropout {
+                Some(stream) => {
+                    stream.fill((self.first_row + i) * n, ds);
+                    for (d, &g) in ds.iter_mut().zip(dw) {
+                        *d *= g;
+                    }
+                }
+                None => ds.copy_from_slice(dw),
+            }
+            let mut lanes = [0.0f32; LANES];
+            let mut chunks = ds.chunks_exact(LANES).zip(y.chunks_exact(LANES));
+            for (d, y) in &mut chunks {
+                for ((l, &d), &y) in lanes.iter_mut().zip(d).zip(y) {
+                    *l += d * y;
+                }
+            }
+            let tail = (n / LANES) * LANES;
+            let dot = lanes.iter().sum::<f32>()
+                + ds[tail..]
+                    .iter()
+                    .zip(&y[tail..])
+                    .map(|(&d, &y)| d * y)
+                    .sum::<f32>();
+            for (d, &y) in ds.iter_mut().zip(y) {
+                *d = self.scale * y * (*d - dot);
+            }
+        }
+    }
+}
+
+/// The gradient of the scores from the gradient `dw` of the (dropped) weights and the saved
+/// softmax `y` (module docs); `dropout` is the forward's mask (`None`: the weights were `y`).
+///
+/// # Panics
+/// If the buffers are not equal whole rows of `row_len`.
+pub fn softmax_backward_rows(
+    y: &[f32],
+    dw: &[f32],
+    row_len: usize,
+    scale: f32,
+    dropout: Option<DropoutStream>,
+    ds: &mut [f32],
+) {
+    check("softmax_backward_rows", y.len(), dw.len(), row_len);
+    check("softmax_backward_rows", y.len(), ds.len(), row_len);
+    let block = TRAIN_ROWS * row_len;
+    ds.par_chunks_mut(block).enumerate().for_each(|(b, ds)| {
+        let span = b * block..b * block + ds.len();
+        pulp::Arch::new().dispatch(Backward {
+            y: &y[span.clone()],
+            dw: &dw[span],
+            ds,
+            row_len,
+            first_row: b * TRAIN_ROWS,
+            scale,
+            dropout,
+        })
+    });
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -169,6 +345,64 @@ mod tests {
                         (*g as f64 - w).abs() <= 1e-6 * w.max(1e-3),
                         "row {r}: {g} vs {w}"
                     );
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn the_training_softmax_drops_the_weights_and_its_backward_is_the_gradient() {
+        // 150 rows of 21 (odd: rows start at odd mask indices), mask repeating every 5 rows.
+        let (rows, n, scale) = (150, 21, 0.3f32);
+        let scores: Vec<f32> = (0..rows * n)
+            .map(|i| ((i * 104_729) % 6001) as f32 / 300.0 - 10.0)
+            .collect();
+        let dw: Vec<f32> = (0..rows * n)
+            .map(|i| ((i * 7919) % 2001) as f32 / 1000.0 - 1.0)
+            .collect();
+        let mask: Vec<bool> = (0..5 * n).map(|k| (k / n + k % n) % 4 == 0).collect();
+        let stream = DropoutStream::new(17, 0.8);
+        let mut factors = vec![0.0; rows * n];
+        crate::dropout_mask(17, 0.8, &mut factors);
+        let mut y = scores.clone();
+        let mut w = vec![0.0; rows * n];
+        softmax_dropout_rows(&mut y, n, scale, Some(&mask), stream, &mut w);
+        let mut plain = scores.clone();
+        softmax_rows(&mut plain, n, scale, Some(&mask));
+        assert_eq!(y, plain, "y is the softmax");
+        for i in 0..rows * n {
+            assert_eq!(w[i], y[i] * factors[i], "{i}");
+        }
+        for dropout in [None, Some(stream)] {
+            let mut ds = vec![0.0; rows * n];
+            softmax_backward_rows(&y, &dw, n, scale, dropout, &mut ds);
+            for r in 0..rows {
+                let row = r * n..(r + 1) * n;
+                let m = |i: usize| {
+                    if dropout.is_some() {
+                        factors[i] as f64
+                    } else {
+                        1.0
+                    }
+                };
+                // L = sum_j dw_j m_j softmax(scale s)_j; dL/ds_k by central differences in f64.
+                let mrow = &mask[(r % 5) * n..(r % 5 + 1) * n];
+                let loss = |s: &[f32]| -> f64 {
+                    reference(s, scale, Some(mrow))
+                        .iter()
+                        .zip(row.clone())
+                        .map(|(p, i)| p * dw[i] as f64 * m(i))
+                        .sum()
+                };
+                for k in 0..n {
+                    let e = 1e-3;
+                    let mut up = scores[row.clone()].to_vec();
+                    let mut down = up.clone();
+                    up[k] += e;
+                    down[k] -= e;
+                    let num = (loss(&up) - loss(&down)) / (2.0 * e as f64);
+                    let got = ds[r * n + k] as f64;
+                    assert!((got - num).abs() < 1e-4, "row {r} col {k}: {got} vs {num}");
                 }
             }
         }

@@ -56,12 +56,21 @@ pub(crate) fn dropout<const D: usize>(dropout: &Dropout, x: Tensor<D>) -> Tensor
     masked(x, (1.0 - dropout.prob) as f32, seed)
 }
 
+/// The mask stream of an active `dropout` on `device`, its seed drawn from the device RNG as
+/// [`dropout`] draws it (`None`, and no draw, when the dropout is off: frozen, not on an
+/// autodiff device, or `prob` 0). For the fused training ops ([`crate::train_ops`]), which
+/// apply the mask as they compute; Flex only.
+pub(crate) fn stream(dropout: &Dropout, device: &Device) -> Option<dyad_kernels::DropoutStream> {
+    (dropout.training.is_enabled() && device.is_autodiff() && dropout.prob > 0.0)
+        .then(|| dyad_kernels::DropoutStream::new(draw_seed(device), (1.0 - dropout.prob) as f32))
+}
+
 /// `x` times the inverted-dropout mask of stream `seed` (a pure function of its inputs).
 ///
 /// # Shapes
 /// - x: any
 /// - output: as x
-fn masked<const D: usize>(x: Tensor<D>, keep: f32, seed: u64) -> Tensor<D> {
+pub(crate) fn masked<const D: usize>(x: Tensor<D>, keep: f32, seed: u64) -> Tensor<D> {
     let mask = in_place(Tensor::<D>::empty(x.shape(), &x.device()), |m| {
         dyad_kernels::dropout_mask(seed, keep, m)
     });

@@ -85,6 +85,9 @@ pub mod sinusoid;
 pub mod stored;
 pub mod tokens;
 mod train_encoder;
+// Wired into the training encoder once its restructure lands (issue 25).
+#[allow(dead_code, unused_imports)]
+mod train_ops;
 pub mod trajectory;
 
 pub use backbone::{Backbone, TransformerConfig};
