@@ -12,10 +12,15 @@
 //! read or pair. [`results`] is the results file of one evaluated system (mean and 95 % CI over
 //! seeds plus per-clip values) that `dyad eval` writes and [`table`] renders into the paper's
 //! tables (Markdown, CSV, LaTeX); [`report`] prints the battery beside the ground truth.
+//! [`probes`] are the counterfactual probes of `dyad eval --probes` (audio sensitivity,
+//! partner sensitivity, activity response).
 //! [`run`] is `dyad eval`: it generates a split of a prepared
 //! cache with `dyad-runtime` ([`mod@reference`] loads the ground truth and its WAVs), writes both
 //! sets in the layout below, scores them with [`files`] + [`score::score_sets`] and writes the
-//! results file.
+//! results file. [`directory`] is `dyad metrics` as a library call (two folders in, every score
+//! and what could not be read out); [`positions`] holds the decoded inputs
+//! ([`JointPositions`], [`PersonSample`], [`ClipSample`]), [`metric`] the [`Metric`] names and
+//! [`Direction`]s, and [`error`] the [`MetricError`] every part returns.
 //!
 //! # Scoring generated motion in memory (what `dyad eval` does)
 //!
@@ -76,6 +81,7 @@ pub mod frechet;
 pub mod metric;
 pub mod metrics;
 pub mod positions;
+pub mod probes;
 pub mod reference;
 pub mod report;
 pub mod results;

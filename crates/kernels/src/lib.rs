@@ -14,6 +14,12 @@
 //! one `unsafe` of this crate). This crate is built at `opt-level = 3` even in the dev
 //! profile (the workspace `Cargo.toml`): the loop vectoriser does not run at opt-level 1.
 //!
+//! One private module per kernel, re-exported at the root: `gelu` ([`erf`], [`gelu`],
+//! [`bias_gelu_rows`]), `exp` ([`exp`]), `softmax` ([`softmax_rows`]), `dropout`
+//! ([`dropout_mask`], [`splitmix64`]) and `matmul` ([`matmul_packed`], [`PackedMatrix`],
+//! [`amx_available`], and [`skip_without_amx`] for the tests of the AMX paths; its `packing`,
+//! `tiles` and `tests` submodules).
+//!
 //! Data flow: `dyad-model`'s inference encoder takes a tensor's `f32` buffer out of Burn
 //! (`into_data`, zero-copy for a freshly computed tensor), runs a kernel in place and wraps
 //! the buffer back into a tensor. Large buffers are split over rayon's threads by rows.
@@ -34,7 +40,10 @@ pub use dropout::{DropoutStream, dropout_mask, splitmix64};
 pub use exp::exp;
 pub use gelu::{bias_gelu_rows, erf, gelu, gelu_backward, gelu_dropout_forward, gelu_scalar};
 pub use layer_norm::{NormGrads, Residual, layer_norm_backward, layer_norm_forward};
-pub use matmul::{PackedMatrix, amx_available, matmul_packed, matmul_packed_parts};
+pub use matmul::{
+    PackedMatrix, REQUIRE_AMX_VAR, amx_available, matmul_packed, matmul_packed_parts,
+    skip_without_amx,
+};
 pub use softmax::{softmax_backward_rows, softmax_dropout_rows, softmax_rows};
 
 /// Rows per rayon task: below this many elements a buffer is processed on one thread.

@@ -9,7 +9,7 @@
 //! layer's query/key/value projection (fused into one `[d, 3d]` matrix), output projection
 //! and both feed-forward matrices, and the readout, are packed the first time an inference
 //! path needs them and kept with the model ([`PackCell`]); the layer arithmetic of
-//! [`crate::inference`] then runs its matmuls on them, the biases (and the feed-forward GELU)
+//! [`crate::encoder`]'s inference paths then run their matmuls on them, the biases (and the feed-forward GELU)
 //! applied as the products are copied out.
 //!
 //! **Where it runs.** Only at inference on Flex (not on an autodiff device: training keeps
@@ -36,9 +36,9 @@ use burn::tensor::{Device, Tensor, TensorData};
 use dyad_kernels::{PackedMatrix, matmul_packed_parts};
 
 use crate::backbone::Backbone;
+use crate::encoder::Kernels;
 use crate::error::ModelError;
 use crate::fast_ops::values;
-use crate::inference::Kernels;
 
 /// A linear layer's weight, packed, and its bias.
 #[derive(Debug, Clone)]
@@ -326,15 +326,30 @@ mod tests {
         Backbone::new(&config, 5, 8, device)
     }
 
+    /// True (and says why) where the inference paths do not run bf16x3, so the test is
+    /// skipped: with `DYAD_MATMUL=f32` (a choice, `.ci/run`'s second pass), or without usable
+    /// AMX (a failure instead where `DYAD_REQUIRE_AMX` is set: [`dyad_kernels::skip_without_amx`]).
+    fn not_bf16x3() -> bool {
+        if matmul_precision() == MatmulPrecision::Bf16x3 {
+            return false;
+        }
+        if std::env::var_os("DYAD_MATMUL").is_some_and(|v| v == "f32") {
+            eprintln!("skipped: DYAD_MATMUL=f32 keeps the inference paths on Flex's f32 gemm");
+            return true;
+        }
+        dyad_kernels::skip_without_amx()
+    }
+
     #[test]
     fn packed_linears_equal_burns_linears() {
         let device = Device::flex();
         device.seed(2);
         let b = backbone(&device);
-        let Some(packed) = b.packed(&device) else {
-            eprintln!("skipped: the inference paths use Flex's f32 gemm here (no AMX)");
+        if not_bf16x3() {
+            assert!(b.packed(&device).is_none(), "packed without bf16x3");
             return;
-        };
+        }
+        let packed = b.packed(&device).expect("bf16x3 packs the weights");
         let x = Tensor::<3>::random(
             [3, 7, 16],
             burn::tensor::Distribution::Normal(0.0, 1.0),
@@ -373,9 +388,8 @@ mod tests {
     fn a_weight_change_drops_the_packed_copy_and_clones_share_it() {
         let device = Device::flex();
         let b = backbone(&device);
-        if matmul_precision() != MatmulPrecision::Bf16x3 {
+        if not_bf16x3() {
             assert!(b.packed(&device).is_none() && !b.is_packed());
-            eprintln!("skipped: the inference paths use Flex's f32 gemm here (no AMX)");
             return;
         }
         assert!(!b.is_packed());

@@ -4,12 +4,30 @@
 //! Per window at frame `t` (the first frame not yet played):
 //! 1. each person's input path `p` for frames `t .. t+F` from the [`TrajectorySource`] (the
 //!    trajectory model runs once for both persons, its past their last P played root paths,
-//!    its origin A's last position, or the given person's when one is given);
-//! 2. blending: `alpha * p + (1 - alpha) * HFTE(own last P played root path)` ([`crate::hfte`]);
+//!    its origin A's last position, or the given person's when one is given, each person's
+//!    anchor the path row where its conversation started: its start);
+//! 2. blending: `P_blend = alpha * p + (1 - alpha) * HFTE(p_self)` ([`crate::hfte`]), where
+//!    `p_self` is the person's *self-predicted path*: the root path of the frames the previous
+//!    window generated for `t ..` but did not play (the supplementary's "the rest 30 frames
+//!    will be used as the control signal for the next clip generation"), extended by HFTE from
+//!    its last P points to F frames. The first window has no such frames: its `p_self` is
+//!    HFTE of the start's path. `alpha = 1` is the input path alone ("w/o blending");
+//!    The two control paths are then kept [`LoopConfig::min_distance`] apart
+//!    ([`crate::pair::keep_apart`]); with the trajectory model, a pair that has wandered
+//!    farther than [`LoopConfig::leash`] from where it started is given targets back
+//!    ([`crate::pair::leash_targets`]) and its control paths step back
+//!    ([`crate::pair::leash_paths`]); the generated frames get a last guard
+//!    ([`crate::pair::guard_roots`]);
 //! 3. the [`MotionStep`]: both persons' next F frames, each conditioned on the partner's last P
-//!    played frames;
+//!    played frames, each window turned so that its person faces +Z (see [`crate::step`] for
+//!    why: the drift in tandem of issue 23);
 //! 4. the first `play` frames (15 by default) are played: dead-blended at the seam
-//!    ([`DeadBlend`]) and appended to the history that the next window's past is cut from.
+//!    ([`DeadBlend`]) and appended to the history that the next window's past is cut from;
+//!    the other `F - play` are kept as the next window's `p_self`.
+//!
+//! Root paths are computed from the kept history with the data pipeline's causal smoothing
+//! ([`dyad_data::dataset::trajectory::causal_smooth`]), so the path of a played frame is the one
+//! training computes for the same frames.
 //!    The T-pose start ([`Start::Rest`]) is a condition, not played motion, so the first
 //!    window is not blended from it (the output starts with the first generated frame, as in
 //!    the paper's evaluation); given start frames ([`Start::Frames`]) were played, so the seam
@@ -45,8 +63,9 @@ use crate::rows::{Placement, canonical_row, rest_row, root_path};
 use crate::step::{MotionStep, MotionStepInput, TrajectoryStep, TrajectoryStepInput};
 use crate::trajectory::{TrajectorySource, walk_to};
 
-/// Frames of history kept per person beyond the model's past (root paths are smoothed over
-/// them, as the data pipeline smooths whole clips).
+/// Frames of history kept per person beyond the model's past: at least the reach of the causal
+/// path smoothing ([`dyad_data::dataset::trajectory::smoothing_reach`], 15 frames at the
+/// default sigma), so a played frame's path is what the data pipeline computes for it.
 const PATH_HISTORY: usize = 30;
 
 /// How the first window's past is made.
@@ -82,7 +101,18 @@ pub struct LoopConfig {
     pub speech_masked: [bool; 2],
     /// Motion frame rate (30).
     pub fps: f64,
+    /// Personal space: the two control paths are kept at least this many metres apart
+    /// ([`crate::pair::keep_apart`]; 0 = off).
+    pub min_distance: f64,
+    /// The leash: the radius in metres about the pair's start midpoint beyond which the
+    /// trajectory model is given targets back home ([`crate::pair::leash_targets`]; 0 = off).
+    /// Only with the trajectory model and both persons generated.
+    pub leash: f64,
 }
+
+/// Walking speed (m/s) of the leash's steps home: at most this times a window's duration per
+/// window.
+pub const LEASH_SPEED: f64 = 0.5;
 
 impl Default for LoopConfig {
     fn default() -> Self {
@@ -94,6 +124,8 @@ impl Default for LoopConfig {
             partner_masked: [false, false],
             speech_masked: [false, false],
             fps: 30.0,
+            min_distance: 0.6,
+            leash: 2.0,
         }
     }
 }
@@ -110,6 +142,13 @@ pub struct Generator {
     given: [Option<Vec<Vec<f32>>>; 2],
     /// Per person: the last `P + PATH_HISTORY` played frames (the start frames first).
     history: [Vec<Vec<f32>>; 2],
+    /// Per person: the previous window's generated frames that were not played (they cover
+    /// the frames from `played` on): the source of the self-predicted path `p_self`.
+    unplayed: [Vec<Vec<f32>>; 2],
+    /// Per person: the path row where its conversation started (its first start frame).
+    anchor: [[f32; TRAJ_DIM]; 2],
+    /// The last window's blended control paths `P_blend` (world space, `[F][8]` each).
+    control: Option<[Vec<[f32; TRAJ_DIM]>; 2]>,
     /// Frames played so far.
     played: usize,
     window: u64,
@@ -148,6 +187,16 @@ impl Generator {
                 motion.future_frames(),
                 motion.future_frames()
             )));
+        }
+        for (name, value) in [
+            ("min_distance", config.min_distance),
+            ("leash", config.leash),
+        ] {
+            if !(value.is_finite() && value >= 0.0) {
+                return Err(RuntimeError::Input(format!(
+                    "{name} = {value}; it must be a finite number of metres >= 0 (0 = off)"
+                )));
+            }
         }
         if !(0.0..=1.0).contains(&config.alpha) {
             return Err(RuntimeError::Input(format!(
@@ -198,6 +247,8 @@ impl Generator {
                 .chain(s)
                 .collect();
         }
+        let anchor =
+            std::array::from_fn(|i| root_path(&skeleton, std::slice::from_ref(&history[i][0]))[0]);
         Ok(Generator {
             motion,
             trajectory_model,
@@ -207,6 +258,9 @@ impl Generator {
             activity_default,
             given,
             history,
+            unplayed: [Vec::new(), Vec::new()],
+            anchor,
+            control: None,
             played: 0,
             window: 0,
             blend_start,
@@ -239,6 +293,23 @@ impl Generator {
         &self.config
     }
 
+    /// The last window's blended control paths `P_blend` per person (world space, `[F][8]`),
+    /// `None` before the first window.
+    pub fn control(&self) -> Option<&[Vec<[f32; TRAJ_DIM]>; 2]> {
+        self.control.as_ref()
+    }
+
+    /// Per person: the previous window's generated frames that were not played (world space),
+    /// the next window's self-predicted path.
+    pub fn unplayed(&self) -> &[Vec<Vec<f32>>; 2] {
+        &self.unplayed
+    }
+
+    /// Per person: the path row where its conversation started (world space).
+    pub fn anchor(&self) -> &[[f32; TRAJ_DIM]; 2] {
+        &self.anchor
+    }
+
     fn past(&self, person: usize) -> &[Vec<f32>] {
         let h = &self.history[person];
         &h[h.len() - self.past_frames()..]
@@ -248,6 +319,32 @@ impl Generator {
     fn past_path(&self, person: usize) -> Vec<[f32; TRAJ_DIM]> {
         let path = root_path(&self.skeleton, &self.history[person]);
         path[path.len() - self.past_frames()..].to_vec()
+    }
+
+    /// The self-predicted path `p_self` of a person for frames `played .. played + F` (module
+    /// docs, step 2): the path of the previous window's unplayed frames (continuing the played
+    /// history, so the smoothing reads the same frames training would), extended by HFTE
+    /// from its last P points; HFTE of the played `past_path` when there are none.
+    fn self_path(&self, person: usize, past_path: &[[f32; TRAJ_DIM]]) -> Vec<[f32; TRAJ_DIM]> {
+        let (p, f) = (self.past_frames(), self.future_frames());
+        let unplayed = &self.unplayed[person];
+        if unplayed.is_empty() {
+            return hfte(past_path, f);
+        }
+        let rows: Vec<Vec<f32>> = self.history[person]
+            .iter()
+            .chain(unplayed)
+            .cloned()
+            .collect();
+        let path = root_path(&self.skeleton, &rows);
+        let own = &path[path.len() - unplayed.len()..];
+        let n = own.len().min(f);
+        let mut out = own[..n].to_vec();
+        if n < f {
+            let end = path.len() - (own.len() - n);
+            out.extend(hfte(&path[end.saturating_sub(p)..end], f - n));
+        }
+        out
     }
 
     fn input_paths(
@@ -264,12 +361,24 @@ impl Generator {
                     .as_ref()
                     .expect("checked in Generator::new");
                 let mut rng = window_rng(self.config.seed, self.window, 1);
+                let target = if self.given.iter().any(Option::is_some) {
+                    *target
+                } else {
+                    crate::pair::leash_targets(
+                        &self.anchor,
+                        past_paths.each_ref().map(|p| p[p.len() - 1]),
+                        *target,
+                        self.config.leash,
+                        LEASH_SPEED * f as f64 / self.config.fps,
+                    )
+                };
                 model.run(
                     &TrajectoryStepInput {
                         past: [&past_paths[0], &past_paths[1]],
                         speech,
                         activity: activity.unwrap_or(self.activity_default),
-                        target: *target,
+                        anchor: self.anchor,
+                        target,
                         origin: trajectory_origin([
                             self.given[0].is_some(),
                             self.given[1].is_some(),
@@ -301,6 +410,23 @@ impl Generator {
         }
     }
 
+    /// The pair's last guard ([`crate::pair::guard_roots`]) on both persons' rows of a
+    /// window (world space); a given person's rows take part unmoved.
+    fn guard(&self, rows: &mut [Vec<Vec<f32>>; 2]) {
+        let home = (
+            0.5 * f64::from(self.anchor[0][0] + self.anchor[1][0]),
+            0.5 * f64::from(self.anchor[0][1] + self.anchor[1][1]),
+        );
+        let [a, b] = rows;
+        crate::pair::guard_roots(
+            [a, b],
+            [self.given[0].is_none(), self.given[1].is_none()],
+            home,
+            self.config.min_distance,
+            self.config.leash,
+        );
+    }
+
     /// Runs one window on `speech` (each person's rows for frames `t .. t+F`, flattened
     /// `[F * 29]`) and plays `frames` of it (at most `play`). Returns the played frames of both
     /// persons, world space.
@@ -329,8 +455,32 @@ impl Generator {
         let past_paths = [self.past_path(0), self.past_path(1)];
         let input = self.input_paths(speech, &past_paths)?;
         let trajectory_seconds = began.elapsed().as_secs_f64();
-        let blended: [Vec<[f32; TRAJ_DIM]>; 2] =
-            std::array::from_fn(|i| blend(&input[i], &hfte(&past_paths[i], f), self.config.alpha));
+        let mut blended: [Vec<[f32; TRAJ_DIM]>; 2] = std::array::from_fn(|i| {
+            blend(
+                &input[i],
+                &self.self_path(i, &past_paths[i]),
+                self.config.alpha,
+            )
+        });
+        let leashed = matches!(self.source, TrajectorySource::Model { .. })
+            && self.given.iter().all(Option::is_none);
+        if leashed {
+            crate::pair::leash_paths(
+                &mut blended,
+                &self.anchor,
+                past_paths.each_ref().map(|p| p[p.len() - 1]),
+                self.config.leash,
+                LEASH_SPEED * f as f64 / self.config.fps,
+            );
+        }
+        crate::pair::keep_apart(
+            &mut blended,
+            [self.given[0].is_none(), self.given[1].is_none()],
+            self.config.min_distance,
+        );
+        let facing = past_paths
+            .each_ref()
+            .map(|path| dyad_data::dataset::trajectory::row_yaw(&path[path.len() - 1]));
         let generate = [self.given[0].is_none(), self.given[1].is_none()];
         let mut rngs = [
             window_rng(self.config.seed, self.window, 2),
@@ -341,21 +491,33 @@ impl Generator {
                 past: [self.past(0), self.past(1)],
                 speech,
                 trajectory: [&blended[0], &blended[1]],
+                facing,
                 generate,
                 partner_masked: self.config.partner_masked,
                 speech_masked: self.config.speech_masked,
             },
             &mut rngs,
         )?;
-        let mut played: [Vec<Vec<f32>>; 2] = [Vec::new(), Vec::new()];
+        // Both persons' rows of the window: generated, or the given person's own.
+        let mut rows: [Vec<Vec<f32>>; 2] = [Vec::new(), Vec::new()];
         for (i, generated) in out.into_iter().enumerate() {
-            let mut clip = match (generated, &self.given[i]) {
-                (Some(rows), _) => rows[..frames].to_vec(),
-                (None, Some(g)) => (self.played..self.played + frames)
+            rows[i] = match (generated, &self.given[i]) {
+                (Some(rows), _) => rows,
+                (None, Some(g)) => (self.played..self.played + f)
                     .map(|k| canonical_row(&g[k.min(g.len() - 1)]))
                     .collect(),
                 (None, None) => unreachable!("a person is either generated or given"),
             };
+        }
+        self.guard(&mut rows);
+        let mut played: [Vec<Vec<f32>>; 2] = std::array::from_fn(|i| {
+            let rest = rows[i].split_off(frames);
+            if generate[i] {
+                self.unplayed[i] = rest;
+            }
+            std::mem::take(&mut rows[i])
+        });
+        for (i, clip) in played.iter_mut().enumerate() {
             if generate[i] {
                 let h = &self.history[i];
                 let (a, b) = (&h[h.len() - 2.min(h.len())], &h[h.len() - 1]);
@@ -363,17 +525,20 @@ impl Generator {
                 // the first generated frame, as in the paper's evaluation. Given start frames
                 // were played, so the seam to them is blended.
                 if self.window > 0 || self.blend_start {
-                    self.config.dead_blend.apply([a, b], &mut clip);
+                    self.config.dead_blend.apply([a, b], clip);
                 }
             }
-            let keep = self.past_frames() + PATH_HISTORY;
-            let h = &mut self.history[i];
+        }
+        // Dead blending moved the seam's frames: the guard once more on what is played.
+        self.guard(&mut played);
+        let keep = self.past_frames() + PATH_HISTORY;
+        for (h, clip) in self.history.iter_mut().zip(&played) {
             h.extend(clip.iter().cloned());
             if h.len() > keep {
                 h.drain(..h.len() - keep);
             }
-            played[i] = clip;
         }
+        self.control = Some(blended);
         let seconds = began.elapsed().as_secs_f64();
         self.timings.push(StepTiming {
             window: self.window,

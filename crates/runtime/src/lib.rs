@@ -11,7 +11,15 @@
 //! [`MotionStep`] (each person conditioned on the partner's last played frames), then the
 //! first 15 of 45 frames played, dead-blended at the seam ([`DeadBlend`]). Timings per
 //! window feed the [`LatencyReport`]. [`generate`] is the offline form (two WAV files, the
-//! stream fed whole clips) and [`output`] writes BVH, WAV, `motion.npz` and `timing.json`.
+//! stream fed whole clips) and [`output`] writes BVH, WAV, `motion.npz` and `timing.json`;
+//! [`preview`] draws `preview.png` and `preview.gif` from the decoded joint positions. Played
+//! frames are kept as world-space motion rows ([`rows`]: the T-pose start, canonical 6D, FK).
+//! The sequence-level baselines (LDA) are not auto-regressive: [`mod@sequence`] generates a
+//! whole clip in one diffusion ([`generate_sequence`]). Every failure is a [`RuntimeError`]
+//! ([`error`]).
+//! [`probe`] measures the part of a window's motion that is fixed in the world (issue 23:
+//! every window is turned to its person's facing, so for any weights there is none);
+//! [`pair`] holds the pair constraints (personal space, the leash home; not in the paper).
 //!
 //! ```no_run
 //! use dyad_runtime::{GenerationOptions, Runtime, Voice, generate};
@@ -31,7 +39,9 @@ pub mod hfte;
 pub mod latency;
 pub mod offline;
 pub mod output;
+pub mod pair;
 pub mod preview;
+pub mod probe;
 pub mod rows;
 pub mod sequence;
 pub mod session;
@@ -44,6 +54,7 @@ pub use error::RuntimeError;
 pub use generator::{Generator, LoopConfig, Start};
 pub use latency::{LatencyReport, StepTiming};
 pub use offline::{Generated, Voice, generate};
+pub use probe::{RotationProbe, rotation_probe};
 pub use rows::Placement;
 pub use sequence::generate_sequence;
 pub use session::{GenerationOptions, Runtime};

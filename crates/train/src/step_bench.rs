@@ -71,6 +71,7 @@ pub fn synthetic_items(n: usize, p: usize, f: usize, seed: u64) -> Vec<WindowIte
             pair_trajectory_future: v(f * 2 * TRAJ_DIM),
             contacts: vec![1.0; f * 2],
             activity: 1.0,
+            pair_anchor: v(2 * TRAJ_DIM),
             source: 0,
             has_partner: true,
             clip: 0,
