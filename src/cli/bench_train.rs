@@ -6,7 +6,8 @@
 //! FK terms), `--loss anchor` the anchor's (MSE on x0 + 0.5 x frame-difference MSE), so a side
 //! by side run (`tools/bench_vs_torch.sh --train`) compares like for like. Also reported: the
 //! process's peak resident memory (`VmHWM`), GFLOP/s counting 3x the forward FLOPs (as the
-//! anchor does) and the share of the machine's CPU other processes used while the steps ran
+//! anchor does), the process's CPU time per timed step (user + system, all threads: the
+//! measure that holds on a busy machine) and the share of the machine's CPU other processes used while the steps ran
 //! (nice-0 and niced work separately, as the anchor reports them; above 0.05 together the
 //! timing is contaminated).
 
@@ -102,12 +103,13 @@ fn bench(args: &BenchArgs) -> Result<serde_json::Value> {
     }
     let wall = start.elapsed().as_secs_f64();
     // As the anchor splits it: other processes' nice-0 work, and all niced work.
-    let (other, niced) = match (cpu0, cpu_seconds()) {
+    let (other, niced, own_ms) = match (cpu0, cpu_seconds()) {
         (Some((b0, n0, o0)), Some((b1, n1, o1))) => (
             ((b1 - b0) - (o1 - o0)).max(0.0) / (wall * cores),
             (n1 - n0) / (wall * cores),
+            (o1 - o0) * 1e3 / f64::from(args.runs.max(1)),
         ),
-        _ => (f64::NAN, f64::NAN),
+        _ => (f64::NAN, f64::NAN, f64::NAN),
     };
     let (med, min) = (
         median(ms.clone()),
@@ -132,6 +134,7 @@ fn bench(args: &BenchArgs) -> Result<serde_json::Value> {
         "step_ms_min": min,
         "windows_per_s": batch as f64 / (med / 1e3),
         "gflops_per_s_3x_forward": 3.0 * flops / (med / 1e3) / 1e9,
+        "cpu_ms_per_step": own_ms,
         "peak_rss_mib": peak_rss_mib(),
         "other_cpu_frac": (other * 1000.0).round() / 1000.0,
         "niced_cpu_frac": (niced * 1000.0).round() / 1000.0,
@@ -170,9 +173,10 @@ pub fn run(args: &BenchArgs) -> Result<()> {
         result["warmup"]
     );
     println!(
-        "step: median {:.0} ms, min {:.0} ms; {:.2} windows/s; {:.1} GFLOP/s (3x forward); peak RSS {:.0} MiB; other processes {:.0} % of the CPU ({:.0} % niced)",
+        "step: median {:.0} ms, min {:.0} ms, CPU {:.0} ms per step (all threads); {:.2} windows/s; {:.1} GFLOP/s (3x forward); peak RSS {:.0} MiB; other processes {:.0} % of the CPU ({:.0} % niced)",
         f("step_ms_median"),
         f("step_ms_min"),
+        f("cpu_ms_per_step"),
         f("windows_per_s"),
         f("gflops_per_s_3x_forward"),
         f("peak_rss_mib"),

@@ -94,8 +94,6 @@ pub mod sinusoid;
 pub mod smoothing;
 pub mod stored;
 pub mod tokens;
-// Wired into the training encoder once its restructure lands (issue 25).
-#[allow(dead_code, unused_imports)]
 mod train_ops;
 pub mod trajectory;
 

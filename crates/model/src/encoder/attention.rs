@@ -3,9 +3,10 @@
 //! the output projection.
 //!
 //! The core comes in the forms the paths need, all `softmax(q k^T / sqrt(d_k), mask) v`:
-//! - [`attend_train`] (training): Burn's ops (matmul, scale, `mask_fill` with the layer's
-//!   `min_float`, softmax or quiet softmax), with the attention dropout, so autodiff runs
-//!   through it; Burn's `MultiHeadAttention` step for step;
+//! - [`attend_train`] (training): Burn's `MultiHeadAttention` step for step (matmul, scale,
+//!   `mask_fill` with the layer's `min_float`, softmax or quiet softmax, the attention
+//!   dropout), autodiff running through it; on Flex the scale, mask, softmax and dropout are
+//!   one fused autodiff op ([`train_ops::softmax_dropout`]);
 //! - [`attend`] (inference): dyad's kernels ([`fast_ops::attention`]: masked scores weigh
 //!   exactly 0, `exp(-1e4)` in Burn's) or, for [`Kernels::Burn`], Burn's fused attention;
 //!   no dropout (there is none at inference);
@@ -17,15 +18,14 @@
 //! Burn's linear layers.
 
 use burn::nn::attention::MultiHeadAttention;
-use burn::tensor::activation::{quiet_softmax, softmax};
 use burn::tensor::module::attention;
 use burn::tensor::ops::AttentionModuleOptions;
 use burn::tensor::{Bool, Tensor};
 
 use super::Kernels;
-use crate::dropout::dropout;
 use crate::fast_ops;
 use crate::packed::PackedLayer;
+use crate::train_ops;
 
 /// The condition mask in the two forms the kernels read (true = masked).
 #[derive(Debug, Clone)]
@@ -40,6 +40,16 @@ impl Mask {
     pub(crate) fn new(tensor: Tensor<2, Bool>) -> Self {
         let values = fast_ops::mask_values(&tensor);
         Self { tensor, values }
+    }
+
+    /// `[n_q, n_k]`.
+    pub(crate) fn tensor(&self) -> &Tensor<2, Bool> {
+        &self.tensor
+    }
+
+    /// `[n_q, n_k]`, row-major.
+    pub(crate) fn values(&self) -> &[bool] {
+        &self.values
     }
 }
 
@@ -99,32 +109,23 @@ fn output_projection(
     }
 }
 
-/// The training core: Burn's `MultiHeadAttention` arithmetic on Burn's ops, its attention
-/// dropout on [`crate::dropout`]'s parallel mask, then the output projection. `mask` is Burn's
-/// layout, `[batch, 1, n_q, n_k]` (broadcast over the heads).
+/// The training core: Burn's `MultiHeadAttention` arithmetic, its scaled, masked softmax and
+/// attention dropout as one autodiff op on Flex ([`train_ops::softmax_dropout`]; Burn's ops,
+/// with the dropout on [`crate::dropout`]'s parallel mask, elsewhere), then `weights v` and
+/// the output projection.
 ///
 /// # Shapes
 /// - query: `[batch, heads, n_q, d_k]`; keys, values: `[batch, heads, n_k, d_k]`
+/// - mask: `[n_q, n_k]`, the same for every sample and head
 /// - output: `[batch, n_q, d_model]`
 pub(crate) fn attend_train(
     mha: &MultiHeadAttention,
     query: Tensor<4>,
     keys: Tensor<4>,
     values: Tensor<4>,
-    mask: Option<&Tensor<4, Bool>>,
+    mask: Option<&Mask>,
 ) -> Tensor<3> {
-    let mut scores = query
-        .matmul(keys.transpose())
-        .div_scalar((mha.d_k as f32).sqrt());
-    if let Some(mask) = mask {
-        scores = scores.mask_fill(mask.clone(), mha.min_float);
-    }
-    let weights = if mha.quiet_softmax {
-        quiet_softmax(scores, 3)
-    } else {
-        softmax(scores, 3)
-    };
-    let weights = dropout(&mha.dropout, weights);
+    let weights = train_ops::softmax_dropout(query.matmul(keys.transpose()), mha, mask);
     output_projection(mha, weights.matmul(values), None)
 }
 

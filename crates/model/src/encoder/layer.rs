@@ -6,7 +6,9 @@
 //! while the layer trains, so at inference they return their input, as Burn's do). The
 //! feed-forward runs as [`FeedForward`] says: on Burn's ops (training, and the benchmark's
 //! baseline), with the GELU on dyad's kernel, or on the layer's packed bf16x3 matrices with
-//! the bias and GELU fused into the matmul.
+//! the bias and GELU fused into the matmul; in training ([`FeedForward::Train`]) the GELU
+//! with its dropout and each residual's dropout, sum and norm are fused autodiff ops
+//! ([`crate::train_ops`]).
 
 use burn::nn::activation::Activation;
 use burn::nn::transformer::{PositionWiseFeedForward, TransformerEncoderLayer};
@@ -16,12 +18,22 @@ use super::Kernels;
 use crate::dropout::dropout;
 use crate::fast_ops;
 use crate::packed::PackedLayer;
+use crate::train_ops;
+
+/// The epsilon of the encoder's LayerNorms: Burn's `TransformerEncoderConfig` default, which
+/// [`crate::backbone::Backbone::new`] keeps (Burn's `LayerNorm` does not expose its own; the
+/// fused norms of training need it, and a test pins that the backbone's norms use it).
+pub(crate) const LAYER_NORM_EPS: f64 = 1e-5;
 
 /// How the feed-forward's matmuls and activation run.
 #[derive(Debug, Clone, Copy)]
 pub(crate) enum FeedForward<'a> {
     /// Burn's linear layers and activation (autodiff runs through them).
     Burn,
+    /// Training: Burn's linear layers; on Flex under autodiff the GELU with its dropout and
+    /// each residual's dropout, sum and norm as the fused autodiff ops of [`train_ops`]
+    /// (elsewhere, and for another activation, [`FeedForward::Burn`]'s ops).
+    Train,
     /// Burn's linear layers, the GELU (with the first bias) on dyad's kernel.
     DyadGelu,
     /// The layer's packed matrices, the bias and GELU applied as the products are copied out.
@@ -55,6 +67,11 @@ fn feed_forward(pwff: &PositionWiseFeedForward, x: Tensor<3>, how: FeedForward) 
             let inner = pwff.activation.forward(pwff.linear_inner.forward(x));
             pwff.linear_outer.forward(dropout(&pwff.dropout, inner))
         }
+        FeedForward::Train => {
+            let inner = pwff.linear_inner.forward(x);
+            let inner = train_ops::gelu_dropout(inner, &pwff.activation, &pwff.dropout);
+            pwff.linear_outer.forward(inner)
+        }
         FeedForward::DyadGelu => {
             let inner = fast_ops::linear_gelu(&pwff.linear_inner, x);
             pwff.linear_outer.forward(dropout(&pwff.dropout, inner))
@@ -75,6 +92,13 @@ pub(crate) fn finish(
     attention: Tensor<3>,
     how: FeedForward,
 ) -> Tensor<3> {
+    if let FeedForward::Train = how {
+        let norm =
+            |x, s, norm| train_ops::residual_norm(x, s, &layer.dropout, norm, LAYER_NORM_EPS);
+        let x = norm(x, attention, &layer.norm_1);
+        let ff = feed_forward(&layer.pwff, x.clone(), how);
+        return norm(x, ff, &layer.norm_2);
+    }
     let x = layer.norm_1.forward(x + dropout(&layer.dropout, attention));
     let ff = feed_forward(&layer.pwff, x.clone(), how);
     layer.norm_2.forward(x + dropout(&layer.dropout, ff))

@@ -1,14 +1,17 @@
-//! The encoder's training path ([`super`]): the layer on Burn's ops, so autodiff runs through
-//! it unchanged, with its four dropouts (attention weights, attention output, feed-forward
+//! The encoder's training path ([`super`]): the layer's arithmetic as Burn's, so autodiff runs
+//! through it, with its four dropouts (attention weights, attention output, feed-forward
 //! inner activation, feed-forward output) on [`crate::dropout`]'s parallel mask instead of
-//! Burn's sequential draw (issue 11: about 17 % of a paper-size training step).
+//! Burn's sequential draw (issue 11: about 17 % of a paper-size training step), and on Flex
+//! the element-wise and row-wise parts as fused autodiff ops ([`crate::train_ops`], issue 25):
+//! the scaled, masked softmax with its dropout, the GELU with its dropout, and each
+//! residual's dropout, sum and LayerNorm, one pass each way instead of Burn's decompositions.
 //!
 //! In: tokens `[batch, n, d_model]`, optionally the condition mask `[n, n]`. Out: encoder
 //! states `[batch, n, d_model]`. Each layer is Burn's step for step: the shared projections
 //! ([`attention::project`]), the training attention core ([`attention::attend_train`]: scores
 //! `q k^T / sqrt(d_k)`, masked scores filled with `min_float`, softmax or quiet softmax,
 //! dropout, `weights v`, heads merged, output projection), then the shared second half
-//! ([`layer::finish`] on Burn's feed-forward). With every dropout off it equals
+//! ([`layer::finish`] with [`FeedForward::Train`]). With every dropout off it equals
 //! [`Backbone::encode_burn`] to float rounding, values and gradients (`tests`); with dropout on
 //! only the random masks differ.
 
@@ -31,18 +34,12 @@ impl Backbone {
             !self.encoder.norm_first,
             "the backbone builds a post-norm encoder (Backbone::new)"
         );
-        let [batch, n, _] = tokens.dims();
-        // Burn's layout: the [batch, n, n] attention mask broadcast over the heads.
-        let mask = mask.map(|m| {
-            m.unsqueeze_dim::<3>(0)
-                .expand([batch, n, n])
-                .reshape([batch, 1, n, n])
-        });
+        let mask = mask.map(attention::Mask::new);
         let mut x = tokens;
         for layer in &self.encoder.layers {
             let (query, keys, values) = attention::project(&layer.mha, &x, None);
             let attention = attention::attend_train(&layer.mha, query, keys, values, mask.as_ref());
-            x = layer::finish(layer, x, attention, FeedForward::Burn);
+            x = layer::finish(layer, x, attention, FeedForward::Train);
         }
         x
     }
@@ -102,18 +99,72 @@ mod tests {
                 let weights =
                     noise::gaussian(&mut ChaCha8Rng::seed_from_u64(2), [3, 15, 32], &device);
                 let grads = (y.clone() * weights).sum().backward();
-                let query = backbone.encoder.layers[0].mha.query.weight.val();
-                (
-                    values(y),
-                    values(x.grad(&grads).unwrap()),
-                    values(query.grad(&grads).unwrap()),
-                )
+                let (first, last) = (&backbone.encoder.layers[0], &backbone.encoder.layers[1]);
+                let beta = |n: &burn::nn::LayerNorm| n.beta.as_ref().unwrap().val();
+                // Every fused op's parameters and inputs: the norms' gamma and beta, the
+                // linear layers around the GELU and the projections before the softmax.
+                let weights = [
+                    first.mha.query.weight.val(),
+                    last.mha.key.weight.val(),
+                    first.pwff.linear_inner.weight.val(),
+                    last.pwff.linear_outer.weight.val(),
+                ];
+                let vectors = [
+                    first.norm_1.gamma.val(),
+                    last.norm_2.gamma.val(),
+                    beta(&first.norm_2),
+                    beta(&last.norm_1),
+                ];
+                let mut out = vec![values(y), values(x.grad(&grads).unwrap())];
+                out.extend(weights.iter().map(|p| values(p.grad(&grads).unwrap())));
+                out.extend(vectors.iter().map(|p| values(p.grad(&grads).unwrap())));
+                out
             };
             let (burn, ours) = (run(false), run(true));
-            assert_close(&burn.0, &ours.0, &format!("{what} output"));
-            assert_close(&burn.1, &ours.1, &format!("{what} input gradient"));
-            assert_close(&burn.2, &ours.2, &format!("{what} query weight gradient"));
+            let names = [
+                "output",
+                "input gradient",
+                "query weight gradient",
+                "key weight gradient",
+                "inner weight gradient",
+                "outer weight gradient",
+                "norm_1 gamma gradient",
+                "norm_2 gamma gradient",
+                "norm_2 beta gradient",
+                "norm_1 beta gradient",
+            ];
+            assert_eq!(burn.len(), names.len());
+            for ((want, got), name) in burn.iter().zip(&ours).zip(names) {
+                assert_close(want, got, &format!("{what} {name}"));
+            }
         }
+    }
+
+    #[test]
+    fn the_backbone_norms_use_the_fused_norms_epsilon() {
+        // Rows of variance about 1e-6, where the epsilon (1e-5) moves the output by about 5 %.
+        let device = Device::flex().autodiff();
+        let backbone = Backbone::new(&config(0.0), 7, 20, &device);
+        let x = noise::gaussian(&mut ChaCha8Rng::seed_from_u64(6), [2, 5, 32], &device) * 1e-3;
+        let zeros = Tensor::zeros([2, 5, 32], &device);
+        let layer = &backbone.encoder.layers[1];
+        let fused = |eps: f64| {
+            values(crate::train_ops::residual_norm(
+                x.clone().require_grad(),
+                zeros.clone(),
+                &layer.dropout,
+                &layer.norm_2,
+                eps,
+            ))
+        };
+        let want = values(layer.norm_2.forward(x.clone()));
+        assert_close(&want, &fused(super::layer::LAYER_NORM_EPS), "the epsilon");
+        let other = fused(2.0 * super::layer::LAYER_NORM_EPS);
+        let diff = want
+            .iter()
+            .zip(&other)
+            .fold(0.0f32, |m, (a, b)| m.max((a - b).abs()));
+        assert!(diff > 1e-2, "another epsilon shows: {diff}");
     }
 
     #[test]

@@ -9,9 +9,11 @@ use burn::backend::autodiff::grads::Gradients;
 use burn::backend::autodiff::ops::{Backward, Ops, OpsKind};
 use burn::backend::flex::FlexTensor;
 use burn::nn::attention::MultiHeadAttention;
+use burn::tensor::Tensor;
 use burn::tensor::activation::{quiet_softmax, softmax};
-use burn::tensor::{Bool, Tensor};
 use dyad_kernels::DropoutStream;
+
+use crate::encoder::attention::Mask;
 
 use super::{contiguous, fused, output, primitive, tensor, values};
 
@@ -56,14 +58,18 @@ impl Backward<Flex, 1> for SoftmaxDropout {
 pub(crate) fn softmax_dropout(
     scores: Tensor<4>,
     mha: &MultiHeadAttention,
-    mask: Option<&Tensor<2, Bool>>,
+    mask: Option<&Mask>,
 ) -> Tensor<4> {
     let scale = 1.0 / (mha.d_k as f32).sqrt();
     if mha.quiet_softmax || !fused(&scores) {
         let mut scores = scores.div_scalar((mha.d_k as f32).sqrt());
         if let Some(mask) = mask {
             let dims = scores.dims();
-            let mask = mask.clone().unsqueeze_dims::<4>(&[0, 1]).expand(dims);
+            let mask = mask
+                .tensor()
+                .clone()
+                .unsqueeze_dims::<4>(&[0, 1])
+                .expand(dims);
             scores = scores.mask_fill(mask, mha.min_float);
         }
         let weights = if mha.quiet_softmax {
@@ -73,9 +79,8 @@ pub(crate) fn softmax_dropout(
         };
         return crate::dropout::dropout(&mha.dropout, weights);
     }
-    let mask = mask.map(crate::fast_ops::mask_values);
     let stream = crate::dropout::stream(&mha.dropout, &scores.device());
-    fused_softmax_dropout(scores, scale, mask.as_deref(), stream)
+    fused_softmax_dropout(scores, scale, mask.map(Mask::values), stream)
 }
 
 /// [`softmax_dropout`] on Flex with the mask's values and the dropout's stream given.
@@ -118,7 +123,7 @@ mod tests {
     use crate::noise;
     use crate::train_ops::test_util::{assert_close, values};
     use burn::nn::attention::MultiHeadAttentionConfig;
-    use burn::tensor::{Device, TensorData};
+    use burn::tensor::{Bool, Device, TensorData};
     use rand::SeedableRng;
     use rand_chacha::ChaCha8Rng;
 
@@ -183,7 +188,7 @@ mod tests {
                 .mask_fill(m4, mha.min_float),
             3,
         );
-        let got = softmax_dropout(scores, &mha, Some(&mask_tensor));
+        let got = softmax_dropout(scores, &mha, Some(&Mask::new(mask_tensor)));
         assert_close(&values(want), &values(got), 1e-6, "plain");
     }
 }
