@@ -107,6 +107,7 @@ pub mod sinusoid;
 pub mod smoothing;
 pub mod stored;
 pub mod tokens;
+mod train_ops;
 pub mod trajectory;
 
 pub use backbone::{Backbone, TransformerConfig};
