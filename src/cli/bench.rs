@@ -1,12 +1,15 @@
 //! `dyad bench [--size paper|camdm|tiny] [--model <bundle|run|checkpoint>] [--threads N]
-//! [--steps 8] [--gamma G] [--windows N] [--json]`: per-window latency of the denoiser alone
+//! [--steps 8] [--gamma G] [--windows N] [--backend flex|wgpu|cuda] [--json]`: per-window latency of the denoiser alone
 //! (both persons, guidance doubling the batch when gamma != 1, all diffusion steps: what the
 //! PyTorch anchor `shared/bench/torch_denoiser.py` times) and of the whole two-person step
 //! (trajectory model, blending, denoiser, decoding, dead blending), the generated frames per
 //! second and the real-time factor for two persons. Random weights unless `--model` is given
 //! (timing only). The inference matmuls are bf16x3 on the AMX tile unit where the CPU has it
 //! (`DYAD_MATMUL=f32` times Flex's f32 gemm instead; `dyad_model::matmul_precision`), printed
-//! with the backend.
+//! with the backend. On a GPU backend (`--backend wgpu|cuda`, a cargo feature of the binary)
+//! the models run Burn's kernels there, every window ends with its result read back to the
+//! host (so the time is the whole window's), and the device memory Burn's pool holds at the end
+//! (its high-water mark: freed pages stay reserved) is printed too.
 
 use std::time::Instant;
 
@@ -16,8 +19,8 @@ use clap::{Args, ValueEnum};
 use dyad_data::layout::{MOTION_DIM, SPEECH_DIM, TRAJ_DIM};
 use dyad_model::stored::CheckpointChoice;
 use dyad_model::{
-    DiffusionConfig, MotionConditions, MotionDenoiser, MotionDenoiserConfig, TrajectoryModel,
-    TrajectoryModelConfig, TransformerConfig,
+    Backend, DiffusionConfig, MotionConditions, MotionDenoiser, MotionDenoiserConfig,
+    TrajectoryModel, TrajectoryModelConfig, TransformerConfig,
 };
 use dyad_runtime::latency::quantile;
 use dyad_runtime::{
@@ -60,6 +63,9 @@ pub struct BenchArgs {
     /// (conditions encoded once per window); ignored with --model (a model runs its own path).
     #[arg(long)]
     pub cached: bool,
+    /// Backend (wgpu and cuda are cargo features of the binary).
+    #[arg(long, value_enum, default_value_t = Backend::Flex)]
+    pub backend: Backend,
     /// Print one JSON object instead of text.
     #[arg(long)]
     pub json: bool,
@@ -83,7 +89,7 @@ fn transformer(size: Size) -> (TransformerConfig, TransformerConfig) {
 /// The models to time: a trained one (`--model`) or random weights of `--size`.
 fn models(args: &BenchArgs, device: &Device) -> Result<(MotionDenoiser, TrajectoryModel, String)> {
     if let Some(path) = &args.model {
-        let rt = Runtime::open(path, CheckpointChoice::Best)?;
+        let rt = Runtime::open_on(path, CheckpointChoice::Best, args.backend)?;
         let motion = rt
             .models
             .motion
@@ -151,7 +157,7 @@ fn time_windows(windows: usize, mut run: impl FnMut() -> Result<()>) -> Result<V
 }
 
 fn bench(args: &BenchArgs) -> Result<serde_json::Value> {
-    let device = Device::flex();
+    let device = args.backend.device()?;
     let (motion, trajectory, what) = steps(args, &device)?;
     let (p, f) = (motion.past_frames(), motion.future_frames());
     let summary = motion.model.summary();
@@ -218,12 +224,22 @@ fn bench(args: &BenchArgs) -> Result<serde_json::Value> {
             ) * batch as f64
         }
     };
+    // Burn's pool keeps freed pages reserved: what it holds now is the run's high-water mark.
+    let device_memory_mib = device
+        .memory_pool_usage()
+        .map(|u| u.bytes_reserved as f64 / (1024.0 * 1024.0));
     Ok(serde_json::json!({
         "what": what,
         "path": format!("{:?}", motion_path).to_lowercase(),
         "model": summary,
-        "backend": "flex (CPU)",
-        "matmul": dyad_model::matmul_precision().name(),
+        "backend": args.backend.describe(&device),
+        "device_memory_mib": device_memory_mib,
+        // Off Flex the models run Burn's kernels on the device (Kernels::for_device).
+        "matmul": if args.backend == Backend::Flex {
+            dyad_model::matmul_precision().name()
+        } else {
+            "burn (device)"
+        },
         "threads": rayon::current_num_threads(),
         "diffusion_steps": args.steps,
         "gamma": args.gamma,
@@ -290,5 +306,8 @@ pub fn run(args: BenchArgs) -> Result<()> {
         s["real_time_factor"].as_f64().unwrap_or(0.0),
         s["played_frames"]
     );
+    if let Some(mib) = result["device_memory_mib"].as_f64() {
+        println!("device memory held by Burn's pool at the end: {mib:.0} MiB");
+    }
     Ok(())
 }

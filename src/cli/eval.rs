@@ -1,5 +1,5 @@
 //! `dyad eval --model <bundle|run|checkpoint> --data <cache> [--split test] [--replications R]
-//! [--task two-person|interaction|single] [--no-audio] [--alpha A] -o <dir>`: generates the split as the paper
+//! [--task two-person|interaction|single] [--no-audio] [--alpha A] [--backend flex|wgpu|cuda] -o <dir>`: generates the split as the paper
 //! evaluates (T-pose start at each person's ground-truth first-frame placement, trajectories
 //! from the trajectory model on audio only), scores it and writes `<dir>/results.json` (mean
 //! and 95 % CI over R seeds, per-clip values, the GT row, Inf.Time) for `dyad table`.
@@ -17,6 +17,7 @@ use dyad_data::dataset::Split;
 use dyad_eval::Metric;
 use dyad_eval::results::{SystemResults, Task};
 use dyad_eval::run::{EvalOptions, EvalProgress, EvalSummary, EvalTask, evaluate};
+use dyad_model::Backend;
 use dyad_model::stored::CheckpointChoice;
 use indicatif::{ProgressBar, ProgressStyle};
 
@@ -74,6 +75,9 @@ pub struct EvalArgs {
     /// Output folder (results.json, reference/, seed-<k>/).
     #[arg(short, long)]
     pub output: PathBuf,
+    /// Backend the models generate on (wgpu and cuda are cargo features of the binary).
+    #[arg(long, value_enum, default_value_t = Backend::Flex)]
+    pub backend: Backend,
 }
 
 /// The Ours-vs-GT table of the two-person benchmark (Table 3's columns, and BA_gain beside BA).
@@ -208,6 +212,7 @@ pub fn run(args: EvalArgs) -> Result<()> {
     let options = EvalOptions {
         model: args.model,
         checkpoint: args.checkpoint,
+        backend: args.backend,
         data: args.data,
         split: match args.split {
             SplitArg::Train => Split::Train,

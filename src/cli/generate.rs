@@ -1,5 +1,5 @@
-//! `dyad generate --model <bundle|run|checkpoint> --a a.wav --b b.wav -o <dir>`: two voices in,
-//! two reacting characters out (SPEC 6).
+//! `dyad generate --model <bundle|run|checkpoint> --a a.wav --b b.wav -o <dir> [--backend
+//! flex|wgpu|cuda]`: two voices in, two reacting characters out (SPEC 6).
 //!
 //! Writes `<name>.a.bvh`, `<name>.b.bvh` (65-joint rig, 30 fps), `<name>.a.wav`,
 //! `<name>.b.wav` (16 kHz, padded to the common length: the layout `dyad metrics` reads),
@@ -17,6 +17,7 @@ use anyhow::{Context, Result, bail};
 use clap::Args;
 use dyad_data::rotation::Vec3;
 use dyad_data::skeleton::Skeleton;
+use dyad_model::Backend;
 use dyad_model::stored::CheckpointChoice;
 use dyad_runtime::preview::{PreviewOptions, PreviewPerson, render_gif, render_png};
 use dyad_runtime::rows::{motion_rows, positions, speaking};
@@ -96,6 +97,9 @@ pub struct GenerateArgs {
     /// Do not write view.html (the offline viewer page with both persons and their audio).
     #[arg(long)]
     pub no_view: bool,
+    /// Backend the models run on (wgpu and cuda are cargo features of the binary).
+    #[arg(long, value_enum, default_value_t = Backend::Flex)]
+    pub backend: Backend,
 }
 
 fn parse_point(s: &str) -> Result<(f64, f64), String> {
@@ -151,7 +155,7 @@ pub fn run(args: GenerateArgs) -> Result<()> {
         Voice::read(&args.a).context("person A's audio (--a)")?,
         Voice::read(&args.b).context("person B's audio (--b)")?,
     ];
-    let runtime = Runtime::open(&args.model, args.checkpoint)
+    let runtime = Runtime::open_on(&args.model, args.checkpoint, args.backend)
         .with_context(|| format!("cannot load the model {}", args.model.display()))?;
     let fps = runtime.models.manifest.fps;
     let targets = [args.target_a, args.target_b];

@@ -155,6 +155,7 @@ pub fn run(args: QuickstartArgs) -> Result<()> {
         overwrite: true,
         no_preview: false,
         no_view: false,
+        backend: dyad_model::Backend::Flex,
     })?;
     // `dyad generate` writes the viewer page next to the clip.
     let view = generated.join("view.html");
@@ -169,6 +170,7 @@ pub fn run(args: QuickstartArgs) -> Result<()> {
     let eval = super::eval::run_with_bar(&dyad_eval::run::EvalOptions {
         model: run.clone(),
         checkpoint: dyad_model::stored::CheckpointChoice::Best,
+        backend: dyad_model::Backend::Flex,
         data: cache.dir.clone(),
         split: Split::Test,
         replications: args.replications,

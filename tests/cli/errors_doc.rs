@@ -237,6 +237,18 @@ const CASES: &[Case] = &[
         },
     },
     Case {
+        what: "a `train.precision` that does not exist",
+        make: |d| train_tiny(d, "train.precision=\"fp8\""),
+    },
+    Case {
+        what: "`--backend cuda` (or `wgpu`) in a binary built without that backend",
+        make: |_| {
+            let mut c = dyad();
+            c.args(["bench", "--backend", "cuda", "--size", "tiny"]);
+            c
+        },
+    },
+    Case {
         what: "a bad `DYAD_FAILPOINT` (tests only)",
         make: |d| {
             let mut c = train_tiny(d, "train.lr=1e-3");

@@ -49,6 +49,7 @@ use std::path::{Path, PathBuf};
 
 use dyad_data::dataset::Split;
 use dyad_data::skeleton::Skeleton;
+use dyad_model::Backend;
 use dyad_model::stored::CheckpointChoice;
 use dyad_runtime::{
     GenerationOptions, Runtime, Start, TrajectorySource, Voice, generate, generate_sequence,
@@ -107,6 +108,8 @@ pub struct EvalOptions {
     /// A bundle, run folder or checkpoint folder.
     pub model: PathBuf,
     pub checkpoint: CheckpointChoice,
+    /// Where the models generate (`--backend`; Flex unless a GPU backend is compiled in).
+    pub backend: Backend,
     /// A prepared cache (`dyad prepare`).
     pub data: PathBuf,
     pub split: Split,
@@ -405,7 +408,7 @@ pub fn evaluate(
     } else {
         load_split(&options.data, options.split)?
     };
-    let runtime = Runtime::open(&options.model, options.checkpoint)?;
+    let runtime = Runtime::open_on(&options.model, options.checkpoint, options.backend)?;
     if is_sequence(&runtime) && options.task == EvalTask::Interaction {
         return Err(EvalError::Input(format!(
             "{} is a sequence-level baseline: it cannot be given the partner's motion, so it has no interaction task (use --task two-person)",
@@ -491,10 +494,13 @@ pub fn evaluate(
         timed.iter().map(|r| r.frames).sum(),
         timed.iter().map(|r| r.compute_ms).sum(),
         timed.first().map_or("flex", |r| r.backend.as_str()),
-        format!(
-            "{} CPU thread(s)",
-            timed.first().map_or(1, |r| r.threads.max(1))
-        ),
+        match options.backend {
+            Backend::Flex => format!(
+                "{} CPU thread(s)",
+                timed.first().map_or(1, |r| r.threads.max(1))
+            ),
+            gpu => format!("one {gpu} device"),
+        },
     );
     // The name the user gave (a run folder, bundle or checkpoint), not `best`/`step-N`.
     let named = std::fs::canonicalize(&options.model).unwrap_or_else(|_| options.model.clone());

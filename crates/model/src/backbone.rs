@@ -22,14 +22,14 @@ use burn::nn::transformer::{
     TransformerEncoder, TransformerEncoderConfig, TransformerEncoderInput,
 };
 use burn::nn::{Dropout, DropoutConfig, Linear, LinearConfig};
-use burn::tensor::{Bool, Device, Int, Tensor, TensorData};
+use burn::tensor::{Bool, DType, Device, Int, Tensor, TensorData};
 use serde::{Deserialize, Serialize};
 
 use crate::dropout::dropout;
 use crate::error::{ModelError, ensure};
 use crate::packed::PackCell;
 use crate::sinusoid::sinusoid_table;
-use crate::tokens::{TimestepEmbedder, TokenGroup};
+use crate::tokens::{TimestepEmbedder, TokenGroup, in_dtype};
 
 /// Size of the transformer encoder.
 ///
@@ -154,10 +154,28 @@ impl Backbone {
 
     /// Frame-time positions `start..start + len` as `[1, len, d_model]`, for broadcasting.
     pub fn positions(&self, start: usize, len: usize) -> Tensor<3> {
-        self.frame_positions
-            .clone()
-            .narrow(0, start, len)
-            .unsqueeze_dim(0)
+        let positions = self.frame_positions.clone().narrow(0, start, len);
+        in_dtype(positions, self.dtype()).unsqueeze_dim(0)
+    }
+
+    /// The float type the backbone computes in: its parameters' (f32, or the compute type of
+    /// a mixed-precision training step; [`crate::tokens`]).
+    pub fn dtype(&self) -> DType {
+        self.output.weight.val().dtype()
+    }
+
+    /// The readout of the `x_t` rows (the last `frames` of `encoded`), in `dtype` (the input's
+    /// float type).
+    ///
+    /// # Shapes
+    /// - encoded: `[batch, n, d_model]`
+    /// - output: `[batch, frames, d_x]`
+    pub(crate) fn readout(&self, encoded: Tensor<3>, frames: usize, dtype: DType) -> Tensor<3> {
+        let n = encoded.dims()[1];
+        in_dtype(
+            self.output.forward(encoded.narrow(1, n - frames, frames)),
+            dtype,
+        )
     }
 
     /// Predicts x0 from `x_t`, the step and the condition tokens.
@@ -179,9 +197,9 @@ impl Backbone {
         cacheable_conditions: bool,
     ) -> Tensor<3> {
         let [_, frames, _] = x_t.dims();
+        let dtype = x_t.dtype();
         let encoded = self.encode(x_t, t, conditions, x_start, cacheable_conditions);
-        let n = encoded.dims()[1];
-        self.output.forward(encoded.narrow(1, n - frames, frames))
+        self.readout(encoded, frames, dtype)
     }
 
     /// The encoder states of the whole sequence `[step | conditions | x_t]` (what

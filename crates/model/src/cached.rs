@@ -13,8 +13,11 @@
 //! The layer arithmetic is [`crate::inference`]'s: Burn's post-norm `TransformerEncoderLayer`
 //! written out on the same parameters (so any checkpoint runs on this path unchanged), on
 //! dyad's attention and GELU kernels ([`crate::fast_ops`]) and, on Flex with AMX, the
-//! packed-weight bf16x3 matmuls ([`crate::packed`]; also the readout); no mask is needed here, the split into condition rows and
-//! step rows is the mask.
+//! packed-weight bf16x3 matmuls ([`crate::packed`]; also the readout); no mask is needed here,
+//! the split into condition rows and step rows is the mask. On GPU backends the same layers run
+//! on Burn's kernels ([`Kernels::for_device`]): the cached keys and values are joined with the
+//! step rows' (`Tensor::cat`, one copy per layer and step) for Burn's attention, and nothing is
+//! split per thread or read back to the host.
 //!
 //! Work per step at the paper size: 46 of 201 rows through every projection and feed-forward,
 //! and a 46 x 201 instead of a 201 x 201 attention — about a quarter of a full step.
@@ -96,6 +99,20 @@ impl Backbone {
     /// # Shapes
     /// - conditions: each `[batch, n_i, d_model]` (positions added), in sequence order
     pub fn cache_conditions(&self, conditions: Vec<Tensor<3>>) -> ConditionCache {
+        let kernels = Kernels::for_device(&conditions[0].device());
+        self.cache_conditions_with(conditions, kernels)
+    }
+
+    /// [`Backbone::cache_conditions`] on a chosen implementation of the attention core and the
+    /// activation (Burn's is what GPU backends run; the test below runs it on Flex).
+    ///
+    /// # Shapes
+    /// - conditions: each `[batch, n_i, d_model]` (positions added), in sequence order
+    pub fn cache_conditions_with(
+        &self,
+        conditions: Vec<Tensor<3>>,
+        kernels: Kernels,
+    ) -> ConditionCache {
         assert!(
             !self.encoder.norm_first,
             "the backbone builds a post-norm encoder (Backbone::new)"
@@ -103,7 +120,7 @@ impl Backbone {
         let tokens = self.dropout.forward(Tensor::cat(conditions, 1));
         let batch = tokens.dims()[0];
         let n_layers = self.encoder.layers.len();
-        let packed = self.packed(&tokens.device());
+        let packed = self.packed_for(&tokens.device(), kernels);
         // One chunk of the batch per thread, each serially on its own core (crate::batch_split).
         let chunks = split_batch(&tokens.device(), batch, |start, len| {
             let mut x = tokens.clone().narrow(0, start, len);
@@ -119,10 +136,10 @@ impl Backbone {
                         keys.clone(),
                         values.clone(),
                         None,
-                        Kernels::Dyad,
+                        kernels,
                         p,
                     );
-                    x = finish(layer, x, attention, Kernels::Dyad, p);
+                    x = finish(layer, x, attention, kernels, p);
                     layers.push((keys, values));
                 } else {
                     // The last layer: only the keys and values are read.
@@ -182,7 +199,8 @@ impl Backbone {
         cache: &ConditionCache,
         x_start: usize,
     ) -> Tensor<3> {
-        self.forward_cached_with(x_t, t, cache, x_start, Kernels::Dyad)
+        let kernels = Kernels::for_device(&x_t.device());
+        self.forward_cached_with(x_t, t, cache, x_start, kernels)
     }
 
     /// [`Backbone::forward_cached`] on a chosen implementation of the attention core and the
@@ -296,6 +314,7 @@ mod tests {
             .into_data()
             .try_to_vec()
             .unwrap();
+        assert_eq!(Kernels::for_device(&device), Kernels::Dyad);
         let cache = backbone.cache_conditions(conditions.clone());
         assert_eq!((cache.batch(), cache.tokens()), (3, 12));
         let cached: Vec<f32> = backbone
@@ -316,6 +335,17 @@ mod tests {
             "{diff} vs {}",
             max_abs(&full)
         );
+        // The GPU backends' form of the cached path (Burn's kernels, the cache joined with the
+        // step rows, f32 matmuls throughout) on the same weights.
+        let cache = backbone.cache_conditions_with(conditions.clone(), Kernels::Burn);
+        let burn: Vec<f32> = backbone
+            .forward_cached_with(x_t.clone(), t.clone(), &cache, 5, Kernels::Burn)
+            .into_data()
+            .try_to_vec()
+            .unwrap();
+        let diff = full.iter().zip(&burn).map(|(a, b)| (a - b).abs());
+        let diff = diff.fold(0.0f32, f32::max);
+        assert!(diff <= 1e-5 * max_abs(&full), "Burn's kernels: {diff}");
         // Without the mask the full forward is a different function (the test can fail).
         let unmasked: Vec<f32> = backbone
             .forward(x_t, t, conditions, 5, false)

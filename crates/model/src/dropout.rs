@@ -14,9 +14,10 @@
 //! filling it on the CPU would mean a transfer per mask.
 
 use burn::nn::Dropout;
-use burn::tensor::{Device, Distribution, Tensor};
+use burn::tensor::{DType, Device, Distribution, Tensor};
 
 use crate::fast_ops::in_place;
+use crate::tokens::in_dtype;
 
 /// The key of the dropout masks' streams, mixed into every seed (domain separation from other
 /// users of the same device draws). Its value changes which masks a seeded run draws, and so
@@ -62,10 +63,13 @@ pub(crate) fn dropout<const D: usize>(dropout: &Dropout, x: Tensor<D>) -> Tensor
 /// - x: any
 /// - output: as x
 fn masked<const D: usize>(x: Tensor<D>, keep: f32, seed: u64) -> Tensor<D> {
-    let mask = in_place(Tensor::<D>::empty(x.shape(), &x.device()), |m| {
+    let device = x.device();
+    let mask = in_place(Tensor::<D>::empty(x.shape(), (&device, DType::F32)), |m| {
         dyad_kernels::dropout_mask(seed, keep, m)
     });
-    x * mask
+    // In the input's float type (f32, or a mixed-precision step's bf16/f16).
+    let dtype = x.dtype();
+    x * in_dtype(mask, dtype)
 }
 
 #[cfg(test)]

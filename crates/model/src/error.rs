@@ -1,4 +1,5 @@
-//! Typed errors of the model crate: invalid configs and inputs of the wrong shape.
+//! Typed errors of the model crate: invalid configs, inputs of the wrong shape, and backends
+//! that are not compiled in or have no working device.
 //!
 //! In: a config field or an input tensor's dimensions. Out: a [`ModelError`] that names the
 //! offending key or input, what was found and what was expected, so the caller (the trainer,
@@ -36,6 +37,15 @@ pub enum ModelError {
         value: String,
         /// The values it accepts and what they mean.
         expected: &'static str,
+    },
+    /// A backend that is unknown, not compiled in, has no working device, or cannot compute
+    /// in the requested float type ([`crate::Backend`]).
+    #[error("backend `{name}`: {reason}")]
+    Backend {
+        /// The backend's name (`flex`, `wgpu`, `cuda`).
+        name: String,
+        /// What is wrong and what to install or rebuild.
+        reason: String,
     },
 }
 

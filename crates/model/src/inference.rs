@@ -26,7 +26,7 @@ use burn::nn::attention::MultiHeadAttention;
 use burn::nn::transformer::TransformerEncoderLayer;
 use burn::tensor::module::attention;
 use burn::tensor::ops::AttentionModuleOptions;
-use burn::tensor::{Bool, Tensor};
+use burn::tensor::{Bool, Device, Tensor};
 
 use crate::backbone::Backbone;
 use crate::batch_split::{cat_batch, split_batch};
@@ -37,10 +37,24 @@ use crate::packed::PackedLayer;
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Kernels {
     /// Burn's fused attention kernel (`burn::tensor::module::attention`), Burn's GELU and
-    /// Burn's linear layers: the implementation before dyad's kernels, the benchmark's baseline.
+    /// Burn's linear layers: the implementation before dyad's kernels, the benchmark's
+    /// baseline, and what runs on GPU backends.
     Burn,
-    /// dyad's kernels ([`crate::fast_ops`]): the default of every inference path.
+    /// dyad's kernels ([`crate::fast_ops`]): the default of every inference path on Flex.
     Dyad,
+}
+
+impl Kernels {
+    /// The kernels of the inference paths on `device`: dyad's on Flex, Burn's on every other
+    /// backend (dyad's kernels run on the CPU over the tensor's host buffer: on a GPU each op
+    /// would be a round trip through host memory).
+    pub fn for_device(device: &Device) -> Self {
+        if *device == Device::flex() {
+            Kernels::Dyad
+        } else {
+            Kernels::Burn
+        }
+    }
 }
 
 /// The condition mask in the two forms the kernels read (true = masked).
@@ -48,13 +62,17 @@ pub enum Kernels {
 pub(crate) struct Mask {
     /// `[n_q, n_k]`, for Burn's attention kernel.
     tensor: Tensor<2, Bool>,
-    /// The same, row-major, for dyad's softmax.
+    /// The same, row-major, for dyad's softmax (read from the device only for
+    /// [`Kernels::Dyad`]; empty for Burn's).
     values: Vec<bool>,
 }
 
 impl Mask {
-    pub(crate) fn new(tensor: Tensor<2, Bool>) -> Self {
-        let values = fast_ops::mask_values(&tensor);
+    pub(crate) fn new(tensor: Tensor<2, Bool>, kernels: Kernels) -> Self {
+        let values = match kernels {
+            Kernels::Dyad => fast_ops::mask_values(&tensor),
+            Kernels::Burn => Vec::new(),
+        };
         Self { tensor, values }
     }
 }
@@ -198,14 +216,16 @@ pub(crate) fn finish(
 }
 
 impl Backbone {
-    /// The encoder over the tokens at inference (see the module docs), on dyad's kernels.
+    /// The encoder over the tokens at inference (see the module docs), on dyad's kernels on
+    /// Flex and Burn's elsewhere ([`Kernels::for_device`]).
     ///
     /// # Shapes
     /// - tokens: `[batch, n, d_model]`
     /// - mask: `[n, n]` (true = masked)
     /// - output: `[batch, n, d_model]`
     pub fn encode_inference(&self, tokens: Tensor<3>, mask: Option<Tensor<2, Bool>>) -> Tensor<3> {
-        self.encode_inference_with(tokens, mask, Kernels::Dyad)
+        let kernels = Kernels::for_device(&tokens.device());
+        self.encode_inference_with(tokens, mask, kernels)
     }
 
     /// [`Backbone::encode_inference`] on a chosen implementation of the attention core and
@@ -225,7 +245,7 @@ impl Backbone {
             !self.encoder.norm_first,
             "the backbone builds a post-norm encoder (Backbone::new)"
         );
-        let mask = mask.map(Mask::new);
+        let mask = mask.map(|m| Mask::new(m, kernels));
         let batch = tokens.dims()[0];
         let packed = self.packed_for(&tokens.device(), kernels);
         // One chunk of the batch per thread, each serially on its own core (crate::batch_split).

@@ -29,11 +29,19 @@
 //! call [`allocator::keep_freed_memory`] once at start (freed tensor buffers stay in the heap:
 //! about 17 % less CPU per window here).
 //!
+//! Where the models run: [`Backend`] (`flex`, `wgpu`, `cuda`; [`backend`]) gives checked
+//! devices for training and inference (a backend not compiled in, or a GPU without its driver,
+//! is one [`ModelError::Backend`] line). Off Flex the inference paths run Burn's kernels
+//! ([`inference::Kernels::for_device`]), and the models compute in their parameters' float
+//! type, so a mixed-precision training step can run them on f16/bf16 copies of f32 weights
+//! (`dyad_train::precision`).
+//!
 //! Cargo features: `x86-v4` is on by default (Flex's AVX-512 gemm kernels, selected at run
 //! time only on CPUs that have AVX-512; other CPUs run the AVX2/SSE kernels of the same
 //! binary). Off by default: `ndarray` (NdArray, deprecated upstream, kept for the one
 //! benchmark comparison SPEC 1 asks for), `wgpu`, `cuda` (GPU backends with fusion and
-//! autotune). Flex with SIMD and rayon is always compiled and is what the tests use. The
+//! autotune), `clap` (`clap::ValueEnum` for [`Backend`]). Flex with SIMD and rayon is always
+//! compiled and is what the tests use. The
 //! benchmark (`benches/model.rs`, `cargo bench --workspace --profile dev --bench model`) times one denoiser
 //! forward, one 8-step two-person window with guidance on the full and the cached path, and a
 //! square matmul as the backend's ceiling.
@@ -66,6 +74,7 @@
 
 pub mod allocator;
 pub mod backbone;
+pub mod backend;
 mod batch_split;
 pub mod cached;
 pub mod denoiser;
@@ -88,6 +97,7 @@ mod train_encoder;
 pub mod trajectory;
 
 pub use backbone::{Backbone, TransformerConfig};
+pub use backend::{Backend, check_float_dtype};
 pub use cached::ConditionCache;
 pub use denoiser::{ConditionTokens, MotionConditions, MotionDenoiser, MotionDenoiserConfig};
 pub use diffusion::{Diffusion, DiffusionConfig};

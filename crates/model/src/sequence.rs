@@ -47,6 +47,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::denoiser::{ConditionTokens, MotionDenoiser, MotionDenoiserConfig};
 use crate::error::{ModelError, check_shape, ensure};
+use crate::tokens::in_dtype;
 use dyad_data::layout::{MOTION_DIM, SPEECH_DIM};
 
 /// Which kind of motion denoiser a config builds (`model.architecture`).
@@ -275,7 +276,11 @@ impl MotionDenoiser {
         };
         let device = x_t.device();
         let d = self.config.transformer.d_model;
-        let positions = offset_positions(&offsets, frames, d, &device);
+        let positions = in_dtype(
+            offset_positions(&offsets, frames, d, &device),
+            self.backbone.dtype(),
+        );
+        let dtype = x_t.dtype();
 
         let mut sequence = vec![self.backbone.timestep.forward(t)];
         sequence.push(self.speech.forward(conditions.speech.clone()) + positions.clone());
@@ -313,11 +318,7 @@ impl MotionDenoiser {
         } else {
             self.backbone.encode_inference(tokens, Some(mask))
         };
-        let n = encoded.dims()[1];
-        Ok(self
-            .backbone
-            .output
-            .forward(encoded.narrow(1, n - frames, frames)))
+        Ok(self.backbone.readout(encoded, frames, dtype))
     }
 }
 

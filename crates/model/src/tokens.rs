@@ -6,11 +6,17 @@
 //! Probabilistic Models for Character Control", sec. 4). Frame-time positions are added by the
 //! caller, which knows where each group sits in time. A [`NullableTokenGroup`] can replace its
 //! projection per sample by a learned null token (classifier-free guidance, Ho & Salimans 2022).
+//!
+//! The float type the models compute in is their parameters' ([`in_dtype`]): f32, or bf16/f16
+//! in the compute copy of a mixed-precision training step (`dyad_train::precision`). Inputs
+//! are cast to it where they enter (the group projections), as are the constants made on the
+//! way (step sinusoids, frame positions, masks); the backbone casts its prediction back to
+//! the input's type.
 
 use burn::module::{Initializer, Module, Param};
 use burn::nn::{Embedding, EmbeddingConfig, Linear, LinearConfig};
 use burn::tensor::activation::silu;
-use burn::tensor::{Device, Int, Tensor};
+use burn::tensor::{DType, Device, FloatDType, Int, Tensor};
 
 use crate::sinusoid::sinusoid;
 
@@ -56,14 +62,18 @@ impl TokenGroup {
         }
     }
 
-    /// Projects the group's features without the group embedding.
+    /// Projects the group's features without the group embedding (in the projection's float
+    /// type, [`in_dtype`]).
     pub(crate) fn project(&self, x: Tensor<3>) -> Tensor<3> {
+        let dtype = self.projection.weight.val().dtype();
         match &self.tokens {
-            None => self.projection.forward(x),
+            None => self.projection.forward(in_dtype(x, dtype)),
             Some(table) => {
                 let columns = x.dims()[2];
                 let rows = table.weight.shape().dims::<2>()[0];
-                let continuous = x.clone().narrow(2, 0, columns - 1);
+                let continuous = in_dtype(x.clone().narrow(2, 0, columns - 1), dtype);
+                // The index is read from the input as given (f32): bf16 holds integers
+                // exactly only up to 256.
                 // Token t -> row t + 1; negative (missing) -> row 0; too large -> last row.
                 let index = x
                     .narrow(2, columns - 1, 1)
@@ -150,9 +160,20 @@ pub fn null_token(d_model: usize, device: &Device) -> Param<Tensor<1>> {
 /// # Shapes
 /// - projected: `[batch, frames, d_model]`; mask: `[batch, 1, 1]`; output as `projected`
 pub fn with_null(projected: Tensor<3>, null: &Param<Tensor<1>>, mask: &Tensor<3>) -> Tensor<3> {
+    let mask = in_dtype(mask.clone(), projected.dtype());
     let keep = mask.clone().neg().add_scalar(1.0);
     let null = null.val().unsqueeze_dims::<3>(&[0, 1]);
-    projected * keep + null * mask.clone()
+    projected * keep + null * mask
+}
+
+/// `x` in the float type `dtype`, unchanged when it already is (the models' compute type, see
+/// the module docs; the cast is recorded by autodiff, its gradient cast back).
+pub(crate) fn in_dtype<const D: usize>(x: Tensor<D>, dtype: DType) -> Tensor<D> {
+    if x.dtype() == dtype {
+        x
+    } else {
+        x.cast(FloatDType::from(dtype))
+    }
 }
 
 /// The diffusion-step token: sinusoid -> Linear -> SiLU -> Linear (MDM's `TimestepEmbedder`,
@@ -183,7 +204,8 @@ impl TimestepEmbedder {
     /// - t: `[batch]` (step index in `0..steps`)
     /// - output: `[batch, 1, d_model]`
     pub fn forward(&self, t: Tensor<1, Int>) -> Tensor<3> {
-        let h = self.linear1.forward(sinusoid(t, self.d_model));
+        let steps = in_dtype(sinusoid(t, self.d_model), self.linear1.weight.val().dtype());
+        let h = self.linear1.forward(steps);
         self.linear2.forward(silu(h)).unsqueeze_dim(1)
     }
 }

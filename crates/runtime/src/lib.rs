@@ -3,7 +3,8 @@
 //! Depends on `dyad-model` and `dyad-data` only (never on train or eval).
 //!
 //! Data flow: trained models are read from a bundle, run or checkpoint folder
-//! ([`Runtime::open`], through [`dyad_model::stored`]); two voices arrive as audio chunks in a
+//! ([`Runtime::open`] on Flex, [`Runtime::open_on`] on any [`dyad_model::Backend`], through
+//! [`dyad_model::stored`]); two voices arrive as audio chunks in a
 //! [`TwoPersonStream`] (streaming resampler -> streaming feature extractor -> 29 speech values
 //! per frame and person); whenever both voices cover a window, the [`Generator`] runs it:
 //! input trajectories ([`TrajectorySource`]: the trajectory model, a file, targets, or given

@@ -141,7 +141,7 @@ pub fn generate(
         &timings,
         stream.generator().future_frames() as f64 / fps,
         delay,
-        "flex (CPU)",
+        &runtime.backend,
     );
     Ok(Generated {
         speech: stream.speech().clone(),

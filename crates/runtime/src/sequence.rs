@@ -224,7 +224,7 @@ pub fn generate_sequence(
             persons
         }
     };
-    let latency = LatencyReport::new(&timings, total as f64 / fps, 0.0, "flex (CPU)");
+    let latency = LatencyReport::new(&timings, total as f64 / fps, 0.0, &runtime.backend);
     Ok(Generated {
         frames,
         speech,

@@ -5,6 +5,7 @@ use std::path::Path;
 
 use burn::tensor::Device;
 use dyad_data::audio::tokens::TokenSource;
+use dyad_model::Backend;
 use dyad_model::stored::{CheckpointChoice, TrainedModels, load};
 
 use crate::dead_blend::DeadBlend;
@@ -64,12 +65,26 @@ impl Default for GenerationOptions {
 pub struct Runtime {
     pub models: TrainedModels,
     pub device: Device,
+    /// The backend and device as the latency reports name them (`flex (CPU)`,
+    /// `wgpu (<adapter name>)`; [`Backend::describe`]).
+    pub backend: String,
 }
 
 impl Runtime {
     /// Loads a bundle, run folder or checkpoint folder onto Flex (CPU).
     pub fn open(path: &Path, choice: CheckpointChoice) -> Result<Self, RuntimeError> {
-        let device = Device::flex();
+        Self::open_on(path, choice, Backend::Flex)
+    }
+
+    /// Loads a bundle, run folder or checkpoint folder onto `backend`'s first device (checked:
+    /// a backend that is not compiled in or has no working device is one clear error). Off
+    /// Flex the models run Burn's kernels (`dyad_model::inference::Kernels::for_device`).
+    pub fn open_on(
+        path: &Path,
+        choice: CheckpointChoice,
+        backend: Backend,
+    ) -> Result<Self, RuntimeError> {
+        let device = backend.device()?;
         let models = load(path, choice, &device)?;
         if models.motion.is_none() {
             return Err(RuntimeError::Input(format!(
@@ -77,12 +92,27 @@ impl Runtime {
                 models.dir.display()
             )));
         }
-        Ok(Runtime { models, device })
+        let backend = backend.describe(&device);
+        Ok(Runtime {
+            models,
+            device,
+            backend,
+        })
     }
 
-    /// Wraps already loaded models.
+    /// Wraps already loaded models (on Flex, or on a device of another backend: then named
+    /// `other` in the latency reports).
     pub fn new(models: TrainedModels, device: Device) -> Self {
-        Runtime { models, device }
+        let backend = if device == Device::flex() {
+            Backend::Flex.describe(&device)
+        } else {
+            "other".to_string()
+        };
+        Runtime {
+            models,
+            device,
+            backend,
+        }
     }
 
     /// The token source of the models' speech features (the built-in tokenizer's codebook, or

@@ -8,7 +8,8 @@
 //!                        `dyad prepare` + held-out ValidationSets
 //! train [trainer], per step s:
 //!   items s*B..s*B+B --[model_steps]--> draws keyed by (seed, stream, 2s + model), objective
-//!     --[optimizer_step]--> backward per device shard, global-norm clip, AdamW, EMA
+//!     --[optimizer_step]--> on the compute copy ([precision]: f32, or bf16/f16 over f32
+//!       master weights) backward per device shard, global-norm clip, AdamW, EMA
 //!   --> Observer::step(StepReport) [observer]; means --[log_values]--> logging::ScalarLog
 //!   every validate_every: [validation] on the EMA weights -> log, best/ [run_models], loss.png
 //!   every checkpoint_every: [run_models] -> <run>/checkpoints/step-N/ (atomic, COMPLETE marker)
@@ -24,6 +25,8 @@
 //! - [`checkpoint`]: reading a run's checkpoints (`latest`, `Checkpoint::open`, the
 //!   `state.json` types); writing them stays inside the loop.
 //! - [`logging`]: the run's logs read back (`read_jsonl`, `read_scalars`) and the loss plot.
+//! - [`precision`]: `train.precision` (mixed precision with f32 master weights) and the
+//!   run's checked devices.
 //! - [`seeding`]: the random streams keyed by (seed, stream, index) that make runs repeatable.
 //! - One training step, for benchmarks: [`Trained`] (weights, EMA, AdamW and its step) with
 //!   [`StepStats`], [`Draws`] and the objectives [`motion_objective`] and
@@ -41,7 +44,6 @@
 //! # Ok::<(), dyad_train::TrainError>(())
 //! ```
 
-mod backend;
 mod batch;
 pub mod checkpoint;
 pub mod config;
@@ -54,6 +56,7 @@ mod model_steps;
 mod objective;
 mod observer;
 mod optimizer_step;
+pub mod precision;
 mod run_dir;
 mod run_models;
 mod schedule;
@@ -63,8 +66,10 @@ mod trainer;
 mod training_data;
 mod validation;
 
-pub use backend::Backend;
 pub use config::{ExperimentConfig, ModelKind};
+/// The backend choice lives in `dyad-model` (inference uses it too); re-exported for callers
+/// of [`train`].
+pub use dyad_model::Backend;
 pub use error::{Cause, ConfigError, TrainError};
 pub use objective::{Draws, Objective, motion_objective, trajectory_objective};
 pub use observer::{Observer, Silent, StepReport};

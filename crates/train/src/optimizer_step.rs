@@ -9,7 +9,9 @@
 //! summed by [`MultiGradientsParams`] inside [`ModuleOptimizer::step_multi`], are the gradient
 //! of the whole batch's mean loss. With one device this is the plain `step`. Shards run one
 //! after another in this thread: GPU backends queue work asynchronously, and on the CPU a
-//! device already uses every core.
+//! device already uses every core. With `train.precision` bf16/f16 each shard's objective runs
+//! on a compute copy of the weights in that type ([`crate::precision`]); the gradients, the
+//! clipping, AdamW and the EMA stay f32.
 
 use std::ops::Range;
 
@@ -22,6 +24,7 @@ use crate::ema;
 use crate::error::TrainError;
 use crate::grads;
 use crate::objective::Objective;
+use crate::precision;
 use crate::seeding::with_backend_seed;
 
 /// Builds AdamW with every default set explicitly (Burn's defaults differ from PyTorch's:
@@ -120,9 +123,12 @@ impl<M: Module + Clone> Trained<M> {
                 self.model.clone().fork(device)
             };
             let weight = range.len() as f64 / batch as f64;
+            // The objective runs on the compute copy (f32: the model itself; bf16/f16: its
+            // weights cast, the gradients flowing back to `model`'s f32 leaves).
+            let compute = precision::compute_copy(&model, config.precision);
             let (objective, grads) =
                 with_backend_seed(device, dropout_seed(i), || -> Result<_, TrainError> {
-                    let o = objective(&model, range.clone(), device)?;
+                    let o = objective(&compute, range.clone(), device)?;
                     let g = o.total.clone().mul_scalar(weight).backward();
                     Ok((o, g))
                 })?;

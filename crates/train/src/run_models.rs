@@ -68,18 +68,20 @@ pub(crate) fn last_good_text(last_good: &Path) -> String {
 
 impl Models {
     /// Fresh weights: model `i` (0 motion, 1 trajectory) under the backend seed of
-    /// `(seed, Init, i)`, the EMA equal to them, a new AdamW.
+    /// `(seed, Init, i)`, the EMA equal to them, a new AdamW. The weights are drawn on Flex
+    /// whatever `device` is and then moved there, so one seed gives the same initial weights
+    /// on every backend (Burn's backend RNGs differ: wgpu's and CUDA's draws are not Flex's).
     pub fn init(
         config: &ExperimentConfig,
         data: &DataForInference,
         device: &Device,
     ) -> Result<Models, TrainError> {
         Ok(Models {
-            motion: init_trained(config, device, ModelKind::Motion, 0, || {
-                motion_config(config, data).init(device)
+            motion: init_trained(config, device, ModelKind::Motion, 0, |d| {
+                motion_config(config, data).init(d)
             })?,
-            trajectory: init_trained(config, device, ModelKind::Trajectory, 1, || {
-                config.trajectory_model().init(device)
+            trajectory: init_trained(config, device, ModelKind::Trajectory, 1, |d| {
+                config.trajectory_model().init(d)
             })?,
         })
     }
@@ -145,20 +147,26 @@ impl Models {
     }
 }
 
-/// Model `index` of `kind` built under the backend seed of `(seed, Init, index)`; `None` when
-/// the config does not train it.
+/// Model `index` of `kind` built on Flex under the backend seed of `(seed, Init, index)` and
+/// moved to `device` (a fork: a fresh leaf there); `None` when the config does not train it.
 fn init_trained<M: Module + Clone>(
     config: &ExperimentConfig,
     device: &Device,
     kind: ModelKind,
     index: u64,
-    build: impl FnOnce() -> Result<M, ModelError>,
+    build: impl FnOnce(&Device) -> Result<M, ModelError>,
 ) -> Result<Option<Trained<M>>, TrainError> {
     if !config.trains(kind) {
         return Ok(None);
     }
     let seed = backend_seed(config.experiment.seed, Stream::Init, index);
-    let model = init_seeded(device, seed, build)?;
+    let flex = Device::flex().autodiff();
+    let model = init_seeded(&flex, seed, || build(&flex))?;
+    let model = if *device == flex {
+        model
+    } else {
+        model.fork(device)
+    };
     Ok(Some(Trained::new(model, &config.train)))
 }
 

@@ -27,9 +27,8 @@ use std::time::Instant;
 
 use burn::tensor::Device;
 use dyad_data::skeleton::Skeleton;
-use dyad_model::{Diffusion, MotionLoss};
+use dyad_model::{Backend, Diffusion, MotionLoss};
 
-use crate::backend::Backend;
 use crate::checkpoint::{self, Architecture, Best, CheckpointState, CheckpointWriter};
 use crate::config::{ConfigSource, ExperimentConfig};
 use crate::error::TrainError;
@@ -37,6 +36,7 @@ use crate::log_values::{Accumulator, memory_mb};
 use crate::logging::{LogError, ScalarLog, plot_run};
 use crate::model_steps::Stepper;
 use crate::observer::{Observer, StepReport};
+use crate::precision;
 use crate::run_dir::{self, RunMode, config_hash};
 use crate::run_models::{Models, architecture, last_good_text};
 use crate::schedule::lr_at;
@@ -182,7 +182,7 @@ impl<'a> Run<'a> {
                 reason: "no run here (no config.toml); start it without --resume".into(),
             });
         }
-        let devices = options.backend.devices(config.train.devices)?;
+        let devices = precision::training_devices(options.backend, &config.train)?;
         let data = training_data::load(config)?;
         let loss = MotionLoss::from_skeleton(config.loss.clone(), &Skeleton::mixamo())?;
         let diffusion = config.diffusion.init()?;
@@ -265,9 +265,10 @@ impl<'a> Run<'a> {
         )];
         lines.extend(models.summaries());
         lines.push(format!(
-            "backend {} x{} device(s), batch {}, {} steps",
-            self.options.backend.as_str(),
+            "backend {} x{} device(s), {} compute, batch {}, {} steps",
+            self.options.backend.describe(&self.devices[0]),
             self.devices.len(),
+            t.precision.as_str(),
             t.batch_size,
             t.max_steps
         ));

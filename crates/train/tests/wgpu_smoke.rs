@@ -3,7 +3,7 @@
 //! `--features wgpu`; runs without a GPU on Mesa's lavapipe (Debian `mesa-vulkan-drivers`):
 //!
 //! ```sh
-//! CUBECL_AUTOTUNE_LEVEL=minimal cargo test -p dyad-train --features wgpu --test wgpu_smoke
+//! CUBECL_AUTOTUNE_LEVEL=minimal cargo test --workspace --features wgpu --target-dir target-wgpu --test wgpu_smoke
 //! ```
 //!
 //! Not part of `.ci/run`: it needs a second full build of Burn with the wgpu, fusion and

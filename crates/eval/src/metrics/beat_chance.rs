@@ -16,8 +16,8 @@
 
 use std::collections::BTreeSet;
 
-use dyad_fs::hash::Fnv1a;
 use dyad_data::skeleton::Skeleton;
+use dyad_fs::hash::Fnv1a;
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 

@@ -20,6 +20,7 @@ use dyad_model::{
 use serde::{Deserialize, Serialize};
 
 use crate::error::ConfigError;
+use crate::precision::Precision;
 
 pub use load::{ConfigSource, load, load_str};
 
@@ -251,6 +252,10 @@ pub struct TrainConfig {
     pub log_every: u64,
     /// Data-parallel devices of the backend (split of every batch; SPEC 5).
     pub devices: usize,
+    /// Float type of the forward and backward passes: "f32" (default), or "bf16" / "f16"
+    /// with f32 master weights, EMA and optimiser state (mixed precision for GPUs; see
+    /// `dyad_train::precision`). A device without that type is refused before the first step.
+    pub precision: Precision,
 }
 
 impl Default for TrainConfig {
@@ -274,6 +279,7 @@ impl Default for TrainConfig {
             keep_checkpoints: 3,
             log_every: 50,
             devices: 1,
+            precision: Precision::F32,
         }
     }
 }

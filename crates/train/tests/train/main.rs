@@ -4,4 +4,5 @@ mod common;
 mod config_files;
 mod errors;
 mod multi_device;
+mod precision;
 mod training;
