@@ -1,5 +1,6 @@
 //! Value parsers shared by the commands: ranges are checked by clap while it parses, so a bad
-//! value is refused with clap's one-line error naming the flag, before any work starts.
+//! value is refused with clap's one-line error naming the flag, before any work starts; and the
+//! `--backend` check the commands run first ([`check_backend`]).
 
 /// A finite number above zero (frame rates, scales).
 pub fn positive_f64(text: &str) -> Result<f64, String> {
@@ -15,6 +16,24 @@ pub fn unit_interval(text: &str) -> Result<f32, String> {
     match text.parse::<f32>() {
         Ok(v) if (0.0..=1.0).contains(&v) => Ok(v),
         Ok(v) => Err(format!("must be between 0 and 1, got {v}")),
+        Err(e) => Err(format!("`{text}` is not a number: {e}")),
+    }
+}
+
+/// A finite number of at least zero (the guidance gamma).
+pub fn non_negative(text: &str) -> Result<f32, String> {
+    match text.parse::<f32>() {
+        Ok(v) if v.is_finite() && v >= 0.0 => Ok(v),
+        Ok(v) => Err(format!("must be a finite number >= 0, got {v}")),
+        Err(e) => Err(format!("`{text}` is not a number: {e}")),
+    }
+}
+
+/// A finite number of metres of at least zero (0 = off: personal space, the leash).
+pub fn non_negative_metres(text: &str) -> Result<f64, String> {
+    match text.parse::<f64>() {
+        Ok(v) if v.is_finite() && v >= 0.0 => Ok(v),
+        Ok(v) => Err(format!("must be a finite number of metres >= 0, got {v}")),
         Err(e) => Err(format!("`{text}` is not a number: {e}")),
     }
 }
@@ -42,7 +61,24 @@ mod tests {
         for bad in ["1.5", "-0.1", "NaN", "half"] {
             assert!(unit_interval(bad).is_err(), "{bad}");
         }
+        assert_eq!(non_negative("0"), Ok(0.0));
+        assert_eq!(non_negative("2.5"), Ok(2.5));
+        for bad in ["-0.5", "inf", "NaN", "strong"] {
+            assert!(non_negative(bad).is_err(), "{bad}");
+        }
+        assert_eq!(non_negative_metres("0.45"), Ok(0.45));
+        assert!(non_negative_metres("-1").is_err() && non_negative_metres("NaN").is_err());
         assert_eq!(at_least_one("3"), Ok(3));
         assert!(at_least_one("0").is_err() && at_least_one("-2").is_err());
     }
+}
+
+/// Checks `--backend` before a command reads any input: a backend not compiled into this
+/// binary (naming the cargo feature to rebuild with), or a GPU backend without a working
+/// driver, is one `dyad_model::ModelError::Backend` line instead of a failure after the work
+/// has started. Burn keeps the device it opened, so the command's own `device()` is not a
+/// second start.
+pub fn check_backend(backend: dyad_model::Backend) -> anyhow::Result<()> {
+    backend.device()?;
+    Ok(())
 }

@@ -14,7 +14,7 @@
 //! `libcuda`) without panicking, and the first operation runs under `catch_unwind` with the
 //! panic message kept out of the terminal, so a broken driver also ends in one line.
 //!
-//! Off Flex the inference encoder runs Burn's own kernels ([`crate::inference::Kernels::for_device`]):
+//! Off Flex the inference encoder runs Burn's own kernels ([`crate::Kernels::for_device`]):
 //! dyad's AMX/bf16x3 matmuls, its vectorised softmax/GELU and the batch split per rayon thread
 //! are CPU paths.
 

@@ -37,6 +37,10 @@ pub struct GenerationOptions {
     /// voice reaches its motion model; only for a model with an own-speech null token
     /// (`MotionDenoiser::has_speech_null`). The trajectory model still hears the voices.
     pub speech_masked: [bool; 2],
+    /// Personal space of the control paths, metres (0 = off; [`crate::pair`]).
+    pub min_distance: f64,
+    /// Leash radius about the start midpoint, metres (0 = off; [`crate::pair`]).
+    pub leash: f64,
 }
 
 impl Default for GenerationOptions {
@@ -56,6 +60,8 @@ impl Default for GenerationOptions {
             given: [None, None],
             partner_masked: [false, false],
             speech_masked: [false, false],
+            min_distance: l.min_distance,
+            leash: l.leash,
         }
     }
 }
@@ -78,7 +84,7 @@ impl Runtime {
 
     /// Loads a bundle, run folder or checkpoint folder onto `backend`'s first device (checked:
     /// a backend that is not compiled in or has no working device is one clear error). Off
-    /// Flex the models run Burn's kernels (`dyad_model::inference::Kernels::for_device`).
+    /// Flex the models run Burn's kernels (`dyad_model::Kernels::for_device`).
     pub fn open_on(
         path: &Path,
         choice: CheckpointChoice,
@@ -180,6 +186,8 @@ impl Runtime {
             partner_masked: options.partner_masked,
             speech_masked: options.speech_masked,
             fps: m.manifest.fps,
+            min_distance: options.min_distance,
+            leash: options.leash,
         };
         Generator::new(
             motion,
@@ -188,7 +196,7 @@ impl Runtime {
             config,
             options.start.clone(),
             options.given.clone(),
-            m.manifest.activity_mean,
+            m.manifest.default_activity(),
         )
     }
 
