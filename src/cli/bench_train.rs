@@ -1,5 +1,5 @@
 //! `dyad bench --train [--size paper|camdm|tiny | --config <toml>] [--batch 64] [--threads N]
-//! [--loss dyad|anchor] [--runs 5] [--warmup 2] [--json]`: windows per second of whole training
+//! [--loss dyad|anchor] [--runs 5] [--warmup 2] [--backend flex|wgpu|cuda] [--json]`: windows per second of whole training
 //! steps of the motion denoiser (forward with dropout, loss, backward, global-norm clipping,
 //! AdamW, EMA: `dyad_train::step_bench`) on synthetic windows, the counterpart of
 //! `shared/bench/torch_train_step.py`. `--loss dyad` trains dyad's objective (L_samp and the
@@ -9,15 +9,16 @@
 //! anchor does), the process's CPU time per timed step (user + system, all threads: the
 //! measure that holds on a busy machine) and the share of the machine's CPU other processes used while the steps ran
 //! (nice-0 and niced work separately, as the anchor reports them; above 0.05 together the
-//! timing is contaminated).
+//! timing is contaminated). On a GPU backend the step runs there (each step's loss is read
+//! back, so the time is the whole step's; `train.precision` of `--config` applies, checked on
+//! the device) and the device memory Burn's pool holds at the end is reported too.
 
 use std::time::Instant;
 
 use anyhow::{Context, Result};
-use burn::tensor::Device;
-use dyad_model::TransformerConfig;
+use dyad_model::{Backend, TransformerConfig};
 use dyad_train::step_bench::{BenchLoss, TrainStepBench};
-use dyad_train::{ExperimentConfig, config};
+use dyad_train::{ExperimentConfig, config, precision};
 
 use crate::cli::bench::{BenchArgs, LossChoice, Size, transformer};
 
@@ -84,7 +85,7 @@ fn bench(args: &BenchArgs) -> Result<serde_json::Value> {
         LossChoice::Dyad => BenchLoss::Dyad,
         LossChoice::Anchor => BenchLoss::Anchor,
     };
-    let device = Device::flex().autodiff();
+    let device = precision::training_devices(args.backend, &cfg.train)?.remove(0);
     let batch = args.batch as usize;
     let mut bench = TrainStepBench::new(&cfg, batch, kind, &device)?;
     let summary = bench.model().summary();
@@ -123,9 +124,17 @@ fn bench(args: &BenchArgs) -> Result<serde_json::Value> {
         "what": what,
         "model": summary,
         "loss": format!("{:?}", args.loss).to_lowercase(),
-        "backend": "flex (CPU), autodiff",
-        // Training runs Flex's f32 gemm (the inference matmul switch does not reach autodiff).
-        "matmul": "f32",
+        "backend": format!("{}, autodiff", args.backend.describe(&device)),
+        // Training runs Flex's f32 gemm (the inference matmul switch does not reach autodiff),
+        // or Burn's kernels on a GPU, in train.precision.
+        "matmul": cfg.train.precision.as_str(),
+        // Burn's pool keeps freed pages reserved: what it holds now is the high-water mark.
+        "device_memory_mib": match args.backend {
+            Backend::Flex => None,
+            _ => device
+                .memory_pool_usage()
+                .map(|u| u.bytes_reserved as f64 / (1024.0 * 1024.0)),
+        },
         "threads": rayon::current_num_threads(),
         "batch": args.batch,
         "runs": args.runs,
@@ -183,5 +192,8 @@ pub fn run(args: &BenchArgs) -> Result<()> {
         100.0 * f("other_cpu_frac"),
         100.0 * f("niced_cpu_frac")
     );
+    if let Some(mib) = result["device_memory_mib"].as_f64() {
+        println!("device memory held by Burn's pool at the end: {mib:.0} MiB");
+    }
     Ok(())
 }

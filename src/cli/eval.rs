@@ -1,6 +1,6 @@
 //! `dyad eval --model <bundle|run|checkpoint> --data <cache> [--split test] [--replications R]
 //! [--task two-person|interaction|single] [--no-audio] [--alpha A] [--gamma G]
-//! [--min-distance M] [--leash L] [--probes] -o <dir>`: generates the split as the paper
+//! [--min-distance M] [--leash L] [--probes] [--backend flex|wgpu|cuda] -o <dir>`: generates the split as the paper
 //! evaluates (T-pose start at each person's ground-truth first-frame placement, trajectories
 //! from the trajectory model on audio only), scores it and writes `<dir>/results.json` (mean
 //! and 95 % CI over R seeds, per-clip values, the GT row, Inf.Time) for `dyad table`.
@@ -18,6 +18,7 @@ use dyad_data::dataset::Split;
 use dyad_eval::Metric;
 use dyad_eval::results::{SystemResults, Task};
 use dyad_eval::run::{EvalOptions, EvalProgress, EvalSummary, EvalTask, evaluate};
+use dyad_model::Backend;
 use dyad_model::stored::CheckpointChoice;
 use indicatif::{ProgressBar, ProgressStyle};
 
@@ -100,6 +101,9 @@ pub struct EvalArgs {
     /// CPU threads [default: every core, or RAYON_NUM_THREADS].
     #[arg(long, value_parser = super::args::at_least_one)]
     pub threads: Option<usize>,
+    /// Backend the models generate on (wgpu and cuda are cargo features of the binary).
+    #[arg(long, value_enum, default_value_t = Backend::Flex)]
+    pub backend: Backend,
 }
 
 /// `--overwrite`: removes what an earlier `dyad eval` wrote into `dir` (and nothing else).
@@ -239,6 +243,7 @@ pub fn run_probes_with_bar(options: &EvalOptions) -> Result<dyad_eval::probes::P
     let probe = dyad_eval::probes::ProbeOptions {
         model: options.model.clone(),
         checkpoint: options.checkpoint,
+        backend: options.backend,
         data: options.data.clone(),
         split: options.split,
         seed: 0,
@@ -282,6 +287,7 @@ fn write_views(summary: &EvalSummary) -> Result<()> {
 }
 
 pub fn run(args: EvalArgs) -> Result<()> {
+    super::args::check_backend(args.backend)?;
     if args.no_audio && args.task != TaskArg::Interaction {
         bail!("--no-audio belongs to --task interaction (the two-person task always hears both)");
     }
@@ -297,6 +303,7 @@ pub fn run(args: EvalArgs) -> Result<()> {
     let options = EvalOptions {
         model: args.model,
         checkpoint: args.checkpoint,
+        backend: args.backend,
         data: args.data,
         split: match args.split {
             SplitArg::Train => Split::Train,

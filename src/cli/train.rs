@@ -184,6 +184,7 @@ pub fn run(args: TrainArgs) -> Result<()> {
     super::args::set_threads(args.threads)?;
     let (cfg, source, dir) = resolve(&args)?;
     let backend = args.backend;
+    super::args::check_backend(backend)?;
     let mode = match (args.resume, args.overwrite, args.auto_resume) {
         (true, _, _) => RunMode::Resume,
         (_, true, _) => RunMode::Overwrite,

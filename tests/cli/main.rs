@@ -5,6 +5,7 @@
 //!
 //! Run one module with a name filter: `cargo test --workspace --test cli generate::`.
 
+mod backend;
 mod common;
 mod errors_doc;
 mod eval;

@@ -32,13 +32,17 @@ use crate::train_ops;
 pub(crate) struct Mask {
     /// `[n_q, n_k]`, for Burn's attention kernel.
     tensor: Tensor<2, Bool>,
-    /// The same, row-major, for dyad's softmax.
+    /// The same, row-major, for dyad's softmax (read from the device only for
+    /// [`Kernels::Dyad`]; empty for Burn's).
     values: Vec<bool>,
 }
 
 impl Mask {
-    pub(crate) fn new(tensor: Tensor<2, Bool>) -> Self {
-        let values = fast_ops::mask_values(&tensor);
+    pub(crate) fn new(tensor: Tensor<2, Bool>, kernels: Kernels) -> Self {
+        let values = match kernels {
+            Kernels::Dyad => fast_ops::mask_values(&tensor),
+            Kernels::Burn => Vec::new(),
+        };
         Self { tensor, values }
     }
 

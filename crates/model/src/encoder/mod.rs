@@ -23,7 +23,8 @@
 //! - [`inference`] ([`Backbone::encode_inference`]): the whole sequence without autodiff, on
 //!   dyad's attention and GELU kernels ([`crate::fast_ops`]) and, on Flex where the CPU has AMX,
 //!   the packed bf16x3 matmuls ([`crate::packed`]); [`Kernels::Burn`] swaps in Burn's fused
-//!   attention, GELU and linear layers (the benchmark's baseline);
+//!   attention, GELU and linear layers (the benchmark's baseline, and what GPU backends run:
+//!   [`Kernels::for_device`]);
 //! - [`cached`] ([`Backbone::cache_conditions`], [`Backbone::forward_cached`]): with
 //!   cacheable conditions, the condition tokens once per window and then only the step and
 //!   `x_t` rows per diffusion step, attending to the cached keys and values;
@@ -47,7 +48,7 @@ pub mod train;
 pub use cached::ConditionCache;
 
 use burn::nn::transformer::TransformerEncoderInput;
-use burn::tensor::{Bool, Tensor};
+use burn::tensor::{Bool, Device, Tensor};
 
 use crate::backbone::Backbone;
 
@@ -56,11 +57,25 @@ use crate::backbone::Backbone;
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Kernels {
     /// Burn's fused attention kernel (`burn::tensor::module::attention`), Burn's GELU and
-    /// Burn's linear layers: the implementation before dyad's kernels, the benchmark's baseline.
+    /// Burn's linear layers: the implementation before dyad's kernels, the benchmark's
+    /// baseline, and what runs on GPU backends.
     Burn,
     /// dyad's kernels ([`crate::fast_ops`]) and the packed matmuls: the default of every
-    /// inference path.
+    /// inference path on Flex.
     Dyad,
+}
+
+impl Kernels {
+    /// The kernels of the inference paths on `device`: dyad's on Flex, Burn's on every other
+    /// backend (dyad's kernels run on the CPU over the tensor's host buffer: on a GPU each op
+    /// would be a round trip through host memory).
+    pub fn for_device(device: &Device) -> Self {
+        if *device == Device::flex() {
+            Kernels::Dyad
+        } else {
+            Kernels::Burn
+        }
+    }
 }
 
 impl Backbone {
