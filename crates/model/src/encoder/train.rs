@@ -15,9 +15,9 @@
 //! [`Backbone::encode_burn`] to float rounding, values and gradients (`tests`); with dropout on
 //! only the random masks differ.
 
-use burn::tensor::{Bool, Tensor};
+use burn::tensor::{Bool, Device, Tensor};
 
-use super::attention;
+use super::{Kernels, attention};
 use super::layer::{self, FeedForward};
 use crate::backbone::Backbone;
 
@@ -34,7 +34,13 @@ impl Backbone {
             !self.encoder.norm_first,
             "the backbone builds a post-norm encoder (Backbone::new)"
         );
-        let mask = mask.map(attention::Mask::new);
+        // The fused softmax of Flex reads the mask's values; other backends its tensor.
+        let kernels = if tokens.device().without_autodiff() == Device::flex() {
+            Kernels::Dyad
+        } else {
+            Kernels::Burn
+        };
+        let mask = mask.map(|m| attention::Mask::new(m, kernels));
         let mut x = tokens;
         for layer in &self.encoder.layers {
             let (query, keys, values) = attention::project(&layer.mha, &x, None);
