@@ -15,6 +15,7 @@ mod inspect;
 mod kill;
 mod lda;
 mod metrics;
+mod quickstart;
 mod retarget;
 mod standardise;
 mod synth;

@@ -2,9 +2,11 @@
 //! other? Two-person clips only; roots projected on the floor `(x, 0, z)`.
 //!
 //! - **midpoint drift**: the midpoint of the two roots, `m[f] = (a[f] + b[f]) / 2`; for each
-//!   window of 10 s (`W = round(10 fps)` frames) starting at frames `0, W, 2W, ...` with
-//!   `s + W` inside the clip, the distance `|m[s + W] - m[s]|`; a clip shorter than that
-//!   contributes `|m[n-1] - m[0]| * 10 / ((n - 1) / fps)`. The figure is the mean over all
+//!   window of 10 s (`W = round(10 fps)` frames) starting at frames `0, W, 2W, ...` and
+//!   ending at `e = min(s + W, n - 1)`, the distance `|m[e] - m[s]|` scaled to 10 s
+//!   (`* W / (e - s)`). A last window shorter than `W / 2` frames is left out, unless it is
+//!   the clip's only one (a clip shorter than 5 s still contributes its end-to-end drift).
+//!   So a 20 s clip (600 frames) reads both of its halves. The figure is the mean over all
 //!   windows of all pairs, metres per 10 s: 0 for a pair that stays where it is (however it
 //!   moves around that place), `10 v` for a pair walking side by side at `v` m/s.
 //! - **A/B velocity cosine**: with `va`, `vb` the two persons' smoothed root floor velocities
@@ -53,15 +55,13 @@ pub fn midpoint_drift(skeleton: &Skeleton, pairs: &[PairRef<'_>]) -> Result<f64,
         }
         let mid = |f: usize| (floor(a.at(f, root)) + floor(b.at(f, root))) * 0.5;
         let w = (DRIFT_WINDOW_S * a.fps()).round() as usize;
-        if n > w {
-            let mut s = 0;
-            while s + w < n {
-                windows.push((mid(s + w) - mid(s)).norm());
-                s += w;
+        let mut s = 0;
+        while s < n - 1 {
+            let e = (s + w).min(n - 1);
+            if s == 0 || 2 * (e - s) >= w {
+                windows.push((mid(e) - mid(s)).norm() * w as f64 / (e - s) as f64);
             }
-        } else {
-            let seconds = (n - 1) as f64 / a.fps();
-            windows.push((mid(n - 1) - mid(0)).norm() * DRIFT_WINDOW_S / seconds);
+            s += w;
         }
     }
     super::signal::mean(&windows).ok_or(MetricError::TooFew {
@@ -143,6 +143,15 @@ mod tests {
         let ahead = placed(&rig, 100, |f| (0.0, 0.3 * f as f64 / FPS, 0.0));
         assert!(midpoint_drift(&rig, &[(&apart, &ahead)]).unwrap() < 1e-9);
         assert!((velocity_cosine(&rig, &[(&apart, &ahead)]).unwrap() + 1.0).abs() < 1e-9);
+        // 20 s standing still, then walking 0.3 m/s over the last 10 s: both halves count
+        // (the second, frames 300-599, one frame short of 10 s, scaled to 10 s).
+        let late = |x: f64| {
+            placed(&rig, 600, move |f| {
+                (x, 0.3 * f.saturating_sub(300) as f64 / FPS, 0.0)
+            })
+        };
+        let d = midpoint_drift(&rig, &[(&late(-0.75), &late(0.75))]).unwrap();
+        assert!((d - 1.5).abs() < 1e-9, "{d}");
         // Short clip: 100 frames at 0.3 m/s, scaled to 10 s.
         let (sa, sb) = (wa.slice(0, 100), wb.slice(0, 100));
         assert!((midpoint_drift(&rig, &[(&sa, &sb)]).unwrap() - 3.0).abs() < 1e-9);
