@@ -1,22 +1,24 @@
 //! `dyad bench --train [--size paper|camdm|tiny | --config <toml>] [--batch 64] [--threads N]
-//! [--loss dyad|anchor] [--runs 5] [--warmup 2] [--json]`: windows per second of whole training
+//! [--loss dyad|anchor] [--runs 5] [--warmup 2] [--backend flex|wgpu|cuda] [--json]`: windows per second of whole training
 //! steps of the motion denoiser (forward with dropout, loss, backward, global-norm clipping,
 //! AdamW, EMA: `dyad_train::step_bench`) on synthetic windows, the counterpart of
 //! `shared/bench/torch_train_step.py`. `--loss dyad` trains dyad's objective (L_samp and the
 //! FK terms), `--loss anchor` the anchor's (MSE on x0 + 0.5 x frame-difference MSE), so a side
 //! by side run (`tools/bench_vs_torch.sh --train`) compares like for like. Also reported: the
 //! process's peak resident memory (`VmHWM`), GFLOP/s counting 3x the forward FLOPs (as the
-//! anchor does) and the share of the machine's CPU other processes used while the steps ran
+//! anchor does), the process's CPU time per timed step (user + system, all threads: the
+//! measure that holds on a busy machine) and the share of the machine's CPU other processes used while the steps ran
 //! (nice-0 and niced work separately, as the anchor reports them; above 0.05 together the
-//! timing is contaminated).
+//! timing is contaminated). On a GPU backend the step runs there (each step's loss is read
+//! back, so the time is the whole step's; `train.precision` of `--config` applies, checked on
+//! the device) and the device memory Burn's pool holds at the end is reported too.
 
 use std::time::Instant;
 
 use anyhow::{Context, Result};
-use burn::tensor::Device;
-use dyad_model::TransformerConfig;
+use dyad_model::{Backend, TransformerConfig};
 use dyad_train::step_bench::{BenchLoss, TrainStepBench};
-use dyad_train::{ExperimentConfig, config};
+use dyad_train::{ExperimentConfig, config, precision};
 
 use crate::cli::bench::{BenchArgs, LossChoice, Size, transformer};
 
@@ -83,7 +85,7 @@ fn bench(args: &BenchArgs) -> Result<serde_json::Value> {
         LossChoice::Dyad => BenchLoss::Dyad,
         LossChoice::Anchor => BenchLoss::Anchor,
     };
-    let device = Device::flex().autodiff();
+    let device = precision::training_devices(args.backend, &cfg.train)?.remove(0);
     let batch = args.batch as usize;
     let mut bench = TrainStepBench::new(&cfg, batch, kind, &device)?;
     let summary = bench.model().summary();
@@ -102,12 +104,13 @@ fn bench(args: &BenchArgs) -> Result<serde_json::Value> {
     }
     let wall = start.elapsed().as_secs_f64();
     // As the anchor splits it: other processes' nice-0 work, and all niced work.
-    let (other, niced) = match (cpu0, cpu_seconds()) {
+    let (other, niced, own_ms) = match (cpu0, cpu_seconds()) {
         (Some((b0, n0, o0)), Some((b1, n1, o1))) => (
             ((b1 - b0) - (o1 - o0)).max(0.0) / (wall * cores),
             (n1 - n0) / (wall * cores),
+            (o1 - o0) * 1e3 / f64::from(args.runs.max(1)),
         ),
-        _ => (f64::NAN, f64::NAN),
+        _ => (f64::NAN, f64::NAN, f64::NAN),
     };
     let (med, min) = (
         median(ms.clone()),
@@ -121,9 +124,17 @@ fn bench(args: &BenchArgs) -> Result<serde_json::Value> {
         "what": what,
         "model": summary,
         "loss": format!("{:?}", args.loss).to_lowercase(),
-        "backend": "flex (CPU), autodiff",
-        // Training runs Flex's f32 gemm (the inference matmul switch does not reach autodiff).
-        "matmul": "f32",
+        "backend": format!("{}, autodiff", args.backend.describe(&device)),
+        // Training runs Flex's f32 gemm (the inference matmul switch does not reach autodiff),
+        // or Burn's kernels on a GPU, in train.precision.
+        "matmul": cfg.train.precision.as_str(),
+        // Burn's pool keeps freed pages reserved: what it holds now is the high-water mark.
+        "device_memory_mib": match args.backend {
+            Backend::Flex => None,
+            _ => device
+                .memory_pool_usage()
+                .map(|u| u.bytes_reserved as f64 / (1024.0 * 1024.0)),
+        },
         "threads": rayon::current_num_threads(),
         "batch": args.batch,
         "runs": args.runs,
@@ -132,6 +143,7 @@ fn bench(args: &BenchArgs) -> Result<serde_json::Value> {
         "step_ms_min": min,
         "windows_per_s": batch as f64 / (med / 1e3),
         "gflops_per_s_3x_forward": 3.0 * flops / (med / 1e3) / 1e9,
+        "cpu_ms_per_step": own_ms,
         "peak_rss_mib": peak_rss_mib(),
         "other_cpu_frac": (other * 1000.0).round() / 1000.0,
         "niced_cpu_frac": (niced * 1000.0).round() / 1000.0,
@@ -170,14 +182,18 @@ pub fn run(args: &BenchArgs) -> Result<()> {
         result["warmup"]
     );
     println!(
-        "step: median {:.0} ms, min {:.0} ms; {:.2} windows/s; {:.1} GFLOP/s (3x forward); peak RSS {:.0} MiB; other processes {:.0} % of the CPU ({:.0} % niced)",
+        "step: median {:.0} ms, min {:.0} ms, CPU {:.0} ms per step (all threads); {:.2} windows/s; {:.1} GFLOP/s (3x forward); peak RSS {:.0} MiB; other processes {:.0} % of the CPU ({:.0} % niced)",
         f("step_ms_median"),
         f("step_ms_min"),
+        f("cpu_ms_per_step"),
         f("windows_per_s"),
         f("gflops_per_s_3x_forward"),
         f("peak_rss_mib"),
         100.0 * f("other_cpu_frac"),
         100.0 * f("niced_cpu_frac")
     );
+    if let Some(mib) = result["device_memory_mib"].as_f64() {
+        println!("device memory held by Burn's pool at the end: {mib:.0} MiB");
+    }
     Ok(())
 }

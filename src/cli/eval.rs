@@ -1,5 +1,6 @@
 //! `dyad eval --model <bundle|run|checkpoint> --data <cache> [--split test] [--replications R]
-//! [--task two-person|interaction|single] [--no-audio] [--alpha A] [--gamma G] [--probes] -o <dir>`: generates the split as the paper
+//! [--task two-person|interaction|single] [--no-audio] [--alpha A] [--gamma G]
+//! [--min-distance M] [--leash L] [--probes] [--backend flex|wgpu|cuda] -o <dir>`: generates the split as the paper
 //! evaluates (T-pose start at each person's ground-truth first-frame placement, trajectories
 //! from the trajectory model on audio only), scores it and writes `<dir>/results.json` (mean
 //! and 95 % CI over R seeds, per-clip values, the GT row, Inf.Time) for `dyad table`.
@@ -17,6 +18,7 @@ use dyad_data::dataset::Split;
 use dyad_eval::Metric;
 use dyad_eval::results::{SystemResults, Task};
 use dyad_eval::run::{EvalOptions, EvalProgress, EvalSummary, EvalTask, evaluate};
+use dyad_model::Backend;
 use dyad_model::stored::CheckpointChoice;
 use indicatif::{ProgressBar, ProgressStyle};
 
@@ -52,8 +54,8 @@ pub struct EvalArgs {
     pub data: PathBuf,
     #[arg(long, value_enum, default_value = "test")]
     pub split: SplitArg,
-    /// Generation seeds 0..R (mean and 95 % CI over them).
-    #[arg(short = 'R', long, default_value_t = 5)]
+    /// Generation seeds 0..R (mean and 95 % CI over them; the seeds of the diffusion noise).
+    #[arg(short = 'R', long, default_value_t = 5, value_parser = clap::value_parser!(u64).range(1..))]
     pub replications: u64,
     #[arg(long, value_enum, default_value = "two-person")]
     pub task: TaskArg,
@@ -71,18 +73,65 @@ pub struct EvalArgs {
     /// "w/o blending" ablation of Table 5).
     #[arg(long, default_value_t = dyad_runtime::GenerationOptions::default().alpha, value_parser = super::args::unit_interval)]
     pub alpha: f32,
-    /// Classifier-free guidance scale over the partner (default: the model's,
-    /// `inference.guidance` of its training config).
+    /// Classifier-free guidance scale over the partner [default: the model's,
+    /// `inference.guidance` of its training config].
     #[arg(long, value_parser = super::args::non_negative)]
     pub gamma: Option<f32>,
+    /// Personal space of the control paths, metres (0 = off). dyad's addition, not in the
+    /// paper: `--min-distance 0 --leash 0` evaluates the paper's runtime (docs/runtime.md).
+    #[arg(long, default_value_t = dyad_runtime::GenerationOptions::default().min_distance, value_parser = super::args::non_negative_metres)]
+    pub min_distance: f64,
+    /// Leash radius about where the pair started, metres (0 = off; dyad's addition, not in
+    /// the paper).
+    #[arg(long, default_value_t = dyad_runtime::GenerationOptions::default().leash, value_parser = super::args::non_negative_metres)]
+    pub leash: f64,
     /// Also run the counterfactual probes (two-person task, seed 0): own speech swapped,
     /// partner swapped, activity at 0 and 10 (docs/metrics.md); stored as `probes` in
     /// results.json.
     #[arg(long)]
     pub probes: bool,
-    /// Output folder (results.json, reference/, seed-<k>/).
+    /// Output folder (results.json, reference/, seed-<k>/). A rerun reuses the clips whose
+    /// results exist there.
     #[arg(short, long)]
     pub output: PathBuf,
+    /// Generate and score every clip again: delete the earlier results.json, reference/ and
+    /// seed-<k>/ at the output first.
+    #[arg(long)]
+    pub overwrite: bool,
+    /// CPU threads [default: every core, or RAYON_NUM_THREADS].
+    #[arg(long, value_parser = super::args::at_least_one)]
+    pub threads: Option<usize>,
+    /// Backend the models generate on (wgpu and cuda are cargo features of the binary).
+    #[arg(long, value_enum, default_value_t = Backend::Flex)]
+    pub backend: Backend,
+}
+
+/// `--overwrite`: removes what an earlier `dyad eval` wrote into `dir` (and nothing else).
+fn clear_earlier(dir: &std::path::Path) -> Result<()> {
+    let Ok(entries) = std::fs::read_dir(dir) else {
+        return Ok(());
+    };
+    for entry in entries {
+        let path = entry
+            .with_context(|| format!("cannot list {}", dir.display()))?
+            .path();
+        let name = path.file_name().map(|n| n.to_string_lossy().into_owned());
+        let ours = match name.as_deref() {
+            Some("results.json") => true,
+            Some("reference") => path.is_dir(),
+            Some(n) => n.starts_with("seed-") && path.is_dir(),
+            None => false,
+        };
+        if ours {
+            let removed = if path.is_dir() {
+                std::fs::remove_dir_all(&path)
+            } else {
+                std::fs::remove_file(&path)
+            };
+            removed.with_context(|| format!("--overwrite: cannot remove {}", path.display()))?;
+        }
+    }
+    Ok(())
 }
 
 /// The Ours-vs-GT table of the two-person benchmark (Table 3's columns, and BA_gain beside BA).
@@ -129,7 +178,11 @@ pub fn two_row_table(results: &SystemResults, label: &str) -> String {
     };
     let mut out = String::from("| |");
     for &m in metrics {
-        out.push_str(&format!(" {} {} |", m.label(), m.direction().arrow()));
+        out.push_str(&format!(
+            " {} {} |",
+            m.column_label(),
+            m.direction().arrow()
+        ));
     }
     out.push_str("\n|---|");
     out.push_str(&"---|".repeat(metrics.len()));
@@ -190,6 +243,7 @@ pub fn run_probes_with_bar(options: &EvalOptions) -> Result<dyad_eval::probes::P
     let probe = dyad_eval::probes::ProbeOptions {
         model: options.model.clone(),
         checkpoint: options.checkpoint,
+        backend: options.backend,
         data: options.data.clone(),
         split: options.split,
         seed: 0,
@@ -233,6 +287,7 @@ fn write_views(summary: &EvalSummary) -> Result<()> {
 }
 
 pub fn run(args: EvalArgs) -> Result<()> {
+    super::args::check_backend(args.backend)?;
     if args.no_audio && args.task != TaskArg::Interaction {
         bail!("--no-audio belongs to --task interaction (the two-person task always hears both)");
     }
@@ -241,9 +296,14 @@ pub fn run(args: EvalArgs) -> Result<()> {
             "--probes belongs to --task two-person (the probes set up their own generations of the two-person test clips)"
         );
     }
+    super::args::set_threads(args.threads)?;
+    if args.overwrite {
+        clear_earlier(&args.output)?;
+    }
     let options = EvalOptions {
         model: args.model,
         checkpoint: args.checkpoint,
+        backend: args.backend,
         data: args.data,
         split: match args.split {
             SplitArg::Train => Split::Train,
@@ -259,6 +319,8 @@ pub fn run(args: EvalArgs) -> Result<()> {
         audio: !args.no_audio,
         alpha: args.alpha,
         gamma: args.gamma,
+        min_distance: args.min_distance,
+        leash: args.leash,
         output: args.output,
     };
     let started = std::time::Instant::now();

@@ -5,6 +5,7 @@
 //!
 //! Run one module with a name filter: `cargo test --workspace --test cli generate::`.
 
+mod backend;
 mod common;
 mod errors_doc;
 mod eval;
@@ -15,6 +16,7 @@ mod inspect;
 mod kill;
 mod lda;
 mod metrics;
+mod policy;
 mod quickstart;
 mod retarget;
 mod standardise;

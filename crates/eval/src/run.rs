@@ -51,6 +51,7 @@ use std::path::{Path, PathBuf};
 
 use dyad_data::dataset::Split;
 use dyad_data::skeleton::Skeleton;
+use dyad_model::Backend;
 use dyad_model::stored::CheckpointChoice;
 use dyad_runtime::{
     GenerationOptions, Runtime, Start, TrajectorySource, Voice, generate, generate_sequence,
@@ -109,6 +110,8 @@ pub struct EvalOptions {
     /// A bundle, run folder or checkpoint folder.
     pub model: PathBuf,
     pub checkpoint: CheckpointChoice,
+    /// Where the models generate (`--backend`; Flex unless a GPU backend is compiled in).
+    pub backend: Backend,
     /// A prepared cache (`dyad prepare`).
     pub data: PathBuf,
     pub split: Split,
@@ -122,6 +125,11 @@ pub struct EvalOptions {
     pub alpha: f32,
     /// Classifier-free guidance gamma over the partner; `None`: the model's default.
     pub gamma: Option<f32>,
+    /// Personal space of the control paths, metres (0 = off; `dyad_runtime::pair`, dyad's
+    /// addition, not in the paper). [`GenerationOptions`]' default is what `dyad eval` uses.
+    pub min_distance: f64,
+    /// Leash radius about the start midpoint, metres (0 = off; `dyad_runtime::pair`).
+    pub leash: f64,
     pub output: PathBuf,
 }
 
@@ -321,6 +329,8 @@ fn run_unit(
             given,
             alpha: options.alpha,
             gamma: options.gamma,
+            min_distance: options.min_distance,
+            leash: options.leash,
             partner_masked: [single, false],
             ..GenerationOptions::default()
         };
@@ -359,6 +369,8 @@ fn run_unit(
             threads: generated.latency.threads,
             alpha: options.alpha,
             gamma: options.gamma,
+            min_distance: options.min_distance,
+            leash: options.leash,
             scores: scores.clips.into_iter().next().ok_or_else(|| {
                 EvalError::Data(format!("clip {} could not be scored", unit.name))
             })?,
@@ -415,7 +427,7 @@ pub fn evaluate(
     } else {
         load_split(&options.data, options.split)?
     };
-    let runtime = Runtime::open(&options.model, options.checkpoint)?;
+    let runtime = Runtime::open_on(&options.model, options.checkpoint, options.backend)?;
     if is_sequence(&runtime) && options.task == EvalTask::Interaction {
         return Err(EvalError::Input(format!(
             "{} is a sequence-level baseline: it cannot be given the partner's motion, so it has no interaction task (use --task two-person)",
@@ -439,7 +451,12 @@ pub fn evaluate(
         exists(dir, name)
             .then(|| read_unit(&result_path(dir, name)))
             .flatten()
-            .filter(|r| r.alpha == options.alpha && r.gamma == options.gamma)
+            .filter(|r| {
+                r.alpha == options.alpha
+                    && r.gamma == options.gamma
+                    && r.min_distance == options.min_distance
+                    && r.leash == options.leash
+            })
     };
     let to_generate = seed_dirs
         .iter()
@@ -501,10 +518,13 @@ pub fn evaluate(
         timed.iter().map(|r| r.frames).sum(),
         timed.iter().map(|r| r.compute_ms).sum(),
         timed.first().map_or("flex", |r| r.backend.as_str()),
-        format!(
-            "{} CPU thread(s)",
-            timed.first().map_or(1, |r| r.threads.max(1))
-        ),
+        match options.backend {
+            Backend::Flex => format!(
+                "{} CPU thread(s)",
+                timed.first().map_or(1, |r| r.threads.max(1))
+            ),
+            gpu => format!("one {gpu} device"),
+        },
     );
     // The name the user gave (a run folder, bundle or checkpoint), not `best`/`step-N`.
     let named = std::fs::canonicalize(&options.model).unwrap_or_else(|_| options.model.clone());

@@ -13,8 +13,9 @@
 //!   lr = lr_at(s) [schedule]
 //!   items s*B..s*B+B --[batch]--> tensors --[model_steps]--> draws keyed by (seed, stream,
 //!     2s + model) [seeding] --> [objective] (G_m, G_traj) or [sequence_objective] (LDA)
-//!     --[optimizer_step]--> backward per device shard, global-norm clip [grads], AdamW,
-//!                           EMA [ema]
+//!     --[optimizer_step]--> on the compute copy ([precision]: f32, or bf16/f16 over f32
+//!       master weights) backward per device shard, global-norm clip [grads], AdamW,
+//!       EMA [ema]
 //!   --> Observer::step(StepReport) [observer]; means --[log_values]--> [logging] (log.jsonl,
 //!       TensorBoard, loss.png)
 //!   every validate_every: [validation] on the EMA weights -> log, best/ [run_models]
@@ -32,6 +33,8 @@
 //! - [`checkpoint`]: reading a run's checkpoints (`latest`, `Checkpoint::open`, the
 //!   `state.json` types); writing them stays inside the loop.
 //! - [`logging`]: the run's logs read back (`read_jsonl`, `read_scalars`) and the loss plot.
+//! - [`precision`]: `train.precision` (mixed precision with f32 master weights) and the
+//!   run's checked devices.
 //! - [`seeding`]: the random streams keyed by (seed, stream, index) that make runs repeatable.
 //! - [`sequence_objective`]: the LDA baselines' loss and its position offsets.
 //! - One training step, for benchmarks: [`Trained`] (weights, EMA, AdamW and its step) with
@@ -52,7 +55,6 @@
 //! # Ok::<(), dyad_train::TrainError>(())
 //! ```
 
-mod backend;
 mod batch;
 pub mod checkpoint;
 pub mod config;
@@ -65,6 +67,8 @@ mod model_steps;
 mod objective;
 mod observer;
 mod optimizer_step;
+pub mod precision;
+mod root_stats;
 mod run_dir;
 mod run_models;
 mod schedule;
@@ -75,8 +79,10 @@ mod trainer;
 mod training_data;
 mod validation;
 
-pub use backend::Backend;
 pub use config::{ExperimentConfig, ModelKind};
+/// The backend choice lives in `dyad-model` (inference uses it too); re-exported for callers
+/// of [`train`].
+pub use dyad_model::Backend;
 pub use error::{Cause, ConfigError, TrainError};
 pub use objective::{Draws, Objective, motion_objective, trajectory_objective};
 pub use observer::{Observer, Silent, StepReport};

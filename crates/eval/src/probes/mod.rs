@@ -54,6 +54,8 @@ pub struct ProbeOptions {
     /// A bundle, run folder or checkpoint folder.
     pub model: PathBuf,
     pub checkpoint: CheckpointChoice,
+    /// Where the models generate (`dyad eval --backend`).
+    pub backend: dyad_model::Backend,
     /// A prepared cache.
     pub data: PathBuf,
     pub split: Split,
@@ -157,7 +159,7 @@ pub fn run_probes(
     let rig = Skeleton::mixamo();
     let (clips, fps) = load_split(&options.data, options.split)?;
     let (pool, donor_split) = donors(options, &clips)?;
-    let runtime = Runtime::open(&options.model, options.checkpoint)?;
+    let runtime = Runtime::open_on(&options.model, options.checkpoint, options.backend)?;
     if runtime
         .models
         .motion

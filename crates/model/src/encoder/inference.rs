@@ -29,14 +29,16 @@ use crate::backbone::Backbone;
 use crate::batch_split::{cat_batch, split_batch};
 
 impl Backbone {
-    /// The encoder over the tokens at inference (see the module docs), on dyad's kernels.
+    /// The encoder over the tokens at inference (see the module docs), on dyad's kernels on
+    /// Flex and Burn's elsewhere ([`Kernels::for_device`]).
     ///
     /// # Shapes
     /// - tokens: `[batch, n, d_model]`
     /// - mask: `[n, n]` (true = masked)
     /// - output: `[batch, n, d_model]`
     pub fn encode_inference(&self, tokens: Tensor<3>, mask: Option<Tensor<2, Bool>>) -> Tensor<3> {
-        self.encode_inference_with(tokens, mask, Kernels::Dyad)
+        let kernels = Kernels::for_device(&tokens.device());
+        self.encode_inference_with(tokens, mask, kernels)
     }
 
     /// [`Backbone::encode_inference`] on a chosen implementation of the attention core and
@@ -56,7 +58,7 @@ impl Backbone {
             !self.encoder.norm_first,
             "the backbone builds a post-norm encoder (Backbone::new)"
         );
-        let mask = mask.map(Mask::new);
+        let mask = mask.map(|m| Mask::new(m, kernels));
         let batch = tokens.dims()[0];
         let packed = self.packed_for(&tokens.device(), kernels);
         // One chunk of the batch per thread, each serially on its own core (crate::batch_split).
