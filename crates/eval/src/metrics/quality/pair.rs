@@ -143,15 +143,19 @@ mod tests {
         let ahead = placed(&rig, 100, |f| (0.0, 0.3 * f as f64 / FPS, 0.0));
         assert!(midpoint_drift(&rig, &[(&apart, &ahead)]).unwrap() < 1e-9);
         assert!((velocity_cosine(&rig, &[(&apart, &ahead)]).unwrap() + 1.0).abs() < 1e-9);
-        // 20 s standing still, then walking 0.3 m/s over the last 10 s: both halves count
-        // (the second, frames 300-599, one frame short of 10 s, scaled to 10 s).
-        let late = |x: f64| {
-            placed(&rig, 600, move |f| {
+        // A 20 s clip standing still for 10 s, then walking 0.3 m/s: both halves count (the
+        // second, frames 300-599, one frame short of 10 s, scaled to 10 s): (0 + 3) / 2.
+        let late = |n: usize, x: f64| {
+            placed(&rig, n, move |f| {
                 (x, 0.3 * f.saturating_sub(300) as f64 / FPS, 0.0)
             })
         };
-        let d = midpoint_drift(&rig, &[(&late(-0.75), &late(0.75))]).unwrap();
+        let d = midpoint_drift(&rig, &[(&late(600, -0.75), &late(600, 0.75))]).unwrap();
         assert!((d - 1.5).abs() < 1e-9, "{d}");
+        // The same start in 400 frames: the walk falls in a last window of 99 frames (under
+        // 5 s), which is left out.
+        let d = midpoint_drift(&rig, &[(&late(400, -0.75), &late(400, 0.75))]).unwrap();
+        assert!(d < 1e-9, "{d}");
         // Short clip: 100 frames at 0.3 m/s, scaled to 10 s.
         let (sa, sb) = (wa.slice(0, 100), wb.slice(0, 100));
         assert!((midpoint_drift(&rig, &[(&sa, &sb)]).unwrap() - 3.0).abs() < 1e-9);
