@@ -82,10 +82,40 @@ mod tests {
         assert!((j.jerk_p95 - 3.0).abs() < 1e-6, "{j:?}");
         // Acceleration at frames 1..=58: 3 t, median at t = 29.5 / 30 s.
         assert!((j.accel_p50 - 3.0 * 29.5 / 30.0).abs() < 1e-6, "{j:?}");
+        // p95 of the 11 x 58 pooled values: sorted index 0.95 * 637 = 605.15, between the
+        // values 605 and 606, both frame 56's (11 joints a frame): 3 * 56 / 30.
+        assert!((j.accel_p95 - 3.0 * 56.0 / 30.0).abs() < 1e-6, "{j:?}");
         let still = JointPositions::from_frames(rig.len(), fps, &rest_frames(&rig, 30));
         let s = jitter(&rig, &[&still]).unwrap();
         assert!(s.jerk_p50 < 1e-9 && s.accel_p95 < 1e-9, "{s:?}");
         let short = still.slice(0, 3);
         assert!(jitter(&rig, &[&short]).is_err());
+    }
+
+    #[test]
+    fn per_frame_jitter_of_the_upper_body_counts_and_of_the_legs_does_not() {
+        let rig = Skeleton::mixamo();
+        let upper = &rig.upper_body();
+        // +-1 cm along x, alternating every frame: jerk |1 + 3 + 3 + 1| cm * 30^3 = 2160
+        // m/s^3, acceleration |1 + 2 + 1| cm * 30^2 = 36 m/s^2 on every frame.
+        let shake = |on_upper: bool| {
+            posed(&rig, 40, move |f, j, p| {
+                let sign = if f % 2 == 0 { 1.0 } else { -1.0 };
+                if upper.contains(&j) == on_upper {
+                    p + Vec3::new(0.01 * sign, 0.0, 0.0)
+                } else {
+                    p
+                }
+            })
+        };
+        let j = jitter(&rig, &[&shake(true)]).unwrap();
+        for v in [j.jerk_p50, j.jerk_p95] {
+            assert!((v - 2160.0).abs() < 1e-6, "{j:?}");
+        }
+        for v in [j.accel_p50, j.accel_p95] {
+            assert!((v - 36.0).abs() < 1e-6, "{j:?}");
+        }
+        let legs = jitter(&rig, &[&shake(false)]).unwrap();
+        assert!(legs.jerk_p95 < 1e-9 && legs.accel_p95 < 1e-9, "{legs:?}");
     }
 }
