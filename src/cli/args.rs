@@ -81,6 +81,16 @@ pub fn refuse_existing(path: &std::path::Path, overwrite: bool) -> anyhow::Resul
     Ok(())
 }
 
+/// Checks `--backend` before a command reads any input: a backend not compiled into this
+/// binary (naming the cargo feature to rebuild with), or a GPU backend without a working
+/// driver, is one `dyad_model::ModelError::Backend` line instead of a failure after the work
+/// has started. Burn keeps the device it opened, so the command's own `device()` is not a
+/// second start.
+pub fn check_backend(backend: dyad_model::Backend) -> anyhow::Result<()> {
+    backend.device()?;
+    Ok(())
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -123,14 +133,4 @@ mod tests {
             assert!(refuse_existing(path, true).is_ok());
         }
     }
-}
-
-/// Checks `--backend` before a command reads any input: a backend not compiled into this
-/// binary (naming the cargo feature to rebuild with), or a GPU backend without a working
-/// driver, is one `dyad_model::ModelError::Backend` line instead of a failure after the work
-/// has started. Burn keeps the device it opened, so the command's own `device()` is not a
-/// second start.
-pub fn check_backend(backend: dyad_model::Backend) -> anyhow::Result<()> {
-    backend.device()?;
-    Ok(())
 }

@@ -11,7 +11,14 @@ fn commands(backend: &str, dir: &std::path::Path) -> Vec<Vec<String>> {
     let tiny = repo().join("experiments/tiny.toml").display().to_string();
     let b = backend.to_string();
     vec![
-        vec!["train".into(), tiny, "--backend".into(), b.clone(), "--run-dir".into(), missing("run")],
+        vec![
+            "train".into(),
+            tiny,
+            "--backend".into(),
+            b.clone(),
+            "--run-dir".into(),
+            missing("run"),
+        ],
         vec![
             "generate".into(),
             "--model".into(),
@@ -36,8 +43,21 @@ fn commands(backend: &str, dir: &std::path::Path) -> Vec<Vec<String>> {
             "--backend".into(),
             b.clone(),
         ],
-        vec!["bench".into(), "--size".into(), "tiny".into(), "--backend".into(), b.clone()],
-        vec!["bench".into(), "--train".into(), "--size".into(), "tiny".into(), "--backend".into(), b],
+        vec![
+            "bench".into(),
+            "--size".into(),
+            "tiny".into(),
+            "--backend".into(),
+            b.clone(),
+        ],
+        vec![
+            "bench".into(),
+            "--train".into(),
+            "--size".into(),
+            "tiny".into(),
+            "--backend".into(),
+            b,
+        ],
     ]
 }
 
@@ -45,7 +65,9 @@ fn commands(backend: &str, dir: &std::path::Path) -> Vec<Vec<String>> {
 fn a_gpu_backend_not_compiled_in_is_one_line_naming_the_feature() {
     let dir = tempfile::tempdir().unwrap();
     for backend in ["wgpu", "cuda"] {
-        if (backend == "wgpu" && cfg!(feature = "wgpu")) || (backend == "cuda" && cfg!(feature = "cuda")) {
+        if (backend == "wgpu" && cfg!(feature = "wgpu"))
+            || (backend == "cuda" && cfg!(feature = "cuda"))
+        {
             continue;
         }
         for args in commands(backend, dir.path()) {
@@ -59,6 +81,9 @@ fn a_gpu_backend_not_compiled_in_is_one_line_naming_the_feature() {
                 args.join(" ")
             );
         }
-        assert!(!dir.path().join("run").exists(), "train created its run folder first");
+        assert!(
+            !dir.path().join("run").exists(),
+            "train created its run folder first"
+        );
     }
 }

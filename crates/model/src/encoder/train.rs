@@ -17,8 +17,8 @@
 
 use burn::tensor::{Bool, Device, Tensor};
 
-use super::{Kernels, attention};
 use super::layer::{self, FeedForward};
+use super::{Kernels, attention};
 use crate::backbone::Backbone;
 
 impl Backbone {

@@ -188,7 +188,11 @@ mod tests {
                 .mask_fill(m4, mha.min_float),
             3,
         );
-        let got = softmax_dropout(scores, &mha, Some(&Mask::new(mask_tensor, crate::encoder::Kernels::Dyad)));
+        let got = softmax_dropout(
+            scores,
+            &mha,
+            Some(&Mask::new(mask_tensor, crate::encoder::Kernels::Dyad)),
+        );
         assert_close(&values(want), &values(got), 1e-6, "plain");
     }
 }
