@@ -17,6 +17,7 @@ mod kill;
 mod lda;
 mod metrics;
 mod policy;
+mod quickstart;
 mod retarget;
 mod standardise;
 mod synth;
