@@ -7,7 +7,8 @@
 //! processes cannot interleave their writes. [`failpoint`] names the places in those write paths
 //! where a test can kill the process or fail a write (`DYAD_FAILPOINT`), which is how the
 //! crash-safety of caches, checkpoints and sweeps is tested. [`hash`] is the one stable hash
-//! of the workspace (FNV-1a: cache fingerprints, the seeded split, sweep run names), and
+//! of the workspace (FNV-1a: cache fingerprints, the seeded split, sweep run names), [`seed`]
+//! the one seed derivation (SplitMix64: a root seed and keys to a stream's seed), and
 //! [`toml_error`] turns a TOML parse error into the one line that names the key.
 //!
 //! Data flows one way: callers hand bytes and a path to [`atomic::write_atomic`], which asks
@@ -24,4 +25,5 @@ pub mod atomic;
 pub mod failpoint;
 pub mod hash;
 pub mod lock;
+pub mod seed;
 pub mod toml_error;

@@ -11,17 +11,9 @@
 
 use crate::for_row_blocks;
 
-/// The Weyl increment of `splitmix64` (the golden ratio in 64-bit fixed point).
-const GOLDEN: u64 = 0x9E37_79B9_7F4A_7C15;
-
-/// `splitmix64`'s output at counter `n` of the stream `seed`.
-#[inline(always)]
-pub fn splitmix64(seed: u64, n: u64) -> u64 {
-    let mut z = seed.wrapping_add(n.wrapping_add(1).wrapping_mul(GOLDEN));
-    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-    z ^ (z >> 31)
-}
+/// `splitmix64`'s output at counter `n` of the stream `seed`: the workspace's one SplitMix64
+/// (`dyad_fs::seed`, where its reference test vector is checked).
+pub use dyad_fs::seed::splitmix64;
 
 /// Elements per block handed to one thread (even: a pair never straddles two blocks).
 const BLOCK: usize = 1 << 14;
@@ -86,16 +78,6 @@ mod tests {
         let mut out = vec![f32::NAN; n];
         dropout_mask(seed, keep, &mut out);
         out
-    }
-
-    #[test]
-    fn splitmix64_matches_the_reference_sequence() {
-        // The reference implementation (Vigna's splitmix64.c) seeded with 1234567 starts
-        // 6457827717110365317, 3203168211198807973, 9817491932198370423 (its published test
-        // vector): our counter form at n = 0, 1, 2 is the same sequence.
-        assert_eq!(splitmix64(1_234_567, 0), 6_457_827_717_110_365_317);
-        assert_eq!(splitmix64(1_234_567, 1), 3_203_168_211_198_807_973);
-        assert_eq!(splitmix64(1_234_567, 2), 9_817_491_932_198_370_423);
     }
 
     #[test]

@@ -24,7 +24,7 @@ use crate::fast_ops::in_place;
 /// walked the pair into each other within its minute, with keys 1 and 2 it did not, and with
 /// Burn's own masks it did not either. That check is sensitive to the draws of so small a
 /// model; this is key 1 (the issue 11 note has the numbers).
-const STREAM_KEY: u64 = 0x9E37_79B9_7F4A_7C15;
+const STREAM_KEY: u64 = dyad_fs::seed::GOLDEN;
 
 /// A 64-bit seed from the device's RNG (three uniform draws of 24 random bits each).
 fn draw_seed(device: &Device) -> u64 {

@@ -49,7 +49,6 @@ pub(crate) fn trajectory_origin(given: [bool; 2]) -> usize {
     }
 }
 
-use dyad_data::dataset::source::splitmix_finalise;
 use dyad_data::layout::{SPEECH_DIM, TRAJ_DIM};
 use dyad_data::skeleton::Skeleton;
 use rand::SeedableRng;
@@ -158,11 +157,8 @@ pub struct Generator {
 }
 
 fn window_rng(seed: u64, window: u64, stream: u64) -> ChaCha8Rng {
-    // SplitMix64 of (seed, stream, window): well-spread, independent per window.
-    let z = seed
-        ^ stream.wrapping_mul(0xD1B5_4A32_D192_ED03)
-        ^ window.wrapping_mul(0x9E37_79B9_7F4A_7C15);
-    ChaCha8Rng::seed_from_u64(splitmix_finalise(z))
+    // Well-spread, independent per window and stream.
+    ChaCha8Rng::seed_from_u64(dyad_fs::seed::derive(seed, stream, window))
 }
 
 impl Generator {

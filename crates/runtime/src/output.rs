@@ -79,28 +79,23 @@ pub fn write_wav(path: &Path, samples: &[f32]) -> Result<(), RuntimeError> {
     write_atomic(path, &bytes.into_inner()).map_err(write_err(path))
 }
 
-/// One little-endian f32 `.npy` array.
-fn npy(values: &[f32], shape: [usize; 2]) -> Vec<u8> {
-    let mut header = format!(
-        "{{'descr': '<f4', 'fortran_order': False, 'shape': ({}, {}), }}",
-        shape[0], shape[1]
-    );
-    // Magic (6) + version (2) + header length (2) + header, padded to a multiple of 64.
-    while (10 + header.len() + 1) % 64 != 0 {
-        header.push(' ');
-    }
-    header.push('\n');
-    let mut out = Vec::with_capacity(10 + header.len() + values.len() * 4);
-    out.extend_from_slice(b"\x93NUMPY\x01\x00");
-    out.extend_from_slice(&(header.len() as u16).to_le_bytes());
-    out.extend_from_slice(header.as_bytes());
-    for v in values {
-        out.extend_from_slice(&v.to_le_bytes());
-    }
-    out
+/// One little-endian f32 `.npy` array of `shape` (npyz's writer: the header numpy reads).
+fn npy(values: &[f32], shape: [usize; 2]) -> std::io::Result<Vec<u8>> {
+    use npyz::WriterBuilder;
+    let mut out = Vec::with_capacity(128 + values.len() * 4);
+    let mut writer = npyz::WriteOptions::new()
+        .default_dtype()
+        .shape(&[shape[0] as u64, shape[1] as u64])
+        .writer(&mut out)
+        .begin_nd()?;
+    writer.extend(values.iter().copied())?;
+    writer.finish()?;
+    Ok(out)
 }
 
 /// Writes `motion.npz` (stored, uncompressed zip of `.npy` arrays; `numpy.load` opens it).
+/// The arrays are npyz's; the zip is ours, as npyz's example without its `npz` feature does:
+/// that feature turns on all of `zip`'s default features (bzip2 and zstd, two C libraries).
 pub fn write_npz(path: &Path, arrays: &[(&str, Vec<f32>, [usize; 2])]) -> Result<(), RuntimeError> {
     let mut bytes = std::io::Cursor::new(Vec::new());
     {
@@ -115,8 +110,8 @@ pub fn write_npz(path: &Path, arrays: &[(&str, Vec<f32>, [usize; 2])]) -> Result
             };
             zip.start_file(format!("{name}.npy"), options)
                 .map_err(bad)?;
-            zip.write_all(&npy(values, *shape))
-                .map_err(write_err(path))?;
+            let array = npy(values, *shape).map_err(write_err(path))?;
+            zip.write_all(&array).map_err(write_err(path))?;
         }
         zip.finish().map_err(|e| RuntimeError::File {
             path: path.to_path_buf(),
@@ -209,14 +204,44 @@ mod tests {
     use super::*;
 
     #[test]
-    fn npy_headers_are_aligned_and_parse() {
-        let bytes = npy(&[1.0, 2.0, 3.0, 4.0, 5.0, 6.0], [2, 3]);
+    fn npy_arrays_read_back_with_their_shape_and_values() {
+        let bytes = npy(&[1.0, 2.0, 3.0, 4.0, 5.0, 6.0], [2, 3]).unwrap();
+        // numpy's format 1.0: the magic, then a header padded so the data is 64-byte aligned.
+        assert!(bytes.starts_with(b"\x93NUMPY\x01\x00"));
         let header_len = u16::from_le_bytes([bytes[8], bytes[9]]) as usize;
         assert_eq!((10 + header_len) % 64, 0);
         let header = std::str::from_utf8(&bytes[10..10 + header_len]).unwrap();
-        assert!(header.contains("'shape': (2, 3)") && header.ends_with('\n'));
-        assert_eq!(bytes.len(), 10 + header_len + 24);
-        let first = f32::from_le_bytes(bytes[10 + header_len..14 + header_len].try_into().unwrap());
-        assert_eq!(first, 1.0);
+        assert!(
+            header.contains("'<f4'") && header.contains("(2, 3)"),
+            "{header}"
+        );
+        let file = npyz::NpyFile::new(&bytes[..]).unwrap();
+        assert_eq!(file.shape(), &[2, 3]);
+        assert_eq!(
+            file.into_vec::<f32>().unwrap(),
+            [1.0, 2.0, 3.0, 4.0, 5.0, 6.0]
+        );
+    }
+
+    #[test]
+    fn npz_members_are_the_named_arrays() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("m.npz");
+        write_npz(
+            &path,
+            &[
+                ("a", vec![0.5; 6], [3, 2]),
+                ("speech_a", vec![-1.0; 4], [1, 4]),
+            ],
+        )
+        .unwrap();
+        let mut zip = zip::ZipArchive::new(std::fs::File::open(&path).unwrap()).unwrap();
+        let mut names: Vec<String> = zip.file_names().map(str::to_string).collect();
+        names.sort();
+        assert_eq!(names, ["a.npy", "speech_a.npy"]);
+        let member = zip.by_name("speech_a.npy").unwrap();
+        let file = npyz::NpyFile::new(member).unwrap();
+        assert_eq!(file.shape(), &[1, 4]);
+        assert_eq!(file.into_vec::<f32>().unwrap(), [-1.0; 4]);
     }
 }

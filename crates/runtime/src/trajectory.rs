@@ -91,18 +91,30 @@ pub fn read_trajectory_file(path: &Path) -> Result<[KeyedPath; 2], RuntimeError>
 /// Parses the trajectory file format; errors name the line.
 pub fn parse_trajectory(text: &str) -> Result<[KeyedPath; 2], TrajectoryFileError> {
     let mut persons: [Vec<Key>; 2] = [Vec::new(), Vec::new()];
-    for (n, line) in text.lines().enumerate() {
-        let line = line.trim();
-        if line.is_empty() || line.starts_with('#') || line.starts_with("time") {
+    // Blank lines and `#` comments are skipped, fields trimmed, a `time,...` header line
+    // passed over; rows of any length reach the field count check below.
+    let mut reader = csv::ReaderBuilder::new()
+        .has_headers(false)
+        .comment(Some(b'#'))
+        .trim(csv::Trim::All)
+        .flexible(true)
+        .from_reader(text.as_bytes());
+    for record in reader.records() {
+        let record = record.map_err(|e| TrajectoryFileError {
+            line: e.position().map(|p| p.line() as usize),
+            reason: format!("not CSV: {e}"),
+        })?;
+        let line = record.position().map_or(0, |p| p.line() as usize);
+        if record.get(0).is_some_and(|f| f.starts_with("time")) {
             continue;
         }
         let bad = |what: &str| TrajectoryFileError {
-            line: Some(n + 1),
+            line: Some(line),
             reason: format!(
                 "{what}; expected `time,person,x,z,facing` (seconds, a|b, metres, metres, degrees)"
             ),
         };
-        let fields: Vec<&str> = line.split(',').map(str::trim).collect();
+        let fields: Vec<&str> = record.iter().collect();
         if fields.len() != 5 {
             return Err(bad(&format!("{} fields", fields.len())));
         }

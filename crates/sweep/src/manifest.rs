@@ -212,10 +212,25 @@ impl Manifest {
         write_atomic(&sweep_dir.join(MANIFEST_CSV), self.to_csv().as_bytes())
     }
 
-    /// The rows as CSV (RFC 4180 quoting). `overrides` is one field holding a JSON array, so
-    /// overrides with commas or quotes stay unambiguous.
+    /// The rows as CSV (RFC 4180 quoting, the `csv` crate's). `overrides` is one field holding
+    /// a JSON array, so overrides with commas or quotes stay unambiguous.
     pub fn to_csv(&self) -> String {
-        let mut out = String::from("index,name,status,seconds,config,overrides,run_dir,log,note\n");
+        let mut out = csv::WriterBuilder::new()
+            .terminator(csv::Terminator::Any(b'\n'))
+            .from_writer(Vec::new());
+        let header = [
+            "index",
+            "name",
+            "status",
+            "seconds",
+            "config",
+            "overrides",
+            "run_dir",
+            "log",
+            "note",
+        ];
+        out.write_record(header)
+            .expect("writing CSV into memory cannot fail");
         for e in &self.runs {
             let overrides = serde_json::to_string(&e.overrides).expect("strings serialize");
             let fields = [
@@ -229,24 +244,18 @@ impl Manifest {
                 e.log.display().to_string(),
                 e.note.clone().unwrap_or_default(),
             ];
-            let fields: Vec<String> = fields.iter().map(|f| csv_field(f)).collect();
-            out.push_str(&fields.join(","));
-            out.push('\n');
+            out.write_record(&fields)
+                .expect("writing CSV into memory cannot fail");
         }
-        out
+        let bytes = out
+            .into_inner()
+            .expect("flushing CSV into memory cannot fail");
+        String::from_utf8(bytes).expect("CSV of UTF-8 fields is UTF-8")
     }
 
     /// The row named `name`.
     pub fn entry(&self, name: &str) -> Option<&ManifestEntry> {
         self.runs.iter().find(|e| e.name == name)
-    }
-}
-
-fn csv_field(field: &str) -> String {
-    if field.contains([',', '"', '\n', '\r']) || field.starts_with(' ') || field.ends_with(' ') {
-        format!("\"{}\"", field.replace('"', "\"\""))
-    } else {
-        field.to_owned()
     }
 }
 

@@ -8,6 +8,7 @@
 //! times dt^2) is a few millimetres: most varints are one byte, and gzip then removes most of
 //! what is left. Measured on a 10-minute synthetic pair: see the crate docs.
 
+use base64::Engine;
 use dyad_data::rotation::Vec3;
 use flate2::Compression;
 use flate2::write::GzEncoder;
@@ -115,46 +116,18 @@ fn get_varint(bytes: &[u8]) -> Option<(u64, usize)> {
     None
 }
 
-const B64: &[u8; 64] = b"ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
-
-/// Standard base64 with padding (RFC 4648), as `fetch("data:...;base64,")` reads it.
+/// Standard base64 with padding (RFC 4648; the `base64` crate's `STANDARD` engine), as
+/// `fetch("data:...;base64,")` reads it.
 pub fn base64(bytes: &[u8]) -> String {
-    let mut out = String::with_capacity(bytes.len().div_ceil(3) * 4);
-    for chunk in bytes.chunks(3) {
-        let b = [
-            chunk[0],
-            chunk.get(1).copied().unwrap_or(0),
-            chunk.get(2).copied().unwrap_or(0),
-        ];
-        let n = (u32::from(b[0]) << 16) | (u32::from(b[1]) << 8) | u32::from(b[2]);
-        let sextet = |k: u32| B64[((n >> k) & 63) as usize] as char;
-        out.push(sextet(18));
-        out.push(sextet(12));
-        out.push(if chunk.len() > 1 { sextet(6) } else { '=' });
-        out.push(if chunk.len() > 2 { sextet(0) } else { '=' });
-    }
-    out
+    base64::engine::general_purpose::STANDARD.encode(bytes)
 }
 
-/// Inverse of [`base64`]; `None` on a character outside the alphabet or a bad length.
+/// Inverse of [`base64`] (surrounding white space ignored); `None` on a character outside
+/// the alphabet or a bad length.
 pub fn unbase64(text: &str) -> Option<Vec<u8>> {
-    let t = text.trim().as_bytes();
-    if !t.len().is_multiple_of(4) {
-        return None;
-    }
-    let val = |c: u8| B64.iter().position(|&x| x == c).map(|p| p as u32);
-    let mut out = Vec::with_capacity(t.len() / 4 * 3);
-    for q in t.chunks(4) {
-        let pad = q.iter().rev().take_while(|&&c| c == b'=').count();
-        let mut n = 0u32;
-        for &c in &q[..4 - pad] {
-            n = (n << 6) | val(c)?;
-        }
-        n <<= 6 * pad as u32;
-        let bytes = [(n >> 16) as u8, (n >> 8) as u8, n as u8];
-        out.extend_from_slice(&bytes[..3 - pad]);
-    }
-    Some(out)
+    base64::engine::general_purpose::STANDARD
+        .decode(text.trim())
+        .ok()
 }
 
 #[cfg(test)]

@@ -26,42 +26,52 @@ fn read_split_file(path: &Path) -> Result<HashMap<String, Split>, ScanError> {
         path: path.to_path_buf(),
         source,
     })?;
-    let mut lines = text
-        .lines()
-        .enumerate()
-        .filter(|(_, l)| !l.trim().is_empty());
-    let bad = |line: usize, message: String| ScanError::SplitFile {
+    let bad = |line: u64, message: String| ScanError::SplitFile {
         path: path.to_path_buf(),
-        line,
+        line: line as usize,
         message,
     };
-    let (_, header) = lines
-        .next()
-        .ok_or_else(|| bad(1, "empty file; expected a header `id,type`".into()))?;
-    let cols: Vec<String> = header
-        .split(',')
-        .map(|c| c.trim().to_ascii_lowercase())
-        .collect();
-    let id = cols
-        .iter()
-        .position(|c| c == "id")
-        .ok_or_else(|| bad(1, format!("no `id` column in header `{header}`")))?;
-    let ty = cols
-        .iter()
-        .position(|c| c == "type")
-        .ok_or_else(|| bad(1, format!("no `type` column in header `{header}`")))?;
+    // Fields trimmed, blank lines skipped, rows of any length (checked below).
+    let mut reader = csv::ReaderBuilder::new()
+        .trim(csv::Trim::All)
+        .flexible(true)
+        .from_reader(text.as_bytes());
+    let header = reader
+        .headers()
+        .map_err(|e| bad(1, format!("not CSV: {e}")))?
+        .clone();
+    if header.is_empty() {
+        return Err(bad(1, "empty file; expected a header `id,type`".into()));
+    }
+    let header_line = header.position().map_or(1, |p| p.line());
+    let cols: Vec<String> = header.iter().map(str::to_ascii_lowercase).collect();
+    let joined = header.iter().collect::<Vec<_>>().join(",");
+    let column = |name: &str| {
+        cols.iter().position(|c| c == name).ok_or_else(|| {
+            bad(
+                header_line,
+                format!("no `{name}` column in header `{joined}`"),
+            )
+        })
+    };
+    let (id, ty) = (column("id")?, column("type")?);
     let mut out = HashMap::new();
-    for (i, line) in lines {
-        let f: Vec<&str> = line.split(',').map(str::trim).collect();
-        let (Some(name), Some(kind)) = (f.get(id), f.get(ty)) else {
+    for record in reader.records() {
+        let record = record.map_err(|e| {
+            let line = e.position().map_or(0, |p| p.line());
+            bad(line, format!("not CSV: {e}"))
+        })?;
+        let line = record.position().map_or(0, |p| p.line());
+        let (Some(name), Some(kind)) = (record.get(id), record.get(ty)) else {
+            let row = record.iter().collect::<Vec<_>>().join(",");
             return Err(bad(
-                i + 1,
-                format!("expected at least {} columns, got `{line}`", id.max(ty) + 1),
+                line,
+                format!("expected at least {} columns, got `{row}`", id.max(ty) + 1),
             ));
         };
         let split = Split::parse(kind).ok_or_else(|| {
             bad(
-                i + 1,
+                line,
                 format!("unknown split `{kind}` (expected train, val or test)"),
             )
         })?;
@@ -221,6 +231,25 @@ mod tests {
         .unwrap();
         let err = scan_beat(r, 0).unwrap_err().to_string();
         assert!(err.contains(":2:") && err.contains("holdout"), "{err}");
+        // Quoted fields and blank lines are CSV's; a missing column names the header.
+        std::fs::write(
+            r.join("train_test_split.csv"),
+            "id,\"type\"\n\n\"1_a_0_1_1\",test\n1_a_0_2_2,val\n",
+        )
+        .unwrap();
+        let scan = scan_beat(r, 0).unwrap();
+        let s: Vec<Split> = scan.clips.iter().map(|c| c.split).collect();
+        assert_eq!(s, vec![Split::Test, Split::Val]);
+        std::fs::write(
+            r.join("train_test_split.csv"),
+            "name,kind\n1_a_0_1_1,test\n",
+        )
+        .unwrap();
+        let err = scan_beat(r, 0).unwrap_err().to_string();
+        assert!(
+            err.contains(":1:") && err.contains("no `id` column"),
+            "{err}"
+        );
     }
 
     #[test]

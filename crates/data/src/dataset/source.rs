@@ -139,21 +139,14 @@ pub(crate) fn has_ext(p: &Path, ext: &str) -> bool {
         .is_some_and(|e| e.eq_ignore_ascii_case(ext))
 }
 
-/// SplitMix64's output mixing (Steele et al. 2014): spreads any 64-bit key over all bits.
-pub fn splitmix_finalise(mut z: u64) -> u64 {
-    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-    z ^ (z >> 31)
-}
-
 /// A seeded 8:2 train/test split of sorted names: the `20%` whose seeded hash is smallest go
 /// to test. Independent of the order names are given in.
 pub fn seeded_split(names: &[String], seed: u64) -> Vec<Split> {
     let key = |n: &str| {
-        // FNV-1a over the name, then a SplitMix64 finaliser over it and the seed: well spread
+        // FNV-1a over the name, then the seed derivation over it and the seed: well spread
         // whatever the names look like.
         let h = dyad_fs::hash::fnv1a_64(n.as_bytes());
-        splitmix_finalise(h ^ seed.wrapping_mul(0x9E37_79B9_7F4A_7C15))
+        dyad_fs::seed::derive(h, 0, seed)
     };
     let mut order: Vec<usize> = (0..names.len()).collect();
     order.sort_by_key(|&i| (key(&names[i]), i));

@@ -170,11 +170,12 @@ pub struct WindowDataset {
 
 fn mix(mut h: u64, v: u64) -> u64 {
     // SplitMix64 step over the combined value: a cheap, well-spread key for item streams.
+    use dyad_fs::seed::{GOLDEN, finalise};
     h ^= v
-        .wrapping_add(0x9E37_79B9_7F4A_7C15)
+        .wrapping_add(GOLDEN)
         .wrapping_add(h << 6)
         .wrapping_add(h >> 2);
-    super::source::splitmix_finalise(h.wrapping_add(0x9E37_79B9_7F4A_7C15))
+    finalise(h.wrapping_add(GOLDEN))
 }
 
 /// A seeded stream for `(seed, epoch, index)`.

@@ -287,6 +287,14 @@ impl ExperimentConfig {
 
     /// Checks every value; errors name the dotted key.
     pub fn validate(&self) -> Result<(), ConfigError> {
+        self.validate_experiment()?;
+        self.validate_data()?;
+        self.validate_models()?;
+        self.validate_train()
+    }
+
+    /// `[experiment]`: a name that can name folders, at least one model.
+    fn validate_experiment(&self) -> Result<(), ConfigError> {
         let e = &self.experiment;
         check(
             !e.name.trim().is_empty(),
@@ -309,6 +317,11 @@ impl ExperimentConfig {
             "name at least one of \"motion\", \"trajectory\"",
         )?;
 
+        Ok(())
+    }
+
+    /// `[data]`: sources with unique names and positive weights, the window's shape.
+    fn validate_data(&self) -> Result<(), ConfigError> {
         let d = &self.data;
         check(
             !d.sources.is_empty(),
@@ -355,6 +368,13 @@ impl ExperimentConfig {
             "must be > 0",
         )?;
 
+        Ok(())
+    }
+
+    /// `[model]`, `[trajectory]`, `[diffusion]`, `[loss]`, `[inference]`: the model crate's
+    /// own checks, with the section's key.
+    fn validate_models(&self) -> Result<(), ConfigError> {
+        let d = &self.data;
         self.motion()
             .validate()
             .map_err(|err| model_key("model", err))?;
@@ -387,6 +407,11 @@ impl ExperimentConfig {
             "must be a finite number >= 0 (1 = no guidance)",
         )?;
 
+        Ok(())
+    }
+
+    /// `[train]`: the optimiser, the schedule and the step intervals.
+    fn validate_train(&self) -> Result<(), ConfigError> {
         let t = &self.train;
         check(
             t.max_steps > 0,
