@@ -1,5 +1,6 @@
 //! Value parsers shared by the commands: ranges are checked by clap while it parses, so a bad
-//! value is refused with clap's one-line error naming the flag, before any work starts.
+//! value is refused with clap's one-line error naming the flag, before any work starts; and the
+//! `--backend` check the commands run first ([`check_backend`]).
 
 /// A finite number above zero (scales).
 pub fn positive_f64(text: &str) -> Result<f64, String> {
@@ -122,4 +123,14 @@ mod tests {
             assert!(refuse_existing(path, true).is_ok());
         }
     }
+}
+
+/// Checks `--backend` before a command reads any input: a backend not compiled into this
+/// binary (naming the cargo feature to rebuild with), or a GPU backend without a working
+/// driver, is one `dyad_model::ModelError::Backend` line instead of a failure after the work
+/// has started. Burn keeps the device it opened, so the command's own `device()` is not a
+/// second start.
+pub fn check_backend(backend: dyad_model::Backend) -> anyhow::Result<()> {
+    backend.device()?;
+    Ok(())
 }

@@ -1,5 +1,6 @@
 //! `dyad eval --model <bundle|run|checkpoint> --data <cache> [--split test] [--replications R]
-//! [--task two-person|interaction|single] [--no-audio] [--alpha A] [--gamma G] [--probes] -o <dir>`: generates the split as the paper
+//! [--task two-person|interaction|single] [--no-audio] [--alpha A] [--gamma G]
+//! [--min-distance M] [--leash L] [--probes] [--backend flex|wgpu|cuda] -o <dir>`: generates the split as the paper
 //! evaluates (T-pose start at each person's ground-truth first-frame placement, trajectories
 //! from the trajectory model on audio only), scores it and writes `<dir>/results.json` (mean
 //! and 95 % CI over R seeds, per-clip values, the GT row, Inf.Time) for `dyad table`.
@@ -17,6 +18,7 @@ use dyad_data::dataset::Split;
 use dyad_eval::Metric;
 use dyad_eval::results::{SystemResults, Task};
 use dyad_eval::run::{EvalOptions, EvalProgress, EvalSummary, EvalTask, evaluate};
+use dyad_model::Backend;
 use dyad_model::stored::CheckpointChoice;
 use indicatif::{ProgressBar, ProgressStyle};
 
@@ -75,6 +77,14 @@ pub struct EvalArgs {
     /// `inference.guidance` of its training config].
     #[arg(long, value_parser = super::args::non_negative)]
     pub gamma: Option<f32>,
+    /// Personal space of the control paths, metres (0 = off). dyad's addition, not in the
+    /// paper: `--min-distance 0 --leash 0` evaluates the paper's runtime (docs/runtime.md).
+    #[arg(long, default_value_t = dyad_runtime::GenerationOptions::default().min_distance, value_parser = super::args::non_negative_metres)]
+    pub min_distance: f64,
+    /// Leash radius about where the pair started, metres (0 = off; dyad's addition, not in
+    /// the paper).
+    #[arg(long, default_value_t = dyad_runtime::GenerationOptions::default().leash, value_parser = super::args::non_negative_metres)]
+    pub leash: f64,
     /// Also run the counterfactual probes (two-person task, seed 0): own speech swapped,
     /// partner swapped, activity at 0 and 10 (docs/metrics.md); stored as `probes` in
     /// results.json.
@@ -91,6 +101,9 @@ pub struct EvalArgs {
     /// CPU threads [default: every core, or RAYON_NUM_THREADS].
     #[arg(long, value_parser = super::args::at_least_one)]
     pub threads: Option<usize>,
+    /// Backend the models generate on (wgpu and cuda are cargo features of the binary).
+    #[arg(long, value_enum, default_value_t = Backend::Flex)]
+    pub backend: Backend,
 }
 
 /// `--overwrite`: removes what an earlier `dyad eval` wrote into `dir` (and nothing else).
@@ -230,6 +243,7 @@ pub fn run_probes_with_bar(options: &EvalOptions) -> Result<dyad_eval::probes::P
     let probe = dyad_eval::probes::ProbeOptions {
         model: options.model.clone(),
         checkpoint: options.checkpoint,
+        backend: options.backend,
         data: options.data.clone(),
         split: options.split,
         seed: 0,
@@ -273,6 +287,7 @@ fn write_views(summary: &EvalSummary) -> Result<()> {
 }
 
 pub fn run(args: EvalArgs) -> Result<()> {
+    super::args::check_backend(args.backend)?;
     if args.no_audio && args.task != TaskArg::Interaction {
         bail!("--no-audio belongs to --task interaction (the two-person task always hears both)");
     }
@@ -288,6 +303,7 @@ pub fn run(args: EvalArgs) -> Result<()> {
     let options = EvalOptions {
         model: args.model,
         checkpoint: args.checkpoint,
+        backend: args.backend,
         data: args.data,
         split: match args.split {
             SplitArg::Train => Split::Train,
@@ -303,6 +319,8 @@ pub fn run(args: EvalArgs) -> Result<()> {
         audio: !args.no_audio,
         alpha: args.alpha,
         gamma: args.gamma,
+        min_distance: args.min_distance,
+        leash: args.leash,
         output: args.output,
     };
     let started = std::time::Instant::now();

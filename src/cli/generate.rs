@@ -1,5 +1,5 @@
-//! `dyad generate --model <bundle|run|checkpoint> --a a.wav --b b.wav -o <dir>`: two voices in,
-//! two reacting characters out (SPEC 6).
+//! `dyad generate --model <bundle|run|checkpoint> --a a.wav --b b.wav -o <dir> [--backend
+//! flex|wgpu|cuda]`: two voices in, two reacting characters out (SPEC 6).
 //!
 //! Writes `<name>.a.bvh`, `<name>.b.bvh` (65-joint rig, 30 fps), `<name>.a.wav`,
 //! `<name>.b.wav` (16 kHz, padded to the common length: the layout `dyad metrics` reads),
@@ -18,6 +18,7 @@ use anyhow::{Context, Result, bail};
 use clap::{Args, ValueEnum};
 use dyad_data::rotation::Vec3;
 use dyad_data::skeleton::Skeleton;
+use dyad_model::Backend;
 use dyad_model::stored::CheckpointChoice;
 use dyad_runtime::preview::{PreviewOptions, PreviewPerson, render_gif, render_png};
 use dyad_runtime::rows::{motion_rows, positions, speaking};
@@ -92,7 +93,8 @@ pub struct GenerateArgs {
     #[arg(long, value_parser = parse_point, allow_hyphen_values = true)]
     pub target_b: Option<(f64, f64)>,
     /// Personal space: the persons' control paths are kept at least this many metres apart
-    /// (0 = off).
+    /// (0 = off). The pair constraints are dyad's addition, not in the paper:
+    /// `--min-distance 0 --leash 0` runs the paper's runtime (docs/runtime.md).
     #[arg(long, default_value_t = dyad_runtime::GenerationOptions::default().min_distance, value_parser = super::args::non_negative_metres)]
     pub min_distance: f64,
     /// Leash: beyond this many metres from where the pair started, the trajectory model is
@@ -125,6 +127,9 @@ pub struct GenerateArgs {
     /// Do not write view.html (the offline viewer page with both persons and their audio).
     #[arg(long)]
     pub no_view: bool,
+    /// Backend the models run on (wgpu and cuda are cargo features of the binary).
+    #[arg(long, value_enum, default_value_t = Backend::Flex)]
+    pub backend: Backend,
 }
 
 fn parse_point(s: &str) -> Result<(f64, f64), String> {
@@ -164,6 +169,7 @@ fn given(path: &Option<PathBuf>, fps: f64) -> Result<Option<Vec<Vec<f32>>>> {
 
 pub fn run(args: GenerateArgs) -> Result<()> {
     super::args::set_threads(args.threads)?;
+    super::args::check_backend(args.backend)?;
     if args.name.is_empty() || args.name.contains(['/', '\\']) {
         bail!(
             "--name `{}`: use a plain file name (letters, digits, -, _)",
@@ -181,7 +187,7 @@ pub fn run(args: GenerateArgs) -> Result<()> {
         Voice::read(&args.a).context("person A's audio (--a)")?,
         Voice::read(&args.b).context("person B's audio (--b)")?,
     ];
-    let runtime = Runtime::open(&args.model, args.checkpoint)
+    let runtime = Runtime::open_on(&args.model, args.checkpoint, args.backend)
         .with_context(|| format!("cannot load the model {}", args.model.display()))?;
     let fps = runtime.models.manifest.fps;
     let targets = [args.target_a, args.target_b];

@@ -5,7 +5,8 @@
 //! with `base.toml`, so the run is reproducible from there), generate a two-person clip from
 //! the test split's first pair of voices (`generate/`: BVH, WAV, previews, `view.html`),
 //! evaluate the test split as the paper does (`eval/`, R = 2 seeds) and print the Ours-vs-GT
-//! table, then a summary naming every output.
+//! table and the quality battery's headline figures beside the ground truth (BA_gain, jerk,
+//! hand speed, drift, facing), then a summary naming every output.
 
 use super::prepare::run_prepare;
 use anyhow::{Context, Result};
@@ -169,6 +170,7 @@ pub fn run(args: QuickstartArgs) -> Result<()> {
         no_preview: false,
         no_view: false,
         threads: None,
+        backend: dyad_model::Backend::Flex,
     })?;
     // `dyad generate` writes the viewer page next to the clip.
     let view = generated.join("view.html");
@@ -183,6 +185,7 @@ pub fn run(args: QuickstartArgs) -> Result<()> {
     let eval = super::eval::run_with_bar(&dyad_eval::run::EvalOptions {
         model: run.clone(),
         checkpoint: dyad_model::stored::CheckpointChoice::Best,
+        backend: dyad_model::Backend::Flex,
         data: cache.dir.clone(),
         split: Split::Test,
         replications: args.replications,
@@ -190,6 +193,8 @@ pub fn run(args: QuickstartArgs) -> Result<()> {
         audio: true,
         alpha: dyad_runtime::GenerationOptions::default().alpha,
         gamma: None,
+        min_distance: dyad_runtime::GenerationOptions::default().min_distance,
+        leash: dyad_runtime::GenerationOptions::default().leash,
         output: eval_dir.clone(),
     })?;
     println!(
@@ -200,8 +205,15 @@ pub fn run(args: QuickstartArgs) -> Result<()> {
         "{}",
         super::eval::two_row_table(&eval.results, "Ours (tiny)")
     );
+    println!(
+        "\nDoes it move like the data? BA_gain (BA over random onsets), median upper-body jerk (m/s^3), p95 hand speed (m/s), the pair's drift (m per 10 s) and facing the partner, beside the ground truth (docs/metrics.md):\n"
+    );
+    print!(
+        "{}",
+        dyad_eval::report::headline_table(&eval.results, "Ours (tiny)")
+    );
     eprintln!(
-        "\ndone in {:.1} s (training and earlier steps {:.1} s, generation + evaluation {:.1} s). Outputs:\n  dataset       {}\n  cache         {} (manifest {})\n  run           {} (loss curve {})\n  generated     {} (clip.a/b.bvh, clip.a/b.wav, motion.npz, timing.json, preview.png, preview.gif)\n  viewer        {}\n  evaluation    {} (reference/, seed-<k>/ in the `dyad metrics` layout)\n  results       {}\nRender a paper table from results with `dyad table experiments/tables/table3.toml`.",
+        "\ndone in {:.1} s (training and earlier steps {:.1} s, generation + evaluation {:.1} s). Outputs:\n  dataset       {}\n  cache         {} (manifest {})\n  run           {} (loss curve {})\n  generated     {} (clip.a/b.bvh, clip.a/b.wav, motion.npz, timing.json, preview.png, preview.gif)\n  viewer        {}\n  evaluation    {} (reference/, seed-<k>/ in the `dyad metrics` layout)\n  results       {}\nRender a paper table from results with `dyad table experiments/tables/table3.toml`, the whole quality battery with `dyad table experiments/tables/quality_quickstart.toml --results-root {}`.",
         t0.elapsed().as_secs_f64(),
         t_train,
         t0.elapsed().as_secs_f64() - t_train,
@@ -214,6 +226,7 @@ pub fn run(args: QuickstartArgs) -> Result<()> {
         view.display(),
         eval_dir.display(),
         eval.results_path.display(),
+        args.output.display(),
     );
     Ok(())
 }

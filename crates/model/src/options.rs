@@ -51,6 +51,11 @@ pub struct MotionOptions {
     /// (`dyad prepare` stores them; `dyad_data::dataset::stats`; the trainer puts them into
     /// [`MotionDenoiserConfig::standardise`]); false: raw features.
     pub standardise: bool,
+    /// With `standardise`: the root joint's 6D and root x / z, which the caches' statistics
+    /// leave raw, are standardised too, by statistics of training windows (the trainer's
+    /// `root_stats`; issue 24, `docs/training.md`); false: they stay raw. The model config
+    /// does not carry it: the trainer folds it into the statistics it fills in.
+    pub standardise_root: bool,
     /// `autoregressive` (the paper's model; checkpoints without the key load as it) or a
     /// sequence-level baseline: `sequence_single` (LDA-single), `sequence_dual` (LDA-dual);
     /// see [`crate::sequence`].
@@ -75,6 +80,7 @@ impl Default for MotionOptions {
             token_vocab: 1024,
             cacheable_conditions: false,
             standardise: false,
+            standardise_root: false,
             architecture: MotionArchitecture::Autoregressive,
             attention_radius: 30,
             position_offsets: 9000,
@@ -198,6 +204,7 @@ mod tests {
             token_vocab: 7,
             cacheable_conditions: true,
             standardise: true,
+            standardise_root: true,
             architecture: MotionArchitecture::SequenceDual,
             attention_radius: 5,
             position_offsets: 11,
@@ -207,6 +214,11 @@ mod tests {
             if key == "standardise" {
                 // The statistics come from the data; the trainer fills them in.
                 assert_eq!(config[&key], serde_json::Value::Null);
+                continue;
+            }
+            if key == "standardise_root" {
+                // Folded into those statistics by the trainer (`root_stats`).
+                assert!(!config.contains_key(&key));
                 continue;
             }
             assert_eq!(config.get(&key), Some(&value), "{key}");

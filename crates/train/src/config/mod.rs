@@ -22,6 +22,7 @@ use dyad_model::{
 use serde::{Deserialize, Serialize};
 
 use crate::error::ConfigError;
+use crate::precision::Precision;
 
 pub use load::{ConfigSource, load, load_str};
 
@@ -177,6 +178,10 @@ pub struct TrainConfig {
     pub log_every: u64,
     /// Data-parallel devices of the backend (split of every batch; SPEC 5).
     pub devices: usize,
+    /// Float type of the forward and backward passes: "f32" (default), or "bf16" / "f16"
+    /// with f32 master weights, EMA and optimiser state (mixed precision for GPUs; see
+    /// `dyad_train::precision`). A device without that type is refused before the first step.
+    pub precision: Precision,
 }
 
 impl Default for TrainConfig {
@@ -200,6 +205,7 @@ impl Default for TrainConfig {
             keep_checkpoints: 3,
             log_every: 50,
             devices: 1,
+            precision: Precision::F32,
         }
     }
 }
@@ -378,6 +384,12 @@ impl ExperimentConfig {
         self.motion()
             .validate()
             .map_err(|err| model_key("model", err))?;
+        check(
+            self.model.standardise || !self.model.standardise_root,
+            "model.standardise_root",
+            true,
+            "needs model.standardise = true (it standardises the columns standardisation leaves raw)",
+        )?;
         if self.model.architecture == MotionArchitecture::SequenceDual {
             // LDA-dual learns both persons together: a single-person clip has no second one.
             for (i, s) in d.sources.iter().enumerate() {
