@@ -14,11 +14,14 @@ pub const GOLDEN: u64 = 0x9E37_79B9_7F4A_7C15;
 /// The multiplier of the stream key in [`derive`] (an odd constant of Steele et al.'s).
 const STREAM: u64 = 0xD1B5_4A32_D192_ED03;
 
+/// The two multipliers of [`finalise`] (Stafford's Mix13), in the order it applies them.
+pub const MIX: [u64; 2] = [0xBF58_476D_1CE4_E5B9, 0x94D0_49BB_1331_11EB];
+
 /// SplitMix64's output mixing: spreads any 64-bit key over all bits.
 #[inline(always)]
 pub fn finalise(mut z: u64) -> u64 {
-    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+    z = (z ^ (z >> 30)).wrapping_mul(MIX[0]);
+    z = (z ^ (z >> 27)).wrapping_mul(MIX[1]);
     z ^ (z >> 31)
 }
 
@@ -53,7 +56,9 @@ mod tests {
         // The formulas the runtime's window noise and the seeded split used before, by hand.
         let (seed, stream, window) = (42u64, 3u64, 7u64);
         let by_hand = {
-            let mut z = seed ^ stream.wrapping_mul(STREAM) ^ window.wrapping_mul(GOLDEN);
+            let mut z = seed
+                ^ stream.wrapping_mul(0xD1B5_4A32_D192_ED03)
+                ^ window.wrapping_mul(0x9E37_79B9_7F4A_7C15);
             z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
             z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
             z ^ (z >> 31)

@@ -83,7 +83,7 @@ pub fn write_wav(path: &Path, samples: &[f32]) -> Result<(), RuntimeError> {
 fn npy(values: &[f32], shape: [usize; 2]) -> std::io::Result<Vec<u8>> {
     use npyz::WriterBuilder;
     let mut out = Vec::with_capacity(128 + values.len() * 4);
-    let mut writer = npyz::WriteOptions::new()
+    let mut writer = npyz::WriteOptions::<f32>::new()
         .default_dtype()
         .shape(&[shape[0] as u64, shape[1] as u64])
         .writer(&mut out)
@@ -211,10 +211,14 @@ mod tests {
         let header_len = u16::from_le_bytes([bytes[8], bytes[9]]) as usize;
         assert_eq!((10 + header_len) % 64, 0);
         let header = std::str::from_utf8(&bytes[10..10 + header_len]).unwrap();
+        // npyz writes the shape tuple with a trailing comma, `(2, 3, )`; numpy and the
+        // gpu check's `ast.literal_eval` read it as `(2, 3)`.
         assert!(
-            header.contains("'<f4'") && header.contains("(2, 3)"),
+            header.starts_with("{'descr': '<f4', 'fortran_order': False, 'shape': (2, 3, ), }")
+                && header.ends_with('\n'),
             "{header}"
         );
+        assert_eq!(bytes.len(), 10 + header_len + 24);
         let file = npyz::NpyFile::new(&bytes[..]).unwrap();
         assert_eq!(file.shape(), &[2, 3]);
         assert_eq!(

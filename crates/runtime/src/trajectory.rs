@@ -91,8 +91,8 @@ pub fn read_trajectory_file(path: &Path) -> Result<[KeyedPath; 2], RuntimeError>
 /// Parses the trajectory file format; errors name the line.
 pub fn parse_trajectory(text: &str) -> Result<[KeyedPath; 2], TrajectoryFileError> {
     let mut persons: [Vec<Key>; 2] = [Vec::new(), Vec::new()];
-    // Blank lines and `#` comments are skipped, fields trimmed, a `time,...` header line
-    // passed over; rows of any length reach the field count check below.
+    // Blank lines and `#` comments (indented ones too) are skipped, fields trimmed, a
+    // `time,...` header line passed over; rows of any length reach the field count check.
     let mut reader = csv::ReaderBuilder::new()
         .has_headers(false)
         .comment(Some(b'#'))
@@ -105,7 +105,12 @@ pub fn parse_trajectory(text: &str) -> Result<[KeyedPath; 2], TrajectoryFileErro
             reason: format!("not CSV: {e}"),
         })?;
         let line = record.position().map_or(0, |p| p.line() as usize);
-        if record.get(0).is_some_and(|f| f.starts_with("time")) {
+        let blank = record.iter().all(str::is_empty);
+        if blank
+            || record
+                .get(0)
+                .is_some_and(|f| f.starts_with('#') || f.starts_with("time"))
+        {
             continue;
         }
         let bad = |what: &str| TrajectoryFileError {
@@ -242,6 +247,12 @@ mod tests {
                 .to_string()
                 .contains("4 fields")
         );
+        // Comments, indented comments, blank and white-space lines count as lines and are
+        // skipped, as they were when the file was split by hand.
+        let text = "# head\n\n   \n  # note\n time , person,x,z,facing\n 0 , a ,0,0,0\n1,c,0,0,0\n";
+        let err = parse_trajectory(text).unwrap_err();
+        assert_eq!(err.line, Some(7), "{err}");
+        assert!(err.to_string().contains("person `c`"), "{err}");
     }
 
     #[test]

@@ -33,7 +33,7 @@ pub struct Rng(u64);
 
 impl Rng {
     pub fn new(seed: u64) -> Self {
-        Rng(seed.wrapping_mul(0x9E37_79B9_7F4A_7C15) | 1)
+        Rng(seed.wrapping_mul(dyad_fs::seed::GOLDEN) | 1)
     }
 
     pub fn next(&mut self) -> u64 {

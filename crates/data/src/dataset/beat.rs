@@ -31,42 +31,48 @@ fn read_split_file(path: &Path) -> Result<HashMap<String, Split>, ScanError> {
         line: line as usize,
         message,
     };
-    // Fields trimmed, blank lines skipped, rows of any length (checked below).
+    // Fields trimmed, blank and white-space lines skipped, rows of any length (checked below).
     let mut reader = csv::ReaderBuilder::new()
+        .has_headers(false)
         .trim(csv::Trim::All)
         .flexible(true)
         .from_reader(text.as_bytes());
-    let header = reader
-        .headers()
-        .map_err(|e| bad(1, format!("not CSV: {e}")))?
-        .clone();
-    if header.is_empty() {
-        return Err(bad(1, "empty file; expected a header `id,type`".into()));
-    }
-    let header_line = header.position().map_or(1, |p| p.line());
+    let mut rows = reader.records().filter_map(|record| match record {
+        Ok(r) if r.iter().all(str::is_empty) => None,
+        Ok(r) => {
+            let line = r.position().map_or(0, |p| p.line());
+            Some(Ok((line, r)))
+        }
+        Err(e) => {
+            let line = e.position().map_or(0, |p| p.line());
+            Some(Err(bad(line, format!("not CSV: {e}"))))
+        }
+    });
+    let joined = |r: &csv::StringRecord| r.iter().collect::<Vec<_>>().join(",");
+    let (header_line, header) = rows
+        .next()
+        .ok_or_else(|| bad(1, "empty file; expected a header `id,type`".into()))??;
     let cols: Vec<String> = header.iter().map(str::to_ascii_lowercase).collect();
-    let joined = header.iter().collect::<Vec<_>>().join(",");
     let column = |name: &str| {
         cols.iter().position(|c| c == name).ok_or_else(|| {
             bad(
                 header_line,
-                format!("no `{name}` column in header `{joined}`"),
+                format!("no `{name}` column in header `{}`", joined(&header)),
             )
         })
     };
     let (id, ty) = (column("id")?, column("type")?);
     let mut out = HashMap::new();
-    for record in reader.records() {
-        let record = record.map_err(|e| {
-            let line = e.position().map_or(0, |p| p.line());
-            bad(line, format!("not CSV: {e}"))
-        })?;
-        let line = record.position().map_or(0, |p| p.line());
+    for row in rows {
+        let (line, record) = row?;
         let (Some(name), Some(kind)) = (record.get(id), record.get(ty)) else {
-            let row = record.iter().collect::<Vec<_>>().join(",");
             return Err(bad(
                 line,
-                format!("expected at least {} columns, got `{row}`", id.max(ty) + 1),
+                format!(
+                    "expected at least {} columns, got `{}`",
+                    id.max(ty) + 1,
+                    joined(&record)
+                ),
             ));
         };
         let split = Split::parse(kind).ok_or_else(|| {
@@ -250,6 +256,16 @@ mod tests {
             err.contains(":1:") && err.contains("no `id` column"),
             "{err}"
         );
+        // White-space lines are skipped and still counted; a short row names its line.
+        std::fs::write(r.join("train_test_split.csv"), "id,type\n   \n1_a_0_1_1\n").unwrap();
+        let err = scan_beat(r, 0).unwrap_err().to_string();
+        assert!(
+            err.contains(":3:") && err.contains("expected at least 2 columns"),
+            "{err}"
+        );
+        std::fs::write(r.join("train_test_split.csv"), "\n \n").unwrap();
+        let err = scan_beat(r, 0).unwrap_err().to_string();
+        assert!(err.contains(":1:") && err.contains("empty file"), "{err}");
     }
 
     #[test]

@@ -491,8 +491,7 @@ pub fn fuzz(
     Some(report)
 }
 
+/// The workspace's one FNV-1a (the same hash this file wrote by hand before).
 fn fnv(bytes: &[u8]) -> u64 {
-    bytes.iter().fold(0xcbf2_9ce4_8422_2325u64, |h, &b| {
-        (h ^ u64::from(b)).wrapping_mul(0x100_0000_01b3)
-    })
+    dyad_fs::hash::fnv1a_64(bytes)
 }

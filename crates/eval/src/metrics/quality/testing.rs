@@ -51,12 +51,11 @@ pub fn placed(
 
 /// A seeded uniform number in [-1, 1) (splitmix64), for noise in tests.
 pub fn noise(seed: u64, i: u64) -> f64 {
-    let mut z = seed
-        .wrapping_mul(0x9E37_79B9_7F4A_7C15)
-        .wrapping_add(i.wrapping_mul(0xBF58_476D_1CE4_E5B9))
-        .wrapping_add(0x94D0_49BB_1331_11EB);
-    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-    z ^= z >> 31;
-    (z >> 11) as f64 / (1u64 << 52) as f64 - 1.0
+    use dyad_fs::seed::{GOLDEN, MIX, finalise};
+    // The key's constants are SplitMix64's own, as they were before they met in dyad_fs.
+    let key = seed
+        .wrapping_mul(GOLDEN)
+        .wrapping_add(i.wrapping_mul(MIX[0]))
+        .wrapping_add(MIX[1]);
+    (finalise(key) >> 11) as f64 / (1u64 << 52) as f64 - 1.0
 }
