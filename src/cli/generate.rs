@@ -12,7 +12,7 @@
 //! format). One person
 //! can be given instead of generated (`--given-a/--given-b <bvh>`, the paper's Table 4 task).
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result, bail};
 use clap::{Args, ValueEnum};
@@ -20,10 +20,11 @@ use dyad_data::rotation::Vec3;
 use dyad_data::skeleton::Skeleton;
 use dyad_model::Backend;
 use dyad_model::stored::CheckpointChoice;
+use dyad_runtime::output::Written;
 use dyad_runtime::preview::{PreviewOptions, PreviewPerson, render_gif, render_png};
 use dyad_runtime::rows::{motion_rows, positions, speaking};
 use dyad_runtime::{
-    GenerationOptions, Placement, Runtime, Start, TrajectorySource, Voice, generate,
+    Generated, GenerationOptions, Placement, Runtime, Start, TrajectorySource, Voice, generate,
     read_trajectory_file,
 };
 use indicatif::{ProgressBar, ProgressStyle};
@@ -170,19 +171,7 @@ fn given(path: &Option<PathBuf>, fps: f64) -> Result<Option<Vec<Vec<f32>>>> {
 pub fn run(args: GenerateArgs) -> Result<()> {
     super::args::set_threads(args.threads)?;
     super::args::check_backend(args.backend)?;
-    if args.name.is_empty() || args.name.contains(['/', '\\']) {
-        bail!(
-            "--name `{}`: use a plain file name (letters, digits, -, _)",
-            args.name
-        );
-    }
-    let existing = args.output.join(format!("{}.a.bvh", args.name));
-    if existing.exists() && !args.overwrite {
-        bail!(
-            "{} exists; pass --overwrite to replace it or choose another --name / --output",
-            existing.display()
-        );
-    }
+    check_output(&args)?;
     let voices = [
         Voice::read(&args.a).context("person A's audio (--a)")?,
         Voice::read(&args.b).context("person B's audio (--b)")?,
@@ -190,40 +179,7 @@ pub fn run(args: GenerateArgs) -> Result<()> {
     let runtime = Runtime::open_on(&args.model, args.checkpoint, args.backend)
         .with_context(|| format!("cannot load the model {}", args.model.display()))?;
     let fps = runtime.models.manifest.fps;
-    let targets = [args.target_a, args.target_b];
-    let trajectory = match (args.trajectory, &args.trajectory_file) {
-        (TrajectoryArg::File, Some(file)) => TrajectorySource::File(read_trajectory_file(file)?),
-        (_, Some(file)) => bail!(
-            "--trajectory-file {} goes with --trajectory file",
-            file.display()
-        ),
-        (TrajectoryArg::Auto, None) => TrajectorySource::Model {
-            activity: args.activity,
-            target: targets,
-        },
-        (TrajectoryArg::Target, None) => TrajectorySource::Target {
-            target: targets,
-            speed: 1.0,
-        },
-        (TrajectoryArg::File, None) => unreachable!("clap requires --trajectory-file"),
-    };
-    let options = GenerationOptions {
-        gamma: args.gamma,
-        alpha: args.alpha,
-        play: args.play,
-        blend_frames: args.blend,
-        seed: args.seed,
-        trajectory,
-        start: Start::Rest(Placement::facing_pair(args.distance)),
-        given: [given(&args.given_a, fps)?, given(&args.given_b, fps)?],
-        partner_masked: [
-            args.mask_partner.iter().any(|p| p == "a"),
-            args.mask_partner.iter().any(|p| p == "b"),
-        ],
-        speech_masked: [false, false],
-        min_distance: args.min_distance,
-        leash: args.leash,
-    };
+    let options = generation_options(&args, fps)?;
     let bar = ProgressBar::new(0).with_style(
         ProgressStyle::with_template("{bar:40} {pos}/{len} frames  {per_sec}  eta {eta}")
             .expect("a valid progress template"),
@@ -242,12 +198,95 @@ pub fn run(args: GenerateArgs) -> Result<()> {
     for note in &generated.notes {
         eprintln!("note: {note}");
     }
-    let run_info = serde_json::json!({
+    let info = run_info(&args, &runtime, &options, started.elapsed().as_secs_f64());
+    let written =
+        dyad_runtime::output::write_generation(&args.output, &args.name, &generated, fps, info)?;
+    if !args.no_preview {
+        write_previews(&generated, fps, &args.output)?;
+    }
+    if !args.no_view {
+        write_viewer(&args, &generated, fps)?;
+    }
+    report(
+        &args,
+        &generated,
+        &written,
+        fps,
+        started.elapsed().as_secs_f64(),
+    );
+    Ok(())
+}
+
+/// Refuses a name that is not a plain file name, and an existing output without
+/// `--overwrite`, before anything is read.
+fn check_output(args: &GenerateArgs) -> Result<()> {
+    if args.name.is_empty() || args.name.contains(['/', '\\']) {
+        bail!(
+            "--name `{}`: use a plain file name (letters, digits, -, _)",
+            args.name
+        );
+    }
+    let existing = args.output.join(format!("{}.a.bvh", args.name));
+    if existing.exists() && !args.overwrite {
+        bail!(
+            "{} exists; pass --overwrite to replace it or choose another --name / --output",
+            existing.display()
+        );
+    }
+    Ok(())
+}
+
+/// The runtime's options from the flags: the trajectory source, the start, given persons.
+fn generation_options(args: &GenerateArgs, fps: f64) -> Result<GenerationOptions> {
+    let targets = [args.target_a, args.target_b];
+    let trajectory = match (args.trajectory, &args.trajectory_file) {
+        (TrajectoryArg::File, Some(file)) => TrajectorySource::File(read_trajectory_file(file)?),
+        (_, Some(file)) => bail!(
+            "--trajectory-file {} goes with --trajectory file",
+            file.display()
+        ),
+        (TrajectoryArg::Auto, None) => TrajectorySource::Model {
+            activity: args.activity,
+            target: targets,
+        },
+        (TrajectoryArg::Target, None) => TrajectorySource::Target {
+            target: targets,
+            speed: 1.0,
+        },
+        (TrajectoryArg::File, None) => unreachable!("clap requires --trajectory-file"),
+    };
+    Ok(GenerationOptions {
+        gamma: args.gamma,
+        alpha: args.alpha,
+        play: args.play,
+        blend_frames: args.blend,
+        seed: args.seed,
+        trajectory,
+        start: Start::Rest(Placement::facing_pair(args.distance)),
+        given: [given(&args.given_a, fps)?, given(&args.given_b, fps)?],
+        partner_masked: [
+            args.mask_partner.iter().any(|p| p == "a"),
+            args.mask_partner.iter().any(|p| p == "b"),
+        ],
+        speech_masked: [false, false],
+        min_distance: args.min_distance,
+        leash: args.leash,
+    })
+}
+
+/// What `timing.json` records about the run besides the timings.
+fn run_info(
+    args: &GenerateArgs,
+    runtime: &Runtime,
+    options: &GenerationOptions,
+    wall_seconds: f64,
+) -> serde_json::Value {
+    serde_json::json!({
         "model": runtime.models.dir.display().to_string(),
         "experiment": runtime.models.manifest.experiment,
         "step": runtime.models.manifest.step,
         "seed": args.seed,
-        "gamma": runtime.gamma(&options),
+        "gamma": runtime.gamma(options),
         "alpha": args.alpha,
         "play": args.play,
         "blend": args.blend,
@@ -261,81 +300,74 @@ pub fn run(args: GenerateArgs) -> Result<()> {
         },
         "activity": (args.trajectory == TrajectoryArg::Auto)
             .then(|| args.activity.unwrap_or(runtime.models.manifest.default_activity())),
-        "wall_seconds": started.elapsed().as_secs_f64(),
-    });
-    let written = dyad_runtime::output::write_generation(
-        &args.output,
-        &args.name,
-        &generated,
+        "wall_seconds": wall_seconds,
+    })
+}
+
+/// `preview.png` and `preview.gif` of both persons in `dir`.
+fn write_previews(generated: &Generated, fps: f64, dir: &Path) -> Result<()> {
+    let skeleton = Skeleton::mixamo();
+    let pos: Vec<Vec<Vec<Vec3>>> = generated
+        .frames
+        .iter()
+        .map(|f| positions(&skeleton, f))
+        .collect();
+    let talk: Vec<Vec<bool>> = generated.speech.iter().map(|s| speaking(s)).collect();
+    let persons = [
+        PreviewPerson {
+            positions: &pos[0],
+            speaking: &talk[0],
+            label: "A",
+        },
+        PreviewPerson {
+            positions: &pos[1],
+            speaking: &talk[1],
+            label: "B",
+        },
+    ];
+    let preview = PreviewOptions {
         fps,
-        run_info,
-    )?;
-    if !args.no_preview {
-        let skeleton = Skeleton::mixamo();
-        let pos: Vec<Vec<Vec<Vec3>>> = generated
-            .frames
-            .iter()
-            .map(|f| positions(&skeleton, f))
-            .collect();
-        let talk: Vec<Vec<bool>> = generated.speech.iter().map(|s| speaking(s)).collect();
-        let persons = [
-            PreviewPerson {
-                positions: &pos[0],
-                speaking: &talk[0],
-                label: "A",
-            },
-            PreviewPerson {
-                positions: &pos[1],
-                speaking: &talk[1],
-                label: "B",
-            },
-        ];
-        let preview = PreviewOptions {
-            fps,
-            ..PreviewOptions::default()
-        };
-        render_png(
-            &persons,
-            &skeleton,
-            &preview,
-            &args.output.join("preview.png"),
-        )?;
-        render_gif(
-            &persons,
-            &skeleton,
-            &preview,
-            &args.output.join("preview.gif"),
-        )?;
+        ..PreviewOptions::default()
+    };
+    render_png(&persons, &skeleton, &preview, &dir.join("preview.png"))?;
+    render_gif(&persons, &skeleton, &preview, &dir.join("preview.gif"))?;
+    Ok(())
+}
+
+/// `view.html`: the offline viewer of both persons with their audio.
+fn write_viewer(args: &GenerateArgs, generated: &Generated, fps: f64) -> Result<()> {
+    let person = |i: usize, name: &str| -> Result<dyad_view::PersonInput> {
+        Ok(dyad_view::PersonInput {
+            name: name.to_string(),
+            motion: dyad_runtime::output::to_motion(&generated.frames[i], fps)?,
+            audio: Some(dyad_view::Audio {
+                samples: generated.audio[i].clone(),
+                sample_rate: dyad_data::audio::resample::PIPELINE_RATE,
+            }),
+        })
+    };
+    let input = dyad_view::ViewInput {
+        title: format!("{} (dyad generate, seed {})", args.name, args.seed),
+        pairs: vec![dyad_view::PairInput {
+            label: "generated".into(),
+            persons: [person(0, "A")?, person(1, "B")?],
+        }],
+    };
+    let report = dyad_view::write_view(&input, &args.output.join("view.html"))?;
+    for w in &report.warnings {
+        eprintln!("note: view.html: {w}");
     }
-    if !args.no_view {
-        let person = |i: usize, name: &str| -> Result<dyad_view::PersonInput> {
-            Ok(dyad_view::PersonInput {
-                name: name.to_string(),
-                motion: dyad_runtime::output::to_motion(&generated.frames[i], fps)?,
-                audio: Some(dyad_view::Audio {
-                    samples: generated.audio[i].clone(),
-                    sample_rate: dyad_data::audio::resample::PIPELINE_RATE,
-                }),
-            })
-        };
-        let input = dyad_view::ViewInput {
-            title: format!("{} (dyad generate, seed {})", args.name, args.seed),
-            pairs: vec![dyad_view::PairInput {
-                label: "generated".into(),
-                persons: [person(0, "A")?, person(1, "B")?],
-            }],
-        };
-        let report = dyad_view::write_view(&input, &args.output.join("view.html"))?;
-        for w in &report.warnings {
-            eprintln!("note: view.html: {w}");
-        }
-    }
+    Ok(())
+}
+
+/// The closing lines: frames, latency, and the files written.
+fn report(args: &GenerateArgs, generated: &Generated, written: &Written, fps: f64, seconds: f64) {
     let l = &generated.latency;
     eprintln!(
         "generated {} frames ({:.1} s) of A and B in {:.1} s: {} windows, median {:.0} ms, p95 {:.0} ms per window, real-time factor {:.2}, {} deadline misses; look-ahead {:.2} s + features {:.2} s",
         generated.frames[0].len(),
         generated.frames[0].len() as f64 / fps,
-        started.elapsed().as_secs_f64(),
+        seconds,
         l.windows,
         l.median_ms,
         l.p95_ms,
@@ -362,5 +394,4 @@ pub fn run(args: GenerateArgs) -> Result<()> {
             ),
         }
     );
-    Ok(())
 }

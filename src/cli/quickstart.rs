@@ -11,10 +11,11 @@
 use super::prepare::run_prepare;
 use anyhow::{Context, Result};
 use clap::Args;
+use dyad_data::dataset::cache::Cache;
 use dyad_data::dataset::prepare::{PrepareConfig, open_verified};
 use dyad_data::dataset::{DatasetKind, Split, WindowConfig, WindowDataset};
 use dyad_synth::{SynthConfig, generate};
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::sync::Arc;
 use std::time::Instant;
 
@@ -72,9 +73,59 @@ pub fn run(args: QuickstartArgs) -> Result<()> {
 
     eprintln!("[3/6] cutting training windows");
     let cache = open_verified(&cache)?;
+    describe_windows(&cache, args.seed)?;
+
+    eprintln!("[4/6] training the tiny config (both models) on it");
+    let run = train_tiny(&args, &cache.dir)?;
+    let t_train = t0.elapsed().as_secs_f64();
+
+    // A two-person clip from two voices: the test split's first pair.
+    let generated = args.output.join("generate");
+    let (test, _) = dyad_eval::reference::load_split(&cache.dir, Split::Test)?;
+    let first = &test[0];
+    eprintln!(
+        "[5/6] generating a two-person clip from {} and {} into {}",
+        first.wavs[0].display(),
+        first.wavs[1].display(),
+        generated.display()
+    );
+    let voices = [first.wavs[0].as_path(), first.wavs[1].as_path()];
+    generate_clip(&args, &run, voices, &generated)?;
+    // `dyad generate` writes the viewer page next to the clip.
+    let view = generated.join("view.html");
+
+    let eval_dir = args.output.join("eval");
+    eprintln!(
+        "[6/6] evaluating the test split ({} clip(s) x {} seed(s)) into {}",
+        test.len(),
+        args.replications,
+        eval_dir.display()
+    );
+    let eval = evaluate(&args, &run, &cache.dir, &eval_dir)?;
+    eprintln!(
+        "\ndone in {:.1} s (training and earlier steps {:.1} s, generation + evaluation {:.1} s). Outputs:\n  dataset       {}\n  cache         {} (manifest {})\n  run           {} (loss curve {})\n  generated     {} (clip.a/b.bvh, clip.a/b.wav, motion.npz, timing.json, preview.png, preview.gif)\n  viewer        {}\n  evaluation    {} (reference/, seed-<k>/ in the `dyad metrics` layout)\n  results       {}\nRender a paper table from results with `dyad table experiments/tables/table3.toml`, the whole quality battery with `dyad table experiments/tables/quality_quickstart.toml --results-root {}`.",
+        t0.elapsed().as_secs_f64(),
+        t_train,
+        t0.elapsed().as_secs_f64() - t_train,
+        data.display(),
+        cache.dir.display(),
+        cache.dir.join("manifest.csv").display(),
+        run.display(),
+        run.join("loss.png").display(),
+        generated.display(),
+        view.display(),
+        eval_dir.display(),
+        eval.results_path.display(),
+        args.output.display(),
+    );
+    Ok(())
+}
+
+/// Step 3: cuts each split into training windows and prints their count and mean activity.
+fn describe_windows(cache: &Cache, seed: u64) -> Result<()> {
     for split in [Split::Train, Split::Test] {
         let clips = Arc::new(cache.load_clips(Some(split))?);
-        let windows = WindowDataset::new(clips.clone(), WindowConfig::default(), 0, args.seed);
+        let windows = WindowDataset::new(clips.clone(), WindowConfig::default(), 0, seed);
         let pairs = clips.iter().filter(|c| c.persons.len() == 2).count();
         let mean_activity = if windows.is_empty() {
             0.0
@@ -94,8 +145,12 @@ pub fn run(args: QuickstartArgs) -> Result<()> {
             mean_activity
         );
     }
+    Ok(())
+}
 
-    eprintln!("[4/6] training the tiny config (both models) on it");
+/// Step 4: writes the configs next to the run and trains `tiny.toml` on the cache; the run
+/// folder.
+fn train_tiny(args: &QuickstartArgs, cache_dir: &Path) -> Result<PathBuf> {
     let configs = args.output.join("config");
     std::fs::create_dir_all(&configs)
         .with_context(|| format!("cannot create {}", configs.display()))?;
@@ -103,7 +158,7 @@ pub fn run(args: QuickstartArgs) -> Result<()> {
         .context("writing the quickstart's base.toml")?;
     std::fs::write(configs.join("tiny.toml"), TINY_TOML)
         .context("writing the quickstart's tiny.toml")?;
-    let cache_path = cache.dir.display().to_string().replace('\\', "/");
+    let cache_path = cache_dir.display().to_string().replace('\\', "/");
     let mut overrides = vec![
         format!("experiment.seed={}", args.seed),
         format!("data.sources.0.path={cache_path:?}"),
@@ -131,24 +186,22 @@ pub fn run(args: QuickstartArgs) -> Result<()> {
             first.1, first.0, last.1, last.0
         );
     }
-    let t_train = t0.elapsed().as_secs_f64();
+    Ok(run)
+}
 
-    // A two-person clip from two voices: the test split's first pair.
-    let generated = args.output.join("generate");
-    let (test, _) = dyad_eval::reference::load_split(&cache.dir, Split::Test)?;
-    let first = &test[0];
-    eprintln!(
-        "[5/6] generating a two-person clip from {} and {} into {}",
-        first.wavs[0].display(),
-        first.wavs[1].display(),
-        generated.display()
-    );
+/// Step 5: `dyad generate` with its defaults on two voices into `output`.
+fn generate_clip(
+    args: &QuickstartArgs,
+    run: &Path,
+    voices: [&Path; 2],
+    output: &Path,
+) -> Result<()> {
     super::generate::run(super::generate::GenerateArgs {
-        model: run.clone(),
+        model: run.to_path_buf(),
         checkpoint: dyad_model::stored::CheckpointChoice::Best,
-        a: first.wavs[0].clone(),
-        b: first.wavs[1].clone(),
-        output: generated.clone(),
+        a: voices[0].to_path_buf(),
+        b: voices[1].to_path_buf(),
+        output: output.to_path_buf(),
         name: "clip".into(),
         seed: args.seed,
         gamma: None,
@@ -171,22 +224,22 @@ pub fn run(args: QuickstartArgs) -> Result<()> {
         no_view: false,
         threads: None,
         backend: dyad_model::Backend::Flex,
-    })?;
-    // `dyad generate` writes the viewer page next to the clip.
-    let view = generated.join("view.html");
+    })
+}
 
-    let eval_dir = args.output.join("eval");
-    eprintln!(
-        "[6/6] evaluating the test split ({} clip(s) x {} seed(s)) into {}",
-        test.len(),
-        args.replications,
-        eval_dir.display()
-    );
+/// Step 6: evaluates the test split as the paper does and prints the Ours-vs-GT table and
+/// the quality battery's headline figures.
+fn evaluate(
+    args: &QuickstartArgs,
+    run: &Path,
+    data: &Path,
+    output: &Path,
+) -> Result<dyad_eval::run::EvalSummary> {
     let eval = super::eval::run_with_bar(&dyad_eval::run::EvalOptions {
-        model: run.clone(),
+        model: run.to_path_buf(),
         checkpoint: dyad_model::stored::CheckpointChoice::Best,
         backend: dyad_model::Backend::Flex,
-        data: cache.dir.clone(),
+        data: data.to_path_buf(),
         split: Split::Test,
         replications: args.replications,
         task: dyad_eval::run::EvalTask::TwoPerson,
@@ -195,7 +248,7 @@ pub fn run(args: QuickstartArgs) -> Result<()> {
         gamma: None,
         min_distance: dyad_runtime::GenerationOptions::default().min_distance,
         leash: dyad_runtime::GenerationOptions::default().leash,
-        output: eval_dir.clone(),
+        output: output.to_path_buf(),
     })?;
     println!(
         "\nTwo-person benchmark on the synthetic test split (mean ± 95 % CI over {} seeds):\n",
@@ -212,21 +265,5 @@ pub fn run(args: QuickstartArgs) -> Result<()> {
         "{}",
         dyad_eval::report::headline_table(&eval.results, "Ours (tiny)")
     );
-    eprintln!(
-        "\ndone in {:.1} s (training and earlier steps {:.1} s, generation + evaluation {:.1} s). Outputs:\n  dataset       {}\n  cache         {} (manifest {})\n  run           {} (loss curve {})\n  generated     {} (clip.a/b.bvh, clip.a/b.wav, motion.npz, timing.json, preview.png, preview.gif)\n  viewer        {}\n  evaluation    {} (reference/, seed-<k>/ in the `dyad metrics` layout)\n  results       {}\nRender a paper table from results with `dyad table experiments/tables/table3.toml`, the whole quality battery with `dyad table experiments/tables/quality_quickstart.toml --results-root {}`.",
-        t0.elapsed().as_secs_f64(),
-        t_train,
-        t0.elapsed().as_secs_f64() - t_train,
-        data.display(),
-        cache.dir.display(),
-        cache.dir.join("manifest.csv").display(),
-        run.display(),
-        run.join("loss.png").display(),
-        generated.display(),
-        view.display(),
-        eval_dir.display(),
-        eval.results_path.display(),
-        args.output.display(),
-    );
-    Ok(())
+    Ok(eval)
 }

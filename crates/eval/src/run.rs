@@ -410,6 +410,55 @@ fn load_set(dir: &Path, names: &[String], rig: &Skeleton) -> Result<Vec<ClipSamp
     Ok(clips)
 }
 
+/// Scores each seed's folder and the reference itself (the ground-truth row) against the
+/// reference.
+fn score_replications(
+    rig: &Skeleton,
+    reference: &Path,
+    seed_dirs: &[PathBuf],
+    names: &[String],
+    task: EvalTask,
+    progress: &mut dyn FnMut(EvalProgress<'_>),
+) -> Result<(Vec<Scores>, Scores), EvalError> {
+    progress(EvalProgress::Scoring { what: "reference" });
+    let reference_clips = load_set(reference, names, rig)?;
+    let mut replications = Vec::new();
+    for dir in seed_dirs {
+        progress(EvalProgress::Scoring {
+            what: &dir.display().to_string(),
+        });
+        let clips = load_set(dir, names, rig)?;
+        replications.push(score_task(rig, &reference_clips, &clips, task));
+    }
+    let ground_truth = score_task(rig, &reference_clips, &reference_clips, task);
+    Ok((replications, ground_truth))
+}
+
+/// The inference-time row from every unit's timing (generated now or read back).
+fn inference_time(timed: &[UnitResult], backend: Backend) -> Option<InferenceTime> {
+    InferenceTime::from_measurement(
+        timed.iter().map(|r| r.frames).sum(),
+        timed.iter().map(|r| r.compute_ms).sum(),
+        timed.first().map_or("flex", |r| r.backend.as_str()),
+        match backend {
+            Backend::Flex => format!(
+                "{} CPU thread(s)",
+                timed.first().map_or(1, |r| r.threads.max(1))
+            ),
+            gpu => format!("one {gpu} device"),
+        },
+    )
+}
+
+/// The system's name in the results: the name the user gave (a run folder, bundle or
+/// checkpoint), not `best`/`step-N`.
+fn system_name(model: &Path) -> String {
+    let named = std::fs::canonicalize(model).unwrap_or_else(|_| model.to_path_buf());
+    named
+        .file_name()
+        .map_or_else(|| "model".to_string(), |n| n.to_string_lossy().into_owned())
+}
+
 /// Runs the whole evaluation (module docs).
 pub fn evaluate(
     options: &EvalOptions,
@@ -503,34 +552,10 @@ pub fn evaluate(
         }
     }
 
-    progress(EvalProgress::Scoring { what: "reference" });
-    let reference_clips = load_set(&reference, &names, &rig)?;
-    let mut replications = Vec::new();
-    for dir in &seed_dirs {
-        progress(EvalProgress::Scoring {
-            what: &dir.display().to_string(),
-        });
-        let clips = load_set(dir, &names, &rig)?;
-        replications.push(score_task(&rig, &reference_clips, &clips, options.task));
-    }
-    let ground_truth = score_task(&rig, &reference_clips, &reference_clips, options.task);
-    let inference_time = InferenceTime::from_measurement(
-        timed.iter().map(|r| r.frames).sum(),
-        timed.iter().map(|r| r.compute_ms).sum(),
-        timed.first().map_or("flex", |r| r.backend.as_str()),
-        match options.backend {
-            Backend::Flex => format!(
-                "{} CPU thread(s)",
-                timed.first().map_or(1, |r| r.threads.max(1))
-            ),
-            gpu => format!("one {gpu} device"),
-        },
-    );
-    // The name the user gave (a run folder, bundle or checkpoint), not `best`/`step-N`.
-    let named = std::fs::canonicalize(&options.model).unwrap_or_else(|_| options.model.clone());
-    let system = named
-        .file_name()
-        .map_or_else(|| "model".to_string(), |n| n.to_string_lossy().into_owned());
+    let (replications, ground_truth) =
+        score_replications(&rig, &reference, &seed_dirs, &names, options.task, progress)?;
+    let inference_time = inference_time(&timed, options.backend);
+    let system = system_name(&options.model);
     let task = match options.task {
         EvalTask::TwoPerson => Task::TwoPerson,
         EvalTask::Interaction => Task::Interaction,

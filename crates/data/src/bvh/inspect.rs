@@ -78,35 +78,13 @@ impl InspectReport {
 
 /// Analyses `bvh`.
 pub fn report(bvh: &Bvh) -> InspectReport {
-    let n = bvh.joints.len();
-    // Depths and rest positions; a parent index out of range (an unvalidated Bvh) is treated
-    // as no parent rather than trusted.
-    let mut depth = vec![0usize; n];
-    let mut rest = vec![[0.0f64; 3]; n];
-    for (i, joint) in bvh.joints.iter().enumerate() {
-        let parent = joint.parent.filter(|&p| p < i);
-        let (d, base) = parent.map_or((0, [0.0; 3]), |p| (depth[p] + 1, rest[p]));
-        depth[i] = d;
-        rest[i] = [
-            base[0] + joint.offset[0],
-            base[1] + joint.offset[1],
-            base[2] + joint.offset[2],
-        ];
-    }
-    let extent = |axis: usize| {
-        let values = rest.iter().map(|p| p[axis]).filter(|v| v.is_finite());
-        let (lo, hi) = values.fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), v| {
-            (lo.min(v), hi.max(v))
-        });
-        if hi >= lo { hi - lo } else { 0.0 }
-    };
-    let rest_height = extent(1);
+    let (depth, rest) = rest_pose(bvh);
+    let rest_height = extent(&rest, 1);
     let units = match rest_height {
         h if (0.3..=3.0).contains(&h) => UnitGuess::Metres,
         h if (30.0..=300.0).contains(&h) => UnitGuess::Centimetres,
         _ => UnitGuess::Unknown,
     };
-
     let joints: Vec<JointSummary> = bvh
         .joints
         .iter()
@@ -123,6 +101,58 @@ pub fn report(bvh: &Bvh) -> InspectReport {
         .first()
         .map(|j| j.channels.clone())
         .unwrap_or_default();
+    let mut problems = file_problems(bvh);
+    problems.extend(joint_problems(bvh, rest_height));
+    problems.extend(pose_problems(
+        bvh.joints.len(),
+        units,
+        rest_height,
+        extent(&rest, 2),
+    ));
+    InspectReport {
+        joints,
+        num_frames: bvh.num_frames,
+        frame_time: bvh.frame_time,
+        fps: bvh.fps(),
+        duration_s: bvh.duration(),
+        root_channels,
+        layout: layout_groups(bvh),
+        rest_height,
+        units,
+        problems,
+    }
+}
+
+/// Each joint's depth and rest position. A parent index out of range (an unvalidated Bvh) is
+/// treated as no parent rather than trusted.
+fn rest_pose(bvh: &Bvh) -> (Vec<usize>, Vec<[f64; 3]>) {
+    let n = bvh.joints.len();
+    let mut depth = vec![0usize; n];
+    let mut rest = vec![[0.0f64; 3]; n];
+    for (i, joint) in bvh.joints.iter().enumerate() {
+        let parent = joint.parent.filter(|&p| p < i);
+        let (d, base) = parent.map_or((0, [0.0; 3]), |p| (depth[p] + 1, rest[p]));
+        depth[i] = d;
+        rest[i] = [
+            base[0] + joint.offset[0],
+            base[1] + joint.offset[1],
+            base[2] + joint.offset[2],
+        ];
+    }
+    (depth, rest)
+}
+
+/// The extent of the finite rest positions along `axis` (0 when there are none).
+fn extent(rest: &[[f64; 3]], axis: usize) -> f64 {
+    let values = rest.iter().map(|p| p[axis]).filter(|v| v.is_finite());
+    let (lo, hi) = values.fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), v| {
+        (lo.min(v), hi.max(v))
+    });
+    if hi >= lo { hi - lo } else { 0.0 }
+}
+
+/// The non-root joints grouped by channel layout, the largest group first.
+fn layout_groups(bvh: &Bvh) -> Vec<LayoutGroup> {
     let mut groups: Vec<LayoutGroup> = Vec::new();
     for j in bvh.joints.iter().skip(1) {
         match groups.iter_mut().find(|g| g.channels == j.channels) {
@@ -134,7 +164,11 @@ pub fn report(bvh: &Bvh) -> InspectReport {
         }
     }
     groups.sort_by_key(|g| std::cmp::Reverse(g.joints.len()));
+    groups
+}
 
+/// Problems of the file as a whole: validation, values, frame rate, frames, names, the root.
+fn file_problems(bvh: &Bvh) -> Vec<String> {
     let mut problems = Vec::new();
     if let Err(e) = bvh.validate() {
         problems.push(e.to_string());
@@ -167,6 +201,12 @@ pub fn report(bvh: &Bvh) -> InspectReport {
             root.name
         ));
     }
+    problems
+}
+
+/// Problems of the non-root joints: position channels, partial rotations, zero-length bones.
+fn joint_problems(bvh: &Bvh, rest_height: f64) -> Vec<String> {
+    let mut problems = Vec::new();
     let mut positional = Vec::new();
     let mut odd_rotations = Vec::new();
     let mut zero_bones = Vec::new();
@@ -203,32 +243,25 @@ pub fn report(bvh: &Bvh) -> InspectReport {
             list(&zero_bones)
         ));
     }
-    if units == UnitGuess::Unknown && n > 1 {
+    problems
+}
+
+/// Problems of the rest pose's size and orientation (`joints` > 1 only).
+fn pose_problems(joints: usize, units: UnitGuess, rest_height: f64, depth_z: f64) -> Vec<String> {
+    let mut problems = Vec::new();
+    if units == UnitGuess::Unknown && joints > 1 {
         problems.push(format!(
             "rest height {rest_height:.4} does not look like a person in metres (0.3-3) or \
              centimetres (30-300): check the file's scale"
         ));
     }
-    let depth_z = extent(2);
-    if n > 1 && rest_height < 0.5 * depth_z {
+    if joints > 1 && rest_height < 0.5 * depth_z {
         problems.push(format!(
             "the rest pose is taller along Z ({depth_z:.4}) than along Y ({rest_height:.4}): the \
              file may be Z-up, but BVH here is Y-up (SPEC 2)"
         ));
     }
-
-    InspectReport {
-        joints,
-        num_frames: bvh.num_frames,
-        frame_time: bvh.frame_time,
-        fps: bvh.fps(),
-        duration_s: bvh.duration(),
-        root_channels,
-        layout: groups,
-        rest_height,
-        units,
-        problems,
-    }
+    problems
 }
 
 fn fps_problem(frame_time: f64) -> Option<String> {

@@ -180,20 +180,7 @@ pub fn run_probes(
     };
     let (mut units, mut activity) = (Vec::new(), Vec::new());
     for (k, clip) in clips.iter().enumerate() {
-        let donor = pool
-            .iter()
-            .cycle()
-            .skip(k + 1)
-            .take(pool.len())
-            .find(|d| d.name != clip.name)
-            .ok_or_else(|| {
-                EvalError::Data(format!(
-                    "{}: the probes need a second two-person clip to swap with; none in the {} and {} splits",
-                    options.data.display(),
-                    options.split.as_str(),
-                    donor_split.as_str()
-                ))
-            })?;
+        let donor = donor_for(&pool, k, clip, options, donor_split)?;
         let n = clip.frames().min(donor.frames());
         let own = [
             read_voice(&clip.wavs[0], n, fps)?,
@@ -286,12 +273,45 @@ pub fn run_probes(
             ground_truth_dyn: mean((0..2).map(|g| root_path_per_10s(&rig, &gt(clip, g)))),
         });
     }
+    Ok(summarise(options.seed, donor_split, units, activity))
+}
+
+/// The donor of clip `k`: the next clip of the pool after it that is not the clip itself.
+fn donor_for<'a>(
+    pool: &'a [GtClip],
+    k: usize,
+    clip: &GtClip,
+    options: &ProbeOptions,
+    donor_split: Split,
+) -> Result<&'a GtClip, EvalError> {
+    pool.iter()
+        .cycle()
+        .skip(k + 1)
+        .take(pool.len())
+        .find(|d| d.name != clip.name)
+        .ok_or_else(|| {
+            EvalError::Data(format!(
+                "{}: the probes need a second two-person clip to swap with; none in the {} and {} splits",
+                options.data.display(),
+                options.split.as_str(),
+                donor_split.as_str()
+            ))
+        })
+}
+
+/// The probes' figures from every unit: each sensitivity relative to the ground truth's.
+fn summarise(
+    seed: u64,
+    donor_split: Split,
+    units: Vec<ProbeUnit>,
+    activity: Vec<ActivityUnit>,
+) -> ProbeResults {
     let gt_difference = mean(units.iter().map(|u| u.ground_truth));
     let relative = |f: fn(&ProbeUnit) -> f64| over(mean(units.iter().map(f)), gt_difference);
     let activity_dyn = [0, 1].map(|l| mean(activity.iter().map(|a| a.dyn_at[l])));
     let gt_dyn = mean(units.iter().map(|u| u.ground_truth_dyn));
-    Ok(ProbeResults {
-        seed: options.seed,
+    ProbeResults {
+        seed,
         donor_split: donor_split.as_str().to_string(),
         ground_truth_difference: gt_difference,
         audio_sensitivity: relative(|u| u.own_speech),
@@ -302,5 +322,5 @@ pub fn run_probes(
         activity_response: over(activity_dyn[1] - activity_dyn[0], gt_dyn),
         units,
         activity,
-    })
+    }
 }

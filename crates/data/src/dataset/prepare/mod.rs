@@ -301,51 +301,8 @@ pub fn prepare(
         clips: sources,
         mut skipped,
     } = scanned;
-    // From here on the folder is not a valid cache until the new header is written: drop the
-    // old header first, so an interrupted run never leaves an old header over new clips.
-    std::fs::create_dir_all(out).map_err(|source| PrepareError::Io {
-        path: out.to_path_buf(),
-        source,
-    })?;
-    let header_path = out.join("cache.json");
-    if header_path.exists() {
-        std::fs::remove_file(&header_path).map_err(|source| PrepareError::Io {
-            path: header_path.clone(),
-            source,
-        })?;
-    }
-
-    let needs_codebook = sources
-        .iter()
-        .any(|c| c.persons.iter().any(|p| p.tokens.is_none()));
-    let codebook: Option<Codebook> = if needs_codebook {
-        let train: Vec<PathBuf> = sources
-            .iter()
-            .filter(|c| c.split == Split::Train)
-            .flat_map(|c| {
-                c.persons
-                    .iter()
-                    .filter(|p| p.tokens.is_none())
-                    .map(|p| p.wav.clone())
-            })
-            .collect();
-        let files = if train.is_empty() {
-            sources
-                .iter()
-                .flat_map(|c| c.persons.iter().map(|p| p.wav.clone()))
-                .collect()
-        } else {
-            train
-        };
-        progress(Progress::Tokenizer { files: files.len() });
-        let book =
-            tokenizer::fit_on_files(&files, &config.tokenizer).map_err(PrepareError::Tokenizer)?;
-        book.save(&out.join("codebook.bin"))
-            .map_err(|e| PrepareError::Tokenizer(e.to_string()))?;
-        Some(book)
-    } else {
-        None
-    };
+    drop_header(out)?;
+    let codebook = fit_codebook(&sources, config, out, progress)?;
 
     let rig = Skeleton::mixamo();
     let mut entries = Vec::new();
@@ -362,34 +319,13 @@ pub fn prepare(
             Ok((clip, notes)) => {
                 let file = write_clip(out, &clip)?;
                 stats.add(&clip);
-                let frames = clip.frames();
-                rows.push(ManifestRow {
-                    clip: clip.name.clone(),
-                    kind: source.kind.as_str().into(),
-                    persons: source
-                        .persons
-                        .iter()
-                        .map(|p| p.actor.as_str())
-                        .collect::<Vec<_>>()
-                        .join("+"),
-                    files: source
-                        .persons
-                        .iter()
-                        .flat_map(|p| [&p.bvh, &p.wav])
-                        .map(|f| f.strip_prefix(&root).unwrap_or(f).display().to_string())
-                        .collect::<Vec<_>>()
-                        .join(";"),
-                    frames: frames as u64,
-                    seconds: frames as f64 / config.fps,
-                    split: clip.split.as_str().into(),
-                    notes: notes.join("; "),
-                });
+                rows.push(manifest_row(source, &clip, &notes, &root, config.fps));
                 entries.push(ClipEntry {
                     name: clip.name.clone(),
                     kind: source.kind,
                     split: clip.split,
                     persons: clip.persons.len(),
-                    frames,
+                    frames: clip.frames(),
                     file,
                 });
             }
@@ -439,6 +375,96 @@ pub fn prepare(
         codebook_fitted: codebook.is_some(),
         fingerprint: fp,
     })
+}
+
+/// From here on the folder is not a valid cache until the new header is written: drops the
+/// old header first (creating the folder if needed), so an interrupted run never leaves an old
+/// header over new clips.
+fn drop_header(out: &Path) -> Result<(), PrepareError> {
+    std::fs::create_dir_all(out).map_err(|source| PrepareError::Io {
+        path: out.to_path_buf(),
+        source,
+    })?;
+    let header_path = out.join("cache.json");
+    if header_path.exists() {
+        std::fs::remove_file(&header_path).map_err(|source| PrepareError::Io {
+            path: header_path.clone(),
+            source,
+        })?;
+    }
+    Ok(())
+}
+
+/// When some person has no token file: the built-in tokenizer fitted on the training split's
+/// speech of those persons (all speech when the split has none), saved as `codebook.bin`.
+fn fit_codebook(
+    sources: &[ClipSource],
+    config: &PrepareConfig,
+    out: &Path,
+    progress: &mut dyn FnMut(Progress),
+) -> Result<Option<Codebook>, PrepareError> {
+    let needs_codebook = sources
+        .iter()
+        .any(|c| c.persons.iter().any(|p| p.tokens.is_none()));
+    if !needs_codebook {
+        return Ok(None);
+    }
+    let train: Vec<PathBuf> = sources
+        .iter()
+        .filter(|c| c.split == Split::Train)
+        .flat_map(|c| {
+            c.persons
+                .iter()
+                .filter(|p| p.tokens.is_none())
+                .map(|p| p.wav.clone())
+        })
+        .collect();
+    let files = if train.is_empty() {
+        sources
+            .iter()
+            .flat_map(|c| c.persons.iter().map(|p| p.wav.clone()))
+            .collect()
+    } else {
+        train
+    };
+    progress(Progress::Tokenizer { files: files.len() });
+    let book =
+        tokenizer::fit_on_files(&files, &config.tokenizer).map_err(PrepareError::Tokenizer)?;
+    book.save(&out.join("codebook.bin"))
+        .map_err(|e| PrepareError::Tokenizer(e.to_string()))?;
+    Ok(Some(book))
+}
+
+/// The manifest's row of a prepared clip (source files relative to `root`).
+fn manifest_row(
+    source: &ClipSource,
+    clip: &ClipData,
+    notes: &[String],
+    root: &Path,
+    fps: f64,
+) -> ManifestRow {
+    let frames = clip.frames();
+    ManifestRow {
+        clip: clip.name.clone(),
+        kind: source.kind.as_str().into(),
+        persons: source
+            .persons
+            .iter()
+            .map(|p| p.actor.as_str())
+            .collect::<Vec<_>>()
+            .join("+"),
+        files: source
+            .persons
+            .iter()
+            .flat_map(|p| [&p.bvh, &p.wav])
+            .map(|f| f.strip_prefix(root).unwrap_or(f).display().to_string())
+            .collect::<Vec<_>>()
+            .join(";"),
+        frames: frames as u64,
+        seconds: frames as f64 / fps,
+        split: clip.split.as_str().into(),
+        notes: notes.join("; "),
+    }
 }
 
 /// One clip: every person's rows, trimmed to the common length.
