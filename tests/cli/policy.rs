@@ -167,6 +167,14 @@ fn ranges_types_and_choices_are_clap_s() {
         assert!(values.contains(value), "--trajectory {value}: {text}");
     }
     refused(&["generate", "--trajectory", "path.csv"], "--trajectory");
+    // The backend is a value enum too, and the pair constraints are non-negative metres.
+    for cmd in ["generate", "eval", "bench"] {
+        refused(&[cmd, "--backend", "metal"], "--backend");
+    }
+    for cmd in ["generate", "eval"] {
+        refused(&[cmd, "--min-distance=-1"], "--min-distance");
+        refused(&[cmd, "--leash=-0.5"], "--leash");
+    }
 }
 
 #[test]

@@ -15,8 +15,11 @@
 //! profile (the workspace `Cargo.toml`): the loop vectoriser does not run at opt-level 1.
 //!
 //! One private module per kernel, re-exported at the root: `gelu` ([`erf`], [`gelu`],
-//! [`bias_gelu_rows`]), `exp` ([`exp`]), `softmax` ([`softmax_rows`]), `dropout`
-//! ([`dropout_mask`], [`splitmix64`]) and `matmul` ([`matmul_packed`], [`PackedMatrix`],
+//! [`bias_gelu_rows`]; for training [`gelu_backward`], [`gelu_dropout_forward`]), `exp`
+//! ([`exp`]), `softmax` ([`softmax_rows`]; for training [`softmax_dropout_rows`],
+//! [`softmax_backward_rows`]), `dropout` ([`dropout_mask`], [`DropoutStream`], [`splitmix64`],
+//! the workspace's one from `dyad_fs::seed`), `layer_norm` (for training: the post-norm
+//! residual with its dropout, [`layer_norm_forward`] and [`layer_norm_backward`]) and `matmul` ([`matmul_packed`], [`PackedMatrix`],
 //! [`amx_available`], and [`skip_without_amx`] for the tests of the AMX paths; its `packing`,
 //! `tiles` and `tests` submodules).
 //!

@@ -29,8 +29,10 @@
 //! and the band-limited output on low DCT bases ([`band_limit`], `diffusion.x0_dct_bases`).
 //!
 //! The encoder ([`encoder`]) defines the layer once and holds its execution paths side by
-//! side: training on Burn's ops with the dropout masks drawn in parallel (`encoder::train`,
-//! `dropout`); full inference on the vectorised attention and GELU kernels of `dyad-kernels`
+//! side: training with the dropout masks drawn in parallel (`encoder::train`, `dropout`), on
+//! Flex under autodiff through fused ops whose forward and backward are one pass each
+//! (`train_ops`: the post-norm residual, GELU with its dropout, the attention's softmax with
+//! its dropout); full inference on the vectorised attention and GELU kernels of `dyad-kernels`
 //! (`fast_ops`) and, where the CPU has AMX, matmuls on weights packed once per model in
 //! bf16x3, three bf16 tile products of about 16 mantissa bits (`packed`,
 //! [`matmul_precision`], `DYAD_MATMUL=f32` to keep Flex's f32 gemm; `encoder::inference`);

@@ -4,15 +4,17 @@
 //!
 //! Data flow: trained models are read from a bundle, run or checkpoint folder
 //! ([`Runtime::open`] on Flex, [`Runtime::open_on`] on any [`dyad_model::Backend`], through
-//! [`dyad_model::stored`]); two voices arrive as audio chunks in a
-//! [`TwoPersonStream`] (streaming resampler -> streaming feature extractor -> 29 speech values
-//! per frame and person); whenever both voices cover a window, the [`Generator`] runs it:
-//! input trajectories ([`TrajectorySource`]: the trajectory model, a file, targets, or given
-//! paths) blended with each person's own extended path ([`hfte`]), the two-person
-//! [`MotionStep`] (each person conditioned on the partner's last played frames), then the
-//! first 15 of 45 frames played, dead-blended at the seam ([`DeadBlend`]). Timings per
-//! window feed the [`LatencyReport`]. [`generate`] is the offline form (two WAV files, the
-//! stream fed whole clips) and [`output`] writes BVH, WAV, `motion.npz` and `timing.json`;
+//! [`dyad_model::stored`]; [`session`] holds the loaded [`Runtime`] with one generation's
+//! [`GenerationOptions`]); two voices arrive as audio chunks in a [`TwoPersonStream`]
+//! ([`stream`]: streaming resampler -> streaming feature extractor -> 29 speech values per
+//! frame and person); whenever both voices cover a window, the [`Generator`] ([`generator`])
+//! runs it: input trajectories ([`TrajectorySource`], [`mod@trajectory`]: the trajectory
+//! model, a file, targets, or given paths) blended with each person's own extended path
+//! ([`hfte`]), the two-person [`MotionStep`] ([`step`]: each person conditioned on the
+//! partner's last played frames), then the first 15 of 45 frames played, dead-blended at the
+//! seam ([`DeadBlend`], [`dead_blend`]). Timings per window feed the [`LatencyReport`]
+//! ([`latency`]). [`generate`] ([`offline`]) is the offline form (two WAV files, the stream
+//! fed whole clips) and [`output`] writes BVH, WAV, `motion.npz` and `timing.json`;
 //! [`preview`] draws `preview.png` and `preview.gif` from the decoded joint positions. Played
 //! frames are kept as world-space motion rows ([`rows`]: the T-pose start, canonical 6D, FK).
 //! The sequence-level baselines (LDA) are not auto-regressive: [`mod@sequence`] generates a

@@ -4,11 +4,14 @@
 //!
 //! ```text
 //! experiments/*.toml --config::load--> ExperimentConfig          [config; errors: error]
-//!   --[backend]--> the autodiff devices of `--backend flex|wgpu|cuda` x `train.devices`
+//!   --[precision]--> the checked autodiff devices of `--backend flex|wgpu|cuda` x
+//!                    `train.devices` (the backend choice is dyad_model::Backend)
 //!   --[run_dir]--> <run>/config.toml, run.json (refused if the folder holds a run, unless
 //!                  --resume / --overwrite)
 //!   --[training_data]--> TrainingData: weighted MixedDataset over the prepared caches of
-//!                        `dyad prepare` + held-out ValidationSets
+//!                        `dyad prepare` + held-out ValidationSets; with
+//!                        model.standardise_root the root columns' window statistics
+//!                        [root_stats] written into the model's statistics
 //! train [trainer], per step s:
 //!   lr = lr_at(s) [schedule]
 //!   items s*B..s*B+B --[batch]--> tensors --[model_steps]--> draws keyed by (seed, stream,
