@@ -56,24 +56,14 @@ mod tests {
     use super::*;
     use crate::backbone::{TransformerConfig, condition_mask};
     use crate::noise;
+    use crate::train_ops::test_util::{self, values};
     use burn::tensor::Device;
     use rand::SeedableRng;
     use rand_chacha::ChaCha8Rng;
 
-    fn values<const D: usize>(x: Tensor<D>) -> Vec<f32> {
-        x.into_data().try_to_vec().unwrap()
-    }
-
+    /// Within 1e-5 of `want`'s largest magnitude ([`test_util::assert_close`]).
     fn assert_close(want: &[f32], got: &[f32], what: &str) {
-        let scale = want.iter().fold(0.0f32, |m, v| m.max(v.abs()));
-        let diff = want
-            .iter()
-            .zip(got)
-            .fold(0.0f32, |m, (a, b)| m.max((a - b).abs()));
-        assert!(
-            scale > 0.0 && diff <= 1e-5 * scale,
-            "{what}: {diff} of {scale}"
-        );
+        test_util::assert_close(want, got, 1e-5, what);
     }
 
     fn config(dropout: f64) -> TransformerConfig {
