@@ -120,7 +120,9 @@ fn the_self_predicted_path_is_the_last_windows_unplayed_frames() {
     // alpha = 0: the control path is HFTE(p_self) alone. Window 1's p_self is the root path
     // of the 30 frames window 0 generated but did not play (continuing the played ones),
     // then HFTE for the last 15 (before issue 23: HFTE of the played past, the 30 frames
-    // dropped).
+    // dropped). The pair constraints are off: with them on, frames where the (smoothed)
+    // paths come within `min_distance` are pushed apart, and whether the tiny model's
+    // persons come that close depends on the matmul's rounding (bf16x3 on AMX, f32 without).
     let runtime = tiny_runtime();
     let rig = Skeleton::mixamo();
     let place = Placement::facing_pair(1.5);
@@ -134,6 +136,8 @@ fn the_self_predicted_path_is_the_last_windows_unplayed_frames() {
         alpha: 0.0,
         start: Start::Rest(place),
         seed: 2,
+        min_distance: 0.0,
+        leash: 0.0,
         ..GenerationOptions::default()
     };
     one_thread(|| {
