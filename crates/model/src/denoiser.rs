@@ -87,6 +87,8 @@ pub struct MotionDenoiserConfig {
     /// (`train.speech_mask_probability`); false in checkpoints before issue 12, which then
     /// have no way to switch the audio off but silence.
     pub speech_null: bool,
+    /// As [`MotionOptions::root_from_trajectory`] (applied by the runtime's motion step).
+    pub root_from_trajectory: bool,
     /// As [`MotionOptions::architecture`] ([`crate::sequence`]).
     pub architecture: MotionArchitecture,
     /// As [`MotionOptions::attention_radius`].
@@ -124,6 +126,25 @@ impl MotionDenoiserConfig {
             self.future_frames,
             "must be > 0",
         )?;
+        if self.root_from_trajectory && !self.trajectory {
+            return Err(ModelError::Config {
+                key: "root_from_trajectory",
+                value: "true".into(),
+                reason: "the root cannot follow a trajectory the model is not given: set \
+                         trajectory = true, or root_from_trajectory = false (the \"w/o traj\" \
+                         ablation needs both off)"
+                    .into(),
+            });
+        }
+        if self.root_from_trajectory && self.architecture.is_sequence() {
+            return Err(ModelError::Config {
+                key: "root_from_trajectory",
+                value: "true".into(),
+                reason: "applies to the autoregressive model's runtime step only; the sequence \
+                         baselines generate whole clips without a control path: set it false"
+                    .into(),
+            });
+        }
         if let Some(stats) = &self.standardise {
             stats.validate().map_err(|e| ModelError::Config {
                 key: "standardise",

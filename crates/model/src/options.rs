@@ -56,6 +56,15 @@ pub struct MotionOptions {
     /// `root_stats`; issue 24, `docs/training.md`); false: they stay raw. The model config
     /// does not carry it: the trainer folds it into the statistics it fills in.
     pub standardise_root: bool,
+    /// Sampling (dyad's, not in the paper; issue 24, `docs/training.md`): the root follows
+    /// the control path. At every diffusion step of the runtime's motion step, the x0
+    /// estimate's root x / z columns are replaced by the window's control trajectory (the
+    /// blended path `P_blend`, in the window frame) before the posterior step, so the body is
+    /// generated around a root that is where the trajectory says (inpainting). Training is
+    /// unchanged. Needs `trajectory` on (the path is then also a condition) and the
+    /// autoregressive architecture; off by default, and checkpoints without the key load
+    /// with it off.
+    pub root_from_trajectory: bool,
     /// `autoregressive` (the paper's model; checkpoints without the key load as it) or a
     /// sequence-level baseline: `sequence_single` (LDA-single), `sequence_dual` (LDA-dual);
     /// see [`crate::sequence`].
@@ -81,6 +90,7 @@ impl Default for MotionOptions {
             cacheable_conditions: false,
             standardise: false,
             standardise_root: false,
+            root_from_trajectory: false,
             architecture: MotionArchitecture::Autoregressive,
             attention_radius: 30,
             position_offsets: 9000,
@@ -110,6 +120,7 @@ impl MotionOptions {
             cacheable_conditions: self.cacheable_conditions,
             standardise: None,
             speech_null,
+            root_from_trajectory: self.root_from_trajectory,
             architecture: self.architecture,
             attention_radius: self.attention_radius,
             position_offsets: self.position_offsets,
@@ -205,6 +216,7 @@ mod tests {
             cacheable_conditions: true,
             standardise: true,
             standardise_root: true,
+            root_from_trajectory: true,
             architecture: MotionArchitecture::SequenceDual,
             attention_radius: 5,
             position_offsets: 11,

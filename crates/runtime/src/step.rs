@@ -11,7 +11,9 @@
 //! of this window. The generated persons go through the denoiser as one batch per diffusion
 //! step (doubled for guidance when gamma != 1), DDPM ancestral sampling over the configured
 //! steps in the model's diffusion space, then the sample is de-standardised (a standardised
-//! model), the normalisation is inverted and the 6D re-orthonormalised.
+//! model), the normalisation is inverted and the 6D re-orthonormalised. With the model's
+//! `root_from_trajectory` every step's x0 estimate has its root x / z set to the control
+//! path's first (the root follows the path; `dyad_model::MotionOptions`).
 //!
 //! [`TrajectoryStep::run`]: G_traj once per window for both persons jointly: its past is both
 //! persons' last P played root paths, normalised with the origin person as the primary (its
@@ -32,7 +34,7 @@
 
 use burn::tensor::{Bool, Device, Tensor, TensorData};
 use dyad_data::dataset::Normalisation;
-use dyad_data::layout::{MOTION_DIM, SPEECH_DIM, TRAJ_DIM};
+use dyad_data::layout::{MOTION_DIM, ROOT, SPEECH_DIM, TRAJ_DIM};
 use dyad_model::noise::{constant_timestep, gaussian};
 use dyad_model::{
     Diffusion, MotionConditions, MotionDenoiser, TrajectoryConditions, TrajectoryModel,
@@ -96,6 +98,23 @@ impl MotionStep {
     /// Future frames F the model writes.
     pub fn future_frames(&self) -> usize {
         self.model.config.future_frames
+    }
+
+    /// The x0 estimate with its root x / z set to the control path's (`root_from_trajectory`):
+    /// through raw features, so a standardised model's root columns get the path's values.
+    ///
+    /// # Shapes
+    /// - x0, output: `[batch, F, 395]` (the model's diffusion space); x, z: `[batch, F, 1]`
+    ///   (raw, window frame)
+    fn root_on_path(&self, x0: Tensor<3>, x: Tensor<3>, z: Tensor<3>) -> Tensor<3> {
+        let [b, f, _] = x0.dims();
+        let r = ROOT.start;
+        let raw = self
+            .model
+            .from_model_space(x0)
+            .slice_assign([0..b, 0..f, r..r + 1], x)
+            .slice_assign([0..b, 0..f, r + 2..r + 3], z);
+        self.model.to_model_space(raw)
     }
 
     /// Generates the next F frames of the persons in `input.generate`. Each person's noise
@@ -164,7 +183,7 @@ impl MotionStep {
         let speech_masked: Vec<bool> = persons.iter().map(|&i| input.speech_masked[i]).collect();
         let conditions = MotionConditions {
             past_motion: tensor(past, [b, p, MOTION_DIM], d),
-            trajectory: tensor(trajectory, [b, f, TRAJ_DIM], d),
+            trajectory: tensor(trajectory.clone(), [b, f, TRAJ_DIM], d),
             speech: tensor(speech, [b, f, SPEECH_DIM], d),
             partner_motion: tensor(partner, [b, p, MOTION_DIM], d),
             partner_speech: tensor(partner_speech, [b, f, SPEECH_DIM], d),
@@ -188,10 +207,24 @@ impl MotionStep {
         };
         // The model's own inference path: with `cacheable_conditions` the condition tokens
         // are encoded once per window and each step runs only the step and x_t tokens.
+        // `root_from_trajectory`: the control path's x / z (window frame), `[b, F, 1]` each.
+        let control_xz = self.model.config.root_from_trajectory.then(|| {
+            let column = |c: usize| {
+                let values = trajectory
+                    .chunks_exact(TRAJ_DIM)
+                    .map(|row| row[c])
+                    .collect();
+                tensor(values, [b, f, 1], d)
+            };
+            (column(0), column(1))
+        });
         let mut predictor = self.model.predictor(&conditions, self.gamma)?;
         let mut x = noise(rngs);
         for t in (0..self.diffusion.steps()).rev() {
-            let x0 = predictor.predict(x.clone(), constant_timestep(t, b, d))?;
+            let mut x0 = predictor.predict(x.clone(), constant_timestep(t, b, d))?;
+            if let Some((cx, cz)) = &control_xz {
+                x0 = self.root_on_path(x0, cx.clone(), cz.clone());
+            }
             let z = if t == 0 {
                 Tensor::zeros([b, f, MOTION_DIM], d)
             } else {

@@ -6,7 +6,7 @@
 
 mod common;
 
-use common::{frames, one_thread, tiny_runtime, tiny_runtime_with, voice};
+use common::{frames, made_up_stats, one_thread, tiny_runtime, tiny_runtime_with, voice};
 use dyad_data::audio::tokens::TokenSource;
 use dyad_data::layout::{JOINTS, MOTION_DIM, SPEECH_DIM, TRAJ_DIM};
 use dyad_data::skeleton::Skeleton;
@@ -242,28 +242,6 @@ fn bad_options_are_refused_with_a_clear_line() {
             .to_string()
             .contains("both persons are given")
     );
-}
-
-/// Statistics as `dyad prepare` would store them, from a made-up training clip with motion
-/// around a T-pose-like mean and log-mel-like speech.
-fn made_up_stats() -> dyad_data::dataset::FeatureStats {
-    let frames = 40;
-    let motion = (0..frames * MOTION_DIM)
-        .map(|i| ((i * 37) % 101) as f32 / 101.0 * 0.2 + if i % 6 == 0 { 0.9 } else { 0.0 })
-        .collect();
-    let speech = (0..frames * SPEECH_DIM)
-        .map(|i| -8.0 + ((i * 13) % 29) as f32 * 0.3)
-        .collect();
-    let clip = dyad_data::dataset::ClipData {
-        name: "train".into(),
-        split: dyad_data::dataset::Split::Train,
-        persons: vec![dyad_data::dataset::PersonTrack {
-            motion,
-            speech,
-            trajectory: vec![0.0; frames * TRAJ_DIM],
-        }],
-    };
-    dyad_data::dataset::FeatureStats::from_clips(&[clip]).unwrap()
 }
 
 #[test]

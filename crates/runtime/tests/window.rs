@@ -6,13 +6,14 @@
 
 mod common;
 
-use common::{frames, one_thread, tiny_runtime, voice};
+use common::{frames, made_up_stats, one_thread, tiny_runtime, tiny_runtime_with, voice};
 use dyad_data::audio::extractor::FeatureConfig;
 use dyad_data::audio::streaming::StreamingExtractor;
 use dyad_data::audio::tokens::TokenSource;
 use dyad_data::dataset::trajectory::trajectory_row;
 use dyad_data::layout::{ROOT, SPEECH_DIM, TRAJ_DIM};
 use dyad_data::skeleton::Skeleton;
+use dyad_model::MotionDenoiserConfig;
 use dyad_runtime::hfte::hfte;
 use dyad_runtime::rows::{Placement, rest_row, root_path};
 use dyad_runtime::{GenerationOptions, Runtime, Start, TrajectorySource, Voice, rotation_probe};
@@ -376,4 +377,75 @@ fn with_the_pair_constraints_off_alpha_one_plays_close_input_paths_as_given() {
     };
     assert!((gap(&off) - 0.2).abs() < 1e-5, "{}", gap(&off));
     assert!(gap(&on) >= 0.6 - 1e-5, "{}", gap(&on));
+}
+
+#[test]
+fn with_root_from_trajectory_the_generated_root_walks_the_control_path() {
+    // A standardised model whose root x / z have their own scale (as with
+    // `model.standardise_root`), so the path's values go through the model space's transform.
+    let mut stats = made_up_stats();
+    for c in [ROOT.start, ROOT.start + 2] {
+        stats.motion_mean[c] = 0.3;
+        stats.motion_std[c] = 2.5;
+    }
+    let (a, b) = (
+        voice(2.0, 16_000, 180.0, 0.0),
+        voice(2.0, 16_000, 230.0, 1.5),
+    );
+    let rows = [speech(&a, 45), speech(&b, 45)];
+    // Each person walks a curve from its placement, 1.5 m apart.
+    let paths: [Vec<[f32; TRAJ_DIM]>; 2] = std::array::from_fn(|p| {
+        let sign = if p == 0 { -1.0 } else { 1.0 };
+        (0..45)
+            .map(|k| {
+                let s = k as f64 / 30.0;
+                trajectory_row(sign * (0.75 + 0.2 * s), 0.4 * s + 0.1 * s * s, 0.3 * s)
+            })
+            .collect()
+    });
+    let played = |on: bool| {
+        let runtime = tiny_runtime_with(MotionDenoiserConfig {
+            standardise: Some(stats.clone()),
+            root_from_trajectory: on,
+            ..Default::default()
+        });
+        let options = GenerationOptions {
+            alpha: 1.0,
+            trajectory: TrajectorySource::Given(paths.clone()),
+            min_distance: 0.0,
+            leash: 0.0,
+            ..GenerationOptions::default()
+        };
+        one_thread(|| {
+            let mut generator = runtime.generator(&options).unwrap();
+            let played = generator.step([&rows[0], &rows[1]], 15).unwrap();
+            let control = generator.control().unwrap().clone();
+            (played, control)
+        })
+    };
+    let off_by = |(played, control): &([Vec<Vec<f32>>; 2], [Vec<[f32; TRAJ_DIM]>; 2])| {
+        let mut worst = 0.0f64;
+        for p in 0..2 {
+            assert_eq!(
+                control[p][..],
+                paths[p][..],
+                "alpha 1, no constraints: the given path"
+            );
+            for (row, path) in played[p].iter().zip(&control[p]) {
+                let dx = f64::from(row[ROOT.start] - path[0]);
+                let dz = f64::from(row[ROOT.start + 2] - path[1]);
+                worst = worst.max(dx.hypot(dz));
+            }
+            assert_eq!(played[p].len(), 15);
+        }
+        worst
+    };
+    let on = off_by(&played(true));
+    assert!(on < 1e-4, "root {on} m off the control path");
+    // Without it the random model's root goes where its weights put it.
+    let off = off_by(&played(false));
+    assert!(
+        off > 1e-2,
+        "root {off} m off the control path without the option"
+    );
 }

@@ -179,3 +179,25 @@ fn guidance_with_gamma_one_equals_the_conditional_pass_and_other_gammas_follow_t
         "guidance had no effect"
     );
 }
+
+#[test]
+fn root_from_trajectory_needs_the_trajectory_and_the_autoregressive_model() {
+    let ok = MotionDenoiserConfig {
+        root_from_trajectory: true,
+        ..tiny_config()
+    };
+    ok.validate().unwrap();
+    for bad in [
+        MotionDenoiserConfig {
+            trajectory: false,
+            ..ok.clone()
+        },
+        MotionDenoiserConfig {
+            architecture: dyad_model::MotionArchitecture::SequenceDual,
+            ..ok.clone()
+        },
+    ] {
+        let e = bad.validate().unwrap_err().to_string();
+        assert!(e.contains("`root_from_trajectory`"), "{e}");
+    }
+}

@@ -105,3 +105,25 @@ pub fn frames(
             .frames
     })
 }
+
+/// Statistics as `dyad prepare` would store them, from a made-up training clip with motion
+/// around a T-pose-like mean and log-mel-like speech.
+pub fn made_up_stats() -> dyad_data::dataset::FeatureStats {
+    let frames = 40;
+    let motion = (0..frames * dyad_data::layout::MOTION_DIM)
+        .map(|i| ((i * 37) % 101) as f32 / 101.0 * 0.2 + if i % 6 == 0 { 0.9 } else { 0.0 })
+        .collect();
+    let speech = (0..frames * dyad_data::layout::SPEECH_DIM)
+        .map(|i| -8.0 + ((i * 13) % 29) as f32 * 0.3)
+        .collect();
+    let clip = dyad_data::dataset::ClipData {
+        name: "train".into(),
+        split: dyad_data::dataset::Split::Train,
+        persons: vec![dyad_data::dataset::PersonTrack {
+            motion,
+            speech,
+            trajectory: vec![0.0; frames * dyad_data::layout::TRAJ_DIM],
+        }],
+    };
+    dyad_data::dataset::FeatureStats::from_clips(&[clip]).unwrap()
+}

@@ -129,7 +129,7 @@ fn the_lda_baselines_load_as_sequence_models_and_dual_insists_on_pairs() {
 }
 
 #[test]
-fn the_synthetic_benchmark_recipe_is_the_full_row_and_the_ablations_one_key_from_it() {
+fn the_synthetic_benchmark_recipe_is_the_full_row_and_the_ablations_one_choice_from_it() {
     use dyad_model::Schedule;
     let synth = |name: &str| {
         load(
@@ -149,12 +149,22 @@ fn the_synthetic_benchmark_recipe_is_the_full_row_and_the_ablations_one_key_from
         (0.01, 2.0)
     );
     assert_eq!(bench.train.max_steps, 2500);
+    // The root on the control path, and a trajectory model that samples smooth paths.
+    assert!(bench.model.root_from_trajectory);
+    assert_eq!(
+        (
+            bench.trajectory.transformer.d_model,
+            bench.trajectory.transformer.n_layers
+        ),
+        (64, 3)
+    );
     let full = synth("full");
     let mut renamed = bench.clone();
     renamed.experiment.name = "synth_full".into();
     assert_eq!(full, renamed);
     let wo_traj = synth("wo_traj");
     assert!(!wo_traj.model.trajectory);
+    assert!(!wo_traj.model.root_from_trajectory);
     assert_eq!(
         (wo_traj.diffusion, wo_traj.train),
         (full.diffusion.clone(), full.train.clone())
