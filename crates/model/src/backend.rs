@@ -12,7 +12,8 @@
 //! (the multi-device step runs on it in tests). A GPU device is checked where it is first used:
 //! Burn's device enumeration lists no device when no driver is installed (no Vulkan ICD, no
 //! `libcuda`) without panicking, and the first operation runs under `catch_unwind` with the
-//! panic message kept out of the terminal, so a broken driver also ends in one line.
+//! panic message kept out of the terminal, so a broken driver also ends in one line. On Linux
+//! `wgpu` is pinned to Vulkan (`wgpu_api`): its fallback to OpenGL ES hangs on Mesa.
 //!
 //! Off Flex the inference encoder runs Burn's own kernels ([`crate::Kernels::for_device`]):
 //! dyad's AMX/bf16x3 matmuls, its vectorised softmax/GELU and the batch split per rayon thread
@@ -199,19 +200,60 @@ fn no_device(backend: Backend, n: usize, found: usize) -> ModelError {
 
 #[cfg(feature = "wgpu")]
 fn wgpu_devices(n: usize) -> Result<Vec<Device>, ModelError> {
-    use burn::tensor::{DeviceKind, DeviceType};
+    use burn::tensor::DeviceType;
+    if n == 1 {
+        return Ok(vec![wgpu_default_device()?]);
+    }
     let found = quietly(|| Device::enumerate(DeviceType::Wgpu).into_vec())
         .map_err(|panic| first_use_failed(Backend::Wgpu, &panic))?;
     if found.len() < n {
         return Err(no_device(Backend::Wgpu, n, found.len()));
     }
-    Ok(if n == 1 {
-        // wgpu's own choice: a discrete GPU when there is one, else whatever adapter exists
-        // (lavapipe included).
-        vec![Device::wgpu(DeviceKind::DefaultDevice)]
+    Ok(found.into_iter().take(n).collect())
+}
+
+/// The graphics API of `--backend wgpu`: Vulkan on Linux, pinned. Without a Vulkan driver,
+/// wgpu's automatic choice falls back to OpenGL ES, and on Mesa's software GL (Debian 12,
+/// llvmpipe) the first operation panics in wgpu's own poll thread ("Could not lock adapter
+/// context"), out of reach of `catch_unwind`, and the process hangs (measured with
+/// `VK_ICD_FILENAMES` pointing at nothing). Pinned, a missing Vulkan driver is an error at
+/// initialisation. Elsewhere the automatic choice (Metal on macOS; Vulkan, then DX12 on
+/// Windows).
+#[cfg(feature = "wgpu")]
+fn wgpu_api() -> burn::tensor::wgpu::WgpuBackend {
+    use burn::tensor::wgpu::WgpuBackend;
+    if cfg!(target_os = "linux") {
+        WgpuBackend::Vulkan
     } else {
-        found.into_iter().take(n).collect()
-    })
+        WgpuBackend::Auto
+    }
+}
+
+/// wgpu's default adapter (a discrete GPU when there is one, else whatever adapter exists,
+/// lavapipe included) on [`wgpu_api`], initialised once per process: Burn refuses to
+/// initialise a runtime twice.
+#[cfg(feature = "wgpu")]
+fn wgpu_default_device() -> Result<Device, ModelError> {
+    static DEVICE: std::sync::OnceLock<Result<Device, String>> = std::sync::OnceLock::new();
+    DEVICE
+        .get_or_init(
+            || match quietly(|| Device::wgpu_options().graphics_api(wgpu_api()).init()) {
+                Ok(Ok(device)) => Ok(device),
+                Ok(Err(e)) => Err(e.to_string()),
+                Err(panic) => Err(panic),
+            },
+        )
+        .clone()
+        .map_err(|reason| {
+            let reason = reason.lines().next().unwrap_or("").trim().to_string();
+            backend_error(
+                "wgpu",
+                format!(
+                    "no device ({reason}): install or update the Vulkan driver (Mesa's \
+                     `mesa-vulkan-drivers` for lavapipe), or use --backend flex"
+                ),
+            )
+        })
 }
 
 #[cfg(not(feature = "wgpu"))]

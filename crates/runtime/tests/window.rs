@@ -423,7 +423,8 @@ fn with_root_from_trajectory_the_generated_root_walks_the_control_path() {
             (played, control)
         })
     };
-    let off_by = |(played, control): &([Vec<Vec<f32>>; 2], [Vec<[f32; TRAJ_DIM]>; 2])| {
+    type Window = ([Vec<Vec<f32>>; 2], [Vec<[f32; TRAJ_DIM]>; 2]);
+    let off_by = |(played, control): &Window| {
         let mut worst = 0.0f64;
         for p in 0..2 {
             assert_eq!(
