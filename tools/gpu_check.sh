@@ -8,6 +8,9 @@
 #    `cargo build --release --features cuda` made on a machine that can reach crates.io and
 #    copied to the GPU machine, which then needs no Rust toolchain). The same binary runs
 #    both sides (`--backend flex` and `--backend <gpu>`), so only the device differs.
+#    Then the device check: a tiny bench on the GPU backend (a missing driver ends here, in
+#    one line), and for wgpu on Linux the same with the Vulkan loader pointed at no driver,
+#    which must exit 1 with one line on stderr.
 # 1. Trains experiments/tiny.toml for 30 steps (dropout off: Flex draws its masks with dyad's
 #    kernel, a GPU with Burn's) on Flex and on the GPU from the same seed (the initial weights
 #    are drawn on Flex for every backend, the noise, steps and masks on the CPU), and compares
@@ -76,6 +79,20 @@ if ! "$dyad" bench --backend "$gpu" --size tiny --windows 1 --steps 1 --json >"$
 fi
 adapter=$(python3 -c 'import json,sys; print(json.load(open(sys.argv[1]))["backend"])' "$work/probe.json")
 echo "== device: $adapter"
+# A missing driver must be one line and exit 1, not a panic or a hang: for wgpu, the Vulkan
+# loader pointed at no driver (wgpu is pinned to Vulkan on Linux, crates/model/src/backend.rs).
+if [ "$gpu" = wgpu ] && [ "$(uname -s)" = Linux ]; then
+  rc=0
+  VK_ICD_FILENAMES=/nonexistent.json timeout 120 "$dyad" bench --backend wgpu --size tiny \
+    --windows 1 --steps 1 >/dev/null 2>"$work/no-driver.err" || rc=$?
+  lines=$(wc -l <"$work/no-driver.err")
+  echo "== no driver (VK_ICD_FILENAMES=/nonexistent.json): exit $rc, $lines line(s) on stderr"
+  sed 's/^/   /' "$work/no-driver.err"
+  if [ "$rc" != 1 ] || [ "$lines" != 1 ]; then
+    echo "error: a missing Vulkan driver must give one line and exit 1" >&2
+    exit 1
+  fi
+fi
 windows=${GPU_CHECK_WINDOWS:-10}
 batches=${GPU_CHECK_TRAIN_BATCHES:-64 256 1024}
 case "$adapter" in
