@@ -10,19 +10,23 @@ comparison is outside its tolerance. Pure Python (no numpy): it runs on a bare G
 
 Tolerances, and why:
 - Training, f32: the two runs start from the same weights (drawn on Flex for every backend)
-  and see the same batches, noise, steps and masks (drawn on the CPU); dropout is off. Step 1
-  differs only by the summation order of the kernels (f32 rounding, ~1e-6 relative), so it must
-  agree to 1e-4. Later steps drift further: AdamW's first updates are about +-lr for every
-  weight whatever its gradient's size, so a gradient near zero whose sign the rounding flips
-  moves a weight by 2 lr on one side only, and the differences compound over the steps. 2 % of
-  the loss over 30 steps is far above that drift (measured on lavapipe: see report.md in
-  the issue 26 note) and far below what a wrong kernel gives (a broken matmul or softmax moves
-  the step-1 loss by tens of percent).
+  and see the same batches, noise, steps and masks (drawn on the CPU); dropout is off. They
+  differ only by the kernels' summation order (f32 rounding, ~1e-7 relative at step 1), and
+  training amplifies that: measured on lavapipe (2026-12-21), the motion loss differs by
+  1.6e-7 at step 1, 2e-6 at step 5, 6.5e-5 at step 10, 2.9e-3 at step 15 and 2-5e-2 after
+  step 20 (a factor 30-45 per 5 steps), while the trajectory loss stays within 1e-6. The
+  same growth comes from Flex alone: `train.lr` changed by 1e-7 relative gives 9e-7 at step
+  10, 3.3e-5 at step 15 and 7e-4 at step 20. So the first 5 steps must agree to 1e-4: a wrong
+  forward kernel moves step 1 and a wrong gradient moves step 2 by far more than that. Over
+  all 30 steps the bound is 10 %: it only catches a training that goes wrong (diverges,
+  stalls, NaN). The report prints both figures.
 - Training, f16/bf16: each backend rounds to the half type in its own places (fused kernels,
   different accumulation), so the runs are compared against Flex at the same precision with
-  the half type's own rounding as the scale: step 1 within 1 % (f16, 11 significant bits) or
-  3 % (bf16, 8 bits), 5 % / 10 % over 30 steps. A device that cannot compute in the type must
-  refuse it with one clear line (Burn's `supports_dtype`); that counts as the expected result.
+  the half type's own rounding as the scale: steps 1-5 within 1 % (f16, 11 significant bits)
+  or 3 % (bf16, 8 bits), and 20 % / 30 % over 30 steps (the f32 run's chaotic growth, started
+  from the half type's larger step-1 difference). A device that cannot compute in the type
+  must refuse it with one clear line (Burn's `supports_dtype`); that counts as the expected
+  result.
 - Frames: both sides sample with the same CPU-drawn noise, so they differ only by f32 rounding
   carried through 8 diffusion steps per window and 40 auto-regressive windows (each window
   conditions on the last played frames). 6D rotation entries (in [-1, 1]) within 1e-2 and root
@@ -38,11 +42,12 @@ import sys
 import zipfile
 from array import array
 
-TRAIN_TOL = {  # precision: (step-1 relative, max relative over the 30 steps)
-    "f32": (1e-4, 2e-2),
-    "f16": (1e-2, 5e-2),
-    "bf16": (3e-2, 1e-1),
+TRAIN_TOL = {  # precision: (max relative over steps 1-5, max relative over the 30 steps)
+    "f32": (1e-4, 1e-1),
+    "f16": (1e-2, 2e-1),
+    "bf16": (3e-2, 3e-1),
 }
+EARLY_STEPS = 5
 ROT_TOL, ROOT_TOL = 1e-2, 1e-2  # 6D entries, metres
 ROT6D, ROOT = range(0, 390), range(390, 393)
 
@@ -108,7 +113,11 @@ def compare_training(work, gpu, precision):
         row.update(ok=refused and precision != "f32", refused=message)
         return row
     steps = min(len(ref["motion"]), len(got["motion"]))
-    first = max(rel(got[k][0], ref[k][0]) for k in ("motion", "trajectory"))
+    first = max(
+        rel(got[k][i], ref[k][i])
+        for k in ("motion", "trajectory")
+        for i in range(min(EARLY_STEPS, steps))
+    )
     worst = max(rel(got[k][i], ref[k][i]) for k in ("motion", "trajectory") for i in range(steps))
     finite = all(math.isfinite(v) for k in ("motion", "trajectory") for v in got[k])
     tol_first, tol_all = TRAIN_TOL[precision]
@@ -122,7 +131,7 @@ def compare_training(work, gpu, precision):
         gpu_valid=got["valid"],
         rel_first=first,
         rel_max=worst,
-        tol=f"{tol_first:g} step 1, {tol_all:g} all",
+        tol=f"{tol_first:g} steps 1-{EARLY_STEPS}, {tol_all:g} all",
         ok=finite and steps == 30 and first <= tol_first and worst <= tol_all,
     )
     return row
@@ -200,7 +209,7 @@ def main():
                 f"| {r['check']}: motion loss step 1 / 30, valid | "
                 f"{fmt(r['flex_first'])} / {fmt(r['flex_last'])}, {fmt(r['flex_valid'])} ({t[0]:.0f} s) | "
                 f"{fmt(r['gpu_first'])} / {fmt(r['gpu_last'])}, {fmt(r['gpu_valid'])} ({t[1]:.0f} s) | "
-                f"rel. step 1 {fmt(r['rel_first'], '.2e')}, max {fmt(r['rel_max'], '.2e')} | {r['tol']} | "
+                f"rel. steps 1-{EARLY_STEPS} {fmt(r['rel_first'], '.2e')}, max {fmt(r['rel_max'], '.2e')} | {r['tol']} | "
                 f"{'ok' if r['ok'] else 'FAIL'} |"
             )
         else:
