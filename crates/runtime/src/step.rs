@@ -100,21 +100,16 @@ impl MotionStep {
         self.model.config.future_frames
     }
 
-    /// The x0 estimate with its root x / z set to the control path's (`root_from_trajectory`):
-    /// through raw features, so a standardised model's root columns get the path's values.
+    /// The x0 estimate (model space) with its root x / z columns set to `x` and `z`, the
+    /// control path's in the model space (`root_from_trajectory`).
     ///
     /// # Shapes
-    /// - x0, output: `[batch, F, 395]` (the model's diffusion space); x, z: `[batch, F, 1]`
-    ///   (raw, window frame)
-    fn root_on_path(&self, x0: Tensor<3>, x: Tensor<3>, z: Tensor<3>) -> Tensor<3> {
+    /// - x0, output: `[batch, F, 395]`; x, z: `[batch, F, 1]`
+    fn root_on_path(x0: Tensor<3>, x: Tensor<3>, z: Tensor<3>) -> Tensor<3> {
         let [b, f, _] = x0.dims();
         let r = ROOT.start;
-        let raw = self
-            .model
-            .from_model_space(x0)
-            .slice_assign([0..b, 0..f, r..r + 1], x)
-            .slice_assign([0..b, 0..f, r + 2..r + 3], z);
-        self.model.to_model_space(raw)
+        x0.slice_assign([0..b, 0..f, r..r + 1], x)
+            .slice_assign([0..b, 0..f, r + 2..r + 3], z)
     }
 
     /// Generates the next F frames of the persons in `input.generate`. Each person's noise
@@ -181,9 +176,25 @@ impl MotionStep {
         let d = &self.device;
         let masked: Vec<bool> = persons.iter().map(|&i| input.partner_masked[i]).collect();
         let speech_masked: Vec<bool> = persons.iter().map(|&i| input.speech_masked[i]).collect();
+        // `root_from_trajectory`: the control path's x / z (window frame) in the model's
+        // diffusion space, `[b, F, 1]` each, written into every step's x0 estimate.
+        let control_xz = self.model.config.root_from_trajectory.then(|| {
+            let column = |c: usize, root: usize| {
+                let (mean, std) = match &self.model.config.standardise {
+                    Some(s) => (s.motion_mean[root], s.motion_std[root]),
+                    None => (0.0, 1.0),
+                };
+                let values = trajectory
+                    .chunks_exact(TRAJ_DIM)
+                    .map(|row| (row[c] - mean) / std)
+                    .collect();
+                tensor(values, [b, f, 1], d)
+            };
+            (column(0, ROOT.start), column(1, ROOT.start + 2))
+        });
         let conditions = MotionConditions {
             past_motion: tensor(past, [b, p, MOTION_DIM], d),
-            trajectory: tensor(trajectory.clone(), [b, f, TRAJ_DIM], d),
+            trajectory: tensor(trajectory, [b, f, TRAJ_DIM], d),
             speech: tensor(speech, [b, f, SPEECH_DIM], d),
             partner_motion: tensor(partner, [b, p, MOTION_DIM], d),
             partner_speech: tensor(partner_speech, [b, f, SPEECH_DIM], d),
@@ -207,23 +218,12 @@ impl MotionStep {
         };
         // The model's own inference path: with `cacheable_conditions` the condition tokens
         // are encoded once per window and each step runs only the step and x_t tokens.
-        // `root_from_trajectory`: the control path's x / z (window frame), `[b, F, 1]` each.
-        let control_xz = self.model.config.root_from_trajectory.then(|| {
-            let column = |c: usize| {
-                let values = trajectory
-                    .chunks_exact(TRAJ_DIM)
-                    .map(|row| row[c])
-                    .collect();
-                tensor(values, [b, f, 1], d)
-            };
-            (column(0), column(1))
-        });
         let mut predictor = self.model.predictor(&conditions, self.gamma)?;
         let mut x = noise(rngs);
         for t in (0..self.diffusion.steps()).rev() {
             let mut x0 = predictor.predict(x.clone(), constant_timestep(t, b, d))?;
             if let Some((cx, cz)) = &control_xz {
-                x0 = self.root_on_path(x0, cx.clone(), cz.clone());
+                x0 = Self::root_on_path(x0, cx.clone(), cz.clone());
             }
             let z = if t == 0 {
                 Tensor::zeros([b, f, MOTION_DIM], d)
