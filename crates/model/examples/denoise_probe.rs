@@ -11,7 +11,7 @@
 //! Jitter is reported as a ratio to the ground truth's, for the first and the last 15 frames
 //! of the window. No guidance (gamma 1); windows are the self-primary ones of validation.
 //!
-//! `denoise_probe <run|checkpoint|bundle> <cache> [windows]` (build: `cargo build --workspace
+//! `denoise_probe <run|checkpoint|bundle> <cache> [windows] [test|train]` (build: `cargo build --workspace
 //! --examples`; run `target/debug/examples/denoise_probe`).
 
 use std::path::PathBuf;
@@ -127,7 +127,12 @@ fn main() {
         .expect("a diffusion config");
     let (p, f) = (model.config.past_frames, model.config.future_frames);
     let cache = Cache::open(&cache_path, None).expect("a prepared cache");
-    let clips = Arc::new(cache.load_clips(Some(Split::Test)).expect("test clips"));
+    let split = match args.get(4).map(String::as_str) {
+        None | Some("test") => Split::Test,
+        Some("train") => Split::Train,
+        Some(other) => panic!("split `{other}`: test or train"),
+    };
+    let clips = Arc::new(cache.load_clips(Some(split)).expect("clips of the split"));
     let config = WindowConfig {
         past: p,
         future: f,
@@ -235,13 +240,74 @@ fn main() {
                 ]
             }),
         };
+        // One step from the ground truth, as for the motion model: does G_traj read x_t?
+        let gt_pair = stack(&items, f, 2 * TRAJ_DIM, |i| &i.pair_trajectory_future, d);
+        let gt_pair_v = values(&gt_pair);
+        println!("G_traj one step from the ground truth (x/z columns of both persons, metres):");
+        println!("  t  alpha_bar  mse_xz      passthrough   mse (model space, all columns)");
+        let mut rng = ChaCha8Rng::seed_from_u64(4);
+        for t in 0..diffusion.steps() {
+            let eps = gaussian(&mut rng, [b, f, 2 * TRAJ_DIM], d);
+            let tt = constant_timestep(t, b, d);
+            let x_t = diffusion.q_sample(traj.to_model_space(gt_pair.clone()), tt.clone(), eps);
+            let ab = f64::from(diffusion.alpha_bar()[t]);
+            let ident = values(&traj.from_model_space(x_t.clone().div_scalar(ab.sqrt() as f32)));
+            let out = traj.forward(x_t.clone(), tt.clone(), &tc).expect("forward");
+            let x0_model = diffusion.x0_from_output(x_t, out, tt);
+            // The training loss's view: MSE over all 16 columns in the model's space.
+            let model_mse = (x0_model.clone() - traj.to_model_space(gt_pair.clone()))
+                .square()
+                .mean()
+                .into_scalar::<f32>() as f64;
+            let x0 = values(&traj.from_model_space(x0_model));
+            let (mut ee, mut ek, mut kk) = (0.0, 0.0, 0.0);
+            for (k, ((x, g), i)) in x0.iter().zip(&gt_pair_v).zip(&ident).enumerate() {
+                if k % TRAJ_DIM < 2 {
+                    let (err, e) = (f64::from(x - g), f64::from(i - g));
+                    ee += err * err;
+                    ek += err * e;
+                    kk += e * e;
+                }
+            }
+            println!(
+                "  {t}  {ab:.4}     {:.3e}   {:.3}         {model_mse:.3e}",
+                ee / (b * f * 4) as f64,
+                ek / kk
+            );
+        }
         let mut rng = ChaCha8Rng::seed_from_u64(5);
         let out = diffusion
             .sample([b, f, 2 * TRAJ_DIM], &mut rng, d, |x_t, t| {
                 traj.forward(x_t, t, &tc)
             })
             .expect("trajectory sample");
+        let out = traj.from_model_space(out);
         let gt_tr = stack(&items, f, TRAJ_DIM, |i| &i.trajectory, d);
+        // Floor speed of both persons' paths (m/s at 30 fps): mean and the standing
+        // fraction (< 0.05 m/s, the battery's threshold, unsmoothed here).
+        let speeds = |v: &[f32]| {
+            let (mut sum, mut still, mut n) = (0.0, 0usize, 0usize);
+            for bb in 0..b {
+                for ff in 1..f {
+                    for person in 0..2 {
+                        let at = |k: usize, c: usize| {
+                            f64::from(v[(bb * f + k) * 2 * TRAJ_DIM + person * TRAJ_DIM + c])
+                        };
+                        let speed =
+                            30.0 * (at(ff, 0) - at(ff - 1, 0)).hypot(at(ff, 1) - at(ff - 1, 1));
+                        sum += speed;
+                        still += usize::from(speed < 0.05);
+                        n += 1;
+                    }
+                }
+            }
+            (sum / n as f64, still as f64 / n as f64)
+        };
+        let (vs, ss) = (speeds(&values(&out)), speeds(&gt_pair_v));
+        println!(
+            "G_traj sample: floor speed {:.3} m/s, standing {:.3} (gt {:.3} m/s, {:.3})",
+            vs.0, vs.1, ss.0, ss.1
+        );
         let own = out.narrow(2, 0, TRAJ_DIM);
         let (o, g) = (values(&own), values(&gt_tr));
         let d3 = |v: &[f32]| {

@@ -38,9 +38,9 @@ use crate::batch_split::{chunk_count, try_split_batch};
 use crate::error::{ModelError, check_shape, ensure};
 use crate::options::{DEFAULT_FUTURE_FRAMES, DEFAULT_PAST_FRAMES, MotionOptions};
 use crate::sequence::MotionArchitecture;
+use crate::standardise::{destandardised, standardised};
 use crate::tokens::{NullableTokenGroup, TokenGroup, null_token, with_null};
 use burn::module::Param;
-use burn::tensor::TensorData;
 use dyad_data::dataset::FeatureStats;
 use dyad_data::layout::{MOTION_DIM, SPEECH_DIM, TRAJ_DIM};
 
@@ -339,20 +339,6 @@ impl MotionConditions {
     }
 }
 
-/// `[1, 1, width]` tensor of `values` on `device`.
-fn row_tensor(values: &[f32], device: &Device) -> Tensor<3> {
-    Tensor::from_data(
-        TensorData::new(values.to_vec(), [1, 1, values.len()]),
-        device,
-    )
-}
-
-/// `(x - mean) / std` along the last axis.
-fn standardised(x: Tensor<3>, mean: &[f32], std: &[f32]) -> Tensor<3> {
-    let device = x.device();
-    (x - row_tensor(mean, &device)) / row_tensor(std, &device)
-}
-
 /// G_m: predicts the clean future motion of one person (x0) from `x_t` and the conditions.
 #[derive(Module, Debug)]
 pub struct MotionDenoiser {
@@ -405,10 +391,7 @@ impl MotionDenoiser {
     pub fn from_model_space(&self, motion: Tensor<3>) -> Tensor<3> {
         match &self.config.standardise {
             None => motion,
-            Some(s) => {
-                let device = motion.device();
-                motion * row_tensor(&s.motion_std, &device) + row_tensor(&s.motion_mean, &device)
-            }
+            Some(s) => destandardised(motion, &s.motion_mean, &s.motion_std),
         }
     }
 

@@ -151,6 +151,16 @@ pub struct TrajectoryOptions {
     /// condition group ([`TrajectoryModelConfig::anchor`]; issue 23). On by default; a stored
     /// model config without the key (before issue 23) loads with it off.
     pub anchor: bool,
+    /// Standardised paths and speech ([`TrajectoryModelConfig::standardise`],
+    /// [`crate::path_stats`]): the trainer measures the path statistics on its training
+    /// windows and takes the speech statistics of the caches. Off by default (the paper's
+    /// model reads raw features); stored model configs without the key load raw.
+    pub standardise: bool,
+    /// The skip gate ([`TrajectoryModelConfig::skip_gate`], [`crate::trajectory`]'s docs):
+    /// the x0 prediction is the readout plus a learned per-step, per-column share of `x_t`.
+    /// Off by default (the paper's model); stored model configs without the key load
+    /// without it.
+    pub skip_gate: bool,
 }
 
 impl Default for TrajectoryOptions {
@@ -167,12 +177,15 @@ impl Default for TrajectoryOptions {
             cacheable_conditions: false,
             target_mask_probability: 0.5,
             anchor: true,
+            standardise: false,
+            skip_gate: false,
         }
     }
 }
 
 impl TrajectoryOptions {
-    /// The trajectory model's config for windows of `past_frames` + `future_frames`.
+    /// The trajectory model's config for windows of `past_frames` + `future_frames`. With
+    /// `standardise` on, the caller (the trainer) fills in the statistics.
     pub fn config(&self, past_frames: usize, future_frames: usize) -> TrajectoryModelConfig {
         TrajectoryModelConfig {
             transformer: self.transformer.clone(),
@@ -181,6 +194,8 @@ impl TrajectoryOptions {
             token_vocab: self.token_vocab,
             cacheable_conditions: self.cacheable_conditions,
             anchor: self.anchor,
+            standardise: None,
+            skip_gate: self.skip_gate,
         }
     }
 }
@@ -256,11 +271,18 @@ mod tests {
             cacheable_conditions: true,
             target_mask_probability: 0.25,
             anchor: false,
+            standardise: true,
+            skip_gate: true,
         };
         let config = fields(options.config(2, 6));
         for (key, value) in fields(&options) {
             if key == "target_mask_probability" {
                 assert!(!config.contains_key(&key), "a training option");
+                continue;
+            }
+            if key == "standardise" {
+                // The statistics come from the data; the trainer fills them in.
+                assert_eq!(config[&key], serde_json::Value::Null);
                 continue;
             }
             assert_eq!(config.get(&key), Some(&value), "{key}");

@@ -264,7 +264,11 @@ impl TrajectoryPredictor<'_> {
             State::Cached(cache) => {
                 self.model.check_sample(&x_t, &t, self.batch)?;
                 let p = self.model.config.past_frames;
-                Ok(self.model.backbone.forward_cached(x_t, t, cache, p))
+                let out = self
+                    .model
+                    .backbone
+                    .forward_cached(x_t.clone(), t.clone(), cache, p);
+                Ok(self.model.skipped(out, x_t, t))
             }
         }
     }

@@ -16,11 +16,23 @@
 //! `[step | past A | past B | speech A | speech B | activity | target A | target B |
 //! anchor A | anchor B | x_t]` (no anchor tokens without the anchor groups).
 //!
+//! ## The skip gate (issue 24, `trajectory.skip_gate`)
+//! The readout alone has to carry `x_t` through the encoder to the output, and the trained
+//! small models did not learn to: the probe of `docs/training.md` measured G_traj's x0 error
+//! as flat from 60 % noise down to 1 % (it predicts the conditional mean, a slow creep where
+//! the data stands or walks). With the gate, the prediction is `F + g(t) * x_t`: `g(t)`
+//! `[batch, 1, 16]` is a `Linear(d_model -> 16)` of the step token (zero at initialisation,
+//! so a new model starts as the plain readout), a per-step, per-column share of the noisy
+//! input that the model learns (near 1 where the noise is small, near 0 where it is pure
+//! noise). It is an in-model, learned form of the skip connection of Karras et al.'s
+//! preconditioning (`diffusion.precondition`, whose fixed `c_skip` applies to both models).
+//!
 //! Why the anchor (issue 23): the runtime re-centres every window on a person's last
 //! position, so without it nothing in G_traj's inputs says where the pair began; with it the
 //! model sees how far and in which direction each person is from its start.
 
 use burn::module::Module;
+use burn::nn::{Initializer, Linear, LinearConfig};
 use burn::tensor::{Bool, Device, Int, Tensor, TensorData};
 use serde::{Deserialize, Serialize};
 
@@ -28,6 +40,8 @@ use crate::backbone::{Backbone, TransformerConfig};
 use crate::batch_split::{chunk_count, try_split_batch};
 use crate::error::{ModelError, check_shape, ensure};
 use crate::options::{DEFAULT_FUTURE_FRAMES, DEFAULT_PAST_FRAMES, TrajectoryOptions};
+use crate::path_stats::PathStats;
+use crate::standardise::{destandardised, standardised};
 use crate::tokens::{NullableTokenGroup, TokenGroup};
 use dyad_data::layout::{MEL, SPEECH_DIM, TOKEN, TRAJ_DIM};
 
@@ -55,6 +69,15 @@ pub struct TrajectoryModelConfig {
     /// issue 23) load with it off.
     #[serde(default)]
     pub anchor: bool,
+    /// Training statistics the model standardises its paths and speech with
+    /// ([`crate::path_stats`]; [`TrajectoryOptions::standardise`] asks for them); `None`: raw
+    /// features (every checkpoint before issue 24's `trajectory.standardise`).
+    #[serde(default)]
+    pub standardise: Option<PathStats>,
+    /// As [`TrajectoryOptions::skip_gate`] (module docs, "The skip gate"); stored model
+    /// configs without the key (before issue 24) load without it.
+    #[serde(default)]
+    pub skip_gate: bool,
 }
 
 impl Default for TrajectoryModelConfig {
@@ -88,7 +111,11 @@ impl TrajectoryModelConfig {
             "trajectory.future_frames",
             self.future_frames,
             "must be > 0",
-        )
+        )?;
+        match &self.standardise {
+            Some(stats) => stats.validate(),
+            None => Ok(()),
+        }
     }
 
     /// Builds the model.
@@ -116,6 +143,12 @@ impl TrajectoryModelConfig {
                     TokenGroup::new(TRAJ_DIM, d, device),
                     TokenGroup::new(TRAJ_DIM, d, device),
                 ]
+            }),
+            // Zero weights: a new model starts as the plain readout.
+            skip: self.skip_gate.then(|| {
+                LinearConfig::new(d, 2 * TRAJ_DIM)
+                    .with_initializer(Initializer::Zeros)
+                    .init(device)
             }),
             config: self.clone(),
         })
@@ -228,13 +261,17 @@ pub struct TrajectoryModel {
     pub target: [NullableTokenGroup; 2],
     /// Anchor groups of A and B (absent in models before issue 23).
     pub anchor: Option<[TokenGroup; 2]>,
+    /// The skip gate `d_model -> 16` on the step token (absent without
+    /// [`TrajectoryModelConfig::skip_gate`]; module docs).
+    pub skip: Option<Linear>,
     /// The config it was built from.
     #[module(skip)]
     pub config: TrajectoryModelConfig,
 }
 
 impl TrajectoryModel {
-    /// Predicts x0.
+    /// Predicts x0 (in the model's diffusion space: standardised paths for a model with
+    /// [`TrajectoryModelConfig::standardise`]; the conditions are always raw).
     ///
     /// # Shapes
     /// - x_t: `[batch, F, 16]`
@@ -251,7 +288,10 @@ impl TrajectoryModel {
             let tokens = self.condition_tokens(c)?;
             self.check_sample(&x_t, &t, c.batch())?;
             let (p, cacheable) = (self.config.past_frames, self.config.cacheable_conditions);
-            Ok(self.backbone.forward(x_t, t, tokens, p, cacheable))
+            let out = self
+                .backbone
+                .forward(x_t.clone(), t.clone(), tokens, p, cacheable);
+            Ok(self.skipped(out, x_t, t))
         };
         if chunk_count(&x_t.device(), batch) == 1 {
             return whole(x_t, t, c);
@@ -267,6 +307,23 @@ impl TrajectoryModel {
                 &c.narrow_batch(start, len),
             )
         })
+    }
+
+    /// The readout plus the skip gate's share of `x_t` (module docs; the readout unchanged
+    /// without the gate).
+    ///
+    /// # Shapes
+    /// - out, x_t: `[batch, F, 16]`
+    /// - t: `[batch]`
+    /// - output: `[batch, F, 16]`
+    pub(crate) fn skipped(&self, out: Tensor<3>, x_t: Tensor<3>, t: Tensor<1, Int>) -> Tensor<3> {
+        match &self.skip {
+            None => out,
+            Some(gate) => {
+                let g = gate.forward(self.backbone.timestep.forward(t));
+                out + g * x_t
+            }
+        }
     }
 
     /// Checks `x_t` `[batch, F, 16]` and `t` `[batch]`.
@@ -302,11 +359,29 @@ impl TrajectoryModel {
 
         let (past_pos, future_pos) = (self.backbone.positions(0, p), self.backbone.positions(p, f));
         let mut tokens = Vec::with_capacity(7);
-        for (group, past) in self.past.iter().zip(&c.past) {
-            tokens.push(group.forward(past.clone()) + past_pos.clone());
+        let stats = config.standardise.as_ref();
+        // A person's path rows (past, anchor) in the model's space.
+        let path_in = |person: usize, x: Tensor<3>| match stats {
+            None => x,
+            Some(s) => {
+                let (mean, std) = s.person(person);
+                standardised(x, mean, std)
+            }
+        };
+        for (person, (group, past)) in self.past.iter().zip(&c.past).enumerate() {
+            tokens.push(group.forward(path_in(person, past.clone())) + past_pos.clone());
         }
         for (group, speech) in self.speech.iter().zip(&c.speech) {
-            let speech = speech.clone().select(2, keep.clone());
+            let speech = match stats {
+                None => speech.clone(),
+                // The token column is an index: its mean 0 / std 1 keep it one.
+                Some(s) => {
+                    let (mut mean, mut std) = (s.speech_mean.clone(), s.speech_std.clone());
+                    (mean[TOKEN], std[TOKEN]) = (0.0, 1.0);
+                    standardised(speech.clone(), &mean, &std)
+                }
+            };
+            let speech = speech.select(2, keep.clone());
             tokens.push(group.forward(speech) + future_pos.clone());
         }
         let activity = c
@@ -315,8 +390,15 @@ impl TrajectoryModel {
             .div_scalar(ACTIVITY_MAX)
             .reshape([b, 1, 1]);
         tokens.push(self.activity.forward(activity));
+        let target_all = match stats {
+            None => c.target.clone(),
+            Some(s) => {
+                let (mean, std) = s.target();
+                standardised(c.target.clone().reshape([b, 1, 4]), &mean, &std).reshape([b, 2, 2])
+            }
+        };
         for (person, group) in self.target.iter().enumerate() {
-            let target = c.target.clone().narrow(1, person, 1);
+            let target = target_all.clone().narrow(1, person, 1);
             let mask = c
                 .target_masked
                 .as_ref()
@@ -324,11 +406,39 @@ impl TrajectoryModel {
             tokens.push(group.forward(target, mask.as_ref()));
         }
         if let (Some(groups), Some(anchor)) = (&self.anchor, &c.anchor) {
-            for (group, a) in groups.iter().zip(anchor) {
-                tokens.push(group.forward(a.clone()));
+            for (person, (group, a)) in groups.iter().zip(anchor).enumerate() {
+                tokens.push(group.forward(path_in(person, a.clone())));
             }
         }
         Ok(tokens)
+    }
+
+    /// True when the model works on standardised paths ([`crate::path_stats`]).
+    pub fn is_standardised(&self) -> bool {
+        self.config.standardise.is_some()
+    }
+
+    /// Raw pair paths -> the model's diffusion space (standardised, or unchanged for a raw
+    /// model).
+    ///
+    /// # Shapes
+    /// - paths, output: `[batch, frames, 16]`
+    pub fn to_model_space(&self, paths: Tensor<3>) -> Tensor<3> {
+        match &self.config.standardise {
+            None => paths,
+            Some(s) => standardised(paths, &s.path_mean, &s.path_std),
+        }
+    }
+
+    /// The model's diffusion space -> raw pair paths (the inverse of [`Self::to_model_space`]).
+    ///
+    /// # Shapes
+    /// - paths, output: `[batch, frames, 16]`
+    pub fn from_model_space(&self, paths: Tensor<3>) -> Tensor<3> {
+        match &self.config.standardise {
+            None => paths,
+            Some(s) => destandardised(paths, &s.path_mean, &s.path_std),
+        }
     }
 
     /// Whether the model reads each person's anchor ([`TrajectoryModelConfig::anchor`]).

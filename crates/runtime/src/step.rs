@@ -369,6 +369,8 @@ impl TrajectoryStep {
             .sample([1, f, 2 * TRAJ_DIM], rng, d, |x_t, t| {
                 predictor.predict(x_t, t)
             })?;
+        // Back from the model's diffusion space (standardised paths) to the window frame.
+        let x0 = self.model.from_model_space(x0);
         let mut values: Vec<f32> = x0
             .into_data()
             .try_to_vec::<f32>()

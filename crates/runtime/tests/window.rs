@@ -450,3 +450,64 @@ fn with_root_from_trajectory_the_generated_root_walks_the_control_path() {
         "root {off} m off the control path without the option"
     );
 }
+
+#[test]
+fn a_standardised_trajectory_model_samples_paths_in_the_window_frame_not_its_own_space() {
+    // Issue 24 (`trajectory.standardise`): the trajectory model's diffusion runs on
+    // standardised paths, so the step must map its sample back. Statistics that put A's x
+    // at 50 m with a 1 cm std make the difference plain: a de-standardised sample is within
+    // centimetres of 50 m, one left in the model's space is near 0.
+    use burn::tensor::Device;
+    use dyad_model::{DiffusionConfig, PathStats, TrajectoryModelConfig, TransformerConfig};
+    use dyad_runtime::step::{TrajectoryStep, TrajectoryStepInput};
+    use rand::SeedableRng;
+    let device = Device::flex();
+    let (mut mean, mut std) = (vec![0.0f32; 2 * TRAJ_DIM], vec![1.0f32; 2 * TRAJ_DIM]);
+    (mean[0], std[0]) = (50.0, 0.01);
+    let config = TrajectoryModelConfig {
+        transformer: TransformerConfig {
+            d_model: 16,
+            n_heads: 2,
+            n_layers: 1,
+            d_ff: 32,
+            dropout: 0.0,
+        },
+        token_vocab: 16,
+        standardise: Some(PathStats {
+            rows: 1,
+            path_mean: mean,
+            path_std: std,
+            speech_mean: vec![0.0; SPEECH_DIM],
+            speech_std: vec![1.0; SPEECH_DIM],
+        }),
+        ..Default::default()
+    };
+    let (p, f) = (config.past_frames, config.future_frames);
+    let step = TrajectoryStep {
+        model: config.init(&device).unwrap(),
+        diffusion: DiffusionConfig::default().init().unwrap(),
+        device,
+    };
+    let still = vec![trajectory_row(0.0, 0.0, 0.0); p];
+    let partner = vec![trajectory_row(1.0, 0.0, 0.0); p];
+    let words = speech(&voice(3.0, 16_000, 200.0, 0.0), f);
+    let input = TrajectoryStepInput {
+        past: [&still, &partner],
+        speech: [&words, &words],
+        activity: 1.0,
+        anchor: [still[0], partner[0]],
+        target: [None, None],
+        origin: 0,
+    };
+    let [a, _] = step
+        .run(&input, &mut rand_chacha::ChaCha8Rng::seed_from_u64(3))
+        .unwrap();
+    assert_eq!(a.len(), f);
+    for row in &a {
+        assert!(
+            (row[0] - 50.0).abs() < 0.5,
+            "A's x {} (50 m expected)",
+            row[0]
+        );
+    }
+}

@@ -235,13 +235,9 @@ pub fn trajectory_objective(
     );
     let batch = TrajectoryBatch::new(&items[range.clone()], device);
     let b = batch.future.dims()[0];
-    let (x_t, t) = noised(
-        diffusion,
-        batch.future.clone(),
-        draws,
-        range.clone(),
-        device,
-    );
+    // The diffusion runs in the model's space (standardised paths of a standardised model).
+    let target = model.to_model_space(batch.future);
+    let (x_t, t) = noised(diffusion, target.clone(), draws, range.clone(), device);
     let conditions = TrajectoryConditions {
         past: batch.past,
         speech: batch.speech,
@@ -256,8 +252,8 @@ pub fn trajectory_objective(
     };
     let output = model.forward(x_t.clone(), t.clone(), &conditions)?;
     let x0 = diffusion.x0_from_output(x_t, output, t);
-    let per_sample = per_sample_mse(x0.clone(), batch.future.clone());
-    let l = trajectory_loss(x0, batch.future)?;
+    let per_sample = per_sample_mse(x0.clone(), target.clone());
+    let l = trajectory_loss(x0, target)?;
     Ok(Objective {
         total: l.total,
         terms: vec![("traj_a", l.person_a), ("traj_b", l.person_b)],

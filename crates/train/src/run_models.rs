@@ -19,7 +19,9 @@ use dyad_data::skeleton::Skeleton;
 use dyad_model::stored::{
     CODEBOOK, FeatureLayout, InferenceManifest, MANIFEST, MANIFEST_FORMAT, rig_description,
 };
-use dyad_model::{ModelError, MotionDenoiser, MotionDenoiserConfig, TrajectoryModel};
+use dyad_model::{
+    ModelError, MotionDenoiser, MotionDenoiserConfig, TrajectoryModel, TrajectoryModelConfig,
+};
 
 use crate::checkpoint::{Architecture, Checkpoint, CheckpointState, CheckpointWriter};
 use crate::config::{ExperimentConfig, ModelKind};
@@ -44,6 +46,15 @@ fn motion_config(config: &ExperimentConfig, data: &DataForInference) -> MotionDe
     }
 }
 
+/// The trajectory model a config asks for, with the data's path statistics when the config
+/// standardises it.
+fn trajectory_config(config: &ExperimentConfig, data: &DataForInference) -> TrajectoryModelConfig {
+    TrajectoryModelConfig {
+        standardise: data.path_stats.clone(),
+        ..config.trajectory_model()
+    }
+}
+
 /// The architecture a config asks for on `data` (compared with a checkpoint's on resume).
 pub(crate) fn architecture(config: &ExperimentConfig, data: &DataForInference) -> Architecture {
     Architecture {
@@ -52,7 +63,7 @@ pub(crate) fn architecture(config: &ExperimentConfig, data: &DataForInference) -
             .then(|| motion_config(config, data)),
         trajectory: config
             .trains(ModelKind::Trajectory)
-            .then(|| config.trajectory_model()),
+            .then(|| trajectory_config(config, data)),
         diffusion_steps: config.diffusion.steps,
     }
 }
@@ -81,7 +92,7 @@ impl Models {
                 motion_config(config, data).init(d)
             })?,
             trajectory: init_trained(config, device, ModelKind::Trajectory, 1, |d| {
-                config.trajectory_model().init(d)
+                trajectory_config(config, data).init(d)
             })?,
         })
     }

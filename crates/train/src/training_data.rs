@@ -16,8 +16,9 @@ use std::sync::Arc;
 use dyad_data::audio::extractor::FeatureConfig;
 use dyad_data::dataset::prepare::{PrepareConfig, open_verified};
 use dyad_data::dataset::{ClipData, FeatureStats, MixedDataset, Split, WindowDataset, WindowItem};
+use dyad_model::PathStats;
 
-use crate::config::{ClipFilter, ExperimentConfig, SourceConfig};
+use crate::config::{ClipFilter, ExperimentConfig, ModelKind, SourceConfig};
 use crate::error::{Cause, TrainError};
 
 /// Held-out windows of one source.
@@ -61,6 +62,10 @@ pub struct DataForInference {
     /// With `model.standardise`: the feature statistics of the sources' caches, pooled over
     /// the distinct caches by frame count ([`FeatureStats::pooled`]); `None` otherwise.
     pub stats: Option<FeatureStats>,
+    /// With `trajectory.standardise` (and a trained trajectory model): G_traj's path
+    /// statistics over evenly spaced two-person training windows, with the pooled caches'
+    /// speech statistics ([`dyad_model::path_stats`]); `None` otherwise.
+    pub path_stats: Option<PathStats>,
 }
 
 /// The activity levels of `windows`' two-person clips (one per clip).
@@ -72,6 +77,11 @@ fn pair_activity(windows: &WindowDataset) -> Vec<f32> {
         .filter(|(clip, _)| clip.persons.len() >= 2)
         .map(|(_, &level)| level)
         .collect()
+}
+
+/// Whether the run trains a trajectory model on standardised paths.
+fn trajectory_standardised(config: &ExperimentConfig) -> bool {
+    config.trajectory.standardise && config.trains(ModelKind::Trajectory)
 }
 
 /// The items of `items` whose partner is a real second person. The trajectory model learns
@@ -136,11 +146,18 @@ pub fn load(config: &ExperimentConfig) -> Result<TrainingData, TrainError> {
             ));
         }
         let cache = open_verified(&source.path).map_err(|e| source_cause(source, e))?;
-        if config.model.standardise {
+        let key = if config.model.standardise {
+            Some("model.standardise")
+        } else {
+            trajectory_standardised(config).then_some("trajectory.standardise")
+        };
+        if let Some(key) = key {
             let Some(s) = &cache.header.stats else {
                 return Err(source_error(
                     source,
-                    "model.standardise is on but this cache has no feature statistics (it was prepared by a dyad before they were added); re-run `dyad prepare` for it, or set model.standardise = false",
+                    format!(
+                        "{key} is on but this cache has no feature statistics (it was prepared by a dyad before they were added); re-run `dyad prepare` for it, or set {key} = false"
+                    ),
                 ));
             };
             let dir = std::fs::canonicalize(&cache.dir).unwrap_or_else(|_| cache.dir.clone());
@@ -190,6 +207,7 @@ pub fn load(config: &ExperimentConfig) -> Result<TrainingData, TrainError> {
                 activity_mean: 0.0,
                 activity_median: None,
                 stats: None,
+                path_stats: None,
             });
         }
         mixed.push((train, source.weight));
@@ -232,9 +250,9 @@ pub fn load(config: &ExperimentConfig) -> Result<TrainingData, TrainError> {
         n => n,
     };
     let mut inference = inference.expect("validated: at least one source, each loaded above");
-    if config.model.standardise {
+    if config.model.standardise || trajectory_standardised(config) {
         let parts: Vec<&FeatureStats> = stats.iter().map(|(_, s)| s).collect();
-        let pooled = FeatureStats::pooled(&parts).map_err(|e| TrainError::Data {
+        let mut pooled = FeatureStats::pooled(&parts).map_err(|e| TrainError::Data {
             source_name: config.data.sources[0].name.clone(),
             path: config.data.sources[0].path.clone(),
             message: format!(
@@ -242,15 +260,33 @@ pub fn load(config: &ExperimentConfig) -> Result<TrainingData, TrainError> {
             ),
             cause: None,
         })?;
-        let mut pooled = pooled;
-        if config.model.standardise_root {
-            let items = crate::root_stats::sampled_windows(mixed.iter().map(|(d, _)| d));
-            crate::root_stats::standardise_root(
-                &mut pooled,
-                crate::root_stats::window_rows(&items),
-            );
+        let items = crate::root_stats::sampled_windows(mixed.iter().map(|(d, _)| d));
+        if trajectory_standardised(config) {
+            let pairs = paired(&items);
+            let rows = pairs.iter().flat_map(|i| {
+                [
+                    i.pair_trajectory_past.as_slice(),
+                    i.pair_trajectory_future.as_slice(),
+                ]
+            });
+            let path =
+                PathStats::from_rows(rows, pooled.speech_mean.clone(), pooled.speech_std.clone());
+            inference.path_stats = Some(path.ok_or_else(|| TrainError::Data {
+                source_name: config.data.sources[0].name.clone(),
+                path: config.data.sources[0].path.clone(),
+                message: "trajectory.standardise is on but no source has two-person training windows to measure the paths on".into(),
+                cause: None,
+            })?);
         }
-        inference.stats = Some(pooled);
+        if config.model.standardise {
+            if config.model.standardise_root {
+                crate::root_stats::standardise_root(
+                    &mut pooled,
+                    crate::root_stats::window_rows(&items),
+                );
+            }
+            inference.stats = Some(pooled);
+        }
     }
     if !levels.is_empty() {
         let sum: f64 = levels.iter().map(|&l| f64::from(l)).sum();

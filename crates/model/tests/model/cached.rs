@@ -4,7 +4,7 @@
 //! numbers and their checkpoints.
 
 use burn::module::Module;
-use burn::tensor::{Device, Int, Tensor};
+use burn::tensor::{Device, Int, Tensor, TensorData};
 use dyad_model::{
     ConditionTokens, DiffusionConfig, InferencePath, MotionDenoiser, MotionDenoiserConfig,
     TrajectoryModelConfig, TransformerConfig, noise,
@@ -252,9 +252,16 @@ fn cached_trajectory_window_equals_the_masked_full_forward() {
         },
         token_vocab: 16,
         cacheable_conditions: true,
+        skip_gate: true,
         ..Default::default()
     };
-    let model = config.init(&device).unwrap();
+    let mut model = config.init(&device).unwrap();
+    // A gate away from its zero start, so both paths must add their share of x_t.
+    let gate = model.skip.as_mut().unwrap();
+    gate.bias = Some(burn::module::Param::from_tensor(Tensor::<1>::from_data(
+        TensorData::new((0..16).map(|k| 0.1 * k as f32).collect::<Vec<f32>>(), [16]),
+        &device,
+    )));
     let mut rng = ChaCha8Rng::seed_from_u64(7);
     let c =
         trajectory_window_conditions(&mut rng, &[4.0, 4.0], &[false, true, true, false], &device);

@@ -1,10 +1,11 @@
 //! The trajectory model: shapes, target masking, gradients, and the loss.
 
+use burn::module::Module;
 use burn::tensor::{Bool, Device, Tensor, TensorData};
 use dyad_model::{
     TrajectoryConditions, TrajectoryModelConfig, TransformerConfig, noise, trajectory_loss,
 };
-use rand::{Rng, SeedableRng};
+use rand::{Rng, RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
 use crate::losses::DeadParameters;
@@ -24,6 +25,8 @@ fn tiny() -> TrajectoryModelConfig {
         token_vocab: 16,
         cacheable_conditions: false,
         anchor: true,
+        standardise: None,
+        skip_gate: false,
     }
 }
 
@@ -108,6 +111,170 @@ fn the_anchor_reaches_the_output_and_a_model_without_it_ignores_it() {
     map.remove("anchor");
     let read: TrajectoryModelConfig = serde_json::from_value(map.into()).unwrap();
     assert!(!read.anchor);
+}
+
+/// `(x - mean) / std` along the last axis, by hand.
+fn by_hand(x: &Tensor<3>, mean: &[f32], std: &[f32]) -> Tensor<3> {
+    let dims = x.dims();
+    let w = dims[2];
+    let v: Vec<f32> = values(x.clone())
+        .iter()
+        .enumerate()
+        .map(|(k, v)| (v - mean[k % w]) / std[k % w])
+        .collect();
+    Tensor::from_data(TensorData::new(v, dims), &x.device())
+}
+
+#[test]
+fn a_standardised_model_is_the_raw_model_on_standardised_conditions() {
+    // Issue 24 (dyad_model::path_stats): with `standardise` the model maps its raw conditions
+    // itself: each person's past and anchor by its own 8 path columns, the targets by the x / z
+    // columns, the speech by the speech columns except the token index. Same weights, so the
+    // outputs must be the raw model's on conditions standardised by hand.
+    let device = Device::flex();
+    let raw = tiny().init(&device).unwrap();
+    let mut rng = ChaCha8Rng::seed_from_u64(21);
+    let mut column = |n: usize, lo: f32, hi: f32| -> Vec<f32> {
+        (0..n).map(|_| rng.random_range(lo..hi)).collect()
+    };
+    let stats = dyad_model::PathStats {
+        rows: 10,
+        path_mean: column(16, -1.0, 1.0),
+        path_std: column(16, 0.2, 3.0),
+        speech_mean: column(29, -1.0, 1.0),
+        speech_std: column(29, 0.2, 3.0),
+    };
+    let config = TrajectoryModelConfig {
+        standardise: Some(stats.clone()),
+        ..tiny()
+    };
+    let model = config
+        .init(&device)
+        .unwrap()
+        .load_record(raw.clone().into_record());
+    assert!(model.is_standardised() && !raw.is_standardised());
+    let mut rng = ChaCha8Rng::seed_from_u64(22);
+    let c = conditions(&mut rng, 2, &device);
+    let x_t = noise::gaussian(&mut rng, [2, 5, 16], &device);
+    let t = noise::timesteps(&mut rng, 2, 8, &device);
+    let person = |p: usize| {
+        (
+            &stats.path_mean[8 * p..8 * p + 8],
+            &stats.path_std[8 * p..8 * p + 8],
+        )
+    };
+    let (mut sm, mut ss) = (stats.speech_mean.clone(), stats.speech_std.clone());
+    (sm[28], ss[28]) = (0.0, 1.0);
+    let anchor = c.anchor.clone().unwrap();
+    let target_mean = [
+        stats.path_mean[0],
+        stats.path_mean[1],
+        stats.path_mean[8],
+        stats.path_mean[9],
+    ];
+    let target_std = [
+        stats.path_std[0],
+        stats.path_std[1],
+        stats.path_std[8],
+        stats.path_std[9],
+    ];
+    let hand = TrajectoryConditions {
+        past: [0, 1].map(|p| by_hand(&c.past[p], person(p).0, person(p).1)),
+        speech: [0, 1].map(|p| by_hand(&c.speech[p], &sm, &ss)),
+        target: by_hand(
+            &c.target.clone().reshape([2, 1, 4]),
+            &target_mean,
+            &target_std,
+        )
+        .reshape([2, 2, 2]),
+        anchor: Some([0, 1].map(|p| by_hand(&anchor[p], person(p).0, person(p).1))),
+        ..c.clone()
+    };
+    let got = values(model.forward(x_t.clone(), t.clone(), &c).unwrap());
+    let want = values(raw.forward(x_t.clone(), t.clone(), &hand).unwrap());
+    assert!(
+        max_abs_diff(&got, &want) < 1e-5,
+        "{}",
+        max_abs_diff(&got, &want)
+    );
+    // ... and not the raw model on the raw conditions.
+    let plain = values(raw.forward(x_t.clone(), t, &c).unwrap());
+    assert!(max_abs_diff(&got, &plain) > 1e-3);
+    // Its diffusion space: the path columns standardised, and back.
+    let z = model.to_model_space(x_t.clone());
+    assert!(
+        max_abs_diff(
+            &values(z.clone()),
+            &values(by_hand(&x_t, &stats.path_mean, &stats.path_std))
+        ) < 1e-6
+    );
+    assert!(max_abs_diff(&values(model.from_model_space(z)), &values(x_t.clone())) < 1e-5);
+    assert_eq!(values(raw.to_model_space(x_t.clone())), values(x_t));
+    // A stored config without the key (before issue 24) is a raw model; damaged statistics are
+    // refused at build time, by name.
+    let json = serde_json::to_value(tiny()).unwrap();
+    let mut map = json.as_object().unwrap().clone();
+    map.remove("standardise");
+    let read: TrajectoryModelConfig = serde_json::from_value(map.into()).unwrap();
+    assert!(read.standardise.is_none());
+    let mut broken = config.clone();
+    broken.standardise.as_mut().unwrap().path_std[5] = -1.0;
+    let err = broken.init(&device).unwrap_err().to_string();
+    assert!(
+        err.contains("trajectory.standardise") && err.contains("path_std[5]"),
+        "{err}"
+    );
+}
+
+#[test]
+fn the_skip_gate_starts_closed_and_adds_its_share_of_x_t() {
+    // Issue 24 (`trajectory.skip_gate`): x0 = readout + g(t) * x_t with g a zero-initialised
+    // Linear of the step token.
+    let device = Device::flex();
+    let gated = TrajectoryModelConfig {
+        skip_gate: true,
+        ..tiny()
+    }
+    .init(&device)
+    .unwrap();
+    let mut rng = ChaCha8Rng::seed_from_u64(31);
+    let c = conditions(&mut rng, 2, &device);
+    let x_t = noise::gaussian(&mut rng, [2, 5, 16], &device);
+    let t = noise::timesteps(&mut rng, 2, 8, &device);
+    let mut plain = gated.clone();
+    plain.skip = None;
+    let readout = values(plain.forward(x_t.clone(), t.clone(), &c).unwrap());
+    // At initialisation the gate is closed: the plain readout.
+    assert_eq!(
+        values(gated.forward(x_t.clone(), t.clone(), &c).unwrap()),
+        readout
+    );
+    // Weights 0 and bias b: the readout plus b * x_t, column by column.
+    let mut open = gated.clone();
+    let bias: Vec<f32> = (0..16).map(|k| k as f32 / 8.0 - 1.0).collect();
+    open.skip.as_mut().unwrap().bias = Some(burn::module::Param::from_tensor(
+        Tensor::<1>::from_data(TensorData::new(bias.clone(), [16]), &device),
+    ));
+    let got = values(open.forward(x_t.clone(), t.clone(), &c).unwrap());
+    let x = values(x_t);
+    let want: Vec<f32> = readout
+        .iter()
+        .zip(&x)
+        .enumerate()
+        .map(|(k, (r, x))| r + bias[k % 16] * x)
+        .collect();
+    assert!(
+        max_abs_diff(&got, &want) < 1e-5,
+        "{}",
+        max_abs_diff(&got, &want)
+    );
+    // One more parameter group; a stored config without the key has no gate.
+    assert!(gated.num_params() == plain.num_params() + 16 * 16 + 16);
+    let json = serde_json::to_value(tiny()).unwrap();
+    let mut map = json.as_object().unwrap().clone();
+    map.remove("skip_gate");
+    let read: TrajectoryModelConfig = serde_json::from_value(map.into()).unwrap();
+    assert!(!read.skip_gate);
 }
 
 #[test]
