@@ -161,6 +161,9 @@ pub struct TrajectoryOptions {
     /// Off by default (the paper's model); stored model configs without the key load
     /// without it.
     pub skip_gate: bool,
+    /// G_traj's own band limit ([`TrajectoryModelConfig::dct_bases`]): its x0 prediction
+    /// projected onto this many low DCT bases along the frames (0 = off, the default).
+    pub dct_bases: usize,
 }
 
 impl Default for TrajectoryOptions {
@@ -179,6 +182,7 @@ impl Default for TrajectoryOptions {
             anchor: true,
             standardise: false,
             skip_gate: false,
+            dct_bases: 0,
         }
     }
 }
@@ -196,6 +200,7 @@ impl TrajectoryOptions {
             anchor: self.anchor,
             standardise: None,
             skip_gate: self.skip_gate,
+            dct_bases: self.dct_bases,
         }
     }
 }
@@ -273,6 +278,7 @@ mod tests {
             anchor: false,
             standardise: true,
             skip_gate: true,
+            dct_bases: 4,
         };
         let config = fields(options.config(2, 6));
         for (key, value) in fields(&options) {

@@ -268,7 +268,7 @@ impl TrajectoryPredictor<'_> {
                     .model
                     .backbone
                     .forward_cached(x_t.clone(), t.clone(), cache, p);
-                Ok(self.model.skipped(out, x_t, t))
+                Ok(self.model.finished(out, x_t, t))
             }
         }
     }

@@ -27,6 +27,15 @@
 //! noise). It is an in-model, learned form of the skip connection of Karras et al.'s
 //! preconditioning (`diffusion.precondition`, whose fixed `c_skip` applies to both models).
 //!
+//! ## The band-limited path (issue 24, `trajectory.dct_bases`)
+//! With the gate open at the small-noise steps, the last step's input noise (sigma_min of
+//! the schedule, in raw metres for a raw model: 1 cm per frame at 0.01) is copied into the
+//! path, and a centimetre of per-frame jitter reads as 0.3 m/s of walking. With `dct_bases`
+//! K > 0 the x0 prediction (after the gate) is projected onto the first K DCT-II bases along
+//! the window's frames ([`crate::band_limit`]), in training and in sampling alike: the
+//! path can turn and stop within a window but cannot shake. This is G_traj's own band limit;
+//! `diffusion.x0_dct_bases` band-limits both models.
+//!
 //! Why the anchor (issue 23): the runtime re-centres every window on a person's last
 //! position, so without it nothing in G_traj's inputs says where the pair began; with it the
 //! model sees how far and in which direction each person is from its start.
@@ -37,6 +46,7 @@ use burn::tensor::{Bool, Device, Int, Tensor, TensorData};
 use serde::{Deserialize, Serialize};
 
 use crate::backbone::{Backbone, TransformerConfig};
+use crate::band_limit::BandLimit;
 use crate::batch_split::{chunk_count, try_split_batch};
 use crate::error::{ModelError, check_shape, ensure};
 use crate::options::{DEFAULT_FUTURE_FRAMES, DEFAULT_PAST_FRAMES, TrajectoryOptions};
@@ -78,6 +88,10 @@ pub struct TrajectoryModelConfig {
     /// configs without the key (before issue 24) load without it.
     #[serde(default)]
     pub skip_gate: bool,
+    /// As [`TrajectoryOptions::dct_bases`] (module docs, "The band-limited path"); 0 = off,
+    /// and stored model configs without the key (before issue 24) load with it off.
+    #[serde(default)]
+    pub dct_bases: usize,
 }
 
 impl Default for TrajectoryModelConfig {
@@ -111,6 +125,15 @@ impl TrajectoryModelConfig {
             "trajectory.future_frames",
             self.future_frames,
             "must be > 0",
+        )?;
+        ensure(
+            self.dct_bases <= self.future_frames,
+            "trajectory.dct_bases",
+            self.dct_bases,
+            &format!(
+                "must be at most the window's {} future frames (0 = off)",
+                self.future_frames
+            ),
         )?;
         match &self.standardise {
             Some(stats) => stats.validate(),
@@ -291,7 +314,7 @@ impl TrajectoryModel {
             let out = self
                 .backbone
                 .forward(x_t.clone(), t.clone(), tokens, p, cacheable);
-            Ok(self.skipped(out, x_t, t))
+            Ok(self.finished(out, x_t, t))
         };
         if chunk_count(&x_t.device(), batch) == 1 {
             return whole(x_t, t, c);
@@ -309,20 +332,24 @@ impl TrajectoryModel {
         })
     }
 
-    /// The readout plus the skip gate's share of `x_t` (module docs; the readout unchanged
-    /// without the gate).
+    /// The x0 prediction from the readout: plus the skip gate's share of `x_t`, then projected
+    /// onto the low DCT bases (module docs; the readout unchanged with neither).
     ///
     /// # Shapes
     /// - out, x_t: `[batch, F, 16]`
     /// - t: `[batch]`
     /// - output: `[batch, F, 16]`
-    pub(crate) fn skipped(&self, out: Tensor<3>, x_t: Tensor<3>, t: Tensor<1, Int>) -> Tensor<3> {
-        match &self.skip {
+    pub(crate) fn finished(&self, out: Tensor<3>, x_t: Tensor<3>, t: Tensor<1, Int>) -> Tensor<3> {
+        let out = match &self.skip {
             None => out,
             Some(gate) => {
                 let g = gate.forward(self.backbone.timestep.forward(t));
                 out + g * x_t
             }
+        };
+        match self.config.dct_bases {
+            0 => out,
+            k => BandLimit::new(k).apply(out),
         }
     }
 

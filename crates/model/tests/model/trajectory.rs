@@ -27,6 +27,7 @@ fn tiny() -> TrajectoryModelConfig {
         anchor: true,
         standardise: None,
         skip_gate: false,
+        dct_bases: 0,
     }
 }
 
@@ -275,6 +276,45 @@ fn the_skip_gate_starts_closed_and_adds_its_share_of_x_t() {
     map.remove("skip_gate");
     let read: TrajectoryModelConfig = serde_json::from_value(map.into()).unwrap();
     assert!(!read.skip_gate);
+}
+
+#[test]
+fn the_band_limited_path_keeps_only_the_low_dct_bases() {
+    // Issue 24 (`trajectory.dct_bases`): the x0 prediction (after the gate) projected onto the
+    // low DCT-II bases, so it is the plain model's projected, and idempotent.
+    use dyad_model::band_limit::BandLimit;
+    let device = Device::flex();
+    let plain = tiny().init(&device).unwrap();
+    let limited = TrajectoryModelConfig {
+        dct_bases: 2,
+        ..tiny()
+    }
+    .init(&device)
+    .unwrap()
+    .load_record(plain.clone().into_record());
+    let mut rng = ChaCha8Rng::seed_from_u64(41);
+    let c = conditions(&mut rng, 2, &device);
+    let x_t = noise::gaussian(&mut rng, [2, 5, 16], &device);
+    let t = noise::timesteps(&mut rng, 2, 8, &device);
+    let out = plain.forward(x_t.clone(), t.clone(), &c).unwrap();
+    let got = limited.forward(x_t, t, &c).unwrap();
+    let want = values(BandLimit::new(2).apply(out.clone()));
+    assert!(max_abs_diff(&values(got.clone()), &want) < 1e-5);
+    assert!(
+        max_abs_diff(&values(out), &want) > 1e-3,
+        "the projection changes it"
+    );
+    let again = values(BandLimit::new(2).apply(got.clone()));
+    assert!(max_abs_diff(&again, &values(got)) < 1e-5);
+    // More bases than future frames is refused by name.
+    let err = TrajectoryModelConfig {
+        dct_bases: 6,
+        ..tiny()
+    }
+    .init(&device)
+    .unwrap_err()
+    .to_string();
+    assert!(err.contains("trajectory.dct_bases"), "{err}");
 }
 
 #[test]
