@@ -20,7 +20,8 @@
 #    bundle on both backends; compares the frames (6D rotations, root positions in metres).
 # 3. `dyad bench` at paper size on the GPU: full and cached windows (denoiser and the whole
 #    two-person step, and the device memory Burn's pool holds); `dyad bench --train` at batch
-#    64/256/1024 when `dyad bench --help` lists `--train`.
+#    64/256/1024 (paper size; the tiny size at 64/256 on lavapipe) when `dyad bench --help`
+#    lists `--train`.
 # Prints the table (also <dir>/report.md, the numbers in <dir>/report.json); exits non-zero
 # when a comparison is outside its tolerance (tools/gpu_check_report.py says why each
 # tolerance is what it is).
@@ -38,7 +39,10 @@
 #   GPU_CHECK_PROFILE=release  build profile (default dev: the repository's one profile,
 #                              dependencies at -O3; release is a third Burn build)
 #   GPU_CHECK_WINDOWS=N        timed bench windows (default 10; 1 on lavapipe)
-#   GPU_CHECK_TRAIN_BATCHES    bench --train batches (default "64 256 1024"; "64" on lavapipe)
+#   GPU_CHECK_TRAIN_BATCHES    bench --train batches (default "64 256 1024"; "64 256" on lavapipe)
+#   GPU_CHECK_TRAIN_SIZE       bench --train model size (default paper; tiny on lavapipe, where
+#                              one paper-size step at batch 64 is about 3x720 GFLOP at its
+#                              1 GFLOP/s: over half an hour per step)
 #   CUBECL_AUTOTUNE_LEVEL      passed through (set to "minimal" when unset: shorter first runs)
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -98,10 +102,12 @@ if [ "$gpu" = wgpu ] && [ "$(uname -s)" = Linux ]; then
 fi
 windows=${GPU_CHECK_WINDOWS:-10}
 batches=${GPU_CHECK_TRAIN_BATCHES:-64 256 1024}
+train_size=${GPU_CHECK_TRAIN_SIZE:-paper}
 case "$adapter" in
   *llvmpipe* | *lavapipe*)
     windows=${GPU_CHECK_WINDOWS:-1}
-    batches=${GPU_CHECK_TRAIN_BATCHES:-64}
+    batches=${GPU_CHECK_TRAIN_BATCHES:-64 256}
+    train_size=${GPU_CHECK_TRAIN_SIZE:-tiny}
     ;;
 esac
 
@@ -153,8 +159,8 @@ for path in full cached; do
 done
 if "$dyad" bench --help | grep -q -- '--train'; then
   for batch in $batches; do
-    BURN_DEVICE=$gpu timed "bench-train-$batch" "$dyad" bench --backend "$gpu" --size paper \
-      --train --batch "$batch" --json
+    BURN_DEVICE=$gpu timed "bench-train-$batch" "$dyad" bench --backend "$gpu" \
+      --size "$train_size" --train --batch "$batch" --json
   done
 else
   echo "   (this dyad has no \`bench --train\`: the training rows stay empty)"

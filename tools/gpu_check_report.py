@@ -246,7 +246,11 @@ def main():
             continue
         wps = b.get("windows_per_s", b.get("windows_per_second"))
         mem = b.get("device_memory_mib")
-        lines.append(f"| bench --train batch {batch} | | {fmt(wps, '.0f')} windows/s, pool {fmt(mem, '.0f')} MiB | | | measured |")
+        size = b.get("what", "").split("size ")[-1] or "?"
+        lines.append(
+            f"| bench --train {size} batch {batch} ({b.get('runs', '?')} timed steps) | | {fmt(wps, '.1f')} windows/s, "
+            f"{fmt(b.get('step_ms_median'), '.0f')} ms per step, pool {fmt(mem, '.0f')} MiB | | | measured |"
+        )
     table = "\n".join(lines)
     print(table)
     with open(os.path.join(work, "report.md"), "w") as f:

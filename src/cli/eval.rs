@@ -1,6 +1,6 @@
 //! `dyad eval --model <bundle|run|checkpoint> --data <cache> [--split test] [--replications R]
 //! [--task two-person|interaction|single] [--no-audio] [--alpha A] [--gamma G]
-//! [--min-distance M] [--leash L] [--probes] [--backend flex|wgpu|cuda] -o <dir>`: generates the split as the paper
+//! [--min-distance M] [--leash L] [--path-seam N] [--probes] [--backend flex|wgpu|cuda] -o <dir>`: generates the split as the paper
 //! evaluates (T-pose start at each person's ground-truth first-frame placement, trajectories
 //! from the trajectory model on audio only), scores it and writes `<dir>/results.json` (mean
 //! and 95 % CI over R seeds, per-clip values, the GT row, Inf.Time) for `dyad table`.
@@ -85,6 +85,11 @@ pub struct EvalArgs {
     /// the paper).
     #[arg(long, default_value_t = dyad_runtime::GenerationOptions::default().leash, value_parser = super::args::non_negative_metres)]
     pub leash: f64,
+    /// Path seam: the trajectory model's path moved to start where each person's own path
+    /// continues, the offset fading out over this many frames (0 = off). dyad's addition,
+    /// not in the paper (docs/runtime.md, "The path seam").
+    #[arg(long, default_value_t = dyad_runtime::GenerationOptions::default().path_seam)]
+    pub path_seam: usize,
     /// Also run the counterfactual probes (two-person task, seed 0): own speech swapped,
     /// partner swapped, activity at 0 and 10 (docs/metrics.md); stored as `probes` in
     /// results.json.
@@ -321,6 +326,7 @@ pub fn run(args: EvalArgs) -> Result<()> {
         gamma: args.gamma,
         min_distance: args.min_distance,
         leash: args.leash,
+        path_seam: args.path_seam,
         output: args.output,
     };
     let started = std::time::Instant::now();

@@ -103,6 +103,11 @@ pub struct GenerateArgs {
     /// generated).
     #[arg(long, default_value_t = dyad_runtime::GenerationOptions::default().leash, value_parser = super::args::non_negative_metres)]
     pub leash: f64,
+    /// Path seam: the trajectory model's path moved to start where each person's own path
+    /// continues, the offset fading out over this many frames (0 = off; only with `--trajectory auto`). dyad's addition,
+    /// not in the paper (docs/runtime.md, "The path seam").
+    #[arg(long, default_value_t = dyad_runtime::GenerationOptions::default().path_seam)]
+    pub path_seam: usize,
     /// Start distance between A and B (metres; they face each other).
     #[arg(long, default_value_t = 1.5)]
     pub distance: f64,
@@ -271,6 +276,7 @@ fn generation_options(args: &GenerateArgs, fps: f64) -> Result<GenerationOptions
         speech_masked: [false, false],
         min_distance: args.min_distance,
         leash: args.leash,
+        path_seam: args.path_seam,
     })
 }
 
@@ -292,6 +298,7 @@ fn run_info(
         "blend": args.blend,
         "min_distance": args.min_distance,
         "leash": args.leash,
+        "path_seam": args.path_seam,
         // As before the value enum: `auto`, `target` or the trajectory file.
         "trajectory": match (&args.trajectory_file, args.trajectory) {
             (Some(file), _) => file.display().to_string(),

@@ -215,6 +215,7 @@ fn generate_clip(
         target_b: None,
         min_distance: dyad_runtime::GenerationOptions::default().min_distance,
         leash: dyad_runtime::GenerationOptions::default().leash,
+        path_seam: dyad_runtime::GenerationOptions::default().path_seam,
         distance: 1.5,
         given_a: None,
         given_b: None,
@@ -248,6 +249,7 @@ fn evaluate(
         gamma: None,
         min_distance: dyad_runtime::GenerationOptions::default().min_distance,
         leash: dyad_runtime::GenerationOptions::default().leash,
+        path_seam: dyad_runtime::GenerationOptions::default().path_seam,
         output: output.to_path_buf(),
     })?;
     println!(

@@ -130,6 +130,8 @@ pub struct EvalOptions {
     pub min_distance: f64,
     /// Leash radius about the start midpoint, metres (0 = off; `dyad_runtime::pair`).
     pub leash: f64,
+    /// Path seam frames (0 = off; `dyad_runtime::generator::path_seam`, dyad's addition).
+    pub path_seam: usize,
     pub output: PathBuf,
 }
 
@@ -331,6 +333,7 @@ fn run_unit(
             gamma: options.gamma,
             min_distance: options.min_distance,
             leash: options.leash,
+            path_seam: options.path_seam,
             partner_masked: [single, false],
             ..GenerationOptions::default()
         };
@@ -371,6 +374,7 @@ fn run_unit(
             gamma: options.gamma,
             min_distance: options.min_distance,
             leash: options.leash,
+            path_seam: options.path_seam,
             scores: scores.clips.into_iter().next().ok_or_else(|| {
                 EvalError::Data(format!("clip {} could not be scored", unit.name))
             })?,
@@ -505,6 +509,7 @@ pub fn evaluate(
                     && r.gamma == options.gamma
                     && r.min_distance == options.min_distance
                     && r.leash == options.leash
+                    && r.path_seam == options.path_seam
             })
     };
     let to_generate = seed_dirs

@@ -41,6 +41,8 @@ pub struct GenerationOptions {
     pub min_distance: f64,
     /// Leash radius about the start midpoint, metres (0 = off; [`crate::pair`]).
     pub leash: f64,
+    /// Path seam frames (0 = off; [`crate::generator::path_seam`], dyad's addition).
+    pub path_seam: usize,
 }
 
 impl Default for GenerationOptions {
@@ -62,6 +64,7 @@ impl Default for GenerationOptions {
             speech_masked: [false, false],
             min_distance: l.min_distance,
             leash: l.leash,
+            path_seam: l.path_seam,
         }
     }
 }
@@ -188,6 +191,7 @@ impl Runtime {
             fps: m.manifest.fps,
             min_distance: options.min_distance,
             leash: options.leash,
+            path_seam: options.path_seam,
         };
         Generator::new(
             motion,

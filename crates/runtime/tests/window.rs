@@ -174,6 +174,63 @@ fn the_self_predicted_path_is_the_last_windows_unplayed_frames() {
 }
 
 #[test]
+fn with_the_path_seam_the_control_path_starts_where_the_own_path_continues() {
+    // The path seam (issue 24, `dyad_runtime::generator::path_seam`): the trajectory model's
+    // sample is moved to start at p_self's first row, so P_blend starts there for any alpha;
+    // off (0), it starts alpha times the sample's error away. Window 1's p_self starts at the
+    // root path of window 0's first unplayed frame. Pair constraints off (see above).
+    let runtime = tiny_runtime();
+    let rig = Skeleton::mixamo();
+    let place = Placement::facing_pair(1.5);
+    let (a, b) = (
+        voice(3.0, 16_000, 180.0, 0.0),
+        voice(3.0, 16_000, 230.0, 1.5),
+    );
+    let rows = [speech(&a, 60), speech(&b, 60)];
+    let window = |k: usize, person: usize| &rows[person][k * 15 * SPEECH_DIM..][..45 * SPEECH_DIM];
+    let start_gap = |seam: usize| {
+        let options = GenerationOptions {
+            alpha: 0.5,
+            start: Start::Rest(place),
+            seed: 2,
+            min_distance: 0.0,
+            leash: 0.0,
+            path_seam: seam,
+            ..GenerationOptions::default()
+        };
+        one_thread(|| {
+            let mut generator = runtime.generator(&options).unwrap();
+            let played = generator.step([window(0, 0), window(0, 1)], 15).unwrap();
+            let unplayed = generator.unplayed().clone();
+            generator.step([window(1, 0), window(1, 1)], 15).unwrap();
+            let control = generator.control().unwrap();
+            (0..2)
+                .map(|person| {
+                    let history: Vec<Vec<f32>> =
+                        std::iter::repeat_n(rest_row(&rig, place[person]), 10)
+                            .chain(played[person].iter().cloned())
+                            .chain(unplayed[person].iter().cloned())
+                            .collect();
+                    let own = root_path(&rig, &history)[25];
+                    let first = control[person][0];
+                    f64::from(first[0] - own[0]).hypot(f64::from(first[1] - own[1]))
+                })
+                .fold(0.0f64, f64::max)
+        })
+    };
+    assert_eq!(GenerationOptions::default().path_seam, 45, "on by default");
+    let (on, off) = (start_gap(45), start_gap(0));
+    assert!(
+        on < 1e-5,
+        "with the seam the control path starts on the own path: {on}"
+    );
+    assert!(
+        off > 1e-3,
+        "without it, alpha x the sample's error away: {off}"
+    );
+}
+
+#[test]
 fn alpha_one_is_the_input_path_alone() {
     let runtime = tiny_runtime();
     let (a, b) = (

@@ -37,6 +37,10 @@ pub struct UnitResult {
     /// The leash radius it was generated with, metres (files without the key: the default).
     #[serde(default = "default_leash")]
     pub leash: f64,
+    /// The path seam frames it was generated with (files without the key were generated
+    /// before it existed, without one: 0).
+    #[serde(default)]
+    pub path_seam: usize,
     pub scores: ClipScores,
 }
 
