@@ -256,6 +256,42 @@ impl Backbone {
     }
 }
 
+/// The skip gate of a model's x0 prediction (`trajectory.skip_gate`, `model.skip_gate`;
+/// issue 24): a zero-initialised `Linear(d_model -> d_x)` of the step token. See
+/// [`Backbone::gated`].
+pub fn skip_gate(d_model: usize, d_x: usize, device: &Device) -> Linear {
+    LinearConfig::new(d_model, d_x)
+        .with_initializer(burn::nn::Initializer::Zeros)
+        .init(device)
+}
+
+impl Backbone {
+    /// `out + g(t) * x_t` with `g = gate(step token)` `[batch, 1, d_x]`: a learned, per-step and
+    /// per-column share of the noisy input added to the readout (an in-model form of Karras et
+    /// al.'s skip connection; `docs/training.md`). Unchanged without a gate; a new gate is zero,
+    /// so a new model starts as the plain readout.
+    ///
+    /// # Shapes
+    /// - out, x_t: `[batch, frames, d_x]`
+    /// - t: `[batch]`
+    /// - output: `[batch, frames, d_x]`
+    pub fn gated(
+        &self,
+        gate: Option<&Linear>,
+        out: Tensor<3>,
+        x_t: Tensor<3>,
+        t: Tensor<1, Int>,
+    ) -> Tensor<3> {
+        match gate {
+            None => out,
+            Some(gate) => {
+                let g = in_dtype(gate.forward(self.timestep.forward(t)), out.dtype());
+                out + g * x_t
+            }
+        }
+    }
+}
+
 /// The cacheable-conditions attention mask for the sequence `[step | conditions | x_t]`:
 /// true (masked) where a condition row would attend to the step column or an `x_t` column.
 ///

@@ -89,6 +89,9 @@ pub struct MotionDenoiserConfig {
     pub speech_null: bool,
     /// As [`MotionOptions::root_from_trajectory`] (applied by the runtime's motion step).
     pub root_from_trajectory: bool,
+    /// As [`MotionOptions::skip_gate`] ([`Backbone::gated`]); configs without the key (before
+    /// issue 24) load without it.
+    pub skip_gate: bool,
     /// As [`MotionOptions::architecture`] ([`crate::sequence`]).
     pub architecture: MotionArchitecture,
     /// As [`MotionOptions::attention_radius`].
@@ -145,6 +148,15 @@ impl MotionDenoiserConfig {
                     .into(),
             });
         }
+        if self.skip_gate && self.architecture.is_sequence() {
+            return Err(ModelError::Config {
+                key: "skip_gate",
+                value: "true".into(),
+                reason: "is built for the autoregressive model only; the sequence baselines \
+                         keep their plain readout: set it false"
+                    .into(),
+            });
+        }
         if let Some(stats) = &self.standardise {
             stats.validate().map_err(|e| ModelError::Config {
                 key: "standardise",
@@ -176,6 +188,9 @@ impl MotionDenoiserConfig {
                 .partner_speech
                 .then(|| NullableTokenGroup::with_tokens(SPEECH_DIM, self.token_vocab, d, device)),
             speech_null: self.speech_null.then(|| null_token(d, device)),
+            skip: self
+                .skip_gate
+                .then(|| crate::backbone::skip_gate(d, d_x, device)),
             config: self.clone(),
         })
     }
@@ -356,6 +371,9 @@ pub struct MotionDenoiser {
     pub partner_speech: Option<NullableTokenGroup>,
     /// The own speech group's null token `[d_model]` (absent without `speech_null`).
     pub speech_null: Option<Param<Tensor<1>>>,
+    /// The skip gate `d_model -> 395` on the step token (absent without `skip_gate`;
+    /// [`Backbone::gated`]).
+    pub skip: Option<burn::nn::Linear>,
     /// The config it was built from.
     #[module(skip)]
     pub config: MotionDenoiserConfig,
@@ -424,7 +442,10 @@ impl MotionDenoiser {
         let whole = |x_t: Tensor<3>, t: Tensor<1, Int>, conditions: &MotionConditions| {
             let (tokens, p) = self.checked_tokens(&x_t, &t, conditions)?;
             let cacheable = self.config.cacheable_conditions;
-            Ok(self.backbone.forward(x_t, t, tokens, p, cacheable))
+            let out = self
+                .backbone
+                .forward(x_t.clone(), t.clone(), tokens, p, cacheable);
+            Ok(self.backbone.gated(self.skip.as_ref(), out, x_t, t))
         };
         if chunk_count(&x_t.device(), batch) == 1 {
             return whole(x_t, t, conditions);

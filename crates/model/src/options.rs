@@ -65,6 +65,11 @@ pub struct MotionOptions {
     /// autoregressive architecture; off by default, and checkpoints without the key load
     /// with it off.
     pub root_from_trajectory: bool,
+    /// The skip gate of the x0 prediction ([`crate::Backbone::gated`], issue 24): the readout
+    /// plus a learned per-step, per-column share of `x_t`, as `trajectory.skip_gate` does for
+    /// G_traj. Autoregressive model only; off by default, and checkpoints without the key
+    /// load without it.
+    pub skip_gate: bool,
     /// `autoregressive` (the paper's model; checkpoints without the key load as it) or a
     /// sequence-level baseline: `sequence_single` (LDA-single), `sequence_dual` (LDA-dual);
     /// see [`crate::sequence`].
@@ -91,6 +96,7 @@ impl Default for MotionOptions {
             standardise: false,
             standardise_root: false,
             root_from_trajectory: false,
+            skip_gate: false,
             architecture: MotionArchitecture::Autoregressive,
             attention_radius: 30,
             position_offsets: 9000,
@@ -121,6 +127,7 @@ impl MotionOptions {
             standardise: None,
             speech_null,
             root_from_trajectory: self.root_from_trajectory,
+            skip_gate: self.skip_gate,
             architecture: self.architecture,
             attention_radius: self.attention_radius,
             position_offsets: self.position_offsets,
@@ -237,6 +244,7 @@ mod tests {
             standardise: true,
             standardise_root: true,
             root_from_trajectory: true,
+            skip_gate: true,
             architecture: MotionArchitecture::SequenceDual,
             attention_radius: 5,
             position_offsets: 11,

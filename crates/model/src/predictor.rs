@@ -174,13 +174,19 @@ impl GuidedPredictor<'_> {
         check_shape("t", &t.dims(), &[b])?;
         let p = self.model.config.past_frames;
         let backbone = &self.model.backbone;
+        let gate = self.model.skip.as_ref();
         if !self.doubled {
-            return Ok(backbone.forward_cached(x_t, t, cache, p));
+            let out = backbone.forward_cached(x_t.clone(), t.clone(), cache, p);
+            return Ok(backbone.gated(gate, out, x_t, t));
         }
         let x_t = Tensor::cat(vec![x_t.clone(), x_t], 0);
         let t = Tensor::cat(vec![t.clone(), t], 0);
-        let x0 = backbone.forward_cached(x_t, t, cache, p);
-        Ok(guide(x0, self.batch, self.gamma))
+        let x0 = backbone.forward_cached(x_t.clone(), t.clone(), cache, p);
+        Ok(guide(
+            backbone.gated(gate, x0, x_t, t),
+            self.batch,
+            self.gamma,
+        ))
     }
 }
 

@@ -41,7 +41,7 @@
 //! model sees how far and in which direction each person is from its start.
 
 use burn::module::Module;
-use burn::nn::{Initializer, Linear, LinearConfig};
+use burn::nn::Linear;
 use burn::tensor::{Bool, Device, Int, Tensor, TensorData};
 use serde::{Deserialize, Serialize};
 
@@ -168,11 +168,9 @@ impl TrajectoryModelConfig {
                 ]
             }),
             // Zero weights: a new model starts as the plain readout.
-            skip: self.skip_gate.then(|| {
-                LinearConfig::new(d, 2 * TRAJ_DIM)
-                    .with_initializer(Initializer::Zeros)
-                    .init(device)
-            }),
+            skip: self
+                .skip_gate
+                .then(|| crate::backbone::skip_gate(d, 2 * TRAJ_DIM, device)),
             config: self.clone(),
         })
     }
@@ -340,13 +338,7 @@ impl TrajectoryModel {
     /// - t: `[batch]`
     /// - output: `[batch, F, 16]`
     pub(crate) fn finished(&self, out: Tensor<3>, x_t: Tensor<3>, t: Tensor<1, Int>) -> Tensor<3> {
-        let out = match &self.skip {
-            None => out,
-            Some(gate) => {
-                let g = gate.forward(self.backbone.timestep.forward(t));
-                out + g * x_t
-            }
-        };
+        let out = self.backbone.gated(self.skip.as_ref(), out, x_t, t);
         match self.config.dct_bases {
             0 => out,
             k => BandLimit::new(k).apply(out),

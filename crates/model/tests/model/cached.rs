@@ -46,11 +46,22 @@ fn cached_window_equals_the_masked_full_forward_at_every_step_with_guidance() {
     let device = Device::flex();
     for tokens in [ConditionTokens::Separate, ConditionTokens::Merged] {
         device.seed(11);
+        // With the skip gate open (issue 24), so the cached path must add its share of x_t
+        // as the full forward does, before the guidance.
         let config = MotionDenoiserConfig {
             condition_tokens: tokens,
+            skip_gate: true,
             ..masked_config()
         };
-        let model = config.init(&device).unwrap();
+        let mut model = config.init(&device).unwrap();
+        model.skip.as_mut().unwrap().bias =
+            Some(burn::module::Param::from_tensor(Tensor::<1>::from_data(
+                TensorData::new(
+                    (0..395).map(|k| (k % 7) as f32 / 7.0).collect::<Vec<f32>>(),
+                    [395],
+                ),
+                &device,
+            )));
         let mut rng = ChaCha8Rng::seed_from_u64(3);
         // Persons A and B; B's partner is additionally masked by the caller.
         let mut c = random_conditions(&mut rng, &config, 2, &device);

@@ -201,3 +201,69 @@ fn root_from_trajectory_needs_the_trajectory_and_the_autoregressive_model() {
         assert!(e.contains("`root_from_trajectory`"), "{e}");
     }
 }
+
+#[test]
+fn the_motion_skip_gate_starts_closed_adds_its_share_of_x_t_and_is_autoregressive_only() {
+    // Issue 24 (`model.skip_gate`, `Backbone::gated`): x0 = readout + g(t) * x_t, g a
+    // zero-initialised Linear of the step token.
+    use burn::module::Param;
+    use burn::tensor::TensorData;
+    let device = Device::flex();
+    let config = MotionDenoiserConfig {
+        transformer: dyad_model::TransformerConfig {
+            d_model: 16,
+            n_heads: 2,
+            n_layers: 1,
+            d_ff: 32,
+            dropout: 0.0,
+        },
+        token_vocab: 16,
+        skip_gate: true,
+        ..Default::default()
+    };
+    let gated = config.init(&device).unwrap();
+    let mut plain = gated.clone();
+    plain.skip = None;
+    let mut rng = ChaCha8Rng::seed_from_u64(51);
+    let c = crate::random_conditions(&mut rng, &config, 2, &device);
+    let x_t = dyad_model::noise::gaussian(&mut rng, [2, 45, 395], &device);
+    let t = dyad_model::noise::timesteps(&mut rng, 2, 8, &device);
+    let readout = crate::values(plain.forward(x_t.clone(), t.clone(), &c).unwrap());
+    assert_eq!(
+        crate::values(gated.forward(x_t.clone(), t.clone(), &c).unwrap()),
+        readout
+    );
+    let bias: Vec<f32> = (0..395).map(|k| (k % 5) as f32 * 0.25).collect();
+    let mut open = gated.clone();
+    open.skip.as_mut().unwrap().bias = Some(Param::from_tensor(Tensor::<1>::from_data(
+        TensorData::new(bias.clone(), [395]),
+        &device,
+    )));
+    let got = crate::values(open.forward(x_t.clone(), t, &c).unwrap());
+    let x = crate::values(x_t);
+    let want: Vec<f32> = (0..got.len())
+        .map(|k| readout[k] + bias[k % 395] * x[k])
+        .collect();
+    assert!(
+        crate::max_abs_diff(&got, &want) < 1e-4,
+        "{}",
+        crate::max_abs_diff(&got, &want)
+    );
+    assert_eq!(gated.num_params(), plain.num_params() + 16 * 395 + 395);
+    // Not for the sequence baselines; and a stored config without the key has no gate.
+    let err = MotionDenoiserConfig {
+        architecture: dyad_model::MotionArchitecture::SequenceSingle,
+        trajectory: false,
+        partner_motion: false,
+        partner_speech: false,
+        ..config
+    }
+    .init(&device)
+    .unwrap_err()
+    .to_string();
+    assert!(err.contains("skip_gate"), "{err}");
+    let mut map = serde_json::to_value(MotionDenoiserConfig::default()).unwrap();
+    map.as_object_mut().unwrap().remove("skip_gate");
+    let read: MotionDenoiserConfig = serde_json::from_value(map).unwrap();
+    assert!(!read.skip_gate);
+}
