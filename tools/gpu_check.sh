@@ -27,9 +27,10 @@
 # tolerance is what it is).
 #
 # Wall time, excluding the build: lavapipe (Mesa's software Vulkan, `mesa-vulkan-drivers`,
-# LLVM 15) on 2 CPU cores shared with other jobs (2026-12-21, bench windows 1, bench --train
-# batch 64 only): training 743 s (f32) + 1112 s (f16) + bf16 refused, generation 127 s,
-# bench full 924 s + cached 424 s, plus the bench --train row: over an hour. The build into
+# LLVM 15) on 2 CPU cores shared with other jobs (2026-12-21, bench windows 1): training
+# 743 s (f32) + 1112 s (f16) + bf16 refused, generation 127 s, bench full 924 s + cached
+# 424 s, bench --train at the tiny size 670 s (batch 64) + 1735 s (batch 256): about 1.6 h.
+# (A paper-size --train step at batch 64 did not finish in 26 minutes there.) The build into
 # target-wgpu took 47 min beside trainings (about 25 min on 2 idle cores). On a real GPU expect
 # the bench to dominate (10 windows per row).
 #
