@@ -604,8 +604,8 @@ mod tests {
         assert!((path[0][0] - 1.1).abs() < 1e-6 && (path[0][1] - 1.9).abs() < 1e-6);
         assert!((path[2][0] - (1.04 + 0.05)).abs() < 1e-6, "{}", path[2][0]);
         assert!((path[2][1] - 1.95).abs() < 1e-6);
-        for k in 4..10 {
-            assert_eq!(path[k], walk(k), "row {k}");
+        for (k, row) in path.iter().enumerate().skip(4) {
+            assert_eq!(*row, walk(k), "row {k}");
         }
         assert_eq!(path[1][2..], walk(1)[2..]);
         // The offset shrinks monotonically; 0 frames leave the path as it is.
