@@ -120,8 +120,7 @@ pub struct EvalOptions {
     pub task: EvalTask,
     /// Interaction only: whether the model hears the speech (false = silence for both).
     pub audio: bool,
-    /// Trajectory blending weight of the input path (SPEC 6; 1 = the paper's "w/o blending"
-    /// row of Table 5). [`GenerationOptions`]' default, 0.5, is what every other row uses.
+    /// Trajectory blending weight (SPEC 6; 1 = Table 5's "w/o blending"; other rows: 0.5).
     pub alpha: f32,
     /// Classifier-free guidance gamma over the partner; `None`: the model's default.
     pub gamma: Option<f32>,
@@ -130,7 +129,7 @@ pub struct EvalOptions {
     pub min_distance: f64,
     /// Leash radius about the start midpoint, metres (0 = off; `dyad_runtime::pair`).
     pub leash: f64,
-    /// Path seam frames (0 = off; `dyad_runtime::generator::path_seam`, dyad's addition).
+    /// Path seam frames (0 = off; `dyad_runtime::path_seam`, dyad's addition).
     pub path_seam: usize,
     pub output: PathBuf,
 }
@@ -505,11 +504,9 @@ pub fn evaluate(
             .then(|| read_unit(&result_path(dir, name)))
             .flatten()
             .filter(|r| {
-                r.alpha == options.alpha
-                    && r.gamma == options.gamma
-                    && r.min_distance == options.min_distance
-                    && r.leash == options.leash
-                    && r.path_seam == options.path_seam
+                (r.alpha, r.gamma, r.min_distance)
+                    == (options.alpha, options.gamma, options.min_distance)
+                    && (r.leash, r.path_seam) == (options.leash, options.path_seam)
             })
     };
     let to_generate = seed_dirs

@@ -43,6 +43,7 @@ pub mod latency;
 pub mod offline;
 pub mod output;
 pub mod pair;
+pub mod path_seam;
 pub mod preview;
 pub mod probe;
 pub mod rows;

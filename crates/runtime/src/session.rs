@@ -41,7 +41,7 @@ pub struct GenerationOptions {
     pub min_distance: f64,
     /// Leash radius about the start midpoint, metres (0 = off; [`crate::pair`]).
     pub leash: f64,
-    /// Path seam frames (0 = off; [`crate::generator::path_seam`], dyad's addition).
+    /// Path seam frames (0 = off; [`crate::path_seam::path_seam`], dyad's addition).
     pub path_seam: usize,
 }
 

@@ -175,7 +175,7 @@ fn the_self_predicted_path_is_the_last_windows_unplayed_frames() {
 
 #[test]
 fn with_the_path_seam_the_control_path_starts_where_the_own_path_continues() {
-    // The path seam (issue 24, `dyad_runtime::generator::path_seam`): the trajectory model's
+    // The path seam (issue 24, `dyad_runtime::path_seam::path_seam`): the trajectory model's
     // sample is moved to start at p_self's first row, so P_blend starts there for any alpha;
     // off (0), it starts alpha times the sample's error away. Window 1's p_self starts at the
     // root path of window 0's first unplayed frame. Pair constraints off (see above).
