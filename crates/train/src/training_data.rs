@@ -260,10 +260,16 @@ pub fn load(config: &ExperimentConfig) -> Result<TrainingData, TrainError> {
             ),
             cause: None,
         })?;
-        let items = crate::root_stats::sampled_windows(mixed.iter().map(|(d, _)| d));
+        // The sampled training windows, read only when a statistic needs them.
+        let needs_windows = trajectory_standardised(config)
+            || (config.model.standardise && config.model.standardise_root);
+        let items = if needs_windows {
+            crate::root_stats::sampled_windows(mixed.iter().map(|(d, _)| d))
+        } else {
+            Vec::new()
+        };
         if trajectory_standardised(config) {
-            let pairs = paired(&items);
-            let rows = pairs.iter().flat_map(|i| {
+            let rows = items.iter().filter(|i| i.has_partner).flat_map(|i| {
                 [
                     i.pair_trajectory_past.as_slice(),
                     i.pair_trajectory_future.as_slice(),
