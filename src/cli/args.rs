@@ -134,3 +134,23 @@ mod tests {
         }
     }
 }
+
+/// How each window's clip joins the frames played before it (`--seam`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum SeamArg {
+    /// Dead blending (the paper's runtime): the clip cross-faded in from a decaying
+    /// extrapolation of the last played pose.
+    Dead,
+    /// The clip's own motion plus an offset that fades out, continuous in position and
+    /// velocity (dyad's addition; docs/runtime.md, "The offset seam").
+    Offset,
+}
+
+impl From<SeamArg> for dyad_runtime::SeamMode {
+    fn from(a: SeamArg) -> Self {
+        match a {
+            SeamArg::Dead => dyad_runtime::SeamMode::Dead,
+            SeamArg::Offset => dyad_runtime::SeamMode::Offset,
+        }
+    }
+}

@@ -90,6 +90,12 @@ pub struct EvalArgs {
     /// not in the paper (docs/runtime.md, "The path seam").
     #[arg(long, default_value_t = dyad_runtime::GenerationOptions::default().path_seam)]
     pub path_seam: usize,
+    /// Dead-blending frames at each clip seam (0 = off; the paper's runtime blends, SPEC 6).
+    #[arg(long, default_value_t = dyad_runtime::GenerationOptions::default().blend_frames)]
+    pub blend: usize,
+    /// How the seam is blended over those frames: `dead` (the paper's) or `offset` (dyad's).
+    #[arg(long, value_enum, default_value_t = super::args::SeamArg::Dead)]
+    pub seam: super::args::SeamArg,
     /// Also run the counterfactual probes (two-person task, seed 0): own speech swapped,
     /// partner swapped, activity at 0 and 10 (docs/metrics.md); stored as `probes` in
     /// results.json.
@@ -327,6 +333,8 @@ pub fn run(args: EvalArgs) -> Result<()> {
         min_distance: args.min_distance,
         leash: args.leash,
         path_seam: args.path_seam,
+        blend_frames: args.blend,
+        seam_mode: args.seam.into(),
         output: args.output,
     };
     let started = std::time::Instant::now();

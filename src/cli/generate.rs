@@ -74,8 +74,11 @@ pub struct GenerateArgs {
     #[arg(long, default_value_t = 15)]
     pub play: usize,
     /// Dead-blending frames at each clip seam (0 = off).
-    #[arg(long, default_value_t = 8)]
+    #[arg(long, default_value_t = dyad_runtime::GenerationOptions::default().blend_frames)]
     pub blend: usize,
+    /// How the seam is blended over those frames: `dead` (the paper's) or `offset` (dyad's).
+    #[arg(long, value_enum, default_value_t = super::args::SeamArg::Dead)]
+    pub seam: super::args::SeamArg,
     /// Where the trajectories come from.
     #[arg(long, value_enum, default_value_t = TrajectoryArg::Auto)]
     pub trajectory: TrajectoryArg,
@@ -265,6 +268,7 @@ fn generation_options(args: &GenerateArgs, fps: f64) -> Result<GenerationOptions
         alpha: args.alpha,
         play: args.play,
         blend_frames: args.blend,
+        seam_mode: args.seam.into(),
         seed: args.seed,
         trajectory,
         start: Start::Rest(Placement::facing_pair(args.distance)),
@@ -296,6 +300,7 @@ fn run_info(
         "alpha": args.alpha,
         "play": args.play,
         "blend": args.blend,
+        "seam": dyad_runtime::SeamMode::from(args.seam),
         "min_distance": args.min_distance,
         "leash": args.leash,
         "path_seam": args.path_seam,

@@ -207,7 +207,8 @@ fn generate_clip(
         gamma: None,
         alpha: 0.5,
         play: 15,
-        blend: 8,
+        blend: dyad_runtime::GenerationOptions::default().blend_frames,
+        seam: super::args::SeamArg::Dead,
         trajectory: super::generate::TrajectoryArg::Auto,
         trajectory_file: None,
         activity: None,
@@ -250,6 +251,8 @@ fn evaluate(
         min_distance: dyad_runtime::GenerationOptions::default().min_distance,
         leash: dyad_runtime::GenerationOptions::default().leash,
         path_seam: dyad_runtime::GenerationOptions::default().path_seam,
+        blend_frames: dyad_runtime::GenerationOptions::default().blend_frames,
+        seam_mode: dyad_runtime::GenerationOptions::default().seam_mode,
         output: output.to_path_buf(),
     })?;
     println!(

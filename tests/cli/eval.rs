@@ -3,7 +3,8 @@
 //! R seeds with mean and CI, the GT row and Inf.Time; a second run generates nothing, a run
 //! after deleting one clip's result regenerates only that clip; `dyad metrics` on the written
 //! files reproduces seed 0's numbers; `--alpha`, the pair constraints (`--min-distance 0
-//! --leash 0`) and `--gamma` each generate again and are recorded; the interaction task
+//! --leash 0`), `--gamma` and the seam (`--seam`, `--blend`) each generate again and are
+//! recorded; the interaction task
 //! scores both directions; `--probes` adds the counterfactual probes.
 
 use std::path::Path;
@@ -189,6 +190,36 @@ fn eval_writes_results_resumes_and_metrics_reproduces_it() {
     let log = eval(run, cache, &out, &guided);
     assert!(log.contains("1 generated, 0 done earlier"), "{log}");
     assert_eq!(json(&unit)["gamma"], 2.0);
+    // The seam: dead blending (the paper's, recorded) against the offset seam and no blend.
+    assert_eq!(
+        (
+            json(&unit)["blend_frames"].as_u64(),
+            json(&unit)["seam_mode"].as_str()
+        ),
+        (Some(8), Some("dead"))
+    );
+    let dead = std::fs::read(&seed0).unwrap();
+    for seam in [&["--seam", "offset"][..], &["--blend", "0"][..]] {
+        let log = eval(run, cache, &out, &[&guided[..], seam].concat());
+        assert!(
+            log.contains("1 generated, 0 done earlier"),
+            "{seam:?}: {log}"
+        );
+        assert_ne!(
+            std::fs::read(&seed0).unwrap(),
+            dead,
+            "{seam:?} reaches the runtime"
+        );
+    }
+    assert_eq!(json(&unit)["blend_frames"], 0);
+    let log = eval(
+        run,
+        cache,
+        &out,
+        &[&guided[..], &["--seam", "offset"]].concat(),
+    );
+    assert!(log.contains("1 generated, 0 done earlier"), "{log}");
+    assert_eq!(json(&unit)["seam_mode"], "offset");
 
     // Interaction: both directions of each clip, the partner given.
     let inter = dir.path().join("interaction");

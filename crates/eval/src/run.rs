@@ -67,7 +67,10 @@ use crate::reference::{
 use crate::results::{ResultsError, SystemResults, Task};
 use crate::score::{ScoreConfig, Scores, score_sets};
 
+mod audio_off;
 mod unit;
+pub use audio_off::AudioOff;
+use audio_off::silent;
 pub use unit::UnitResult;
 use unit::{Unit, generated_person, read_unit, result_path, units};
 
@@ -131,6 +134,10 @@ pub struct EvalOptions {
     pub leash: f64,
     /// Path seam frames (0 = off; `dyad_runtime::path_seam`, dyad's addition).
     pub path_seam: usize,
+    /// Dead-blending frames at each window seam (0 = off; `dyad_runtime::DeadBlend`).
+    pub blend_frames: usize,
+    /// How the seam is blended (`dyad_runtime::SeamMode`).
+    pub seam_mode: dyad_runtime::SeamMode,
     pub output: PathBuf,
 }
 
@@ -164,38 +171,6 @@ pub struct EvalSummary {
     pub reused: usize,
     /// Interaction without audio: how the audio was switched off; `None` with audio.
     pub audio_off: Option<AudioOff>,
-}
-
-/// How `--no-audio` switches the speech off for the model at hand (module docs).
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum AudioOff {
-    /// Both speech groups replaced by their learned null tokens (the trajectory model hears
-    /// silence).
-    NullTokens,
-    /// The model has no own-speech null token: both voices replaced by silence.
-    Silence,
-}
-
-impl AudioOff {
-    /// One line for the console.
-    pub fn describe(self) -> &'static str {
-        match self {
-            AudioOff::NullTokens => {
-                "audio off: both speech groups replaced by the model's null tokens (the trajectory model hears silence)"
-            }
-            AudioOff::Silence => {
-                "audio off: the model has no null token for its own speech (trained with train.speech_mask_probability = 0), so both voices are replaced by silence, an approximation of the paper's null speech tokens"
-            }
-        }
-    }
-}
-
-fn silent(voice: &Voice) -> Voice {
-    let mut v = voice.clone();
-    v.pcm.samples.iter_mut().for_each(|s| *s = 0.0);
-    v.tokens = None;
-    v.name = format!("{} (silenced)", voice.name);
-    v
 }
 
 /// Scores `generated` against `reference` as the task defines (module docs).
@@ -333,6 +308,8 @@ fn run_unit(
             min_distance: options.min_distance,
             leash: options.leash,
             path_seam: options.path_seam,
+            blend_frames: options.blend_frames,
+            seam_mode: options.seam_mode,
             partner_masked: [single, false],
             ..GenerationOptions::default()
         };
@@ -374,6 +351,8 @@ fn run_unit(
             min_distance: options.min_distance,
             leash: options.leash,
             path_seam: options.path_seam,
+            blend_frames: options.blend_frames,
+            seam_mode: options.seam_mode,
             scores: scores.clips.into_iter().next().ok_or_else(|| {
                 EvalError::Data(format!("clip {} could not be scored", unit.name))
             })?,
@@ -503,11 +482,7 @@ pub fn evaluate(
         exists(dir, name)
             .then(|| read_unit(&result_path(dir, name)))
             .flatten()
-            .filter(|r| {
-                (r.alpha, r.gamma, r.min_distance)
-                    == (options.alpha, options.gamma, options.min_distance)
-                    && (r.leash, r.path_seam) == (options.leash, options.path_seam)
-            })
+            .filter(|r| r.made_with(options))
     };
     let to_generate = seed_dirs
         .iter()

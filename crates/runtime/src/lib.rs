@@ -53,7 +53,7 @@ pub mod step;
 pub mod stream;
 pub mod trajectory;
 
-pub use dead_blend::DeadBlend;
+pub use dead_blend::{DeadBlend, SeamMode};
 pub use error::RuntimeError;
 pub use generator::{Generator, LoopConfig, Start};
 pub use latency::{LatencyReport, StepTiming};

@@ -8,7 +8,7 @@ use dyad_data::audio::tokens::TokenSource;
 use dyad_model::Backend;
 use dyad_model::stored::{CheckpointChoice, TrainedModels, load};
 
-use crate::dead_blend::DeadBlend;
+use crate::dead_blend::{DeadBlend, SeamMode};
 use crate::error::RuntimeError;
 use crate::generator::{Generator, LoopConfig, Start};
 use crate::step::{MotionStep, TrajectoryStep};
@@ -26,6 +26,8 @@ pub struct GenerationOptions {
     pub play: usize,
     /// Dead-blending frames M at each seam (0 = off).
     pub blend_frames: usize,
+    /// How the seam is blended over those frames (the paper's: dead blending).
+    pub seam_mode: SeamMode,
     pub seed: u64,
     pub trajectory: TrajectorySource,
     pub start: Start,
@@ -53,6 +55,7 @@ impl Default for GenerationOptions {
             alpha: l.alpha,
             play: l.play,
             blend_frames: l.dead_blend.frames,
+            seam_mode: l.dead_blend.mode,
             seed: l.seed,
             trajectory: TrajectorySource::Model {
                 activity: None,
@@ -182,6 +185,7 @@ impl Runtime {
             play: options.play,
             dead_blend: DeadBlend {
                 frames: options.blend_frames,
+                mode: options.seam_mode,
                 ..DeadBlend::default()
             },
             alpha: options.alpha,

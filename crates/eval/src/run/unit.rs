@@ -41,7 +41,24 @@ pub struct UnitResult {
     /// before it existed, without one: 0).
     #[serde(default)]
     pub path_seam: usize,
+    /// The dead-blending frames it was generated with (files without the key: the default).
+    #[serde(default = "default_blend_frames")]
+    pub blend_frames: usize,
+    /// How the seam was blended (files without the key: dead blending).
+    #[serde(default)]
+    pub seam_mode: dyad_runtime::SeamMode,
     pub scores: ClipScores,
+}
+
+impl UnitResult {
+    /// Whether the unit was generated with `options`' runtime settings (otherwise it is
+    /// generated again).
+    pub(super) fn made_with(&self, options: &super::EvalOptions) -> bool {
+        (self.alpha, self.gamma, self.min_distance)
+            == (options.alpha, options.gamma, options.min_distance)
+            && (self.leash, self.path_seam) == (options.leash, options.path_seam)
+            && (self.blend_frames, self.seam_mode) == (options.blend_frames, options.seam_mode)
+    }
 }
 
 fn default_alpha() -> f32 {
@@ -50,6 +67,10 @@ fn default_alpha() -> f32 {
 
 fn default_min_distance() -> f64 {
     GenerationOptions::default().min_distance
+}
+
+fn default_blend_frames() -> usize {
+    GenerationOptions::default().blend_frames
 }
 
 fn default_leash() -> f64 {
