@@ -5,7 +5,7 @@
 
 use anyhow::Result;
 use clap::Args;
-use dyad_eval::table::{TableDef, load, render};
+use dyad_eval::table::{TableDef, load, load_partial, render};
 use std::path::PathBuf;
 
 const HELP: &str = "\
@@ -29,6 +29,11 @@ pub struct TableArgs {
     /// Replace the table's files already in -o.
     #[arg(long)]
     pub overwrite: bool,
+    /// Render what exists: results files not written yet (a benchmark still running) are left
+    /// out and listed, instead of refusing the table. Paired comparisons use only the training
+    /// seeds both rows have.
+    #[arg(long)]
+    pub partial: bool,
 }
 
 pub fn run(args: TableArgs) -> Result<()> {
@@ -41,7 +46,20 @@ pub fn run(args: TableArgs) -> Result<()> {
             super::args::refuse_existing(&file, args.overwrite)?;
         }
     }
-    let table = load(def, &args.results_root)?;
+    let table = if args.partial {
+        load_partial(def, &args.results_root)?
+    } else {
+        load(def, &args.results_root)?
+    };
+    for row in table.rows.iter().filter(|r| !r.missing.is_empty()) {
+        eprintln!(
+            "row `{}`: {} of {} results files not there yet (--partial), e.g. {}",
+            row.label,
+            row.missing.len(),
+            row.missing.len() + row.sources.len(),
+            row.missing[0].display()
+        );
+    }
     print!("{}", render::markdown(&table));
     match &args.output {
         Some(dir) => {

@@ -72,6 +72,9 @@ pub struct Row {
     pub runs: Vec<Vec<Option<f64>>>,
     /// The results files read (several: one per training run, see [`definition`]).
     pub sources: Vec<PathBuf>,
+    /// Results files the definition names that did not exist ([`load_partial`] only; their
+    /// runs are all `None` in `runs`, so the pairing by training seed stays aligned).
+    pub missing: Vec<PathBuf>,
     /// Generation seeds behind the numbers, summed over the runs.
     pub seeds: usize,
     pub inference_time: Option<InferenceTime>,
@@ -140,13 +143,29 @@ type Block<'a> = (
     Option<InferenceTime>,
 );
 
-/// Reads every row's results files (relative paths against `root`).
+/// Reads every row's results files (relative paths against `root`); a missing one is an
+/// error ([`TableError::MissingResults`]).
 pub fn load(def: TableDef, root: &Path) -> Result<Table, TableError> {
+    load_with(def, root, false)
+}
+
+/// As [`load`], but a results file that does not exist yet is left out (a benchmark still
+/// running: `dyad table --partial`): each row is made of the runs that exist, its missing ones
+/// listed in [`Row::missing`]; the paired comparison pairs only the training seeds both rows
+/// have. A row none of whose files exist is kept with empty cells.
+pub fn load_partial(def: TableDef, root: &Path) -> Result<Table, TableError> {
+    load_with(def, root, true)
+}
+
+fn load_with(def: TableDef, root: &Path, partial: bool) -> Result<Table, TableError> {
     let columns = def.column_specs();
     let mut cache: BTreeMap<PathBuf, SystemResults> = BTreeMap::new();
     let mut rows = Vec::new();
     for r in &def.rows {
         let mut runs = Vec::with_capacity(r.results.len());
+        // Per definition entry: whether its file exists (the run's index in `runs` otherwise).
+        let mut present = Vec::with_capacity(r.results.len());
+        let mut missing = Vec::new();
         for results in &r.results {
             let path = if results.is_absolute() {
                 results.clone()
@@ -154,11 +173,17 @@ pub fn load(def: TableDef, root: &Path) -> Result<Table, TableError> {
                 root.join(results)
             };
             if !path.is_file() {
+                if partial {
+                    present.push(false);
+                    missing.push(path);
+                    continue;
+                }
                 return Err(TableError::MissingResults {
                     row: r.label.clone(),
                     path,
                 });
             }
+            present.push(true);
             if !cache.contains_key(&path) {
                 let res = SystemResults::read(&path).map_err(|source| TableError::Results {
                     row: r.label.clone(),
@@ -222,13 +247,17 @@ pub fn load(def: TableDef, root: &Path) -> Result<Table, TableError> {
                 ci95: s.ci95,
             })
         };
-        let run_means = blocks
+        let mut block_means = blocks.iter().map(|b| {
+            columns
+                .iter()
+                .map(|col| summary(b, col).map(|s| s.mean))
+                .collect::<Vec<_>>()
+        });
+        let run_means = present
             .iter()
-            .map(|b| {
-                columns
-                    .iter()
-                    .map(|col| summary(b, col).map(|s| s.mean))
-                    .collect()
+            .map(|&p| match p {
+                true => block_means.next().expect("one block per present file"),
+                false => vec![None; columns.len()],
             })
             .collect();
         rows.push(Row {
@@ -237,8 +266,9 @@ pub fn load(def: TableDef, root: &Path) -> Result<Table, TableError> {
             cells: columns.iter().map(cell).collect(),
             runs: run_means,
             seeds: blocks.iter().map(|b| b.2).sum(),
-            inference_time: blocks[0].3.clone(),
+            inference_time: blocks.first().and_then(|b| b.3.clone()),
             sources: runs,
+            missing,
         });
     }
     Ok(Table { def, columns, rows })

@@ -81,9 +81,16 @@ fn legend(table: &Table) -> String {
     let seeds: Vec<String> = table
         .rows
         .iter()
-        .map(|r| match r.sources.len() {
-            1 => format!("{} {}", r.label, r.seeds),
-            runs => format!("{} {runs} runs x {} seeds", r.label, r.seeds / runs),
+        .map(|r| {
+            let done = match r.sources.len() {
+                0 => format!("{} no run yet", r.label),
+                1 => format!("{} {}", r.label, r.seeds),
+                runs => format!("{} {runs} runs x {} seeds", r.label, r.seeds / runs),
+            };
+            match r.missing.len() {
+                0 => done,
+                k => format!("{done}, {k} of {} runs missing", k + r.sources.len()),
+            }
         })
         .collect();
     let pooled = table.rows.iter().any(|r| r.sources.len() > 1);

@@ -50,6 +50,7 @@ fn row(label: &str, runs: Vec<Vec<Option<f64>>>, ground_truth: bool) -> Row {
         sources: (0..runs.len())
             .map(|i| format!("{label}-{i}.json").into())
             .collect(),
+        missing: Vec::new(),
         seeds: 3 * runs.len(),
         runs,
         inference_time: None,
