@@ -78,7 +78,8 @@ pub struct EvalArgs {
     #[arg(long, value_parser = super::args::non_negative)]
     pub gamma: Option<f32>,
     /// Personal space of the control paths, metres (0 = off). dyad's addition, not in the
-    /// paper: `--min-distance 0 --leash 0` evaluates the paper's runtime (docs/runtime.md).
+    /// paper: `--min-distance 0 --leash 0 --path-seam 0 --floor-guard false` evaluates the
+    /// paper's runtime (docs/runtime.md).
     #[arg(long, default_value_t = dyad_runtime::GenerationOptions::default().min_distance, value_parser = super::args::non_negative_metres)]
     pub min_distance: f64,
     /// Leash radius about where the pair started, metres (0 = off; dyad's addition, not in
@@ -96,6 +97,10 @@ pub struct EvalArgs {
     /// How the seam is blended over those frames: `dead` (the paper's) or `offset` (dyad's).
     #[arg(long, value_enum, default_value_t = super::args::SeamArg::Dead)]
     pub seam: super::args::SeamArg,
+    /// The floor guard: a generated frame whose lowest toe is below the floor is lifted onto
+    /// it (dyad's addition; `--floor-guard false` = the paper's runtime; docs/runtime.md).
+    #[arg(long, default_value_t = dyad_runtime::GenerationOptions::default().floor_guard, action = clap::ArgAction::Set)]
+    pub floor_guard: bool,
     /// Also run the counterfactual probes (two-person task, seed 0): own speech swapped,
     /// partner swapped, activity at 0 and 10 (docs/metrics.md); stored as `probes` in
     /// results.json.
@@ -335,6 +340,7 @@ pub fn run(args: EvalArgs) -> Result<()> {
         path_seam: args.path_seam,
         blend_frames: args.blend,
         seam_mode: args.seam.into(),
+        floor_guard: args.floor_guard,
         output: args.output,
     };
     let started = std::time::Instant::now();

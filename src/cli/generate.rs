@@ -79,6 +79,10 @@ pub struct GenerateArgs {
     /// How the seam is blended over those frames: `dead` (the paper's) or `offset` (dyad's).
     #[arg(long, value_enum, default_value_t = super::args::SeamArg::Dead)]
     pub seam: super::args::SeamArg,
+    /// The floor guard: a generated frame whose lowest toe is below the floor is lifted onto
+    /// it (dyad's addition; `--floor-guard false` = the paper's runtime; docs/runtime.md).
+    #[arg(long, default_value_t = dyad_runtime::GenerationOptions::default().floor_guard, action = clap::ArgAction::Set)]
+    pub floor_guard: bool,
     /// Where the trajectories come from.
     #[arg(long, value_enum, default_value_t = TrajectoryArg::Auto)]
     pub trajectory: TrajectoryArg,
@@ -98,7 +102,8 @@ pub struct GenerateArgs {
     pub target_b: Option<(f64, f64)>,
     /// Personal space: the persons' control paths are kept at least this many metres apart
     /// (0 = off). The pair constraints are dyad's addition, not in the paper:
-    /// `--min-distance 0 --leash 0` runs the paper's runtime (docs/runtime.md).
+    /// `--min-distance 0 --leash 0 --path-seam 0 --floor-guard false` runs the paper's
+    /// runtime (docs/runtime.md).
     #[arg(long, default_value_t = dyad_runtime::GenerationOptions::default().min_distance, value_parser = super::args::non_negative_metres)]
     pub min_distance: f64,
     /// Leash: beyond this many metres from where the pair started, the trajectory model is
@@ -269,6 +274,7 @@ fn generation_options(args: &GenerateArgs, fps: f64) -> Result<GenerationOptions
         play: args.play,
         blend_frames: args.blend,
         seam_mode: args.seam.into(),
+        floor_guard: args.floor_guard,
         seed: args.seed,
         trajectory,
         start: Start::Rest(Placement::facing_pair(args.distance)),
@@ -301,6 +307,7 @@ fn run_info(
         "play": args.play,
         "blend": args.blend,
         "seam": dyad_runtime::SeamMode::from(args.seam),
+        "floor_guard": args.floor_guard,
         "min_distance": args.min_distance,
         "leash": args.leash,
         "path_seam": args.path_seam,

@@ -209,6 +209,7 @@ fn generate_clip(
         play: 15,
         blend: dyad_runtime::GenerationOptions::default().blend_frames,
         seam: super::args::SeamArg::Dead,
+        floor_guard: dyad_runtime::GenerationOptions::default().floor_guard,
         trajectory: super::generate::TrajectoryArg::Auto,
         trajectory_file: None,
         activity: None,
@@ -253,6 +254,7 @@ fn evaluate(
         path_seam: dyad_runtime::GenerationOptions::default().path_seam,
         blend_frames: dyad_runtime::GenerationOptions::default().blend_frames,
         seam_mode: dyad_runtime::GenerationOptions::default().seam_mode,
+        floor_guard: dyad_runtime::GenerationOptions::default().floor_guard,
         output: output.to_path_buf(),
     })?;
     println!(

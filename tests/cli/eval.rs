@@ -3,8 +3,8 @@
 //! R seeds with mean and CI, the GT row and Inf.Time; a second run generates nothing, a run
 //! after deleting one clip's result regenerates only that clip; `dyad metrics` on the written
 //! files reproduces seed 0's numbers; `--alpha`, the pair constraints (`--min-distance 0
-//! --leash 0`), `--gamma` and the seam (`--seam`, `--blend`) each generate again and are
-//! recorded; the interaction task
+//! --leash 0`), `--gamma`, the seam (`--seam`, `--blend`) and `--floor-guard` each generate
+//! again and are recorded; the interaction task
 //! scores both directions; `--probes` adds the counterfactual probes.
 
 use std::path::Path;
@@ -220,6 +220,12 @@ fn eval_writes_results_resumes_and_metrics_reproduces_it() {
     );
     assert!(log.contains("1 generated, 0 done earlier"), "{log}");
     assert_eq!(json(&unit)["seam_mode"], "offset");
+    // The floor guard is on by default and recorded; off is another generation.
+    assert_eq!(json(&unit)["floor_guard"], true);
+    let unguarded = [&guided[..], &["--seam", "offset", "--floor-guard", "false"]].concat();
+    let log = eval(run, cache, &out, &unguarded);
+    assert!(log.contains("1 generated, 0 done earlier"), "{log}");
+    assert_eq!(json(&unit)["floor_guard"], false);
 
     // Interaction: both directions of each clip, the partner given.
     let inter = dir.path().join("interaction");

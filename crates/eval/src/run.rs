@@ -138,6 +138,8 @@ pub struct EvalOptions {
     pub blend_frames: usize,
     /// How the seam is blended (`dyad_runtime::SeamMode`).
     pub seam_mode: dyad_runtime::SeamMode,
+    /// The floor guard (`dyad_runtime::floor`).
+    pub floor_guard: bool,
     pub output: PathBuf,
 }
 
@@ -310,6 +312,7 @@ fn run_unit(
             path_seam: options.path_seam,
             blend_frames: options.blend_frames,
             seam_mode: options.seam_mode,
+            floor_guard: options.floor_guard,
             partner_masked: [single, false],
             ..GenerationOptions::default()
         };
@@ -353,6 +356,7 @@ fn run_unit(
             path_seam: options.path_seam,
             blend_frames: options.blend_frames,
             seam_mode: options.seam_mode,
+            floor_guard: options.floor_guard,
             scores: scores.clips.into_iter().next().ok_or_else(|| {
                 EvalError::Data(format!("clip {} could not be scored", unit.name))
             })?,

@@ -58,6 +58,7 @@ use rand_chacha::ChaCha8Rng;
 
 use crate::dead_blend::DeadBlend;
 use crate::error::RuntimeError;
+use crate::floor::FloorGuard;
 use crate::hfte::{blend, hfte};
 use crate::latency::StepTiming;
 use crate::path_seam::{PATH_SEAM, path_seam};
@@ -115,6 +116,9 @@ pub struct LoopConfig {
     /// smoothstep over this many frames ([`crate::path_seam`]; 0 = off). Only with the trajectory
     /// model as the source.
     pub path_seam: usize,
+    /// The floor guard: a generated frame whose lowest toe is below the floor is lifted onto
+    /// it ([`crate::floor`]; dyad's addition, false = the paper's runtime).
+    pub floor_guard: bool,
 }
 
 /// Walking speed (m/s) of the leash's steps home: at most this times a window's duration per
@@ -134,6 +138,7 @@ impl Default for LoopConfig {
             min_distance: 0.6,
             leash: 2.0,
             path_seam: PATH_SEAM,
+            floor_guard: true,
         }
     }
 }
@@ -153,6 +158,8 @@ pub struct Generator {
     /// Per person: the previous window's generated frames that were not played (they cover
     /// the frames from `played` on): the source of the self-predicted path `p_self`.
     unplayed: [Vec<Vec<f32>>; 2],
+    /// Per person: the floor guard's state (the last chunk's lift).
+    floor: [FloorGuard; 2],
     /// Per person: the path row where its conversation started (its first start frame).
     anchor: [[f32; TRAJ_DIM]; 2],
     /// The last window's blended control paths `P_blend` (world space, `[F][8]` each).
@@ -264,6 +271,7 @@ impl Generator {
             given,
             history,
             unplayed: [Vec::new(), Vec::new()],
+            floor: [FloorGuard::default(); 2],
             anchor,
             control: None,
             played: 0,
@@ -518,6 +526,19 @@ impl Generator {
             };
         }
         self.guard(&mut rows);
+        // The floor guard before the seam: dead blending then joins the lifted chunk to the
+        // lifted frames played before it.
+        if self.config.floor_guard {
+            for ((clip, guard), _) in rows
+                .iter_mut()
+                .zip(&mut self.floor)
+                .zip(generate)
+                .filter(|(_, g)| *g)
+            {
+                let n = frames.min(clip.len());
+                guard.apply(&self.skeleton, &mut clip[..n]);
+            }
+        }
         let mut played: [Vec<Vec<f32>>; 2] = std::array::from_fn(|i| {
             let rest = rows[i].split_off(frames);
             if generate[i] {

@@ -22,7 +22,10 @@
 //! ([`error`]).
 //! [`probe`] measures the part of a window's motion that is fixed in the world (issue 23:
 //! every window is turned to its person's facing, so for any weights there is none);
-//! [`pair`] holds the pair constraints (personal space, the leash home; not in the paper).
+//! [`pair`] holds the pair constraints (personal space, the leash home; not in the paper),
+//! [`path_seam`] the trajectory's seam and [`floor`] the floor guard (dyad's too). A window's
+//! clip joins the played frames by dead blending or, with [`SeamMode::Offset`], by an offset
+//! that fades out.
 //!
 //! ```no_run
 //! use dyad_runtime::{GenerationOptions, Runtime, Voice, generate};
@@ -37,6 +40,7 @@
 
 pub mod dead_blend;
 pub mod error;
+pub mod floor;
 pub mod generator;
 pub mod hfte;
 pub mod latency;

@@ -45,6 +45,8 @@ pub struct GenerationOptions {
     pub leash: f64,
     /// Path seam frames (0 = off; [`crate::path_seam::path_seam`], dyad's addition).
     pub path_seam: usize,
+    /// The floor guard (true = on; [`crate::floor`], dyad's addition; false = the paper's).
+    pub floor_guard: bool,
 }
 
 impl Default for GenerationOptions {
@@ -68,6 +70,7 @@ impl Default for GenerationOptions {
             min_distance: l.min_distance,
             leash: l.leash,
             path_seam: l.path_seam,
+            floor_guard: l.floor_guard,
         }
     }
 }
@@ -196,6 +199,7 @@ impl Runtime {
             min_distance: options.min_distance,
             leash: options.leash,
             path_seam: options.path_seam,
+            floor_guard: options.floor_guard,
         };
         Generator::new(
             motion,

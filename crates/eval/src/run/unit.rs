@@ -47,6 +47,10 @@ pub struct UnitResult {
     /// How the seam was blended (files without the key: dead blending).
     #[serde(default)]
     pub seam_mode: dyad_runtime::SeamMode,
+    /// Whether the floor guard was on (files without the key were made before it existed:
+    /// off).
+    #[serde(default)]
+    pub floor_guard: bool,
     pub scores: ClipScores,
 }
 
@@ -58,6 +62,7 @@ impl UnitResult {
             == (options.alpha, options.gamma, options.min_distance)
             && (self.leash, self.path_seam) == (options.leash, options.path_seam)
             && (self.blend_frames, self.seam_mode) == (options.blend_frames, options.seam_mode)
+            && self.floor_guard == options.floor_guard
     }
 }
 
