@@ -146,6 +146,15 @@ pub enum SeamArg {
     Offset,
 }
 
+impl From<dyad_runtime::SeamMode> for SeamArg {
+    fn from(m: dyad_runtime::SeamMode) -> Self {
+        match m {
+            dyad_runtime::SeamMode::Dead => SeamArg::Dead,
+            dyad_runtime::SeamMode::Offset => SeamArg::Offset,
+        }
+    }
+}
+
 impl From<SeamArg> for dyad_runtime::SeamMode {
     fn from(a: SeamArg) -> Self {
         match a {

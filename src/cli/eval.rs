@@ -78,8 +78,8 @@ pub struct EvalArgs {
     #[arg(long, value_parser = super::args::non_negative)]
     pub gamma: Option<f32>,
     /// Personal space of the control paths, metres (0 = off). dyad's addition, not in the
-    /// paper: `--min-distance 0 --leash 0 --path-seam 0 --floor-guard false` evaluates the
-    /// paper's runtime (docs/runtime.md).
+    /// paper: `--min-distance 0 --leash 0 --path-seam 0 --floor-guard false --seam dead`
+    /// evaluates the paper's runtime (docs/runtime.md).
     #[arg(long, default_value_t = dyad_runtime::GenerationOptions::default().min_distance, value_parser = super::args::non_negative_metres)]
     pub min_distance: f64,
     /// Leash radius about where the pair started, metres (0 = off; dyad's addition, not in
@@ -94,8 +94,9 @@ pub struct EvalArgs {
     /// Dead-blending frames at each clip seam (0 = off; the paper's runtime blends, SPEC 6).
     #[arg(long, default_value_t = dyad_runtime::GenerationOptions::default().blend_frames)]
     pub blend: usize,
-    /// How the seam is blended over those frames: `dead` (the paper's) or `offset` (dyad's).
-    #[arg(long, value_enum, default_value_t = super::args::SeamArg::Dead)]
+    /// How the seam is blended over those frames: `offset` (dyad's: the window's own motion
+    /// plus a fading offset) or `dead` (dead blending, the paper's; docs/runtime.md).
+    #[arg(long, value_enum, default_value_t = dyad_runtime::GenerationOptions::default().seam_mode.into())]
     pub seam: super::args::SeamArg,
     /// The floor guard: a generated frame whose lowest toe is below the floor is lifted onto
     /// it (dyad's addition; `--floor-guard false` = the paper's runtime; docs/runtime.md).

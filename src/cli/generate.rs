@@ -76,8 +76,9 @@ pub struct GenerateArgs {
     /// Dead-blending frames at each clip seam (0 = off).
     #[arg(long, default_value_t = dyad_runtime::GenerationOptions::default().blend_frames)]
     pub blend: usize,
-    /// How the seam is blended over those frames: `dead` (the paper's) or `offset` (dyad's).
-    #[arg(long, value_enum, default_value_t = super::args::SeamArg::Dead)]
+    /// How the seam is blended over those frames: `offset` (dyad's: the window's own motion
+    /// plus a fading offset) or `dead` (dead blending, the paper's; docs/runtime.md).
+    #[arg(long, value_enum, default_value_t = dyad_runtime::GenerationOptions::default().seam_mode.into())]
     pub seam: super::args::SeamArg,
     /// The floor guard: a generated frame whose lowest toe is below the floor is lifted onto
     /// it (dyad's addition; `--floor-guard false` = the paper's runtime; docs/runtime.md).
@@ -102,8 +103,8 @@ pub struct GenerateArgs {
     pub target_b: Option<(f64, f64)>,
     /// Personal space: the persons' control paths are kept at least this many metres apart
     /// (0 = off). The pair constraints are dyad's addition, not in the paper:
-    /// `--min-distance 0 --leash 0 --path-seam 0 --floor-guard false` runs the paper's
-    /// runtime (docs/runtime.md).
+    /// `--min-distance 0 --leash 0 --path-seam 0 --floor-guard false --seam dead` runs
+    /// the paper's runtime (docs/runtime.md).
     #[arg(long, default_value_t = dyad_runtime::GenerationOptions::default().min_distance, value_parser = super::args::non_negative_metres)]
     pub min_distance: f64,
     /// Leash: beyond this many metres from where the pair started, the trajectory model is

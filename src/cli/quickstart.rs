@@ -208,7 +208,7 @@ fn generate_clip(
         alpha: 0.5,
         play: 15,
         blend: dyad_runtime::GenerationOptions::default().blend_frames,
-        seam: super::args::SeamArg::Dead,
+        seam: dyad_runtime::GenerationOptions::default().seam_mode.into(),
         floor_guard: dyad_runtime::GenerationOptions::default().floor_guard,
         trajectory: super::generate::TrajectoryArg::Auto,
         trajectory_file: None,

@@ -190,16 +190,17 @@ fn eval_writes_results_resumes_and_metrics_reproduces_it() {
     let log = eval(run, cache, &out, &guided);
     assert!(log.contains("1 generated, 0 done earlier"), "{log}");
     assert_eq!(json(&unit)["gamma"], 2.0);
-    // The seam: dead blending (the paper's, recorded) against the offset seam and no blend.
+    // The seam: the offset seam (dyad's default, recorded) against dead blending (the
+    // paper's) and no blend.
     assert_eq!(
         (
             json(&unit)["blend_frames"].as_u64(),
             json(&unit)["seam_mode"].as_str()
         ),
-        (Some(8), Some("dead"))
+        (Some(8), Some("offset"))
     );
-    let dead = std::fs::read(&seed0).unwrap();
-    for seam in [&["--seam", "offset"][..], &["--blend", "0"][..]] {
+    let offset = std::fs::read(&seed0).unwrap();
+    for seam in [&["--seam", "dead"][..], &["--blend", "0"][..]] {
         let log = eval(run, cache, &out, &[&guided[..], seam].concat());
         assert!(
             log.contains("1 generated, 0 done earlier"),
@@ -207,7 +208,7 @@ fn eval_writes_results_resumes_and_metrics_reproduces_it() {
         );
         assert_ne!(
             std::fs::read(&seed0).unwrap(),
-            dead,
+            offset,
             "{seam:?} reaches the runtime"
         );
     }
@@ -216,13 +217,13 @@ fn eval_writes_results_resumes_and_metrics_reproduces_it() {
         run,
         cache,
         &out,
-        &[&guided[..], &["--seam", "offset"]].concat(),
+        &[&guided[..], &["--seam", "dead"]].concat(),
     );
     assert!(log.contains("1 generated, 0 done earlier"), "{log}");
-    assert_eq!(json(&unit)["seam_mode"], "offset");
+    assert_eq!(json(&unit)["seam_mode"], "dead");
     // The floor guard is on by default and recorded; off is another generation.
     assert_eq!(json(&unit)["floor_guard"], true);
-    let unguarded = [&guided[..], &["--seam", "offset", "--floor-guard", "false"]].concat();
+    let unguarded = [&guided[..], &["--seam", "dead", "--floor-guard", "false"]].concat();
     let log = eval(run, cache, &out, &unguarded);
     assert!(log.contains("1 generated, 0 done earlier"), "{log}");
     assert_eq!(json(&unit)["floor_guard"], false);

@@ -56,7 +56,7 @@ use dyad_data::skeleton::Skeleton;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 
-use crate::dead_blend::DeadBlend;
+use crate::dead_blend::{DeadBlend, SeamMode};
 use crate::error::RuntimeError;
 use crate::floor::FloorGuard;
 use crate::hfte::{blend, hfte};
@@ -129,7 +129,11 @@ impl Default for LoopConfig {
     fn default() -> Self {
         Self {
             play: 15,
-            dead_blend: DeadBlend::default(),
+            // dyad's seam (`--seam dead` is the paper's): docs/runtime.md, "The offset seam".
+            dead_blend: DeadBlend {
+                mode: SeamMode::Offset,
+                ..DeadBlend::default()
+            },
             alpha: 0.5,
             seed: 0,
             partner_masked: [false, false],
