@@ -30,7 +30,7 @@ use serde::{Deserialize, Serialize};
 use crate::band_limit::BandLimit;
 use crate::error::{ModelError, ensure};
 use crate::noise::{constant_timestep, gaussian};
-use crate::smoothing::FrameSmoother;
+use crate::smoothing::{FrameSmoother, SlowColumns};
 
 /// The noise levels of the steps.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
@@ -71,6 +71,13 @@ pub struct DiffusionConfig {
     /// 0 = off (the paper's sampler). Training is unchanged.
     #[serde(skip_serializing_if = "is_zero")]
     pub x0_smoothing: f64,
+    /// Sampling only: the x0 smoothing width of the **slow columns** instead of
+    /// `x0_smoothing` ([`SlowColumns`]: every motion column but the arms' and hands', and
+    /// every column of the trajectory model), frames; 0 = the same as `x0_smoothing`. The
+    /// data moves the torso, head, legs and root slowly and the hands fast: one width either
+    /// leaves the torso shaking (the median upper-body jerk) or cuts the gestures.
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub x0_smoothing_slow: f64,
     /// Karras et al.'s preconditioning of the output with `sigma_data = 1` (standardised
     /// features): the network's output `F` is read as `x0 = sqrt(alpha_bar_t) x_t +
     /// sqrt(1 - alpha_bar_t) F` (their `c_skip x + c_out F` in VP form; the x0 of
@@ -124,6 +131,7 @@ impl Default for DiffusionConfig {
             sigma_max: DEFAULT_SIGMA_MAX,
             rho: DEFAULT_RHO,
             x0_smoothing: 0.0,
+            x0_smoothing_slow: 0.0,
             precondition: false,
             x0_dct_bases: 0,
         }
@@ -186,6 +194,12 @@ impl DiffusionConfig {
             "must be in 0..=100 frames (0 = off)",
         )?;
         ensure(
+            self.x0_smoothing_slow >= 0.0 && self.x0_smoothing_slow <= 100.0,
+            "diffusion.x0_smoothing_slow",
+            self.x0_smoothing_slow,
+            "must be in 0..=100 frames (0 = the same as diffusion.x0_smoothing)",
+        )?;
+        ensure(
             self.x0_dct_bases <= 10_000,
             "diffusion.x0_dct_bases",
             self.x0_dct_bases,
@@ -238,6 +252,7 @@ pub struct Diffusion {
     posterior_mean_coef2: Vec<f32>,
     posterior_std: Vec<f32>,
     smoother: Option<FrameSmoother>,
+    slow_smoother: Option<FrameSmoother>,
     band_limit: Option<BandLimit>,
 }
 
@@ -279,6 +294,8 @@ impl Diffusion {
             posterior_mean_coef2: to_f32(&coef2),
             posterior_std: sqrt(&variance),
             smoother: (config.x0_smoothing > 0.0).then(|| FrameSmoother::new(config.x0_smoothing)),
+            slow_smoother: (config.x0_smoothing_slow > 0.0)
+                .then(|| FrameSmoother::new(config.x0_smoothing_slow)),
             band_limit: (config.x0_dct_bases > 0).then(|| BandLimit::new(config.x0_dct_bases)),
             config,
         }
@@ -411,15 +428,31 @@ impl Diffusion {
     }
 
     /// The sampler's x0 projection: the local quadratic fit along the frames (dim 1) with
-    /// [`DiffusionConfig::x0_smoothing`] frames of Gaussian weight; unchanged when it is 0.
+    /// [`DiffusionConfig::x0_smoothing`] frames of Gaussian weight, and with
+    /// [`DiffusionConfig::x0_smoothing_slow`] on the slow columns ([`SlowColumns`]) when that
+    /// is set; unchanged when both are 0.
     ///
     /// # Shapes
     /// - x0, output: `[batch, frames, features]`
     pub fn smooth_x0(&self, x0: Tensor<3>) -> Tensor<3> {
-        match &self.smoother {
-            Some(s) => s.apply(x0),
-            None => x0,
-        }
+        let Some(slow) = &self.slow_smoother else {
+            return match &self.smoother {
+                Some(s) => s.apply(x0),
+                None => x0,
+            };
+        };
+        let features = x0.dims()[2];
+        let mask = SlowColumns::mask(features);
+        let fast = match &self.smoother {
+            Some(s) => s.apply(x0.clone()),
+            None => x0.clone(),
+        };
+        let mask = Tensor::<3>::from_data(
+            burn::tensor::TensorData::new(mask, [1, 1, features]),
+            &x0.device(),
+        );
+        let slowed = slow.apply(x0);
+        fast.clone() + (slowed - fast) * mask
     }
 
     /// Ancestral sampling: `x_{N-1} ~ N(0, I)`, then N reverse steps with `predict_x0`, which

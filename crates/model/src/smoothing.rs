@@ -12,6 +12,34 @@
 
 use burn::tensor::{Tensor, TensorData};
 
+/// The columns [`crate::DiffusionConfig::x0_smoothing_slow`] smooths: of a motion row
+/// (`MOTION_DIM` wide, SPEC 2 layout) the 6D of every joint but the arms' and hands'
+/// (Mixamo's `*Shoulder`, `*Arm`, `*ForeArm`, `*Hand*`: shoulders down to the finger tips) and
+/// the root translation; the contact labels are left to `x0_smoothing`. Any other width is
+/// the trajectory model's (both persons' paths): every column is slow.
+pub struct SlowColumns;
+
+impl SlowColumns {
+    /// Per column of a `features`-wide x0: 1 = slow, 0 = not.
+    pub fn mask(features: usize) -> Vec<f32> {
+        use dyad_data::layout::{JOINTS, MOTION_DIM, ROOT};
+        if features != MOTION_DIM {
+            return vec![1.0; features];
+        }
+        let rig = dyad_data::skeleton::Skeleton::mixamo();
+        debug_assert_eq!(rig.len(), JOINTS);
+        let mut mask = vec![0.0; features];
+        for (j, name) in rig.names().enumerate() {
+            let arm = ["Shoulder", "Arm", "Hand"].iter().any(|k| name.contains(k));
+            if !arm {
+                mask[6 * j..6 * j + 6].fill(1.0);
+            }
+        }
+        mask[ROOT].fill(1.0);
+        mask
+    }
+}
+
 /// Weights past this many sigmas are dropped.
 const SUPPORT_SIGMAS: f64 = 4.0;
 

@@ -109,6 +109,81 @@ fn x0_smoothing_is_applied_to_the_prediction_of_every_step() {
 }
 
 #[test]
+fn x0_smoothing_slow_smooths_the_slow_columns_more_and_leaves_the_arms_to_x0_smoothing() {
+    use dyad_data::layout::{CONTACT, MOTION_DIM, ROOT};
+    use dyad_data::skeleton::Skeleton;
+    let device = Device::flex();
+    let frames = 30;
+    // Every column the same 4-frame sinusoid (7.5 Hz at 30 fps: the motion model's jitter).
+    let wave: Vec<f32> = (0..frames)
+        .flat_map(|f| {
+            let v = (std::f32::consts::TAU * f as f32 / 4.0).sin();
+            std::iter::repeat_n(v, MOTION_DIM)
+        })
+        .collect();
+    let x = || {
+        Tensor::<3>::from_data(
+            TensorData::new(wave.clone(), [1, frames, MOTION_DIM]),
+            &device,
+        )
+    };
+    let config = |fast: f64, slow: f64| DiffusionConfig {
+        x0_smoothing: fast,
+        x0_smoothing_slow: slow,
+        ..Default::default()
+    };
+    let out = |c: DiffusionConfig| {
+        c.init()
+            .unwrap()
+            .smooth_x0(x())
+            .into_data()
+            .try_to_vec::<f32>()
+            .unwrap()
+    };
+    // Largest amplitude left in the interior frames, per column.
+    let left = |v: &[f32], c: usize| {
+        (8..frames - 8)
+            .map(|f| v[f * MOTION_DIM + c].abs())
+            .fold(0.0f32, f32::max)
+    };
+    let rig = Skeleton::mixamo();
+    let (head, hand) = (
+        rig.index_of("Head").unwrap(),
+        rig.index_of("LeftHand").unwrap(),
+    );
+    let both = out(config(0.5, 3.0));
+    let one = out(config(0.5, 0.0));
+    // The head's and the root's columns get the wide smoother: the wave is gone; the hand's,
+    // the contacts' get the narrow one, as without x0_smoothing_slow.
+    for c in [6 * head, 6 * head + 5, ROOT.start, ROOT.start + 1] {
+        assert!(left(&both, c) < 0.02, "column {c}: {}", left(&both, c));
+    }
+    for c in [6 * hand, 6 * hand + 3, CONTACT.start] {
+        assert_eq!(left(&both, c), left(&one, c), "column {c}");
+        assert!(left(&both, c) > 0.3, "column {c}: {}", left(&both, c));
+    }
+    // Without x0_smoothing the fast columns pass as they are.
+    let raw = out(config(0.0, 3.0));
+    assert_eq!(left(&raw, 6 * hand), 1.0);
+    // A trajectory-model x0 (another width): every column is slow.
+    let traj: Vec<f32> = (0..frames)
+        .flat_map(|f| std::iter::repeat_n(wave[f * MOTION_DIM], 16))
+        .collect();
+    let t = Tensor::<3>::from_data(TensorData::new(traj, [1, frames, 16]), &device);
+    let smoothed = config(0.0, 3.0)
+        .init()
+        .unwrap()
+        .smooth_x0(t)
+        .into_data()
+        .try_to_vec::<f32>()
+        .unwrap();
+    assert!(smoothed[8 * 16..22 * 16].iter().all(|v| v.abs() < 0.02));
+    // Validated like x0_smoothing.
+    let err = config(0.0, -1.0).init().unwrap_err().to_string();
+    assert!(err.contains("diffusion.x0_smoothing_slow"), "{err}");
+}
+
+#[test]
 fn the_last_step_returns_the_x0_estimate_and_ignores_its_noise() {
     let device = Device::flex();
     for config in [
