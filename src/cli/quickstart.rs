@@ -1,8 +1,9 @@
 //! `dyad quickstart [-o out/quickstart] [--steps N] [--replications R] [--seed N]
 //! [--threads N] [--overwrite]`: the whole chain on
 //! data it makes itself — synthesize the two-person set, prepare it into a cache, cut training
-//! windows, train both models with `experiments/tiny.toml` (written into the output folder
-//! with `base.toml`, so the run is reproducible from there), generate a two-person clip from
+//! windows, train both models with `experiments/quickstart.toml` (the tiny model with the
+//! benchmark's recipe; written into the output folder with `tiny.toml` and `base.toml`, so
+//! the run is reproducible from there), generate a two-person clip from
 //! the test split's first pair of voices (`generate/`: BVH, WAV, previews, `view.html`),
 //! evaluate the test split as the paper does (`eval/`, R = 2 seeds) and print the Ours-vs-GT
 //! table and the quality battery's headline figures beside the ground truth (BA_gain, jerk,
@@ -27,7 +28,7 @@ pub struct QuickstartArgs {
     /// Root seed.
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
-    /// Training steps of the tiny run (experiments/tiny.toml says 300).
+    /// Training steps of the tiny run (experiments/quickstart.toml says 800).
     #[arg(long)]
     pub steps: Option<u64>,
     /// Evaluation seeds (the paper uses 5; 2 keeps the quickstart fast).
@@ -45,6 +46,7 @@ pub struct QuickstartArgs {
 /// The experiment configs the quickstart trains with (the repository's own files).
 const BASE_TOML: &str = include_str!("../../experiments/base.toml");
 const TINY_TOML: &str = include_str!("../../experiments/tiny.toml");
+const QUICKSTART_TOML: &str = include_str!("../../experiments/quickstart.toml");
 
 pub fn run(args: QuickstartArgs) -> Result<()> {
     super::args::refuse_existing(&args.output, args.overwrite)?;
@@ -148,8 +150,8 @@ fn describe_windows(cache: &Cache, seed: u64) -> Result<()> {
     Ok(())
 }
 
-/// Step 4: writes the configs next to the run and trains `tiny.toml` on the cache; the run
-/// folder.
+/// Step 4: writes the configs next to the run and trains `quickstart.toml` on the cache; the
+/// run folder.
 fn train_tiny(args: &QuickstartArgs, cache_dir: &Path) -> Result<PathBuf> {
     let configs = args.output.join("config");
     std::fs::create_dir_all(&configs)
@@ -158,6 +160,8 @@ fn train_tiny(args: &QuickstartArgs, cache_dir: &Path) -> Result<PathBuf> {
         .context("writing the quickstart's base.toml")?;
     std::fs::write(configs.join("tiny.toml"), TINY_TOML)
         .context("writing the quickstart's tiny.toml")?;
+    std::fs::write(configs.join("quickstart.toml"), QUICKSTART_TOML)
+        .context("writing the quickstart's quickstart.toml")?;
     let cache_path = cache_dir.display().to_string().replace('\\', "/");
     let mut overrides = vec![
         format!("experiment.seed={}", args.seed),
@@ -168,7 +172,7 @@ fn train_tiny(args: &QuickstartArgs, cache_dir: &Path) -> Result<PathBuf> {
         overrides.push(format!("train.max_steps={steps}"));
         overrides.push(format!("train.warmup_steps={}", (steps / 10).min(20)));
     }
-    let (cfg, source) = dyad_train::config::load(&configs.join("tiny.toml"), &overrides)?;
+    let (cfg, source) = dyad_train::config::load(&configs.join("quickstart.toml"), &overrides)?;
     let run = args.output.join("runs").join(&cfg.experiment.name);
     let options = dyad_train::TrainOptions {
         run_dir: run.clone(),
