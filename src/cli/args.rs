@@ -135,6 +135,34 @@ mod tests {
     }
 }
 
+/// How each window's clip joins the frames played before it and the floor guard
+/// (`dyad generate`, `dyad eval`; docs/runtime.md).
+#[derive(Debug, Clone, clap::Args)]
+pub struct SeamArgs {
+    /// Dead-blending frames at each clip seam (0 = off; the paper's runtime blends, SPEC 6).
+    #[arg(long, default_value_t = dyad_runtime::GenerationOptions::default().blend_frames)]
+    pub blend: usize,
+    /// How the seam is blended over those frames: `offset` (dyad's: the window's own motion
+    /// plus a fading offset) or `dead` (dead blending, the paper's; docs/runtime.md).
+    #[arg(long, value_enum, default_value_t = dyad_runtime::GenerationOptions::default().seam_mode.into())]
+    pub seam: SeamArg,
+    /// The floor guard: a generated frame whose lowest toe is below the floor is lifted onto
+    /// it (dyad's addition; `--floor-guard false` = the paper's runtime; docs/runtime.md).
+    #[arg(long, default_value_t = dyad_runtime::GenerationOptions::default().floor_guard, action = clap::ArgAction::Set)]
+    pub floor_guard: bool,
+}
+
+impl Default for SeamArgs {
+    fn default() -> Self {
+        let g = dyad_runtime::GenerationOptions::default();
+        Self {
+            blend: g.blend_frames,
+            seam: g.seam_mode.into(),
+            floor_guard: g.floor_guard,
+        }
+    }
+}
+
 /// How each window's clip joins the frames played before it (`--seam`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
 pub enum SeamArg {

@@ -91,17 +91,8 @@ pub struct EvalArgs {
     /// not in the paper (docs/runtime.md, "The path seam").
     #[arg(long, default_value_t = dyad_runtime::GenerationOptions::default().path_seam)]
     pub path_seam: usize,
-    /// Dead-blending frames at each clip seam (0 = off; the paper's runtime blends, SPEC 6).
-    #[arg(long, default_value_t = dyad_runtime::GenerationOptions::default().blend_frames)]
-    pub blend: usize,
-    /// How the seam is blended over those frames: `offset` (dyad's: the window's own motion
-    /// plus a fading offset) or `dead` (dead blending, the paper's; docs/runtime.md).
-    #[arg(long, value_enum, default_value_t = dyad_runtime::GenerationOptions::default().seam_mode.into())]
-    pub seam: super::args::SeamArg,
-    /// The floor guard: a generated frame whose lowest toe is below the floor is lifted onto
-    /// it (dyad's addition; `--floor-guard false` = the paper's runtime; docs/runtime.md).
-    #[arg(long, default_value_t = dyad_runtime::GenerationOptions::default().floor_guard, action = clap::ArgAction::Set)]
-    pub floor_guard: bool,
+    #[command(flatten)]
+    pub seam: super::args::SeamArgs,
     /// Also run the counterfactual probes (two-person task, seed 0): own speech swapped,
     /// partner swapped, activity at 0 and 10 (docs/metrics.md); stored as `probes` in
     /// results.json.
@@ -339,9 +330,9 @@ pub fn run(args: EvalArgs) -> Result<()> {
         min_distance: args.min_distance,
         leash: args.leash,
         path_seam: args.path_seam,
-        blend_frames: args.blend,
-        seam_mode: args.seam.into(),
-        floor_guard: args.floor_guard,
+        blend_frames: args.seam.blend,
+        seam_mode: args.seam.seam.into(),
+        floor_guard: args.seam.floor_guard,
         output: args.output,
     };
     let started = std::time::Instant::now();

@@ -73,17 +73,8 @@ pub struct GenerateArgs {
     /// Frames played per window (of the 45 generated).
     #[arg(long, default_value_t = 15)]
     pub play: usize,
-    /// Dead-blending frames at each clip seam (0 = off).
-    #[arg(long, default_value_t = dyad_runtime::GenerationOptions::default().blend_frames)]
-    pub blend: usize,
-    /// How the seam is blended over those frames: `offset` (dyad's: the window's own motion
-    /// plus a fading offset) or `dead` (dead blending, the paper's; docs/runtime.md).
-    #[arg(long, value_enum, default_value_t = dyad_runtime::GenerationOptions::default().seam_mode.into())]
-    pub seam: super::args::SeamArg,
-    /// The floor guard: a generated frame whose lowest toe is below the floor is lifted onto
-    /// it (dyad's addition; `--floor-guard false` = the paper's runtime; docs/runtime.md).
-    #[arg(long, default_value_t = dyad_runtime::GenerationOptions::default().floor_guard, action = clap::ArgAction::Set)]
-    pub floor_guard: bool,
+    #[command(flatten)]
+    pub seam: super::args::SeamArgs,
     /// Where the trajectories come from.
     #[arg(long, value_enum, default_value_t = TrajectoryArg::Auto)]
     pub trajectory: TrajectoryArg,
@@ -273,9 +264,9 @@ fn generation_options(args: &GenerateArgs, fps: f64) -> Result<GenerationOptions
         gamma: args.gamma,
         alpha: args.alpha,
         play: args.play,
-        blend_frames: args.blend,
-        seam_mode: args.seam.into(),
-        floor_guard: args.floor_guard,
+        blend_frames: args.seam.blend,
+        seam_mode: args.seam.seam.into(),
+        floor_guard: args.seam.floor_guard,
         seed: args.seed,
         trajectory,
         start: Start::Rest(Placement::facing_pair(args.distance)),
@@ -306,9 +297,9 @@ fn run_info(
         "gamma": runtime.gamma(options),
         "alpha": args.alpha,
         "play": args.play,
-        "blend": args.blend,
-        "seam": dyad_runtime::SeamMode::from(args.seam),
-        "floor_guard": args.floor_guard,
+        "blend": args.seam.blend,
+        "seam": dyad_runtime::SeamMode::from(args.seam.seam),
+        "floor_guard": args.seam.floor_guard,
         "min_distance": args.min_distance,
         "leash": args.leash,
         "path_seam": args.path_seam,
