@@ -139,9 +139,10 @@ mod tests {
 /// (`dyad generate`, `dyad eval`; docs/runtime.md).
 #[derive(Debug, Clone, clap::Args)]
 pub struct SeamArgs {
-    /// Dead-blending frames at each clip seam (0 = off; the paper's runtime blends, SPEC 6).
-    #[arg(long, default_value_t = dyad_runtime::GenerationOptions::default().blend_frames)]
-    pub blend: usize,
+    /// Frames over which each window's clip is blended into the played frames (0 = off;
+    /// default: the seam's own, 15 for `offset` and the paper's 8 for `dead`).
+    #[arg(long)]
+    pub blend: Option<usize>,
     /// How the seam is blended over those frames: `offset` (dyad's: the window's own motion
     /// plus a fading offset) or `dead` (dead blending, the paper's; docs/runtime.md).
     #[arg(long, value_enum, default_value_t = dyad_runtime::GenerationOptions::default().seam_mode.into())]
@@ -152,11 +153,19 @@ pub struct SeamArgs {
     pub floor_guard: bool,
 }
 
+impl SeamArgs {
+    /// The blend length: as given, or the seam's default.
+    pub fn blend_frames(&self) -> usize {
+        self.blend
+            .unwrap_or_else(|| dyad_runtime::SeamMode::from(self.seam).default_frames())
+    }
+}
+
 impl Default for SeamArgs {
     fn default() -> Self {
         let g = dyad_runtime::GenerationOptions::default();
         Self {
-            blend: g.blend_frames,
+            blend: Some(g.blend_frames),
             seam: g.seam_mode.into(),
             floor_guard: g.floor_guard,
         }

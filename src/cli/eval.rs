@@ -330,7 +330,7 @@ pub fn run(args: EvalArgs) -> Result<()> {
         min_distance: args.min_distance,
         leash: args.leash,
         path_seam: args.path_seam,
-        blend_frames: args.seam.blend,
+        blend_frames: args.seam.blend_frames(),
         seam_mode: args.seam.seam.into(),
         floor_guard: args.seam.floor_guard,
         output: args.output,

@@ -190,14 +190,14 @@ fn eval_writes_results_resumes_and_metrics_reproduces_it() {
     let log = eval(run, cache, &out, &guided);
     assert!(log.contains("1 generated, 0 done earlier"), "{log}");
     assert_eq!(json(&unit)["gamma"], 2.0);
-    // The seam: the offset seam (dyad's default, recorded) against dead blending (the
-    // paper's) and no blend.
+    // The seam: the offset seam over the played chunk (dyad's default, recorded) against
+    // dead blending (the paper's) and no blend.
     assert_eq!(
         (
             json(&unit)["blend_frames"].as_u64(),
             json(&unit)["seam_mode"].as_str()
         ),
-        (Some(8), Some("offset"))
+        (Some(15), Some("offset"))
     );
     let offset = std::fs::read(&seed0).unwrap();
     for seam in [&["--seam", "dead"][..], &["--blend", "0"][..]] {
@@ -220,7 +220,15 @@ fn eval_writes_results_resumes_and_metrics_reproduces_it() {
         &[&guided[..], &["--seam", "dead"]].concat(),
     );
     assert!(log.contains("1 generated, 0 done earlier"), "{log}");
-    assert_eq!(json(&unit)["seam_mode"], "dead");
+    // Each seam has its own default length: the offset seam the played chunk, dead
+    // blending the paper's 8 frames.
+    assert_eq!(
+        (
+            json(&unit)["seam_mode"].as_str(),
+            json(&unit)["blend_frames"].as_u64()
+        ),
+        (Some("dead"), Some(8))
+    );
     // The floor guard is on by default and recorded; off is another generation.
     assert_eq!(json(&unit)["floor_guard"], true);
     let unguarded = [&guided[..], &["--seam", "dead", "--floor-guard", "false"]].concat();

@@ -35,6 +35,20 @@ pub enum SeamMode {
     Offset,
 }
 
+impl SeamMode {
+    /// The blend length M a seam of this kind gets unless told otherwise: the paper's 8
+    /// frames for dead blending (SPEC 6); the whole played chunk (15 frames) for the offset
+    /// seam, which keeps the new clip's motion and so can fade its offset out slowly
+    /// (benchmark model, 2 seeds: median jerk 9.7 / 10.8 at 8 frames, 2.5 / 3.2 at 15, hand
+    /// speed up; docs/runtime.md).
+    pub fn default_frames(self) -> usize {
+        match self {
+            SeamMode::Dead => 8,
+            SeamMode::Offset => 15,
+        }
+    }
+}
+
 /// Dead-blending settings.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct DeadBlend {

@@ -131,6 +131,7 @@ impl Default for LoopConfig {
             play: 15,
             // dyad's seam (`--seam dead` is the paper's): docs/runtime.md, "The offset seam".
             dead_blend: DeadBlend {
+                frames: SeamMode::Offset.default_frames(),
                 mode: SeamMode::Offset,
                 ..DeadBlend::default()
             },

@@ -74,8 +74,10 @@ fn default_min_distance() -> f64 {
     GenerationOptions::default().min_distance
 }
 
+/// Files without the key were made with the dead blending of 8 frames (the seam's mode key
+/// came with it).
 fn default_blend_frames() -> usize {
-    GenerationOptions::default().blend_frames
+    dyad_runtime::SeamMode::Dead.default_frames()
 }
 
 fn default_leash() -> f64 {
