@@ -91,6 +91,16 @@ impl Column {
         }
     }
 
+    /// [`Column::label`] outside the table's group headings (Interaction Div. is "Int. Div.",
+    /// [`Metric::column_label`]): for flat lists such as the paired comparisons.
+    pub fn flat_label(self) -> String {
+        if self.ratio {
+            format!("{} / GT", self.metric.column_label())
+        } else {
+            self.metric.column_label().to_string()
+        }
+    }
+
     /// Decimals shown (2 for ratios).
     pub fn decimals(self) -> usize {
         if self.ratio {

@@ -261,7 +261,7 @@ pub fn markdown(table: &Table, comparisons: &[Comparison]) -> String {
             let _ = writeln!(
                 s,
                 "| {}: {reference} {better} than {} ({} vs {}) | {} | {} | {} | {} |",
-                c.column.label(),
+                c.column.flat_label(),
                 c.row,
                 number(c.column, r),
                 number(c.column, a),
@@ -283,7 +283,7 @@ pub fn markdown(table: &Table, comparisons: &[Comparison]) -> String {
             let _ = writeln!(
                 s,
                 "| {}: {} | {} | {} | {} | {} |",
-                c.column.label(),
+                c.column.flat_label(),
                 c.row,
                 c.advantages.len(),
                 number(c.column, c.mean),
