@@ -14,8 +14,10 @@
 //! The paper's ordering of the pair is the sign of the same advantage computed on the paper
 //! block's values (its row of the same label, or of the label followed by " (paper)") (a closest-to-GT metric needs the paper's GT row, labelled like ours). The
 //! verdict ([`Verdict`]): **holds** when the CI excludes 0 on the paper's side, **reversed**
-//! when it excludes 0 on the other side, **undecided** otherwise (also with fewer than 2
-//! paired seeds). Columns the paper does not report (the quality battery's, BA_gain) get the
+//! when it excludes 0 on the other side, **undecided** otherwise, and always with fewer than
+//! [`MIN_VERDICT_SEEDS`] paired seeds: with two, the percentile bootstrap's CI is the two
+//! seeds' values themselves, so "excludes 0" would only say that both have the same sign (a
+//! one-in-four chance when the two rows are alike); the CI is still printed. Columns the paper does not report (the quality battery's, BA_gain) get the
 //! same CI with no paper ordering: the verdict then says whether the reference is better,
 //! worse, or undecided.
 
@@ -24,6 +26,9 @@ use rand_chacha::ChaCha8Rng;
 
 use super::{Column, Row, Table};
 use crate::metric::Direction;
+
+/// Paired training seeds a verdict needs (module docs).
+pub const MIN_VERDICT_SEEDS: usize = 3;
 
 /// Bootstrap resamples per comparison.
 pub const RESAMPLES: usize = 10_000;
@@ -38,7 +43,7 @@ pub enum Verdict {
     Holds,
     /// The CI excludes 0 on the other side (without a paper ordering: the reference is worse).
     Reversed,
-    /// The CI includes 0, or fewer than 2 seeds are paired.
+    /// The CI includes 0, or fewer than [`MIN_VERDICT_SEEDS`] seeds are paired.
     Undecided,
 }
 
@@ -210,7 +215,10 @@ fn compare_column(
         column,
         paper: paper_values,
         paper_sign,
-        verdict: verdict(ci, paper_sign.unwrap_or(1.0)),
+        verdict: match advantages.len() >= MIN_VERDICT_SEEDS {
+            true => verdict(ci, paper_sign.unwrap_or(1.0)),
+            false => Verdict::Undecided,
+        },
         advantages,
         mean,
         ci,

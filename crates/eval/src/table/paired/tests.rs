@@ -143,6 +143,27 @@ fn one_ordering_holds_one_is_reversed_one_undecided() {
 }
 
 #[test]
+fn two_paired_seeds_print_their_ci_but_decide_nothing() {
+    // Keep 2 of the 5 seeds: the FPD advantages 1.0 and 1.1 would exclude 0, but two seeds
+    // of the same sign are no evidence (module docs).
+    let mut t = table();
+    for r in &mut t.rows {
+        if !r.ground_truth {
+            r.runs.truncate(2);
+        }
+    }
+    let got = compare(&t);
+    let fpd = got.iter().find(|c| c.column.metric == Metric::Fpd).unwrap();
+    assert_eq!(fpd.advantages.len(), 2);
+    let (lo, hi) = fpd.ci.unwrap();
+    assert!(lo > 0.0 && hi > lo, "{lo} {hi}");
+    assert!(
+        got.iter().all(|c| c.verdict == Verdict::Undecided),
+        "{got:?}"
+    );
+}
+
+#[test]
 fn the_bootstrap_ci_of_known_samples() {
     assert_eq!(bootstrap_ci(&[2.0]), None);
     assert_eq!(bootstrap_ci(&[1.0, 1.0, 1.0]), Some((1.0, 1.0)));
