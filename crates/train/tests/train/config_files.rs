@@ -141,14 +141,42 @@ fn the_synthetic_benchmark_recipe_is_the_full_row_and_the_ablations_one_choice_f
     };
     let bench = synth("bench");
     bench.validate().unwrap();
-    // The recipe of docs/training.md: standardised, Karras noise levels, x0 smoothing, 2,500 steps.
-    assert!(bench.model.standardise);
+    // The recipe of docs/training.md: standardised, Karras noise levels, the skip gate, x0
+    // band-limited to 8 DCT bases, x0 smoothing 1.5 frames (8 on the slow columns), 2,500
+    // steps.
+    assert!(bench.model.standardise && bench.model.skip_gate);
     assert_eq!(bench.diffusion.schedule, Schedule::Karras);
     assert_eq!(
         (bench.diffusion.sigma_min, bench.diffusion.x0_smoothing),
-        (0.01, 2.0)
+        (0.01, 1.5)
+    );
+    assert_eq!(
+        (
+            bench.diffusion.x0_smoothing_slow,
+            bench.diffusion.x0_dct_bases
+        ),
+        (8.0, 8)
     );
     assert_eq!(bench.train.max_steps, 2500);
+    // The quickstart trains the same recipe on the tiny set for 800 steps.
+    let (quick, _) = load(&experiments().join("quickstart.toml"), &[]).unwrap();
+    quick.validate().unwrap();
+    assert_eq!(
+        (
+            quick.model.clone(),
+            quick.trajectory.clone(),
+            quick.diffusion.clone()
+        ),
+        (
+            bench.model.clone(),
+            bench.trajectory.clone(),
+            bench.diffusion.clone()
+        )
+    );
+    assert_eq!(
+        (quick.train.max_steps, quick.experiment.name.as_str()),
+        (800, "tiny")
+    );
     // The root on the control path, and a trajectory model that samples smooth paths.
     assert!(bench.model.root_from_trajectory);
     assert_eq!(
