@@ -48,6 +48,26 @@ impl FloorGuard {
     }
 }
 
+/// Both persons' guards on a window's rows: each generated person's first `frames` rows (the
+/// chunk to be played) lifted by its guard.
+pub fn lift_chunks(
+    guards: &mut [FloorGuard; 2],
+    skeleton: &Skeleton,
+    rows: &mut [Vec<Vec<f32>>; 2],
+    generated: [bool; 2],
+    frames: usize,
+) {
+    for ((clip, guard), _) in rows
+        .iter_mut()
+        .zip(guards)
+        .zip(generated)
+        .filter(|(_, g)| *g)
+    {
+        let n = frames.min(clip.len());
+        guard.apply(skeleton, &mut clip[..n]);
+    }
+}
+
 /// The height of the lowest toe joint of a world-space motion row (`f64::INFINITY` for a rig
 /// without toes).
 pub fn lowest_toe(skeleton: &Skeleton, row: &[f32]) -> f64 {

@@ -531,18 +531,10 @@ impl Generator {
             };
         }
         self.guard(&mut rows);
-        // The floor guard before the seam: dead blending then joins the lifted chunk to the
-        // lifted frames played before it.
+        // The floor guard before the seam: the seam then joins the lifted chunk to the lifted
+        // frames played before it.
         if self.config.floor_guard {
-            for ((clip, guard), _) in rows
-                .iter_mut()
-                .zip(&mut self.floor)
-                .zip(generate)
-                .filter(|(_, g)| *g)
-            {
-                let n = frames.min(clip.len());
-                guard.apply(&self.skeleton, &mut clip[..n]);
-            }
+            crate::floor::lift_chunks(&mut self.floor, &self.skeleton, &mut rows, generate, frames);
         }
         let mut played: [Vec<Vec<f32>>; 2] = std::array::from_fn(|i| {
             let rest = rows[i].split_off(frames);
