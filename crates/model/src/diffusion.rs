@@ -31,6 +31,7 @@ use crate::band_limit::BandLimit;
 use crate::error::{ModelError, ensure};
 use crate::noise::{constant_timestep, gaussian};
 use crate::smoothing::{FrameSmoother, SlowColumns};
+use dyad_data::layout::MOTION_DIM;
 
 /// The noise levels of the steps.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
@@ -252,7 +253,9 @@ pub struct Diffusion {
     posterior_mean_coef2: Vec<f32>,
     posterior_std: Vec<f32>,
     smoother: Option<FrameSmoother>,
-    slow_smoother: Option<FrameSmoother>,
+    /// With `x0_smoothing_slow`: its smoother and the motion layout's slow-column mask
+    /// (made once: [`SlowColumns::mask`] reads the rig).
+    slow: Option<(FrameSmoother, Vec<f32>)>,
     band_limit: Option<BandLimit>,
 }
 
@@ -294,8 +297,12 @@ impl Diffusion {
             posterior_mean_coef2: to_f32(&coef2),
             posterior_std: sqrt(&variance),
             smoother: (config.x0_smoothing > 0.0).then(|| FrameSmoother::new(config.x0_smoothing)),
-            slow_smoother: (config.x0_smoothing_slow > 0.0)
-                .then(|| FrameSmoother::new(config.x0_smoothing_slow)),
+            slow: (config.x0_smoothing_slow > 0.0).then(|| {
+                (
+                    FrameSmoother::new(config.x0_smoothing_slow),
+                    SlowColumns::mask(MOTION_DIM),
+                )
+            }),
             band_limit: (config.x0_dct_bases > 0).then(|| BandLimit::new(config.x0_dct_bases)),
             config,
         }
@@ -435,22 +442,23 @@ impl Diffusion {
     /// # Shapes
     /// - x0, output: `[batch, frames, features]`
     pub fn smooth_x0(&self, x0: Tensor<3>) -> Tensor<3> {
-        let Some(slow) = &self.slow_smoother else {
-            return match &self.smoother {
-                Some(s) => s.apply(x0),
-                None => x0,
-            };
+        let fast = |x: Tensor<3>| match &self.smoother {
+            Some(s) => s.apply(x),
+            None => x,
+        };
+        let Some((slow, mask)) = &self.slow else {
+            return fast(x0);
         };
         let features = x0.dims()[2];
-        let mask = SlowColumns::mask(features);
-        let fast = match &self.smoother {
-            Some(s) => s.apply(x0.clone()),
-            None => x0.clone(),
-        };
+        // Any width but the motion layout's is the trajectory model's: every column is slow.
+        if features != MOTION_DIM {
+            return slow.apply(x0);
+        }
         let mask = Tensor::<3>::from_data(
-            burn::tensor::TensorData::new(mask, [1, 1, features]),
+            burn::tensor::TensorData::new(mask.clone(), [1, 1, features]),
             &x0.device(),
         );
+        let fast = fast(x0.clone());
         let slowed = slow.apply(x0);
         fast.clone() + (slowed - fast) * mask
     }

@@ -31,9 +31,10 @@ impl FloorGuard {
         if clip.is_empty() {
             return self.lift.unwrap_or(0.0);
         }
+        let toes = toe_joints(skeleton);
         let depth = clip
             .iter()
-            .map(|row| -lowest_toe(skeleton, row))
+            .map(|row| -lowest_of(skeleton, &toes, row))
             .fold(0.0, f64::max);
         // The first chunk starts at its own lift: there is nothing before it to ramp from.
         let from = self.lift.unwrap_or(depth);
@@ -71,12 +72,23 @@ pub fn lift_chunks(
 /// The height of the lowest toe joint of a world-space motion row (`f64::INFINITY` for a rig
 /// without toes).
 pub fn lowest_toe(skeleton: &Skeleton, row: &[f32]) -> f64 {
-    let frame = decode_motion_frame(row);
-    let pose = forward_kinematics(skeleton, &frame.rotations, frame.root);
+    lowest_of(skeleton, &toe_joints(skeleton), row)
+}
+
+/// Both sides' toe joints ([`Skeleton::toes`]).
+fn toe_joints(skeleton: &Skeleton) -> Vec<usize> {
     [Side::Left, Side::Right]
         .into_iter()
         .flat_map(|s| skeleton.toes(s))
-        .map(|j| pose.positions[j].y)
+        .collect()
+}
+
+/// The height of the lowest of `toes` in a world-space motion row.
+fn lowest_of(skeleton: &Skeleton, toes: &[usize], row: &[f32]) -> f64 {
+    let frame = decode_motion_frame(row);
+    let pose = forward_kinematics(skeleton, &frame.rotations, frame.root);
+    toes.iter()
+        .map(|&j| pose.positions[j].y)
         .fold(f64::INFINITY, f64::min)
 }
 
