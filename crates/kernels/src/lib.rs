@@ -21,7 +21,9 @@
 //! the workspace's one from `dyad_fs::seed`), `layer_norm` (for training: the post-norm
 //! residual with its dropout, [`layer_norm_forward`] and [`layer_norm_backward`]) and `matmul` ([`matmul_packed`], [`PackedMatrix`],
 //! [`amx_available`], and [`skip_without_amx`] for the tests of the AMX paths; its `packing`,
-//! `tiles` and `tests` submodules).
+//! `tiles` and `tests` submodules); and `gemm` ([`matmul`] of [`Strided`] views and
+//! [`column_sums`]: a linear layer's training matmuls on the `gemm` crate, written straight
+//! into their output buffers).
 //!
 //! Data flow: `dyad-model`'s inference encoder takes a tensor's `f32` buffer out of Burn
 //! (`into_data`, zero-copy for a freshly computed tensor), runs a kernel in place and wraps
@@ -35,6 +37,7 @@
 mod dropout;
 mod exp;
 mod gelu;
+mod gemm;
 mod layer_norm;
 mod matmul;
 mod softmax;
@@ -42,6 +45,7 @@ mod softmax;
 pub use dropout::{DropoutStream, dropout_mask, splitmix64};
 pub use exp::exp;
 pub use gelu::{bias_gelu_rows, erf, gelu, gelu_backward, gelu_dropout_forward, gelu_scalar};
+pub use gemm::{Strided, column_sums, matmul};
 pub use layer_norm::{NormGrads, Residual, layer_norm_backward, layer_norm_forward};
 pub use matmul::{
     PackedMatrix, REQUIRE_AMX_VAR, amx_available, matmul_packed, matmul_packed_parts,

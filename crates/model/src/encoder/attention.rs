@@ -88,9 +88,9 @@ pub(crate) fn project(
             (next(), next(), next())
         }
         None => (
-            split_heads(mha.query.forward(x.clone()), heads),
-            split_heads(mha.key.forward(x.clone()), heads),
-            split_heads(mha.value.forward(x.clone()), heads),
+            split_heads(train_ops::linear(&mha.query, x.clone()), heads),
+            split_heads(train_ops::linear(&mha.key, x.clone()), heads),
+            split_heads(train_ops::linear(&mha.value, x.clone()), heads),
         ),
     }
 }
@@ -109,7 +109,7 @@ fn output_projection(
     let context = merge_heads(context);
     match packed {
         Some(p) => p.output.forward(context, false),
-        None => mha.output.forward(context),
+        None => train_ops::linear(&mha.output, context),
     }
 }
 

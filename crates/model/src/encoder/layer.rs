@@ -30,7 +30,7 @@ pub(crate) const LAYER_NORM_EPS: f64 = 1e-5;
 pub(crate) enum FeedForward<'a> {
     /// Burn's linear layers and activation (autodiff runs through them).
     Burn,
-    /// Training: Burn's linear layers; on Flex under autodiff the GELU with its dropout and
+    /// Training: on Flex under autodiff the linear layers, the GELU with its dropout and
     /// each residual's dropout, sum and norm as the fused autodiff ops of [`train_ops`]
     /// (elsewhere, and for another activation, [`FeedForward::Burn`]'s ops).
     Train,
@@ -68,9 +68,9 @@ fn feed_forward(pwff: &PositionWiseFeedForward, x: Tensor<3>, how: FeedForward) 
             pwff.linear_outer.forward(dropout(&pwff.dropout, inner))
         }
         FeedForward::Train => {
-            let inner = pwff.linear_inner.forward(x);
+            let inner = train_ops::linear(&pwff.linear_inner, x);
             let inner = train_ops::gelu_dropout(inner, &pwff.activation, &pwff.dropout);
-            pwff.linear_outer.forward(inner)
+            train_ops::linear(&pwff.linear_outer, inner)
         }
         FeedForward::DyadGelu => {
             let inner = fast_ops::linear_gelu(&pwff.linear_inner, x);

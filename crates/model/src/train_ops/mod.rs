@@ -5,6 +5,9 @@
 //! - [`gelu_dropout`]: `dropout(gelu(h))`, the feed-forward's activation (`gelu`).
 //! - [`softmax_dropout`]: `dropout(softmax(scale * scores, mask))`, the attention weights
 //!   (`attention`).
+//! - [`linear`]: `x W + b`, every linear layer of the encoder (`linear`): the bias added
+//!   where the product is written, every product (forward and backward) written straight
+//!   into its output buffer instead of Flex's zeroed and re-aligned one.
 //!
 //! Under autodiff Burn runs each of these as its decomposition: LayerNorm as nine ops, the
 //! softmax as five, the exact GELU on libm's scalar `erff`, each dropout as a mask tensor and a
@@ -21,10 +24,12 @@
 
 mod attention;
 mod gelu;
+mod linear;
 mod norm;
 
 pub(crate) use attention::softmax_dropout;
 pub(crate) use gelu::gelu_dropout;
+pub(crate) use linear::linear;
 pub(crate) use norm::residual_norm;
 
 use burn::backend::flex::FlexTensor;
