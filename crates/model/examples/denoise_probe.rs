@@ -8,6 +8,12 @@
 //! - **the sampling chain** from pure noise: the jitter of the x0 prediction at each step and
 //!   of the final sample, for the DDPM sampler as the runtime runs it and for DDIM (eta 0).
 //!
+//! - **speech reliance**: per step t, the x0 error of the arm columns (shoulders, arms, hands,
+//!   fingers; model space) with the window's own speech, with another window's speech in its
+//!   place, and with the audio switched off (models trained with `train.speech_mask_probability
+//!   > 0`): a model that reads the speech errs more with the wrong speech, most at the noisy
+//!   steps where x_t tells little.
+//!
 //! Jitter is reported as a ratio to the ground truth's, for the first and the last 15 frames
 //! of the window. No guidance (gamma 1); windows are the self-primary ones of validation.
 //!
@@ -111,6 +117,75 @@ fn rot_dot(a: &[f32], b: &[f32]) -> f64 {
         .sum()
 }
 
+/// The speech-reliance table of the module docs.
+fn speech_reliance(
+    model: &MotionDenoiser,
+    diffusion: &Diffusion,
+    conditions: &MotionConditions,
+    gt_model: Tensor<3>,
+    b: usize,
+    f: usize,
+) {
+    let d = &gt_model.device();
+    let arms: Vec<usize> = dyad_model::smoothing::SlowColumns::mask(MOTION_DIM)
+        .iter()
+        .enumerate()
+        .filter(|(_, slow)| **slow == 0.0)
+        .map(|(c, _)| c)
+        .collect();
+    // Window k gets window k + 1's speech (own and partner's: the whole audio of another
+    // moment).
+    let shift = |x: &Tensor<3>| {
+        Tensor::cat(
+            vec![x.clone().narrow(0, 1, b - 1), x.clone().narrow(0, 0, 1)],
+            0,
+        )
+    };
+    let swapped = MotionConditions {
+        speech: shift(&conditions.speech),
+        partner_speech: shift(&conditions.partner_speech),
+        ..conditions.clone()
+    };
+    let silent = model.has_speech_null().then(|| MotionConditions {
+        speech_masked: Some(Tensor::from_data(TensorData::new(vec![true; b], [b]), d)),
+        ..conditions.clone()
+    });
+    let gt = values(&gt_model);
+    let arm_mse = |x0: &[f32]| {
+        let rows = x0.chunks_exact(MOTION_DIM).zip(gt.chunks_exact(MOTION_DIM));
+        let sum: f64 = rows
+            .map(|(x, g)| {
+                arms.iter()
+                    .map(|&c| f64::from(x[c] - g[c]).powi(2))
+                    .sum::<f64>()
+            })
+            .sum();
+        sum / (b * f * arms.len()) as f64
+    };
+    println!(
+        "speech reliance: arm-column x0 MSE (model space) per step, own speech / another window's / audio off"
+    );
+    let mut rng = ChaCha8Rng::seed_from_u64(5);
+    for t in 0..diffusion.steps() {
+        let eps = gaussian(&mut rng, [b, f, MOTION_DIM], d);
+        let tt = constant_timestep(t, b, d);
+        let x_t = diffusion.q_sample(gt_model.clone(), tt.clone(), eps);
+        let mse = |c: &MotionConditions| {
+            arm_mse(&values(
+                &model.forward(x_t.clone(), tt.clone(), c).expect("forward"),
+            ))
+        };
+        let (own, other) = (mse(conditions), mse(&swapped));
+        let off = silent
+            .as_ref()
+            .map_or("-".to_string(), |c| format!("{:.4}", mse(c)));
+        println!(
+            "  t={t}: {own:.4} / {other:.4} ({:+.1} %) / {off}",
+            100.0 * (other / own - 1.0)
+        );
+    }
+}
+
 fn main() {
     let args: Vec<String> = std::env::args().collect();
     let (model_path, cache_path) = (PathBuf::from(&args[1]), PathBuf::from(&args[2]));
@@ -205,6 +280,7 @@ fn main() {
             groups(&x0, &gt, b, f)
         );
     }
+    speech_reliance(&model, &diffusion, &conditions, gt_model.clone(), b, f);
     println!(
         "ground truth rms3 per group: {}",
         GROUPS

@@ -172,7 +172,7 @@ impl Backbone {
     pub(crate) fn readout(&self, encoded: Tensor<3>, frames: usize, dtype: DType) -> Tensor<3> {
         let n = encoded.dims()[1];
         in_dtype(
-            self.output.forward(encoded.narrow(1, n - frames, frames)),
+            crate::train_ops::linear(&self.output, encoded.narrow(1, n - frames, frames)),
             dtype,
         )
     }

@@ -11,7 +11,8 @@
 //! in the compute copy of a mixed-precision training step (`dyad_train::precision`). Inputs
 //! are cast to it where they enter (the group projections), as are the constants made on the
 //! way (step sinusoids, frame positions, masks); the backbone casts its prediction back to
-//! the input's type.
+//! the input's type. The projections run as [`train_ops::linear`] (in training on Flex one
+//! fused autodiff op; elsewhere Burn's linear).
 
 use burn::module::{Initializer, Module, Param};
 use burn::nn::{Embedding, EmbeddingConfig, Linear, LinearConfig};
@@ -19,6 +20,7 @@ use burn::tensor::activation::silu;
 use burn::tensor::{DType, Device, FloatDType, Int, Tensor};
 
 use crate::sinusoid::sinusoid;
+use crate::train_ops;
 
 /// Initialisation of learned embeddings and null tokens: N(0, 0.02), as BERT/GPT-2 embeddings.
 const EMBEDDING_INIT: Initializer = Initializer::Normal {
@@ -67,7 +69,7 @@ impl TokenGroup {
     pub(crate) fn project(&self, x: Tensor<3>) -> Tensor<3> {
         let dtype = self.projection.weight.val().dtype();
         match &self.tokens {
-            None => self.projection.forward(in_dtype(x, dtype)),
+            None => train_ops::linear(&self.projection, in_dtype(x, dtype)),
             Some(table) => {
                 let columns = x.dims()[2];
                 let rows = table.weight.shape().dims::<2>()[0];
@@ -81,7 +83,7 @@ impl TokenGroup {
                     .add_scalar(1.0)
                     .clamp(0.0, (rows - 1) as f32)
                     .int();
-                self.projection.forward(continuous) + table.forward(index)
+                train_ops::linear(&self.projection, continuous) + table.forward(index)
             }
         }
     }
