@@ -10,9 +10,9 @@
 //!
 //! - **speech reliance**: per step t, the x0 error of the arm columns (shoulders, arms, hands,
 //!   fingers; model space) with the window's own speech, with another window's speech in its
-//!   place, and with the audio switched off (models trained with `train.speech_mask_probability
-//!   > 0`): a model that reads the speech errs more with the wrong speech, most at the noisy
-//!   steps where x_t tells little.
+//!   place, and with the audio switched off (models trained with a positive
+//!   `train.speech_mask_probability`): a model that reads the speech errs more with the wrong
+//!   speech, most at the noisy steps where x_t tells little.
 //!
 //! Jitter is reported as a ratio to the ground truth's, for the first and the last 15 frames
 //! of the window. No guidance (gamma 1); windows are the self-primary ones of validation.
@@ -117,6 +117,16 @@ fn rot_dot(a: &[f32], b: &[f32]) -> f64 {
         .sum()
 }
 
+/// Pearson correlation of two equally long series.
+fn correlation(a: &[f64], b: &[f64]) -> f64 {
+    let n = a.len() as f64;
+    let (ma, mb) = (a.iter().sum::<f64>() / n, b.iter().sum::<f64>() / n);
+    let cov: f64 = a.iter().zip(b).map(|(x, y)| (x - ma) * (y - mb)).sum();
+    let va: f64 = a.iter().map(|x| (x - ma).powi(2)).sum();
+    let vb: f64 = b.iter().map(|y| (y - mb).powi(2)).sum();
+    cov / (va * vb).sqrt().max(1e-30)
+}
+
 /// The speech-reliance table of the module docs.
 fn speech_reliance(
     model: &MotionDenoiser,
@@ -151,6 +161,50 @@ fn speech_reliance(
         ..conditions.clone()
     });
     let gt = values(&gt_model);
+    // How much the speech varies, and whether the arms move more where it is loud.
+    let speech = values(&conditions.speech);
+    let width = speech.len() / (b * f);
+    let column_std = |c: usize| {
+        let v: Vec<f64> = speech
+            .chunks_exact(width)
+            .map(|r| f64::from(r[c]))
+            .collect();
+        let mean = v.iter().sum::<f64>() / v.len() as f64;
+        (v.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / v.len() as f64).sqrt()
+    };
+    let stds: Vec<String> = (0..width)
+        .map(|c| format!("{:.2}", column_std(c)))
+        .collect();
+    println!(
+        "own speech: {width} columns, std over frames and windows: {}",
+        stds.join(" ")
+    );
+    let loudness: Vec<f64> = speech
+        .chunks_exact(width)
+        .map(|r| {
+            r[..width.min(27)]
+                .iter()
+                .map(|v| f64::from(*v))
+                .sum::<f64>()
+        })
+        .collect();
+    let arm_speed: Vec<f64> = (0..b * f)
+        .map(|i| {
+            let (w, k) = (i / f, i % f);
+            if k == 0 {
+                return 0.0;
+            }
+            let row = |k: usize| &gt[(w * f + k) * MOTION_DIM..(w * f + k + 1) * MOTION_DIM];
+            arms.iter()
+                .map(|&c| f64::from(row(k)[c] - row(k - 1)[c]).powi(2))
+                .sum::<f64>()
+                .sqrt()
+        })
+        .collect();
+    println!(
+        "correlation of the mel sum with the ground truth's arm speed (model space): {:.3}",
+        correlation(&loudness, &arm_speed)
+    );
     let arm_mse = |x0: &[f32]| {
         let rows = x0.chunks_exact(MOTION_DIM).zip(gt.chunks_exact(MOTION_DIM));
         let sum: f64 = rows
