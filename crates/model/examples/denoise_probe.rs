@@ -179,15 +179,21 @@ fn speech_reliance(
         "own speech: {width} columns, std over frames and windows: {}",
         stds.join(" ")
     );
-    let loudness: Vec<f64> = speech
-        .chunks_exact(width)
-        .map(|r| {
-            r[..width.min(27)]
-                .iter()
-                .map(|v| f64::from(*v))
-                .sum::<f64>()
-        })
-        .collect();
+    let mel_sum = |x: &[f32]| -> Vec<f64> {
+        x.chunks_exact(width)
+            .map(|r| {
+                r[..width.min(27)]
+                    .iter()
+                    .map(|v| f64::from(*v))
+                    .sum::<f64>()
+            })
+            .collect()
+    };
+    let loudness = mel_sum(&speech);
+    println!(
+        "correlation of the own and the partner's mel sums: {:.3}",
+        correlation(&loudness, &mel_sum(&values(&conditions.partner_speech)))
+    );
     let arm_speed: Vec<f64> = (0..b * f)
         .map(|i| {
             let (w, k) = (i / f, i % f);

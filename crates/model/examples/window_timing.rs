@@ -219,6 +219,7 @@ fn main() {
                 t.clone(),
                 full.condition_tokens(&doubled).unwrap(),
                 p,
+                None,
             );
             let window_tokens = cached.condition_tokens(&doubled).unwrap();
             let cache = cached.backbone.cache_conditions(window_tokens);
@@ -289,6 +290,7 @@ fn main() {
         t.clone(),
         full.condition_tokens(&doubled).unwrap(),
         p,
+        None,
     );
     let encoder_flops = 4.0
         * config

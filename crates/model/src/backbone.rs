@@ -180,12 +180,14 @@ impl Backbone {
     /// Predicts x0 from `x_t`, the step and the condition tokens.
     ///
     /// `x_start` is the frame-time index of the first `x_t` frame (the number of past frames);
-    /// `cacheable_conditions` switches on the condition mask (see the module docs).
+    /// `cacheable_conditions` switches on the condition mask (see the module docs);
+    /// `frame_offset` is added to the `x_t` tokens (the motion model's aligned speech).
     ///
     /// # Shapes
     /// - x_t: `[batch, frames, d_x]`
     /// - t: `[batch]`
     /// - conditions: each `[batch, n_i, d_model]` (positions already added)
+    /// - frame_offset: `[batch, frames, d_model]`
     /// - output: `[batch, frames, d_x]`
     pub fn forward(
         &self,
@@ -194,10 +196,18 @@ impl Backbone {
         conditions: Vec<Tensor<3>>,
         x_start: usize,
         cacheable_conditions: bool,
+        frame_offset: Option<Tensor<3>>,
     ) -> Tensor<3> {
         let [_, frames, _] = x_t.dims();
         let dtype = x_t.dtype();
-        let encoded = self.encode(x_t, t, conditions, x_start, cacheable_conditions);
+        let encoded = self.encode(
+            x_t,
+            t,
+            conditions,
+            x_start,
+            cacheable_conditions,
+            frame_offset,
+        );
         self.readout(encoded, frames, dtype)
     }
 
@@ -208,6 +218,7 @@ impl Backbone {
     /// - x_t: `[batch, frames, d_x]`
     /// - t: `[batch]`
     /// - conditions: each `[batch, n_i, d_model]`
+    /// - frame_offset: `[batch, frames, d_model]`
     /// - output: `[batch, 1 + sum n_i + frames, d_model]`
     pub fn encode(
         &self,
@@ -216,11 +227,12 @@ impl Backbone {
         conditions: Vec<Tensor<3>>,
         x_start: usize,
         cacheable_conditions: bool,
+        frame_offset: Option<Tensor<3>>,
     ) -> Tensor<3> {
         let [_, frames, _] = x_t.dims();
         let device = x_t.device();
         let n_conditions: usize = conditions.iter().map(|c| c.dims()[1]).sum();
-        let tokens = self.tokens(x_t, t, conditions, x_start);
+        let tokens = self.tokens(x_t, t, conditions, x_start, frame_offset);
         let mask = cacheable_conditions.then(|| condition_mask(n_conditions, frames, &device));
         if device.is_autodiff() {
             // Training: Burn's ops with dropout masks drawn in parallel (crate::encoder::train).
@@ -238,6 +250,7 @@ impl Backbone {
     /// - x_t: `[batch, frames, d_x]`
     /// - t: `[batch]`
     /// - conditions: each `[batch, n_i, d_model]`
+    /// - frame_offset: `[batch, frames, d_model]`, added to the `x_t` tokens
     /// - output: `[batch, 1 + sum n_i + frames, d_model]`
     pub fn tokens(
         &self,
@@ -245,9 +258,14 @@ impl Backbone {
         t: Tensor<1, Int>,
         conditions: Vec<Tensor<3>>,
         x_start: usize,
+        frame_offset: Option<Tensor<3>>,
     ) -> Tensor<3> {
         let [_, frames, _] = x_t.dims();
         let noisy = self.noisy.forward(x_t) + self.positions(x_start, frames);
+        let noisy = match frame_offset {
+            Some(offset) => noisy + offset,
+            None => noisy,
+        };
         let mut sequence = Vec::with_capacity(conditions.len() + 2);
         sequence.push(self.timestep.forward(t));
         sequence.extend(conditions);
@@ -352,12 +370,12 @@ mod tests {
         let conditions = vec![Tensor::<3>::zeros([3, 6, 16], &device)];
         assert_eq!(
             backbone
-                .forward(x_t.clone(), t.clone(), conditions.clone(), 6, false)
+                .forward(x_t.clone(), t.clone(), conditions.clone(), 6, false, None)
                 .dims(),
             [3, 4, 5]
         );
         assert_eq!(
-            backbone.forward(x_t, t, conditions, 6, true).dims(),
+            backbone.forward(x_t, t, conditions, 6, true, None).dims(),
             [3, 4, 5]
         );
     }

@@ -30,6 +30,7 @@
 //! caller. Classifier-free guidance is in [`crate::guidance`].
 
 use burn::module::Module;
+use burn::nn::LinearConfig;
 use burn::tensor::{Bool, Device, Int, Tensor};
 use serde::{Deserialize, Serialize};
 
@@ -92,6 +93,8 @@ pub struct MotionDenoiserConfig {
     /// As [`MotionOptions::skip_gate`] ([`Backbone::gated`]); configs without the key (before
     /// issue 24) load without it.
     pub skip_gate: bool,
+    /// As [`MotionOptions::aligned_speech`]; configs without the key load without it.
+    pub aligned_speech: bool,
     /// As [`MotionOptions::architecture`] ([`crate::sequence`]).
     pub architecture: MotionArchitecture,
     /// As [`MotionOptions::attention_radius`].
@@ -157,6 +160,15 @@ impl MotionDenoiserConfig {
                     .into(),
             });
         }
+        if self.aligned_speech && self.architecture.is_sequence() {
+            return Err(ModelError::Config {
+                key: "aligned_speech",
+                value: "true".into(),
+                reason: "is built for the autoregressive model only; the sequence baselines \
+                         already read their speech frame by frame: set it false"
+                    .into(),
+            });
+        }
         if let Some(stats) = &self.standardise {
             stats.validate().map_err(|e| ModelError::Config {
                 key: "standardise",
@@ -191,6 +203,9 @@ impl MotionDenoiserConfig {
             skip: self
                 .skip_gate
                 .then(|| crate::backbone::skip_gate(d, d_x, device)),
+            aligned_speech: self
+                .aligned_speech
+                .then(|| LinearConfig::new(SPEECH_DIM - 1, d).init(device)),
             config: self.clone(),
         })
     }
@@ -374,6 +389,9 @@ pub struct MotionDenoiser {
     /// The skip gate `d_model -> 395` on the step token (absent without `skip_gate`;
     /// [`Backbone::gated`]).
     pub skip: Option<burn::nn::Linear>,
+    /// The own speech's projection onto the `x_t` rows of the same frames
+    /// ([`MotionOptions::aligned_speech`]).
+    pub aligned_speech: Option<burn::nn::Linear>,
     /// The config it was built from.
     #[module(skip)]
     pub config: MotionDenoiserConfig,
@@ -442,9 +460,10 @@ impl MotionDenoiser {
         let whole = |x_t: Tensor<3>, t: Tensor<1, Int>, conditions: &MotionConditions| {
             let (tokens, p) = self.checked_tokens(&x_t, &t, conditions)?;
             let cacheable = self.config.cacheable_conditions;
+            let offset = self.frame_offset(conditions);
             let out = self
                 .backbone
-                .forward(x_t.clone(), t.clone(), tokens, p, cacheable);
+                .forward(x_t.clone(), t.clone(), tokens, p, cacheable, offset);
             Ok(self.backbone.gated(self.skip.as_ref(), out, x_t, t))
         };
         if chunk_count(&x_t.device(), batch) == 1 {
@@ -480,7 +499,27 @@ impl MotionDenoiser {
     ) -> Result<Tensor<3>, ModelError> {
         let (tokens, p) = self.checked_tokens(&x_t, &t, conditions)?;
         let cacheable = self.config.cacheable_conditions;
-        Ok(self.backbone.encode(x_t, t, tokens, p, cacheable))
+        let offset = self.frame_offset(conditions);
+        Ok(self.backbone.encode(x_t, t, tokens, p, cacheable, offset))
+    }
+
+    /// The aligned speech ([`MotionOptions::aligned_speech`]) of the own speech rows, zero
+    /// where the audio is switched off; `None` without it. Call after the conditions were
+    /// checked.
+    ///
+    /// # Shapes
+    /// - output: `[batch, F, d_model]`
+    fn frame_offset(&self, conditions: &MotionConditions) -> Option<Tensor<3>> {
+        let linear = self.aligned_speech.as_ref()?;
+        let speech = self.speech_in(conditions.speech.clone());
+        let columns = speech.dims()[2];
+        let dtype = self.backbone.dtype();
+        let continuous = crate::tokens::in_dtype(speech.narrow(2, 0, columns - 1), dtype);
+        let offset = crate::train_ops::linear(linear, continuous);
+        Some(match conditions.speech_mask() {
+            Some(masked) => offset.clone() - offset * crate::tokens::in_dtype(masked, dtype),
+            None => offset,
+        })
     }
 
     /// Checks `x_t` and `t` against the conditions, then tokenizes the conditions; also

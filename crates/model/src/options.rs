@@ -70,6 +70,14 @@ pub struct MotionOptions {
     /// G_traj. Autoregressive model only; off by default, and checkpoints without the key
     /// load without it.
     pub skip_gate: bool,
+    /// The own speech also added to the noisy rows of the same frames (dyad's, not in the
+    /// paper; issue 24, `docs/training.md`, "The speech is not read"): a `Linear(28 ->
+    /// d_model)` of each frame's speech features (the semantic token column left out) added
+    /// to that frame's `x_t` token, so the row that predicts a frame holds its speech without
+    /// having to find the frame's speech token among the condition tokens by its position.
+    /// Autoregressive model only; runs on the uncached inference path. Off by default, and
+    /// checkpoints without the key load without it.
+    pub aligned_speech: bool,
     /// `autoregressive` (the paper's model; checkpoints without the key load as it) or a
     /// sequence-level baseline: `sequence_single` (LDA-single), `sequence_dual` (LDA-dual);
     /// see [`crate::sequence`].
@@ -97,6 +105,7 @@ impl Default for MotionOptions {
             standardise_root: false,
             root_from_trajectory: false,
             skip_gate: false,
+            aligned_speech: false,
             architecture: MotionArchitecture::Autoregressive,
             attention_radius: 30,
             position_offsets: 9000,
@@ -128,6 +137,7 @@ impl MotionOptions {
             speech_null,
             root_from_trajectory: self.root_from_trajectory,
             skip_gate: self.skip_gate,
+            aligned_speech: self.aligned_speech,
             architecture: self.architecture,
             attention_radius: self.attention_radius,
             position_offsets: self.position_offsets,
@@ -245,6 +255,7 @@ mod tests {
             standardise_root: true,
             root_from_trajectory: true,
             skip_gate: true,
+            aligned_speech: true,
             architecture: MotionArchitecture::SequenceDual,
             attention_radius: 5,
             position_offsets: 11,

@@ -83,9 +83,10 @@ pub struct GuidedPredictor<'a> {
 }
 
 impl MotionDenoiser {
-    /// The path [`MotionDenoiser::predictor`] takes: cached with `cacheable_conditions`.
+    /// The path [`MotionDenoiser::predictor`] takes: cached with `cacheable_conditions`
+    /// (and without `aligned_speech`, whose per-frame speech rows the cache does not carry).
     pub fn inference_path(&self) -> InferencePath {
-        if self.config.cacheable_conditions {
+        if self.config.cacheable_conditions && !self.config.aligned_speech {
             InferencePath::Cached
         } else {
             InferencePath::Full
@@ -124,6 +125,13 @@ impl MotionDenoiser {
                     false,
                     "the cached inference path needs a model built (and trained) with \
                      cacheable_conditions = true",
+                )?;
+                ensure(
+                    !self.config.aligned_speech,
+                    "aligned_speech",
+                    true,
+                    "the cached inference path does not carry the aligned speech: use the \
+                     full path",
                 )?;
                 let window = if doubled {
                     conditions.with_unconditional()

@@ -311,7 +311,7 @@ impl TrajectoryModel {
             let (p, cacheable) = (self.config.past_frames, self.config.cacheable_conditions);
             let out = self
                 .backbone
-                .forward(x_t.clone(), t.clone(), tokens, p, cacheable);
+                .forward(x_t.clone(), t.clone(), tokens, p, cacheable, None);
             Ok(self.finished(out, x_t, t))
         };
         if chunk_count(&x_t.device(), batch) == 1 {

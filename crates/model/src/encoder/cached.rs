@@ -312,7 +312,7 @@ mod tests {
         let x_t = noise::gaussian(&mut rng, [3, 6, 7], &device);
         let t = noise::timesteps(&mut rng, 3, 8, &device);
         // The reference: Burn's own encoder with the mask, read out like Backbone::forward.
-        let tokens = backbone.tokens(x_t.clone(), t.clone(), conditions.clone(), 5);
+        let tokens = backbone.tokens(x_t.clone(), t.clone(), conditions.clone(), 5, None);
         let mask = condition_mask(12, 6, &device);
         let encoded = backbone.encode_burn(tokens, Some(mask));
         let full: Vec<f32> = backbone
@@ -355,7 +355,7 @@ mod tests {
         assert!(diff <= 1e-5 * max_abs(&full), "Burn's kernels: {diff}");
         // Without the mask the full forward is a different function (the test can fail).
         let unmasked: Vec<f32> = backbone
-            .forward(x_t, t, conditions, 5, false)
+            .forward(x_t, t, conditions, 5, false, None)
             .into_data()
             .try_to_vec()
             .unwrap();

@@ -11,6 +11,7 @@ mod denoiser;
 mod fk_cpu;
 mod losses;
 mod overfit;
+mod reads_speech;
 mod standardise;
 mod trajectory;
 
