@@ -10,8 +10,8 @@
 //! AVX2+FMA, or the x86-64 baseline: one binary, chosen at run time). And the inference
 //! matmuls on the AMX tile unit where the CPU has one ([`amx_available`]): [`matmul_packed`]
 //! multiplies by a weight matrix packed once ([`PackedMatrix`]) in bf16x3, three bf16 tile
-//! products that keep about 16 mantissa bits (the tile instructions are inline assembly, the
-//! one `unsafe` of this crate). This crate is built at `opt-level = 3` even in the dev
+//! products that keep about 16 mantissa bits (the tile instructions are inline assembly: with
+//! the call into the `gemm` crate of [`matmul`], the crate's `unsafe`). This crate is built at `opt-level = 3` even in the dev
 //! profile (the workspace `Cargo.toml`): the loop vectoriser does not run at opt-level 1.
 //!
 //! One private module per kernel, re-exported at the root: `gelu` ([`erf`], [`gelu`],

@@ -75,7 +75,7 @@ pub fn amx_available() -> bool {
 
 /// The variable that turns a test's "skipped: no AMX" into a failure: `.ci/run` sets
 /// `DYAD_REQUIRE_AMX=1` where `/proc/cpuinfo` lists `amx_tile`, so that a CI run on an AMX
-/// machine cannot pass with the AMX paths (the one `unsafe` code of the project) skipped.
+/// machine cannot pass with the AMX paths (most of the project's `unsafe` code) skipped.
 pub const REQUIRE_AMX_VAR: &str = "DYAD_REQUIRE_AMX";
 
 /// For the tests of the AMX paths: `true`, after saying why on stderr (named by the test

@@ -1,7 +1,7 @@
 //! The AMX tile unit (x86-64 Linux): enabling it for the process ([`enable`]) and the blocked
 //! bf16 product ([`product`]).
 //!
-//! The one place with `unsafe` in this crate: the tile instructions are inline assembly (Rust
+//! The AMX half of this crate's `unsafe` (the other: `gemm::matmul`'s call): the tile instructions are inline assembly (Rust
 //! has no stable AMX intrinsics), and the permission is a system call. Each block says why it
 //! is sound.
 #![allow(unsafe_code)]
