@@ -27,16 +27,20 @@
 //! Ablations remove a group entirely (no parameters, no tokens), or merge all conditions of a
 //! frame into one token by summing their embeddings ("w/o SCT"). Both persons of a pair run
 //! as one batch; the partner mask (probability 0.15 in training, SPEC 4.3) is drawn by the
-//! caller. Classifier-free guidance is in [`crate::guidance`].
+//! caller. With [`MotionDenoiserConfig::aligned_speech`] the own speech is also added to the
+//! `x_t` token of its frame (`docs/training.md`, "The speech is not read"). The conditions
+//! themselves are in [`crate::motion_conditions`]; classifier-free guidance is in
+//! [`crate::guidance`].
 
 use burn::module::Module;
 use burn::nn::LinearConfig;
-use burn::tensor::{Bool, Device, Int, Tensor};
+use burn::tensor::{Device, Int, Tensor};
 use serde::{Deserialize, Serialize};
 
 use crate::backbone::{Backbone, TransformerConfig};
 use crate::batch_split::{chunk_count, try_split_batch};
 use crate::error::{ModelError, check_shape, ensure};
+pub use crate::motion_conditions::MotionConditions;
 use crate::options::{DEFAULT_FUTURE_FRAMES, DEFAULT_PAST_FRAMES, MotionOptions};
 use crate::sequence::MotionArchitecture;
 use crate::standardise::{destandardised, standardised};
@@ -259,113 +263,6 @@ impl MotionDenoiserConfig {
             MOTION_DIM * self.architecture.persons(),
         );
         encoder + 2.0 * inputs * d
-    }
-}
-
-/// The conditions of one batch of [`MotionDenoiser`] calls (SPEC 4.1).
-#[derive(Debug, Clone)]
-pub struct MotionConditions {
-    /// Own past motion `m`: `[batch, P, 395]`.
-    pub past_motion: Tensor<3>,
-    /// Own future trajectory `p`: `[batch, F, 8]`.
-    pub trajectory: Tensor<3>,
-    /// Own future speech `s`: `[batch, F, 29]`.
-    pub speech: Tensor<3>,
-    /// Partner past motion `m_ref`: `[batch, P, 395]`.
-    pub partner_motion: Tensor<3>,
-    /// Partner future speech `s_ref`: `[batch, F, 29]`.
-    pub partner_speech: Tensor<3>,
-    /// Per-sample partner mask `[batch]`: true replaces both partner groups by their null
-    /// tokens. `None` keeps every partner. Drawn by the caller (SPEC 4.3).
-    pub partner_masked: Option<Tensor<1, Bool>>,
-    /// Per-sample speech mask `[batch]`: true replaces both speech groups by their null tokens
-    /// (audio off). Needs a model with [`MotionDenoiserConfig::speech_null`]. `None` keeps
-    /// every voice.
-    pub speech_masked: Option<Tensor<1, Bool>>,
-}
-
-impl MotionConditions {
-    /// Number of samples.
-    pub fn batch(&self) -> usize {
-        self.past_motion.dims()[0]
-    }
-
-    /// Samples `start..start + len` (views, no copy).
-    pub fn narrow_batch(&self, start: usize, len: usize) -> Self {
-        let rows = |x: &Tensor<3>| x.clone().narrow(0, start, len);
-        let mask = |x: &Tensor<1, Bool>| x.clone().narrow(0, start, len);
-        Self {
-            past_motion: rows(&self.past_motion),
-            trajectory: rows(&self.trajectory),
-            speech: rows(&self.speech),
-            partner_motion: rows(&self.partner_motion),
-            partner_speech: rows(&self.partner_speech),
-            partner_masked: self.partner_masked.as_ref().map(mask),
-            speech_masked: self.speech_masked.as_ref().map(mask),
-        }
-    }
-
-    /// Checks every tensor against the config's frame counts and the feature layout.
-    pub fn validate(&self, config: &MotionDenoiserConfig) -> Result<(), ModelError> {
-        let b = Some(self.batch());
-        let (p, f) = (Some(config.past_frames), Some(config.future_frames));
-        check_shape(
-            "past_motion",
-            &self.past_motion.dims(),
-            &[b, p, Some(MOTION_DIM)],
-        )?;
-        check_shape(
-            "trajectory",
-            &self.trajectory.dims(),
-            &[b, f, Some(TRAJ_DIM)],
-        )?;
-        check_shape("speech", &self.speech.dims(), &[b, f, Some(SPEECH_DIM)])?;
-        let partner = self.partner_motion.dims();
-        check_shape("partner_motion", &partner, &[b, p, Some(MOTION_DIM)])?;
-        check_shape(
-            "partner_speech",
-            &self.partner_speech.dims(),
-            &[b, f, Some(SPEECH_DIM)],
-        )?;
-        if let Some(mask) = &self.partner_masked {
-            check_shape("partner_masked", &mask.dims(), &[b])?;
-        }
-        if let Some(mask) = &self.speech_masked {
-            check_shape("speech_masked", &mask.dims(), &[b])?;
-            if !config.speech_null {
-                return Err(ModelError::Config {
-                    key: "speech_null",
-                    value: "false".into(),
-                    reason: "the model has no null token for its own speech (trained before \
-                             speech masking, or with train.speech_mask_probability = 0): a speech \
-                             mask cannot be applied; feed silence instead"
-                        .into(),
-                });
-            }
-        }
-        Ok(())
-    }
-
-    /// The partner mask as `[batch, 1, 1]` floats (1 = masked), if any.
-    pub(crate) fn null_mask(&self) -> Option<Tensor<3>> {
-        self.partner_masked
-            .as_ref()
-            .map(|m| m.clone().float().unsqueeze_dims(&[1, 2]))
-    }
-
-    /// The speech mask as `[batch, 1, 1]` floats (1 = masked), if any.
-    fn speech_mask(&self) -> Option<Tensor<3>> {
-        self.speech_masked
-            .as_ref()
-            .map(|m| m.clone().float().unsqueeze_dims(&[1, 2]))
-    }
-
-    /// The partner speech group's mask: partner masked or speech masked, if either is given.
-    fn partner_speech_mask(&self) -> Option<Tensor<3>> {
-        match (self.null_mask(), self.speech_mask()) {
-            (Some(p), Some(s)) => Some((p + s).clamp_max(1.0)),
-            (p, s) => p.or(s),
-        }
     }
 }
 

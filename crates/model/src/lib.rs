@@ -109,6 +109,7 @@ mod fast_ops;
 pub mod fk;
 pub mod guidance;
 pub mod loss;
+pub mod motion_conditions;
 pub mod noise;
 pub mod options;
 mod packed;
