@@ -106,7 +106,7 @@ pub fn matmul(a: Strided, b: Strided, bias: Option<&[f32]>) -> Vec<f32> {
             }
             out
         }
-        None if k == 0 => vec![0.0; m * n],
+        // Filled with zeros below when there is no product (k = 0), else written by gemm.
         None => Vec::with_capacity(m * n),
     };
     if m == 0 || n == 0 || k == 0 {

@@ -414,7 +414,8 @@ impl MotionDenoiser {
         let continuous = crate::tokens::in_dtype(speech.narrow(2, 0, columns - 1), dtype);
         let offset = crate::train_ops::linear(linear, continuous);
         Some(match conditions.speech_mask() {
-            Some(masked) => offset.clone() - offset * crate::tokens::in_dtype(masked, dtype),
+            // The `[batch, 1, 1]` keep factor, then one pass over the offset.
+            Some(masked) => offset * crate::tokens::in_dtype(masked.neg().add_scalar(1.0), dtype),
             None => offset,
         })
     }
