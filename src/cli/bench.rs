@@ -165,6 +165,7 @@ fn steps(args: &BenchArgs, device: &Device) -> Result<(MotionStep, TrajectorySte
             model: motion,
             diffusion: diffusion.clone(),
             gamma: args.gamma,
+            speech_gamma: 1.0,
             device: device.clone(),
         },
         TrajectoryStep {

@@ -77,6 +77,10 @@ pub struct EvalArgs {
     /// `inference.guidance` of its training config].
     #[arg(long, value_parser = super::args::non_negative)]
     pub gamma: Option<f32>,
+    /// Guidance scale over the own speech (dyad's; 1 = none; needs a model trained with
+    /// `train.speech_mask_probability > 0`) [default: the model's, `inference.speech_guidance`].
+    #[arg(long, value_parser = super::args::non_negative)]
+    pub speech_gamma: Option<f32>,
     /// Personal space of the control paths, metres (0 = off). dyad's addition, not in the
     /// paper: `--min-distance 0 --leash 0 --path-seam 0 --floor-guard false --seam dead`
     /// evaluates the paper's runtime (docs/runtime.md).
@@ -327,6 +331,7 @@ pub fn run(args: EvalArgs) -> Result<()> {
         audio: !args.no_audio,
         alpha: args.alpha,
         gamma: args.gamma,
+        speech_gamma: args.speech_gamma,
         min_distance: args.min_distance,
         leash: args.leash,
         path_seam: args.path_seam,

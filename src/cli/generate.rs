@@ -67,6 +67,10 @@ pub struct GenerateArgs {
     /// `inference.guidance` of its training config].
     #[arg(long, value_parser = super::args::non_negative)]
     pub gamma: Option<f32>,
+    /// Guidance scale over the own speech (dyad's; 1 = none; needs a model trained with
+    /// `train.speech_mask_probability > 0`) [default: the model's, `inference.speech_guidance`].
+    #[arg(long, value_parser = super::args::non_negative)]
+    pub speech_gamma: Option<f32>,
     /// Trajectory blending weight of the input path (1 = input alone, "w/o blending").
     #[arg(long, default_value_t = dyad_runtime::GenerationOptions::default().alpha, value_parser = super::args::unit_interval)]
     pub alpha: f32,
@@ -262,6 +266,7 @@ fn generation_options(args: &GenerateArgs, fps: f64) -> Result<GenerationOptions
     };
     Ok(GenerationOptions {
         gamma: args.gamma,
+        speech_gamma: args.speech_gamma,
         alpha: args.alpha,
         play: args.play,
         blend_frames: args.seam.blend_frames(),
@@ -295,6 +300,7 @@ fn run_info(
         "step": runtime.models.manifest.step,
         "seed": args.seed,
         "gamma": runtime.gamma(options),
+        "speech_gamma": runtime.speech_gamma(options),
         "alpha": args.alpha,
         "play": args.play,
         "blend": args.seam.blend_frames(),

@@ -127,6 +127,8 @@ pub struct EvalOptions {
     pub alpha: f32,
     /// Classifier-free guidance gamma over the partner; `None`: the model's default.
     pub gamma: Option<f32>,
+    /// Guidance over the own speech; `None`: the model's default (`dyad_model::guidance`).
+    pub speech_gamma: Option<f32>,
     /// Personal space of the control paths, metres (0 = off; `dyad_runtime::pair`, dyad's
     /// addition, not in the paper). [`GenerationOptions`]' default is what `dyad eval` uses.
     pub min_distance: f64,
@@ -307,6 +309,7 @@ fn run_unit(
             given,
             alpha: options.alpha,
             gamma: options.gamma,
+            speech_gamma: options.speech_gamma,
             min_distance: options.min_distance,
             leash: options.leash,
             path_seam: options.path_seam,
@@ -351,6 +354,7 @@ fn run_unit(
             threads: generated.latency.threads,
             alpha: options.alpha,
             gamma: options.gamma,
+            speech_gamma: options.speech_gamma,
             min_distance: options.min_distance,
             leash: options.leash,
             path_seam: options.path_seam,

@@ -14,6 +14,11 @@
 //!   `train.speech_mask_probability`): a model that reads the speech errs more with the wrong
 //!   speech, most at the noisy steps where x_t tells little.
 //!
+//! - **speech guidance** (models with the own-speech null token): the DDPM chain with
+//!   `x0 = x0(audio off) + g (x0(speech) - x0(audio off))` at g = 2 and 3.
+//! - **gating**: after each chain, whether the sample's arms move in the windows where the
+//!   ground truth's move (the one-window view of the battery's speak/listen ratio).
+//!
 //! Jitter is reported as a ratio to the ground truth's, for the first and the last 15 frames
 //! of the window. No guidance (gamma 1); windows are the self-primary ones of validation.
 //!
@@ -125,6 +130,54 @@ fn correlation(a: &[f64], b: &[f64]) -> f64 {
     let va: f64 = a.iter().map(|x| (x - ma).powi(2)).sum();
     let vb: f64 = b.iter().map(|y| (y - mb).powi(2)).sum();
     cov / (va * vb).sqrt().max(1e-30)
+}
+
+/// Whether the sampled arms move where the ground truth's do: per window, the RMS frame-to-frame
+/// change of the arm columns (raw 6D features of the shoulders, arms, forearms and hands) of `out` and of `gt`; the windows are split at the
+/// ground truth's median into its *moving* and *still* halves. Printed: the mean of each half
+/// for the ground truth and the sample (their ratio is the gating, about the battery's
+/// speak/listen ratio for a model whose gestures follow the speech), and the correlation over
+/// windows.
+fn gating(out: &[f32], gt: &[f32], b: usize, f: usize) {
+    // Shoulders, arms, forearms and the hands themselves; not the fingers.
+    let rig = dyad_data::skeleton::Skeleton::mixamo();
+    let arms: Vec<usize> = rig
+        .names()
+        .enumerate()
+        .filter(|(_, n)| n.contains("Shoulder") || n.contains("Arm") || n.ends_with("Hand"))
+        .flat_map(|(j, _)| 6 * j..6 * j + 6)
+        .collect();
+    let speed = |x: &[f32], w: usize| {
+        let mut s = 0.0;
+        for k in 1..f {
+            for &c in &arms {
+                let at = |k: usize| f64::from(x[(w * f + k) * MOTION_DIM + c]);
+                s += (at(k) - at(k - 1)).powi(2);
+            }
+        }
+        (s / ((f - 1) * arms.len()) as f64).sqrt()
+    };
+    let (g, o): (Vec<f64>, Vec<f64>) = (0..b).map(|w| (speed(gt, w), speed(out, w))).unzip();
+    let mut sorted = g.clone();
+    sorted.sort_by(f64::total_cmp);
+    let median = sorted[b / 2];
+    let half = |v: &[f64], moving: bool| {
+        let sel: Vec<f64> = (0..b)
+            .filter(|&w| (g[w] >= median) == moving)
+            .map(|w| v[w])
+            .collect();
+        sel.iter().sum::<f64>() / sel.len().max(1) as f64
+    };
+    println!(
+        "  gating: arm speed in the ground truth's moving / still windows: gt {:.4} / {:.4} ({:.2}x), sample {:.4} / {:.4} ({:.2}x); correlation over windows {:.2}",
+        half(&g, true),
+        half(&g, false),
+        half(&g, true) / half(&g, false).max(1e-12),
+        half(&o, true),
+        half(&o, false),
+        half(&o, true) / half(&o, false).max(1e-12),
+        correlation(&g, &o)
+    );
 }
 
 /// The speech-reliance table of the module docs.
@@ -314,6 +367,10 @@ fn main() {
         let ab = f64::from(diffusion.alpha_bar()[t]);
         let ident = values(&model.from_model_space(x_t.clone().div_scalar(ab.sqrt() as f32)));
         let x0 = values(&predict(x_t, t));
+        if t + 1 >= diffusion.steps() / 2 {
+            print!("  t={t} x0_hat");
+            gating(&x0, &gt, b, f);
+        }
         let err: Vec<f32> = x0.iter().zip(&gt).map(|(a, g)| a - g).collect();
         let e: Vec<f32> = ident.iter().zip(&gt).map(|(a, g)| a - g).collect();
         let k = rot_dot(&err, &e) / rot_dot(&e, &e);
@@ -466,12 +523,26 @@ fn main() {
         );
         own
     });
-    let chains: Vec<(&str, Option<Tensor<3>>)> = vec![
+    let mut chains: Vec<(&str, Option<Tensor<3>>)> = vec![
         ("ddpm", None),
         ("ddim", None),
         ("ddpm+G_traj path", sampled_trajectory),
     ];
+    if model.has_speech_null() {
+        // Guidance over the own speech: x0 = x0(audio off) + g (x0(speech) - x0(audio off)).
+        chains.extend([
+            ("ddpm+speech guidance 2", None),
+            ("ddpm+speech guidance 3", None),
+        ]);
+    }
     for (sampler, path) in chains {
+        let speech_gamma: Option<f32> = sampler
+            .strip_prefix("ddpm+speech guidance ")
+            .map(|g| g.parse().expect("a guidance scale"));
+        let off = MotionConditions {
+            speech_masked: Some(Tensor::from_data(TensorData::new(vec![true; b], [b]), d)),
+            ..conditions.clone()
+        };
         let conditions = match path {
             Some(tr) => MotionConditions {
                 trajectory: tr,
@@ -483,9 +554,14 @@ fn main() {
         let mut rng = ChaCha8Rng::seed_from_u64(2);
         let mut x = gaussian(&mut rng, [b, f, MOTION_DIM], d);
         for t in (0..diffusion.steps()).rev() {
-            let x0_model = model
-                .forward(x.clone(), constant_timestep(t, b, d), &conditions)
+            let step = constant_timestep(t, b, d);
+            let mut x0_model = model
+                .forward(x.clone(), step.clone(), &conditions)
                 .expect("forward");
+            if let Some(g) = speech_gamma {
+                let silent = model.forward(x.clone(), step, &off).expect("forward");
+                x0_model = silent.clone() + (x0_model - silent).mul_scalar(g);
+            }
             let x0 = values(&model.from_model_space(x0_model.clone()));
             println!(
                 "  t={t}: {:10.2} {:10.2}",
@@ -520,5 +596,6 @@ fn main() {
             rot_dot(&err, &err) / (b * f * ROT6D.len()) as f64
         );
         println!("  final rms3/gt by group: {}", groups(&out, &gt, b, f));
+        gating(&out, &gt, b, f);
     }
 }

@@ -97,8 +97,12 @@ pub struct MotionDenoiserConfig {
     /// As [`MotionOptions::skip_gate`] ([`Backbone::gated`]); configs without the key (before
     /// issue 24) load without it.
     pub skip_gate: bool,
+    /// As [`MotionOptions::frame_gate`]; configs without the key load without it.
+    pub frame_gate: bool,
     /// As [`MotionOptions::aligned_speech`]; configs without the key load without it.
     pub aligned_speech: bool,
+    /// As [`MotionOptions::aligned_speech_context`]; configs without the key load with 0.
+    pub aligned_speech_context: usize,
     /// As [`MotionOptions::architecture`] ([`crate::sequence`]).
     pub architecture: MotionArchitecture,
     /// As [`MotionOptions::attention_radius`].
@@ -164,6 +168,28 @@ impl MotionDenoiserConfig {
                     .into(),
             });
         }
+        ensure(
+            self.aligned_speech_context == 0 || self.aligned_speech,
+            "aligned_speech_context",
+            self.aligned_speech_context,
+            "widens the aligned speech, which is off: set model.aligned_speech = true or the \
+             context to 0",
+        )?;
+        ensure(
+            2 * self.aligned_speech_context < self.future_frames,
+            "aligned_speech_context",
+            self.aligned_speech_context,
+            "must leave the window's frames in its reach: 2 * context < future_frames",
+        )?;
+        if self.frame_gate && self.architecture.is_sequence() {
+            return Err(ModelError::Config {
+                key: "frame_gate",
+                value: "true".into(),
+                reason: "is built for the autoregressive model only; the sequence baselines \
+                         keep their plain readout: set it false"
+                    .into(),
+            });
+        }
         if self.aligned_speech && self.architecture.is_sequence() {
             return Err(ModelError::Config {
                 key: "aligned_speech",
@@ -207,9 +233,13 @@ impl MotionDenoiserConfig {
             skip: self
                 .skip_gate
                 .then(|| crate::backbone::skip_gate(d, d_x, device)),
-            aligned_speech: self
-                .aligned_speech
-                .then(|| LinearConfig::new(SPEECH_DIM - 1, d).init(device)),
+            frame_gate: self
+                .frame_gate
+                .then(|| crate::backbone::skip_gate(d, d_x, device)),
+            aligned_speech: self.aligned_speech.then(|| {
+                let frames = 2 * self.aligned_speech_context + 1;
+                LinearConfig::new((SPEECH_DIM - 1) * frames, d).init(device)
+            }),
             config: self.clone(),
         })
     }
@@ -286,6 +316,9 @@ pub struct MotionDenoiser {
     /// The skip gate `d_model -> 395` on the step token (absent without `skip_gate`;
     /// [`Backbone::gated`]).
     pub skip: Option<burn::nn::Linear>,
+    /// The per-frame gate `d_model -> 395` on each `x_t` row's encoder state (absent without
+    /// `frame_gate`; [`MotionOptions::frame_gate`]).
+    pub frame_gate: Option<burn::nn::Linear>,
     /// The own speech's projection onto the `x_t` rows of the same frames
     /// ([`MotionOptions::aligned_speech`]).
     pub aligned_speech: Option<burn::nn::Linear>,
@@ -358,9 +391,21 @@ impl MotionDenoiser {
             let (tokens, p) = self.checked_tokens(&x_t, &t, conditions)?;
             let cacheable = self.config.cacheable_conditions;
             let offset = self.frame_offset(conditions);
-            let out = self
-                .backbone
-                .forward(x_t.clone(), t.clone(), tokens, p, cacheable, offset);
+            let out = match &self.frame_gate {
+                None => self
+                    .backbone
+                    .forward(x_t.clone(), t.clone(), tokens, p, cacheable, offset),
+                Some(gate) => {
+                    let (frames, dtype) = (x_t.dims()[1], x_t.dtype());
+                    let encoded =
+                        self.backbone
+                            .encode(x_t.clone(), t.clone(), tokens, p, cacheable, offset);
+                    let n = encoded.dims()[1];
+                    let rows = encoded.clone().narrow(1, n - frames, frames);
+                    let g = crate::tokens::in_dtype(crate::train_ops::linear(gate, rows), dtype);
+                    self.backbone.readout(encoded, frames, dtype) + g * x_t.clone()
+                }
+            };
             Ok(self.backbone.gated(self.skip.as_ref(), out, x_t, t))
         };
         if chunk_count(&x_t.device(), batch) == 1 {
@@ -412,6 +457,8 @@ impl MotionDenoiser {
         let columns = speech.dims()[2];
         let dtype = self.backbone.dtype();
         let continuous = crate::tokens::in_dtype(speech.narrow(2, 0, columns - 1), dtype);
+        let continuous =
+            crate::frame_context::with_context(continuous, self.config.aligned_speech_context);
         let offset = crate::train_ops::linear(linear, continuous);
         Some(match conditions.speech_mask() {
             // The `[batch, 1, 1]` keep factor, then one pass over the offset.

@@ -107,6 +107,7 @@ pub mod encoder;
 pub mod error;
 mod fast_ops;
 pub mod fk;
+mod frame_context;
 pub mod guidance;
 pub mod loss;
 pub mod motion_conditions;

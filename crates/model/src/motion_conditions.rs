@@ -52,6 +52,33 @@ impl MotionConditions {
         }
     }
 
+    /// The batches of `parts` one after the other; a mask that only some parts carry is
+    /// false (nothing masked) for the others.
+    pub fn cat(parts: &[&Self]) -> Self {
+        let rows = |f: fn(&Self) -> &Tensor<3>| {
+            Tensor::cat(parts.iter().map(|p| f(p).clone()).collect(), 0)
+        };
+        let mask = |f: fn(&Self) -> &Option<Tensor<1, Bool>>| {
+            parts.iter().any(|p| f(p).is_some()).then(|| {
+                let masks = parts.iter().map(|p| {
+                    f(p).clone().unwrap_or_else(|| {
+                        Tensor::<1, Bool>::full([p.batch()], false, &p.past_motion.device())
+                    })
+                });
+                Tensor::cat(masks.collect(), 0)
+            })
+        };
+        Self {
+            past_motion: rows(|c| &c.past_motion),
+            trajectory: rows(|c| &c.trajectory),
+            speech: rows(|c| &c.speech),
+            partner_motion: rows(|c| &c.partner_motion),
+            partner_speech: rows(|c| &c.partner_speech),
+            partner_masked: mask(|c| &c.partner_masked),
+            speech_masked: mask(|c| &c.speech_masked),
+        }
+    }
+
     /// Checks every tensor against the config's frame counts and the feature layout.
     pub fn validate(&self, config: &MotionDenoiserConfig) -> Result<(), ModelError> {
         let b = Some(self.batch());

@@ -70,6 +70,14 @@ pub struct MotionOptions {
     /// G_traj. Autoregressive model only; off by default, and checkpoints without the key
     /// load without it.
     pub skip_gate: bool,
+    /// A per-frame share of `x_t` in the x0 prediction (dyad's; issue 24, `docs/training.md`,
+    /// "The gate that does not read the speech"): a zero-initialised `Linear(d_model -> 395)`
+    /// of each `x_t` row's encoder state, so the share of the noisy input a frame keeps
+    /// depends on what the model read (its speech, its partner, its past), not on the step
+    /// alone as `skip_gate`'s does: x0 = readout + (g(t) + g_frame) * x_t. Autoregressive
+    /// model only; runs on the uncached inference path. Off by default, and checkpoints
+    /// without the key load without it.
+    pub frame_gate: bool,
     /// The own speech also added to the noisy rows of the same frames (dyad's, not in the
     /// paper; issue 24, `docs/training.md`, "The speech is not read"): a `Linear(28 ->
     /// d_model)` of each frame's speech features (the semantic token column left out) added
@@ -78,6 +86,13 @@ pub struct MotionOptions {
     /// Autoregressive model only; runs on the uncached inference path. Off by default, and
     /// checkpoints without the key load without it.
     pub aligned_speech: bool,
+    /// Frames of speech on each side that the aligned speech reads (dyad's; issue 24): with
+    /// `c > 0` the noisy row of frame `f` gets a `Linear(28 (2c + 1) -> d_model)` of the own
+    /// speech rows `f - c ..= f + c` (zero, the standardised mean, outside the window), a
+    /// learned temporal filter over the speech, so that the row sees where the syllables start
+    /// (a change of the spectrum) and not only how its own frame sounds. 0 (the default, and
+    /// what checkpoints without the key load with) = the frame alone. Needs `aligned_speech`.
+    pub aligned_speech_context: usize,
     /// `autoregressive` (the paper's model; checkpoints without the key load as it) or a
     /// sequence-level baseline: `sequence_single` (LDA-single), `sequence_dual` (LDA-dual);
     /// see [`crate::sequence`].
@@ -105,7 +120,9 @@ impl Default for MotionOptions {
             standardise_root: false,
             root_from_trajectory: false,
             skip_gate: false,
+            frame_gate: false,
             aligned_speech: false,
+            aligned_speech_context: 0,
             architecture: MotionArchitecture::Autoregressive,
             attention_radius: 30,
             position_offsets: 9000,
@@ -137,7 +154,9 @@ impl MotionOptions {
             speech_null,
             root_from_trajectory: self.root_from_trajectory,
             skip_gate: self.skip_gate,
+            frame_gate: self.frame_gate,
             aligned_speech: self.aligned_speech,
+            aligned_speech_context: self.aligned_speech_context,
             architecture: self.architecture,
             attention_radius: self.attention_radius,
             position_offsets: self.position_offsets,
@@ -255,7 +274,9 @@ mod tests {
             standardise_root: true,
             root_from_trajectory: true,
             skip_gate: true,
+            frame_gate: true,
             aligned_speech: true,
+            aligned_speech_context: 3,
             architecture: MotionArchitecture::SequenceDual,
             attention_radius: 5,
             position_offsets: 11,

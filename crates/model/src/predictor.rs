@@ -76,6 +76,8 @@ enum State<C> {
 pub struct GuidedPredictor<'a> {
     model: &'a MotionDenoiser,
     gamma: f32,
+    /// Guidance over the own speech ([`GuidedPredictor::with_speech_guidance`]); 1 = none.
+    speech_gamma: f32,
     batch: usize,
     /// Whether the cached path runs the doubled guidance batch.
     doubled: bool,
@@ -84,9 +86,13 @@ pub struct GuidedPredictor<'a> {
 
 impl MotionDenoiser {
     /// The path [`MotionDenoiser::predictor`] takes: cached with `cacheable_conditions`
-    /// (and without `aligned_speech`, whose per-frame speech rows the cache does not carry).
+    /// (and without `aligned_speech`, whose per-frame speech rows the cache does not carry,
+    /// and `frame_gate`, which reads the encoder states the cached path does not return).
     pub fn inference_path(&self) -> InferencePath {
-        if self.config.cacheable_conditions && !self.config.aligned_speech {
+        if self.config.cacheable_conditions
+            && !self.config.aligned_speech
+            && !self.config.frame_gate
+        {
             InferencePath::Cached
         } else {
             InferencePath::Full
@@ -133,6 +139,13 @@ impl MotionDenoiser {
                     "the cached inference path does not carry the aligned speech: use the \
                      full path",
                 )?;
+                ensure(
+                    !self.config.frame_gate,
+                    "frame_gate",
+                    true,
+                    "the cached inference path does not return the encoder states the frame \
+                     gate reads: use the full path",
+                )?;
                 let window = if doubled {
                     conditions.with_unconditional()
                 } else {
@@ -148,6 +161,7 @@ impl MotionDenoiser {
         Ok(GuidedPredictor {
             model: self,
             gamma,
+            speech_gamma: 1.0,
             batch: conditions.batch(),
             doubled,
             state,
@@ -156,6 +170,25 @@ impl MotionDenoiser {
 }
 
 impl GuidedPredictor<'_> {
+    /// This predictor with guidance over the own speech at `speech_gamma`
+    /// ([`MotionDenoiser::forward_speech_guided`]; 1 = none). Any other value needs the
+    /// own-speech null token and the full path (the condition cache holds one pass per
+    /// partner mask, not an audio-off one).
+    pub fn with_speech_guidance(mut self, speech_gamma: f32) -> Result<Self, ModelError> {
+        if speech_gamma != 1.0 {
+            self.model.ensure_speech_guidance()?;
+            ensure(
+                self.path() == InferencePath::Full,
+                "speech_guidance",
+                speech_gamma,
+                "runs on the full inference path only; this model takes the cached one \
+                 (model.cacheable_conditions): set the speech guidance to 1",
+            )?;
+        }
+        self.speech_gamma = speech_gamma;
+        Ok(self)
+    }
+
     /// The path this predictor runs.
     pub fn path(&self) -> InferencePath {
         match self.state {
@@ -173,7 +206,13 @@ impl GuidedPredictor<'_> {
     pub fn predict(&mut self, x_t: Tensor<3>, t: Tensor<1, Int>) -> Result<Tensor<3>, ModelError> {
         let cache = match &self.state {
             State::Full(conditions) => {
-                return self.model.forward_guided(x_t, t, conditions, self.gamma);
+                return self.model.forward_speech_guided(
+                    x_t,
+                    t,
+                    conditions,
+                    self.gamma,
+                    self.speech_gamma,
+                );
             }
             State::Cached(cache) => cache,
         };

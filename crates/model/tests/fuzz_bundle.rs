@@ -93,6 +93,7 @@ fn write_bundle(dir: &Path, device: &Device) {
         trajectory: Some(trajectory.clone()),
         diffusion: DiffusionConfig::default(),
         guidance: 1.5,
+        speech_guidance: 1.0,
         features: FeatureConfig::default(),
         fps: 30.0,
         layout: FeatureLayout::current(),

@@ -20,6 +20,9 @@ use crate::trajectory::TrajectorySource;
 pub struct GenerationOptions {
     /// Guidance gamma; `None` = the model's manifest value.
     pub gamma: Option<f32>,
+    /// Guidance over the own speech (`dyad_model::guidance`; 1 = none); `None` = the model's
+    /// manifest value. Any other value needs a model with an own-speech null token.
+    pub speech_gamma: Option<f32>,
     /// Trajectory blending weight of the input path (1 = "w/o blending").
     pub alpha: f32,
     /// Frames played per window.
@@ -54,6 +57,7 @@ impl Default for GenerationOptions {
         let l = LoopConfig::default();
         Self {
             gamma: None,
+            speech_gamma: None,
             alpha: l.alpha,
             play: l.play,
             blend_frames: l.dead_blend.frames,
@@ -144,6 +148,13 @@ impl Runtime {
         options.gamma.unwrap_or(self.models.manifest.guidance)
     }
 
+    /// The speech guidance `options` resolves to.
+    pub fn speech_gamma(&self, options: &GenerationOptions) -> f32 {
+        options
+            .speech_gamma
+            .unwrap_or(self.models.manifest.speech_guidance)
+    }
+
     /// A generator at frame 0.
     pub fn generator(&self, options: &GenerationOptions) -> Result<Generator, RuntimeError> {
         let m = &self.models;
@@ -159,11 +170,13 @@ impl Runtime {
             )));
         }
         let diffusion = m.manifest.diffusion.init()?;
-        let gamma = self.gamma(options);
-        if !(gamma.is_finite() && gamma >= 0.0) {
-            return Err(RuntimeError::Input(format!(
-                "gamma = {gamma}; the guidance scale must be a finite number >= 0"
-            )));
+        let (gamma, speech_gamma) = (self.gamma(options), self.speech_gamma(options));
+        for (name, value) in [("gamma", gamma), ("speech gamma", speech_gamma)] {
+            if !(value.is_finite() && value >= 0.0) {
+                return Err(RuntimeError::Input(format!(
+                    "{name} = {value}; the guidance scale must be a finite number >= 0"
+                )));
+            }
         }
         let motion = MotionStep {
             model: m
@@ -172,8 +185,14 @@ impl Runtime {
                 .ok_or_else(|| RuntimeError::Input("the model holds no motion denoiser".into()))?,
             diffusion: diffusion.clone(),
             gamma,
+            speech_gamma,
             device: self.device.clone(),
         };
+        if speech_gamma != 1.0 && !motion.model.has_speech_null() {
+            return Err(RuntimeError::Input(format!(
+                "speech guidance {speech_gamma}: the motion model has no null token for its own speech (trained with train.speech_mask_probability = 0, or before it existed), so there is no audio-off prediction to guide away from; use a speech guidance of 1"
+            )));
+        }
         if options.speech_masked.iter().any(|&s| s) && !motion.model.has_speech_null() {
             return Err(RuntimeError::Input(
                 "the motion model has no null token for its own speech (trained with train.speech_mask_probability = 0, or before it existed): the audio cannot be masked; feed silence instead".into(),

@@ -72,6 +72,8 @@ pub struct MotionStep {
     pub diffusion: Diffusion,
     /// Classifier-free guidance gamma (1 = conditional only).
     pub gamma: f32,
+    /// Guidance over the own speech (1 = none; `dyad_model::guidance`).
+    pub speech_gamma: f32,
     pub device: Device,
 }
 
@@ -218,7 +220,10 @@ impl MotionStep {
         };
         // The model's own inference path: with `cacheable_conditions` the condition tokens
         // are encoded once per window and each step runs only the step and x_t tokens.
-        let mut predictor = self.model.predictor(&conditions, self.gamma)?;
+        let mut predictor = self
+            .model
+            .predictor(&conditions, self.gamma)?
+            .with_speech_guidance(self.speech_gamma)?;
         let mut x = noise(rngs);
         for t in (0..self.diffusion.steps()).rev() {
             let mut x0 = predictor.predict(x.clone(), constant_timestep(t, b, d))?;

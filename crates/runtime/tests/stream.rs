@@ -227,6 +227,22 @@ fn bad_options_are_refused_with_a_clear_line() {
             .to_string()
             .contains("alpha = 1.5")
     );
+    // The tiny model has no own-speech null token: no audio-off prediction to guide from.
+    let bad = GenerationOptions {
+        speech_gamma: Some(2.0),
+        ..GenerationOptions::default()
+    };
+    let err = runtime.generator(&bad).err().unwrap().to_string();
+    assert!(
+        err.contains("speech guidance 2") && err.contains("null token"),
+        "{err}"
+    );
+    let bad = GenerationOptions {
+        speech_gamma: Some(-1.0),
+        ..GenerationOptions::default()
+    };
+    let err = runtime.generator(&bad).err().unwrap().to_string();
+    assert!(err.contains("speech gamma = -1"), "{err}");
     let both = GenerationOptions {
         given: [
             Some(vec![vec![0.0; MOTION_DIM]]),

@@ -54,6 +54,10 @@ struct ModelPart<'i> {
     mask_probability: f64,
     /// Probability of masking both speech groups (the own-speech null token; motion only).
     speech_mask_probability: f64,
+    /// Std of the noise on the own past motion, model space (motion only; 0 = none).
+    past_noise: f64,
+    /// Past rows per sample the noise covers (`[P, 395]`).
+    past_values: usize,
     items: &'i [WindowItem],
 }
 
@@ -67,6 +71,8 @@ impl<'i> ModelPart<'i> {
             masks: 1,
             mask_probability: config.train.partner_mask_probability,
             speech_mask_probability: config.train.speech_mask_probability,
+            past_noise: config.train.past_noise,
+            past_values: config.data.window.past * dyad_data::layout::MOTION_DIM,
             items,
         }
     }
@@ -81,6 +87,8 @@ impl<'i> ModelPart<'i> {
             masks: 2,
             mask_probability: config.trajectory.target_mask_probability,
             speech_mask_probability: 0.0,
+            past_noise: 0.0,
+            past_values: 0,
             items: pairs,
         }
     }
@@ -153,7 +161,12 @@ impl Stepper<'_> {
             &mut stream_rng(seed, Stream::Noise, k),
             &mut mask_rng,
         )
-        .with_speech_masks(part.speech_mask_probability, &mut mask_rng);
+        .with_speech_masks(part.speech_mask_probability, &mut mask_rng)
+        .with_past_noise(
+            part.past_noise,
+            part.past_values,
+            &mut stream_rng(seed, Stream::PastNoise, k),
+        );
         let stats = trained.step(
             step,
             batch,

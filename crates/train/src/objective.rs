@@ -61,6 +61,10 @@ pub struct Draws {
     /// tokens (audio off). Empty when speech masking is off (no draws are made, so the other
     /// draws are those of a run without it).
     pub speech_masked: Vec<bool>,
+    /// Motion model only: the noise added to the own past motion (model space, already
+    /// scaled by `train.past_noise`), `[P, 395]` per sample, flattened. Empty when the past
+    /// noise is off (nothing drawn).
+    pub past_noise: Vec<f32>,
 }
 
 impl Draws {
@@ -86,6 +90,7 @@ impl Draws {
             noise,
             masked,
             speech_masked: Vec::new(),
+            past_noise: Vec::new(),
         }
     }
 
@@ -95,6 +100,19 @@ impl Draws {
         if p_speech > 0.0 {
             let batch = self.steps.len();
             self.speech_masked = (0..batch).map(|_| mask_rng.random_bool(p_speech)).collect();
+        }
+        self
+    }
+
+    /// Adds the past-motion noise: `values` standard normals per sample from `rng`, times
+    /// `std`; nothing is drawn when `std` is 0.
+    pub fn with_past_noise(mut self, std: f64, values: usize, rng: &mut impl Rng) -> Draws {
+        if std > 0.0 {
+            let batch = self.steps.len();
+            self.past_noise = noise::standard_normal(rng, batch * values)
+                .into_iter()
+                .map(|z| z * std as f32)
+                .collect();
         }
         self
     }
@@ -114,6 +132,7 @@ impl Draws {
             noise: noise::standard_normal(rng, batch * values),
             masked: vec![false; batch * masks],
             speech_masked: Vec::new(),
+            past_noise: Vec::new(),
         }
     }
 
@@ -193,7 +212,7 @@ pub fn motion_objective(
     let speech_masked = (!draws.speech_masked.is_empty())
         .then(|| bool_tensor(&draws.speech_masked[range.clone()], [b], device));
     let conditions = MotionConditions {
-        past_motion: batch.past.clone(),
+        past_motion: noisy_past(model, batch.past.clone(), draws, range.clone(), device),
         trajectory: batch.trajectory,
         speech: batch.speech,
         partner_motion: batch.partner_past,
@@ -210,6 +229,34 @@ pub fn motion_objective(
     // real one behind a rest start's T-pose.
     let terms = loss.forward_in_space(x0, target, raw, batch.future, batch.continues_from)?;
     Ok(Objective::from_loss(terms, per_sample))
+}
+
+/// The own past motion with the drawn noise added in the model's space (`train.past_noise`:
+/// the past a trained model gets at run time is its own output, not the data's); the past
+/// itself when no noise was drawn.
+///
+/// # Shapes
+/// - past, output: `[batch, P, 395]`
+fn noisy_past(
+    model: &MotionDenoiser,
+    past: Tensor<3>,
+    draws: &Draws,
+    range: Range<usize>,
+    device: &Device,
+) -> Tensor<3> {
+    if draws.past_noise.is_empty() {
+        return past;
+    }
+    let [b, p, w] = past.dims();
+    let per = p * w;
+    let noise = Tensor::<3>::from_data(
+        TensorData::new(
+            draws.past_noise[range.start * per..range.end * per].to_vec(),
+            [b, p, w],
+        ),
+        device,
+    );
+    model.from_model_space(model.to_model_space(past) + noise)
 }
 
 /// The trajectory model's loss on `items[range]` (both persons, MSE each).
@@ -355,6 +402,55 @@ mod tests {
             }
         }
         assert!(x.iter().any(|(n, _)| *n == "smo"));
+    }
+
+    #[test]
+    fn the_past_noise_reaches_the_past_and_only_the_past() {
+        let device = Device::flex();
+        let mut cfg = crate::ExperimentConfig::default();
+        cfg.model.transformer = dyad_model::TransformerConfig {
+            d_model: 16,
+            n_heads: 2,
+            n_layers: 1,
+            d_ff: 32,
+            dropout: 0.0,
+        };
+        cfg.model.token_vocab = 8;
+        (cfg.data.window.past, cfg.data.window.future) = (2, 3);
+        let model = cfg.motion().init(&device).unwrap();
+        let diffusion = cfg.diffusion.init().unwrap();
+        let loss =
+            MotionLoss::from_skeleton(cfg.loss.clone(), &dyad_data::skeleton::Skeleton::mixamo())
+                .unwrap();
+        let items = vec![crate::batch::tests::item(2, 3, 0.0)];
+        let draws = |std: f64| {
+            let (mut a, mut b) = (ChaCha8Rng::seed_from_u64(1), ChaCha8Rng::seed_from_u64(2));
+            Draws::draw(1, Draws::motion_values(3), 1, 8, 0.0, &mut a, &mut b).with_past_noise(
+                std,
+                2 * MOTION_DIM,
+                &mut ChaCha8Rng::seed_from_u64(3),
+            )
+        };
+        let (clean, noisy) = (draws(0.0), draws(0.5));
+        assert!(clean.past_noise.is_empty(), "nothing drawn at 0");
+        assert_eq!(noisy.past_noise.len(), 2 * MOTION_DIM);
+        // The same diffusion draws either way: only the past differs.
+        assert_eq!((&clean.steps, &clean.noise), (&noisy.steps, &noisy.noise));
+        let rms = (noisy.past_noise.iter().map(|v| v * v).sum::<f32>()
+            / noisy.past_noise.len() as f32)
+            .sqrt();
+        assert!((rms - 0.5).abs() < 0.05, "{rms}");
+        let total = |d: &Draws| {
+            motion_objective(&model, &diffusion, &loss, &items, d, 0..1, &device)
+                .unwrap()
+                .total
+                .into_scalar::<f32>()
+        };
+        assert_ne!(
+            total(&clean),
+            total(&noisy),
+            "the past noise reached the model"
+        );
     }
 
     #[test]

@@ -218,6 +218,7 @@ fn inference_manifest(
         trajectory: arch.trajectory,
         diffusion: config.diffusion.clone(),
         guidance: config.inference.guidance,
+        speech_guidance: config.inference.speech_guidance,
         features: data.features.clone(),
         fps: data.fps,
         layout: FeatureLayout::current(),

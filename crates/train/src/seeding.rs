@@ -34,6 +34,8 @@ pub enum Stream {
     Data,
     /// Random frame-position offsets of sequence-level models' training windows.
     Position,
+    /// The noise on the own past motion of training windows (`train.past_noise`).
+    PastNoise,
 }
 
 impl Stream {

@@ -31,6 +31,10 @@ pub struct UnitResult {
     /// key used the model's default).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub gamma: Option<f32>,
+    /// The speech guidance it was generated with, when `--speech-gamma` was given (files
+    /// without the key used the model's default).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub speech_gamma: Option<f32>,
     /// The personal space it was generated with, metres (files without the key: the default).
     #[serde(default = "default_min_distance")]
     pub min_distance: f64,
@@ -60,6 +64,7 @@ impl UnitResult {
     pub(super) fn made_with(&self, options: &super::EvalOptions) -> bool {
         (self.alpha, self.gamma, self.min_distance)
             == (options.alpha, options.gamma, options.min_distance)
+            && self.speech_gamma == options.speech_gamma
             && (self.leash, self.path_seam) == (options.leash, options.path_seam)
             && (self.blend_frames, self.seam_mode) == (options.blend_frames, options.seam_mode)
             && self.floor_guard == options.floor_guard

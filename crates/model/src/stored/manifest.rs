@@ -77,6 +77,10 @@ pub struct InferenceManifest {
     pub diffusion: DiffusionConfig,
     /// Classifier-free guidance scale gamma used by default at inference (SPEC 4.3).
     pub guidance: f32,
+    /// Guidance scale over the own speech used by default at inference
+    /// ([`crate::guidance`]; 1 = none). Absent in models before it existed: 1.
+    #[serde(default = "no_guidance")]
+    pub speech_guidance: f32,
     /// Speech features of the training data.
     pub features: FeatureConfig,
     /// Motion frame rate of the training data.
@@ -185,4 +189,9 @@ impl InferenceManifest {
         }
         Ok(manifest)
     }
+}
+
+/// The guidance scale that changes nothing (the default of older manifests).
+fn no_guidance() -> f32 {
+    1.0
 }

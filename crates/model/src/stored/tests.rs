@@ -55,6 +55,7 @@ pub(crate) fn manifest(motion: MotionDenoiserConfig) -> InferenceManifest {
         trajectory: Some(tiny_trajectory()),
         diffusion: DiffusionConfig::default(),
         guidance: 1.0,
+        speech_guidance: 1.0,
         features: FeatureConfig::default(),
         fps: 30.0,
         layout: FeatureLayout::current(),
@@ -372,9 +373,13 @@ fn models_before_the_anchor_and_the_activity_median_still_load() {
     );
     let fields = value["trajectory"].as_object_mut().unwrap();
     assert!(fields.remove("anchor").is_some());
+    // Nor the speech guidance (2026-12-22): no guidance over the speech.
+    let top = value.as_object_mut().unwrap();
+    assert!(top.remove("speech_guidance").is_some());
     std::fs::write(&path, serde_json::to_vec(&value).unwrap()).unwrap();
     let loaded = load(&bundle, CheckpointChoice::Best, &device).unwrap();
     assert!(!loaded.trajectory.as_ref().unwrap().has_anchor());
+    assert_eq!(loaded.manifest.speech_guidance, 1.0);
     assert_eq!(loaded.manifest.default_activity(), 2.5, "the mean");
     let old_json = tmp.path().join("old-inference.json");
     std::fs::write(&old_json, serde_json::to_vec(&value).unwrap()).unwrap();

@@ -9,9 +9,11 @@ mod cached;
 mod config;
 mod denoiser;
 mod fk_cpu;
+mod frame_gate;
 mod losses;
 mod overfit;
 mod reads_speech;
+mod speech_guidance;
 mod standardise;
 mod trajectory;
 

@@ -51,6 +51,7 @@ pub fn tiny_runtime_with(base: MotionDenoiserConfig) -> Runtime {
         trajectory: Some(trajectory.clone()),
         diffusion: DiffusionConfig::default(),
         guidance: 1.5,
+        speech_guidance: 1.0,
         features: FeatureConfig::default(),
         fps: 30.0,
         layout: FeatureLayout::current(),

@@ -168,6 +168,11 @@ pub struct TrainConfig {
     /// (`dyad eval --task interaction --no-audio` then switches the audio off with it);
     /// 0 = no own-speech null token, the architecture of checkpoints before issue 12.
     pub speech_mask_probability: f64,
+    /// Std of Gaussian noise added to the own past motion of every training window, in the
+    /// motion model's space (standardised units for a standardised model; dyad's, issue 24):
+    /// at run time the past is the model's own output, which the data's past never shows.
+    /// 0 = none (the paper's training).
+    pub past_noise: f64,
     /// Validation loss every this many steps (and at the end).
     pub validate_every: u64,
     /// A checkpoint every this many steps (and at the end, and on Ctrl-C).
@@ -200,6 +205,7 @@ impl Default for TrainConfig {
             ema_decay: 0.999,
             partner_mask_probability: 0.15,
             speech_mask_probability: 0.0,
+            past_noise: 0.0,
             validate_every: 1000,
             checkpoint_every: 5000,
             keep_checkpoints: 3,
@@ -218,11 +224,18 @@ pub struct InferenceSection {
     /// Classifier-free guidance scale gamma over the partner groups:
     /// `x0 = G(null) + gamma * (G(c) - G(null))`; 1 = plain conditional (one pass per step).
     pub guidance: f32,
+    /// Guidance scale over the own speech (dyad's, `dyad_model::guidance`): `x0` also moves
+    /// by `(speech_guidance - 1) (G(c) - G(c, audio off))`; 1 = none. Any other value needs
+    /// the own-speech null token (`train.speech_mask_probability > 0`).
+    pub speech_guidance: f32,
 }
 
 impl Default for InferenceSection {
     fn default() -> Self {
-        Self { guidance: 1.0 }
+        Self {
+            guidance: 1.0,
+            speech_guidance: 1.0,
+        }
     }
 }
 
@@ -418,6 +431,20 @@ impl ExperimentConfig {
             self.inference.guidance,
             "must be a finite number >= 0 (1 = no guidance)",
         )?;
+        let speech = self.inference.speech_guidance;
+        check(
+            speech.is_finite() && speech >= 0.0,
+            "inference.speech_guidance",
+            speech,
+            "must be a finite number >= 0 (1 = no guidance)",
+        )?;
+        check(
+            speech == 1.0 || self.train.speech_mask_probability > 0.0,
+            "inference.speech_guidance",
+            speech,
+            "guides away from the audio-off prediction, which needs the own-speech null token: \
+             set train.speech_mask_probability > 0 (e.g. 0.15) or the speech guidance to 1",
+        )?;
 
         Ok(())
     }
@@ -477,6 +504,12 @@ impl ExperimentConfig {
         )?;
         probability("train.partner_mask_probability", t.partner_mask_probability)?;
         probability("train.speech_mask_probability", t.speech_mask_probability)?;
+        check(
+            t.past_noise.is_finite() && t.past_noise >= 0.0,
+            "train.past_noise",
+            t.past_noise,
+            "must be a finite number >= 0 (0 = no noise on the past motion)",
+        )?;
         check(
             t.validate_every > 0,
             "train.validate_every",

@@ -43,3 +43,19 @@ fn the_resolved_toml_reads_back_equal() {
     let back: ExperimentConfig = toml::from_str(&c.to_toml()).unwrap();
     assert_eq!(back, c);
 }
+
+#[test]
+fn speech_guidance_needs_the_own_speech_null_token() {
+    let mut c = ExperimentConfig::default();
+    c.inference.speech_guidance = 2.0;
+    let err = c.validate().unwrap_err().to_string();
+    assert!(
+        err.contains("inference.speech_guidance") && err.contains("speech_mask_probability"),
+        "{err}"
+    );
+    c.train.speech_mask_probability = 0.15;
+    c.validate().unwrap();
+    c.inference.speech_guidance = f32::NAN;
+    let err = c.validate().unwrap_err().to_string();
+    assert!(err.contains("inference.speech_guidance"), "{err}");
+}
