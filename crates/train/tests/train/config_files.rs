@@ -142,10 +142,11 @@ fn the_synthetic_benchmark_recipe_is_the_full_row_and_the_ablations_one_choice_f
     let bench = synth("bench");
     bench.validate().unwrap();
     // The recipe of docs/training.md: standardised, Karras noise levels, the skip gate, the
-    // aligned speech, x0
+    // aligned speech with 3 frames of context, the per-frame gate, x0
     // band-limited to 8 DCT bases, x0 smoothing 1.5 frames (8 on the slow columns), 2,500
     // steps.
     assert!(bench.model.standardise && bench.model.skip_gate && bench.model.aligned_speech);
+    assert!(bench.model.frame_gate && bench.model.aligned_speech_context == 3);
     assert_eq!(bench.diffusion.schedule, Schedule::Karras);
     assert_eq!(
         (bench.diffusion.sigma_min, bench.diffusion.x0_smoothing),
