@@ -346,9 +346,8 @@ mod tests {
         let _ = trajectory_objective(&model, &diffusion, &items, &draws, 0..2, &device);
     }
 
-    #[test]
-    fn the_smoothness_term_continues_from_the_items_continues_from_row() {
-        let device = Device::flex();
+    /// A tiny motion denoiser (P = 2, F = 3), its diffusion and dyad's loss.
+    fn tiny_motion(device: &Device) -> (MotionDenoiser, Diffusion, MotionLoss) {
         let mut cfg = crate::ExperimentConfig::default();
         cfg.model.transformer = dyad_model::TransformerConfig {
             d_model: 16,
@@ -359,11 +358,20 @@ mod tests {
         };
         cfg.model.token_vocab = 8;
         (cfg.data.window.past, cfg.data.window.future) = (2, 3);
-        let model = cfg.motion().init(&device).unwrap();
-        let diffusion = cfg.diffusion.init().unwrap();
         let loss =
             MotionLoss::from_skeleton(cfg.loss.clone(), &dyad_data::skeleton::Skeleton::mixamo())
                 .unwrap();
+        (
+            cfg.motion().init(device).unwrap(),
+            cfg.diffusion.init().unwrap(),
+            loss,
+        )
+    }
+
+    #[test]
+    fn the_smoothness_term_continues_from_the_items_continues_from_row() {
+        let device = Device::flex();
+        let (model, diffusion, loss) = tiny_motion(&device);
         let rest = dyad_data::dataset::rest_start::rest_row(1.0, 0.0, 0.0, 0.0);
         let mut item = crate::batch::tests::item(2, 3, 0.0);
         (item.future, item.past, item.partner_past) =
@@ -407,21 +415,7 @@ mod tests {
     #[test]
     fn the_past_noise_reaches_the_past_and_only_the_past() {
         let device = Device::flex();
-        let mut cfg = crate::ExperimentConfig::default();
-        cfg.model.transformer = dyad_model::TransformerConfig {
-            d_model: 16,
-            n_heads: 2,
-            n_layers: 1,
-            d_ff: 32,
-            dropout: 0.0,
-        };
-        cfg.model.token_vocab = 8;
-        (cfg.data.window.past, cfg.data.window.future) = (2, 3);
-        let model = cfg.motion().init(&device).unwrap();
-        let diffusion = cfg.diffusion.init().unwrap();
-        let loss =
-            MotionLoss::from_skeleton(cfg.loss.clone(), &dyad_data::skeleton::Skeleton::mixamo())
-                .unwrap();
+        let (model, diffusion, loss) = tiny_motion(&device);
         let items = vec![crate::batch::tests::item(2, 3, 0.0)];
         let draws = |std: f64| {
             let (mut a, mut b) = (ChaCha8Rng::seed_from_u64(1), ChaCha8Rng::seed_from_u64(2));

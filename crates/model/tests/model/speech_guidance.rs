@@ -94,13 +94,16 @@ fn speech_guidance_needs_the_null_token_and_the_full_path() {
         .unwrap_err()
         .to_string();
     assert!(err.contains("speech_mask_probability"), "{err}");
-    let err = model
-        .predictor(&c, 1.0)
-        .unwrap()
-        .with_speech_guidance(2.0)
-        .err()
-        .unwrap()
-        .to_string();
+    let guided = |model: &dyad_model::MotionDenoiser, c: &dyad_model::MotionConditions| {
+        model
+            .predictor(c, 1.0)
+            .unwrap()
+            .with_speech_guidance(2.0)
+            .err()
+            .unwrap()
+            .to_string()
+    };
+    let err = guided(&model, &c);
     assert!(err.contains("speech_guidance"), "{err}");
     // 1 is always fine.
     model
@@ -116,12 +119,6 @@ fn speech_guidance_needs_the_null_token_and_the_full_path() {
     let model = cacheable.init(&device).unwrap();
     let c = random_conditions(&mut rng, &cacheable, 1, &device);
     assert_eq!(model.inference_path(), InferencePath::Cached);
-    let err = model
-        .predictor(&c, 1.0)
-        .unwrap()
-        .with_speech_guidance(2.0)
-        .err()
-        .unwrap()
-        .to_string();
+    let err = guided(&model, &c);
     assert!(err.contains("full inference path"), "{err}");
 }
