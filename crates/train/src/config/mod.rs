@@ -511,6 +511,12 @@ impl ExperimentConfig {
             "must be a finite number >= 0 (0 = no noise on the past motion)",
         )?;
         check(
+            t.past_noise == 0.0 || !self.model.architecture.is_sequence(),
+            "train.past_noise",
+            t.past_noise,
+            "noises the own past motion, which the sequence baselines do not read: set it to 0",
+        )?;
+        check(
             t.validate_every > 0,
             "train.validate_every",
             t.validate_every,

@@ -59,3 +59,29 @@ fn speech_guidance_needs_the_own_speech_null_token() {
     let err = c.validate().unwrap_err().to_string();
     assert!(err.contains("inference.speech_guidance"), "{err}");
 }
+
+#[test]
+fn past_noise_is_checked_and_refused_where_there_is_no_past() {
+    let mut c = ExperimentConfig::default();
+    c.train.past_noise = 0.1;
+    c.validate().unwrap();
+    c.train.past_noise = -0.1;
+    assert!(
+        c.validate()
+            .unwrap_err()
+            .to_string()
+            .contains("train.past_noise")
+    );
+    c.train.past_noise = 0.1;
+    c.model.architecture = dyad_model::MotionArchitecture::SequenceSingle;
+    (
+        c.model.partner_motion,
+        c.model.partner_speech,
+        c.model.trajectory,
+    ) = (false, false, false);
+    let err = c.validate().unwrap_err().to_string();
+    assert!(
+        err.contains("train.past_noise") && err.contains("sequence"),
+        "{err}"
+    );
+}
