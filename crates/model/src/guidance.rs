@@ -9,7 +9,7 @@
 //! batch is doubled only when gamma != 1).
 //!
 //! **Guidance over the own speech** (dyad's, not in the paper; issue 24, `docs/training.md`,
-//! "Guidance over the speech"): for a model with an own-speech null token
+//! "The gate that does not read the speech"): for a model with an own-speech null token
 //! (`train.speech_mask_probability > 0`), [`MotionDenoiser::forward_speech_guided`] adds
 //! `(gamma_s - 1) (G(c) - G(c, audio off))` to the partner-guided prediction, so
 //! `x0 = G(c) + (gamma - 1) (G(c) - G(c, partner = null)) + (gamma_s - 1) (G(c) - G(c, audio
