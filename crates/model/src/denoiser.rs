@@ -150,23 +150,26 @@ impl MotionDenoiserConfig {
                     .into(),
             });
         }
-        if self.root_from_trajectory && self.architecture.is_sequence() {
-            return Err(ModelError::Config {
-                key: "root_from_trajectory",
-                value: "true".into(),
-                reason: "applies to the autoregressive model's runtime step only; the sequence \
-                         baselines generate whole clips without a control path: set it false"
-                    .into(),
-            });
-        }
-        if self.skip_gate && self.architecture.is_sequence() {
-            return Err(ModelError::Config {
-                key: "skip_gate",
-                value: "true".into(),
-                reason: "is built for the autoregressive model only; the sequence baselines \
-                         keep their plain readout: set it false"
-                    .into(),
-            });
+        // Options of the autoregressive model that the sequence baselines do not have.
+        let plain_readout = "is built for the autoregressive model only; the sequence baselines \
+                             keep their plain readout: set it false";
+        for (on, key, reason) in [
+            (
+                self.root_from_trajectory,
+                "root_from_trajectory",
+                "applies to the autoregressive model's runtime step only; the sequence \
+                 baselines generate whole clips without a control path: set it false",
+            ),
+            (self.skip_gate, "skip_gate", plain_readout),
+            (self.frame_gate, "frame_gate", plain_readout),
+            (
+                self.aligned_speech,
+                "aligned_speech",
+                "is built for the autoregressive model only; the sequence baselines \
+                 already read their speech frame by frame: set it false",
+            ),
+        ] {
+            ensure(!(on && self.architecture.is_sequence()), key, true, reason)?;
         }
         ensure(
             self.aligned_speech_context == 0 || self.aligned_speech,
@@ -181,24 +184,6 @@ impl MotionDenoiserConfig {
             self.aligned_speech_context,
             "must leave the window's frames in its reach: 2 * context < future_frames",
         )?;
-        if self.frame_gate && self.architecture.is_sequence() {
-            return Err(ModelError::Config {
-                key: "frame_gate",
-                value: "true".into(),
-                reason: "is built for the autoregressive model only; the sequence baselines \
-                         keep their plain readout: set it false"
-                    .into(),
-            });
-        }
-        if self.aligned_speech && self.architecture.is_sequence() {
-            return Err(ModelError::Config {
-                key: "aligned_speech",
-                value: "true".into(),
-                reason: "is built for the autoregressive model only; the sequence baselines \
-                         already read their speech frame by frame: set it false"
-                    .into(),
-            });
-        }
         if let Some(stats) = &self.standardise {
             stats.validate().map_err(|e| ModelError::Config {
                 key: "standardise",

@@ -27,28 +27,17 @@ impl MotionConditions {
     /// The first half keeps `self`'s own partner mask (none: every partner kept); both halves
     /// keep `self`'s speech mask.
     pub fn with_unconditional(&self) -> Self {
-        let b = self.batch();
-        let device = self.past_motion.device();
-        let twice = |x: &Tensor<3>| Tensor::cat(vec![x.clone(), x.clone()], 0);
-        let twice_bool = |x: &Tensor<1, Bool>| Tensor::cat(vec![x.clone(), x.clone()], 0);
-        let conditional = self
-            .partner_masked
-            .clone()
-            .unwrap_or_else(|| Tensor::<1, Bool>::full([b], false, &device));
-        let unconditional = Tensor::<1, Bool>::full([b], true, &device);
-        Self {
-            past_motion: twice(&self.past_motion),
-            trajectory: twice(&self.trajectory),
-            speech: twice(&self.speech),
-            partner_motion: twice(&self.partner_motion),
-            partner_speech: twice(&self.partner_speech),
-            partner_masked: Some(Tensor::cat(vec![conditional, unconditional], 0)),
-            speech_masked: self.speech_masked.as_ref().map(twice_bool),
-        }
+        let unconditional = Self {
+            partner_masked: Some(Tensor::<1, Bool>::full(
+                [self.batch()],
+                true,
+                &self.past_motion.device(),
+            )),
+            ..self.clone()
+        };
+        Self::cat(&[self, &unconditional])
     }
-}
 
-impl MotionConditions {
     /// `self` with the own speech switched off in every sample (the audio-off pass of speech
     /// guidance); the partner mask is kept.
     pub fn with_speech_off(&self) -> Self {
